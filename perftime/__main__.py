@@ -1,0 +1,3 @@
+from perftime.cli import main
+
+raise SystemExit(main())

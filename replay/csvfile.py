@@ -1,0 +1,152 @@
+"""Performances as CSV files.
+
+A performance CSV has a header line naming its columns, then one sample per
+line.  Required columns: ``t`` (seconds, any origin), ``x`` and ``y``
+(viewport pixels, origin top-left, y down).  Optional: ``z`` and
+``pressure`` (0..1).  Other columns are ignored.  Lines starting with ``#``
+are comments.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+from capture.samples import FLAG_CONTACT, FLAG_IN_RANGE, FLAG_VALID, SAMPLE_DTYPE, empty_samples
+from replay.errors import ReplayError
+
+REQUIRED = ("t", "x", "y")
+OPTIONAL = ("z", "pressure")
+
+
+def read_performance_csv(path: str | os.PathLike, *, min_samples: int = 2) -> np.ndarray:
+    """Read a performance CSV into samples.
+
+    Parameters
+    ----------
+    path : path-like
+        The CSV file.
+    min_samples : int
+        Fewest samples accepted.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(n,)``, dtype :data:`capture.samples.SAMPLE_DTYPE`; ``t`` in
+        seconds, ``x``/``y`` in pixels, ``z``/``pressure`` NaN when absent.
+
+    Raises
+    ------
+    ReplayError
+        Missing file or columns, text in a numeric field, NaN or infinite
+        values, timestamps that go backwards, too few samples.
+    """
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8-sig")
+    except FileNotFoundError:
+        raise ReplayError(f"{p}: no such performance file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ReplayError(f"{p}: cannot read performance CSV ({exc})") from None
+    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    if not lines:
+        raise ReplayError(f"{p}: empty performance CSV; expected a header 't,x,y[,z][,pressure]' and samples")
+    reader = csv.reader(io.StringIO("\n".join(lines)))
+    header = [h.strip().lower() for h in next(reader)]
+    missing = [c for c in REQUIRED if c not in header]
+    if missing:
+        raise ReplayError(
+            f"{p}: header {','.join(header)!r} lacks column(s) {', '.join(missing)}; "
+            "expected a header 't,x,y' with optional 'z', 'pressure'"
+        )
+    cols = {name: header.index(name) for name in REQUIRED + OPTIONAL if name in header}
+    rows: list[list[float]] = []
+    for lineno, row in enumerate(reader, start=2):
+        if not row or all(not c.strip() for c in row):
+            continue
+        vals = []
+        for name, idx in cols.items():
+            if idx >= len(row):
+                raise ReplayError(f"{p}: data line {lineno}: missing value for column {name!r}")
+            cell = row[idx].strip()
+            try:
+                v = float(cell)
+            except ValueError:
+                raise ReplayError(
+                    f"{p}: data line {lineno}: column {name!r} holds {cell!r}, expected a number"
+                ) from None
+            if not math.isfinite(v):
+                raise ReplayError(f"{p}: data line {lineno}: column {name!r} is {cell}, expected a finite number")
+            vals.append(v)
+        rows.append(vals)
+    if len(rows) < min_samples:
+        raise ReplayError(f"{p}: {len(rows)} sample(s); a performance needs at least {min_samples}")
+    arr = np.asarray(rows, dtype=np.float64)
+    names = list(cols)
+    out = empty_samples(arr.shape[0])
+    for j, name in enumerate(names):
+        out[name] = arr[:, j]
+    dt = np.diff(out["t"])
+    if np.any(dt < 0):
+        k = int(np.argmax(dt < 0))
+        raise ReplayError(
+            f"{p}: time goes backwards at sample {k + 2} ({out['t'][k]:.6f} s then {out['t'][k + 1]:.6f} s); "
+            "expected non-decreasing t"
+        )
+    flags = FLAG_VALID | FLAG_IN_RANGE
+    out["flags"] = flags
+    if "pressure" in cols:
+        out["flags"] = np.where(out["pressure"] > 0, flags | FLAG_CONTACT, flags)
+    return out
+
+
+def write_performance_csv(path: str | os.PathLike, samples: np.ndarray, *, overwrite: bool = False) -> None:
+    """Write samples as a performance CSV, atomically.
+
+    Parameters
+    ----------
+    path : path-like
+        Output file; refused if it exists unless ``overwrite``.
+    samples : numpy.ndarray
+        Shape ``(n,)``, dtype :data:`SAMPLE_DTYPE`.  ``z`` and ``pressure``
+        columns are written only when some value is not NaN.
+    overwrite : bool
+        Replace an existing file.
+    """
+    p = Path(path)
+    if p.exists() and not overwrite:
+        raise ReplayError(f"{p}: exists; refusing to overwrite (choose another name or pass --force)")
+    s = np.asarray(samples)
+    if s.dtype != SAMPLE_DTYPE:
+        raise ReplayError(f"samples: expected dtype SAMPLE_DTYPE, got {s.dtype}")
+    names = ["t", "x", "y"] + [n for n in OPTIONAL if np.any(np.isfinite(s[n]))]
+    buf = io.StringIO()
+    buf.write(",".join(names) + "\n")
+    for rec in s:
+        buf.write(",".join(repr(float(rec[n])) for n in names) + "\n")
+    atomic_write_text(p, buf.getvalue())
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file and a rename."""
+    atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file in the same folder and a rename."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        with open(tmp, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
