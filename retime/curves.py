@@ -443,7 +443,11 @@ class Curve:
             raise CurveError("retimed: new key times must be strictly increasing")
         c = self.copy()
         c.times = nt
-        frozen = np.nonzero(self.mode == TangentMode.AUTO)[0].tolist()
+        bez = self.interp == Interp.BEZIER
+        uses_out = bez.copy()
+        uses_out[-1] = False
+        uses_in = np.concatenate([[False], bez[:-1]])
+        frozen = np.nonzero((self.mode == TangentMode.AUTO) & (uses_in | uses_out))[0].tolist()
         c.mode[:] = TangentMode.FIXED
         broken: list[int] = []
         if self.n_keys > 1:
@@ -459,7 +463,7 @@ class Curve:
                 c.out_dt[:-1] *= f
                 c.in_dt[1:] *= f
             inner = np.arange(1, self.n_keys - 1)
-            was = self.joined[inner]
+            was = self.joined[inner] & uses_in[inner] & uses_out[inner]
             if np.any(was):
                 si = c.in_slopes()[inner]
                 so = c.out_slopes()[inner]

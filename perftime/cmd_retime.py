@@ -1,0 +1,181 @@
+"""``perftime retime``: a scene and a performance in, a retimed scene out."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from perftime.cli import UserError
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "retime",
+        help="retime a scene's keys to a performed timing path",
+        description=(
+            "Move every key of the target (and of its parents) in time so the target follows the "
+            "performance's timing, adjusting tangents so its path stays exactly the same. "
+            "Prints every key's old and new time."
+        ),
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    add_retime_arguments(p)
+    p.add_argument("-o", "--output", required=True, metavar="OUT",
+                   help="retimed scene to write (.gltf, .glb, or .json for a perftime scene); never an input unless --force")
+    p.add_argument("--force", action="store_true", help="allow OUT to be an input file")
+    p.set_defaults(func=run)
+
+
+def add_retime_arguments(p: argparse.ArgumentParser, scene_required: bool = True) -> None:
+    """Arguments shared by ``retime`` and ``demo``."""
+    if scene_required:
+        p.add_argument("scene", metavar="SCENE", help="the animated scene: glTF 2.0 (.gltf/.glb) or perftime .json")
+        p.add_argument("performance", metavar="PERFORMANCE",
+                       help="the timing path: CSV with a header t,x,y[,z][,pressure] (seconds, viewport pixels)")
+    p.add_argument("--target", metavar="NODE[@x,y,z]", default=None,
+                   help="the node whose timing was performed, or a point fixed in its frame "
+                        "(default: the node that moves the most)")
+    p.add_argument("--animation", metavar="NAME", default=None, help="which animation (default: the first)")
+    p.add_argument("--view", metavar="CAMERA|front|side|top", default="front",
+                   help="the view the performance was drawn in: a scene camera's name or a preset that frames the path")
+    p.add_argument("--viewport", metavar="WxH", default="1280x720", help="viewport size in pixels")
+    p.add_argument("--method", choices=["minmax"], default="minmax",
+                   help="correspondence method (min-max peaks, Terra & Metoyer §3.3.1)")
+    p.add_argument("--feature-gap", type=float, metavar="PX", default=None,
+                   help="features closer than this many pixels are dropped (default: 3%% of the path's size on screen)")
+    p.add_argument("--start", type=float, metavar="SECONDS", default=None,
+                   help="new time of the first key (default: it keeps its time)")
+    p.add_argument("--fps", type=float, metavar="N", default=None, help="frame rate for --snap")
+    p.add_argument("--snap", action="store_true", help="put keys on frames (needs --fps), order kept")
+    p.add_argument("--pin", action="append", default=[], metavar="OLD:NEW",
+                   help="force a correspondence: animation time OLD (s) happens at performance time NEW "
+                        "(s from its first sample); repeatable")
+    p.add_argument("--report", metavar="REPORT.json", default=None,
+                   help="write keys, correspondences and the measured path deviation as JSON")
+    p.add_argument("--plot", metavar="PICTURE.png", default=None,
+                   help="draw both paths with numbered correspondences and old vs new key times")
+    p.add_argument("-q", "--quiet", action="store_true", help="print no key table")
+
+
+def _parse_pins(pins: list[str]) -> list[tuple[float, float]]:
+    out = []
+    for s in pins:
+        try:
+            a, b = s.split(":")
+            out.append((float(a), float(b)))
+        except ValueError:
+            raise UserError(f"--pin {s!r}: expected OLD:NEW, two times in seconds, e.g. --pin 1.5:2.1") from None
+    return out
+
+
+def do_retime(args: argparse.Namespace, scene_path: Path, perf_path: Path, out: Path | None, force: bool = False):
+    """Run the retiming described by ``args``; returns (scene file, result, written path)."""
+    from replay.load import load_performance
+    from retime.camera import make_view, parse_viewport
+    from retime.formats import load_scene, save_scene
+    from retime.retime import RetimeOptions, choose_target, parse_target, retime_animation
+
+    if args.snap and not args.fps:
+        raise UserError("--snap needs --fps N")
+    if args.fps is not None and not args.fps > 0:
+        raise UserError(f"--fps {args.fps}: expected a positive frame rate")
+    width, height = parse_viewport(args.viewport)
+    if out is not None and not force:
+        for inp in (scene_path, perf_path):
+            if out.resolve() == inp.resolve():
+                raise UserError(f"-o {out}: that is an input file; refusing to overwrite it (pass --force to allow)")
+    sf = load_scene(scene_path)
+    scene = sf.scene
+    animation = scene.animation(args.animation)
+    if not animation.channels:
+        raise UserError(f"{scene_path}: animation {animation.name!r} has no channels")
+    target = parse_target(scene, args.target) if args.target else choose_target(scene, animation)
+    samples, meta = load_performance(perf_path)
+    samples = _performance_span(samples)
+    opts = RetimeOptions(
+        method=args.method, start=args.start, fps=args.fps, snap=args.snap,
+        feature_gap=args.feature_gap, pins=_parse_pins(args.pin),
+    )
+
+    def view_factory(world: np.ndarray):
+        return make_view(scene, args.view, world, width, height, animation)
+
+    xy = np.column_stack([samples["x"], samples["y"]])
+    result = retime_animation(scene, animation, target, view_factory, samples["t"], xy, opts,
+                              performance_name=str(perf_path))
+    written = None
+    if out is not None:
+        written = save_scene(sf, result.scene, out, result.channels, force=force)
+    return sf, result, written, target
+
+
+def _performance_span(samples: np.ndarray) -> np.ndarray:
+    """Valid samples; when the device reports contact, those from first to last contact."""
+    from capture.samples import FLAG_CONTACT, FLAG_VALID
+
+    s = samples[(samples["flags"] & FLAG_VALID) != 0]
+    c = np.nonzero((s["flags"] & FLAG_CONTACT) != 0)[0]
+    if c.size >= 2 and "pressure" in s.dtype.names and np.any(np.isfinite(s["pressure"])):
+        s = s[c[0] : c[-1] + 1]
+    return s
+
+
+def print_key_table(result, file=sys.stdout) -> None:
+    rows = result.keys
+    w = max([len(k.channel) for k in rows] + [7])
+    print(f"{'channel':<{w}}  {'key':>4}  {'old (s)':>9}  {'new (s)':>9}  {'change':>8}", file=file)
+    for k in rows:
+        mark = "  follows" if k.follows else ""
+        print(f"{k.channel:<{w}}  {k.index:>4}  {k.old:>9.4f}  {k.new:>9.4f}  {k.new - k.old:>+8.4f}{mark}", file=file)
+
+
+def print_summary(result, target_name: str, file=sys.stdout) -> None:
+    d = result.deviation
+    n_corr = len(result.correspondence.pairs)
+    print(
+        f"target {target_name}: {len(result.keys)} keys moved, {n_corr} correspondences "
+        f"({result.correspondence.method}), performance {result.timing.duration:.3f} s, "
+        f"path deviation {d['max_pixels']:.2e} px ({d['relative']:.1e} of the path's size)",
+        file=file,
+    )
+    for n in result.notes + result.correspondence.notes:
+        print(f"note: {n}", file=file)
+
+
+def write_report(path: Path, result, extra: dict) -> None:
+    from replay.csvfile import atomic_write_text
+
+    rep = result.report()
+    rep.update(extra)
+    atomic_write_text(path, json.dumps(rep, indent=2) + "\n")
+
+
+def run(args: argparse.Namespace) -> int:
+    scene_path = Path(args.scene)
+    perf_path = Path(args.performance)
+    out = Path(args.output)
+    for opt, p in (("--report", args.report), ("--plot", args.plot)):
+        if p is not None and Path(p).resolve() in (scene_path.resolve(), perf_path.resolve()):
+            raise UserError(f"{opt} {p}: that is an input file; refusing to overwrite it")
+    t0 = time.perf_counter()
+    sf, result, written, target = do_retime(args, scene_path, perf_path, out, force=args.force)
+    tname = sf.scene.nodes[target.node].name
+    if not args.quiet:
+        print_key_table(result)
+    print_summary(result, tname)
+    if args.report:
+        write_report(Path(args.report), result, {"scene": str(scene_path), "performance": str(perf_path),
+                                                  "output": str(written), "target": tname})
+        print(f"report: {args.report}")
+    if args.plot:
+        from perftime.plot import plot_result
+
+        plot_result(result, Path(args.plot), title=f"{scene_path.name}: {tname}")
+        print(f"picture: {args.plot}")
+    print(f"wrote {written} in {time.perf_counter() - t0:.2f} s")
+    return 0

@@ -1,0 +1,70 @@
+"""Pictures of a retiming: both paths with numbered correspondences, and old against new key times."""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+import numpy as np
+
+
+def plot_result(result, path: Path, title: str = "") -> Path:
+    """Draw a retiming result to a PNG, atomically.
+
+    Left: the motion path (blue, keys as dots) and the timing path
+    (orange) in viewport pixels, y down as on screen, with each
+    correspondence numbered on both and joined by a grey line.  Right: every
+    key's new time against its old time.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from replay.csvfile import atomic_write_bytes
+
+    m, tp, corr = result.motion, result.timing, result.correspondence
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(14, 6), gridspec_kw={"width_ratios": [1.6, 1]})
+    ax.plot(m.screen[:, 0], m.screen[:, 1], color="#1f5fbf", lw=2, label="motion path")
+    ax.plot(tp.screen[:, 0], tp.screen[:, 1], color="#e07b00", lw=1, alpha=0.85, label="performance (timing path)")
+    key_t = np.unique([k.old for k in result.keys])
+    ki = np.searchsorted(m.t, key_t).clip(0, len(m.t) - 1)
+    ax.scatter(m.screen[ki, 0], m.screen[ki, 1], s=22, color="black", zorder=4, label="keys")
+    for i, p in enumerate(corr.pairs):
+        a, b = m.screen[p.motion], tp.screen[p.timing]
+        ax.plot([a[0], b[0]], [a[1], b[1]], color="grey", lw=0.8, ls="--", zorder=3)
+        col = plt.cm.RdYlGn(0.15 + 0.7 * float(p.confidence))
+        for q, edge in ((a, "#1f5fbf"), (b, "#e07b00")):
+            ax.scatter([q[0]], [q[1]], s=150, color=col, edgecolor=edge, lw=1.5, zorder=5)
+            ax.text(q[0], q[1], str(i), ha="center", va="center", fontsize=7, zorder=6)
+    W, H = m.view.width, m.view.height
+    ax.set_xlim(0, W)
+    ax.set_ylim(H, 0)
+    ax.set_aspect("equal")
+    ax.set_title(f"{title}\nview {m.view.name!r} {W}x{H} px, {len(corr.pairs)} correspondences ({corr.method})")
+    ax.legend(loc="lower right", fontsize=8)
+    ax.set_xlabel("x (px)")
+    ax.set_ylabel("y (px, down)")
+
+    old = np.array([k.old for k in result.keys])
+    new = np.array([k.new for k in result.keys])
+    lo, hi = min(old.min(), new.min()), max(old.max(), new.max())
+    bx.plot([lo, hi], [lo, hi], color="grey", ls=":", lw=1, label="unchanged")
+    wt = np.linspace(result.warp.old[0], result.warp.old[-1], 400)
+    bx.plot(wt, result.warp(wt), color="#1f5fbf", lw=1, alpha=0.6, label="time warp")
+    fol = np.array([k.follows for k in result.keys])
+    bx.scatter(old[~fol], new[~fol], s=25, color="black", zorder=3, label="keys")
+    if np.any(fol):
+        bx.scatter(old[fol], new[fol], s=25, facecolor="white", edgecolor="black", zorder=3,
+                   label="keys that follow (inside another channel's segment)")
+    bx.set_xlabel("old key time (s)")
+    bx.set_ylabel("new key time (s)")
+    bx.set_title(f"{len(result.keys)} keys; path deviation {result.deviation['max_pixels']:.1e} px")
+    bx.legend(loc="upper left", fontsize=8)
+    bx.grid(alpha=0.3)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=100)
+    plt.close(fig)
+    atomic_write_bytes(Path(path), buf.getvalue())
+    return Path(path)

@@ -1,0 +1,249 @@
+"""Motion paths (the target's projected trajectory) and timing paths (performances)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.ndimage import gaussian_filter1d
+
+from retime.camera import View
+from retime.errors import PerformanceError, RetimeError
+from retime.scene import Animation, Scene, Target
+
+
+def arc_length(points: np.ndarray) -> np.ndarray:
+    """Cumulative arc length of a polyline.
+
+    Parameters
+    ----------
+    points : ndarray, shape (n, k)
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        Starts at 0, same units as ``points``.
+    """
+    p = np.asarray(points, dtype=np.float64)
+    if p.shape[0] == 0:
+        return np.zeros(0)
+    seg = np.sqrt(np.sum(np.diff(p, axis=0) ** 2, axis=1))
+    return np.concatenate([[0.0], np.cumsum(seg)])
+
+
+@dataclass
+class MotionPath:
+    """The target's path over the animation, sampled densely.
+
+    Attributes
+    ----------
+    t : ndarray, shape (n,)
+        Animation time of each sample, seconds, strictly increasing;
+        every key time of the target's channels is a sample.
+    world : ndarray, shape (n, 3)
+        World positions, scene units.
+    screen : ndarray, shape (n, 2)
+        Projected positions, pixels.
+    arc : ndarray, shape (n,)
+        Screen arc length from the start, pixels.
+    view : View
+    """
+
+    t: np.ndarray
+    world: np.ndarray
+    screen: np.ndarray
+    arc: np.ndarray
+    view: View
+
+    @property
+    def size(self) -> float:
+        """Diagonal of the screen bounding box, pixels."""
+        return float(np.linalg.norm(self.screen.max(axis=0) - self.screen.min(axis=0)))
+
+    @property
+    def world_size(self) -> float:
+        """Diagonal of the world bounding box, scene units."""
+        return float(np.linalg.norm(self.world.max(axis=0) - self.world.min(axis=0)))
+
+    def holds(self, rtol: float = 1e-9) -> list[tuple[int, int]]:
+        """Spans of samples where the target stands still on screen.
+
+        Returns
+        -------
+        list of (i0, i1)
+            Sample index ranges with ``t[i1] > t[i0]`` over which the screen
+            position moves less than ``rtol`` times the path size.
+        """
+        step = np.diff(self.arc)
+        still = step <= rtol * max(self.size, 1e-300)
+        return _runs(still)
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """Runs of True in a per-interval mask (n-1,) as sample ranges (i0, i1)."""
+    if mask.size == 0:
+        return []
+    m = np.concatenate([[False], mask, [False]]).astype(np.int8)
+    d = np.diff(m)
+    starts = np.nonzero(d == 1)[0]
+    ends = np.nonzero(d == -1)[0]
+    return [(int(a), int(b)) for a, b in zip(starts, ends)]
+
+
+def sample_times(scene: Scene, animation: Animation, target: Target, n: int = 4000) -> np.ndarray:
+    """Dense sample times over the target's animation, key times included.
+
+    Parameters
+    ----------
+    n : int
+        Number of uniform samples (key times are added to them).
+
+    Returns
+    -------
+    ndarray, shape (m,)
+        Seconds, strictly increasing.
+    """
+    chans = scene.target_channels(target, animation)
+    if not chans:
+        raise RetimeError("the target has no animated channels")
+    keys = np.unique(np.concatenate([c.curve.times for c in chans]))
+    t0, t1 = float(keys[0]), float(keys[-1])
+    if not t1 > t0:
+        raise RetimeError("the target's keys all sit at one time; nothing to retime")
+    return np.unique(np.concatenate([np.linspace(t0, t1, n), keys]))
+
+
+def motion_path(
+    scene: Scene,
+    animation: Animation,
+    target: Target,
+    view_factory,
+    n: int = 4000,
+) -> MotionPath:
+    """Sample and project the target's motion path.
+
+    Parameters
+    ----------
+    view_factory : callable
+        ``world (m, 3) -> View``; called with the sampled world path so a
+        preset can frame it.
+    n : int
+        Uniform samples over the animation (key times are added).
+    """
+    t = sample_times(scene, animation, target, n)
+    world = scene.world_points(target, t, animation)
+    if not np.all(np.isfinite(world)):
+        raise RetimeError("the target's path holds NaN or infinite positions; check the scene's transforms")
+    view = view_factory(world)
+    screen = view.project(world)
+    return MotionPath(t, world, screen, arc_length(screen), view)
+
+
+@dataclass
+class TimingPath:
+    """A performance: where the performer's pointer was, when.
+
+    Attributes
+    ----------
+    t : ndarray, shape (n,)
+        Seconds from the first sample, non-decreasing.
+    screen : ndarray, shape (n, 2)
+        Pointer positions, viewport pixels.
+    smooth : ndarray, shape (n, 2)
+        Positions lightly smoothed for arc length and features.
+    arc : ndarray, shape (n,)
+        Arc length of ``smooth``, pixels.
+    t_offset : float
+        The original time of the first sample (subtracted from ``t``).
+    """
+
+    t: np.ndarray
+    screen: np.ndarray
+    smooth: np.ndarray
+    arc: np.ndarray
+    t_offset: float = 0.0
+
+    @classmethod
+    def from_arrays(cls, t: np.ndarray, xy: np.ndarray, smoothing: float = 1.5, name: str = "performance") -> "TimingPath":
+        """Build a timing path, checking the input.
+
+        Parameters
+        ----------
+        t : ndarray, shape (n,)
+            Sample times, seconds, any origin.
+        xy : ndarray, shape (n, 2)
+            Positions, viewport pixels.
+        smoothing : float
+            Gaussian smoothing width in samples for arc length (0 = none).
+        name : str
+            Used in error messages (usually the file name).
+        """
+        t = np.asarray(t, dtype=np.float64).reshape(-1)
+        xy = np.asarray(xy, dtype=np.float64)
+        if xy.ndim != 2 or xy.shape[1] != 2 or xy.shape[0] != t.shape[0]:
+            raise PerformanceError(f"{name}: expected n times and n x,y positions, got {t.shape} and {xy.shape}")
+        if t.shape[0] < 2:
+            raise PerformanceError(f"{name}: {t.shape[0]} sample(s); a performance needs at least two")
+        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(xy))):
+            raise PerformanceError(f"{name}: NaN or infinite values; every t, x, y must be a finite number")
+        if np.any(np.diff(t) < 0):
+            k = int(np.argmax(np.diff(t) < 0))
+            raise PerformanceError(f"{name}: time goes backwards at sample {k + 1} ({t[k]} s then {t[k + 1]} s)")
+        if np.any(np.diff(t) == 0):
+            # samples sharing a timestamp: keep the last one of each
+            keep = np.concatenate([np.diff(t) > 0, [True]])
+            t, xy = t[keep], xy[keep]
+            if t.shape[0] < 2:
+                raise PerformanceError(f"{name}: fewer than two distinct sample times")
+        if not t[-1] > t[0]:
+            raise PerformanceError(f"{name}: all samples have the same time; a performance must last")
+        sm = gaussian_filter1d(xy, smoothing, axis=0, mode="nearest") if smoothing > 0 else xy.copy()
+        # keep the ends where the performer put them
+        sm[0], sm[-1] = xy[0], xy[-1]
+        arc = arc_length(sm)
+        if not arc[-1] > 0:
+            raise PerformanceError(f"{name}: the pointer never moves; trace the path")
+        return cls(t - t[0], xy, sm, arc, float(t[0]))
+
+    @property
+    def duration(self) -> float:
+        """Seconds from first to last sample."""
+        return float(self.t[-1] - self.t[0])
+
+    def dwells(self, radius: float, min_duration: float) -> list[tuple[int, int]]:
+        """Spans where the performer held the pointer still.
+
+        A dwell is a maximal run of samples that stays within ``radius``
+        pixels of the sample that started it, lasting at least
+        ``min_duration`` seconds.
+
+        Returns
+        -------
+        list of (i0, i1)
+            Sample index ranges.
+        """
+        p = self.smooth
+        t = self.t
+        n = p.shape[0]
+        r2 = radius * radius
+        # necessary condition, vectorised: the sample min_duration later is still within the radius
+        later = np.minimum(np.searchsorted(t, t + min_duration, side="left"), n - 1)
+        ok = (np.sum((p[later] - p) ** 2, axis=1) <= r2) & (t[later] - t >= min_duration)
+        cand = np.nonzero(ok)[0]
+        out: list[tuple[int, int]] = []
+        covered = -1
+        for i in cand:
+            if i <= covered:
+                continue
+            w = 64
+            while True:
+                seg = p[i : i + w]
+                far = np.nonzero(np.sum((seg - p[i]) ** 2, axis=1) > r2)[0]
+                if far.size or i + w >= n:
+                    break
+                w *= 2
+            j = i + (int(far[0]) - 1 if far.size else min(w, n - i) - 1)
+            if t[j] - t[i] >= min_duration:
+                out.append((int(i), int(j)))
+                covered = j
+        return out

@@ -1,0 +1,537 @@
+"""Retiming (Terra & Metoyer 2007, §3.4): move keys in time to the performed timing.
+
+The steps:
+
+1. sample the target's motion path and project it (:mod:`retime.paths`);
+2. put it into correspondence with the timing path (:mod:`retime.correspondence`);
+3. build *anchors* — the two ends, the correspondences, and holds (spans
+   where the target stands still) matched to the performer's dwells;
+4. between anchors, map old time to new time by relative arc length: a
+   motion-path point a fraction ``u`` of the way (in arc length) between two
+   anchors gets the time at which the performer was the same fraction of the
+   way between them;
+5. evaluate that map at the key times and make a :class:`TimeWarp` of it;
+6. move every key of every channel that drives the target to its warped
+   time, scaling handle time offsets per segment so the path is unchanged.
+
+**Exactness.**  Each retimed curve segment is an affine re-parametrisation
+of the old one, so one curve's path never changes.  When several channels
+drive the target with keys at different times (a parent rotating, a child
+translating), the channels stay in step only if the warp is linear over
+every segment in which some driving channel is changing; so a key time
+strictly inside another driving channel's moving segment is not a knot of
+the warp: it follows its neighbours linearly.  The path stays exactly the
+same; such keys are listed as ``follows`` in the key table.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Callable
+
+import numpy as np
+
+from retime.camera import View
+from retime.correspondence import Correspondence, Pair, correspond, feature_gap
+from retime.errors import RetimeError
+from retime.paths import MotionPath, TimingPath, motion_path
+from retime.scene import Animation, Channel, Scene, Target
+from retime.warp import TimeWarp
+
+_EPS = 1e-7
+
+
+@dataclass
+class RetimeOptions:
+    """Settings of one retiming.
+
+    Attributes
+    ----------
+    method : str
+        Correspondence method (``"minmax"``).
+    start : float or None
+        New time of the first key, seconds (default: it keeps its time).
+    fps : float or None
+        Frame rate for ``snap``.
+    snap : bool
+        Put keys on frames of ``fps`` (order kept; a key that would land on
+        its predecessor's frame goes to the next frame).
+    feature_gap : float or None
+        Minimum feature separation ``u``, pixels (default 3% of the path's
+        size on screen).
+    dwell_radius : float or None
+        How still the pointer must be for a dwell, pixels (default 1.5% of
+        the path's size, at least 3 px).
+    dwell_min : float
+        Shortest dwell, seconds of performance.
+    min_key_gap : float
+        Least time between successive keys, seconds (a frame when snapping).
+    smoothing : float
+        Gaussian width, samples, applied to the performance for arc length.
+    samples : int
+        Uniform motion-path samples (key times are added).
+    pins : list of (float, float)
+        User correspondences: (old animation time, performance time from its
+        first sample), seconds.
+    """
+
+    method: str = "minmax"
+    start: float | None = None
+    fps: float | None = None
+    snap: bool = False
+    feature_gap: float | None = None
+    dwell_radius: float | None = None
+    dwell_min: float = 0.15
+    min_key_gap: float = 1e-3
+    smoothing: float = 1.5
+    samples: int = 4000
+    pins: list[tuple[float, float]] = field(default_factory=list)
+
+
+@dataclass
+class Anchor:
+    """A span of old time held to a span of performance time.
+
+    ``t0 == t1`` and ``T0 == T1`` for a point correspondence; a hold is a
+    span ``[t0, t1]`` of old time matched to a dwell ``[T0, T1]``.
+    Times in seconds (performance time from its first sample).
+    """
+
+    t0: float
+    t1: float
+    T0: float
+    T1: float
+    kind: str
+    note: str = ""
+
+
+@dataclass
+class KeyChange:
+    """One key's move."""
+
+    channel: str
+    index: int
+    old: float
+    new: float
+    follows: bool
+
+
+@dataclass
+class RetimeResult:
+    """Everything a retiming produced."""
+
+    scene: Scene
+    animation: Animation
+    channels: list[Channel]
+    warp: TimeWarp
+    motion: MotionPath
+    timing: TimingPath
+    correspondence: Correspondence
+    anchors: list[Anchor]
+    keys: list[KeyChange]
+    deviation: dict
+    notes: list[str]
+    offset: float
+
+    def report(self) -> dict:
+        """A JSON-ready report: keys, correspondences, anchors, deviation, notes."""
+        m, tp = self.motion, self.timing
+        return {
+            "method": self.correspondence.method,
+            "view": self.motion.view.describe(),
+            "keys": [
+                {"channel": k.channel, "index": k.index, "old": k.old, "new": k.new, "follows": k.follows}
+                for k in self.keys
+            ],
+            "correspondences": [
+                {
+                    "number": i,
+                    "kind": int(p.kind),
+                    "confidence": p.confidence,
+                    "pinned": p.pinned,
+                    "motion": {
+                        "time": float(m.t[p.motion]),
+                        "arc": float(m.arc[p.motion]),
+                        "xy": m.screen[p.motion].tolist(),
+                    },
+                    "timing": {
+                        "time": float(tp.t[p.timing]),
+                        "arc": float(tp.arc[p.timing]),
+                        "xy": tp.screen[p.timing].tolist(),
+                    },
+                }
+                for i, p in enumerate(self.correspondence.pairs)
+            ],
+            "anchors": [a.__dict__ for a in self.anchors],
+            "warp": {"old": self.warp.old.tolist(), "new": self.warp.new.tolist()},
+            "deviation": self.deviation,
+            "performance": {"samples": int(tp.t.shape[0]), "duration": tp.duration, "time_offset": tp.t_offset},
+            "notes": self.notes + self.correspondence.notes,
+        }
+
+
+# --------------------------------------------------------------------------- target
+def parse_target(scene: Scene, spec: str) -> Target:
+    """``NODE`` or ``NODE@x,y,z`` (a point in the node's frame, scene units)."""
+    name, _, off = spec.partition("@")
+    node = scene.node_index(name)
+    if not off:
+        return Target(node)
+    try:
+        vals = [float(v) for v in off.split(",")]
+    except ValueError:
+        vals = []
+    if len(vals) != 3 or not np.all(np.isfinite(vals)):
+        raise RetimeError(f"--target {spec!r}: expected NODE or NODE@x,y,z with three numbers for the point")
+    return Target(node, np.array(vals))
+
+
+def choose_target(scene: Scene, animation: Animation) -> Target:
+    """The moving node with the longest world path (leaves preferred on ties)."""
+    animated = {c.node for c in animation.channels if c.path != "weights"}
+    if not animated:
+        raise RetimeError(f"animation {animation.name!r} animates no translation, rotation or scale")
+    cands = [i for i in range(len(scene.nodes)) if animated & set(scene.ancestors(i)) and scene.nodes[i].camera is None]
+    t = np.linspace(animation.start, animation.end, 400)
+    best, best_len = None, -1.0
+    for i in cands:
+        p = scene.world_points(Target(i), t, animation)
+        length = float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1)))
+        if length > best_len * (1 + 1e-9):
+            best, best_len = i, length
+    if best is None or best_len <= 0:
+        raise RetimeError(
+            "no node moves in this animation; pick a point off a rotating node's centre with --target NODE@x,y,z"
+        )
+    return Target(best)
+
+
+# --------------------------------------------------------------------------- anchors
+def _interp(x: np.ndarray | float, xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
+    return np.interp(np.atleast_1d(np.asarray(x, dtype=np.float64)), xp, fp)
+
+
+def _insert(anchors: list[Anchor], a: Anchor, gap: float) -> bool:
+    """Insert ``a`` keeping anchors ordered and apart in old and new time; False if it conflicts."""
+    olds = [x.t0 for x in anchors]
+    k = int(np.searchsorted(olds, a.t0))
+    prev = anchors[k - 1] if k > 0 else None
+    nxt = anchors[k] if k < len(anchors) else None
+    if prev is not None and not (a.t0 > prev.t1 and a.T0 >= prev.T1 + gap):
+        return False
+    if nxt is not None and not (a.t1 < nxt.t0 and a.T1 + gap <= nxt.T0):
+        return False
+    anchors.insert(k, a)
+    return True
+
+
+def _arc_map(q: np.ndarray, a: Anchor, b: Anchor, motion: MotionPath, timing: TimingPath) -> np.ndarray:
+    """New times of old times ``q`` strictly between anchors ``a`` and ``b`` by relative arc length."""
+    span_old = b.t0 - a.t1
+    frac_t = (q - a.t1) / span_old
+    sa, sb = _interp([a.t1, b.t0], motion.t, motion.arc)
+    if sb - sa <= _EPS * max(motion.arc[-1], 1e-300):
+        u = frac_t
+    else:
+        u = (_interp(q, motion.t, motion.arc) - sa) / (sb - sa)
+        u = (1 - _EPS) * u + _EPS * frac_t
+    span_new = b.T0 - a.T1
+    sig_a, sig_b = _interp([a.T1, b.T0], timing.t, timing.arc)
+    if sig_b - sig_a <= _EPS * max(timing.arc[-1], 1e-300):
+        return a.T1 + u * span_new
+    sel = (timing.t > a.T1) & (timing.t < b.T0)
+    Ts = np.concatenate([[a.T1], timing.t[sel], [b.T0]])
+    ss = np.concatenate([[sig_a], timing.arc[sel], [sig_b]])
+    g = (ss - sig_a) / (sig_b - sig_a)
+    g = (1 - _EPS) * g + _EPS * (Ts - a.T1) / span_new
+    return np.interp(u, g, Ts)
+
+
+def desired_times(q: np.ndarray, anchors: list[Anchor], motion: MotionPath, timing: TimingPath) -> np.ndarray:
+    """Performance times (from its first sample) of old times ``q`` under the anchors.
+
+    Parameters
+    ----------
+    q : ndarray, shape (m,)
+        Old animation times, seconds, within the motion path's range.
+
+    Returns
+    -------
+    ndarray, shape (m,)
+        Seconds of performance time.
+    """
+    q = np.asarray(q, dtype=np.float64)
+    out = np.full(q.shape, np.nan)
+    for a in anchors:
+        m = (q >= a.t0) & (q <= a.t1)
+        if np.any(m):
+            out[m] = a.T0 if a.t1 == a.t0 else a.T0 + (q[m] - a.t0) / (a.t1 - a.t0) * (a.T1 - a.T0)
+    for a, b in zip(anchors[:-1], anchors[1:]):
+        m = (q > a.t1) & (q < b.t0)
+        if np.any(m):
+            out[m] = _arc_map(q[m], a, b, motion, timing)
+    out[q < anchors[0].t0] = anchors[0].T0 + (q[q < anchors[0].t0] - anchors[0].t0)
+    out[q > anchors[-1].t1] = anchors[-1].T1 + (q[q > anchors[-1].t1] - anchors[-1].t1)
+    return out
+
+
+def build_anchors(
+    motion: MotionPath,
+    timing: TimingPath,
+    corr: Correspondence,
+    opts: RetimeOptions,
+    notes: list[str],
+) -> list[Anchor]:
+    """Anchors from the ends, pins, holds matched to dwells, and correspondences (in that priority)."""
+    gap = opts.min_key_gap
+    t_m, T_p = motion.t, timing.t
+    ends = [
+        Anchor(float(t_m[0]), float(t_m[0]), float(T_p[0]), float(T_p[0]), "start"),
+        Anchor(float(t_m[-1]), float(t_m[-1]), float(T_p[-1]), float(T_p[-1]), "end"),
+    ]
+    if T_p[-1] - T_p[0] < gap:
+        raise RetimeError("the performance is shorter than the least key spacing")
+    points = [
+        Anchor(float(t_m[p.motion]), float(t_m[p.motion]), float(T_p[p.timing]), float(T_p[p.timing]),
+               "pin" if p.pinned else "feature")
+        for p in corr.pairs[1:-1]
+    ]
+    pins = [a for a in points if a.kind == "pin"]
+    feats = [a for a in points if a.kind != "pin"]
+    for t_old, t_new in opts.pins:
+        pins.append(Anchor(float(t_old), float(t_old), float(t_new), float(t_new), "pin"))
+
+    # provisional anchors (without holds) to know where each hold should fall in the performance
+    prov = list(ends)
+    for a in pins + feats:
+        _insert(prov, a, gap)
+
+    radius = opts.dwell_radius if opts.dwell_radius is not None else max(3.0, 0.015 * motion.size)
+    dwells = timing.dwells(radius, opts.dwell_min)
+    holds = []
+    for i0, i1 in motion.holds():
+        ta, tb = float(t_m[i0]), float(t_m[i1])
+        if tb - ta <= 0:
+            continue
+        Tex = float(desired_times(np.array([ta]), prov, motion, timing)[0])
+        sig = float(_interp(Tex, T_p, timing.arc)[0])
+        # the dwell nearest the expected point of the performance
+        best = None
+        for j0, j1 in dwells:
+            d_sig = max(0.0, timing.arc[j0] - sig, sig - timing.arc[j1])
+            d_t = max(0.0, T_p[j0] - Tex, Tex - T_p[j1])
+            if d_sig <= 2 * radius + 0.05 * timing.arc[-1]:
+                score = d_sig + 1e-3 * d_t
+                if best is None or score < best[0]:
+                    best = (score, j0, j1)
+        if i0 == 0:
+            # a hold at the very start lasts until the performer first leaves the start
+            if best is not None and best[1] <= 1:
+                holds.append(Anchor(ta, tb, float(T_p[0]), float(T_p[best[2]]), "hold", "dwell at start"))
+            else:
+                holds.append(Anchor(ta, tb, float(T_p[0]), float(T_p[0]) + gap, "hold", "no dwell at start"))
+                notes.append(f"hold {ta:.3f}-{tb:.3f} s at the start: the performance does not wait there; it now lasts {gap:.3f} s")
+            continue
+        if i1 == len(t_m) - 1:
+            if best is not None and best[2] >= len(T_p) - 2:
+                holds.append(Anchor(ta, tb, float(T_p[best[1]]), float(T_p[-1]), "hold", "dwell at end"))
+            else:
+                holds.append(Anchor(ta, tb, float(T_p[-1]) - gap, float(T_p[-1]), "hold", "no dwell at end"))
+                notes.append(f"hold {ta:.3f}-{tb:.3f} s at the end: the performance does not wait there; it now lasts {gap:.3f} s")
+            continue
+        if best is not None:
+            holds.append(Anchor(ta, tb, float(T_p[best[1]]), float(T_p[best[2]]), "hold", "dwell"))
+        else:
+            holds.append(Anchor(ta, tb, Tex - gap / 2, Tex + gap / 2, "hold", "no dwell"))
+            notes.append(
+                f"hold {ta:.3f}-{tb:.3f} s: the performer did not pause there; it now lasts {gap:.3f} s "
+                "(pause the pointer where the object should wait)"
+            )
+
+    anchors: list[Anchor] = []
+    # ends first; a hold touching an end replaces that end
+    start_hold = next((h for h in holds if h.t0 == ends[0].t0), None)
+    end_hold = next((h for h in holds if h.t1 == ends[1].t1), None)
+    anchors.append(start_hold or ends[0])
+    anchors.append(end_hold or ends[1])
+    if anchors[0].T1 + gap > anchors[1].T0:
+        raise RetimeError("the performance is too short for the holds at its ends")
+    for h in holds:
+        if h is start_hold or h is end_hold:
+            continue
+        if not _insert(anchors, h, gap):
+            notes.append(f"hold {h.t0:.3f}-{h.t1:.3f} s could not be placed in order; it follows the arc mapping")
+    for a in pins:
+        if not _insert(anchors, a, gap):
+            raise RetimeError(
+                f"pin {a.t0:.3f} s -> {a.T0:.3f} s crosses another correspondence or hold; pins must keep the order"
+            )
+    dropped = 0
+    for a in feats:
+        if not _insert(anchors, a, gap):
+            dropped += 1
+    if dropped:
+        notes.append(f"{dropped} correspondence(s) dropped: they fell inside a hold or out of order")
+    return anchors
+
+
+# --------------------------------------------------------------------------- main
+def _knot_mask(times: np.ndarray, driving: list[Channel]) -> np.ndarray:
+    """Which candidate times may be warp knots: not strictly inside a moving segment of a driving channel."""
+    ok = np.ones(times.shape, dtype=bool)
+    span = max(times[-1] - times[0], 1e-300)
+    tol = 1e-9 * span
+    for ch in driving:
+        c = ch.curve
+        if c.n_keys < 2:
+            continue
+        act = c.active_segments()
+        a = c.times[:-1][act]
+        b = c.times[1:][act]
+        if a.size == 0:
+            continue
+        k = np.searchsorted(a, times, side="right") - 1
+        valid = k >= 0
+        kk = np.clip(k, 0, a.size - 1)
+        inside = valid & (times > a[kk] + tol) & (times < b[kk] - tol)
+        ok &= ~inside
+    return ok
+
+
+def _strictly_increasing(x: np.ndarray, gap: float) -> np.ndarray:
+    y = x.copy()
+    for i in range(1, y.shape[0]):
+        if y[i] < y[i - 1] + gap:
+            y[i] = y[i - 1] + gap
+    return y
+
+
+def retime_animation(
+    scene: Scene,
+    animation: Animation,
+    target: Target,
+    view_factory: Callable[[np.ndarray], View],
+    perf_t: np.ndarray,
+    perf_xy: np.ndarray,
+    opts: RetimeOptions | None = None,
+    *,
+    performance_name: str = "performance",
+    correspondence: Correspondence | None = None,
+) -> RetimeResult:
+    """Retime the channels that drive ``target`` to a performance.
+
+    Parameters
+    ----------
+    scene, animation, target
+        What to retime.
+    view_factory : callable
+        ``world path (m, 3) -> View`` the performance was drawn in.
+    perf_t : ndarray, shape (n,)
+        Performance sample times, seconds (any origin; already scaled back
+        for a slowed-down playback).
+    perf_xy : ndarray, shape (n, 2)
+        Pointer positions, viewport pixels.
+    opts : RetimeOptions
+    correspondence : Correspondence, optional
+        Use this instead of computing one (e.g. edited by hand).
+
+    Returns
+    -------
+    RetimeResult
+    """
+    opts = opts or RetimeOptions()
+    notes: list[str] = []
+    chans = scene.target_channels(target, animation)
+    driving = scene.driving_channels(target, animation)
+    tname = scene.nodes[target.node].name
+    if not driving:
+        raise RetimeError(
+            f"target {tname!r} is not animated in {animation.name!r}: no channel of it or its parents moves it"
+            + ("; its own rotation/scale do not move its origin: try --target NODE@x,y,z" if chans else "")
+        )
+    few = [c for c in driving if c.curve.n_keys < 2]
+    if len(few) == len(driving):
+        raise RetimeError(f"target {tname!r} has fewer than two keys; there is no timing to change")
+
+    gap = opts.min_key_gap
+    if opts.snap:
+        if not opts.fps or opts.fps <= 0:
+            raise RetimeError("--snap needs --fps N (a positive frame rate)")
+        gap = max(gap, 1.0 / opts.fps)
+    o = replace(opts, min_key_gap=gap)
+
+    motion = motion_path(scene, animation, target, view_factory, opts.samples)
+    if not motion.arc[-1] > 1e-9 * max(motion.size, 1.0) or motion.size <= 0:
+        raise RetimeError(
+            f"target {tname!r} does not move in view {motion.view.name!r}; choose another view or target"
+        )
+    timing = TimingPath.from_arrays(perf_t, perf_xy, opts.smoothing, performance_name)
+    u = opts.feature_gap if opts.feature_gap is not None else feature_gap(motion)
+    corr = correspondence or correspond(opts.method, motion, timing, u)
+    corr.validate(len(motion.t), len(timing.t))
+    anchors = build_anchors(motion, timing, corr, o, notes)
+
+    key_times = np.unique(np.concatenate([c.curve.times for c in chans]))
+    knot_ok = _knot_mask(key_times, driving)
+    knots = key_times[knot_ok]
+    new_knots = desired_times(knots, anchors, motion, timing)
+    new_knots = _strictly_increasing(new_knots, gap)
+    first_old = float(key_times[0])
+    start = first_old if opts.start is None else float(opts.start)
+    offset = start - float(new_knots[0])
+    new_knots = new_knots + offset
+    if opts.snap:
+        fr = np.round(new_knots * opts.fps) / opts.fps
+        new_knots = _strictly_increasing(fr, 1.0 / opts.fps)
+    if knots.shape[0] < 2:
+        raise RetimeError("only one key time can move freely; nothing to retime")
+    warp = TimeWarp(knots, new_knots)
+
+    new_channels: list[Channel] = []
+    keys: list[KeyChange] = []
+    by_id = {}
+    for ch in chans:
+        nt = warp(ch.curve.times)
+        if opts.snap:
+            nt = np.round(nt * opts.fps) / opts.fps
+            nt = _strictly_increasing(nt, 1.0 / opts.fps)
+        elif ch.curve.n_keys > 1 and not np.all(np.diff(nt) > 0):
+            nt = _strictly_increasing(nt, gap)
+        curve, cnotes = ch.curve.retimed(nt)
+        if cnotes["frozen_auto"]:
+            notes.append(f"{ch.label(scene)}: {len(cnotes['frozen_auto'])} auto tangent(s) fixed so the path stays put")
+        if cnotes["broken"]:
+            notes.append(f"{ch.label(scene)}: handles of key(s) {cnotes['broken']} broken (speed differs on each side)")
+        new_ch = replace(ch, curve=curve)
+        new_channels.append(new_ch)
+        by_id[id(ch)] = new_ch
+        follows = ~np.isin(ch.curve.times, knots)
+        for i in range(ch.curve.n_keys):
+            keys.append(KeyChange(ch.label(scene), i, float(ch.curve.times[i]), float(nt[i]), bool(follows[i])))
+    new_anim = Animation(animation.name, [by_id.get(id(c), c) for c in animation.channels])
+    new_scene = replace(
+        scene, animations=[new_anim if a is animation else a for a in scene.animations], meta=dict(scene.meta)
+    )
+
+    # measured spatial deviation: the new animation at W(t) against the old one at t
+    new_world = new_scene.world_points(target, warp(motion.t), new_anim)
+    dev_world = np.linalg.norm(new_world - motion.world, axis=1)
+    new_screen = motion.view.project(new_world)
+    dev_px = np.linalg.norm(new_screen - motion.screen, axis=1)
+    size = motion.world_size
+    deviation = {
+        "max_world": float(dev_world.max()),
+        "max_pixels": float(dev_px.max()),
+        "relative": float(dev_world.max() / size) if size > 0 else 0.0,
+        "path_size_world": size,
+        "samples": int(motion.t.shape[0]),
+        "meaning": "largest distance between the old path at t and the new path at warp(t); bounds the Hausdorff distance",
+    }
+    if np.sum(~knot_ok):
+        notes.append(
+            f"{int(np.sum(~knot_ok))} key time(s) lie inside another driving channel's moving segment; "
+            "they follow their neighbours so the channels stay in step"
+        )
+    return RetimeResult(
+        new_scene, new_anim, new_channels, warp, motion, timing, corr, anchors, keys, deviation, notes, offset
+    )
