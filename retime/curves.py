@@ -376,38 +376,69 @@ class Curve:
         t0 = times[k]
         h = times[k + 1] - t0
         u = (tt[idx] - t0) / h
-        kind_seg = self.interp[k]
-        v0 = self.values[k]
-        v1 = self.values[k + 1]
-        res = np.empty((idx.shape[0], d))
-        m_step = kind_seg == Interp.STEP
-        res[m_step] = v0[m_step]
-        m_lin = kind_seg == Interp.LINEAR
-        if np.any(m_lin):
+        seg_kind = self.interp[:-1]
+        if self.kind == "quaternion" or np.any(seg_kind == Interp.LINEAR):
+            kind_seg = seg_kind[k]
+        else:
+            kind_seg = None
+        # per segment (n-1 of them): polynomial coefficients in the Bezier parameter, then one gather
+        coef = self._segment_coefficients()
+        c = coef[k]  # (m, 4, d)
+        need_solve = self._segment_needs_solve()
+        if np.any(need_solve):
+            ns = need_solve[k]
+            if np.any(ns):
+                kb = k[ns]
+                hb = h[ns]
+                a = self.out_dt[kb] / hb
+                b = 1.0 + self.in_dt[kb + 1] / hb
+                u = u.copy()
+                u[ns] = solve_bezier_time(a, b, u[ns])
+        ss = u[:, None]
+        res = ((c[:, 3] * ss + c[:, 2]) * ss + c[:, 1]) * ss + c[:, 0]
+        if kind_seg is not None:
             if self.kind == "quaternion":
-                res[m_lin] = slerp(v0[m_lin], v1[m_lin], u[m_lin])
-            else:
-                uu = u[m_lin][:, None]
-                res[m_lin] = v0[m_lin] * (1 - uu) + v1[m_lin] * uu
-        m_bez = kind_seg == Interp.BEZIER
-        if np.any(m_bez):
-            kb = k[m_bez]
-            hb = h[m_bez]
-            a = self.out_dt[kb] / hb
-            b = 1.0 + self.in_dt[kb + 1] / hb
-            s = solve_bezier_time(a, b, u[m_bez])
-            p0 = v0[m_bez]
-            p1 = p0 + self.out_dv[kb]
-            p3 = v1[m_bez]
-            p2 = p3 + self.in_dv[kb + 1]
-            ss = s[:, None]
-            w = 1 - ss
-            val = w * w * w * p0 + 3 * w * w * ss * p1 + 3 * w * ss * ss * p2 + ss * ss * ss * p3
-            if self.kind == "quaternion":
-                val = val / np.linalg.norm(val, axis=1, keepdims=True)
-            res[m_bez] = val
+                m_bez = kind_seg == Interp.BEZIER
+                if np.any(m_bez):
+                    res[m_bez] /= np.linalg.norm(res[m_bez], axis=1, keepdims=True)
+                m_lin = kind_seg == Interp.LINEAR
+                if np.any(m_lin):
+                    res[m_lin] = slerp(self.values[k[m_lin]], self.values[k[m_lin] + 1], u[m_lin])
         out[idx] = res
         return out
+
+    def _segment_coefficients(self) -> np.ndarray:
+        """Cubic coefficients of each segment in its own parameter, shape (n-1, 4, d).
+
+        ``v(s) = c0 + c1 s + c2 s^2 + c3 s^3`` with ``s`` the Bezier parameter
+        (equal to the normalised time on STEP/LINEAR/Hermite segments).
+        """
+        v0 = self.values[:-1]
+        v1 = self.values[1:]
+        p1 = v0 + self.out_dv[:-1]
+        p2 = v1 + self.in_dv[1:]
+        c = np.empty((v0.shape[0], 4, v0.shape[1]))
+        c[:, 0] = v0
+        c[:, 1] = 3 * (p1 - v0)
+        c[:, 2] = 3 * (v0 - 2 * p1 + p2)
+        c[:, 3] = v1 - v0 + 3 * (p1 - p2)
+        kind = self.interp[:-1]
+        lin = kind == Interp.LINEAR
+        c[lin, 0] = v0[lin]
+        c[lin, 1] = v1[lin] - v0[lin]
+        c[lin, 2:] = 0.0
+        st = kind == Interp.STEP
+        c[st, 0] = v0[st]
+        c[st, 1:] = 0.0
+        return c
+
+    def _segment_needs_solve(self) -> np.ndarray:
+        """Bezier segments whose time handles are not a third of the segment, shape (n-1,) bool."""
+        h = np.diff(self.times)
+        a = self.out_dt[:-1] / h
+        b = 1.0 + self.in_dt[1:] / h
+        hermite = (np.abs(a - 1 / 3) <= 1e-15) & (np.abs(b - 2 / 3) <= 1e-15)
+        return (self.interp[:-1] == Interp.BEZIER) & ~hermite
 
     # ---------------------------------------------------------------- retime
     def retimed(self, new_times: np.ndarray) -> tuple["Curve", dict]:
@@ -498,7 +529,7 @@ def solve_bezier_time(a: np.ndarray, b: np.ndarray, u: np.ndarray) -> np.ndarray
     b = np.asarray(b, dtype=np.float64)
     u = np.asarray(u, dtype=np.float64)
     s = u.copy()
-    lin = np.isclose(a, 1 / 3, rtol=0, atol=1e-15) & np.isclose(b, 2 / 3, rtol=0, atol=1e-15)
+    lin = (np.abs(a - 1 / 3) <= 1e-15) & (np.abs(b - 2 / 3) <= 1e-15)
     todo = ~lin
     if not np.any(todo):
         return s

@@ -58,7 +58,9 @@ class MotionPath:
     @property
     def size(self) -> float:
         """Diagonal of the screen bounding box, pixels."""
-        return float(np.linalg.norm(self.screen.max(axis=0) - self.screen.min(axis=0)))
+        if not hasattr(self, "_size"):
+            self._size = float(np.linalg.norm(self.screen.max(axis=0) - self.screen.min(axis=0)))
+        return self._size
 
     @property
     def world_size(self) -> float:
@@ -213,9 +215,10 @@ class TimingPath:
     def dwells(self, radius: float, min_duration: float) -> list[tuple[int, int]]:
         """Spans where the performer held the pointer still.
 
-        A dwell is a maximal run of samples that stays within ``radius``
-        pixels of the sample that started it, lasting at least
-        ``min_duration`` seconds.
+        A dwell is a run of samples during which the pointer moves less
+        than ``radius`` pixels over every ``min_duration`` seconds; it is
+        trimmed to the samples within ``radius`` of its median position and
+        kept if it still lasts ``min_duration``.
 
         Returns
         -------
@@ -229,21 +232,22 @@ class TimingPath:
         # necessary condition, vectorised: the sample min_duration later is still within the radius
         later = np.minimum(np.searchsorted(t, t + min_duration, side="left"), n - 1)
         ok = (np.sum((p[later] - p) ** 2, axis=1) <= r2) & (t[later] - t >= min_duration)
-        cand = np.nonzero(ok)[0]
+        # runs of such starts; a run from i_a to i_b is a dwell from i_a to later[i_b]
+        if not np.any(ok):
+            return []
+        edges = np.diff(np.concatenate([[0], ok.astype(np.int8), [0]]))
+        starts = np.nonzero(edges == 1)[0]
+        ends = np.nonzero(edges == -1)[0] - 1
         out: list[tuple[int, int]] = []
-        covered = -1
-        for i in cand:
-            if i <= covered:
+        for a, b in zip(starts, ends):
+            j = int(later[b])
+            # trim while the run strays more than the radius from its middle
+            seg = p[a : j + 1]
+            centre = np.median(seg, axis=0)
+            inside = np.nonzero(np.sum((seg - centre) ** 2, axis=1) <= r2)[0]
+            if inside.size == 0:
                 continue
-            w = 64
-            while True:
-                seg = p[i : i + w]
-                far = np.nonzero(np.sum((seg - p[i]) ** 2, axis=1) > r2)[0]
-                if far.size or i + w >= n:
-                    break
-                w *= 2
-            j = i + (int(far[0]) - 1 if far.size else min(w, n - i) - 1)
-            if t[j] - t[i] >= min_duration:
-                out.append((int(i), int(j)))
-                covered = j
+            i0, i1 = int(a + inside[0]), int(a + inside[-1])
+            if t[i1] - t[i0] >= min_duration and (not out or i0 > out[-1][1]):
+                out.append((i0, i1))
         return out

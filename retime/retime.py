@@ -239,9 +239,10 @@ def _arc_map(q: np.ndarray, a: Anchor, b: Anchor, motion: MotionPath, timing: Ti
     sig_a, sig_b = _interp([a.T1, b.T0], timing.t, timing.arc)
     if sig_b - sig_a <= _EPS * max(timing.arc[-1], 1e-300):
         return a.T1 + u * span_new
-    sel = (timing.t > a.T1) & (timing.t < b.T0)
-    Ts = np.concatenate([[a.T1], timing.t[sel], [b.T0]])
-    ss = np.concatenate([[sig_a], timing.arc[sel], [sig_b]])
+    i0 = int(np.searchsorted(timing.t, a.T1, side="right"))
+    i1 = int(np.searchsorted(timing.t, b.T0, side="left"))
+    Ts = np.concatenate([[a.T1], timing.t[i0:i1], [b.T0]])
+    ss = np.concatenate([[sig_a], timing.arc[i0:i1], [sig_b]])
     g = (ss - sig_a) / (sig_b - sig_a)
     g = (1 - _EPS) * g + _EPS * (Ts - a.T1) / span_new
     return np.interp(u, g, Ts)
@@ -307,9 +308,10 @@ def build_anchors(
         _insert(prov, a, gap)
 
     radius = opts.dwell_radius if opts.dwell_radius is not None else max(3.0, 0.015 * motion.size)
-    dwells = timing.dwells(radius, opts.dwell_min)
+    motion_holds = motion.holds()
+    dwells = timing.dwells(radius, opts.dwell_min) if motion_holds else []
     holds = []
-    for i0, i1 in motion.holds():
+    for i0, i1 in motion_holds:
         ta, tb = float(t_m[i0]), float(t_m[i1])
         if tb - ta <= 0:
             continue
@@ -417,6 +419,8 @@ def retime_animation(
     *,
     performance_name: str = "performance",
     correspondence: Correspondence | None = None,
+    motion: MotionPath | None = None,
+    measure: bool = True,
 ) -> RetimeResult:
     """Retime the channels that drive ``target`` to a performance.
 
@@ -434,6 +438,13 @@ def retime_animation(
     opts : RetimeOptions
     correspondence : Correspondence, optional
         Use this instead of computing one (e.g. edited by hand).
+    motion : MotionPath, optional
+        A motion path sampled before for the same scene, animation, target
+        and view (an interactive front end re-matches a growing take
+        against one path).
+    measure : bool
+        Measure the spatial deviation of the result (costs one more
+        evaluation of the path).
 
     Returns
     -------
@@ -460,7 +471,8 @@ def retime_animation(
         gap = max(gap, 1.0 / opts.fps)
     o = replace(opts, min_key_gap=gap)
 
-    motion = motion_path(scene, animation, target, view_factory, opts.samples)
+    if motion is None:
+        motion = motion_path(scene, animation, target, view_factory, opts.samples)
     if not motion.arc[-1] > 1e-9 * max(motion.size, 1.0) or motion.size <= 0:
         raise RetimeError(
             f"target {tname!r} does not move in view {motion.view.name!r}; choose another view or target"
@@ -514,19 +526,19 @@ def retime_animation(
     )
 
     # measured spatial deviation: the new animation at W(t) against the old one at t
-    new_world = new_scene.world_points(target, warp(motion.t), new_anim)
-    dev_world = np.linalg.norm(new_world - motion.world, axis=1)
-    new_screen = motion.view.project(new_world)
-    dev_px = np.linalg.norm(new_screen - motion.screen, axis=1)
     size = motion.world_size
-    deviation = {
-        "max_world": float(dev_world.max()),
-        "max_pixels": float(dev_px.max()),
-        "relative": float(dev_world.max() / size) if size > 0 else 0.0,
-        "path_size_world": size,
-        "samples": int(motion.t.shape[0]),
-        "meaning": "largest distance between the old path at t and the new path at warp(t); bounds the Hausdorff distance",
-    }
+    deviation: dict = {"measured": measure, "path_size_world": size, "samples": int(motion.t.shape[0])}
+    if measure:
+        new_world = new_scene.world_points(target, warp(motion.t), new_anim)
+        dev_world = np.linalg.norm(new_world - motion.world, axis=1)
+        dev_px = np.linalg.norm(motion.view.project(new_world) - motion.screen, axis=1)
+        deviation.update(
+            max_world=float(dev_world.max()),
+            max_pixels=float(dev_px.max()),
+            relative=float(dev_world.max() / size) if size > 0 else 0.0,
+            meaning="largest distance between the old path at t and the new path at warp(t); "
+            "bounds the Hausdorff distance between the two paths",
+        )
     if np.sum(~knot_ok):
         notes.append(
             f"{int(np.sum(~knot_ok))} key time(s) lie inside another driving channel's moving segment; "

@@ -262,6 +262,37 @@ class Scene:
         assert M is not None
         return M
 
+    def local_trs(self, node: int, t: np.ndarray, animation: Animation | None):
+        """Translation (m, 3), unit rotation (m, 4) and scale (m, 3) of ``node`` at times ``t``.
+
+        Static properties come back with shape (1, k) to broadcast; a node
+        with a static ``matrix`` returns ``None``.
+        """
+        t = np.atleast_1d(np.asarray(t, dtype=np.float64))
+        m = t.shape[0]
+        nd = self.nodes[node]
+        chans = [] if animation is None else [c for c in animation.channels if c.node == node and c.path != "weights"]
+        if nd.matrix is not None:
+            if chans:
+                raise SceneError(f"node {nd.name!r} has a matrix and is animated; glTF forbids this")
+            return None
+        trs = {"translation": nd.translation[None, :], "rotation": nd.rotation[None, :], "scale": nd.scale[None, :]}
+        for c in chans:
+            vals = c.curve.evaluate(t)
+            if c.component is None:
+                if vals.shape[1] != _DIM[c.path]:
+                    raise SceneError(
+                        f"channel {c.label(self)}: {vals.shape[1]} components, expected {_DIM[c.path]}"
+                    )
+                trs[c.path] = vals
+            else:
+                cur = np.broadcast_to(trs[c.path], (m, _DIM[c.path])).copy()
+                cur[:, c.component] = vals[:, 0]
+                trs[c.path] = cur
+        q = trs["rotation"]
+        trs["rotation"] = q / np.linalg.norm(q, axis=1, keepdims=True)
+        return trs["translation"], trs["rotation"], trs["scale"]
+
     def world_points(self, target: Target, t: np.ndarray, animation: Animation | None) -> np.ndarray:
         """World positions of a target at times ``t``.
 
@@ -277,10 +308,21 @@ class Scene:
         ndarray, shape (m, 3)
             Scene units (metres in glTF).
         """
-        M = self.world_matrices(target.node, t, animation)
-        p = np.append(target.offset, 1.0)
-        w = M @ p
-        return w[:, :3] / w[:, 3:4]
+        t = np.atleast_1d(np.asarray(t, dtype=np.float64))
+        p = np.broadcast_to(target.offset, (t.shape[0], 3)).astype(np.float64)
+        for i in self.ancestors(target.node):
+            trs = self.local_trs(i, t, animation)
+            if trs is None:
+                M = self.nodes[i].matrix
+                p = p @ M[:3, :3].T + M[:3, 3]
+                continue
+            tr, q, sc = trs
+            if np.any(sc != 1.0):
+                p = p * sc
+            if q.shape[0] > 1 or np.any(q[0, :3] != 0):
+                p = rotate(q, p)
+            p = p + tr
+        return p
 
     def driving_channels(self, target: Target, animation: Animation) -> list[Channel]:
         """Channels that move the target point: its node's and its ancestors'.
@@ -303,6 +345,25 @@ class Scene:
         """Every channel retimed with the target: its node's and its ancestors' (weights included)."""
         chain = set(self.ancestors(target.node))
         return [c for c in animation.channels if c.node in chain]
+
+
+def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate vectors by unit quaternions.
+
+    Parameters
+    ----------
+    q : ndarray, shape (m, 4) or (1, 4)
+        (x, y, z, w).
+    v : ndarray, shape (m, 3)
+
+    Returns
+    -------
+    ndarray, shape (m, 3)
+    """
+    u = q[:, :3]
+    w = q[:, 3:4]
+    t = 2.0 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)
 
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:

@@ -1,0 +1,92 @@
+"""Benchmark: the whole retime step with min-max correspondence.
+
+    python benchmarks/bench_retime.py [--repeat N]
+
+A ball keyed 50 times (25 bounces), a 5,000-sample motion path and a
+5,000-sample performance (the path traced at another timing, with jitter).
+Prints the median and 90th-percentile time of `retime_animation` and, as a
+reference measured in the same run, the time numpy takes to evaluate the
+same curve at 5,000 times (the least any retiming must do), and their ratio.
+The interactive budget is one frame, 16 ms.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from retime.camera import make_view  # noqa: E402
+from retime.curves import Curve, Interp  # noqa: E402
+from retime.paths import motion_path  # noqa: E402
+from retime.retime import RetimeOptions, retime_animation  # noqa: E402
+from retime.scene import Animation, Channel, Node, Scene, Target  # noqa: E402
+
+
+def make_case(n_keys: int = 50, n_perf: int = 5000, seed: int = 0):
+    rng = np.random.default_rng(seed)
+    t = np.arange(n_keys) * 0.25
+    h = np.where(np.arange(n_keys) % 2 == 0, 2.0 * 0.97 ** np.arange(n_keys), 0.0)
+    vals = np.column_stack([np.linspace(-5, 5, n_keys), h, np.zeros(n_keys)])
+    scene = Scene([Node("Ball")], [Animation("a", [Channel(0, "translation", Curve.from_keys(t, vals, Interp.BEZIER))])])
+    anim = scene.animations[0]
+    vf = lambda w: make_view(scene, "front", w, 1280, 720)  # noqa: E731
+    # the motion path gets 5,000 samples in all (uniform ones plus the key times)
+    n_uniform = 5000 - n_keys
+    view = motion_path(scene, anim, Target(0), vf, n_uniform).view
+    new_t = np.concatenate([[0.0], np.cumsum(rng.uniform(0.1, 0.5, n_keys - 1))])
+    perf = Animation("p", [Channel(0, "translation", anim.channels[0].curve.retimed(new_t)[0])])
+    T = np.linspace(0, new_t[-1], n_perf)
+    xy = view.project(scene.world_points(Target(0), T, perf)) + rng.normal(0, 0.7, (n_perf, 2))
+    return scene, anim, vf, T, xy, n_uniform
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--repeat", type=int, default=40)
+    args = ap.parse_args()
+    scene, anim, vf, T, xy, n_uniform = make_case()
+    opts = RetimeOptions(samples=n_uniform)
+    res = retime_animation(scene, anim, Target(0), vf, T, xy, opts)  # warm up
+    times, refs = [], []
+    curve = anim.channels[0].curve
+    q = np.linspace(curve.start, curve.end, 5000)
+    for _ in range(args.repeat):
+        a = time.perf_counter()
+        res = retime_animation(scene, anim, Target(0), vf, T, xy, opts)
+        b = time.perf_counter()
+        curve.evaluate(q)
+        c = time.perf_counter()
+        times.append(b - a)
+        refs.append(c - b)
+    # live re-matching: the motion path sampled once, the take re-matched (what an interactive view does)
+    from retime.paths import motion_path as _mp
+
+    mp = _mp(scene, anim, Target(0), vf, n_uniform)
+    live = []
+    for _ in range(args.repeat):
+        a = time.perf_counter()
+        retime_animation(scene, anim, Target(0), vf, T, xy, opts, motion=mp, measure=False)
+        live.append(time.perf_counter() - a)
+    live_ms = np.array(live) * 1e3
+    times_ms = np.array(times) * 1e3
+    ref_ms = np.array(refs) * 1e3
+    print(f"case: {curve.n_keys} keys, motion path {len(res.motion.t)} samples, performance {len(T)} samples, "
+          f"{len(res.correspondence.pairs)} correspondences")
+    print(f"retime step: median {np.median(times_ms):.2f} ms, p90 {np.percentile(times_ms, 90):.2f} ms "
+          f"over {args.repeat} runs (budget 16 ms)")
+    print(f"re-match with the motion path cached, no deviation check: median {np.median(live_ms):.2f} ms, "
+          f"p90 {np.percentile(live_ms, 90):.2f} ms")
+    print(f"reference (evaluate the curve at 5,000 times): median {np.median(ref_ms):.3f} ms")
+    print(f"ratio retime / reference: {np.median(times_ms) / np.median(ref_ms):.1f}x")
+    print(f"path deviation after retiming: {res.deviation['max_pixels']:.2e} px")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,205 @@
+"""Property tests of retiming: the path never changes, keys keep their order, a performed timing is recovered."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from scipy.spatial.distance import directed_hausdorff
+
+from retime.camera import make_view
+from retime.retime import RetimeOptions, _knot_mask, retime_animation
+from retime.warp import TimeWarp
+from tests.scenes import STYLES, bouncing_ball, random_scene
+
+W, H = 1280, 720
+
+
+def view_factory(scene, spec="front"):
+    return lambda world: make_view(scene, spec, world, W, H)
+
+
+def random_performance(rng, n=None):
+    """Any stroke at all: the path must stay the same whatever was performed."""
+    n = n or int(rng.integers(20, 400))
+    t = np.cumsum(rng.uniform(0.001, 0.03, n))
+    xy = np.cumsum(rng.normal(size=(n, 2)) * 8, axis=0) + [W / 2, H / 2]
+    return t, xy
+
+
+def hausdorff(a, b):
+    return max(directed_hausdorff(a, b)[0], directed_hausdorff(b, a)[0])
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    style=st.sampled_from(STYLES),
+    hierarchy=st.booleans(),
+    off_centre=st.booleans(),
+    shared=st.booleans(),
+    view=st.sampled_from(["front", "side", "top"]),
+)
+def test_path_unchanged_and_keys_increasing(seed, style, hierarchy, off_centre, shared, view):
+    rng = np.random.default_rng(seed)
+    scene, target = random_scene(rng, style, hierarchy=hierarchy, off_centre=off_centre, shared_times=shared)
+    anim = scene.animations[0]
+    t, xy = random_performance(rng)
+    try:
+        res = retime_animation(scene, anim, target, view_factory(scene, view), t, xy, RetimeOptions(samples=800))
+    except Exception as exc:  # a path that does not move on screen is refused, nothing else
+        assert "does not move" in str(exc), exc
+        return
+    # every curve: strictly increasing new key times, same key count
+    for old, new in zip(scene.target_channels(target, anim), res.channels):
+        assert new.curve.n_keys == old.curve.n_keys
+        assert np.all(np.diff(new.curve.times) > 0)
+    # dense samples of the old path and of the new one, Hausdorff distance relative to the path size
+    ts = np.linspace(anim.start, anim.end, 3000)
+    old_pts = scene.world_points(target, ts, anim)
+    new_pts = res.scene.world_points(target, res.warp(ts), res.animation)
+    size = np.linalg.norm(old_pts.max(0) - old_pts.min(0))
+    assert hausdorff(old_pts, new_pts) <= 1e-9 * size
+    assert res.deviation["relative"] <= 1e-9
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), style=st.sampled_from(["linear", "auto", "hermite", "bezier2d"]),
+       hierarchy=st.booleans(), shared=st.booleans())
+def test_performed_timing_is_recovered(seed, style, hierarchy, shared):
+    """A performance that is the projected path itself, played at a chosen timing, gives that timing back."""
+    rng = np.random.default_rng(seed)
+    scene, target = random_scene(rng, style, hierarchy=hierarchy, off_centre=True, shared_times=shared)
+    anim = scene.animations[0]
+    chans = scene.target_channels(target, anim)
+    keys = np.unique(np.concatenate([c.curve.times for c in chans]))
+    driving = scene.driving_channels(target, anim)
+    knots = keys[_knot_mask(keys, driving)]
+    # the chosen timing: a random monotone warp with knots where the channels allow
+    new = np.concatenate([[0.0], np.cumsum(rng.uniform(0.3, 3.0, knots.shape[0] - 1))])
+    new = new / new[-1] * rng.uniform(1.0, 4.0)
+    true = TimeWarp(knots, new + knots[0])
+    from dataclasses import replace
+
+    from retime.scene import Animation
+
+    performed = Animation("performed", [replace(c, curve=c.curve.retimed(true(c.curve.times))[0]) for c in anim.channels])
+    T = np.arange(true.new[0], true.new[-1], 1e-3)
+    T = np.append(T, true.new[-1])
+    # the performer draws in the same view, framed on the same path
+    vf = view_factory(scene)
+    from retime.paths import motion_path
+
+    view = motion_path(scene, anim, target, vf, 800).view
+    world = scene.world_points(target, T, performed)
+    xy = view.project(world)
+    if np.ptp(xy, axis=0).max() < 1.0:
+        return
+    try:
+        res = retime_animation(scene, anim, target, lambda w: view, T, xy, RetimeOptions(samples=4000, smoothing=0))
+    except Exception as exc:
+        assert "does not move" in str(exc)
+        return
+    got = {}
+    for k in res.keys:
+        got[k.old] = k.new
+    dur = true.new[-1] - true.new[0]
+    # keys are recovered to within 0.5% of the take (sampling at 1 kHz, features at sample resolution);
+    # a key in a stretch where the target does not move on screen can sit anywhere in it
+    moving = np.linalg.norm(np.diff(xy, axis=0), axis=1).sum() > 0
+    assert moving
+    errs = []
+    for old_t, new_t in got.items():
+        errs.append(abs(new_t - float(true(np.array([old_t]))[0])))
+    assert np.median(errs) <= 0.005 * dur
+
+
+def test_bouncing_ball_exact_recovery():
+    scene, target = bouncing_ball()
+    anim = scene.animations[0]
+    c = anim.channels[0].curve
+    truth = np.concatenate([[0.0], np.cumsum(np.sqrt(np.maximum(c.values[:-1, 1], c.values[1:, 1]) + 0.05) * 0.45)])
+    from dataclasses import replace
+
+    from retime.paths import motion_path
+    from retime.scene import Animation
+
+    perf = Animation("p", [replace(anim.channels[0], curve=c.retimed(truth)[0])])
+    T = np.linspace(0, truth[-1], 2000)
+    view = motion_path(scene, anim, target, view_factory(scene), 4000).view
+    xy = view.project(scene.world_points(target, T, perf))
+    res = retime_animation(scene, anim, target, lambda w: view, T + 100.0, xy)
+    new = np.array([k.new for k in res.keys])
+    np.testing.assert_allclose(new, truth, atol=3 * (T[1] - T[0]))
+    # interior features: every contact and apex matched
+    assert len(res.correspondence.pairs) == c.n_keys
+
+
+def test_hold_lasts_as_long_as_the_dwell():
+    """Two keys at the same place: the hold lasts as long as the performer waited there."""
+    from retime.curves import Curve, Interp
+    from retime.scene import Animation, Channel, Node, Scene, Target
+
+    t = np.array([0.0, 1.0, 2.0, 3.0])
+    v = np.array([[0, 0, 0], [2, 1, 0], [2, 1, 0], [4, 0, 0]], dtype=float)
+    scene = Scene([Node("A")], [Animation("a", [Channel(0, "translation", Curve.from_keys(t, v, Interp.LINEAR))])])
+    anim = scene.animations[0]
+    from retime.paths import motion_path
+
+    view = motion_path(scene, anim, Target(0), view_factory(scene), 2000).view
+    # performance: move 0.4 s, wait 1.3 s, move 0.6 s
+    seg1 = np.linspace(0, 0.4, 200)
+    wait = np.linspace(0.4, 1.7, 300)[1:]
+    seg2 = np.linspace(1.7, 2.3, 200)[1:]
+    p0, p1, p2 = view.project(v[[0, 1, 3]])
+    xy = np.vstack([
+        p0 + (p1 - p0) * (seg1 / 0.4)[:, None],
+        np.repeat(p1[None], wait.size, axis=0) + np.random.default_rng(1).normal(0, 0.5, (wait.size, 2)),
+        p1 + (p2 - p1) * ((seg2 - 1.7) / 0.6)[:, None],
+    ])
+    T = np.concatenate([seg1, wait, seg2])
+    res = retime_animation(scene, anim, Target(0), lambda w: view, T, xy)
+    new = np.array([k.new for k in res.keys])
+    assert np.all(np.diff(new) > 0)
+    assert new[2] - new[1] == pytest.approx(1.3, abs=0.08)
+    assert new[1] == pytest.approx(0.4, abs=0.05)
+    assert new[3] == pytest.approx(2.3, abs=1e-9)
+
+
+def test_hold_without_dwell_keeps_keys_apart():
+    from retime.curves import Curve, Interp
+    from retime.scene import Animation, Channel, Node, Scene, Target
+
+    t = np.array([0.0, 1.0, 2.0, 3.0])
+    v = np.array([[0, 0, 0], [2, 1, 0], [2, 1, 0], [4, 0, 0]], dtype=float)
+    scene = Scene([Node("A")], [Animation("a", [Channel(0, "translation", Curve.from_keys(t, v, Interp.LINEAR))])])
+    anim = scene.animations[0]
+    T = np.linspace(0, 1, 300)
+    from retime.paths import motion_path
+
+    view = motion_path(scene, anim, Target(0), view_factory(scene), 2000).view
+    pts = scene.world_points(Target(0), np.concatenate([np.linspace(0, 1, 150), np.linspace(2, 3, 150)]), anim)
+    res = retime_animation(scene, anim, Target(0), lambda w: view, T, view.project(pts))
+    new = np.array([k.new for k in res.keys])
+    assert np.all(np.diff(new) > 0)
+    assert any("did not pause" in n for n in res.notes)
+
+
+def test_snap_to_frames_keeps_order():
+    scene, target = bouncing_ball()
+    anim = scene.animations[0]
+    rng = np.random.default_rng(3)
+    t, xy = random_performance(rng, 300)
+    res = retime_animation(scene, anim, target, view_factory(scene), t, xy, RetimeOptions(fps=24, snap=True))
+    new = np.array([k.new for k in res.keys])
+    np.testing.assert_allclose(new * 24, np.round(new * 24), atol=1e-9)
+    assert np.all(np.diff(new) >= 1 / 24 - 1e-12)
+
+
+def test_start_option_moves_the_first_key():
+    scene, target = bouncing_ball()
+    rng = np.random.default_rng(4)
+    t, xy = random_performance(rng, 300)
+    res = retime_animation(scene, scene.animations[0], target, view_factory(scene), t, xy, RetimeOptions(start=2.5))
+    assert res.keys[0].new == pytest.approx(2.5)
