@@ -154,7 +154,7 @@ def preset_view(name: str, world_path: np.ndarray, width: int, height: int, marg
         scale = 1.0
     M = np.eye(4)
     M[:3, :3] = R
-    M[:3, 3] = -R @ centre
+    M[:3, 3] = -centre
     return View(name, "orthographic", M, width, height, scale, scale, width / 2, height / 2)
 
 
