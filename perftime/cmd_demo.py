@@ -30,6 +30,7 @@ def run(args: argparse.Namespace) -> int:
     import recordings
     from perftime.cmd_retime import do_retime, print_key_table, print_summary, write_report
     from perftime.plot import plot_result
+    from retime.correspondence import DEFAULT_METHOD
 
     scene = recordings.path("bounce", "bounce.gltf")
     perf = recordings.path("bounce", "bounce-performance.csv")
@@ -41,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
     except OSError as exc:
         raise UserError(f"--output-dir {out_dir}: cannot create it ({exc.strerror})") from None
     ns = argparse.Namespace(
-        target="Ball", animation=None, view="front", viewport="1280x720", method="minmax",
+        target="Ball", animation=None, view="front", viewport="1280x720", method=DEFAULT_METHOD,
         feature_gap=None, start=None, fps=None, snap=False, pin=[],
     )
     t0 = time.perf_counter()

@@ -44,8 +44,11 @@ def add_retime_arguments(p: argparse.ArgumentParser, scene_required: bool = True
     p.add_argument("--view", metavar="CAMERA|front|side|top", default="front",
                    help="the view the performance was drawn in: a scene camera's name or a preset that frames the path")
     p.add_argument("--viewport", metavar="WxH", default="1280x720", help="viewport size in pixels")
-    p.add_argument("--method", choices=["minmax"], default="minmax",
-                   help="correspondence method (min-max peaks, Terra & Metoyer §3.3.1)")
+    from retime.correspondence import DEFAULT_METHOD, METHODS
+
+    p.add_argument("--method", choices=list(METHODS), default=DEFAULT_METHOD,
+                   help="how features of the performance are matched to the motion path "
+                        "(minmax: min-max peaks, Terra & Metoyer §3.3.1)")
     p.add_argument("--feature-gap", type=float, metavar="PX", default=None,
                    help="features closer than this many pixels are dropped (default: 3%% of the path's size on screen)")
     p.add_argument("--start", type=float, metavar="SECONDS", default=None,

@@ -16,6 +16,7 @@ from retime.features import FeatureKind, Features, minmax_features
 from retime.paths import MotionPath, TimingPath
 
 METHODS = ("minmax",)
+DEFAULT_METHOD = "minmax"
 
 
 @dataclass

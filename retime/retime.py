@@ -32,7 +32,7 @@ from typing import Callable
 import numpy as np
 
 from retime.camera import View
-from retime.correspondence import Correspondence, Pair, correspond, feature_gap
+from retime.correspondence import DEFAULT_METHOD, Correspondence, correspond, feature_gap
 from retime.errors import RetimeError
 from retime.paths import MotionPath, TimingPath, motion_path
 from retime.scene import Animation, Channel, Scene, Target
@@ -75,7 +75,7 @@ class RetimeOptions:
         first sample), seconds.
     """
 
-    method: str = "minmax"
+    method: str = DEFAULT_METHOD
     start: float | None = None
     fps: float | None = None
     snap: bool = False
@@ -286,12 +286,17 @@ def build_anchors(
     """Anchors from the ends, pins, holds matched to dwells, and correspondences (in that priority)."""
     gap = opts.min_key_gap
     t_m, T_p = motion.t, timing.t
+    # the ends of the match: the motion path's ends, and wherever the method put them on the take
+    # (a method may cut overshoot off the take's ends)
+    first, last = corr.pairs[0], corr.pairs[-1]
+    if first.motion != 0 or last.motion != len(t_m) - 1:
+        raise RetimeError("a correspondence must match both ends of the motion path")
     ends = [
-        Anchor(float(t_m[0]), float(t_m[0]), float(T_p[0]), float(T_p[0]), "start"),
-        Anchor(float(t_m[-1]), float(t_m[-1]), float(T_p[-1]), float(T_p[-1]), "end"),
+        Anchor(float(t_m[0]), float(t_m[0]), float(T_p[first.timing]), float(T_p[first.timing]), "start"),
+        Anchor(float(t_m[-1]), float(t_m[-1]), float(T_p[last.timing]), float(T_p[last.timing]), "end"),
     ]
-    if T_p[-1] - T_p[0] < gap:
-        raise RetimeError("the performance is shorter than the least key spacing")
+    if ends[1].T0 - ends[0].T0 < gap:
+        raise RetimeError("the matched part of the performance is shorter than the least key spacing")
     points = [
         Anchor(float(t_m[p.motion]), float(t_m[p.motion]), float(T_p[p.timing]), float(T_p[p.timing]),
                "pin" if p.pinned else "feature")
@@ -328,17 +333,17 @@ def build_anchors(
                     best = (score, j0, j1)
         if i0 == 0:
             # a hold at the very start lasts until the performer first leaves the start
-            if best is not None and best[1] <= 1:
-                holds.append(Anchor(ta, tb, float(T_p[0]), float(T_p[best[2]]), "hold", "dwell at start"))
+            if best is not None and best[1] <= first.timing + 1:
+                holds.append(Anchor(ta, tb, ends[0].T0, float(T_p[best[2]]), "hold", "dwell at start"))
             else:
-                holds.append(Anchor(ta, tb, float(T_p[0]), float(T_p[0]) + gap, "hold", "no dwell at start"))
+                holds.append(Anchor(ta, tb, ends[0].T0, ends[0].T0 + gap, "hold", "no dwell at start"))
                 notes.append(f"hold {ta:.3f}-{tb:.3f} s at the start: the performance does not wait there; it now lasts {gap:.3f} s")
             continue
         if i1 == len(t_m) - 1:
-            if best is not None and best[2] >= len(T_p) - 2:
-                holds.append(Anchor(ta, tb, float(T_p[best[1]]), float(T_p[-1]), "hold", "dwell at end"))
+            if best is not None and best[2] >= last.timing - 1:
+                holds.append(Anchor(ta, tb, float(T_p[best[1]]), ends[1].T0, "hold", "dwell at end"))
             else:
-                holds.append(Anchor(ta, tb, float(T_p[-1]) - gap, float(T_p[-1]), "hold", "no dwell at end"))
+                holds.append(Anchor(ta, tb, ends[1].T0 - gap, ends[1].T0, "hold", "no dwell at end"))
                 notes.append(f"hold {ta:.3f}-{tb:.3f} s at the end: the performance does not wait there; it now lasts {gap:.3f} s")
             continue
         if best is not None:
