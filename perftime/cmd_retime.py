@@ -128,7 +128,8 @@ def _performance_span(samples: np.ndarray) -> np.ndarray:
     return s
 
 
-def print_key_table(result, file=sys.stdout) -> None:
+def print_key_table(result, file=None) -> None:
+    file = file or sys.stdout
     rows = result.keys
     w = max([len(k.channel) for k in rows] + [7])
     print(f"{'channel':<{w}}  {'key':>4}  {'old (s)':>9}  {'new (s)':>9}  {'change':>8}", file=file)
@@ -137,7 +138,8 @@ def print_key_table(result, file=sys.stdout) -> None:
         print(f"{k.channel:<{w}}  {k.index:>4}  {k.old:>9.4f}  {k.new:>9.4f}  {k.new - k.old:>+8.4f}{mark}", file=file)
 
 
-def print_summary(result, target_name: str, file=sys.stdout) -> None:
+def print_summary(result, target_name: str, file=None) -> None:
+    file = file or sys.stdout
     d = result.deviation
     n_corr = len(result.correspondence.pairs)
     print(
