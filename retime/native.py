@@ -1,0 +1,914 @@
+"""The native perftime scene format: versioned, documented, hand-writable JSON.
+
+A ``.perftime.json`` file holds the full curve model of
+:mod:`retime.curves` and :mod:`retime.scene` -- key times, values,
+interpolation, 2D handles, tangent modes, joined / broken handles, curve
+kinds -- so that ``save_native`` followed by ``load_native`` gives back
+arrays equal bit for bit (floats are written with ``repr`` precision).
+The format is described for users in ``docs/scene-format.md``; the short
+version::
+
+    {"format": "perftime-scene", "version": 1,
+     "nodes": [{"name": "Ball", "translation": [0, 0.5, 0]}],
+     "animations": [{"name": "bounce", "channels": [
+         {"node": "Ball", "path": "translation", "interp": "bezier", "keys": [
+             {"t": 0, "v": [0, 1, 0]},
+             {"t": 1, "v": [2, 0, 0]}]}]}]}
+
+Conventions are glTF's: seconds, metres, +Y up, quaternions ``(x, y, z, w)``.
+
+Every problem found while reading raises :class:`retime.errors.SceneError`
+with a message naming the file, the JSON location and what was expected,
+e.g. ``walk.perftime.json: animations[0].channels[2].keys[5].t: 1.2 is not
+after the previous key's 1.5; key times must increase``.
+
+In memory, the file's ``targets`` live in ``Scene.meta["targets"]`` (a dict
+of name to :class:`retime.scene.Target`), its ``extras`` in
+``Scene.meta["extras"]``; loading also sets ``Scene.meta["source"]``.
+Other ``Scene.meta`` entries are runtime information and are not written.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import os
+import re
+import secrets
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from retime.curves import Curve, Interp, TangentMode
+from retime.errors import CurveError, SceneError
+from retime.scene import PATHS, Animation, Camera, Channel, Node, Scene, Target
+
+__all__ = [
+    "FORMAT",
+    "VERSION",
+    "SUFFIX",
+    "load_native",
+    "save_native",
+    "scene_to_dict",
+    "scene_from_dict",
+    "dumps_native",
+]
+
+FORMAT = "perftime-scene"
+"""Value of the top-level ``"format"`` field."""
+
+VERSION = 1
+"""The format version this module writes, and the newest it reads."""
+
+SUFFIX = ".perftime.json"
+"""Conventional file name ending."""
+
+_INTERP_NAMES = {Interp.STEP: "step", Interp.LINEAR: "linear", Interp.BEZIER: "bezier"}
+_INTERP_CODES = {v: k for k, v in _INTERP_NAMES.items()}
+_MODE_NAMES = {TangentMode.AUTO: "auto", TangentMode.FIXED: "fixed"}
+_MODE_CODES = {v: k for k, v in _MODE_NAMES.items()}
+_DIM = {"translation": 3, "rotation": 4, "scale": 3}
+_CAMERA_TYPES = ("perspective", "orthographic")
+_INDEX_REF = re.compile(r"#(\d+)\Z")
+_QUAT_TOL = 1e-3  # allowed deviation of a quaternion's length from 1
+
+_TOP_FIELDS = ("format", "version", "nodes", "cameras", "animations", "targets", "extras")
+_NODE_FIELDS = ("name", "parent", "translation", "rotation", "scale", "matrix", "camera")
+_CAMERA_FIELDS = ("name", "type", "yfov", "aspect", "znear", "zfar", "xmag", "ymag")
+_ANIM_FIELDS = ("name", "channels")
+_CHANNEL_FIELDS = ("node", "path", "component", "kind", "interp", "keys", "meta", "curve_meta")
+_KEY_FIELDS = ("t", "v", "interp", "mode", "in", "out", "handles")
+_TARGET_FIELDS = ("node", "offset")
+
+
+# ============================================================== JSON parsing
+class _Obj(dict):
+    """A JSON object that remembers which of its keys were repeated."""
+
+    dups: tuple[str, ...] = ()
+
+
+def _object_hook(pairs: list[tuple[str, Any]]) -> _Obj:
+    o = _Obj()
+    dups = []
+    for k, v in pairs:
+        if k in o:
+            dups.append(k)
+        o[k] = v
+    o.dups = tuple(dups)
+    return o
+
+
+def _plain(x: Any) -> Any:
+    """Deep copy of parsed JSON with plain dicts and lists."""
+    if isinstance(x, dict):
+        return {k: _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    return x
+
+
+def _show(x: Any, limit: int = 60) -> str:
+    """Short rendering of a JSON value for messages."""
+    if isinstance(x, float):
+        return repr(x)
+    try:
+        s = json.dumps(_plain(x), ensure_ascii=False)
+    except (TypeError, ValueError):
+        s = repr(x)
+    return s if len(s) <= limit else s[: limit - 3] + "..."
+
+
+def _type_name(x: Any) -> str:
+    if x is None:
+        return "null"
+    if isinstance(x, bool):
+        return "a boolean"
+    if isinstance(x, (int, float)):
+        return "a number"
+    if isinstance(x, str):
+        return "a string"
+    if isinstance(x, (list, tuple)):
+        return "an array"
+    if isinstance(x, dict):
+        return "an object"
+    return f"a {type(x).__name__}"
+
+
+def _at(loc: str, field: str) -> str:
+    return field if not loc else f"{loc}.{field}"
+
+
+def _idx(loc: str, i: int) -> str:
+    return f"{loc}[{i}]"
+
+
+# =================================================================== reading
+class _Reader:
+    """Validating converter from parsed JSON to a :class:`Scene`."""
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+
+    # ---------------------------------------------------------- primitives
+    def error(self, loc: str, msg: str) -> SceneError:
+        return SceneError(f"{self.source}: {loc}: {msg}" if loc else f"{self.source}: {msg}")
+
+    def obj(self, x: Any, loc: str, what: str, fields: tuple[str, ...], required: tuple[str, ...] = ()) -> dict:
+        if not isinstance(x, dict):
+            raise self.error(loc, f"expected {what} (a JSON object), got {_type_name(x)} {_show(x)}")
+        dups = getattr(x, "dups", ())
+        if dups:
+            raise self.error(_at(loc, dups[0]), "given twice; each field may appear once")
+        for k in x:
+            if not isinstance(k, str):
+                raise self.error(loc, f"field name {k!r} is not a string")
+            if k not in fields and not k.startswith("_"):
+                allowed = ", ".join(repr(f) for f in fields)
+                raise self.error(
+                    _at(loc, k),
+                    f"unknown field in {what}; expected one of {allowed} (fields starting with '_' are comments)",
+                )
+        for k in required:
+            if k not in x:
+                raise self.error(loc, f"{what} is missing the required field {k!r}")
+        return x
+
+    def num(self, x: Any, loc: str, what: str = "a number") -> float:
+        if isinstance(x, bool) or not isinstance(x, (int, float, np.floating, np.integer)):
+            raise self.error(loc, f"expected {what}, got {_type_name(x)} {_show(x)}")
+        try:
+            v = float(x)
+        except OverflowError:
+            raise self.error(loc, f"{_show(x)} is too large for a 64-bit float") from None
+        if not np.isfinite(v):
+            raise self.error(loc, f"{_show(x)} is not a finite number")
+        return v
+
+    def array(self, x: Any, loc: str, what: str) -> list:
+        if isinstance(x, np.ndarray):
+            x = x.tolist()
+        if not isinstance(x, (list, tuple)):
+            raise self.error(loc, f"expected {what} (a JSON array), got {_type_name(x)} {_show(x)}")
+        return list(x)
+
+    def vec(self, x: Any, loc: str, n: int | None, what: str) -> list[float]:
+        a = self.array(x, loc, what)
+        if n is not None and len(a) != n:
+            raise self.error(loc, f"expected {what}, got {len(a)} number(s) {_show(a)}")
+        return [self.num(v, _idx(loc, i)) for i, v in enumerate(a)]
+
+    def string(self, x: Any, loc: str, what: str = "a string") -> str:
+        if not isinstance(x, str):
+            raise self.error(loc, f"expected {what}, got {_type_name(x)} {_show(x)}")
+        return x
+
+    def integer(self, x: Any, loc: str, what: str) -> int:
+        if isinstance(x, bool) or not isinstance(x, (int, np.integer, float)):
+            raise self.error(loc, f"expected {what}, got {_type_name(x)} {_show(x)}")
+        if isinstance(x, float) and not x.is_integer():
+            raise self.error(loc, f"expected {what}, got {_show(x)}")
+        return int(x)
+
+    def choice(self, x: Any, loc: str, options: tuple[str, ...]) -> str:
+        opts = " or ".join(repr(o) for o in options)
+        if not isinstance(x, str) or x not in options:
+            raise self.error(loc, f"{_show(x)} is not allowed; expected {opts}")
+        return x
+
+    def ref(self, x: Any, loc: str, names: list[str], what: str) -> int:
+        """Resolve a reference by name, or ``"#N"`` for the N-th (0-based) entry."""
+        if not isinstance(x, str):
+            raise self.error(loc, f"expected the name of a {what} (a string, or '#N' for the N-th), got {_show(x)}")
+        m = _INDEX_REF.match(x)
+        if m:
+            i = int(m.group(1))
+            if i >= len(names):
+                raise self.error(loc, f"{x!r}: there is no {what} #{i}; the file has {len(names)} (numbered from #0)")
+            return i
+        hits = [i for i, n in enumerate(names) if n == x]
+        if not hits:
+            known = ", ".join(repr(n) for n in names[:20]) + (", ..." if len(names) > 20 else "")
+            raise self.error(loc, f"no {what} named {x!r}; the {what}s are {known or 'none'}")
+        if len(hits) > 1:
+            where = " and ".join(f"#{i}" for i in hits[:3])
+            raise self.error(loc, f"{len(hits)} {what}s are named {x!r} ({where}); refer to one as {'#%d' % hits[0]!r}")
+        return hits[0]
+
+    def quat(self, q: list[float], loc: str) -> None:
+        norm = float(np.linalg.norm(q))
+        if abs(norm - 1.0) > _QUAT_TOL:
+            raise self.error(loc, f"rotation {_show(q)} has length {norm:.6g}; rotations are unit quaternions [x, y, z, w]")
+
+    # --------------------------------------------------------------- scene
+    def scene(self, d: Any) -> Scene:
+        if not isinstance(d, dict):
+            raise self.error("", f"expected a JSON object at the top level, got {_type_name(d)}")
+        if "format" not in d:
+            hint = " (this looks like glTF; load it with the glTF loader)" if "asset" in d else ""
+            raise self.error(
+                "", f"missing the field 'format'; a perftime scene begins {{\"format\": \"{FORMAT}\", \"version\": {VERSION}, ...}}{hint}"
+            )
+        if d["format"] != FORMAT:
+            raise self.error("format", f"{_show(d['format'])} is not {FORMAT!r}; this is not a perftime scene file")
+        if "version" not in d:
+            raise self.error("", f"missing the field 'version'; this perftime writes version {VERSION}")
+        v = d["version"]
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            raise self.error("version", f"{_show(v)} is not a format version; expected a whole number, {VERSION} for this perftime")
+        if v > VERSION:
+            raise self.error(
+                "version",
+                f"this file is perftime scene format version {v}, written by a newer perftime; "
+                f"this perftime reads version {VERSION} only. Upgrade perftime to read it.",
+            )
+        self.obj(d, "", "a perftime scene", _TOP_FIELDS, required=("nodes",))
+
+        cam_list = self.array(d.get("cameras", []), "cameras", "a list of cameras")
+        cameras = [self.camera(c, _idx("cameras", i)) for i, c in enumerate(cam_list)]
+        cam_names = [c.name for c in cameras]
+
+        node_list = self.array(d["nodes"], "nodes", "a list of nodes")
+        raw_nodes = []
+        for i, nd in enumerate(node_list):
+            loc = _idx("nodes", i)
+            self.obj(nd, loc, "a node", _NODE_FIELDS, required=("name",))
+            raw_nodes.append(nd)
+        names = [self.string(nd["name"], _at(_idx("nodes", i), "name")) for i, nd in enumerate(raw_nodes)]
+        nodes = [self.node(nd, _idx("nodes", i), names, cam_names) for i, nd in enumerate(raw_nodes)]
+        for i, nd in enumerate(nodes):
+            if nd.parent == i:
+                raise self.error(_at(_idx("nodes", i), "parent"), f"node {nd.name!r} is its own parent")
+        for i in range(len(nodes)):
+            seen = []
+            j: int | None = i
+            while j is not None:
+                if j in seen:
+                    cyc = " -> ".join(repr(nodes[k].name) for k in seen[seen.index(j):] + [j])
+                    raise self.error(_at(_idx("nodes", i), "parent"), f"the node hierarchy has a cycle: {cyc}")
+                seen.append(j)
+                j = nodes[j].parent
+
+        anim_list = self.array(d.get("animations", []), "animations", "a list of animations")
+        animations = [self.animation(a, _idx("animations", i), names, nodes) for i, a in enumerate(anim_list)]
+
+        meta: dict = {"source": self.source}
+        if "targets" in d:
+            meta["targets"] = self.targets(d["targets"], "targets", names)
+        if "extras" in d:
+            ex = d["extras"]
+            self.obj(ex, "extras", "free-form data", tuple(ex) if isinstance(ex, dict) else ())
+            meta["extras"] = _plain(ex)
+        return Scene(nodes=nodes, animations=animations, cameras=cameras, meta=meta)
+
+    def camera(self, c: Any, loc: str) -> Camera:
+        self.obj(c, loc, "a camera", _CAMERA_FIELDS, required=("name",))
+        dflt = Camera(name="")
+        kw: dict[str, Any] = {"name": self.string(c["name"], _at(loc, "name"))}
+        kw["type"] = self.choice(c.get("type", dflt.type), _at(loc, "type"), _CAMERA_TYPES)
+        for f in ("yfov", "znear", "xmag", "ymag"):
+            kw[f] = self.num(c.get(f, getattr(dflt, f)), _at(loc, f))
+        for f in ("aspect", "zfar"):
+            x = c.get(f, getattr(dflt, f))
+            kw[f] = None if x is None else self.num(x, _at(loc, f))
+        if not 0 < kw["yfov"] < np.pi:
+            raise self.error(_at(loc, "yfov"), f"{kw['yfov']!r} is not a vertical field of view; expected radians between 0 and pi")
+        if kw["aspect"] is not None and kw["aspect"] <= 0:
+            raise self.error(_at(loc, "aspect"), f"{kw['aspect']!r}: the aspect ratio (width / height) must be positive")
+        if kw["znear"] < 0 or (kw["type"] == "perspective" and kw["znear"] == 0):
+            need = "positive" if kw["type"] == "perspective" else "zero or positive"
+            raise self.error(_at(loc, "znear"), f"{kw['znear']!r}: the near plane distance (metres) must be {need}")
+        if kw["zfar"] is not None and kw["zfar"] <= kw["znear"]:
+            raise self.error(_at(loc, "zfar"), f"{kw['zfar']!r} is not beyond znear {kw['znear']!r}")
+        for f in ("xmag", "ymag"):
+            if kw[f] == 0:
+                raise self.error(_at(loc, f), "must not be zero")
+        return Camera(**kw)
+
+    def node(self, nd: dict, loc: str, names: list[str], cam_names: list[str]) -> Node:
+        parent = nd.get("parent")
+        p = None if parent is None else self.ref(parent, _at(loc, "parent"), names, "node")
+        t = self.vec(nd.get("translation", [0.0, 0.0, 0.0]), _at(loc, "translation"), 3, "[x, y, z] in metres")
+        r = self.vec(nd.get("rotation", [0.0, 0.0, 0.0, 1.0]), _at(loc, "rotation"), 4, "a quaternion [x, y, z, w]")
+        self.quat(r, _at(loc, "rotation"))
+        s = self.vec(nd.get("scale", [1.0, 1.0, 1.0]), _at(loc, "scale"), 3, "[x, y, z] scale factors")
+        matrix = None
+        if nd.get("matrix") is not None:
+            mloc = _at(loc, "matrix")
+            rows = self.array(nd["matrix"], mloc, "a 4x4 matrix as 4 rows of 4 numbers")
+            if len(rows) != 4:
+                raise self.error(
+                    mloc,
+                    f"expected 4 rows of 4 numbers, got {len(rows)} entries "
+                    "(perftime writes matrices by rows, not glTF's flat column-major list)",
+                )
+            matrix = [self.vec(row, _idx(mloc, i), 4, "a row of 4 numbers") for i, row in enumerate(rows)]
+        cam = nd.get("camera")
+        c = None if cam is None else self.ref(cam, _at(loc, "camera"), cam_names, "camera")
+        return Node(name=nd["name"], parent=p, translation=t, rotation=r, scale=s, matrix=matrix, camera=c)
+
+    def targets(self, x: Any, loc: str, names: list[str]) -> dict[str, Target]:
+        self.obj(x, loc, "a map of target names to targets", tuple(x) if isinstance(x, dict) else ())
+        out = {}
+        for name, t in x.items():
+            if name.startswith("_"):  # a comment
+                continue
+            tloc = f"{loc}[{json.dumps(name, ensure_ascii=False)}]"
+            self.obj(t, tloc, "a target", _TARGET_FIELDS, required=("node",))
+            node = self.ref(t["node"], _at(tloc, "node"), names, "node")
+            off = self.vec(t.get("offset", [0.0, 0.0, 0.0]), _at(tloc, "offset"), 3, "[x, y, z] in the node's frame, metres")
+            out[name] = Target(node=node, offset=off)
+        return out
+
+    def animation(self, a: Any, loc: str, names: list[str], nodes: list[Node]) -> Animation:
+        self.obj(a, loc, "an animation", _ANIM_FIELDS, required=("name",))
+        name = self.string(a["name"], _at(loc, "name"))
+        chans_in = self.array(a.get("channels", []), _at(loc, "channels"), "a list of channels")
+        channels = []
+        seen: dict[tuple[int, str, int | None], int] = {}
+        for i, c in enumerate(chans_in):
+            cloc = _idx(_at(loc, "channels"), i)
+            ch = self.channel(c, cloc, names, nodes)
+            key = (ch.node, ch.path, ch.component)
+            if key in seen:
+                raise self.error(cloc, f"{ch.label(Scene(nodes=nodes))} is already animated by channels[{seen[key]}]; merge the two")
+            whole = (ch.node, ch.path, None)
+            if ch.component is not None and whole in seen:
+                raise self.error(
+                    cloc,
+                    f"{nodes[ch.node].name}.{ch.path} is animated as a whole by channels[{seen[whole]}] "
+                    "and per component here; use one or the other",
+                )
+            if ch.component is None:
+                parts = [j for (n, p, comp), j in seen.items() if n == ch.node and p == ch.path and comp is not None]
+                if parts:
+                    raise self.error(
+                        cloc,
+                        f"{nodes[ch.node].name}.{ch.path} is animated per component by channels[{parts[0]}] "
+                        "and as a whole here; use one or the other",
+                    )
+            seen[key] = i
+            channels.append(ch)
+        return Animation(name=name, channels=channels)
+
+    def channel(self, c: Any, loc: str, names: list[str], nodes: list[Node]) -> Channel:
+        self.obj(c, loc, "a channel", _CHANNEL_FIELDS, required=("node", "path", "keys"))
+        node = self.ref(c["node"], _at(loc, "node"), names, "node")
+        path = self.choice(c["path"], _at(loc, "path"), PATHS)
+        if nodes[node].matrix is not None and path != "weights":
+            raise self.error(
+                _at(loc, "node"),
+                f"node {nodes[node].name!r} has a matrix, so its {path} cannot be animated (glTF's rule); "
+                "give it translation/rotation/scale instead",
+            )
+        comp = c.get("component")
+        if comp is not None:
+            comp = self.integer(comp, _at(loc, "component"), "a component index (a whole number) or null")
+            hi = _DIM.get(path)
+            if comp < 0 or (hi is not None and comp >= hi):
+                rng = f"0 to {hi - 1}" if hi is not None else "0 or more"
+                raise self.error(_at(loc, "component"), f"{comp} is not a component of {path}; expected {rng}")
+        dflt_kind = "quaternion" if (path == "rotation" and comp is None) else "vector"
+        kind = self.choice(c.get("kind", dflt_kind), _at(loc, "kind"), ("vector", "quaternion"))
+        if kind == "quaternion" and (path != "rotation" or comp is not None):
+            what = f"{path}[{comp}]" if comp is not None else path
+            raise self.error(_at(loc, "kind"), f"'quaternion' is only for whole rotation channels, not {what}")
+        dflt_interp = self.choice(c.get("interp", "linear"), _at(loc, "interp"), tuple(_INTERP_CODES))
+        meta = {}
+        if "meta" in c:
+            meta = _plain(self.obj(c["meta"], _at(loc, "meta"), "free-form data", tuple(c["meta"]) if isinstance(c["meta"], dict) else ()))
+        curve_meta = {}
+        if "curve_meta" in c:
+            cm = c["curve_meta"]
+            curve_meta = _plain(self.obj(cm, _at(loc, "curve_meta"), "free-form data", tuple(cm) if isinstance(cm, dict) else ()))
+        dim = 1 if comp is not None else _DIM.get(path)
+        curve = self.curve(c["keys"], _at(loc, "keys"), dim, kind, dflt_interp, path, curve_meta, comp is not None)
+        return Channel(node=node, path=path, curve=curve, component=comp, meta=meta)
+
+    def curve(
+        self, keys_in: Any, loc: str, dim: int | None, kind: str, dflt_interp: str, path: str, meta: dict,
+        one_component: bool,
+    ) -> Curve:
+        keys = self.array(keys_in, loc, "a list of keys")
+        if not keys:
+            raise self.error(loc, "a channel needs at least one key")
+        n = len(keys)
+        times = np.empty(n)
+        rows: list[list[float]] = []
+        interp = np.empty(n, dtype=np.uint8)
+        mode = np.empty(n, dtype=np.uint8)
+        joined = np.empty(n, dtype=bool)
+        given_in: list[list[float] | None] = []
+        given_out: list[list[float] | None] = []
+        for i, k in enumerate(keys):
+            kloc = _idx(loc, i)
+            self.obj(k, kloc, "a key", _KEY_FIELDS, required=("t", "v"))
+            t = self.num(k["t"], _at(kloc, "t"), "a time in seconds")
+            if i and not t > times[i - 1]:
+                raise self.error(_at(kloc, "t"), f"{t!r} is not after the previous key's {float(times[i - 1])!r}; key times must increase")
+            times[i] = t
+            v = k["v"]
+            vloc = _at(kloc, "v")
+            is_num = isinstance(v, (int, float, np.floating, np.integer)) and not isinstance(v, bool)
+            if dim is None:  # weights: as many components as the first key has
+                dim = 1 if is_num else len(self.array(v, vloc, "a list of weights"))
+                if dim == 0:
+                    raise self.error(vloc, "expected at least one weight")
+            if one_component:
+                row = [self.num(v, vloc, "a number (this channel animates one component)")]
+            elif dim == 1 and is_num:
+                row = [self.num(v, vloc)]
+            else:
+                what = f"{dim} weights" if path == "weights" else {3: "[x, y, z]", 4: "[x, y, z, w]"}[dim]
+                row = self.vec(v, vloc, dim, what)
+            if path == "rotation" and not one_component:
+                self.quat(row, vloc)
+            rows.append(row)
+            interp[i] = _INTERP_CODES[self.choice(k.get("interp", dflt_interp), _at(kloc, "interp"), tuple(_INTERP_CODES))]
+            hin = None if k.get("in") is None else self.handle(k["in"], _at(kloc, "in"), dim, -1)
+            hout = None if k.get("out") is None else self.handle(k["out"], _at(kloc, "out"), dim, +1)
+            given_in.append(hin)
+            given_out.append(hout)
+            dflt_mode = "fixed" if (hin is not None or hout is not None) else "auto"
+            mode[i] = _MODE_CODES[self.choice(k.get("mode", dflt_mode), _at(kloc, "mode"), tuple(_MODE_CODES))]
+            joined[i] = self.choice(k.get("handles", "joined"), _at(kloc, "handles"), ("joined", "broken")) == "joined"
+        assert dim is not None
+        values = np.array(rows, dtype=np.float64).reshape(n, dim)
+        in_dt, in_dv, out_dt, out_dv = default_handles(times, values, mode)
+        for i in range(n):
+            if given_in[i] is not None:
+                in_dt[i] = given_in[i][0]
+                in_dv[i] = given_in[i][1:]
+            if given_out[i] is not None:
+                out_dt[i] = given_out[i][0]
+                out_dv[i] = given_out[i][1:]
+        for i in range(n - 1):
+            if interp[i] != Interp.BEZIER:
+                continue
+            h = float(times[i + 1] - times[i])
+            span = float(out_dt[i] - in_dt[i + 1])
+            if span > h * (1 + 1e-9):
+                raise self.error(
+                    _idx(loc, i),
+                    f"its out handle ({float(out_dt[i])!r} s) and keys[{i + 1}]'s in handle ({-float(in_dt[i + 1])!r} s back) "
+                    f"overlap in time: together {span!r} s on a segment {h!r} s long, so the curve would go back in time; shorten them",
+                )
+        try:
+            return Curve(
+                times=times, values=values, interp=interp, in_dt=in_dt, in_dv=in_dv, out_dt=out_dt,
+                out_dv=out_dv, mode=mode, joined=joined, kind=kind, meta=meta,
+            )
+        except CurveError as e:  # e.g. auto handles that overflow on keys microseconds apart
+            raise self.error(loc, str(e)) from e
+
+    def handle(self, x: Any, loc: str, dim: int, side: int) -> list[float]:
+        what = f"[dt, dv] (seconds, value offset)" if dim == 1 else f"[dt, {dim} value offsets] ({dim + 1} numbers)"
+        h = self.vec(x, loc, dim + 1, what)
+        if side < 0 and h[0] > 0:
+            raise self.error(_idx(loc, 0), f"{h[0]!r}: an in handle points back in time; its dt must be <= 0 seconds")
+        if side > 0 and h[0] < 0:
+            raise self.error(_idx(loc, 0), f"{h[0]!r}: an out handle points forward in time; its dt must be >= 0 seconds")
+        return h
+
+
+def default_handles(times: np.ndarray, values: np.ndarray, mode: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The handles a key gets when the file omits them.
+
+    ``AUTO`` keys get :meth:`Curve.update_auto_handles`'s Catmull-Rom
+    handles; ``FIXED`` keys get flat handles a third of their segment long
+    (:meth:`Curve.set_flat_handles`), as :meth:`Curve.from_keys` does.
+
+    Parameters
+    ----------
+    times : ndarray, shape (n,)
+        Key times, seconds, strictly increasing.
+    values : ndarray, shape (n, d)
+    mode : ndarray of uint8, shape (n,)
+        :class:`TangentMode` per key.
+
+    Returns
+    -------
+    in_dt : ndarray, shape (n,)
+        Seconds, <= 0.
+    in_dv : ndarray, shape (n, d)
+    out_dt : ndarray, shape (n,)
+        Seconds, >= 0.
+    out_dv : ndarray, shape (n, d)
+    """
+    n, d = values.shape
+    c = Curve(
+        times=times, values=values, interp=Interp.LINEAR, in_dt=0.0, in_dv=np.zeros((n, d)),
+        out_dt=0.0, out_dv=np.zeros((n, d)), mode=mode, joined=True,
+    )
+    c.set_flat_handles(c.mode != TangentMode.AUTO)
+    c.update_auto_handles()
+    return c.in_dt.copy(), c.in_dv.copy(), c.out_dt.copy(), c.out_dv.copy()
+
+
+# =================================================================== writing
+def _jsonable(x: Any, loc: str) -> Any:
+    """``x`` as plain JSON data, or a :class:`SceneError` naming ``loc``."""
+    if isinstance(x, np.ndarray):
+        x = x.tolist()
+    elif isinstance(x, np.generic):
+        x = x.item()
+    if x is None or isinstance(x, (bool, int, str)):
+        return x
+    if isinstance(x, float):
+        if not np.isfinite(x):
+            raise SceneError(f"scene: {loc}: {x!r} cannot be written; JSON has no NaN or infinity")
+        return x
+    if isinstance(x, dict):
+        out = {}
+        for k, v in x.items():
+            if not isinstance(k, str):
+                raise SceneError(f"scene: {loc}: key {k!r} is not a string, so it cannot be written as JSON")
+            out[k] = _jsonable(v, _at(loc, k))
+        return out
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v, _idx(loc, i)) for i, v in enumerate(x)]
+    raise SceneError(f"scene: {loc}: a {type(x).__name__} cannot be written as JSON")
+
+
+def _refs(names: list[str]) -> list[str]:
+    """How to refer to each entry: its name if unique and not '#N'-like, else '#i'."""
+    count = Counter(names)
+    return [n if count[n] == 1 and not _INDEX_REF.match(n) else f"#{i}" for i, n in enumerate(names)]
+
+
+def _floats(a: np.ndarray) -> list[float]:
+    return [float(x) for x in np.asarray(a, dtype=np.float64).reshape(-1)]
+
+
+def _same(a: np.ndarray, b: np.ndarray) -> bool:
+    """Bitwise equality (so -0.0 differs from 0.0)."""
+    return np.asarray(a, dtype=np.float64).tobytes() == np.asarray(b, dtype=np.float64).tobytes()
+
+
+def scene_to_dict(scene: Scene) -> dict:
+    """The native JSON form of a scene, as plain dicts, lists, strings and numbers.
+
+    Fields equal to their documented defaults are left out (handles that
+    loading would recompute bit for bit, identity rotations, ...), so the
+    result reads like a hand-written file yet loads back exactly.
+
+    Parameters
+    ----------
+    scene : Scene
+
+    Returns
+    -------
+    dict
+        Ready for :func:`json.dumps`; :func:`scene_from_dict` inverts it.
+
+    Raises
+    ------
+    SceneError
+        An index out of range or a ``meta`` entry that JSON cannot hold.
+    """
+    node_refs = _refs([n.name for n in scene.nodes])
+    cam_refs = _refs([c.name for c in scene.cameras])
+    dflt_cam = Camera(name="")
+
+    cameras = []
+    for c in scene.cameras:
+        cd: dict[str, Any] = {"name": c.name, "type": c.type}
+        for f in ("yfov", "aspect", "znear", "zfar", "xmag", "ymag"):
+            v = getattr(c, f)
+            dv = getattr(dflt_cam, f)
+            if v is None and dv is None:
+                continue
+            if v is None or dv is None or not _same(v, dv):
+                cd[f] = None if v is None else float(v)
+        cameras.append(cd)
+
+    nodes = []
+    for i, n in enumerate(scene.nodes):
+        loc = _idx("nodes", i)
+        nd: dict[str, Any] = {"name": n.name}
+        if n.parent is not None:
+            if not 0 <= n.parent < len(scene.nodes):
+                raise SceneError(f"scene: {loc}.parent: index {n.parent} out of range ({len(scene.nodes)} nodes)")
+            nd["parent"] = node_refs[n.parent]
+        for f, dv in (("translation", np.zeros(3)), ("rotation", np.array([0.0, 0.0, 0.0, 1.0])), ("scale", np.ones(3))):
+            v = getattr(n, f)
+            if not _same(v, dv):
+                nd[f] = _floats(v)
+        if n.matrix is not None:
+            nd["matrix"] = [_floats(row) for row in np.asarray(n.matrix, dtype=np.float64).reshape(4, 4)]
+        if n.camera is not None:
+            if not 0 <= n.camera < len(scene.cameras):
+                raise SceneError(f"scene: {loc}.camera: index {n.camera} out of range ({len(scene.cameras)} cameras)")
+            nd["camera"] = cam_refs[n.camera]
+        nodes.append(nd)
+
+    animations = []
+    for ai, a in enumerate(scene.animations):
+        chans = []
+        for ci, ch in enumerate(a.channels):
+            loc = f"animations[{ai}].channels[{ci}]"
+            if not 0 <= ch.node < len(scene.nodes):
+                raise SceneError(f"scene: {loc}.node: index {ch.node} out of range ({len(scene.nodes)} nodes)")
+            chans.append(_channel_to_dict(ch, node_refs[ch.node], loc))
+        animations.append({"name": a.name, "channels": chans})
+
+    d: dict[str, Any] = {"format": FORMAT, "version": VERSION, "nodes": nodes}
+    if cameras:
+        d["cameras"] = cameras
+    d["animations"] = animations
+    targets = scene.meta.get("targets")
+    if targets is not None:
+        td = {}
+        for name, t in targets.items():
+            tloc = f"targets[{json.dumps(str(name))}]"
+            if not isinstance(name, str):
+                raise SceneError(f"scene: {tloc}: target names must be strings, got {name!r}")
+            if not 0 <= t.node < len(scene.nodes):
+                raise SceneError(f"scene: {tloc}.node: index {t.node} out of range ({len(scene.nodes)} nodes)")
+            e: dict[str, Any] = {"node": node_refs[t.node]}
+            if not _same(t.offset, np.zeros(3)):
+                e["offset"] = _floats(t.offset)
+            td[name] = e
+        d["targets"] = td
+    if "extras" in scene.meta:
+        ex = _jsonable(scene.meta["extras"], "extras")
+        if not isinstance(ex, dict):
+            raise SceneError(f"scene: extras: expected a dict, got a {type(scene.meta['extras']).__name__}")
+        d["extras"] = ex
+    return d
+
+
+def _channel_to_dict(ch: Channel, node_ref: str, loc: str) -> dict:
+    c = ch.curve
+    n, d = c.values.shape
+    if ch.component is not None and d != 1:
+        raise SceneError(f"scene: {loc}: a per-component channel (component {ch.component}) needs a 1-component curve, not {d}")
+    cd: dict[str, Any] = {"node": node_ref, "path": ch.path}
+    if ch.component is not None:
+        cd["component"] = int(ch.component)
+    dflt_kind = "quaternion" if (ch.path == "rotation" and ch.component is None) else "vector"
+    if c.kind != dflt_kind:
+        cd["kind"] = c.kind
+    counts = Counter(int(x) for x in c.interp)
+    common = max(sorted(counts), key=lambda k: counts[k])
+    if common != Interp.LINEAR:
+        cd["interp"] = _INTERP_NAMES[Interp(common)]
+    if ch.meta:
+        cd["meta"] = _jsonable(ch.meta, _at(loc, "meta"))
+    if c.meta:
+        cd["curve_meta"] = _jsonable(c.meta, _at(loc, "curve_meta"))
+    in_dt, in_dv, out_dt, out_dv = default_handles(c.times, c.values, c.mode)
+    scalar = ch.component is not None
+    keys = []
+    for i in range(n):
+        k: dict[str, Any] = {"t": float(c.times[i])}
+        k["v"] = float(c.values[i, 0]) if scalar else _floats(c.values[i])
+        if int(c.interp[i]) != common:
+            k["interp"] = _INTERP_NAMES[Interp(int(c.interp[i]))]
+        w_in = not (_same(c.in_dt[i], in_dt[i]) and _same(c.in_dv[i], in_dv[i]))
+        w_out = not (_same(c.out_dt[i], out_dt[i]) and _same(c.out_dv[i], out_dv[i]))
+        inferred = TangentMode.FIXED if (w_in or w_out) else TangentMode.AUTO
+        if int(c.mode[i]) != inferred:
+            k["mode"] = _MODE_NAMES[TangentMode(int(c.mode[i]))]
+        if w_in:
+            k["in"] = [float(c.in_dt[i])] + _floats(c.in_dv[i])
+        if w_out:
+            k["out"] = [float(c.out_dt[i])] + _floats(c.out_dv[i])
+        if not c.joined[i]:
+            k["handles"] = "broken"
+        keys.append(k)
+    cd["keys"] = keys
+    return cd
+
+
+def _is_scalar(x: Any) -> bool:
+    return x is None or isinstance(x, (bool, int, float, str))
+
+
+def _is_flat(x: Any) -> bool:
+    return isinstance(x, list) and all(_is_scalar(v) for v in x)
+
+
+def _inline(x: Any) -> bool:
+    """Whether ``x`` is written on one line."""
+    if _is_scalar(x) or _is_flat(x):
+        return True
+    if isinstance(x, list):
+        return all(_is_flat(v) for v in x)
+    if isinstance(x, dict):
+        return all(_is_scalar(v) or _is_flat(v) for v in x.values()) and len(x) <= 12
+    return False
+
+
+def _render(x: Any, depth: int) -> str:
+    if _inline(x):
+        return json.dumps(x, ensure_ascii=False, allow_nan=False, separators=(", ", ": "))
+    pad = "  " * (depth + 1)
+    end = "  " * depth
+    if isinstance(x, dict):
+        if not x:
+            return "{}"
+        items = [f"{pad}{json.dumps(k, ensure_ascii=False)}: {_render(v, depth + 1)}" for k, v in x.items()]
+        return "{\n" + ",\n".join(items) + "\n" + end + "}"
+    if not x:
+        return "[]"
+    return "[\n" + ",\n".join(pad + _render(v, depth + 1) for v in x) + "\n" + end + "]"
+
+
+def dumps_native(scene: Scene) -> str:
+    """The text of a native scene file: one key, node or camera per line.
+
+    Parameters
+    ----------
+    scene : Scene
+
+    Returns
+    -------
+    str
+        JSON text ending in a newline.
+    """
+    return _render(scene_to_dict(scene), 0) + "\n"
+
+
+# ================================================================ public API
+def scene_from_dict(d: dict, *, source: str) -> Scene:
+    """Build a scene from the native JSON form, validating everything.
+
+    Parameters
+    ----------
+    d : dict
+        Parsed JSON (as :func:`json.load` gives it) or :func:`scene_to_dict` output.
+    source : str
+        Name used at the start of error messages (usually the file name).
+
+    Returns
+    -------
+    Scene
+        ``meta`` holds ``"source"``, and ``"targets"`` / ``"extras"`` when given.
+
+    Raises
+    ------
+    SceneError
+        Naming ``source``, the JSON location and what was expected.
+    """
+    return _Reader(source).scene(d)
+
+
+def load_native(path: str | os.PathLike | dict) -> Scene:
+    """Read a native ``.perftime.json`` scene.
+
+    Parameters
+    ----------
+    path : str or path-like, or dict
+        The file (UTF-8 JSON), or an already parsed dict (then messages
+        name the source ``<dict>``).
+
+    Returns
+    -------
+    Scene
+
+    Raises
+    ------
+    SceneError
+        Unreadable file, text that is not JSON (with line and column), a
+        file from a newer format version, or any invalid field.
+    """
+    if isinstance(path, dict):
+        return scene_from_dict(path, source="<dict>")
+    src = os.fspath(path)
+    try:
+        with open(src, "rb") as f:
+            raw = f.read()
+    except OSError as e:
+        raise SceneError(f"{src}: cannot read the scene file: {e.strerror or e}") from e
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        raise SceneError(f"{src}: not UTF-8 text (byte {e.start}); a perftime scene is a UTF-8 JSON file") from e
+    try:
+        d = json.loads(text, object_pairs_hook=_object_hook)
+    except json.JSONDecodeError as e:
+        raise SceneError(f"{src}: line {e.lineno}, column {e.colno}: not valid JSON: {e.msg}") from e
+    except RecursionError as e:
+        raise SceneError(f"{src}: JSON nested too deeply") from e
+    return scene_from_dict(d, source=src)
+
+
+def save_native(scene: Scene, path: str | os.PathLike, *, overwrite: bool = False) -> None:
+    """Write a scene as a native ``.perftime.json`` file, atomically.
+
+    The text goes to a temporary file in the same directory, is flushed to
+    disk, and is then moved into place (``os.replace``), so readers see
+    either the old file or the complete new one.  The scene is checked by
+    reading the produced JSON back before anything is written.
+
+    Parameters
+    ----------
+    scene : Scene
+    path : str or path-like
+        Destination; ``.perftime.json`` is the conventional ending.
+    overwrite : bool
+        Replace an existing file.  Without it an existing file is an error.
+
+    Raises
+    ------
+    SceneError
+        The file exists (and ``overwrite`` is false), the directory is
+        missing or unwritable, or the scene cannot be written validly.
+    """
+    dst = Path(os.fspath(path))
+    d = scene_to_dict(scene)
+    scene_from_dict(copy.deepcopy(d), source=f"{dst} (scene being saved)")
+    text = _render(d, 0) + "\n"
+    if dst.is_dir():
+        raise SceneError(f"{dst}: is a directory; give a file name such as scene{SUFFIX}")
+    if not overwrite and dst.exists():
+        raise SceneError(f"{dst}: already exists; pass overwrite=True to replace it")
+    parent = dst.parent
+    if not parent.is_dir():
+        raise SceneError(f"{dst}: the directory {str(parent)!r} does not exist")
+    tmp = parent / f".{dst.name}.{secrets.token_hex(6)}.tmp"
+    try:
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0), 0o666)
+    except OSError as e:
+        raise SceneError(f"{dst}: cannot write in {str(parent)!r}: {e.strerror or e}") from e
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(text.encode("utf-8"))
+            f.flush()
+            os.fsync(f.fileno())
+        if overwrite:
+            os.replace(tmp, dst)
+        else:
+            try:
+                os.link(tmp, dst)  # fails atomically if dst appeared meanwhile
+            except FileExistsError:
+                raise SceneError(f"{dst}: already exists; pass overwrite=True to replace it") from None
+            except OSError:  # no hard links here (some file systems): check, then replace
+                if dst.exists():
+                    raise SceneError(f"{dst}: already exists; pass overwrite=True to replace it") from None
+                os.replace(tmp, dst)
+    except OSError as e:
+        raise SceneError(f"{dst}: cannot write the scene file: {e.strerror or e}") from e
+    finally:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+    _fsync_dir(parent)
+
+
+def _fsync_dir(directory: Path) -> None:
+    """Make the rename durable where the platform allows it."""
+    try:
+        fd = os.open(directory, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
