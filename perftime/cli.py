@@ -18,6 +18,8 @@ COMMAND_MODULES = (
     "perftime.cmd_retime",
     "perftime.cmd_demo",
     "perftime.cli_capture",
+    "perftime.cmd_calibrate",
+    "perftime.cmd_studio",
 )
 
 
