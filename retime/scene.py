@@ -225,32 +225,11 @@ class Scene:
         """
         t = np.atleast_1d(np.asarray(t, dtype=np.float64))
         m = t.shape[0]
-        nd = self.nodes[node]
-        chans = [] if animation is None else [c for c in animation.channels if c.node == node]
-        if nd.matrix is not None:
-            if any(c.path != "weights" for c in chans):
-                raise SceneError(f"node {nd.name!r} has a matrix and is animated; glTF forbids this")
-            return np.broadcast_to(nd.matrix, (m, 4, 4)).copy()
-        trs = {
-            "translation": np.broadcast_to(nd.translation, (m, 3)).copy(),
-            "rotation": np.broadcast_to(nd.rotation, (m, 4)).copy(),
-            "scale": np.broadcast_to(nd.scale, (m, 3)).copy(),
-        }
-        for c in chans:
-            if c.path == "weights":
-                continue
-            vals = c.curve.evaluate(t)
-            if c.component is None:
-                if vals.shape[1] != _DIM[c.path]:
-                    raise SceneError(
-                        f"channel {c.label(self)}: {vals.shape[1]} components, expected {_DIM[c.path]}"
-                    )
-                trs[c.path] = vals
-            else:
-                trs[c.path][:, c.component] = vals[:, 0]
-        q = trs["rotation"]
-        q = q / np.linalg.norm(q, axis=1, keepdims=True)
-        return compose_trs(trs["translation"], q, trs["scale"])
+        trs = self.local_trs(node, t, animation)
+        if trs is None:
+            return np.broadcast_to(self.nodes[node].matrix, (m, 4, 4)).copy()
+        tr, q, sc = (np.broadcast_to(a, (m, a.shape[1])) for a in trs)
+        return compose_trs(tr, q, sc)
 
     def world_matrices(self, node: int, t: np.ndarray, animation: Animation | None) -> np.ndarray:
         """World matrices of ``node`` at times ``t``, shape (m, 4, 4)."""
