@@ -1,7 +1,8 @@
 """Capture: one timestamped sample stream from any input device.
 
 ``capture`` knows nothing about animation.  Every device driver turns its raw
-input (bytes, events, frames) into batches of :data:`SAMPLE_DTYPE` records.
+input (bytes, events, frames) into batches of :data:`SAMPLE_DTYPE` records;
+:func:`open_device` opens any of them by URL.
 """
 
 from capture.samples import (
@@ -13,6 +14,11 @@ from capture.samples import (
     empty_samples,
     make_samples,
 )
+from capture.errors import CaptureError, DeviceURLError, DeviceNotFoundError, DeviceDisconnectedError, DeviceStateError
+from capture.info import DeviceInfo, UNITS
+from capture.clock import HostClock, ClockMapping, ClockFit, StreamMonitor, StreamStats, fit_lower_envelope
+from capture.device import Device, Option, URL_GRAMMAR, split_url
+from capture.registry import open_device, register_scheme, unregister_scheme, known_schemes, scheme_class
 
 __all__ = [
     "SAMPLE_DTYPE",
@@ -22,4 +28,26 @@ __all__ = [
     "FLAG_VALID",
     "empty_samples",
     "make_samples",
+    "CaptureError",
+    "DeviceURLError",
+    "DeviceNotFoundError",
+    "DeviceDisconnectedError",
+    "DeviceStateError",
+    "DeviceInfo",
+    "UNITS",
+    "HostClock",
+    "ClockMapping",
+    "ClockFit",
+    "StreamMonitor",
+    "StreamStats",
+    "fit_lower_envelope",
+    "Device",
+    "Option",
+    "URL_GRAMMAR",
+    "split_url",
+    "open_device",
+    "register_scheme",
+    "unregister_scheme",
+    "known_schemes",
+    "scheme_class",
 ]

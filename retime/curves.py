@@ -62,7 +62,7 @@ def _as_2d(values: np.ndarray) -> np.ndarray:
     return v
 
 
-@dataclass
+@dataclass(eq=False)
 class Curve:
     """A keyframed curve of ``n`` keys with ``d``-component values.
 

@@ -19,7 +19,7 @@ PATHS = ("translation", "rotation", "scale", "weights")
 _DIM = {"translation": 3, "rotation": 4, "scale": 3}
 
 
-@dataclass
+@dataclass(eq=False)
 class Node:
     """One node of the hierarchy.
 
@@ -55,7 +55,7 @@ class Node:
             self.matrix = np.asarray(self.matrix, dtype=np.float64).reshape(4, 4)
 
 
-@dataclass
+@dataclass(eq=False)
 class Channel:
     """An animated property of a node.
 
@@ -82,7 +82,7 @@ class Channel:
         return f"{scene.nodes[self.node].name}.{self.path}{comp}"
 
 
-@dataclass
+@dataclass(eq=False)
 class Animation:
     """A named set of channels played together."""
 
@@ -100,7 +100,7 @@ class Animation:
         return max(c.curve.end for c in self.channels)
 
 
-@dataclass
+@dataclass(eq=False)
 class Camera:
     """A camera as glTF describes one.
 
@@ -127,7 +127,7 @@ class Camera:
     ymag: float = 1.0
 
 
-@dataclass
+@dataclass(eq=False)
 class Target:
     """The object whose timing is performed: a node, or a point fixed in its frame.
 
@@ -145,7 +145,7 @@ class Target:
         self.offset = np.asarray(self.offset, dtype=np.float64).reshape(3)
 
 
-@dataclass
+@dataclass(eq=False)
 class Scene:
     """Nodes, animations and cameras."""
 
