@@ -41,9 +41,11 @@ def add_retime_arguments(p: argparse.ArgumentParser, scene_required: bool = True
                    help="the node whose timing was performed, or a point fixed in its frame "
                         "(default: the node that moves the most)")
     p.add_argument("--animation", metavar="NAME", default=None, help="which animation (default: the first)")
-    p.add_argument("--view", metavar="CAMERA|front|side|top", default="front",
-                   help="the view the performance was drawn in: a scene camera's name or a preset that frames the path")
-    p.add_argument("--viewport", metavar="WxH", default="1280x720", help="viewport size in pixels")
+    p.add_argument("--view", metavar="CAMERA|front|side|top", default=None,
+                   help="the view the performance was drawn in: a scene camera's name or a preset that frames the path "
+                        "(default: the recording's own, else front)")
+    p.add_argument("--viewport", metavar="WxH", default=None,
+                   help="viewport size in pixels (default: the recording's own, else 1280x720)")
     from retime.correspondence import DEFAULT_METHOD, METHODS
 
     p.add_argument("--method", choices=list(METHODS), default=DEFAULT_METHOD,
@@ -87,7 +89,6 @@ def do_retime(args: argparse.Namespace, scene_path: Path, perf_path: Path, out: 
         raise UserError("--snap needs --fps N")
     if args.fps is not None and not args.fps > 0:
         raise UserError(f"--fps {args.fps}: expected a positive frame rate")
-    width, height = parse_viewport(args.viewport)
     if out is not None and not force:
         for inp in (scene_path, perf_path):
             if out.resolve() == inp.resolve():
@@ -99,6 +100,20 @@ def do_retime(args: argparse.Namespace, scene_path: Path, perf_path: Path, out: 
         raise UserError(f"{scene_path}: animation {animation.name!r} has no channels")
     target = parse_target(scene, args.target) if args.target else choose_target(scene, animation)
     samples, meta = load_performance(perf_path)
+    if meta.get("truncated"):
+        print(f"warning: {perf_path} was cut off ({meta.get('problem') or 'no end record'}); "
+              f"using the {len(samples)} samples before the cut", file=sys.stderr)
+    if meta.get("dropped_invalid"):
+        print(f"note: {meta['dropped_invalid']} sample(s) without a position (out of range) left out", file=sys.stderr)
+    if meta.get("playback_speed", 1.0) != 1.0:
+        print(f"note: performed at {meta['playback_speed']:g}x playback speed; times scaled back to full speed",
+              file=sys.stderr)
+    header = meta.get("header") or {}
+    view_spec = args.view or (header.get("view") if isinstance(header.get("view"), str) else None) or "front"
+    vp = args.viewport
+    if vp is None and isinstance(header.get("viewport"), (list, tuple)) and len(header["viewport"]) == 2:
+        vp = f"{int(header['viewport'][0])}x{int(header['viewport'][1])}"
+    width, height = parse_viewport(vp or "1280x720")
     samples = _performance_span(samples)
     opts = RetimeOptions(
         method=args.method, start=args.start, fps=args.fps, snap=args.snap,
@@ -106,7 +121,7 @@ def do_retime(args: argparse.Namespace, scene_path: Path, perf_path: Path, out: 
     )
 
     def view_factory(world: np.ndarray):
-        return make_view(scene, args.view, world, width, height, animation)
+        return make_view(scene, view_spec, world, width, height, animation)
 
     xy = np.column_stack([samples["x"], samples["y"]])
     result = retime_animation(scene, animation, target, view_factory, samples["t"], xy, opts,
