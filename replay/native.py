@@ -310,6 +310,15 @@ def read_recording(path: str | os.PathLike) -> Recording:
         stop = pos + _CHUNK_HEAD.size + plen
         if stop + _U32.size > n:
             problem = f"cut off inside a chunk at byte {pos} ({n - pos} of {stop + 4 - pos} bytes)"
+            if tag == TAG_SAMPLES:
+                # a cut, not damage: the whole records before the cut are what was written
+                avail = min(n, stop) - (pos + _CHUNK_HEAD.size)
+                k = avail // rdt.itemsize
+                if k > 0:
+                    rec = np.frombuffer(data, dtype=rdt, count=k, offset=pos + _CHUNK_HEAD.size)
+                    parts.append(_to_sample_dtype(rec))
+                    count += k
+                    problem += f"; kept its {k} whole sample(s), which no checksum covers"
             break
         payload = data[pos + _CHUNK_HEAD.size : stop]
         (crc,) = _U32.unpack_from(data, stop)

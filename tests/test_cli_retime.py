@@ -152,3 +152,39 @@ def test_help_explains_each_option(capsys):
 def test_python_dash_m_runs(tmp_path):
     r = subprocess.run([sys.executable, "-m", "perftime", "--version"], capture_output=True, text=True)
     assert r.returncode == 0 and "perftime" in r.stdout
+
+
+def test_native_recording_and_slow_motion_take_give_the_csv_result(work, capsys):
+    """A native recording retimes like its CSV; one performed at half speed is scaled back."""
+    from replay.csvfile import read_performance_csv
+    from replay.native import make_header, write_recording
+
+    s = read_performance_csv(work / "bounce-performance.csv")
+    dev = {"scheme": "test", "name": "converted CSV"}
+    write_recording(work / "take.perf", s, make_header(dev, view="front", viewport=[1280, 720]))
+    slow = s.copy()
+    slow["t"] = slow["t"] * 2.0  # performed while the animation played at half speed: everything took twice as long
+    write_recording(work / "slow.perf", slow, make_header(dev, playback_speed=0.5))
+    news = {}
+    for name in ("bounce-performance.csv", "take.perf", "slow.perf"):
+        code, out, err = run(["retime", work / "bounce.gltf", work / name, "-o", work / f"{name}.gltf",
+                              "--report", work / f"{name}.json", "-q"], capsys)
+        assert code == 0, err
+        news[name] = [k["new"] for k in json.loads((work / f"{name}.json").read_text())["keys"]]
+        if name == "slow.perf":
+            assert "0.5x playback speed" in err
+    np.testing.assert_allclose(news["take.perf"], news["bounce-performance.csv"], atol=1e-12)
+    np.testing.assert_allclose(news["slow.perf"], news["bounce-performance.csv"], atol=1e-9)
+
+
+def test_cut_off_recording_still_retimes_with_a_warning(work, capsys):
+    from replay.csvfile import read_performance_csv
+    from replay.native import make_header, write_recording
+
+    s = read_performance_csv(work / "bounce-performance.csv")
+    write_recording(work / "take.perf", s, make_header({"scheme": "test", "name": "t"}))
+    data = (work / "take.perf").read_bytes()
+    (work / "cut.perf").write_bytes(data[: len(data) - 700])  # the end record and some samples lost
+    code, out, err = run(["retime", work / "bounce.gltf", work / "cut.perf", "-o", work / "o.gltf", "-q"], capsys)
+    assert code == 0, err
+    assert "cut off" in err
