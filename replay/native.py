@@ -19,7 +19,8 @@ All integers little-endian.  ``SMPL`` payloads are packed records in the
 layout the header's ``sample_fields`` names (the :data:`SAMPLE_DTYPE`
 fields when written by this version).  A writer appends one chunk per flush
 and a clean close appends ``END ``; a file without ``END `` was cut off,
-and reads up to its last complete chunk.  Unknown chunk tags are skipped.
+and reads up to its last complete chunk (and the whole samples of a sample
+chunk cut short).  Unknown chunk tags are skipped.
 """
 
 from __future__ import annotations
@@ -269,7 +270,8 @@ def read_recording(path: str | os.PathLike) -> Recording:
     Returns
     -------
     Recording
-        Samples up to the last complete chunk; ``truncated``/``problem``
+        Samples up to the last complete chunk, and the whole samples of a
+        sample chunk the file was cut inside; ``truncated``/``problem``
         say if and how the file was cut.
 
     Raises
