@@ -1,0 +1,537 @@
+"""``hid:`` — pen tablets read through hidapi.
+
+URLs::
+
+    hid://056a:0374                     vendor:product id (hex); the interface whose descriptor has a pen
+    hid://056a:0374?interface=2&serial=8BA00L1000123
+    hid:///dev/hidraw3                  a hidraw node (any hidapi path)
+    hid://sim[?tablet=xppen-deco-l]     a simulated tablet at the wire (real descriptor, real-format reports)
+    hid://sim?descriptor=/path/x.hid.bin
+    hid:///path/take.hidrec.txt         replay a hid-recorder capture (hid-tools text format)
+
+The transport splits as the design asks: hidapi I/O here, pure parsing in
+:mod:`capture.hid` (descriptor → :class:`~capture.hid.pen.PenLayout`, or a
+profile from :mod:`capture.hid.profiles` where the descriptor does not
+describe the pen).  A read thread blocks in ``hid.device.read`` and stamps
+each report with the host clock the moment it returns
+(``timestamp_source="host"``); :meth:`HidTabletDevice.read` decodes what
+has arrived.  When the tablet is unplugged the thread closes the handle,
+notes the event and, with ``reconnect=1`` (default), reopens the same
+tablet when it comes back (sending its init report again); with
+``reconnect=0`` :meth:`read` raises
+:class:`~capture.errors.DeviceDisconnectedError`.  ``raw=PATH`` also writes
+every report to a hid-recorder capture, so a take can be decoded again or
+attached to a bug report.
+"""
+
+from __future__ import annotations
+
+import collections
+import glob
+import os
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+
+from capture.clock import HostClock
+from capture.device import Device, Option, ParsedURL
+from capture.errors import CaptureError, DeviceDisconnectedError, DeviceNotFoundError, DeviceURLError
+from capture.hid.descriptor import parse_descriptor
+from capture.hid.errors import DescriptorError, HidAccessError, HidError
+from capture.hid.pen import PenDecoder, PenLayout, layouts_from_descriptor
+from capture.hid.profiles import Profile, find_profile, load_profiles
+from capture.hid.recording import read_capture, write_capture
+from capture.hid.simulated import BUILTIN_DESCRIPTORS, FakeHidBackend, FakeHidDevice, builtin_tablet, simulated_tablet
+from capture.info import DeviceInfo
+from capture.samples import empty_samples
+
+UDEV_RULE = (
+    "# /etc/udev/rules.d/70-perftime-tablets.rules\n"
+    '# let the logged-in user read pen tablets through hidraw (add a line per vendor id)\n'
+    'KERNEL=="hidraw*", ATTRS{idVendor}=="056a", TAG+="uaccess"   # Wacom\n'
+    'KERNEL=="hidraw*", ATTRS{idVendor}=="256c", TAG+="uaccess"   # Huion, Gaomon\n'
+    'KERNEL=="hidraw*", ATTRS{idVendor}=="28bd", TAG+="uaccess"   # XP-Pen\n'
+    'KERNEL=="hidraw*", ATTRS{idVendor}=="2feb", TAG+="uaccess"   # Veikk\n'
+    "then: sudo udevadm control --reload-rules && sudo udevadm trigger, and unplug/replug the tablet"
+)
+
+WRONG_HID_PACKAGE = (
+    "the Python module 'hid' at {path} is the PyPI package 'hid' (a ctypes wrapper), not 'hidapi', "
+    "which perftime needs; both install a module named 'hid'. Fix: pip uninstall hid && pip install 'hidapi>=0.14'"
+)
+
+
+def load_hidapi() -> Any:
+    """Import the ``hidapi`` package's ``hid`` module, or explain what is wrong.
+
+    Raises
+    ------
+    HidAccessError
+        hidapi is not installed, or the other PyPI package named ``hid`` is.
+    """
+    try:
+        import hid  # type: ignore[import-not-found]
+    except ImportError as exc:
+        if "Unable to load" in str(exc):  # the ctypes 'hid' package fails this way without libhidapi
+            raise HidAccessError(WRONG_HID_PACKAGE.format(path="(site-packages)") + f" ({exc})") from None
+        raise HidAccessError(f"hidapi is not importable ({exc}); install it: pip install 'hidapi>=0.14'") from None
+    if not hasattr(hid, "device") or not hasattr(hid, "enumerate"):
+        raise HidAccessError(WRONG_HID_PACKAGE.format(path=getattr(hid, "__file__", "?")))
+    return hid
+
+
+def _parse_ids(text: str, url: str) -> tuple[int, int]:
+    parts = text.split(":")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        vid, pid = (int(p, 16) for p in parts)
+        if not (0 <= vid <= 0xFFFF and 0 <= pid <= 0xFFFF):
+            raise ValueError
+    except ValueError:
+        raise DeviceURLError(
+            f"{url!r}: location {text!r}: expected VID:PID in hex, e.g. hid://056a:0374, or a path as hid:///dev/hidraw3, "
+            "or hid://sim for a simulated tablet"
+        ) from None
+    return vid, pid
+
+
+def _is_capture_file(path: str) -> bool:
+    p = Path(path)
+    if not p.is_file():
+        return False
+    try:
+        with p.open("rb") as fh:
+            head = fh.read(64).lstrip()
+    except OSError:
+        return False
+    return head[:2] in (b"D:", b"R:", b"N:", b"I:", b"E:") or head[:1] == b"#"
+
+
+def unreadable_hidraw() -> list[str]:
+    """``/dev/hidraw*`` nodes this process may not open read-write (Linux)."""
+    return [p for p in sorted(glob.glob("/dev/hidraw*")) if not os.access(p, os.R_OK | os.W_OK)]
+
+
+def access_advice() -> str:
+    """What to do when a tablet cannot be opened."""
+    if sys.platform.startswith("linux"):
+        bad = unreadable_hidraw()
+        what = f"{', '.join(bad)} {'is' if len(bad) == 1 else 'are'} not readable by this user" if bad else "check /dev/hidraw* permissions"
+        return f"{what}. Install a udev rule:\n{UDEV_RULE}"
+    if sys.platform == "darwin":
+        return "allow Input Monitoring for your terminal in System Settings > Privacy & Security"
+    return "close the vendor's tablet driver or any program that holds the tablet exclusively"
+
+
+class HidTabletDevice(Device):
+    """A pen tablet through hidapi (see the module docstring).
+
+    Parameters
+    ----------
+    url : str, optional
+        The URL (recorded in the info).
+    target : tuple
+        ``("ids", vid, pid)``, ``("path", path)``, ``("sim", None)`` or ``("capture", path)``.
+    backend : module-like, optional
+        Something with ``enumerate()`` and ``device()`` like the ``hid``
+        module (tests pass a :class:`~capture.hid.simulated.FakeHidBackend`);
+        hidapi by default.
+    clock : HostClock, optional
+    **options
+        See :attr:`OPTIONS`.
+    """
+
+    scheme = "hid"
+    summary = "pen tablets through hidapi (mm, pressure 0..1, tilt degrees, host stamps at read); hid://sim simulates one"
+    location_help = (
+        "VID:PID in hex (hid://056a:0374), a hidraw/hidapi path (hid:///dev/hidraw3), a hid-recorder capture "
+        "file to replay (hid:///path/take.txt), or 'sim' (hid://sim) for a simulated tablet"
+    )
+    OPTIONS = (
+        Option("interface", "int", -1, "USB interface number; -1: the interface whose descriptor has a pen", minimum=-1, maximum=255),
+        Option("serial", "str", "", "USB serial number, to pick one of several identical tablets"),
+        Option("reconnect", "bool", True, "reopen the tablet when it is unplugged and plugged back (0: read() raises)"),
+        Option("init", "bool", True, "send the profile's init report (native mode) when the profile decodes a vendor byte layout"),
+        Option("raw", "str", "", "also write every report to this hid-recorder capture file"),
+        Option("tablet", "choice", "xppen-deco-l", "hid://sim: built-in real descriptor", choices=tuple(BUILTIN_DESCRIPTORS)),
+        Option("descriptor", "str", "", "hid://sim: path of a real report descriptor (.hid.bin) to simulate instead"),
+        Option("duration", "float", 3.0, "hid://sim: seconds of pen trajectory", minimum=0.01),
+        Option("rate", "float", 200.0, "hid://sim: reports per second", minimum=1.0, maximum=10000.0),
+        Option("loop", "bool", False, "hid://sim and captures: start again at the end"),
+        Option("realtime", "bool", True, "hid://sim and captures: pace reports by their times (0: as fast as possible)"),
+    )
+
+    def __init__(
+        self,
+        url: str | None = None,
+        *,
+        target: tuple = ("sim", None),
+        backend: Any = None,
+        clock: HostClock | None = None,
+        **options: Any,
+    ) -> None:
+        super().__init__(url, clock=clock, **options)
+        self.target = target
+        self._backend = backend
+        self._thread: threading.Thread | None = None
+        self._stop = threading.Event()
+        self._queue: collections.deque[tuple[float, bytes]] = collections.deque()
+        self._handle: Any = None
+        self._disconnected = False
+        self.events: list[tuple[float, str]] = []
+        self.decoder: PenDecoder | None = None
+        self.descriptor: bytes = b""
+        self.profile: Profile | None = None
+        self._raw: IO[str] | None = None
+        self._source_done = False
+        self.reports_read = 0
+
+    # -- URLs and listing ----------------------------------------------------------------
+    @classmethod
+    def from_url(cls, parsed: ParsedURL, *, clock: HostClock | None = None) -> "HidTabletDevice":
+        opts = cls.parse_options(parsed)
+        loc, path = parsed.location, parsed.path
+        if loc.lower() == "sim":
+            if path.strip("/"):
+                raise DeviceURLError(f"{parsed.url!r}: hid://sim takes no path; use ?descriptor=/path/file.hid.bin")
+            target: tuple = ("sim", None)
+        elif loc:
+            if path.strip("/"):
+                raise DeviceURLError(f"{parsed.url!r}: hid://VID:PID takes no path; for a path write hid:///dev/hidraw3")
+            vid, pid = _parse_ids(loc, parsed.url)
+            target = ("ids", vid, pid)
+        elif path:
+            target = ("capture", path) if _is_capture_file(path) else ("path", path)
+        else:
+            raise DeviceURLError(f"{parsed.url!r}: expected hid://VID:PID, hid:///dev/hidrawN, hid:///capture.txt or hid://sim")
+        return cls(parsed.url, target=target, clock=clock, **opts)
+
+    @classmethod
+    def enumerate(cls) -> list[str]:
+        out: list[str] = []
+        try:
+            hid = load_hidapi()
+            entries = hid.enumerate()
+        except HidError as exc:
+            out.append(f"(hidapi unavailable: {exc})")
+            entries = []
+        try:
+            profiles = load_profiles()
+        except HidError:
+            profiles = []
+        vendors = {p.vendor_id for p in profiles}
+        for e in entries:
+            vid, pid = int(e.get("vendor_id", 0)), int(e.get("product_id", 0))
+            if vid not in vendors and e.get("usage_page") != 0x0D:
+                continue
+            iface = e.get("interface_number", -1)
+            prof = find_profile(vid, pid, interface=iface if iface >= 0 else None, profiles=profiles)
+            known = f"profile {prof.id}: {prof.name}" if prof else "no profile: decoded from its descriptor if it describes a pen"
+            name = f"{e.get('manufacturer_string') or ''} {e.get('product_string') or ''}".strip() or "HID device"
+            out.append(f"hid://{vid:04x}:{pid:04x}?interface={iface}  {name}  [{known}]  path {e.get('path', b'')!r}")
+        if entries and not out and sys.platform.startswith("linux") and unreadable_hidraw():
+            out.append(f"(some /dev/hidraw* nodes are unreadable: {access_advice()})")
+        out.append("hid://sim  a simulated XP-Pen Deco L at the wire (real descriptor); ?descriptor=FILE for another")
+        return out
+
+    # -- opening -------------------------------------------------------------------------
+    def _hid(self) -> Any:
+        return self._backend if self._backend is not None else load_hidapi()
+
+    def _candidates(self, hid: Any, target: tuple) -> list[dict[str, Any]]:
+        kind = target[0]
+        o = self.options
+        if kind == "path":
+            p = target[1]
+            pb = p.encode() if isinstance(p, str) else p
+            listed = [e for e in hid.enumerate() if e.get("path") == pb]
+            return listed or [{"path": pb, "vendor_id": 0, "product_id": 0, "interface_number": -1}]
+        vid, pid = target[1], target[2]
+        cands = [e for e in hid.enumerate(vid, pid) if (e.get("vendor_id"), e.get("product_id")) == (vid, pid)]
+        if o["interface"] >= 0:
+            cands = [e for e in cands if e.get("interface_number") == o["interface"]]
+        if o["serial"]:
+            cands = [e for e in cands if (e.get("serial_number") or "") == o["serial"]]
+        return cands
+
+    def _open_handle(self, hid: Any, entry: dict[str, Any]) -> Any:
+        h = hid.device()
+        try:
+            h.open_path(entry["path"])
+        except (OSError, IOError) as exc:
+            raise HidAccessError(
+                f"{self.url}: cannot open {entry['path']!r} ({exc}). {access_advice()}"
+            ) from None
+        return h
+
+    def _pick(self, hid: Any, target: tuple) -> tuple[Any, dict[str, Any], bytes, list[PenLayout], Profile | None]:
+        cands = self._candidates(hid, target)
+        if not cands:
+            vid, pid = target[1], target[2]
+            others = [f"{e.get('vendor_id', 0):04x}:{e.get('product_id', 0):04x}" for e in hid.enumerate()]
+            hint = f"; HID devices present: {', '.join(sorted(set(others)))}" if others else "; no HID devices are visible"
+            if not others and sys.platform.startswith("linux") and unreadable_hidraw():
+                hint += f". {access_advice()}"
+            raise DeviceNotFoundError(f"{self.url}: no tablet {vid:04x}:{pid:04x} with the requested interface/serial{hint}")
+        tried = []
+        for e in cands:
+            h = self._open_handle(hid, e)
+            try:
+                desc = bytes(h.get_report_descriptor())
+            except (OSError, IOError, ValueError, AttributeError) as exc:
+                h.close()
+                raise HidAccessError(
+                    f"{self.url}: cannot read the report descriptor ({exc}); hidapi >= 0.14 is needed: pip install -U 'hidapi>=0.14'"
+                ) from None
+            try:
+                layouts = layouts_from_descriptor(parse_descriptor(desc))
+            except DescriptorError as exc:
+                layouts = []
+                tried.append(f"interface {e.get('interface_number')}: bad descriptor ({exc})")
+            vid, pid = int(e.get("vendor_id") or 0), int(e.get("product_id") or 0)
+            iface = e.get("interface_number", -1)
+            strings = {"product": e.get("product_string") or "", "manufacturer": e.get("manufacturer_string") or ""}
+            prof = find_profile(vid, pid, interface=iface if iface >= 0 else None, strings=strings) if vid else None
+            plays = prof.pen_layout() if prof is not None else None
+            if plays is not None:
+                layouts = [plays]
+            if layouts:
+                return h, e, desc, layouts, prof
+            tried.append(f"interface {iface}: no pen in its descriptor")
+            h.close()
+        raise DeviceNotFoundError(
+            f"{self.url}: found the device but no interface describes a pen and no profile knows it ({'; '.join(tried)}). "
+            "Try another interface=N, or record a capture (hid-recorder) and open an issue with it."
+        )
+
+    def _open(self) -> DeviceInfo:
+        kind = self.target[0]
+        o = self.options
+        self._stop.clear()
+        self._queue.clear()
+        self._disconnected = False
+        self._source_done = False
+        self.events = []
+        if kind in ("sim", "capture"):
+            dev = self._make_fake()
+            self._backend = FakeHidBackend([dev])
+            self._fake = dev
+            h, entry, desc, layouts, prof = self._pick(self._backend, ("ids", dev.vendor_id, dev.product_id))
+        else:
+            self._fake = None
+            h, entry, desc, layouts, prof = self._pick(self._hid(), self.target)
+        self._handle, self._entry, self.descriptor, self.profile = h, entry, desc, prof
+        self.decoder = PenDecoder(layouts, allow_padding=True)
+        self._send_init()
+        if o["raw"]:
+            try:
+                self._raw = open(o["raw"], "w", encoding="utf-8")
+            except OSError as exc:
+                h.close()
+                self._handle = None
+                raise CaptureError(f"{self.url}: cannot write the raw capture {o['raw']} ({exc})") from None
+            self._raw.write(f"# perftime hid capture of {self.url}\n")
+            write_capture(
+                self._raw,
+                desc,
+                [],
+                name=str(entry.get("product_string") or ""),
+                phys=repr(entry.get("path")),
+                vendor_id=int(entry.get("vendor_id") or 0),
+                product_id=int(entry.get("product_id") or 0),
+            )
+        self._read_len = max(lay.report_length for lay in layouts) + 64
+        self._thread = threading.Thread(target=self._run, name=f"hid-reader {self.url}", daemon=True)
+        self._thread.start()
+        return self._make_info(layouts[0], entry, prof)
+
+    def _make_fake(self) -> FakeHidDevice:
+        o = self.options
+        if self.target[0] == "capture":
+            cap = read_capture(self.target[1])
+            t = cap.times - (cap.times[0] if cap.times.shape[0] else 0.0)
+            return FakeHidDevice(
+                cap.descriptor,
+                cap.reports,
+                t if o["realtime"] else None,
+                vendor_id=cap.vendor_id,
+                product_id=cap.product_id,
+                product=cap.name or "hid-recorder capture",
+                manufacturer="",
+                path=str(self.target[1]).encode(),
+                loop=o["loop"],
+            )
+        kw = dict(realtime=o["realtime"], loop=o["loop"], rate=o["rate"], duration=o["duration"])
+        if o["descriptor"]:
+            try:
+                data = Path(o["descriptor"]).read_bytes()
+            except OSError as exc:
+                raise DeviceNotFoundError(f"{self.url}: cannot read descriptor {o['descriptor']} ({exc})") from None
+            dev, _, _ = simulated_tablet(data, product=f"simulated {Path(o['descriptor']).name}", vendor_id=0x1209, product_id=0x0001, **kw)
+            return dev
+        dev, _, _ = builtin_tablet(o["tablet"], **kw)
+        return dev
+
+    def _send_init(self) -> None:
+        prof = self.profile
+        if prof is None or prof.init_report is None or not self.options["init"]:
+            return
+        if prof.layout_spec is None:
+            # the pen is decoded from this interface's own descriptor; switching the tablet to its
+            # vendor mode would change the report format under us, so the init report is not sent
+            return
+        kind, data = prof.init_report
+        try:
+            if kind == "feature":
+                self._handle.send_feature_report(data)
+            else:
+                self._handle.write(data)
+        except (OSError, IOError, ValueError) as exc:
+            self.events.append((self.clock.now(), f"init report failed: {exc}"))
+
+    def _make_info(self, lay: PenLayout, entry: dict[str, Any], prof: Profile | None) -> DeviceInfo:
+        ranges: dict[str, tuple[float, float]] = {"x": (0.0, float(lay.width)), "y": (0.0, float(lay.height))}
+        if lay.pressure is not None:
+            ranges["pressure"] = (0.0, 1.0)
+        for name in ("tilt_x", "tilt_y"):
+            bf = getattr(lay, name)
+            if bf is not None:
+                a, b = bf.offset + bf.scale * bf.logical_min, bf.offset + bf.scale * bf.logical_max
+                ranges[name] = (min(a, b), max(a, b))
+        vid, pid = int(entry.get("vendor_id") or 0), int(entry.get("product_id") or 0)
+        name = f"{entry.get('manufacturer_string') or ''} {entry.get('product_string') or ''}".strip() or "HID tablet"
+        return DeviceInfo(
+            scheme="hid",
+            name=name,
+            url=self.url,
+            units=lay.units,
+            dims=2,
+            ranges=ranges,
+            nominal_rate=None,  # tablets report only while the pen is in range: gaps are not losses
+            timestamp_resolution=self.clock.resolution,
+            timestamp_source="schedule" if self.target[0] == "capture" and not self.options["realtime"] else "host",
+            vendor_id=vid or None,
+            product_id=pid or None,
+            has_pressure=lay.pressure is not None,
+            has_tilt=lay.tilt_x is not None,
+            extra={
+                "layout": lay.source,
+                "profile": prof.id if prof else None,
+                "report_id": lay.report_id,
+                "report_length": lay.report_length,
+                "interface": entry.get("interface_number"),
+                "serial": entry.get("serial_number"),
+                "descriptor": self.descriptor.hex(),
+                "max_pressure_count": lay.max_pressure_count,
+                "simulated": self.target[0] == "sim",
+                "capture": str(self.target[1]) if self.target[0] == "capture" else None,
+                "timestamps": "host clock when hidapi's read() returned, on a dedicated thread",
+            },
+        )
+
+    # -- the read thread ----------------------------------------------------------------
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            h = self._handle
+            if h is None:
+                if not self._reopen():
+                    time.sleep(0.05)
+                continue
+            try:
+                data = h.read(self._read_len, 20)
+            except (OSError, IOError, ValueError) as exc:
+                self._lost(str(exc))
+                continue
+            if data:
+                t = self.clock.now()
+                self._queue.append((t, bytes(data)))
+            elif self._fake is not None and self._fake.exhausted:
+                self._source_done = True
+                self._stop.wait(0.01)
+
+    def _lost(self, why: str) -> None:
+        self.events.append((self.clock.now(), f"unplugged: {why}"))
+        try:
+            self._handle.close()
+        except Exception:  # a dead handle may fail to close; it is gone either way
+            pass
+        self._handle = None
+        self._disconnected = True
+        if not self.options["reconnect"]:
+            self._stop.set()
+
+    def _reopen(self) -> bool:
+        hid = self._backend if self._backend is not None else load_hidapi()
+        e = self._entry
+        try:
+            cands = [
+                c
+                for c in hid.enumerate(int(e.get("vendor_id") or 0), int(e.get("product_id") or 0))
+                if c.get("interface_number") == e.get("interface_number")
+                and (not e.get("serial_number") or c.get("serial_number") == e.get("serial_number"))
+            ] if e.get("vendor_id") else [e]
+            for c in cands:
+                h = hid.device()
+                h.open_path(c["path"])
+                self._handle, self._entry = h, c
+                self._disconnected = False
+                self._send_init()
+                self.events.append((self.clock.now(), "replugged"))
+                return True
+        except (OSError, IOError, ValueError):
+            pass
+        self._stop.wait(0.2)
+        return False
+
+    # -- reading ------------------------------------------------------------------------
+    def _read(self) -> np.ndarray:
+        items = []
+        q = self._queue
+        while q:
+            items.append(q.popleft())
+        if items:
+            self.reports_read += len(items)
+            if self._raw is not None:
+                for t, data in items:
+                    self._raw.write(f"E: {t:.6f} {len(data)} {data.hex(' ')}\n")
+            assert self.decoder is not None
+            times = np.fromiter((t for t, _ in items), dtype=np.float64, count=len(items))
+            batch = self.decoder.decode([d for _, d in items], times, strict=False)
+        else:
+            batch = empty_samples(0)
+        if not items and self._disconnected and not self.options["reconnect"]:
+            raise DeviceDisconnectedError(
+                f"{self.url}: the tablet went away ({self.events[-1][1] if self.events else 'read failed'}); "
+                "plug it back and open it again, or use reconnect=1"
+            )
+        if self._source_done and not q:
+            self.ended = True
+        return batch
+
+    def _close(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=1.0)
+            self._thread = None
+        if self._handle is not None:
+            try:
+                self._handle.close()
+            except Exception:  # closing a vanished device must not mask the caller's error
+                pass
+            self._handle = None
+        if self._raw is not None:
+            self._raw.close()
+            self._raw = None
+
+    @property
+    def fake(self) -> FakeHidDevice | None:
+        """The simulated device behind ``hid://sim`` or a capture replay (None for hardware)."""
+        return self._fake
+
+
+__all__ = ["HidTabletDevice", "load_hidapi", "UDEV_RULE", "access_advice"]

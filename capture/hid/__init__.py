@@ -1,0 +1,44 @@
+"""Pen tablets over HID: pure parsing and decoding, profiles, captures, simulated devices.
+
+- :mod:`capture.hid.descriptor` — HID report descriptor parser (bytes → fields);
+- :mod:`capture.hid.pen` — pen layouts and the report decoder (bytes → samples in mm);
+- :mod:`capture.hid.profiles` — known tablets as data (``profiles.json``);
+- :mod:`capture.hid.recording` — hid-recorder captures (read, write, decode);
+- :mod:`capture.hid.simulated` — a fake hidapi device from a real descriptor;
+- :mod:`capture.hid.errors` — the exception family (all :class:`~capture.errors.CaptureError`).
+
+The transport (hidapi, threads, reconnects) is :mod:`capture.devices.hid`; nothing here
+opens a device.
+"""
+
+from capture.hid.descriptor import Field, Report, ReportDescriptor, parse_descriptor
+from capture.hid.errors import CaptureFileError, DescriptorError, HidAccessError, HidError, ProfileError, ReportError
+from capture.hid.pen import PenDecoder, PenLayout, layouts_from_descriptor, pen_states, strokes, transitions
+from capture.hid.profiles import Profile, find_profile, load_profiles
+from capture.hid.recording import HidCapture, decode_capture, read_capture, write_capture
+
+__all__ = [
+    "Field",
+    "Report",
+    "ReportDescriptor",
+    "parse_descriptor",
+    "HidError",
+    "DescriptorError",
+    "ReportError",
+    "ProfileError",
+    "CaptureFileError",
+    "HidAccessError",
+    "PenDecoder",
+    "PenLayout",
+    "layouts_from_descriptor",
+    "pen_states",
+    "strokes",
+    "transitions",
+    "Profile",
+    "find_profile",
+    "load_profiles",
+    "HidCapture",
+    "decode_capture",
+    "read_capture",
+    "write_capture",
+]

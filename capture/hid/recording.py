@@ -1,0 +1,274 @@
+"""Read and write hid-recorder captures (the hid-tools text format).
+
+A capture is text, one record per line::
+
+    D: 0                                  device number (a new device section)
+    R: 110 05 01 09 02 a1 01 ...          report descriptor: length then bytes (hex)
+    N: WACOM FT-0203-UV1.4-2              device name
+    P: usb-0000:00:1d.0-1.8/input0        physical path
+    I: 3 056a 0061                        bus, vendor id, product id (hex)
+    E: 0.007978 8 63 00 00 00 00 00 00 00 event: seconds.micros, length, report bytes
+
+Lines starting with ``#`` are comments.  :func:`read_capture` skips and
+counts lines it cannot read (a broken line never stops the read);
+:func:`write_capture` writes the same format so a raw take can be decoded
+again later or attached to a bug report.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Iterable
+
+import numpy as np
+
+from capture.hid.errors import CaptureFileError
+
+
+@dataclass
+class HidCapture:
+    """One device's section of a hid-recorder capture.
+
+    Attributes
+    ----------
+    descriptor : bytes
+        The report descriptor.
+    name, phys : str
+        Device name and physical path.
+    bus, vendor_id, product_id : int
+        From the ``I:`` line (0 when absent).
+    times : numpy.ndarray, shape (n,)
+        Event times in seconds (as recorded).
+    reports : list of bytes
+        Report bytes of each event.
+    bad_lines : int
+        Lines skipped because they could not be read.
+    problems : list of str
+        The first few skipped lines with the reason (line number first).
+    """
+
+    descriptor: bytes = b""
+    name: str = ""
+    phys: str = ""
+    bus: int = 0
+    vendor_id: int = 0
+    product_id: int = 0
+    times: np.ndarray = field(default_factory=lambda: np.empty(0))
+    reports: list[bytes] = field(default_factory=list)
+    bad_lines: int = 0
+    problems: list[str] = field(default_factory=list)
+
+
+def _hexbytes(tokens: list[str]) -> bytes:
+    return bytes(int(t, 16) for t in tokens)
+
+
+def parse_capture(text: str, *, device: int = 0) -> HidCapture:
+    """Parse capture text; see :func:`read_capture`."""
+    sections: dict[int, HidCapture] = {}
+    cur: HidCapture | None = None
+    times: dict[int, list[float]] = {}
+    cur_no = 0
+    bad: list[tuple[int, str]] = []
+
+    def select(no: int) -> HidCapture:
+        nonlocal cur_no
+        cur_no = no
+        if no not in sections:
+            sections[no] = HidCapture()
+            times[no] = []
+        return sections[no]
+
+    for lineno, line in enumerate(text.splitlines(), 1):
+        s = line.strip()
+        if not s or s.startswith("#"):
+            continue
+        tag, _, rest = s.partition(":")
+        rest = rest.strip()
+        try:
+            if tag == "D":  # device number: later D: lines with the same number continue its section
+                cur = select(int(rest.split()[0]))
+            elif tag in ("R", "N", "P", "I", "E") and cur is None:
+                cur = select(0)
+            if tag == "R":
+                tok = rest.split()
+                n = int(tok[0])
+                data = _hexbytes(tok[1:])
+                if len(data) != n:
+                    raise ValueError(f"descriptor length {n} but {len(data)} bytes")
+                cur.descriptor = data  # type: ignore[union-attr]
+            elif tag == "N":
+                cur.name = rest  # type: ignore[union-attr]
+            elif tag == "P":
+                cur.phys = rest  # type: ignore[union-attr]
+            elif tag == "I":
+                b, v, p = rest.split()[:3]
+                cur.bus, cur.vendor_id, cur.product_id = int(b, 16), int(v, 16), int(p, 16)  # type: ignore[union-attr]
+            elif tag == "E":
+                tok = rest.split()
+                t = float(tok[0])
+                n = int(tok[1])
+                data = _hexbytes(tok[2:])
+                if len(data) != n or n == 0:
+                    raise ValueError(f"event length {n} but {len(data)} bytes")
+                if not np.isfinite(t):
+                    raise ValueError("time is not finite")
+                cur.reports.append(data)  # type: ignore[union-attr]
+                times[cur_no].append(t)
+            elif tag not in ("D",):
+                raise ValueError(f"unknown record type {tag!r}")
+        except (ValueError, IndexError, AttributeError) as exc:
+            bad.append((lineno, str(exc)))
+    if not sections:
+        raise CaptureFileError("no device in the capture: expected hid-recorder lines (D:, R:, N:, I:, E:)")
+    if device not in sections:
+        raise CaptureFileError(f"capture holds device(s) {sorted(sections)}; device {device} does not exist")
+    cap = sections[device]
+    cap.times = np.asarray(times[device], dtype=np.float64)
+    cap.bad_lines = len(bad)
+    cap.problems = [f"line {n}: {why}" for n, why in bad[:10]]
+    if not cap.descriptor:
+        raise CaptureFileError("capture device section has no readable R: (report descriptor) line")
+    return cap
+
+
+def read_capture(path: str | os.PathLike, *, device: int = 0) -> HidCapture:
+    """Read a hid-recorder capture file.
+
+    Parameters
+    ----------
+    path : path-like
+        The capture.
+    device : int
+        Which device (the number on ``D:`` lines) to read.
+
+    Returns
+    -------
+    HidCapture
+        Bad lines are skipped and counted in ``bad_lines``.
+
+    Raises
+    ------
+    CaptureFileError
+        The file cannot be read or holds no device with a descriptor.
+    """
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8", errors="replace")
+    except OSError as exc:
+        raise CaptureFileError(f"{p}: cannot read the capture ({exc})") from None
+    try:
+        return parse_capture(text, device=device)
+    except CaptureFileError as exc:
+        raise CaptureFileError(f"{p}: {exc}") from None
+
+
+def write_capture(
+    out: IO[str],
+    descriptor: bytes,
+    events: Iterable[tuple[float, bytes]],
+    *,
+    name: str = "",
+    phys: str = "",
+    bus: int = 3,
+    vendor_id: int = 0,
+    product_id: int = 0,
+) -> int:
+    """Write a capture in the hid-recorder format; returns the number of events.
+
+    Parameters
+    ----------
+    out : text file
+        Where to write.
+    descriptor : bytes
+        The report descriptor.
+    events : iterable of (float, bytes)
+        Time in seconds and report bytes.
+    """
+    out.write("D: 0\n")
+    out.write(f"R: {len(descriptor)} {descriptor.hex(' ')}\n")
+    out.write(f"N: {name}\n")
+    out.write(f"P: {phys}\n")
+    out.write(f"I: {bus:x} {vendor_id:04x} {product_id:04x}\n")
+    n = 0
+    for t, data in events:
+        out.write(f"E: {t:.6f} {len(data)} {bytes(data).hex(' ')}\n")
+        n += 1
+    return n
+
+
+__all__ = ["HidCapture", "read_capture", "parse_capture", "write_capture"]
+
+
+def decode_capture(path: str | os.PathLike, *, device: int = 0) -> tuple[np.ndarray, dict]:
+    """Decode a hid-recorder capture into samples, offline (for ``perftime convert``).
+
+    The pen layout comes from the capture's own descriptor, or from a
+    profile (:mod:`capture.hid.profiles`) matching its ``I:`` ids.
+
+    Parameters
+    ----------
+    path : path-like
+        The capture.
+    device : int
+        Device number (``D:``) in the capture.
+
+    Returns
+    -------
+    samples : numpy.ndarray
+        Shape ``(n,)``, dtype SAMPLE_DTYPE, one per pen report; ``t`` is the
+        capture's time in seconds from its first event.
+    about : dict
+        ``name``, ``vendor_id``, ``product_id``, ``units``, ``width``,
+        ``height``, ``layout`` (its source), ``profile`` (id or None),
+        ``reports``, ``ignored`` (other report ids), ``rejected`` (wrong
+        length), ``bad_lines``.
+
+    Raises
+    ------
+    CaptureFileError
+        Unreadable capture, or neither its descriptor nor a profile describes a pen.
+    """
+    from capture.hid.descriptor import parse_descriptor
+    from capture.hid.errors import DescriptorError
+    from capture.hid.pen import PenDecoder, layouts_from_descriptor
+    from capture.hid.profiles import find_profile
+
+    cap = read_capture(path, device=device)
+    prof = find_profile(cap.vendor_id, cap.product_id) if cap.vendor_id else None
+    layouts = []
+    if prof is not None and prof.pen_layout() is not None:
+        layouts = [prof.pen_layout()]
+    else:
+        try:
+            layouts = layouts_from_descriptor(parse_descriptor(cap.descriptor))
+        except DescriptorError as exc:
+            raise CaptureFileError(f"{path}: the capture's report descriptor is malformed ({exc})") from None
+    if not layouts:
+        raise CaptureFileError(
+            f"{path}: neither the capture's descriptor nor a profile for {cap.vendor_id:04x}:{cap.product_id:04x} describes a pen"
+        )
+    dec = PenDecoder(layouts, allow_padding=True)
+    t = cap.times - (cap.times[0] if cap.times.shape[0] else 0.0)
+    samples = dec.decode(cap.reports, t, strict=False)
+    lay = layouts[0]
+    about = {
+        "name": cap.name,
+        "vendor_id": cap.vendor_id,
+        "product_id": cap.product_id,
+        "units": lay.units,
+        "width": lay.width,
+        "height": lay.height,
+        "layout": lay.source,
+        "profile": prof.id if prof is not None else None,
+        "reports": len(cap.reports),
+        "ignored": dec.ignored,
+        "rejected": dec.rejected,
+        "bad_lines": cap.bad_lines,
+    }
+    return samples, about
+
+
+__all__.append("decode_capture")
