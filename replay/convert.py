@@ -6,6 +6,8 @@ import os
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from capture.info import DeviceInfo
 from replay.csvfile import read_csv_header, read_performance_csv, write_performance_csv
 from replay.errors import ReplayError
@@ -22,9 +24,36 @@ def output_format(path: str | os.PathLike) -> str:
     raise ReplayError(f"{path}: cannot tell the output format from {suffix or 'no extension'!r}; name it .csv or .perf")
 
 
+def is_hid_recording(path: str | os.PathLike) -> bool:
+    """Whether a file looks like a hid-recorder text capture (``R:`` descriptor and ``E:`` event lines)."""
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(65536)
+    except OSError:
+        return False
+    lines = [ln.strip() for ln in head.decode("latin-1").splitlines()]
+    return any(ln.startswith("R:") for ln in lines) and any(ln.startswith("E:") for ln in lines)
+
+
 def read_any(path: str | os.PathLike) -> Recording:
-    """Read a native recording or a CSV performance as a :class:`Recording` (times as stored)."""
+    """Read a native recording, a CSV performance or a hid-recorder capture as a :class:`Recording`.
+
+    Times are as stored (a hid-recorder capture's from its first event).
+    """
     p = Path(path)
+    if not is_native(p) and is_hid_recording(p):
+        from capture.hid.recording import decode_capture
+
+        samples, about = decode_capture(p)
+        info = DeviceInfo(scheme="hid", name=str(about.get("name") or p.name), url=str(p),
+                          units=str(about.get("units") or "mm"), dims=2,
+                          vendor_id=about.get("vendor_id"), product_id=about.get("product_id"),
+                          has_pressure=bool(np.isfinite(samples["pressure"]).any()),
+                          has_tilt=bool(np.isfinite(samples["tilt_x"]).any()),
+                          timestamp_source="host")
+        header = make_header(info.to_dict(), extra={"imported_from": str(p), "hid_capture": {
+            k: about[k] for k in ("reports", "ignored", "rejected", "bad_lines", "layout", "profile") if k in about}})
+        return Recording(str(p), header, samples, complete=True, truncated=False)
     if is_native(p) or p.suffix.lower() != ".csv":
         return read_recording(p)  # names what is wrong: missing, empty, not a recording, version...
     samples = read_performance_csv(p, min_samples=0)
