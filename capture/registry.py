@@ -27,7 +27,10 @@ ENTRY_POINT_GROUP = "perftime.schemes"
 BUILTIN_SCHEMES: dict[str, str] = {
     "mouse": "capture.devices.mouse:MouseDevice",
     "sim": "capture.devices.sim:SimDevice",
+    "hid": "capture.devices.hid:HidTabletDevice",
     "replay": "replay.device:ReplayDevice",
+    "wand": "capture.devices.wand:WandDevice",
+    "serial": "capture.devices.serial:SerialDevice",
 }
 
 _runtime: dict[str, str | type[Device]] = {}

@@ -16,7 +16,8 @@ Fields of :data:`SAMPLE_DTYPE` (one record per sample):
 ``buttons`` : uint32
     Button bitmask (bit 0 = primary / tip or left button).
 ``flags`` : uint16
-    Bitwise OR of ``FLAG_*``.
+    Bitwise OR of ``FLAG_*`` (bits 0-3 and 8-9 are assigned; the others are
+    reserved).
 """
 
 from __future__ import annotations
@@ -42,6 +43,8 @@ FLAG_IN_RANGE = 1 << 0  #: the pen / marker is detected
 FLAG_CONTACT = 1 << 1  #: pen tip touching, mouse button down
 FLAG_ERASER = 1 << 2  #: eraser end of the pen
 FLAG_VALID = 1 << 3  #: the position fields hold a real measurement
+FLAG_FOUND = 1 << 8  #: a tracked marker was found (again, or for the first time) in this sample
+FLAG_LOST = 1 << 9  #: a tracked marker was lost in this sample (the first one without it)
 
 
 def empty_samples(n: int = 0) -> np.ndarray:
