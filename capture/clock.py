@@ -230,9 +230,19 @@ class ClockMapping:
         :meth:`map` refits once this many pairs have been added since the
         last fit (the fit is O(n) in Python; refitting on every sample
         would cost more than the sample).  :attr:`fit` always refits.
+    min_drift_span : float
+        Device seconds the kept pairs must span before drift is fitted;
+        until then only the offset is (drift from a short span is mostly
+        arrival noise, and extrapolated it throws later stamps far off).
+    max_drift : float
+        Largest drift believed (dimensionless; 1e-3 = 1000 ppm, far beyond
+        any crystal); a fit beyond it falls back to the offset only.
     """
 
-    def __init__(self, window: float = 120.0, max_points: int = 4096, refit_every: int = 64) -> None:
+    def __init__(self, window: float = 120.0, max_points: int = 4096, refit_every: int = 64,
+                 min_drift_span: float = 10.0, max_drift: float = 1e-3) -> None:
+        self.min_drift_span = float(min_drift_span)
+        self.max_drift = float(max_drift)
         if not window > 0:
             raise CaptureError(f"ClockMapping: window must be positive seconds, got {window!r}")
         if max_points < 8:
@@ -281,7 +291,14 @@ class ClockMapping:
         if self._fit is None or self._fitted_at != self.n_added:
             if self._d.shape[0] == 0:
                 raise CaptureError("ClockMapping: no pairs yet; add (device_t, host_t) pairs before mapping")
-            self._fit = fit_lower_envelope(self._d, self._h)
+            fit = fit_lower_envelope(self._d, self._h)
+            span = float(self._d.max() - self._d.min())
+            if span < self.min_drift_span or abs(fit.drift) > self.max_drift:
+                order = np.argsort(self._d, kind="stable")
+                d, r = self._d[order], (self._h - self._d)[order]
+                ok = _accept_mask(d - d[0], r, 8.0) if d.shape[0] >= 3 else np.ones(d.shape, bool)
+                fit = ClockFit(float(r[ok].min()), 0.0, int(ok.sum()), int((~ok).sum()))
+            self._fit = fit
             self._fitted_at = self.n_added
         return self._fit
 
