@@ -240,7 +240,7 @@ class ClockMapping:
     """
 
     def __init__(self, window: float = 120.0, max_points: int = 4096, refit_every: int = 64,
-                 min_drift_span: float = 10.0, max_drift: float = 1e-3) -> None:
+                 min_drift_span: float = 2.0, max_drift: float = 1e-3) -> None:
         self.min_drift_span = float(min_drift_span)
         self.max_drift = float(max_drift)
         if not window > 0:
