@@ -49,8 +49,12 @@ def add_retime_arguments(p: argparse.ArgumentParser, scene_required: bool = True
     from retime.correspondence import DEFAULT_METHOD, METHODS
 
     p.add_argument("--method", choices=list(METHODS), default=DEFAULT_METHOD,
-                   help="how features of the performance are matched to the motion path "
-                        "(minmax: min-max peaks, Terra & Metoyer §3.3.1)")
+                   help="how the performance is matched to the motion path: "
+                        "auto (robust to a rotated, scaled, wobbly sketch that starts early or "
+                        "runs long; cuts the overshoot off), minmax (x/y turning points, Terra & Metoyer "
+                        "§3.3.1), curvature (sharp bends, §3.3.2), contour (sample-to-sample dynamic "
+                        "program with the ends aligned, §3.3.3), hybrid (min-max and curvature features "
+                        "paired through the contour match)")
     p.add_argument("--feature-gap", type=float, metavar="PX", default=None,
                    help="features closer than this many pixels are dropped (default: 3%% of the path's size on screen)")
     p.add_argument("--start", type=float, metavar="SECONDS", default=None,
@@ -59,7 +63,9 @@ def add_retime_arguments(p: argparse.ArgumentParser, scene_required: bool = True
     p.add_argument("--snap", action="store_true", help="put keys on frames (needs --fps), order kept")
     p.add_argument("--pin", action="append", default=[], metavar="OLD:NEW",
                    help="force a correspondence: animation time OLD (s) happens at performance time NEW "
-                        "(s from its first sample); repeatable")
+                        "(s from its first sample); the rest of the match is recomputed around the pins, "
+                        "which must keep their order on both; OLD at the first or last key moves that end "
+                        "of the match on the take; repeatable")
     p.add_argument("--report", metavar="REPORT.json", default=None,
                    help="write keys, correspondences and the measured path deviation as JSON")
     p.add_argument("--plot", metavar="PICTURE.png", default=None,
@@ -72,10 +78,32 @@ def _parse_pins(pins: list[str]) -> list[tuple[float, float]]:
     for s in pins:
         try:
             a, b = s.split(":")
-            out.append((float(a), float(b)))
+            pin = (float(a), float(b))
         except ValueError:
             raise UserError(f"--pin {s!r}: expected OLD:NEW, two times in seconds, e.g. --pin 1.5:2.1") from None
+        if not all(np.isfinite(pin)):
+            raise UserError(f"--pin {s!r}: both times must be finite numbers of seconds")
+        out.append(pin)
     return out
+
+
+def _pinned_correspondence(scene, animation, target, view_factory, perf_t, xy, opts, pins, name):
+    """Route ``--pin`` through the editing API: the match is recomputed around the pins.
+
+    Returns (motion path, correspondence) for :func:`retime.retime.retime_animation`.
+    """
+    from retime.editing import CorrespondenceEditor
+    from retime.paths import TimingPath, motion_path
+
+    motion = motion_path(scene, animation, target, view_factory, opts.samples)
+    timing = TimingPath.from_arrays(perf_t, xy, opts.smoothing, name)
+    ed = CorrespondenceEditor(motion, timing, opts.method, opts.feature_gap)
+    for old, new in pins:
+        try:
+            ed.add_times(old, new)
+        except Exception as exc:
+            raise UserError(f"--pin {old:g}:{new:g}: {exc}") from None
+    return motion, ed.correspondence
 
 
 def do_retime(args: argparse.Namespace, scene_path: Path, perf_path: Path, out: Path | None, force: bool = False):
@@ -117,15 +145,20 @@ def do_retime(args: argparse.Namespace, scene_path: Path, perf_path: Path, out: 
     samples = _performance_span(samples)
     opts = RetimeOptions(
         method=args.method, start=args.start, fps=args.fps, snap=args.snap,
-        feature_gap=args.feature_gap, pins=_parse_pins(args.pin),
+        feature_gap=args.feature_gap,
     )
+    pins = _parse_pins(args.pin)
 
     def view_factory(world: np.ndarray):
         return make_view(scene, view_spec, world, width, height, animation)
 
     xy = np.column_stack([samples["x"], samples["y"]])
+    motion = corr = None
+    if pins:  # through the editing API, so the rest of the match is recomputed around them
+        motion, corr = _pinned_correspondence(scene, animation, target, view_factory, samples["t"], xy, opts,
+                                              pins, str(perf_path))
     result = retime_animation(scene, animation, target, view_factory, samples["t"], xy, opts,
-                              performance_name=str(perf_path))
+                              performance_name=str(perf_path), correspondence=corr, motion=motion)
     written = None
     if out is not None:
         written = save_scene(sf, result.scene, out, result.channels, force=force)

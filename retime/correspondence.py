@@ -2,21 +2,46 @@
 
 A correspondence is an ordered list of :class:`Pair` (a motion-path sample
 matched to a timing-path sample), the two ends always included, strictly
-increasing on both paths.
+increasing on both paths.  Its first and last pairs are the ends of the
+match on the take: a method may put them inside the take, cutting off
+overshoot.
+
+Methods (:data:`METHODS`):
+
+``minmax``
+    the paper's default (§3.3.1): x/y turning points paired in sequence;
+``curvature``
+    bend-angle features (§3.3.2) paired in sequence;
+``contour``
+    the paper's contour matching (§3.3.3): ends aligned by a similarity,
+    both paths resampled by arc length, the dynamic program of
+    :mod:`retime.contour`;
+``hybrid``
+    min-max and curvature features of both paths paired through the
+    contour match instead of one to one;
+``auto``
+    :mod:`retime.robust`: Procrustes normalisation refined with the match,
+    slope-constrained alignment, open ends on the sketch, a confidence for
+    every pair.  The default.
+
+Every method can be run around *pinned* pairs (``pins``): the paths are
+cut at the pins and each piece is matched on its own (:mod:`retime.editing`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
+from retime.contour import Similarity, align_endpoints, contour_dp, index_at_arc, mean_match, resample_by_arc
 from retime.errors import CorrespondenceError
-from retime.features import FeatureKind, Features, minmax_features
+from retime.features import FeatureKind, Features, curvature_features, merge_features, minmax_features
 from retime.paths import MotionPath, TimingPath
 
-METHODS = ("minmax",)
-DEFAULT_METHOD = "minmax"
+METHODS = ("minmax", "curvature", "contour", "hybrid", "auto")
+DEFAULT_METHOD = "auto"
 
 
 @dataclass
@@ -46,13 +71,30 @@ class Pair:
 
 @dataclass
 class Correspondence:
-    """Matched points, ends included, sorted along both paths."""
+    """Matched points, ends included, sorted along both paths.
+
+    Attributes
+    ----------
+    pairs : list of Pair
+        Numbered from 0 in order; the same number names the point on both paths.
+    method : str
+    motion_features, timing_features : Features or None
+        Features the method found (for pictures and reports).
+    notes : list of str
+        Things the user should know (unpaired features, fallbacks).
+    transform : Similarity or None
+        The sketch-to-screen normalisation the method used, if any.
+    confidence : float
+        0..1 for the whole correspondence.
+    """
 
     pairs: list[Pair]
     method: str
     motion_features: Features | None = None
     timing_features: Features | None = None
     notes: list[str] = field(default_factory=list)
+    transform: Similarity | None = None
+    confidence: float = 1.0
 
     def validate(self, n_motion: int, n_timing: int) -> None:
         """Check order and range; raise :class:`CorrespondenceError` if broken."""
@@ -139,7 +181,133 @@ def pair_features(
     return out[::-1]
 
 
-def minmax_correspondence(motion: MotionPath, timing: TimingPath, u: float | None = None) -> Correspondence:
+# --------------------------------------------------------------------------- helpers
+def _hold_mask(motion: MotionPath) -> np.ndarray:
+    """True at motion samples inside or at the edge of a hold (the retimer anchors those itself)."""
+    mask = np.zeros(len(motion.t), dtype=bool)
+    for i0, i1 in motion.holds():
+        mask[i0 : i1 + 1] = True
+    return mask
+
+
+def _assemble(
+    motion: MotionPath,
+    timing: TimingPath,
+    inner: list[Pair],
+    start: Pair,
+    end: Pair,
+) -> list[Pair]:
+    """Ends plus interior pairs, dropping those out of order or on an end."""
+    n_m, n_t = len(motion.t), len(timing.t)
+    out = [start]
+    for p in sorted(inner, key=lambda q: (q.motion, q.timing)):
+        if p.motion <= out[-1].motion or p.timing <= out[-1].timing:
+            continue
+        if p.motion >= n_m - 1 or p.timing >= end.timing:
+            continue
+        out.append(p)
+    while len(out) > 1 and (out[-1].timing >= end.timing or out[-1].motion >= n_m - 1):
+        out.pop()
+    out.append(end)
+    if out[-1].timing >= n_t or out[0].timing < 0:
+        raise CorrespondenceError("a correspondence refers to a sample outside the performance")
+    return out
+
+
+def _feature_correspondence(
+    motion: MotionPath, timing: TimingPath, fm: Features, fp: Features, method: str, max_shift: float = 0.25
+) -> Correspondence:
+    rel_m = motion.arc[fm.index] / motion.arc[-1] if len(fm) else np.zeros(0)
+    rel_p = timing.arc[fp.index] / timing.arc[-1] if len(fp) else np.zeros(0)
+    matches = pair_features(fm, fp, rel_m, rel_p, max_shift)
+    inner = [Pair(int(fm.index[i]), int(fp.index[j]), int(fm.kind[i]), conf) for i, j, conf in matches]
+    pairs = _assemble(
+        motion, timing, inner, Pair(0, 0, FeatureKind.START), Pair(len(motion.t) - 1, len(timing.t) - 1, FeatureKind.END)
+    )
+    notes = []
+    if len(fm) != len(fp):
+        notes.append(
+            f"{method}: {len(fm)} features on the motion path and {len(fp)} on the performance; "
+            f"{len(matches)} paired by kind and position — check the picture"
+        )
+    conf = float(np.mean([p.confidence for p in pairs[1:-1]])) if len(pairs) > 2 else (1.0 if len(fm) == len(fp) else 0.5)
+    corr = Correspondence(pairs, method, fm, fp, notes, confidence=conf)
+    corr.validate(len(motion.t), len(timing.t))
+    return corr
+
+
+def dense_pairs(
+    motion: MotionPath,
+    timing: TimingPath,
+    s_motion: np.ndarray,
+    s_timing: np.ndarray,
+    confidence: np.ndarray,
+    n_pairs: int | None = 48,
+    extra_motion: np.ndarray | None = None,
+    max_gap: float | None = None,
+) -> tuple[list[Pair], Pair, Pair]:
+    """Pairs from a dense arc-to-arc match.
+
+    Parameters
+    ----------
+    motion, timing : MotionPath, TimingPath
+    s_motion : ndarray, shape (k,)
+        Motion arc positions, pixels, increasing from 0 to the path's length.
+    s_timing : ndarray, shape (k,)
+        Matched timing arc positions, pixels, non-decreasing.
+    confidence : ndarray, shape (k,)
+        0..1 at each matched position.
+    n_pairs : int or None
+        Interior pairs spread evenly along the motion path's arc (None: none).
+    extra_motion : ndarray of int, optional
+        Further motion samples to pair (e.g. features).
+    max_gap : float, optional
+        Fill in evenly spaced pairs wherever two successive pairs lie
+        further apart than this fraction of the motion path's arc length.
+
+    Returns
+    -------
+    inner : list of Pair
+        Interior pairs (kind ``MATCH``), not on a motion hold.
+    start, end : Pair
+        The ends of the match (the take's start/end sample where the match begins/ends).
+    """
+    L = float(motion.arc[-1])
+    q = np.linspace(0.0, L, n_pairs + 2)[1:-1] if n_pairs else np.zeros(0)
+    if extra_motion is not None and len(extra_motion):
+        q = np.concatenate([q, motion.arc[np.asarray(extra_motion, dtype=int)]])
+    if q.size:  # positions closer than 1 % of the arc are one point (a min-max and a curvature feature at a corner)
+        q = np.sort(q)
+        q = q[np.concatenate([[True], np.diff(q) > 0.01 * L])]
+    if max_gap:
+        pos = np.unique(np.concatenate([[0.0], q, [L]]))
+        fill = []
+        for a, b in zip(pos[:-1], pos[1:]):
+            k = int(np.ceil((b - a) / (max_gap * L) - 1e-9))
+            if k > 1:
+                fill.append(a + (b - a) * np.arange(1, k) / k)
+        q = np.concatenate([q] + fill)
+    mi = np.unique(index_at_arc(motion.arc, q)) if q.size else np.zeros(0, dtype=int)
+    mi = mi[(mi > 0) & (mi < len(motion.t) - 1)]
+    mi = mi[~_hold_mask(motion)[mi]]
+    qa = motion.arc[mi]
+    st = np.interp(qa, s_motion, s_timing)
+    cf = np.interp(qa, s_motion, confidence)
+    ti = index_at_arc(timing.arc, st)
+    inner = [Pair(int(a), int(b), int(FeatureKind.MATCH), float(c)) for a, b, c in zip(mi, ti, cf)]
+    t0 = int(index_at_arc(timing.arc, s_timing[:1], "first")[0])
+    t1 = int(index_at_arc(timing.arc, s_timing[-1:], "last")[0])
+    start = Pair(0, t0, int(FeatureKind.START), float(confidence[0]))
+    end = Pair(len(motion.t) - 1, t1, int(FeatureKind.END), float(confidence[-1]))
+    return inner, start, end
+
+
+def _resample_count(motion: MotionPath, limit: int = 600) -> int:
+    return int(np.clip(len(motion.t) // 4, 64, limit))
+
+
+# --------------------------------------------------------------------------- methods
+def minmax_correspondence(motion: MotionPath, timing: TimingPath, u: float | None = None, **_: object) -> Correspondence:
     """The paper's default: min–max peaks on both paths, ends matched, paired in sequence.
 
     Parameters
@@ -153,31 +321,400 @@ def minmax_correspondence(motion: MotionPath, timing: TimingPath, u: float | Non
         u = feature_gap(motion)
     fm = minmax_features(motion.screen, motion.arc, u)
     fp = minmax_features(timing.smooth, timing.arc, u)
-    rel_m = motion.arc[fm.index] / motion.arc[-1]
-    rel_p = timing.arc[fp.index] / timing.arc[-1]
-    matches = pair_features(fm, fp, rel_m, rel_p)
-    pairs = [Pair(0, 0, FeatureKind.START)]
-    for i, j, conf in matches:
-        pm, pt = int(fm.index[i]), int(fp.index[j])
-        if pm <= pairs[-1].motion or pt <= pairs[-1].timing:
-            continue
-        if pm >= len(motion.t) - 1 or pt >= len(timing.t) - 1:
-            continue
-        pairs.append(Pair(pm, pt, int(fm.kind[i]), conf))
-    pairs.append(Pair(len(motion.t) - 1, len(timing.t) - 1, FeatureKind.END))
-    notes = []
-    if len(fm) != len(fp):
-        notes.append(
-            f"min-max found {len(fm)} features on the motion path and {len(fp)} on the performance; "
-            f"{len(matches)} paired by kind and position — check the picture"
-        )
-    corr = Correspondence(pairs, "minmax", fm, fp, notes)
+    return _feature_correspondence(motion, timing, fm, fp, "minmax")
+
+
+def curvature_correspondence(
+    motion: MotionPath, timing: TimingPath, u: float | None = None, *, d_rel: float = 0.04,
+    theta_h: float = np.deg2rad(135.0), **_: object,
+) -> Correspondence:
+    """Curvature features (§3.3.2) on both paths, paired in sequence.
+
+    Parameters
+    ----------
+    d_rel : float
+        Neighbour arc distance ``theta_d`` as a fraction of each path's own
+        size (so a sketch drawn at another scale finds the same corners).
+    theta_h : float
+        Bend angle threshold, radians.
+    """
+    fm = curvature_features(motion.screen, motion.arc, d_rel=d_rel, theta_h=theta_h)
+    fp = curvature_features(timing.smooth, timing.arc, d_rel=d_rel, theta_h=theta_h)
+    return _feature_correspondence(motion, timing, fm, fp, "curvature")
+
+
+def _contour_dense(motion: MotionPath, timing: TimingPath, n: int | None = None):
+    """The paper's contour match: (s_motion, s_timing, residual fraction, transform)."""
+    n = n or _resample_count(motion)
+    M, sM = resample_by_arc(motion.screen, motion.arc, n)
+    tr = align_endpoints(timing.smooth, motion.screen)
+    m = int(np.clip(round(n * tr.scale * timing.arc[-1] / motion.arc[-1]), 16, 4 * n))
+    S, sS = resample_by_arc(timing.smooth, timing.arc, m)
+    X = tr(S)
+    path, _ = contour_dp(M, X)
+    jm = mean_match(path, n)
+    s_t = np.interp(jm, np.arange(m), sS)
+    Xm = np.column_stack([np.interp(jm, np.arange(m), X[:, 0]), np.interp(jm, np.arange(m), X[:, 1])])
+    res = np.linalg.norm(Xm - M, axis=1) / max(motion.size, 1e-300)
+    return sM, s_t, res, tr
+
+
+def _residual_confidence(res: np.ndarray, scale: float = 0.05) -> np.ndarray:
+    return 1.0 / (1.0 + (np.asarray(res) / scale) ** 2)
+
+
+def contour_correspondence(motion: MotionPath, timing: TimingPath, u: float | None = None, *,
+                           n_pairs: int = 48, **_: object) -> Correspondence:
+    """The paper's contour matching (§3.3.3): endpoints aligned, arc-length resampled, dynamic program."""
+    sM, s_t, res, tr = _contour_dense(motion, timing)
+    conf = _residual_confidence(res)
+    inner, _, _ = dense_pairs(motion, timing, sM, s_t, conf, n_pairs)
+    start = Pair(0, 0, FeatureKind.START, float(conf[0]))
+    end = Pair(len(motion.t) - 1, len(timing.t) - 1, FeatureKind.END, float(conf[-1]))
+    pairs = _assemble(motion, timing, inner, start, end)
+    corr = Correspondence(pairs, "contour", transform=tr, confidence=float(np.median(conf)))
     corr.validate(len(motion.t), len(timing.t))
     return corr
 
 
-def correspond(method: str, motion: MotionPath, timing: TimingPath, u: float | None = None) -> Correspondence:
-    """Dispatch on ``method`` (see :data:`METHODS`)."""
-    if method == "minmax":
-        return minmax_correspondence(motion, timing, u)
-    raise CorrespondenceError(f"unknown correspondence method {method!r}; expected one of {', '.join(METHODS)}")
+def hybrid_correspondence(motion: MotionPath, timing: TimingPath, u: float | None = None, *,
+                          window: float = 0.06, **_: object) -> Correspondence:
+    """Min-max and curvature features of both paths, paired through the contour match.
+
+    The sketch is put onto the path by the contour method's endpoint
+    alignment, so its min-max features are found in the path's orientation;
+    each motion feature is predicted on the sketch by the contour match and
+    paired, in order, with the nearest sketch feature of its kind within
+    ``window`` (relative arc); a feature left without a partner is placed
+    by the contour match alone, at lower confidence.
+    """
+    if u is None:
+        u = feature_gap(motion)
+    sM, s_t, res, tr = _contour_dense(motion, timing)
+    aligned = tr(timing.smooth)
+    fm = merge_features(minmax_features(motion.screen, motion.arc, u), curvature_features(motion.screen, motion.arc))
+    fp = merge_features(minmax_features(aligned, timing.arc, u), curvature_features(timing.smooth, timing.arc))
+    Lt = float(timing.arc[-1])
+    pred = np.interp(motion.arc[fm.index], sM, s_t) / Lt if len(fm) else np.zeros(0)
+    rel_p = timing.arc[fp.index] / Lt if len(fp) else np.zeros(0)
+    matches = pair_features(fm, fp, pred, rel_p, window)
+    conf_dp = _residual_confidence(res)
+    paired = {i for i, _, _ in matches}
+    inner = [Pair(int(fm.index[i]), int(fp.index[j]), int(fm.kind[i]), float(c)) for i, j, c in matches]
+    hold = _hold_mask(motion)
+    for i in range(len(fm)):
+        if i in paired or hold[fm.index[i]]:
+            continue
+        tj = int(index_at_arc(timing.arc, np.array([pred[i] * Lt]))[0])
+        c = 0.5 * float(np.interp(motion.arc[fm.index[i]], sM, conf_dp))
+        inner.append(Pair(int(fm.index[i]), tj, int(fm.kind[i]), c))
+    if not inner:  # no features at all (a straight stroke): the contour match places a few points
+        inner, _, _ = dense_pairs(motion, timing, sM, s_t, conf_dp, 8)
+    start = Pair(0, 0, FeatureKind.START)
+    end = Pair(len(motion.t) - 1, len(timing.t) - 1, FeatureKind.END)
+    pairs = _assemble(motion, timing, inner, start, end)
+    notes = []
+    if len(matches) < len(fm):
+        notes.append(f"hybrid: {len(fm) - len(matches)} of {len(fm)} motion features had no partner on the "
+                     "performance and were placed by the contour match")
+    corr = Correspondence(pairs, "hybrid", fm, fp, notes, transform=tr,
+                          confidence=float(np.mean([p.confidence for p in pairs])))
+    corr.validate(len(motion.t), len(timing.t))
+    return corr
+
+
+def auto_correspondence(
+    motion: MotionPath,
+    timing: TimingPath,
+    u: float | None = None,
+    *,
+    open_start: bool = True,
+    open_end: bool = True,
+    transform: Similarity | None = None,
+    n_pairs: int | None = None,
+    max_gap: float = 0.08,
+    snap_window: float = 0.03,
+    **_: object,
+) -> Correspondence:
+    """The robust default (:mod:`retime.robust`): similarity-normalised, slope-constrained, open-ended.
+
+    Parameters
+    ----------
+    open_start, open_end : bool
+        Let the match begin / end inside the take, cutting overshoot off.
+    transform : Similarity, optional
+        A fixed sketch normalisation (used when matching between pins).
+    n_pairs : int, optional
+        Interior pairs spread evenly along the motion path, besides its
+        features (min-max and curvature: where keys usually are).
+    max_gap : float
+        Pairs are added wherever two successive ones lie further apart than
+        this fraction of the path's arc length.
+    snap_window : float
+        A sharp turning point of the motion path (a min-max feature at a
+        corner, a bounce or a reversal) is moved onto the aligned sketch's
+        own turning point of the same kind when the alignment puts it within
+        this fraction of the sketch's arc of one: there the pen is slow, so
+        its turning point is more precise than the nearest point.  Gentle
+        extremes are left to the alignment (on a wobbly sketch they move).
+        0 turns snapping off.
+
+    Notes
+    -----
+    Falls back to the contour method, with a note, if the sketch cannot be
+    aligned within the slope limit.
+    """
+    from retime.robust import robust_match
+
+    notes: list[str] = []
+    n = _resample_count(motion, 400)
+    try:
+        dm = robust_match(motion.screen, motion.arc, timing.smooth, timing.arc, n=n, open_start=open_start,
+                          open_end=open_end, transform=transform)
+    except CorrespondenceError as exc:
+        corr = contour_correspondence(motion, timing, u)
+        corr.method = "auto"
+        corr.notes.append(f"auto: {exc}; fell back to contour matching")
+        corr.confidence = min(corr.confidence, 0.3)
+        return corr
+    conf = _residual_confidence(dm.residual)
+    if u is None:
+        u = feature_gap(motion)
+    feats = merge_features(minmax_features(motion.screen, motion.arc, u), curvature_features(motion.screen, motion.arc))
+    inner, start, end = dense_pairs(motion, timing, dm.s_motion, dm.s_timing, conf, n_pairs, feats.index,
+                                     max_gap)
+    if snap_window > 0:
+        inner = _snap_to_features(motion, timing, dm, feats, inner, u, snap_window)
+    n_t = len(timing.t)
+    # a match must keep most of the take: otherwise use the whole take
+    if not (timing.t[end.timing] - timing.t[start.timing] >= 0.5 * timing.duration) or end.timing <= start.timing:
+        notes.append("auto: the match covered too little of the performance; used the whole take")
+        start, end = Pair(0, 0, FeatureKind.START, start.confidence), Pair(len(motion.t) - 1, n_t - 1, FeatureKind.END, end.confidence)
+    cut0, cut1 = timing.t[start.timing], timing.duration - timing.t[end.timing]
+    if cut0 > 0 or cut1 > 0:
+        notes.append(f"auto: {cut0:.3f} s cut off the start of the take and {cut1:.3f} s off its end (overshoot)")
+    pairs = _assemble(motion, timing, inner, start, end)
+    tr = dm.transform
+    rot = np.degrees(tr.angle)
+    c = float(np.median(conf))
+    if c < 0.5:
+        notes.append(f"auto: the performance lies far from the path after alignment (confidence {c:.2f}); check the picture")
+    notes.append(f"auto: sketch normalised by rotation {rot:+.1f} deg, scale {tr.scale:.3f}")
+    corr = Correspondence(pairs, "auto", notes=notes, transform=tr, confidence=c)
+    corr.validate(len(motion.t), n_t)
+    return corr
+
+
+def _snap_to_features(motion, timing, dm, feats: Features, inner: list[Pair], u: float, window: float) -> list[Pair]:
+    """Move pairs at motion features onto the matching features of the aligned sketch (hybrid-style)."""
+    if not len(feats) or window <= 0:
+        return inner
+    # only sharp turning points (a min-max feature at a corner or a reversal): there the pen is slow and the
+    # sketch's own turning point is precise; a gentle extreme of a wobbly sketch is not
+    mm = minmax_features(motion.screen, motion.arc, u)
+    cv = curvature_features(motion.screen, motion.arc)
+    if not len(mm) or not len(cv):
+        return inner
+    L = float(motion.arc[-1])
+    near = np.min(np.abs(motion.arc[mm.index][:, None] - motion.arc[cv.index][None, :]), axis=1) <= 0.01 * L
+    feats = Features(mm.index[near], mm.kind[near])
+    if not len(feats):
+        return inner
+    aligned = dm.transform(timing.smooth)
+    fp = minmax_features(aligned, timing.arc, u)  # aligned sketch is in motion-path pixels
+    if not len(fp):
+        return inner
+    Lt = float(timing.arc[-1])
+    pred = np.interp(motion.arc[feats.index], dm.s_motion, dm.s_timing) / Lt
+    rel_p = timing.arc[fp.index] / Lt
+    matches = pair_features(feats, fp, pred, rel_p, window)
+    by_motion = {p.motion: k for k, p in enumerate(inner)}
+    out = list(inner)
+    for i, j, c in matches:
+        mi, tj = int(feats.index[i]), int(fp.index[j])
+        k = by_motion.get(mi)
+        if k is None:
+            continue
+        out[k] = Pair(mi, tj, int(feats.kind[i]), out[k].confidence)
+    return out
+
+
+_METHOD_FUNCS: dict[str, Callable[..., Correspondence]] = {
+    "minmax": minmax_correspondence,
+    "curvature": curvature_correspondence,
+    "contour": contour_correspondence,
+    "hybrid": hybrid_correspondence,
+    "auto": auto_correspondence,
+}
+
+
+# --------------------------------------------------------------------------- pieces between pins
+def sub_motion(motion: MotionPath, i0: int, i1: int) -> MotionPath:
+    """Samples ``i0..i1`` (inclusive) of a motion path, arc from 0."""
+    sl = slice(i0, i1 + 1)
+    return MotionPath(motion.t[sl], motion.world[sl], motion.screen[sl], motion.arc[sl] - motion.arc[i0], motion.view)
+
+
+def sub_timing(timing: TimingPath, j0: int, j1: int) -> TimingPath:
+    """Samples ``j0..j1`` (inclusive) of a timing path, arc from 0 (times kept)."""
+    sl = slice(j0, j1 + 1)
+    return TimingPath(timing.t[sl], timing.screen[sl], timing.smooth[sl], timing.arc[sl] - timing.arc[j0], timing.t_offset)
+
+
+def _check_pins(pins: list[tuple[int, int]], n_m: int, n_t: int) -> list[tuple[int, int]]:
+    out = sorted((int(a), int(b)) for a, b in pins)
+    for a, b in out:
+        if not (0 <= a < n_m and 0 <= b < n_t):
+            raise CorrespondenceError(
+                f"pin (motion sample {a}, performance sample {b}) lies outside the paths "
+                f"({n_m} and {n_t} samples)"
+            )
+    for (a0, b0), (a1, b1) in zip(out[:-1], out[1:]):
+        if not (a1 > a0 and b1 > b0):
+            raise CorrespondenceError(
+                f"pins (motion {a0}, performance {b0}) and (motion {a1}, performance {b1}) cross or coincide; "
+                "pinned correspondences must follow both paths in the same order"
+            )
+    return out
+
+
+def correspond_pinned(
+    method: str,
+    motion: MotionPath,
+    timing: TimingPath,
+    pins: list[tuple[int, int]],
+    u: float | None = None,
+) -> Correspondence:
+    """A correspondence that passes through ``pins``; the rest is matched piece by piece between them.
+
+    Parameters
+    ----------
+    method : str
+        One of :data:`METHODS`.
+    pins : list of (int, int)
+        (motion sample, timing sample) pairs, in the same order on both
+        paths.  A pin on the motion path's first or last sample fixes that
+        end of the match on the take.
+    u : float, optional
+        Minimum feature separation, pixels.
+
+    Returns
+    -------
+    Correspondence
+        Pinned pairs flagged ``pinned``; pairs between them recomputed.
+    """
+    fn = _method(method)
+    n_m, n_t = len(motion.t), len(timing.t)
+    pins = _check_pins(pins, n_m, n_t)
+    for i0, i1 in motion.holds():
+        for a, _b in pins:
+            if i0 <= a <= i1 and 0 < a < n_m - 1:
+                raise CorrespondenceError(
+                    f"a pin at animation time {motion.t[a]:.4g} s falls in a hold (the target stands still from "
+                    f"{motion.t[i0]:.4g} to {motion.t[i1]:.4g} s), which is matched to the performer's pause by "
+                    "itself; pin a time just before or after it"
+                )
+    if not pins:
+        return fn(motion, timing, u)
+    if u is None:
+        u = feature_gap(motion)
+    whole = fn(motion, timing, u) if method == "auto" else None
+    tr = whole.transform if whole is not None else None
+    start_pin = pins[0] if pins[0][0] == 0 else None
+    end_pin = pins[-1] if pins[-1][0] == n_m - 1 else None
+    inner_pins = [p for p in pins if 0 < p[0] < n_m - 1]
+    if start_pin is None and whole is not None:
+        s0 = whole.pairs[0].timing
+        start_pin_t = s0 if not inner_pins or s0 < inner_pins[0][1] else 0
+    else:
+        start_pin_t = start_pin[1] if start_pin else 0
+    if end_pin is None and whole is not None:
+        e0 = whole.pairs[-1].timing
+        end_pin_t = e0 if not inner_pins or e0 > inner_pins[-1][1] else n_t - 1
+    else:
+        end_pin_t = end_pin[1] if end_pin else n_t - 1
+    knots = [(0, start_pin_t, start_pin is not None)] + [(a, b, True) for a, b in inner_pins] + [
+        (n_m - 1, end_pin_t, end_pin is not None)
+    ]
+    if any(k1[1] <= k0[1] for k0, k1 in zip(knots[:-1], knots[1:])):
+        raise CorrespondenceError("the pins leave no room for the ends of the match on the performance")
+    pairs: list[Pair] = []
+    notes: list[str] = []
+    for si, ((a0, b0, p0), (a1, b1, p1)) in enumerate(zip(knots[:-1], knots[1:])):
+        pairs.append(Pair(a0, b0, FeatureKind.USER if p0 else FeatureKind.START, 1.0, p0))
+        if a1 - a0 < 3 or b1 - b0 < 3:
+            continue
+        sm, stp = sub_motion(motion, a0, a1), sub_timing(timing, b0, b1)
+        if not (sm.arc[-1] > 1e-9 * max(motion.size, 1e-300) and stp.arc[-1] > 0):
+            continue
+        kw: dict = {}
+        if method == "auto":
+            kw = dict(open_start=False, open_end=False, transform=tr,
+                      max_gap=min(1.0, 0.08 * motion.arc[-1] / max(sm.arc[-1], 1e-300)))
+        try:
+            seg = fn(sm, stp, u, **kw)
+        except CorrespondenceError as exc:
+            notes.append(f"piece {si} between pins: {exc}")
+            continue
+        for p in seg.pairs[1:-1]:
+            pairs.append(Pair(p.motion + a0, p.timing + b0, p.kind, p.confidence, False))
+    a1, b1, p1 = knots[-1]
+    pairs.append(Pair(a1, b1, FeatureKind.USER if p1 else FeatureKind.END, 1.0, p1))
+    # enforce strict order (a piece's own ends coincide with the knots)
+    clean = [pairs[0]]
+    for p in pairs[1:]:
+        if p.motion > clean[-1].motion and p.timing > clean[-1].timing:
+            clean.append(p)
+        elif p.pinned or p is pairs[-1]:
+            while clean and not (p.motion > clean[-1].motion and p.timing > clean[-1].timing):
+                if clean[-1].pinned or len(clean) == 1:
+                    raise CorrespondenceError("pinned correspondences conflict with the ends of the match")
+                clean.pop()
+            clean.append(p)
+    corr = Correspondence(clean, method, notes=notes + (whole.notes if whole else []), transform=tr,
+                          confidence=whole.confidence if whole else 1.0)
+    corr.validate(n_m, n_t)
+    return corr
+
+
+def _method(method: str) -> Callable[..., Correspondence]:
+    try:
+        return _METHOD_FUNCS[method]
+    except KeyError:
+        raise CorrespondenceError(
+            f"unknown correspondence method {method!r}; expected one of {', '.join(METHODS)}"
+        ) from None
+
+
+def correspond(
+    method: str,
+    motion: MotionPath,
+    timing: TimingPath,
+    u: float | None = None,
+    pins: list[tuple[int, int]] | None = None,
+) -> Correspondence:
+    """Match ``timing`` to ``motion`` with ``method`` (see :data:`METHODS`).
+
+    Parameters
+    ----------
+    method : str
+    motion : MotionPath
+    timing : TimingPath
+    u : float, optional
+        Minimum feature separation, pixels (default :func:`feature_gap`).
+    pins : list of (int, int), optional
+        (motion sample, timing sample) pairs the result must pass through.
+
+    Returns
+    -------
+    Correspondence
+
+    Raises
+    ------
+    CorrespondenceError
+        Unknown method, or pins out of order.
+    """
+    fn = _method(method)
+    if pins:
+        return correspond_pinned(method, motion, timing, list(pins), u)
+    return fn(motion, timing, u)

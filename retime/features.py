@@ -5,6 +5,13 @@ where dx/dt or dy/dt changes sign.  Turning points closer than ``u`` pixels
 to the previous one (a wobble, jitter) are dropped: a turning point is kept
 only once the coordinate has come back by at least ``u`` (hysteresis), which
 also makes the result independent of the sample rate.
+
+Curvature features (§3.3.2): the bend angle at each sample, measured with
+the neighbours an arc distance ``theta_d`` before and after it; samples
+bent sharper than ``theta_h`` form clusters, and each cluster gives one
+feature at its sharpest sample.  Both thresholds are relative: ``theta_d``
+is a fraction of the path's own size, so zoom and sketch scale do not
+change the result.
 """
 
 from __future__ import annotations
@@ -26,6 +33,8 @@ class FeatureKind(IntEnum):
     Y_MAX = 5
     HOLD = 6
     USER = 7
+    CURVE = 8
+    MATCH = 9
 
 
 @dataclass
@@ -141,3 +150,113 @@ def minmax_features(points: np.ndarray, arc: np.ndarray, u: float) -> Features:
     total = arc[-1]
     ok = (arc[idx] >= u) & (arc[idx] <= total - u)
     return Features(idx[ok], kind[ok])
+
+
+def path_size(points: np.ndarray) -> float:
+    """Diagonal of the bounding box of ``points`` (n, 2), same units."""
+    p = np.asarray(points, dtype=np.float64)
+    if p.shape[0] == 0:
+        return 0.0
+    return float(np.linalg.norm(p.max(axis=0) - p.min(axis=0)))
+
+
+def bend_angles(points: np.ndarray, arc: np.ndarray, theta_d: float) -> np.ndarray:
+    """Bend angle at every sample of a path.
+
+    The angle at sample ``i`` is the angle between the chords to the path's
+    points an arc distance ``theta_d`` before and after it (interpolated
+    along the polyline): pi on a straight stretch, small at a sharp corner.
+
+    Parameters
+    ----------
+    points : ndarray, shape (n, 2)
+        Positions, pixels.
+    arc : ndarray, shape (n,)
+        Cumulative arc length, pixels, non-decreasing.
+    theta_d : float
+        Arc distance to the neighbours, pixels (> 0).
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        Radians in [0, pi]; pi where a neighbour falls off the path or the
+        chords have no length.
+    """
+    p = np.asarray(points, dtype=np.float64)
+    s = np.asarray(arc, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 2 or s.shape != (p.shape[0],):
+        raise ValueError(f"bend_angles: points must be (n, 2) and arc (n,), got {p.shape} and {s.shape}")
+    if not theta_d > 0:
+        raise ValueError(f"bend_angles: theta_d must be positive, got {theta_d}")
+    n = p.shape[0]
+    out = np.full(n, np.pi)
+    if n < 3 or not s[-1] > 0:
+        return out
+    # strictly increasing arc for interpolation (a still span collapses onto one point anyway)
+    su, first = np.unique(s, return_index=True)
+    pu = p[first]
+    back = np.column_stack([np.interp(s - theta_d, su, pu[:, 0]), np.interp(s - theta_d, su, pu[:, 1])])
+    fwd = np.column_stack([np.interp(s + theta_d, su, pu[:, 0]), np.interp(s + theta_d, su, pu[:, 1])])
+    a = back - p
+    b = fwd - p
+    na = np.linalg.norm(a, axis=1)
+    nb = np.linalg.norm(b, axis=1)
+    ok = (s - theta_d >= 0) & (s + theta_d <= s[-1]) & (na > 1e-12 * theta_d) & (nb > 1e-12 * theta_d)
+    cosang = np.einsum("ij,ij->i", a[ok], b[ok]) / (na[ok] * nb[ok])
+    out[ok] = np.arccos(np.clip(cosang, -1.0, 1.0))
+    return out
+
+
+def curvature_features(
+    points: np.ndarray,
+    arc: np.ndarray,
+    theta_d: float | None = None,
+    theta_h: float = np.deg2rad(135.0),
+    d_rel: float = 0.04,
+) -> Features:
+    """Curvature features of a path (Terra & Metoyer 2007, §3.3.2).
+
+    Parameters
+    ----------
+    points : ndarray, shape (n, 2)
+        Positions, pixels.
+    arc : ndarray, shape (n,)
+        Cumulative arc length, pixels.
+    theta_d : float, optional
+        Arc distance to the neighbours, pixels (default ``d_rel`` times the
+        path's bounding-box diagonal, so the result does not depend on zoom).
+    theta_h : float
+        Bend angle, radians, below which a sample is a feature candidate.
+    d_rel : float
+        ``theta_d`` as a fraction of the path's size when not given.
+
+    Returns
+    -------
+    Features
+        One :data:`FeatureKind.CURVE` feature per cluster of candidates (a
+        run of consecutive samples), at the sample bent the most; features
+        within ``theta_d`` of an end are dropped (the ends are matched anyway).
+    """
+    p = np.asarray(points, dtype=np.float64)
+    s = np.asarray(arc, dtype=np.float64)
+    if theta_d is None:
+        theta_d = d_rel * max(path_size(p), 1e-12)
+    ang = bend_angles(p, s, theta_d)
+    cand = ang < theta_h
+    if not np.any(cand):
+        return Features(np.zeros(0, dtype=int), np.zeros(0, dtype=int))
+    edges = np.diff(np.concatenate([[0], cand.astype(np.int8), [0]]))
+    starts = np.nonzero(edges == 1)[0]
+    ends = np.nonzero(edges == -1)[0]
+    idx = np.array([a + int(np.argmin(ang[a:b])) for a, b in zip(starts, ends)], dtype=int)
+    ok = (s[idx] >= theta_d) & (s[idx] <= s[-1] - theta_d) & (idx > 0) & (idx < p.shape[0] - 1)
+    idx = idx[ok]
+    return Features(idx, np.full(idx.shape, int(FeatureKind.CURVE), dtype=int))
+
+
+def merge_features(*fs: Features) -> Features:
+    """Features of several kinds on one path, sorted by sample (ties by kind)."""
+    idx = np.concatenate([f.index for f in fs]).astype(int) if fs else np.zeros(0, dtype=int)
+    kind = np.concatenate([f.kind for f in fs]).astype(int) if fs else np.zeros(0, dtype=int)
+    order = np.lexsort((kind, idx))
+    return Features(idx[order], kind[order])

@@ -48,7 +48,7 @@ class RetimeOptions:
     Attributes
     ----------
     method : str
-        Correspondence method (``"minmax"``).
+        Correspondence method, one of :data:`retime.correspondence.METHODS` (default ``"auto"``).
     start : float or None
         New time of the first key, seconds (default: it keeps its time).
     fps : float or None
@@ -363,16 +363,17 @@ def build_anchors(
     anchors.append(end_hold or ends[1])
     if anchors[0].T1 + gap > anchors[1].T0:
         raise RetimeError("the performance is too short for the holds at its ends")
+    # pins before holds: a hold whose pause lands on the wrong side of a pin gives way to the pin
+    for a in pins:
+        if not _insert(anchors, a, gap):
+            raise RetimeError(
+                f"pin {a.t0:.3f} s -> {a.T0:.3f} s crosses another pin or a hold at an end; pins must keep the order"
+            )
     for h in holds:
         if h is start_hold or h is end_hold:
             continue
         if not _insert(anchors, h, gap):
             notes.append(f"hold {h.t0:.3f}-{h.t1:.3f} s could not be placed in order; it follows the arc mapping")
-    for a in pins:
-        if not _insert(anchors, a, gap):
-            raise RetimeError(
-                f"pin {a.t0:.3f} s -> {a.T0:.3f} s crosses another correspondence or hold; pins must keep the order"
-            )
     dropped = 0
     for a in feats:
         if not _insert(anchors, a, gap):

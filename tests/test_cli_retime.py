@@ -39,7 +39,8 @@ def test_demo_writes_what_it_says(tmp_path, capsys):
         assert str(tmp_path / "d" / name) in out
     rep = json.loads((tmp_path / "d" / "bounce-report.json").read_text())
     assert rep["deviation"]["relative"] < 1e-9
-    assert len(rep["keys"]) == 22 and len(rep["correspondences"]) == 11
+    # the default (auto) pairs every contact and apex and fills in between: at least min-max's 11
+    assert len(rep["keys"]) == 22 and len(rep["correspondences"]) >= 11
     png = (tmp_path / "d" / "bounce-retimed.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
 

@@ -132,8 +132,10 @@ def test_bouncing_ball_exact_recovery():
     res = retime_animation(scene, anim, target, lambda w: view, T + 100.0, xy)
     new = np.array([k.new for k in res.keys])
     np.testing.assert_allclose(new, truth, atol=3 * (T[1] - T[0]))
-    # interior features: every contact and apex matched
-    assert len(res.correspondence.pairs) == c.n_keys
+    # min-max features: every contact and apex matched (the default method pairs densely instead)
+    res_mm = retime_animation(scene, anim, target, lambda w: view, T + 100.0, xy, RetimeOptions(method="minmax"))
+    np.testing.assert_allclose([k.new for k in res_mm.keys], truth, atol=3 * (T[1] - T[0]))
+    assert len(res_mm.correspondence.pairs) == c.n_keys
 
 
 def test_hold_lasts_as_long_as_the_dwell():

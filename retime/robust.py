@@ -1,0 +1,525 @@
+"""The robust matcher behind ``auto``: a sketch is a rotated, scaled, wobbly copy of the path that runs long.
+
+Steps:
+
+1. resample the motion path at equal screen arc-length steps; resample the
+   sketch finely, smooth it in space (a fraction of its size, so jitter and
+   the shiver of a dwell do not add arc length) and resample it again;
+2. normalise the sketch onto the path with a similarity (Procrustes:
+   rotation, uniform scale, shift; never a reflection), first from a
+   proportional-arc guess, then refitted to the match, a few rounds;
+3. align by a slope-constrained dynamic program (steps (1, k) and (k, 1),
+   k <= 3, so neither path can be skipped or stretched more than 3×) over a
+   cost of squared distance plus a tangent-direction term (so a loop's two
+   passes through a crossing are told apart);
+4. the sketch's ends are open: the match may start anywhere in its first
+   ``max_cut`` of arc and end anywhere in its last, so overshoot is cut off
+   rather than stretched into the animation;
+5. every matched point carries a confidence from its distance to the path
+   after alignment, relative to the path's size.
+
+Every threshold is relative to a path's size, so zoom changes nothing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.ndimage import gaussian_filter1d
+
+from retime.contour import Similarity, procrustes, resample_by_arc
+from retime.errors import CorrespondenceError
+from retime.paths import arc_length
+
+_INF = np.inf
+
+
+@dataclass
+class DenseMatch:
+    """A dense monotone match between a motion path and a sketch.
+
+    Attributes
+    ----------
+    s_motion : ndarray, shape (n,)
+        Screen arc positions on the motion path, pixels, increasing, from 0
+        to its length.
+    s_timing : ndarray, shape (n,)
+        Matched arc positions on the timing path (its ``arc``), pixels,
+        non-decreasing.
+    residual : ndarray, shape (n,)
+        Distance between each motion point and its match after alignment,
+        as a fraction of the motion path's size.
+    transform : Similarity
+        Sketch (``timing.smooth`` pixels) onto the motion path's screen.
+    cost : float
+        Mean alignment cost per matched cell (dimensionless).
+    """
+
+    s_motion: np.ndarray
+    s_timing: np.ndarray
+    residual: np.ndarray
+    transform: Similarity
+    cost: float
+
+
+def _unit_tangents(p: np.ndarray) -> np.ndarray:
+    g = np.gradient(p, axis=0)
+    nrm = np.linalg.norm(g, axis=1, keepdims=True)
+    return g / np.where(nrm > 0, nrm, 1.0)
+
+
+class _Sketch:
+    """The sketch, smoothed in space and resampled by its own (smoothed) arc, with original arc kept."""
+
+    def __init__(self, points: np.ndarray, arc: np.ndarray, fine: int, smooth_rel: float):
+        size = float(np.linalg.norm(np.ptp(points, axis=0))) or 1.0
+        P, s = resample_by_arc(points, arc, fine)
+        step = s[1] - s[0] if fine > 1 else 1.0
+        sigma = smooth_rel * size / max(step, 1e-300)
+        if sigma > 0.3:
+            P = gaussian_filter1d(P, sigma, axis=0, mode="nearest")
+            P[0], P[-1] = points[0], points[-1]
+        self.P = P
+        self.s_orig = s
+        self.arc = arc_length(P)
+        self.length = float(self.arc[-1])
+
+    def at(self, q: np.ndarray) -> np.ndarray:
+        """Points at smoothed-arc positions ``q`` (k,); returns (k, 2)."""
+        au, first = np.unique(self.arc, return_index=True)
+        if au.shape[0] < 2:
+            return np.repeat(self.P[:1], len(q), axis=0)
+        return np.column_stack([np.interp(q, au, self.P[first, 0]), np.interp(q, au, self.P[first, 1])])
+
+    def sample(self, m: int) -> tuple[np.ndarray, np.ndarray]:
+        """``m`` points at equal smoothed-arc steps and their original arc positions."""
+        q = np.linspace(0.0, self.length, m)
+        au, first = np.unique(self.arc, return_index=True)
+        if au.shape[0] < 2:
+            return np.repeat(self.P[:1], m, axis=0), np.linspace(0, self.s_orig[-1], m)
+        pts = np.column_stack([np.interp(q, au, self.P[first, 0]), np.interp(q, au, self.P[first, 1])])
+        so = np.interp(q, au, self.s_orig[first])
+        return pts, so
+
+
+_SLOPE_KERNEL = None
+_COST_KERNEL = None
+
+
+def cost_matrix(M: np.ndarray, X: np.ndarray, tM: np.ndarray, tX: np.ndarray, inv_size2: float,
+                tangent_weight: float) -> np.ndarray:
+    """Alignment cost of every (motion, sketch) sample pair.
+
+    ``C[i, j] = ‖M_i − X_j‖² · inv_size2 + tangent_weight · (1 − tM_i · tX_j)``.
+
+    Parameters
+    ----------
+    M, X : ndarray, shapes (n, 2), (m, 2)
+        Motion samples and aligned sketch samples, pixels.
+    tM, tX : ndarray, shapes (n, 2), (m, 2)
+        Their unit tangents.
+    inv_size2 : float
+        ``1 / size²`` with ``size`` the motion path's size, 1/pixels².
+    tangent_weight : float
+
+    Returns
+    -------
+    ndarray, shape (n, m)
+    """
+    global _COST_KERNEL
+    if _COST_KERNEL is None:
+        try:
+            import numba  # noqa: F401
+
+            from retime.contour import njit_cached
+
+            @njit_cached
+            def kern(M, X, tM, tX, a, w):  # pragma: no cover - compiled
+                n, m = M.shape[0], X.shape[0]
+                C = np.empty((n, m))
+                for i in range(n):
+                    mx, my, tx, ty = M[i, 0], M[i, 1], tM[i, 0], tM[i, 1]
+                    for j in range(m):
+                        dx = mx - X[j, 0]
+                        dy = my - X[j, 1]
+                        C[i, j] = (dx * dx + dy * dy) * a + w * (1.0 - tx * tX[j, 0] - ty * tX[j, 1])
+                return C
+
+            _COST_KERNEL = kern
+        except ImportError:  # pragma: no cover
+            _COST_KERNEL = False
+    if _COST_KERNEL:
+        return _COST_KERNEL(np.ascontiguousarray(M), np.ascontiguousarray(X), np.ascontiguousarray(tM),
+                            np.ascontiguousarray(tX), float(inv_size2), float(tangent_weight))
+    d2 = ((M[:, None, :] - X[None, :, :]) ** 2).sum(axis=2) * inv_size2
+    return d2 + tangent_weight * (1.0 - tM @ tX.T)
+
+
+def _slope_kernel():
+    """The numba kernel of :func:`slope_dp` (None without numba: the numpy rows are used)."""
+    global _SLOPE_KERNEL
+    if _SLOPE_KERNEL is not None:
+        return _SLOPE_KERNEL or None
+    try:
+        import numba  # noqa: F401
+    except ImportError:  # pragma: no cover
+        _SLOPE_KERNEL = False
+        return None
+    from retime.contour import njit_cached
+
+    @njit_cached
+    def fill(C, start_ok, K, back):  # pragma: no cover - compiled
+        n, m = C.shape
+        D = np.empty((K + 1, m))  # ring of the last K+1 rows
+        for j in range(m):
+            D[0, j] = C[0, j] if start_ok[j] else np.inf
+        for i in range(1, n):
+            r = i % (K + 1)
+            r1 = (i - 1) % (K + 1)
+            D[r, 0] = np.inf
+            back[i, 0] = 0
+            for j in range(1, m):
+                best = D[r1, j - 1]
+                arg = 0
+                acc = 0.0
+                for k in range(2, K + 1):
+                    if j - k < 0:
+                        break
+                    acc += C[i, j - k + 1]
+                    c = D[r1, j - k] + acc
+                    if c < best:
+                        best = c
+                        arg = 2 * k - 3
+                acc = 0.0
+                for k in range(2, K + 1):
+                    if i - k < 0:
+                        break
+                    acc += C[i - k + 1, j]
+                    c = D[(i - k) % (K + 1), j - 1] + acc
+                    if c < best:
+                        best = c
+                        arg = 2 * k - 2
+                D[r, j] = best + C[i, j]
+                back[i, j] = arg
+        out = np.empty(m)
+        for j in range(m):
+            out[j] = D[(n - 1) % (K + 1), j]
+        return out
+
+    _SLOPE_KERNEL = fill
+    return fill
+
+
+def slope_dp(C: np.ndarray, start_ok: np.ndarray, end_ok: np.ndarray, max_slope: int = 3) -> tuple[np.ndarray, float]:
+    """Slope-constrained alignment with an open start and end on the columns.
+
+    Every step advances both indices: (1, k) or (k, 1) for ``1 <= k <= max_slope``,
+    paying the cost of every cell it passes through, so a path's local slope
+    stays within ``[1/max_slope, max_slope]``.
+
+    Parameters
+    ----------
+    C : ndarray, shape (n, m)
+        Non-negative cell costs; rows are the motion path, columns the sketch.
+    start_ok, end_ok : ndarray of bool, shape (m,)
+        Columns where the match may begin (row 0) and end (row n − 1).
+    max_slope : int
+
+    Returns
+    -------
+    path : ndarray of int, shape (k, 2)
+        Every cell visited, in order, from row 0 to row n − 1.
+    cost : float
+        Total cost of the path.
+
+    Raises
+    ------
+    CorrespondenceError
+        No path satisfies the constraints (the sketch is too short or too
+        long for the motion path at that slope).
+    """
+    n, m = C.shape
+    K = int(max_slope)
+    kern = _slope_kernel()
+    if kern is not None:
+        back = np.zeros((n, m), dtype=np.uint8)
+        last_row = kern(np.ascontiguousarray(C, dtype=np.float64), start_ok.astype(np.bool_), K, back)
+        return _slope_trace(back, np.where(end_ok, last_row, _INF))
+    D = np.full((n, m), _INF)
+    back = np.zeros((n, m), dtype=np.uint8)  # 0: (1,1); 2k-3: (1,k); 2k-2: (k,1)
+    D[0] = np.where(start_ok, C[0], _INF)
+    rowcum = np.concatenate([np.zeros((n, 1)), np.cumsum(C, axis=1)], axis=1)  # rowcum[i, j] = sum C[i, :j]
+    colcum = np.concatenate([np.zeros((1, m)), np.cumsum(C, axis=0)], axis=0)  # colcum[i, j] = sum C[:i, j]
+    for i in range(1, n):
+        best = np.full(m, _INF)
+        arg = np.zeros(m, dtype=np.uint8)
+        best[1:] = D[i - 1, :-1]
+        for k in range(2, K + 1):
+            if k < m:
+                # (1, k): from (i-1, j-k) through (i, j-k+1 .. j-1)
+                cand = D[i - 1, : m - k] + (rowcum[i, k - 1 + 1 : m] - rowcum[i, 1 : m - k + 1])
+                sl = slice(k, m)
+                better = cand < best[sl]
+                best[sl] = np.where(better, cand, best[sl])
+                arg[sl] = np.where(better, 2 * k - 3, arg[sl])
+            if k <= i:
+                # (k, 1): from (i-k, j-1) through (i-k+1 .. i-1, j)
+                cand = D[i - k, :-1] + (colcum[i, 1:] - colcum[i - k + 1, 1:])
+                better = cand < best[1:]
+                best[1:] = np.where(better, cand, best[1:])
+                arg[1:] = np.where(better, 2 * k - 2, arg[1:])
+        D[i] = best + C[i]
+        back[i] = arg
+    return _slope_trace(back, np.where(end_ok, D[n - 1], _INF))
+
+
+def _slope_trace(back: np.ndarray, last: np.ndarray) -> tuple[np.ndarray, float]:
+    n = back.shape[0]
+    j = int(np.argmin(last))
+    if not np.isfinite(last[j]):
+        raise CorrespondenceError(
+            "the sketch cannot be aligned with the motion path within the slope limit; "
+            "trace the whole path once, at a roughly even pace"
+        )
+    cost = float(last[j])
+    i = n - 1
+    cells = [(i, j)]
+    while i > 0:
+        a = int(back[i, j])
+        if a == 0:
+            i, j = i - 1, j - 1
+            cells.append((i, j))
+            continue
+        k = (a + 3) // 2 if a % 2 == 1 else (a + 2) // 2
+        if a % 2 == 1:  # (1, k)
+            for q in range(1, k):
+                cells.append((i, j - q))
+            i, j = i - 1, j - k
+        else:  # (k, 1)
+            for q in range(1, k):
+                cells.append((i - q, j))
+            i, j = i - k, j - 1
+        cells.append((i, j))
+    return np.array(cells[::-1], dtype=np.int64), cost
+
+
+def _project_local(P: np.ndarray, X: np.ndarray, j: np.ndarray, reach: int = 2) -> np.ndarray:
+    """Refine matched sample positions by projecting each point onto the nearby segments of a polyline.
+
+    Parameters
+    ----------
+    P : ndarray, shape (k, 2)
+        Points (motion samples).
+    X : ndarray, shape (m, 2)
+        Polyline (aligned sketch).
+    j : ndarray, shape (k,)
+        Fractional indices into ``X`` from the alignment.
+    reach : int
+        Segments searched either side of ``j``.
+
+    Returns
+    -------
+    ndarray, shape (k,)
+        Fractional indices of the nearest point of ``X`` within reach.
+    """
+    m = X.shape[0]
+    base = np.floor(j).astype(int)
+    best_d = np.full(j.shape, np.inf)
+    best_j = j.copy()
+    for off in range(-reach, reach):
+        a_i = np.clip(base + off, 0, m - 2)
+        a, b = X[a_i], X[a_i + 1]
+        ab = b - a
+        den = np.einsum("ij,ij->i", ab, ab)
+        t = np.where(den > 0, np.einsum("ij,ij->i", P - a, ab) / np.where(den > 0, den, 1.0), 0.0)
+        t = np.clip(t, 0.0, 1.0)
+        d = np.linalg.norm(a + t[:, None] * ab - P, axis=1)
+        better = d < best_d
+        best_d = np.where(better, d, best_d)
+        best_j = np.where(better, a_i + t, best_j)
+    return best_j
+
+
+def _refine_end(X: np.ndarray, p: np.ndarray, tangent: np.ndarray, j0: float, window: int, size: float,
+                dead_zone: float = 0.015) -> float:
+    """Where the sketch crosses the line through the path's end ``p`` normal to the path.
+
+    The nearest point of a wobbly sketch to the end slides along the path
+    with the wobble; the crossing of the normal line does not.  Searches
+    ``window`` samples either side of the alignment's end ``j0``; returns a
+    fractional sample index (``j0`` when there is no nearby crossing, the
+    sketch's own end when it stops short of the normal line, or when the
+    crossing lies within ``dead_zone`` (fraction of the path's size) of it:
+    that much is noise, not overshoot).
+    """
+    m = X.shape[0]
+    nt = float(np.hypot(*tangent))
+    if not nt > 0:
+        return j0
+    tau = tangent / nt
+    g = (X - p) @ tau
+    lo, hi = max(0, int(j0) - window), min(m - 1, int(np.ceil(j0)) + window)
+    gg = g[lo : hi + 1]
+    k = np.nonzero((gg[:-1] < 0) & (gg[1:] >= 0))[0]
+    if k.size:
+        jj = lo + k
+        frac = g[jj] / (g[jj] - g[jj + 1])
+        cand = jj + frac
+        near = np.linalg.norm(X[jj] - p, axis=1) <= 0.1 * size
+        if np.any(near):
+            cand = cand[near]
+            c = float(cand[np.argmin(np.abs(cand - j0))])
+            # within noise of the sketch's own end: do not cut (the performer started/stopped right there)
+            ci = int(round(c))
+            if np.linalg.norm(X[ci] - X[0]) <= dead_zone * size and ci < m // 2:
+                return 0.0
+            if np.linalg.norm(X[ci] - X[-1]) <= dead_zone * size and ci >= m // 2:
+                return float(m - 1)
+            return c
+    if hi == m - 1 and g[-1] < 0 and tau @ (X[-1] - X[max(0, m - 3)]) > 0:
+        return float(m - 1)  # stops short of the end, still heading there
+    if lo == 0 and g[0] >= 0 and tau @ (X[min(m - 1, 2)] - X[0]) > 0:
+        return 0.0  # starts past the start, already heading on
+    return j0
+
+
+def robust_match(
+    motion_screen: np.ndarray,
+    motion_arc: np.ndarray,
+    sketch: np.ndarray,
+    sketch_arc: np.ndarray,
+    *,
+    n: int = 320,
+    max_cut: float = 0.25,
+    open_start: bool = True,
+    open_end: bool = True,
+    transform: Similarity | None = None,
+    iterations: int = 4,
+    tangent_weight: float = 0.02,
+    smooth_rel: float = 0.004,
+    max_slope: int = 3,
+    refit: str = "span",
+    trim: float = 0.05,
+) -> DenseMatch:
+    """Match a sketch to a motion path, robust to similarity, wobble and overshoot.
+
+    Parameters
+    ----------
+    motion_screen : ndarray, shape (k, 2)
+        Motion path on screen, pixels.
+    motion_arc : ndarray, shape (k,)
+        Its arc length, pixels.
+    sketch : ndarray, shape (l, 2)
+        The timing path (smoothed positions), pixels.
+    sketch_arc : ndarray, shape (l,)
+        Its arc length, pixels.
+    n : int
+        Motion-path samples of the alignment.
+    max_cut : float
+        Largest fraction of the sketch's arc that an open end may cut off.
+    open_start, open_end : bool
+        Whether the sketch's start / end is open.
+    transform : Similarity, optional
+        Use this normalisation as is (no refit), e.g. when matching a piece
+        between two pinned correspondences.
+    iterations : int
+        Rounds of (align, refit the similarity to the match).
+    tangent_weight : float
+        Weight of ``1 − cos`` of the tangent angle against squared distance
+        relative to the path's size.
+    smooth_rel : float
+        Gaussian smoothing of the sketch, fraction of its size.
+    max_slope : int
+        Slope limit of the alignment.
+    refit : {"span", "match"}
+        How the similarity is refitted each round: ``span`` pairs the
+        motion path with the matched span of the sketch by proportional arc
+        length, ``match`` pairs each motion point with its aligned sketch
+        point (ICP).
+    trim : float
+        With ``refit="match"``, the fraction of the motion path's arc at each
+        end left out of the refit (a sketch that stops short or runs on must
+        not bend the fit).
+
+    Returns
+    -------
+    DenseMatch
+    """
+    Lm = float(motion_arc[-1])
+    Ls_raw = float(sketch_arc[-1])
+    if not Lm > 0 or not Ls_raw > 0:
+        raise CorrespondenceError("both paths must have length on screen to be matched")
+    M, sM = resample_by_arc(motion_screen, motion_arc, n)
+    size = float(np.linalg.norm(np.ptp(M, axis=0))) or Lm
+    tM = _unit_tangents(M)
+    sk = _Sketch(np.asarray(sketch, dtype=np.float64), np.asarray(sketch_arc, dtype=np.float64), max(4 * n, 64), smooth_rel)
+
+    def run(tr: Similarity) -> tuple[DenseMatch, np.ndarray, np.ndarray]:
+        m = int(np.clip(round(n * tr.scale * sk.length / Lm), max(8, n // max_slope + 2), max_slope * n - 2))
+        S, so = sk.sample(m)
+        X = tr(S)
+        tX = tr.rotate(_unit_tangents(S))
+        C = cost_matrix(M, X, tM, tX, 1.0 / (size * size), tangent_weight)
+        frac = so / max(so[-1], 1e-300)
+        start_ok = (frac <= max_cut) if open_start else (np.arange(m) == 0)
+        end_ok = (frac >= 1.0 - max_cut) if open_end else (np.arange(m) == m - 1)
+        path, cost = slope_dp(C, start_ok, end_ok, max_slope)
+        i, j = path[:, 0], path[:, 1]
+        cnt = np.bincount(i, minlength=n)
+        jm = np.bincount(i, weights=j.astype(float), minlength=n) / cnt
+        if open_start:
+            jm[0] = _refine_end(X, M[0], M[min(n - 1, 4)] - M[0], float(j[0]), m // 10, size)
+        if open_end:
+            jm[-1] = _refine_end(X, M[-1], M[-1] - M[max(0, n - 5)], float(j[-1]), m // 10, size)
+        jm[1:-1] = _project_local(M[1:-1], X, jm[1:-1])
+        jm = np.maximum.accumulate(np.clip(jm, jm[0], jm[-1]))
+        s_t = np.interp(jm, np.arange(m), so)
+        # residual at the (fractional) matched point
+        Xm = np.column_stack([np.interp(jm, np.arange(m), X[:, 0]), np.interp(jm, np.arange(m), X[:, 1])])
+        res = np.linalg.norm(Xm - M, axis=1) / size
+        if refit == "match":
+            Sm = np.column_stack([np.interp(jm, np.arange(m), S[:, 0]), np.interp(jm, np.arange(m), S[:, 1])])
+        else:  # proportional arc over the matched span of the sketch: ends held, no sliding along the path
+            q = np.linspace(jm[0], jm[-1], n) / (m - 1) * sk.length
+            Sm = sk.at(q)
+        return DenseMatch(sM, s_t, res, tr, cost / path.shape[0]), Sm, res
+
+    if transform is not None:
+        return run(transform)[0]
+
+    # starting guesses: proportional arc over the whole sketch, and over its middle (overshoot trimmed)
+    starts = []
+    for lo, hi in ((0.0, 1.0), (0.07, 0.93)):
+        starts.append(procrustes(sk.at(np.linspace(lo, hi, n) * sk.length), M))
+    best: DenseMatch | None = None
+    for tr in starts:
+        dm = None
+        for _ in range(max(1, iterations)):
+            try:
+                dm, Sm, res = run(tr)
+            except CorrespondenceError:
+                break
+            w = 1.0 / (1.0 + (res / 0.05) ** 2)
+            # the ends are where the sketch runs long or stops short: they do not steer the fit
+            if refit == "match":
+                w[(sM < trim * Lm) | (sM > (1 - trim) * Lm)] = 0.0
+            tr_new = procrustes(Sm, M, w)
+            if not (np.isfinite(tr_new.scale) and tr_new.scale > 0):
+                break
+            moved = abs(np.log(tr_new.scale / tr.scale)) + abs(np.angle(np.exp(1j * (tr_new.angle - tr.angle))))
+            tr = tr_new
+            if moved < 1e-4 and float(np.linalg.norm(tr_new.shift - dm.transform.shift)) < 1e-3 * size:
+                break
+        if dm is not None:
+            try:
+                dm = run(tr)[0]
+            except CorrespondenceError:
+                pass
+            if best is None or dm.cost < best.cost:
+                best = dm
+    if best is None:
+        raise CorrespondenceError(
+            "the sketch could not be aligned with the motion path; trace the whole path once, start to end"
+        )
+    return best
