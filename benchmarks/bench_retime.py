@@ -1,6 +1,6 @@
-"""Benchmark: the whole retime step with min-max correspondence.
+"""Benchmark: the whole retime step (min-max correspondence unless --method says otherwise).
 
-    python benchmarks/bench_retime.py [--repeat N]
+    python benchmarks/bench_retime.py [--repeat N] [--method minmax|auto|...]
 
 A ball keyed 50 times (25 bounces), a 5,000-sample motion path and a
 5,000-sample performance (the path traced at another timing, with jitter).
@@ -49,9 +49,10 @@ def make_case(n_keys: int = 50, n_perf: int = 5000, seed: int = 0):
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeat", type=int, default=40)
+    ap.add_argument("--method", default="minmax", help="correspondence method (default minmax, the paper's)")
     args = ap.parse_args()
     scene, anim, vf, T, xy, n_uniform = make_case()
-    opts = RetimeOptions(samples=n_uniform)
+    opts = RetimeOptions(samples=n_uniform, method=args.method)
     res = retime_animation(scene, anim, Target(0), vf, T, xy, opts)  # warm up
     times, refs = [], []
     curve = anim.channels[0].curve
@@ -77,7 +78,7 @@ def main() -> int:
     times_ms = np.array(times) * 1e3
     ref_ms = np.array(refs) * 1e3
     print(f"case: {curve.n_keys} keys, motion path {len(res.motion.t)} samples, performance {len(T)} samples, "
-          f"{len(res.correspondence.pairs)} correspondences")
+          f"{len(res.correspondence.pairs)} correspondences ({res.correspondence.method})")
     print(f"retime step: median {np.median(times_ms):.2f} ms, p90 {np.percentile(times_ms, 90):.2f} ms "
           f"over {args.repeat} runs (budget 16 ms)")
     print(f"re-match with the motion path cached, no deviation check: median {np.median(live_ms):.2f} ms, "
