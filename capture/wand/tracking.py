@@ -128,6 +128,33 @@ def _window(bbox: tuple[float, float, float, float] | None, margin: float, shape
     return x0, y0, x1, y1
 
 
+def _windowed_search(find, image: np.ndarray, bbox, window: float):
+    """Run ``find(crop, (x0, y0))`` in a window around ``bbox``, then on the whole image if that fails.
+
+    Parameters
+    ----------
+    find : callable
+        ``(image crop, crop origin (x, y) in pixels) -> result or None``.
+    image : ndarray, shape (h, w) or (h, w, 3)
+    bbox : (x0, y0, x1, y1) or None
+        Where the marker was last seen, pixels.
+    window : float
+        Search margin as a multiple of the bbox's larger side (plus 6 px).
+
+    Returns
+    -------
+    (result or None, "window" | "full")
+    """
+    side = 0.0 if bbox is None else max(bbox[2] - bbox[0], bbox[3] - bbox[1])
+    win = _window(bbox, window * side + 6, image.shape[:2])
+    if win is not None:
+        x0, y0, x1, y1 = win
+        found = find(image[y0:y1, x0:x1], (x0, y0))
+        if found is not None:
+            return found, "window"
+    return find(image, (0, 0)), "full"
+
+
 def _gray(frame: np.ndarray) -> np.ndarray:
     if frame.ndim == 2:
         return frame
@@ -391,17 +418,7 @@ class ArucoTracker:
         Observation
         """
         gray = _gray(frame)
-        corners = None
-        searched = "full"
-        side = 0.0 if self._bbox is None else max(self._bbox[2] - self._bbox[0], self._bbox[3] - self._bbox[1])
-        win = _window(self._bbox, self.window * side + 6, gray.shape[:2])
-        if win is not None:
-            x0, y0, x1, y1 = win
-            corners = self._detect(gray[y0:y1, x0:x1], (x0, y0))
-            searched = "window"
-        if corners is None:
-            corners = self._detect(gray, (0, 0))
-            searched = "full"
+        corners, searched = _windowed_search(self._detect, gray, self._bbox, self.window)
         if corners is None:
             self._gate.lost()
             return Observation(False, reason="not seen", searched=searched)
@@ -667,17 +684,7 @@ class BlobTracker:
         -------
         Observation
         """
-        found = None
-        searched = "full"
-        dia = 0.0 if self._bbox is None else max(self._bbox[2] - self._bbox[0], self._bbox[3] - self._bbox[1])
-        win = _window(self._bbox, self.window * dia + 6, frame.shape[:2])
-        if win is not None:
-            x0, y0, x1, y1 = win
-            found = self._find(frame[y0:y1, x0:x1], (x0, y0))
-            searched = "window"
-        if found is None:
-            found = self._find(frame, (0, 0))
-            searched = "full"
+        found, searched = _windowed_search(self._find, frame, self._bbox, self.window)
         if found is None:
             self._gate.lost()
             return Observation(False, reason="not seen", searched=searched)
