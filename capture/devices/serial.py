@@ -94,26 +94,13 @@ class _Handshake:
 
     def wait_for(self, want: Callable[[Any], bool], seconds: float) -> Any:
         """Parse what arrives until a reply satisfying ``want`` or ``seconds`` pass; None on timeout."""
-        deadline = time.monotonic() + seconds
-        try:
-            while True:
-                left = deadline - time.monotonic()
-                if left <= 0:
-                    return None
-                self.port.timeout = min(left, READ_TIMEOUT)
-                data = self.port.read(max(1, self.port.in_waiting))
-                if not data:
-                    continue
-                got = self.parser.feed(data)
-                self._account(got)
-                for _, reply in got.replies:
-                    if want(reply):
-                        return reply
-        finally:
-            self.port.timeout = READ_TIMEOUT
+        return self._wait(want, seconds, lambda: self.port.read(max(1, self.port.in_waiting)))
 
     def wait_for_line(self, want: Callable[[Any], bool], seconds: float) -> Any:
         """Like :meth:`wait_for`, reading one line at a time so nothing after the reply is consumed."""
+        return self._wait(want, seconds, lambda: self.port.read_until(b"\n", lines.MAX_LINE + 2))
+
+    def _wait(self, want: Callable[[Any], bool], seconds: float, read: Callable[[], bytes]) -> Any:
         deadline = time.monotonic() + seconds
         try:
             while True:
@@ -121,7 +108,7 @@ class _Handshake:
                 if left <= 0:
                     return None
                 self.port.timeout = min(left, READ_TIMEOUT)
-                data = self.port.read_until(b"\n", lines.MAX_LINE + 2)
+                data = read()
                 if not data:
                     continue
                 got = self.parser.feed(data)
