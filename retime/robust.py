@@ -15,7 +15,13 @@ Steps:
 4. the sketch's ends are open: the match may start anywhere in its first
    ``max_cut`` of arc and end anywhere in its last, so overshoot is cut off
    rather than stretched into the animation;
-5. every matched point carries a confidence from its distance to the path
+5. open ends are ambiguous where the path ends straight on (a copy of the
+   path scaled up about a sharp corner or reversal and trimmed lies on it
+   as well as the take does): a match fitted from the identity (the sketch
+   drawn over the path) that stays in place is preferred if it fits as
+   well; otherwise an end is cut only if holding it to the take's end fits
+   visibly worse (:func:`_prefer_uncut`);
+6. every matched point carries a confidence from its distance to the path
    after alignment, relative to the path's size.
 
 Every threshold is relative to a path's size, so zoom changes nothing.
@@ -24,6 +30,7 @@ Every threshold is relative to a path's size, so zoom changes nothing.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
@@ -401,6 +408,8 @@ def robust_match(
     max_slope: int = 3,
     refit: str = "span",
     trim: float = 0.05,
+    cut_tolerance: float = 0.002,
+    in_place_rel: float = 0.02,
 ) -> DenseMatch:
     """Match a sketch to a motion path, robust to similarity, wobble and overshoot.
 
@@ -441,6 +450,16 @@ def robust_match(
         With ``refit="match"``, the fraction of the motion path's arc at each
         end left out of the refit (a sketch that stops short or runs on must
         not bend the fit).
+    cut_tolerance : float
+        An open end is cut only if the match holding that end to the take's
+        end fits worse by more than this fraction of the path's size (95th
+        percentile and worst residual; see :func:`_prefer_uncut`).
+    in_place_rel : float
+        A match fitted from the identity (the sketch drawn over the path)
+        whose similarity moves no sketch point further than this fraction of
+        the path's size is preferred when it fits as well (within
+        ``cut_tolerance``) as the best one: it settles which of the equally
+        good matches of a path whose ends run straight on is meant.
 
     Returns
     -------
@@ -455,23 +474,24 @@ def robust_match(
     tM = _unit_tangents(M)
     sk = _Sketch(np.asarray(sketch, dtype=np.float64), np.asarray(sketch_arc, dtype=np.float64), max(4 * n, 64), smooth_rel)
 
-    def run(tr: Similarity) -> tuple[DenseMatch, np.ndarray, np.ndarray]:
+    def run(tr: Similarity, o_start: bool = open_start, o_end: bool = open_end
+            ) -> tuple[DenseMatch, np.ndarray, np.ndarray]:
         m = int(np.clip(round(n * tr.scale * sk.length / Lm), max(8, n // max_slope + 2), max_slope * n - 2))
         S, so = sk.sample(m)
         X = tr(S)
         tX = tr.rotate(_unit_tangents(S))
         C = cost_matrix(M, X, tM, tX, 1.0 / (size * size), tangent_weight)
         frac = so / max(so[-1], 1e-300)
-        start_ok = (frac <= max_cut) if open_start else (np.arange(m) == 0)
-        end_ok = (frac >= 1.0 - max_cut) if open_end else (np.arange(m) == m - 1)
+        start_ok = (frac <= max_cut) if o_start else (np.arange(m) == 0)
+        end_ok = (frac >= 1.0 - max_cut) if o_end else (np.arange(m) == m - 1)
         path, cost = slope_dp(C, start_ok, end_ok, max_slope)
         i, j = path[:, 0], path[:, 1]
         cnt = np.bincount(i, minlength=n)
         jm = np.bincount(i, weights=j.astype(float), minlength=n) / cnt
-        if open_start:
-            jm[0] = _refine_end(X, M[0], M[min(n - 1, 4)] - M[0], float(j[0]), m // 10, size)
-        if open_end:
-            jm[-1] = _refine_end(X, M[-1], M[-1] - M[max(0, n - 5)], float(j[-1]), m // 10, size)
+        # the ends: where the path's first / last cell lies (a closed end is the sketch's own end, not the
+        # mean of the row's cells), or, open, where the sketch crosses the path's normal there
+        jm[0] = _refine_end(X, M[0], M[min(n - 1, 4)] - M[0], float(j[0]), m // 10, size) if o_start else j[0]
+        jm[-1] = _refine_end(X, M[-1], M[-1] - M[max(0, n - 5)], float(j[-1]), m // 10, size) if o_end else j[-1]
         jm[1:-1] = _project_local(M[1:-1], X, jm[1:-1])
         jm = np.maximum.accumulate(np.clip(jm, jm[0], jm[-1]))
         s_t = np.interp(jm, np.arange(m), so)
@@ -488,16 +508,11 @@ def robust_match(
     if transform is not None:
         return run(transform)[0]
 
-    # starting guesses: proportional arc over the whole sketch, and over its middle (overshoot trimmed)
-    starts = []
-    for lo, hi in ((0.0, 1.0), (0.07, 0.93)):
-        starts.append(procrustes(sk.at(np.linspace(lo, hi, n) * sk.length), M))
-    best: DenseMatch | None = None
-    for tr in starts:
+    def fit(tr: Similarity, o_start: bool, o_end: bool) -> DenseMatch | None:
         dm = None
         for _ in range(max(1, iterations)):
             try:
-                dm, Sm, res = run(tr)
+                dm, Sm, res = run(tr, o_start, o_end)
             except CorrespondenceError:
                 break
             w = 1.0 / (1.0 + (res / 0.05) ** 2)
@@ -513,13 +528,91 @@ def robust_match(
                 break
         if dm is not None:
             try:
-                dm = run(tr)[0]
+                dm = run(tr, o_start, o_end)[0]
             except CorrespondenceError:
                 pass
-            if best is None or dm.cost < best.cost:
-                best = dm
+        return dm
+
+    # starting guesses: proportional arc over the whole sketch, and over its middle (overshoot trimmed)
+    starts = []
+    for lo, hi in ((0.0, 1.0), (0.07, 0.93)):
+        starts.append(procrustes(sk.at(np.linspace(lo, hi, n) * sk.length), M))
+    best: DenseMatch | None = None
+    for tr in starts:
+        dm = fit(tr, open_start, open_end)
+        if dm is not None and (best is None or dm.cost < best.cost):
+            best = dm
     if best is None:
         raise CorrespondenceError(
             "the sketch could not be aligned with the motion path; trace the whole path once, start to end"
         )
+    # the performer usually draws over the path in its own view: where the fit is ambiguous (ends that run
+    # straight on), the match that leaves the take where it is wins if it fits as well; it must stay in
+    # place (a spiral also fits itself turned and scaled, and a wobble hides the difference)
+    in_place = fit(Similarity(1.0, 0.0, np.zeros(2)), open_start, open_end)
+    if (in_place is not None and _fits_as_well(in_place, best, cut_tolerance)
+            and float(np.max(np.linalg.norm(in_place.transform(sk.P) - sk.P, axis=1))) <= in_place_rel * size):
+        return in_place
+    return _prefer_uncut(best, fit, starts[0], sk.s_orig[-1], open_start, open_end, cut_tolerance)
+
+
+def _fits_as_well(dm: DenseMatch, ref: DenseMatch, tolerance: float) -> bool:
+    """Whether ``dm``'s residual is within ``tolerance`` of ``ref``'s at its 95th percentile and at its worst."""
+    return (float(np.percentile(dm.residual, 95)) <= float(np.percentile(ref.residual, 95)) + tolerance
+            and float(dm.residual.max()) <= float(ref.residual.max()) + tolerance)
+
+
+def _prefer_uncut(best: DenseMatch, fit: Callable[[Similarity, bool, bool], DenseMatch | None], whole: Similarity,
+                  length: float, open_start: bool, open_end: bool, tolerance: float) -> DenseMatch:
+    """Keep the take's ends unless cutting them makes the fit visibly better.
+
+    Open ends are ambiguous where the path ends straight: a copy of the path
+    scaled up about a corner and trimmed at both ends lies on the path as
+    well as the take itself does, at a lower alignment cost, since the
+    tangent term at a sharp corner or reversal depends on where the samples
+    fall.  So for every end the best open match cuts, the match with that
+    end (and with both, when both are cut) held to the take's end is fitted
+    from the whole-sketch guess, and the one holding most ends is taken if
+    its residual is, at its 95th percentile and at its worst, within
+    ``tolerance`` (fraction of the path's size) of the cut match's: real
+    overshoot left on has to be squeezed into the path's ends and misses
+    them by several times that.  Each end is tried on its own first; both
+    are held only when each may be.
+
+    Parameters
+    ----------
+    best : DenseMatch
+        The best match with the requested open ends.
+    fit : callable
+        ``fit(transform, open_start, open_end) -> DenseMatch or None``, the
+        iterated alignment of :func:`robust_match`.
+    whole : Similarity
+        The proportional-arc guess over the whole sketch.
+    length : float
+        The sketch's arc length (``s_timing`` units).
+    open_start, open_end : bool
+        The ends the caller allowed to be cut.
+    tolerance : float
+        Residual margin, fraction of the path's size.
+
+    Returns
+    -------
+    DenseMatch
+    """
+    cut_start = open_start and best.s_timing[0] > 1e-9 * length
+    cut_end = open_end and best.s_timing[-1] < (1.0 - 1e-9) * length
+
+    def held(o_s: bool, o_e: bool) -> DenseMatch | None:
+        dm = fit(whole, o_s, o_e)
+        return dm if dm is not None and _fits_as_well(dm, best, tolerance) else None
+
+    # one end held at a time; both only when each may be held on its own
+    kept = [dm for dm in (held(False, open_end) if cut_start else None,
+                          held(open_start, False) if cut_end else None) if dm is not None]
+    if len(kept) == 2:
+        both = held(False, False)
+        if both is not None:
+            return both
+    if kept:
+        return min(kept, key=lambda dm: float(np.percentile(dm.residual, 95)))
     return best
