@@ -336,6 +336,14 @@ class Device:
             raise DeviceStateError(f"{self.url}: no statistics before open()")
         return self.monitor.stats()
 
+    def take_report(self) -> dict[str, Any]:
+        """Facts a driver counted over the take (bad packets, reconnects, ...), JSON-ready.
+
+        Stored in the recording's end record by ``perftime record``; empty
+        for drivers that count nothing.
+        """
+        return {}
+
     # -- hooks -----------------------------------------------------------------------
     def _open(self) -> DeviceInfo:
         """Acquire the transport; return the stream's :class:`DeviceInfo`."""

@@ -200,7 +200,12 @@ def cmd_record(args: argparse.Namespace) -> int:
         st = dev.stats
         status.show(st.status_line(), force=True)
         status.done()
+        device_report = dev.take_report()
+        if device_report:
+            print("device: " + ", ".join(f"{k.replace('_', ' ')} {v}" for k, v in device_report.items()
+                                         if v not in (0, None, "")), file=sys.stderr)
         rec.close(
+            device_report=device_report or None,
             reason=reason,
             dropped=st.dropped,
             gaps=st.gaps,

@@ -188,3 +188,20 @@ def test_lines_without_header_fall_back_to_defaults() -> None:
             assert dev.counts.get("no_header") == 1 and dev.info.units == "counts"
     assert got.shape[0] >= 40  # lines sent during the header wait are not samples of the take
     np.testing.assert_allclose(got["x"], got["device_t"] * 1000, atol=1e-9)
+
+
+def test_record_stores_the_take_report_in_the_recording(tmp_path, capsys) -> None:
+    """`perftime record` over an emulated tablet that hangs up: the counts land in the end record."""
+    from perftime.cli import main
+    from replay.native import read_recording
+
+    out = tmp_path / "take.perf"
+    with make("isdv4", rate=800, hangup_after=120, garbage=0.05, seed=5) as emu:
+        code = main(["record", emu.url(timeout=3, reconnect=0.3), "-o", str(out), "--duration", "20"])
+    err = capsys.readouterr().err
+    assert code in (0, 1), err
+    rec = read_recording(out)
+    report = rec.end["device_report"]
+    assert report["packets"] >= 120 and report["disconnects"] == 1
+    assert "disconnected" in report["end_reason"]
+    assert "device: " in err and "packets" in err.split("device: ")[1]

@@ -192,6 +192,13 @@ class SerialDevice(Device):
         out.update(self._transport)
         return out
 
+    def take_report(self) -> dict[str, Any]:
+        """Counts of the take (packets, garbage, truncated, bad, disconnects, reconnects) and why it ended."""
+        out: dict[str, Any] = dict(self.counts)
+        if self.end_reason:
+            out["end_reason"] = self.end_reason
+        return out
+
     def report(self) -> str:
         """One line of counts for the end of a take."""
         c = self.counts
