@@ -55,6 +55,13 @@ def add_retime_arguments(p: argparse.ArgumentParser, scene_required: bool = True
                         "§3.3.1), curvature (sharp bends, §3.3.2), contour (sample-to-sample dynamic "
                         "program with the ends aligned, §3.3.3), hybrid (min-max and curvature features "
                         "paired through the contour match)")
+    p.add_argument("--take3d", choices=["auto", "project", "match3d", "ignore"], default="auto",
+                   help="how a 3-D take (x, y, z in metres in the camera's frame, e.g. the webcam wand in mode=3d) "
+                        "is used: project (flatten it onto its best-fitting plane, seen from the performer's side "
+                        "so it is not mirrored, and match it like a 2-D sketch in the view), match3d (match it "
+                        "against the target's 3-D path: rotation, scale and shift in 3-D, never a reflection; "
+                        "right for paths that fold in depth), ignore (x, y only, as a 2-D sketch in pixels); "
+                        "auto is match3d when (nearly) every sample has a z, else 2-D")
     p.add_argument("--feature-gap", type=float, metavar="PX", default=None,
                    help="features closer than this many pixels are dropped (default: 3%% of the path's size on screen)")
     p.add_argument("--start", type=float, metavar="SECONDS", default=None,
@@ -145,9 +152,18 @@ def do_retime(args: argparse.Namespace, scene_path: Path, perf_path: Path, out: 
     samples = _performance_span(samples)
     opts = RetimeOptions(
         method=args.method, start=args.start, fps=args.fps, snap=args.snap,
-        feature_gap=args.feature_gap,
+        feature_gap=args.feature_gap, take3d=getattr(args, "take3d", "auto"),
     )
     pins = _parse_pins(args.pin)
+    z = np.asarray(samples["z"], dtype=np.float64)
+    from retime.take3d import resolve_mode
+
+    mode3 = resolve_mode(opts.take3d, z)
+    if mode3 != "ignore":
+        print(f"note: 3-D take, used as take3d={mode3}", file=sys.stderr)
+        if pins:  # a 3-D take: the pins become anchors of the 3-D match (not routed through the 2-D editor)
+            opts.pins = list(pins)
+            pins = []
 
     def view_factory(world: np.ndarray):
         return make_view(scene, view_spec, world, width, height, animation)
@@ -158,7 +174,7 @@ def do_retime(args: argparse.Namespace, scene_path: Path, perf_path: Path, out: 
         motion, corr = _pinned_correspondence(scene, animation, target, view_factory, samples["t"], xy, opts,
                                               pins, str(perf_path))
     result = retime_animation(scene, animation, target, view_factory, samples["t"], xy, opts,
-                              performance_name=str(perf_path), correspondence=corr, motion=motion)
+                              perf_z=z, performance_name=str(perf_path), correspondence=corr, motion=motion)
     written = None
     if out is not None:
         written = save_scene(sf, result.scene, out, result.channels, force=force)

@@ -182,6 +182,100 @@ def procrustes(src: np.ndarray, dst: np.ndarray, weights: np.ndarray | None = No
     return Similarity(scale, angle, mb - tr(ma[None])[0])
 
 
+@dataclass(frozen=True)
+class SimilarityND:
+    """A similarity without reflection in any dimension: ``x -> scale * R @ x + shift``.
+
+    The d-dimensional counterpart of :class:`Similarity` (used by the 3-D
+    matcher, :mod:`retime.take3d`); ``R`` is a proper rotation
+    (``R.T @ R = I``, ``det R = +1``).
+
+    Attributes
+    ----------
+    scale : float
+        Uniform scale (> 0), output units per input unit.
+    R : ndarray, shape (d, d)
+        Rotation.
+    shift : ndarray, shape (d,)
+        Translation, output units.
+    """
+
+    scale: float
+    R: np.ndarray
+    shift: np.ndarray
+
+    @property
+    def matrix(self) -> np.ndarray:
+        """``scale * R``, shape (d, d)."""
+        return self.scale * self.R
+
+    @property
+    def angle(self) -> float:
+        """Rotation angle, radians, in [0, pi] (the angle about the axis in 3-D; signed in 2-D)."""
+        d = self.R.shape[0]
+        if d == 2:
+            return float(np.arctan2(self.R[1, 0], self.R[0, 0]))
+        c = (float(np.trace(self.R)) - (d - 2)) / 2.0
+        return float(np.arccos(np.clip(c, -1.0, 1.0)))
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        """Apply to points ``x`` (k, d); returns (k, d)."""
+        return np.asarray(x, dtype=np.float64) @ self.matrix.T + self.shift
+
+    def rotate(self, v: np.ndarray) -> np.ndarray:
+        """Rotate (not scale, not shift) vectors ``v`` (k, d)."""
+        return np.asarray(v, dtype=np.float64) @ self.R.T
+
+    @classmethod
+    def identity(cls, d: int = 3) -> "SimilarityND":
+        return cls(1.0, np.eye(d), np.zeros(d))
+
+
+def procrustes_nd(src: np.ndarray, dst: np.ndarray, weights: np.ndarray | None = None) -> SimilarityND:
+    """Least-squares similarity without reflection in any dimension (Umeyama's method).
+
+    Parameters
+    ----------
+    src, dst : ndarray, shape (k, d)
+        Corresponding points (any units; the scale converts between them).
+    weights : ndarray, shape (k,), optional
+        Non-negative weights.
+
+    Returns
+    -------
+    SimilarityND
+        Minimises ``sum w ‖T(src) − dst‖²`` over ``T = scale * R + shift``
+        with ``det R = +1``: when the best orthogonal map is a reflection,
+        the singular direction of least weight is flipped instead, which
+        gives the best *proper* rotation.
+    """
+    a = np.asarray(src, dtype=np.float64)
+    b = np.asarray(dst, dtype=np.float64)
+    w = np.ones(a.shape[0]) if weights is None else np.asarray(weights, dtype=np.float64)
+    if a.shape != b.shape or a.ndim != 2 or w.shape != (a.shape[0],):
+        raise CorrespondenceError(f"procrustes_nd: expected two (k, d) arrays and (k,) weights, got {a.shape}, {b.shape}")
+    d = a.shape[1]
+    sw = float(w.sum())
+    if not sw > 0:
+        return SimilarityND.identity(d)
+    ma = (w[:, None] * a).sum(axis=0) / sw
+    mb = (w[:, None] * b).sum(axis=0) / sw
+    a0, b0 = a - ma, b - mb
+    var = float((w * (a0**2).sum(axis=1)).sum())
+    if not var > 1e-300:
+        return SimilarityND(1.0, np.eye(d), mb - ma)
+    H = (w[:, None] * b0).T @ a0  # (d, d): sum w b a^T
+    U, S, Vt = np.linalg.svd(H)
+    D = np.ones(d)
+    if np.linalg.det(U) * np.linalg.det(Vt) < 0:
+        D[-1] = -1.0
+    R = (U * D) @ Vt
+    scale = float((S * D).sum()) / var
+    if not scale > 0:
+        return SimilarityND(1.0, np.eye(d), mb - ma)
+    return SimilarityND(scale, R, mb - scale * (R @ ma))
+
+
 def index_at_arc(arc: np.ndarray, s: np.ndarray, side: str = "nearest") -> np.ndarray:
     """Sample indices at arc positions.
 

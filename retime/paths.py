@@ -157,6 +157,11 @@ class TimingPath:
         Arc length of ``smooth``, pixels.
     t_offset : float
         The original time of the first sample (subtracted from ``t``).
+    world : ndarray, shape (n, 3), or None
+        For a 3-D take (:mod:`retime.take3d`): the performed positions in
+        the capture device's frame, lightly smoothed like ``smooth``,
+        device units (metres for the wand); ``screen`` is then the take's
+        2-D sketch in viewport pixels.  None for a 2-D performance.
     """
 
     t: np.ndarray
@@ -164,6 +169,7 @@ class TimingPath:
     smooth: np.ndarray
     arc: np.ndarray
     t_offset: float = 0.0
+    world: np.ndarray | None = None
 
     @classmethod
     def from_arrays(cls, t: np.ndarray, xy: np.ndarray, smoothing: float = 1.5, name: str = "performance") -> "TimingPath":

@@ -73,6 +73,12 @@ class RetimeOptions:
     pins : list of (float, float)
         User correspondences: (old animation time, performance time from its
         first sample), seconds.
+    take3d : {"auto", "project", "match3d", "ignore"}
+        How a take with depth (``perf_z``) is used (:mod:`retime.take3d`):
+        flattened onto its plane into a sketch (``project``), matched
+        against the world path in 3-D (``match3d``), or x, y only as a 2-D
+        sketch in pixels (``ignore``); ``auto`` is ``match3d`` when (nearly)
+        every sample has a finite z, else 2-D as without depth.
     """
 
     method: str = DEFAULT_METHOD
@@ -86,6 +92,7 @@ class RetimeOptions:
     smoothing: float = 1.5
     samples: int = 4000
     pins: list[tuple[float, float]] = field(default_factory=list)
+    take3d: str = "auto"
 
 
 @dataclass
@@ -423,6 +430,7 @@ def retime_animation(
     perf_xy: np.ndarray,
     opts: RetimeOptions | None = None,
     *,
+    perf_z: np.ndarray | None = None,
     performance_name: str = "performance",
     correspondence: Correspondence | None = None,
     motion: MotionPath | None = None,
@@ -440,8 +448,14 @@ def retime_animation(
         Performance sample times, seconds (any origin; already scaled back
         for a slowed-down playback).
     perf_xy : ndarray, shape (n, 2)
-        Pointer positions, viewport pixels.
+        Pointer positions, viewport pixels (for a 3-D take: its x, y in the
+        device's frame, metres).
     opts : RetimeOptions
+    perf_z : ndarray, shape (n,), optional
+        Depth of a 3-D take (x, y, z in metres in the camera frame, OpenCV
+        convention: x right, y down, z forward), NaN where a sample has
+        none; used as ``opts.take3d`` says.  The mode used is recorded in
+        the result's notes.
     correspondence : Correspondence, optional
         Use this instead of computing one (e.g. edited by hand).
     motion : MotionPath, optional
@@ -483,16 +497,37 @@ def retime_animation(
         raise RetimeError(
             f"target {tname!r} does not move in view {motion.view.name!r}; choose another view or target"
         )
-    timing = TimingPath.from_arrays(perf_t, perf_xy, opts.smoothing, performance_name)
+    from retime import take3d as _t3
+
+    mode3 = _t3.resolve_mode(opts.take3d, perf_z)
+    anchor_motion = motion
+    if mode3 == "ignore":
+        timing = TimingPath.from_arrays(perf_t, perf_xy, opts.smoothing, performance_name)
+        if perf_z is not None and _t3.depth_fraction(perf_z) > 0:
+            notes.append("take3d: ignore — the take's depth left out; x, y used as a sketch in pixels")
+    else:
+        xyz = np.column_stack([np.asarray(perf_xy, dtype=np.float64).reshape(-1, 2),
+                               np.asarray(perf_z, dtype=np.float64).reshape(-1)])
+        timing, _proj, tnotes = _t3.timing_path_3d(perf_t, xyz, motion, mode3, opts.smoothing, performance_name)
+        notes.extend(tnotes)
+        if mode3 == "match3d":
+            # anchors follow the path in space on both sides (the take's arc is its 3-D arc)
+            anchor_motion = _t3.with_world_arc(motion)
     u = opts.feature_gap if opts.feature_gap is not None else feature_gap(motion)
-    corr = correspondence or correspond(opts.method, motion, timing, u)
+    if correspondence is None and mode3 == "match3d":
+        corr = _t3.match3d_correspondence(anchor_motion, timing)
+        if opts.method != DEFAULT_METHOD:
+            notes.append(f"take3d: method {opts.method!r} is for 2-D sketches; the 3-D take was matched by match3d "
+                         "(--take3d project uses the method)")
+    else:
+        corr = correspondence or correspond(opts.method, motion, timing, u)
     corr.validate(len(motion.t), len(timing.t))
-    anchors = build_anchors(motion, timing, corr, o, notes)
+    anchors = build_anchors(anchor_motion, timing, corr, o, notes)
 
     key_times = np.unique(np.concatenate([c.curve.times for c in chans]))
     knot_ok = _knot_mask(key_times, driving)
     knots = key_times[knot_ok]
-    new_knots = desired_times(knots, anchors, motion, timing)
+    new_knots = desired_times(knots, anchors, anchor_motion, timing)
     new_knots = _strictly_increasing(new_knots, gap)
     first_old = float(key_times[0])
     start = first_old if opts.start is None else float(opts.start)

@@ -35,7 +35,7 @@ from typing import Callable
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
-from retime.contour import Similarity, procrustes, resample_by_arc
+from retime.contour import Similarity, SimilarityND, procrustes, procrustes_nd, resample_by_arc
 from retime.errors import CorrespondenceError
 from retime.paths import arc_length
 
@@ -93,11 +93,11 @@ class _Sketch:
         self.length = float(self.arc[-1])
 
     def at(self, q: np.ndarray) -> np.ndarray:
-        """Points at smoothed-arc positions ``q`` (k,); returns (k, 2)."""
+        """Points at smoothed-arc positions ``q`` (k,); returns (k, d)."""
         au, first = np.unique(self.arc, return_index=True)
         if au.shape[0] < 2:
             return np.repeat(self.P[:1], len(q), axis=0)
-        return np.column_stack([np.interp(q, au, self.P[first, 0]), np.interp(q, au, self.P[first, 1])])
+        return _interp_cols(q, au, self.P[first])
 
     def sample(self, m: int) -> tuple[np.ndarray, np.ndarray]:
         """``m`` points at equal smoothed-arc steps and their original arc positions."""
@@ -105,13 +105,74 @@ class _Sketch:
         au, first = np.unique(self.arc, return_index=True)
         if au.shape[0] < 2:
             return np.repeat(self.P[:1], m, axis=0), np.linspace(0, self.s_orig[-1], m)
-        pts = np.column_stack([np.interp(q, au, self.P[first, 0]), np.interp(q, au, self.P[first, 1])])
+        pts = _interp_cols(q, au, self.P[first])
         so = np.interp(q, au, self.s_orig[first])
         return pts, so
 
 
+def _interp_cols(q: np.ndarray, xp: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """``np.interp`` of every column of ``P`` (k, d) at ``q``; returns (len(q), d)."""
+    return np.column_stack([np.interp(q, xp, P[:, c]) for c in range(P.shape[1])])
+
+
+def _similarity_fit(src: np.ndarray, dst: np.ndarray, weights: np.ndarray | None = None) -> Similarity | SimilarityND:
+    """Procrustes without reflection: :func:`procrustes` in 2-D (as always), :func:`procrustes_nd` otherwise."""
+    if np.shape(src)[1] == 2:
+        return procrustes(src, dst, weights)
+    return procrustes_nd(src, dst, weights)
+
+
+def _identity(d: int) -> Similarity | SimilarityND:
+    return Similarity(1.0, 0.0, np.zeros(2)) if d == 2 else SimilarityND.identity(d)
+
+
+def _rotation_change(a: Similarity | SimilarityND, b: Similarity | SimilarityND) -> float:
+    """Angle between two similarities' rotations, radians."""
+    if isinstance(a, Similarity) and isinstance(b, Similarity):
+        return abs(np.angle(np.exp(1j * (b.angle - a.angle))))
+    d = b.R.shape[0]
+    c = (float(np.trace(b.R @ a.R.T)) - (d - 2)) / 2.0
+    return float(np.arccos(np.clip(c, -1.0, 1.0)))
+
+
 _SLOPE_KERNEL = None
 _COST_KERNEL = None
+_COST_KERNEL_ND = None
+
+
+def _cost_matrix_nd(M: np.ndarray, X: np.ndarray, tM: np.ndarray, tX: np.ndarray, inv_size2: float,
+                    tangent_weight: float) -> np.ndarray:
+    """:func:`cost_matrix` for points of any dimension ``d`` (shapes (n, d), (m, d))."""
+    global _COST_KERNEL_ND
+    if _COST_KERNEL_ND is None:
+        try:
+            import numba  # noqa: F401
+
+            from retime.contour import njit_cached
+
+            @njit_cached
+            def kern(M, X, tM, tX, a, w):  # pragma: no cover - compiled
+                n, m, d = M.shape[0], X.shape[0], M.shape[1]
+                C = np.empty((n, m))
+                for i in range(n):
+                    for j in range(m):
+                        d2 = 0.0
+                        dot = 0.0
+                        for k in range(d):
+                            e = M[i, k] - X[j, k]
+                            d2 += e * e
+                            dot += tM[i, k] * tX[j, k]
+                        C[i, j] = d2 * a + w * (1.0 - dot)
+                return C
+
+            _COST_KERNEL_ND = kern
+        except ImportError:  # pragma: no cover
+            _COST_KERNEL_ND = False
+    if _COST_KERNEL_ND:
+        return _COST_KERNEL_ND(np.ascontiguousarray(M), np.ascontiguousarray(X), np.ascontiguousarray(tM),
+                               np.ascontiguousarray(tX), float(inv_size2), float(tangent_weight))
+    d2 = ((M[:, None, :] - X[None, :, :]) ** 2).sum(axis=2) * inv_size2
+    return d2 + tangent_weight * (1.0 - tM @ tX.T)
 
 
 def cost_matrix(M: np.ndarray, X: np.ndarray, tM: np.ndarray, tX: np.ndarray, inv_size2: float,
@@ -133,7 +194,14 @@ def cost_matrix(M: np.ndarray, X: np.ndarray, tM: np.ndarray, tX: np.ndarray, in
     Returns
     -------
     ndarray, shape (n, m)
+
+    Notes
+    -----
+    Points of another dimension than 2 (a 3-D take against the world path)
+    go to a kernel over any dimension; the 2-D kernel is unchanged.
     """
+    if M.shape[1] != 2:
+        return _cost_matrix_nd(M, X, tM, tX, inv_size2, tangent_weight)
     global _COST_KERNEL
     if _COST_KERNEL is None:
         try:
@@ -361,7 +429,7 @@ def _refine_end(X: np.ndarray, p: np.ndarray, tangent: np.ndarray, j0: float, wi
     that much is noise, not overshoot).
     """
     m = X.shape[0]
-    nt = float(np.hypot(*tangent))
+    nt = float(np.hypot(*tangent)) if len(tangent) == 2 else float(np.linalg.norm(tangent))
     if not nt > 0:
         return j0
     tau = tangent / nt
@@ -415,12 +483,15 @@ def robust_match(
 
     Parameters
     ----------
-    motion_screen : ndarray, shape (k, 2)
-        Motion path on screen, pixels.
+    motion_screen : ndarray, shape (k, d)
+        Motion path on screen, pixels (``d = 2``); or any other dimension,
+        e.g. the world path, scene units, against a 3-D take
+        (:mod:`retime.take3d`).
     motion_arc : ndarray, shape (k,)
         Its arc length, pixels.
-    sketch : ndarray, shape (l, 2)
-        The timing path (smoothed positions), pixels.
+    sketch : ndarray, shape (l, d)
+        The timing path (smoothed positions), pixels (or the 3-D take, any
+        units: the similarity absorbs the scale).
     sketch_arc : ndarray, shape (l,)
         Its arc length, pixels.
     n : int
@@ -429,9 +500,10 @@ def robust_match(
         Largest fraction of the sketch's arc that an open end may cut off.
     open_start, open_end : bool
         Whether the sketch's start / end is open.
-    transform : Similarity, optional
+    transform : Similarity or SimilarityND, optional
         Use this normalisation as is (no refit), e.g. when matching a piece
-        between two pinned correspondences.
+        between two pinned correspondences (a :class:`SimilarityND` when
+        ``d != 2``).
     iterations : int
         Rounds of (align, refit the similarity to the match).
     tangent_weight : float
@@ -496,10 +568,10 @@ def robust_match(
         jm = np.maximum.accumulate(np.clip(jm, jm[0], jm[-1]))
         s_t = np.interp(jm, np.arange(m), so)
         # residual at the (fractional) matched point
-        Xm = np.column_stack([np.interp(jm, np.arange(m), X[:, 0]), np.interp(jm, np.arange(m), X[:, 1])])
+        Xm = _interp_cols(jm, np.arange(m), X)
         res = np.linalg.norm(Xm - M, axis=1) / size
         if refit == "match":
-            Sm = np.column_stack([np.interp(jm, np.arange(m), S[:, 0]), np.interp(jm, np.arange(m), S[:, 1])])
+            Sm = _interp_cols(jm, np.arange(m), S)
         else:  # proportional arc over the matched span of the sketch: ends held, no sliding along the path
             q = np.linspace(jm[0], jm[-1], n) / (m - 1) * sk.length
             Sm = sk.at(q)
@@ -519,10 +591,10 @@ def robust_match(
             # the ends are where the sketch runs long or stops short: they do not steer the fit
             if refit == "match":
                 w[(sM < trim * Lm) | (sM > (1 - trim) * Lm)] = 0.0
-            tr_new = procrustes(Sm, M, w)
+            tr_new = _similarity_fit(Sm, M, w)
             if not (np.isfinite(tr_new.scale) and tr_new.scale > 0):
                 break
-            moved = abs(np.log(tr_new.scale / tr.scale)) + abs(np.angle(np.exp(1j * (tr_new.angle - tr.angle))))
+            moved = abs(np.log(tr_new.scale / tr.scale)) + _rotation_change(tr, tr_new)
             tr = tr_new
             if moved < 1e-4 and float(np.linalg.norm(tr_new.shift - dm.transform.shift)) < 1e-3 * size:
                 break
@@ -536,7 +608,7 @@ def robust_match(
     # starting guesses: proportional arc over the whole sketch, and over its middle (overshoot trimmed)
     starts = []
     for lo, hi in ((0.0, 1.0), (0.07, 0.93)):
-        starts.append(procrustes(sk.at(np.linspace(lo, hi, n) * sk.length), M))
+        starts.append(_similarity_fit(sk.at(np.linspace(lo, hi, n) * sk.length), M))
     best: DenseMatch | None = None
     for tr in starts:
         dm = fit(tr, open_start, open_end)
@@ -549,7 +621,7 @@ def robust_match(
     # the performer usually draws over the path in its own view: where the fit is ambiguous (ends that run
     # straight on), the match that leaves the take where it is wins if it fits as well; it must stay in
     # place (a spiral also fits itself turned and scaled, and a wobble hides the difference)
-    in_place = fit(Similarity(1.0, 0.0, np.zeros(2)), open_start, open_end)
+    in_place = fit(_identity(M.shape[1]), open_start, open_end)
     if (in_place is not None and _fits_as_well(in_place, best, cut_tolerance)
             and float(np.max(np.linalg.norm(in_place.transform(sk.P) - sk.P, axis=1))) <= in_place_rel * size):
         return in_place
