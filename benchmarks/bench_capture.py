@@ -42,17 +42,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from capture import open_device  # noqa: E402
 from capture.samples import SAMPLE_DTYPE  # noqa: E402
+from timing import best_of  # noqa: E402  (benchmarks/timing.py)
 from replay import Recorder, read_recording  # noqa: E402
-
-
-def best_of(fn, repeats: int) -> float:
-    """Smallest wall time of ``repeats`` runs of ``fn()`` (seconds)."""
-    best = float("inf")
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def reference(n: int, batch: int) -> None:

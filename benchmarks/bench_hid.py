@@ -41,16 +41,7 @@ from capture.hid.descriptor import DIG_TIP_PRESSURE, GD_X, GD_Y, parse_descripto
 from capture.hid.pen import PenDecoder  # noqa: E402
 from capture.hid.simulated import BUILTIN_DESCRIPTORS, builtin_tablet, demo_trajectory, encode_trajectory  # noqa: E402
 from capture.samples import SAMPLE_DTYPE  # noqa: E402
-
-
-def best_of(fn, repeats: int) -> float:
-    """Smallest wall time of ``repeats`` runs of ``fn()`` (seconds)."""
-    best = float("inf")
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
+from timing import best_of  # noqa: E402  (benchmarks/timing.py)
 
 
 def main(argv: list[str] | None = None) -> int:
