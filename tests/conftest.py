@@ -18,3 +18,15 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     for item in items:
         if "hardware" in item.keywords:
             item.add_marker(skip_hw)
+
+
+# Property tests: random exploration on developers' machines; in CI (CI=true) the same fixed
+# examples every run, so a submission's result does not depend on the draw.
+try:
+    from hypothesis import settings as _hyp_settings
+
+    _hyp_settings.register_profile("ci", derandomize=True, deadline=None, print_blob=True)
+    if os.environ.get("CI", "").lower() in ("1", "true", "yes"):
+        _hyp_settings.load_profile("ci")
+except ImportError:  # hypothesis is a test extra; without it the property tests fail to import anyway
+    pass
