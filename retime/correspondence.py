@@ -480,11 +480,13 @@ def auto_correspondence(
     conf = _residual_confidence(dm.residual)
     if u is None:
         u = feature_gap(motion)
-    feats = merge_features(minmax_features(motion.screen, motion.arc, u), curvature_features(motion.screen, motion.arc))
+    mm = minmax_features(motion.screen, motion.arc, u)
+    cv = curvature_features(motion.screen, motion.arc)
+    feats = merge_features(mm, cv)
     inner, start, end = dense_pairs(motion, timing, dm.s_motion, dm.s_timing, conf, n_pairs, feats.index,
                                      max_gap)
     if snap_window > 0:
-        inner = _snap_to_features(motion, timing, dm, feats, inner, u, snap_window)
+        inner = _snap_to_features(motion, timing, dm, feats, inner, u, snap_window, mm=mm, cv=cv)
     n_t = len(timing.t)
     # a match must keep most of the take: otherwise use the whole take
     if not (timing.t[end.timing] - timing.t[start.timing] >= 0.5 * timing.duration) or end.timing <= start.timing:
@@ -505,14 +507,22 @@ def auto_correspondence(
     return corr
 
 
-def _snap_to_features(motion, timing, dm, feats: Features, inner: list[Pair], u: float, window: float) -> list[Pair]:
-    """Move pairs at motion features onto the matching features of the aligned sketch (hybrid-style)."""
+def _snap_to_features(motion, timing, dm, feats: Features, inner: list[Pair], u: float, window: float, *,
+                      mm: Features | None = None, cv: Features | None = None) -> list[Pair]:
+    """Move pairs at motion features onto the matching features of the aligned sketch (hybrid-style).
+
+    ``mm`` and ``cv`` are the motion path's min-max features (gap ``u``) and
+    curvature features when the caller has them already; computed here
+    otherwise.
+    """
     if not len(feats) or window <= 0:
         return inner
     # only sharp turning points (a min-max feature at a corner or a reversal): there the pen is slow and the
     # sketch's own turning point is precise; a gentle extreme of a wobbly sketch is not
-    mm = minmax_features(motion.screen, motion.arc, u)
-    cv = curvature_features(motion.screen, motion.arc)
+    if mm is None:
+        mm = minmax_features(motion.screen, motion.arc, u)
+    if cv is None:
+        cv = curvature_features(motion.screen, motion.arc)
     if not len(mm) or not len(cv):
         return inner
     L = float(motion.arc[-1])

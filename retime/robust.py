@@ -91,23 +91,39 @@ class _Sketch:
         self.s_orig = s
         self.arc = arc_length(P)
         self.length = float(self.arc[-1])
+        # the distinct arc positions and the points and original arc there, once (every sampling uses them)
+        au, first = np.unique(self.arc, return_index=True)
+        self._au = au
+        self._P_u = np.ascontiguousarray(P[first])
+        self._so_u = s[first]
+        self._samples: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
     def at(self, q: np.ndarray) -> np.ndarray:
         """Points at smoothed-arc positions ``q`` (k,); returns (k, d)."""
-        au, first = np.unique(self.arc, return_index=True)
-        if au.shape[0] < 2:
+        if self._au.shape[0] < 2:
             return np.repeat(self.P[:1], len(q), axis=0)
-        return _interp_cols(q, au, self.P[first])
+        return _interp_cols(q, self._au, self._P_u)
 
     def sample(self, m: int) -> tuple[np.ndarray, np.ndarray]:
-        """``m`` points at equal smoothed-arc steps and their original arc positions."""
-        q = np.linspace(0.0, self.length, m)
-        au, first = np.unique(self.arc, return_index=True)
-        if au.shape[0] < 2:
-            return np.repeat(self.P[:1], m, axis=0), np.linspace(0, self.s_orig[-1], m)
-        pts = _interp_cols(q, au, self.P[first])
-        so = np.interp(q, au, self.s_orig[first])
-        return pts, so
+        """``m`` points at equal smoothed-arc steps and their original arc positions.
+
+        Kept per ``m`` (the rounds of a fit mostly ask for the same count);
+        callers must not modify the arrays returned.
+        """
+        hit = self._samples.get(m)
+        if hit is None:
+            q = np.linspace(0.0, self.length, m)
+            if self._au.shape[0] < 2:
+                pts, so = np.repeat(self.P[:1], m, axis=0), np.linspace(0, self.s_orig[-1], m)
+            else:
+                pts, so = _interp_cols(q, self._au, self._P_u), np.interp(q, self._au, self._so_u)
+            hit = self._samples[m] = (pts, so, _unit_tangents(pts))
+        return hit[0], hit[1]
+
+    def tangents(self, m: int) -> np.ndarray:
+        """Unit tangents (m, d) of :meth:`sample` ``(m)``'s points (kept with them; do not modify)."""
+        self.sample(m)
+        return self._samples[m][2]
 
 
 def _interp_cols(q: np.ndarray, xp: np.ndarray, P: np.ndarray) -> np.ndarray:
@@ -231,8 +247,19 @@ def cost_matrix(M: np.ndarray, X: np.ndarray, tM: np.ndarray, tX: np.ndarray, in
     return d2 + tangent_weight * (1.0 - tM @ tX.T)
 
 
-def _slope_kernel():
-    """The numba kernel of :func:`slope_dp` (None without numba: the numpy rows are used)."""
+def _slope_kernel() -> tuple[Callable, Callable, Callable] | None:
+    """The numba kernels of :func:`slope_dp`: ``(fill, trace, fill_points)`` (None without numba: numpy rows).
+
+    ``fill(C, start_ok, end_ok, K, back)`` fills the table and returns its
+    last row; it visits only the band of cells that a path from a start
+    column to an end column can pass through at that slope limit (every
+    other cell is either unreachable from the start or cannot reach the
+    end, so the result is the same as over the whole table, at a fraction
+    of the cost).  ``trace(back, j)`` walks the back pointers from the last
+    row's column ``j``.  ``fill_points(M, X, tM, tX, a, w, start_ok, end_ok,
+    K, back)`` is ``fill`` over :func:`cost_matrix`'s cost of 2-D points,
+    computed on the band only, a few rows at a time, never as a whole table.
+    """
     global _SLOPE_KERNEL
     if _SLOPE_KERNEL is not None:
         return _SLOPE_KERNEL or None
@@ -244,46 +271,263 @@ def _slope_kernel():
     from retime.contour import njit_cached
 
     @njit_cached
-    def fill(C, start_ok, K, back):  # pragma: no cover - compiled
+    def _row3(Dr, Dr1, Dr2, Dr3, Ci, Cu, Cuu, bi, j0, j1):  # pragma: no cover - compiled
+        # one row of the table at the default slope limit (3) with every step possible, columns j0..j1
+        # (j0 >= 3): the comparisons of the general loop in the same order (diagonal, (1, 2), (1, 3),
+        # (2, 1), (3, 1); a later step only if strictly cheaper), as selects on views starting at 0 so
+        # that the loop vectorises
+        L = j1 + 1 - j0
+        if L <= 0:
+            return
+        ci = Ci[j0:j1 + 1]
+        h1a = Ci[j0 - 1:j1]
+        h2a = Ci[j0 - 2:j1 - 1]
+        cu = Cu[j0:j1 + 1]
+        cuu = Cuu[j0:j1 + 1]
+        d11 = Dr1[j0 - 1:j1]
+        d12 = Dr1[j0 - 2:j1 - 1]
+        d13 = Dr1[j0 - 3:j1 - 2]
+        d21 = Dr2[j0 - 1:j1]
+        d31 = Dr3[j0 - 1:j1]
+        out = Dr[j0:j1 + 1]
+        bo = bi[j0:j1 + 1]
+        for q in range(L):
+            h1 = h1a[q]
+            best = d11[q]
+            arg = np.uint8(0)
+            c = d12[q] + h1
+            t = c < best
+            arg = np.uint8(1) if t else arg
+            best = c if t else best
+            c = d13[q] + (h1 + h2a[q])
+            t = c < best
+            arg = np.uint8(3) if t else arg
+            best = c if t else best
+            v1 = cu[q]
+            c = d21[q] + v1
+            t = c < best
+            arg = np.uint8(2) if t else arg
+            best = c if t else best
+            c = d31[q] + (v1 + cuu[q])
+            t = c < best
+            arg = np.uint8(4) if t else arg
+            best = c if t else best
+            out[q] = best + ci[q]
+            bo[q] = arg
+
+    @njit_cached
+    def fill(C, start_ok, end_ok, K, back):  # pragma: no cover - compiled
         n, m = C.shape
         D = np.empty((K + 1, m))  # ring of the last K+1 rows
+        out = np.full(m, np.inf)
+        s0, s1, e0, e1 = -1, -1, -1, -1
+        for j in range(m):
+            if start_ok[j]:
+                if s0 < 0:
+                    s0 = j
+                s1 = j
+            if end_ok[j]:
+                if e0 < 0:
+                    e0 = j
+                e1 = j
+        if s0 < 0 or e0 < 0:
+            return out
         for j in range(m):
             D[0, j] = C[0, j] if start_ok[j] else np.inf
+        rows = np.empty(K + 1, np.int64)
         for i in range(1, n):
-            r = i % (K + 1)
-            r1 = (i - 1) % (K + 1)
-            D[r, 0] = np.inf
-            back[i, 0] = 0
-            for j in range(1, m):
-                best = D[r1, j - 1]
+            for k in range(K + 1):
+                rows[k] = (i - k) % (K + 1)
+            r = rows[0]
+            r1 = rows[1]
+            rest = n - 1 - i
+            # the band: reachable from a start column and able to reach an end column
+            lo = max(1, s0 + (i + K - 1) // K, e0 - K * rest)
+            hi = min(m - 1, s1 + K * i, e1 - (rest + K - 1) // K)
+            Dr = D[r]
+            if lo > hi:
+                for j in range(m):
+                    Dr[j] = np.inf
+                continue
+            for j in range(lo):
+                Dr[j] = np.inf
+            for j in range(hi + 1, m):
+                Dr[j] = np.inf
+            Ci = C[i]
+            Dr1 = D[r1]
+            kh = K if i >= K else i  # vertical steps possible: k <= i
+            j_fast = lo
+            if K == 3 and i >= 3:
+                # the default slope limit, every step possible: the same comparisons in the same order, unrolled
+                j_fast = max(lo, 3)
+                _row3(Dr, Dr1, D[rows[2]], D[rows[3]], Ci, C[i - 1], C[i - 2], back[i], j_fast, hi)
+                hi_gen = min(hi, j_fast - 1)
+            else:
+                hi_gen = hi
+            for j in range(lo, hi_gen + 1):
+                best = Dr1[j - 1]
                 arg = 0
                 acc = 0.0
                 for k in range(2, K + 1):
                     if j - k < 0:
                         break
-                    acc += C[i, j - k + 1]
-                    c = D[r1, j - k] + acc
+                    acc += Ci[j - k + 1]
+                    c = Dr1[j - k] + acc
                     if c < best:
                         best = c
                         arg = 2 * k - 3
                 acc = 0.0
-                for k in range(2, K + 1):
-                    if i - k < 0:
-                        break
+                for k in range(2, kh + 1):
                     acc += C[i - k + 1, j]
+                    c = D[rows[k], j - 1] + acc
+                    if c < best:
+                        best = c
+                        arg = 2 * k - 2
+                Dr[j] = best + Ci[j]
+                back[i, j] = arg
+        last = D[(n - 1) % (K + 1)]
+        for j in range(m):
+            out[j] = last[j]
+        return out
+
+    @njit_cached
+    def fill_points(M, X, tM, tX, a, w, start_ok, end_ok, K, back):  # pragma: no cover - compiled
+        # fill() over the cost of cost_matrix(M, X, tM, tX, a, w) (2-D points), computed row by row on the
+        # band only, into a ring of the last K rows: the same cost values, the same comparisons
+        n = M.shape[0]
+        m = X.shape[0]
+        Xx = np.ascontiguousarray(X[:, 0])
+        Xy = np.ascontiguousarray(X[:, 1])
+        tXx = np.ascontiguousarray(tX[:, 0])
+        tXy = np.ascontiguousarray(tX[:, 1])
+        D = np.empty((K + 1, m))  # ring of the last K+1 rows of the table
+        Cr = np.empty((K, m))  # ring of the last K rows of the cost
+        out = np.full(m, np.inf)
+        s0, s1, e0, e1 = -1, -1, -1, -1
+        for j in range(m):
+            if start_ok[j]:
+                if s0 < 0:
+                    s0 = j
+                s1 = j
+            if end_ok[j]:
+                if e0 < 0:
+                    e0 = j
+                e1 = j
+        if s0 < 0 or e0 < 0:
+            return out
+        lo_r = np.empty(n, np.int64)
+        hi_r = np.empty(n, np.int64)
+        lo_r[0] = 0
+        hi_r[0] = m - 1
+        for i in range(1, n):
+            rest = n - 1 - i
+            lo_r[i] = max(1, s0 + (i + K - 1) // K, e0 - K * rest)
+            hi_r[i] = min(m - 1, s1 + K * i, e1 - (rest + K - 1) // K)
+        for i in range(n):
+            # the cost of row i where this row's steps or the next K-1 rows' steps read it
+            c_lo = 0 if i == 0 else max(0, lo_r[i] - K + 1)
+            c_hi = m - 1 if i == 0 else hi_r[min(n - 1, i + K - 1)]
+            Ci = Cr[i % K]
+            mx, my, tx, ty = M[i, 0], M[i, 1], tM[i, 0], tM[i, 1]
+            if c_hi >= c_lo:  # views from 0, so that the loop vectorises
+                cc = Ci[c_lo:c_hi + 1]
+                xs = Xx[c_lo:c_hi + 1]
+                ys = Xy[c_lo:c_hi + 1]
+                txs = tXx[c_lo:c_hi + 1]
+                tys = tXy[c_lo:c_hi + 1]
+                for q in range(c_hi + 1 - c_lo):
+                    dx = mx - xs[q]
+                    dy = my - ys[q]
+                    cc[q] = (dx * dx + dy * dy) * a + w * (1.0 - tx * txs[q] - ty * tys[q])
+            if i == 0:
+                for j in range(m):
+                    D[0, j] = Ci[j] if start_ok[j] else np.inf
+                continue
+            r = i % (K + 1)
+            r1 = (i - 1) % (K + 1)
+            lo = lo_r[i]
+            hi = hi_r[i]
+            Dr = D[r]
+            if lo > hi:
+                for j in range(m):
+                    Dr[j] = np.inf
+                continue
+            for j in range(lo):
+                Dr[j] = np.inf
+            for j in range(hi + 1, m):
+                Dr[j] = np.inf
+            Dr1 = D[r1]
+            kh = K if i >= K else i
+            j_fast = lo
+            if K == 3 and i >= 3:
+                j_fast = max(lo, 3)
+                _row3(Dr, Dr1, D[(i - 2) % 4], D[(i - 3) % 4], Ci, Cr[(i - 1) % 3], Cr[(i - 2) % 3], back[i], j_fast, hi)
+                hi_gen = min(hi, j_fast - 1)
+            else:
+                hi_gen = hi
+            for j in range(lo, hi_gen + 1):
+                best = Dr1[j - 1]
+                arg = 0
+                acc = 0.0
+                for k in range(2, K + 1):
+                    if j - k < 0:
+                        break
+                    acc += Ci[j - k + 1]
+                    c = Dr1[j - k] + acc
+                    if c < best:
+                        best = c
+                        arg = 2 * k - 3
+                acc = 0.0
+                for k in range(2, kh + 1):
+                    acc += Cr[(i - k + 1) % K, j]
                     c = D[(i - k) % (K + 1), j - 1] + acc
                     if c < best:
                         best = c
                         arg = 2 * k - 2
-                D[r, j] = best + C[i, j]
+                Dr[j] = best + Ci[j]
                 back[i, j] = arg
-        out = np.empty(m)
+        last = D[(n - 1) % (K + 1)]
         for j in range(m):
-            out[j] = D[(n - 1) % (K + 1), j]
+            out[j] = last[j]
         return out
 
-    _SLOPE_KERNEL = fill
-    return fill
+    @njit_cached
+    def trace(back, j):  # pragma: no cover - compiled
+        n = back.shape[0]
+        out = np.empty((back.shape[0] + back.shape[1], 2), np.int64)
+        q = 0
+        i = n - 1
+        out[q, 0] = i
+        out[q, 1] = j
+        q += 1
+        while i > 0:
+            a = back[i, j]
+            if a == 0:
+                i -= 1
+                j -= 1
+            elif a % 2 == 1:  # (1, k)
+                k = (a + 3) // 2
+                for s in range(1, k):
+                    out[q, 0] = i
+                    out[q, 1] = j - s
+                    q += 1
+                i -= 1
+                j -= k
+            else:  # (k, 1)
+                k = (a + 2) // 2
+                for s in range(1, k):
+                    out[q, 0] = i - s
+                    out[q, 1] = j
+                    q += 1
+                i -= k
+                j -= 1
+            out[q, 0] = i
+            out[q, 1] = j
+            q += 1
+        return out[:q][::-1].copy()
+
+    _SLOPE_KERNEL = (fill, trace, fill_points)
+    return _SLOPE_KERNEL
 
 
 def slope_dp(C: np.ndarray, start_ok: np.ndarray, end_ok: np.ndarray, max_slope: int = 3) -> tuple[np.ndarray, float]:
@@ -318,9 +562,16 @@ def slope_dp(C: np.ndarray, start_ok: np.ndarray, end_ok: np.ndarray, max_slope:
     K = int(max_slope)
     kern = _slope_kernel()
     if kern is not None:
+        fill, trace = kern[0], kern[1]
         back = np.zeros((n, m), dtype=np.uint8)
-        last_row = kern(np.ascontiguousarray(C, dtype=np.float64), start_ok.astype(np.bool_), K, back)
-        return _slope_trace(back, np.where(end_ok, last_row, _INF))
+        end_ok = np.asarray(end_ok, dtype=np.bool_)
+        last_row = fill(np.ascontiguousarray(C, dtype=np.float64), np.asarray(start_ok, dtype=np.bool_), end_ok, K,
+                        back)
+        last = np.where(end_ok, last_row, _INF)
+        j = int(np.argmin(last))
+        if not np.isfinite(last[j]):
+            return _slope_trace(back, last)  # raises
+        return trace(back, j), float(last[j])
     D = np.full((n, m), _INF)
     back = np.zeros((n, m), dtype=np.uint8)  # 0: (1,1); 2k-3: (1,k); 2k-2: (k,1)
     D[0] = np.where(start_ok, C[0], _INF)
@@ -347,6 +598,50 @@ def slope_dp(C: np.ndarray, start_ok: np.ndarray, end_ok: np.ndarray, max_slope:
         D[i] = best + C[i]
         back[i] = arg
     return _slope_trace(back, np.where(end_ok, D[n - 1], _INF))
+
+
+def _slope_dp_points(M: np.ndarray, X: np.ndarray, tM: np.ndarray, tX: np.ndarray, inv_size2: float,
+                     tangent_weight: float, start_ok: np.ndarray, end_ok: np.ndarray,
+                     max_slope: int = 3) -> tuple[np.ndarray, float]:
+    """:func:`slope_dp` over :func:`cost_matrix` ``(M, X, tM, tX, inv_size2, tangent_weight)``.
+
+    The same path and cost; with numba and 2-D points the cost is computed
+    inside the dynamic program, on the cells a path can reach only, and no
+    ``n × m`` cost table is built.
+
+    Parameters
+    ----------
+    M, X, tM, tX, inv_size2, tangent_weight
+        As for :func:`cost_matrix`.
+    start_ok, end_ok, max_slope
+        As for :func:`slope_dp`.
+
+    Returns
+    -------
+    path : ndarray of int, shape (k, 2)
+    cost : float
+
+    Raises
+    ------
+    CorrespondenceError
+        No path satisfies the constraints.
+    """
+    kern = _slope_kernel() if M.shape[1] == 2 else None
+    if kern is None:
+        return slope_dp(cost_matrix(M, X, tM, tX, inv_size2, tangent_weight), start_ok, end_ok, max_slope)
+    _, trace, fill_points = kern
+    n, m = M.shape[0], X.shape[0]
+    back = np.zeros((n, m), dtype=np.uint8)
+    end_ok = np.asarray(end_ok, dtype=np.bool_)
+    last_row = fill_points(np.ascontiguousarray(M, dtype=np.float64), np.ascontiguousarray(X, dtype=np.float64),
+                           np.ascontiguousarray(tM, dtype=np.float64), np.ascontiguousarray(tX, dtype=np.float64),
+                           float(inv_size2), float(tangent_weight), np.asarray(start_ok, dtype=np.bool_), end_ok,
+                           int(max_slope), back)
+    last = np.where(end_ok, last_row, _INF)
+    j = int(np.argmin(last))
+    if not np.isfinite(last[j]):
+        return _slope_trace(back, last)  # raises
+    return trace(back, j), float(last[j])
 
 
 def _slope_trace(back: np.ndarray, last: np.ndarray) -> tuple[np.ndarray, float]:
@@ -398,6 +693,15 @@ def _project_local(P: np.ndarray, X: np.ndarray, j: np.ndarray, reach: int = 2) 
     ndarray, shape (k,)
         Fractional indices of the nearest point of ``X`` within reach.
     """
+    kern = _project_kernel() if P.shape[1] == 2 else None  # other dimensions: numpy's summation order, as before
+    if kern is not None:
+        return kern(np.ascontiguousarray(P, dtype=np.float64), np.ascontiguousarray(X, dtype=np.float64),
+                    np.ascontiguousarray(j, dtype=np.float64), int(reach))
+    return _project_local_numpy(P, X, j, reach)
+
+
+def _project_local_numpy(P: np.ndarray, X: np.ndarray, j: np.ndarray, reach: int = 2) -> np.ndarray:
+    """:func:`_project_local` with numpy (the fallback without numba)."""
     m = X.shape[0]
     base = np.floor(j).astype(int)
     best_d = np.full(j.shape, np.inf)
@@ -414,6 +718,53 @@ def _project_local(P: np.ndarray, X: np.ndarray, j: np.ndarray, reach: int = 2) 
         best_d = np.where(better, d, best_d)
         best_j = np.where(better, a_i + t, best_j)
     return best_j
+
+
+_PROJECT_KERNEL = None
+
+
+def _project_kernel():
+    """The numba kernel of :func:`_project_local` (None without numba): the same arithmetic, point by point."""
+    global _PROJECT_KERNEL
+    if _PROJECT_KERNEL is not None:
+        return _PROJECT_KERNEL or None
+    try:
+        import numba  # noqa: F401
+    except ImportError:  # pragma: no cover
+        _PROJECT_KERNEL = False
+        return None
+    from retime.contour import njit_cached
+
+    @njit_cached
+    def project(P, X, jf, reach):  # pragma: no cover - compiled
+        k, d = P.shape
+        m = X.shape[0]
+        out = jf.copy()
+        for p in range(k):
+            base = int(np.floor(jf[p]))
+            best_d = np.inf
+            for off in range(-reach, reach):
+                a_i = min(max(base + off, 0), m - 2)
+                den = 0.0
+                num = 0.0
+                for c in range(d):
+                    ab = X[a_i + 1, c] - X[a_i, c]
+                    den += ab * ab
+                    num += (P[p, c] - X[a_i, c]) * ab
+                t = num / den if den > 0 else 0.0
+                t = min(max(t, 0.0), 1.0)
+                s = 0.0
+                for c in range(d):
+                    e = (X[a_i, c] + t * (X[a_i + 1, c] - X[a_i, c])) - P[p, c]
+                    s += e * e
+                dist = np.sqrt(s)
+                if dist < best_d:
+                    best_d = dist
+                    out[p] = a_i + t
+        return out
+
+    _PROJECT_KERNEL = project
+    return project
 
 
 def _refine_end(X: np.ndarray, p: np.ndarray, tangent: np.ndarray, j0: float, window: int, size: float,
@@ -551,12 +902,11 @@ def robust_match(
         m = int(np.clip(round(n * tr.scale * sk.length / Lm), max(8, n // max_slope + 2), max_slope * n - 2))
         S, so = sk.sample(m)
         X = tr(S)
-        tX = tr.rotate(_unit_tangents(S))
-        C = cost_matrix(M, X, tM, tX, 1.0 / (size * size), tangent_weight)
+        tX = tr.rotate(sk.tangents(m))
         frac = so / max(so[-1], 1e-300)
         start_ok = (frac <= max_cut) if o_start else (np.arange(m) == 0)
         end_ok = (frac >= 1.0 - max_cut) if o_end else (np.arange(m) == m - 1)
-        path, cost = slope_dp(C, start_ok, end_ok, max_slope)
+        path, cost = _slope_dp_points(M, X, tM, tX, 1.0 / (size * size), tangent_weight, start_ok, end_ok, max_slope)
         i, j = path[:, 0], path[:, 1]
         cnt = np.bincount(i, minlength=n)
         jm = np.bincount(i, weights=j.astype(float), minlength=n) / cnt
