@@ -18,10 +18,9 @@ def register(sub: argparse._SubParsersAction) -> None:
             "performance of it, then write the retimed glTF, a JSON report and a PNG showing both paths with "
             "numbered correspondences and the old against the new key times."
         ),
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     p.add_argument("-o", "--output-dir", default="perftime-demo", metavar="DIR",
-                   help="folder for the results (created if missing)")
+                   help="folder for the results, created if missing (default: ./perftime-demo)")
     p.add_argument("-q", "--quiet", action="store_true", help="print no key table")
     p.set_defaults(func=run)
 

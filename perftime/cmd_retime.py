@@ -22,7 +22,6 @@ def register(sub: argparse._SubParsersAction) -> None:
             "performance's timing, adjusting tangents so its path stays exactly the same. "
             "Prints every key's old and new time."
         ),
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     add_retime_arguments(p)
     p.add_argument("-o", "--output", required=True, metavar="OUT",
@@ -36,7 +35,8 @@ def add_retime_arguments(p: argparse.ArgumentParser, scene_required: bool = True
     if scene_required:
         p.add_argument("scene", metavar="SCENE", help="the animated scene: glTF 2.0 (.gltf/.glb) or perftime .json")
         p.add_argument("performance", metavar="PERFORMANCE",
-                       help="the timing path: CSV with a header t,x,y[,z][,pressure] (seconds, viewport pixels)")
+                       help="the timing path: a CSV with a header t,x,y[,z][,pressure] (seconds, viewport pixels), "
+                            "or a recording made by 'perftime record' (.perf)")
     p.add_argument("--target", metavar="NODE[@x,y,z]", default=None,
                    help="the node whose timing was performed, or a point fixed in its frame "
                         "(default: the node that moves the most)")
@@ -54,14 +54,14 @@ def add_retime_arguments(p: argparse.ArgumentParser, scene_required: bool = True
                         "runs long; cuts the overshoot off), minmax (x/y turning points, Terra & Metoyer "
                         "§3.3.1), curvature (sharp bends, §3.3.2), contour (sample-to-sample dynamic "
                         "program with the ends aligned, §3.3.3), hybrid (min-max and curvature features "
-                        "paired through the contour match)")
+                        "paired through the contour match); default: " + DEFAULT_METHOD)
     p.add_argument("--take3d", choices=["auto", "project", "match3d", "ignore"], default="auto",
                    help="how a 3-D take (x, y, z in metres in the camera's frame, e.g. the webcam wand in mode=3d) "
                         "is used: project (flatten it onto its best-fitting plane, seen from the performer's side "
                         "so it is not mirrored, and match it like a 2-D sketch in the view), match3d (match it "
                         "against the target's 3-D path: rotation, scale and shift in 3-D, never a reflection; "
                         "right for paths that fold in depth), ignore (x, y only, as a 2-D sketch in pixels); "
-                        "auto is match3d when (nearly) every sample has a z, else 2-D")
+                        "auto (the default) is match3d when (nearly) every sample has a z, else 2-D")
     p.add_argument("--feature-gap", type=float, metavar="PX", default=None,
                    help="features closer than this many pixels are dropped (default: 3%% of the path's size on screen)")
     p.add_argument("--start", type=float, metavar="SECONDS", default=None,
