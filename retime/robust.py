@@ -316,12 +316,10 @@ def _slope_kernel() -> tuple[Callable, Callable, Callable] | None:
             bo[q] = arg
 
     @njit_cached
-    def fill(C, start_ok, end_ok, K, back):  # pragma: no cover - compiled
-        n, m = C.shape
-        D = np.empty((K + 1, m))  # ring of the last K+1 rows
-        out = np.full(m, np.inf)
+    def _ends(start_ok, end_ok):  # pragma: no cover - compiled
+        # first and last column where a match may start, and where it may end (-1: none)
         s0, s1, e0, e1 = -1, -1, -1, -1
-        for j in range(m):
+        for j in range(start_ok.shape[0]):
             if start_ok[j]:
                 if s0 < 0:
                     s0 = j
@@ -330,61 +328,81 @@ def _slope_kernel() -> tuple[Callable, Callable, Callable] | None:
                 if e0 < 0:
                     e0 = j
                 e1 = j
+        return s0, s1, e0, e1
+
+    @njit_cached
+    def _band(n, m, K, s0, s1, e0, e1):  # pragma: no cover - compiled
+        # per row, the columns reachable from a start column and able to reach an end column
+        lo_r = np.empty(n, np.int64)
+        hi_r = np.empty(n, np.int64)
+        lo_r[0] = 0
+        hi_r[0] = m - 1
+        for i in range(1, n):
+            rest = n - 1 - i
+            lo_r[i] = max(1, s0 + (i + K - 1) // K, e0 - K * rest)
+            hi_r[i] = min(m - 1, s1 + K * i, e1 - (rest + K - 1) // K)
+        return lo_r, hi_r
+
+    @njit_cached
+    def _row(D, C, cmod, i, lo, hi, K, back_i):  # pragma: no cover - compiled
+        # row i >= 1 of the table, into the ring D of the last K+1 rows; the cost of row i - k is
+        # C[(i - k) % cmod] (the whole cost table with cmod = n, or a ring of its last K rows with cmod = K)
+        m = D.shape[1]
+        Dr = D[i % (K + 1)]
+        if lo > hi:
+            for j in range(m):
+                Dr[j] = np.inf
+            return
+        for j in range(lo):
+            Dr[j] = np.inf
+        for j in range(hi + 1, m):
+            Dr[j] = np.inf
+        Ci = C[i % cmod]
+        Dr1 = D[(i - 1) % (K + 1)]
+        kh = K if i >= K else i  # vertical steps possible: k <= i
+        if K == 3 and i >= 3:
+            # the default slope limit, every step possible: the same comparisons in the same order, unrolled
+            j_fast = max(lo, 3)
+            _row3(Dr, Dr1, D[(i - 2) % 4], D[(i - 3) % 4], Ci, C[(i - 1) % cmod], C[(i - 2) % cmod], back_i,
+                  j_fast, hi)
+            hi_gen = min(hi, j_fast - 1)
+        else:
+            hi_gen = hi
+        for j in range(lo, hi_gen + 1):
+            best = Dr1[j - 1]
+            arg = 0
+            acc = 0.0
+            for k in range(2, K + 1):
+                if j - k < 0:
+                    break
+                acc += Ci[j - k + 1]
+                c = Dr1[j - k] + acc
+                if c < best:
+                    best = c
+                    arg = 2 * k - 3
+            acc = 0.0
+            for k in range(2, kh + 1):
+                acc += C[(i - k + 1) % cmod, j]
+                c = D[(i - k) % (K + 1), j - 1] + acc
+                if c < best:
+                    best = c
+                    arg = 2 * k - 2
+            Dr[j] = best + Ci[j]
+            back_i[j] = arg
+
+    @njit_cached
+    def fill(C, start_ok, end_ok, K, back):  # pragma: no cover - compiled
+        n, m = C.shape
+        D = np.empty((K + 1, m))  # ring of the last K+1 rows
+        out = np.full(m, np.inf)
+        s0, s1, e0, e1 = _ends(start_ok, end_ok)
         if s0 < 0 or e0 < 0:
             return out
         for j in range(m):
             D[0, j] = C[0, j] if start_ok[j] else np.inf
-        rows = np.empty(K + 1, np.int64)
+        lo_r, hi_r = _band(n, m, K, s0, s1, e0, e1)
         for i in range(1, n):
-            for k in range(K + 1):
-                rows[k] = (i - k) % (K + 1)
-            r = rows[0]
-            r1 = rows[1]
-            rest = n - 1 - i
-            # the band: reachable from a start column and able to reach an end column
-            lo = max(1, s0 + (i + K - 1) // K, e0 - K * rest)
-            hi = min(m - 1, s1 + K * i, e1 - (rest + K - 1) // K)
-            Dr = D[r]
-            if lo > hi:
-                for j in range(m):
-                    Dr[j] = np.inf
-                continue
-            for j in range(lo):
-                Dr[j] = np.inf
-            for j in range(hi + 1, m):
-                Dr[j] = np.inf
-            Ci = C[i]
-            Dr1 = D[r1]
-            kh = K if i >= K else i  # vertical steps possible: k <= i
-            j_fast = lo
-            if K == 3 and i >= 3:
-                # the default slope limit, every step possible: the same comparisons in the same order, unrolled
-                j_fast = max(lo, 3)
-                _row3(Dr, Dr1, D[rows[2]], D[rows[3]], Ci, C[i - 1], C[i - 2], back[i], j_fast, hi)
-                hi_gen = min(hi, j_fast - 1)
-            else:
-                hi_gen = hi
-            for j in range(lo, hi_gen + 1):
-                best = Dr1[j - 1]
-                arg = 0
-                acc = 0.0
-                for k in range(2, K + 1):
-                    if j - k < 0:
-                        break
-                    acc += Ci[j - k + 1]
-                    c = Dr1[j - k] + acc
-                    if c < best:
-                        best = c
-                        arg = 2 * k - 3
-                acc = 0.0
-                for k in range(2, kh + 1):
-                    acc += C[i - k + 1, j]
-                    c = D[rows[k], j - 1] + acc
-                    if c < best:
-                        best = c
-                        arg = 2 * k - 2
-                Dr[j] = best + Ci[j]
-                back[i, j] = arg
+            _row(D, C, n, i, lo_r[i], hi_r[i], K, back[i])
         last = D[(n - 1) % (K + 1)]
         for j in range(m):
             out[j] = last[j]
@@ -403,26 +421,10 @@ def _slope_kernel() -> tuple[Callable, Callable, Callable] | None:
         D = np.empty((K + 1, m))  # ring of the last K+1 rows of the table
         Cr = np.empty((K, m))  # ring of the last K rows of the cost
         out = np.full(m, np.inf)
-        s0, s1, e0, e1 = -1, -1, -1, -1
-        for j in range(m):
-            if start_ok[j]:
-                if s0 < 0:
-                    s0 = j
-                s1 = j
-            if end_ok[j]:
-                if e0 < 0:
-                    e0 = j
-                e1 = j
+        s0, s1, e0, e1 = _ends(start_ok, end_ok)
         if s0 < 0 or e0 < 0:
             return out
-        lo_r = np.empty(n, np.int64)
-        hi_r = np.empty(n, np.int64)
-        lo_r[0] = 0
-        hi_r[0] = m - 1
-        for i in range(1, n):
-            rest = n - 1 - i
-            lo_r[i] = max(1, s0 + (i + K - 1) // K, e0 - K * rest)
-            hi_r[i] = min(m - 1, s1 + K * i, e1 - (rest + K - 1) // K)
+        lo_r, hi_r = _band(n, m, K, s0, s1, e0, e1)
         for i in range(n):
             # the cost of row i where this row's steps or the next K-1 rows' steps read it
             c_lo = 0 if i == 0 else max(0, lo_r[i] - K + 1)
@@ -443,49 +445,7 @@ def _slope_kernel() -> tuple[Callable, Callable, Callable] | None:
                 for j in range(m):
                     D[0, j] = Ci[j] if start_ok[j] else np.inf
                 continue
-            r = i % (K + 1)
-            r1 = (i - 1) % (K + 1)
-            lo = lo_r[i]
-            hi = hi_r[i]
-            Dr = D[r]
-            if lo > hi:
-                for j in range(m):
-                    Dr[j] = np.inf
-                continue
-            for j in range(lo):
-                Dr[j] = np.inf
-            for j in range(hi + 1, m):
-                Dr[j] = np.inf
-            Dr1 = D[r1]
-            kh = K if i >= K else i
-            j_fast = lo
-            if K == 3 and i >= 3:
-                j_fast = max(lo, 3)
-                _row3(Dr, Dr1, D[(i - 2) % 4], D[(i - 3) % 4], Ci, Cr[(i - 1) % 3], Cr[(i - 2) % 3], back[i], j_fast, hi)
-                hi_gen = min(hi, j_fast - 1)
-            else:
-                hi_gen = hi
-            for j in range(lo, hi_gen + 1):
-                best = Dr1[j - 1]
-                arg = 0
-                acc = 0.0
-                for k in range(2, K + 1):
-                    if j - k < 0:
-                        break
-                    acc += Ci[j - k + 1]
-                    c = Dr1[j - k] + acc
-                    if c < best:
-                        best = c
-                        arg = 2 * k - 3
-                acc = 0.0
-                for k in range(2, kh + 1):
-                    acc += Cr[(i - k + 1) % K, j]
-                    c = D[(i - k) % (K + 1), j - 1] + acc
-                    if c < best:
-                        best = c
-                        arg = 2 * k - 2
-                Dr[j] = best + Ci[j]
-                back[i, j] = arg
+            _row(D, Cr, K, i, lo_r[i], hi_r[i], K, back[i])
         last = D[(n - 1) % (K + 1)]
         for j in range(m):
             out[j] = last[j]
