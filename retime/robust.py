@@ -152,43 +152,54 @@ def _rotation_change(a: Similarity | SimilarityND, b: Similarity | SimilarityND)
 
 
 _SLOPE_KERNEL = None
-_COST_KERNEL = None
-_COST_KERNEL_ND = None
+_COST_KERNELS: dict[bool, Callable | bool] = {}  # two_d -> compiled kernel, or False without numba
 
 
-def _cost_matrix_nd(M: np.ndarray, X: np.ndarray, tM: np.ndarray, tX: np.ndarray, inv_size2: float,
-                    tangent_weight: float) -> np.ndarray:
-    """:func:`cost_matrix` for points of any dimension ``d`` (shapes (n, d), (m, d))."""
-    global _COST_KERNEL_ND
-    if _COST_KERNEL_ND is None:
-        try:
-            import numba  # noqa: F401
+def _cost_kernel(two_d: bool) -> Callable | bool:
+    """The compiled cost kernel for 2-D points (unrolled) or points of any dimension; False without numba."""
+    kern = _COST_KERNELS.get(two_d)
+    if kern is not None:
+        return kern
+    try:
+        import numba  # noqa: F401
 
-            from retime.contour import njit_cached
+        from retime.contour import njit_cached
+    except ImportError:  # pragma: no cover
+        _COST_KERNELS[two_d] = False
+        return False
+    if two_d:
 
-            @njit_cached
-            def kern(M, X, tM, tX, a, w):  # pragma: no cover - compiled
-                n, m, d = M.shape[0], X.shape[0], M.shape[1]
-                C = np.empty((n, m))
-                for i in range(n):
-                    for j in range(m):
-                        d2 = 0.0
-                        dot = 0.0
-                        for k in range(d):
-                            e = M[i, k] - X[j, k]
-                            d2 += e * e
-                            dot += tM[i, k] * tX[j, k]
-                        C[i, j] = d2 * a + w * (1.0 - dot)
-                return C
+        @njit_cached
+        def kern(M, X, tM, tX, a, w):  # pragma: no cover - compiled
+            n, m = M.shape[0], X.shape[0]
+            C = np.empty((n, m))
+            for i in range(n):
+                mx, my, tx, ty = M[i, 0], M[i, 1], tM[i, 0], tM[i, 1]
+                for j in range(m):
+                    dx = mx - X[j, 0]
+                    dy = my - X[j, 1]
+                    C[i, j] = (dx * dx + dy * dy) * a + w * (1.0 - tx * tX[j, 0] - ty * tX[j, 1])
+            return C
 
-            _COST_KERNEL_ND = kern
-        except ImportError:  # pragma: no cover
-            _COST_KERNEL_ND = False
-    if _COST_KERNEL_ND:
-        return _COST_KERNEL_ND(np.ascontiguousarray(M), np.ascontiguousarray(X), np.ascontiguousarray(tM),
-                               np.ascontiguousarray(tX), float(inv_size2), float(tangent_weight))
-    d2 = ((M[:, None, :] - X[None, :, :]) ** 2).sum(axis=2) * inv_size2
-    return d2 + tangent_weight * (1.0 - tM @ tX.T)
+    else:
+
+        @njit_cached
+        def kern(M, X, tM, tX, a, w):  # pragma: no cover - compiled
+            n, m, d = M.shape[0], X.shape[0], M.shape[1]
+            C = np.empty((n, m))
+            for i in range(n):
+                for j in range(m):
+                    d2 = 0.0
+                    dot = 0.0
+                    for k in range(d):
+                        e = M[i, k] - X[j, k]
+                        d2 += e * e
+                        dot += tM[i, k] * tX[j, k]
+                    C[i, j] = d2 * a + w * (1.0 - dot)
+            return C
+
+    _COST_KERNELS[two_d] = kern
+    return kern
 
 
 def cost_matrix(M: np.ndarray, X: np.ndarray, tM: np.ndarray, tX: np.ndarray, inv_size2: float,
@@ -216,33 +227,10 @@ def cost_matrix(M: np.ndarray, X: np.ndarray, tM: np.ndarray, tX: np.ndarray, in
     Points of another dimension than 2 (a 3-D take against the world path)
     go to a kernel over any dimension; the 2-D kernel is unchanged.
     """
-    if M.shape[1] != 2:
-        return _cost_matrix_nd(M, X, tM, tX, inv_size2, tangent_weight)
-    global _COST_KERNEL
-    if _COST_KERNEL is None:
-        try:
-            import numba  # noqa: F401
-
-            from retime.contour import njit_cached
-
-            @njit_cached
-            def kern(M, X, tM, tX, a, w):  # pragma: no cover - compiled
-                n, m = M.shape[0], X.shape[0]
-                C = np.empty((n, m))
-                for i in range(n):
-                    mx, my, tx, ty = M[i, 0], M[i, 1], tM[i, 0], tM[i, 1]
-                    for j in range(m):
-                        dx = mx - X[j, 0]
-                        dy = my - X[j, 1]
-                        C[i, j] = (dx * dx + dy * dy) * a + w * (1.0 - tx * tX[j, 0] - ty * tX[j, 1])
-                return C
-
-            _COST_KERNEL = kern
-        except ImportError:  # pragma: no cover
-            _COST_KERNEL = False
-    if _COST_KERNEL:
-        return _COST_KERNEL(np.ascontiguousarray(M), np.ascontiguousarray(X), np.ascontiguousarray(tM),
-                            np.ascontiguousarray(tX), float(inv_size2), float(tangent_weight))
+    kern = _cost_kernel(M.shape[1] == 2)
+    if kern:
+        return kern(np.ascontiguousarray(M), np.ascontiguousarray(X), np.ascontiguousarray(tM),
+                    np.ascontiguousarray(tX), float(inv_size2), float(tangent_weight))
     d2 = ((M[:, None, :] - X[None, :, :]) ** 2).sum(axis=2) * inv_size2
     return d2 + tangent_weight * (1.0 - tM @ tX.T)
 

@@ -176,10 +176,11 @@ def test_cost_matrix_engines_agree():
     M, X = rng.normal(size=(30, 2)) * 100, rng.normal(size=(45, 2)) * 100
     tM, tX = rng.normal(size=(30, 2)), rng.normal(size=(45, 2))
     a = rb.cost_matrix(M, X, tM, tX, 1e-4, 0.02)
-    saved = rb._COST_KERNEL
-    rb._COST_KERNEL = False
+    saved = dict(rb._COST_KERNELS)
+    rb._COST_KERNELS[True] = False  # the numpy fallback
     try:
         b = rb.cost_matrix(M, X, tM, tX, 1e-4, 0.02)
     finally:
-        rb._COST_KERNEL = saved
+        rb._COST_KERNELS.clear()
+        rb._COST_KERNELS.update(saved)
     np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12)
