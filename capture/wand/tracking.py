@@ -302,7 +302,25 @@ def square_centre(corners: np.ndarray, camera: CameraModel | None = None) -> np.
     return out
 
 
-class ArucoTracker:
+class _Tracker:
+    """What both trackers share: the last position (searched around next) and the quality gate.
+
+    Subclasses set ``camera``, ``size`` and ``_gate`` before calling :meth:`reset`.
+    """
+
+    @property
+    def is_3d(self) -> bool:
+        """True when the tracker returns 3D positions (camera and size known)."""
+        return self.camera is not None and self.size is not None
+
+    def reset(self) -> None:
+        """Forget the last position (the next frame is searched whole)."""
+        self._bbox: tuple[float, float, float, float] | None = None
+        self._gate.last_size = math.nan
+        self._gate.rejects = 0
+
+
+class ArucoTracker(_Tracker):
     """One ArUco marker, 2D or 3D.
 
     Parameters
@@ -369,16 +387,9 @@ class ArucoTracker:
         # SOLVEPNP_IPPE_SQUARE's point order, matching ArUco's clockwise-from-top-left corners
         self._obj = np.array([[-L, L, 0], [L, L, 0], [L, -L, 0], [-L, -L, 0]], dtype=np.float64)
 
-    @property
-    def is_3d(self) -> bool:
-        """True when the tracker returns 3D positions (camera and size known)."""
-        return self.camera is not None and self.size is not None
-
     def reset(self) -> None:
-        """Forget the last position (the next frame is searched whole)."""
-        self._bbox: tuple[float, float, float, float] | None = None
-        self._gate.last_size = math.nan
-        self._gate.rejects = 0
+        """Forget the last position (the next frame is searched whole) and the marker followed."""
+        super().reset()
         self._follow = self.marker_id
 
     def _detect(self, gray: np.ndarray, off: tuple[int, int]) -> np.ndarray | None:
@@ -546,7 +557,7 @@ def ball_from_blob(camera: CameraModel, centroid_px: np.ndarray, area_px: float,
     return dist * d, px
 
 
-class BlobTracker:
+class BlobTracker(_Tracker):
     """The largest blob of a colour range (or of bright pixels), 2D or 3D.
 
     Parameters
@@ -598,17 +609,6 @@ class BlobTracker:
         self._gate = _Gate(max_size_ratio)
         self._k3 = np.ones((3, 3), np.uint8)
         self.reset()
-
-    @property
-    def is_3d(self) -> bool:
-        """True when the tracker returns 3D positions (camera and size known)."""
-        return self.camera is not None and self.size is not None
-
-    def reset(self) -> None:
-        """Forget the last position."""
-        self._bbox: tuple[float, float, float, float] | None = None
-        self._gate.last_size = math.nan
-        self._gate.rejects = 0
 
     def _mask(self, img: np.ndarray) -> np.ndarray:
         if self.hsv is None:
