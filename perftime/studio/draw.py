@@ -1,0 +1,325 @@
+"""Drawing the studio window: canvas (paths, keys, take, match), panel, timeline, help.
+
+Everything scales with the window: sizes are multiplied by the layout's
+``ui`` factor and the viewport is letterboxed into the canvas.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from perftime.studio import app as A
+
+if TYPE_CHECKING:  # pragma: no cover
+    from perftime.studio.app import Studio
+
+
+def _pts(st: "Studio", xy: np.ndarray, limit: int = 6000) -> list:
+    """Window points of viewport points, decimated to at most ``limit``."""
+    if xy.shape[0] > limit:
+        idx = np.linspace(0, xy.shape[0] - 1, limit).astype(int)
+        xy = xy[idx]
+    return st.to_window(xy).tolist()
+
+
+def _text(st: "Studio", s: str, pos, size: float = 16, colour=A.TEXT, anchor: str = "topleft", bg=None):
+    f = st._font(size * st.layout.ui)
+    img = f.render(s, True, colour, bg)
+    r = img.get_rect(**{anchor: (int(pos[0]), int(pos[1]))})
+    st.surface.blit(img, r)
+    return r
+
+
+def _lines(st: "Studio", colour, xy: np.ndarray, width: float = 2) -> None:
+    if xy.shape[0] >= 2:
+        st.pg.draw.lines(st.surface, colour, False, _pts(st, xy), max(1, int(round(width * st.layout.ui))))
+
+
+def frame(st: "Studio") -> None:
+    pg, surf, L = st.pg, st.surface, st.layout
+    surf.fill(A.BG)
+    canvas(st)
+    timeline(st)
+    panel(st)
+    topbar(st)
+    if st.help:
+        help_overlay(st)
+    del pg, L
+
+
+def topbar(st: "Studio") -> None:
+    pg, L = st.pg, st.layout
+    x, y, w, h = L.top
+    pg.draw.rect(st.surface, A.PANEL, L.top)
+    mode = A.MODE_TITLES[st.mode]
+    col = {"recording": A.BAD, "armed": A.WARN}.get(st.mode, A.TEXT)
+    r = _text(st, f"perftime studio  ·  {st.s.scene_path.name}  ·  {mode}", (8 * L.ui, h / 2), 18, col, "midleft")
+    lvl = {"error": A.BAD, "warn": A.WARN}.get(st.message_level, A.DIM)
+    msg = st.message
+    f = st._font(15 * L.ui)
+    room = w - r.right - 20 * L.ui
+    while msg and f.size(msg)[0] > room:
+        msg = msg[:-4] + "…"
+    _text(st, msg, (r.right + 16 * L.ui, h / 2), 15, lvl, "midleft")
+
+
+def canvas(st: "Studio") -> None:
+    pg, L, s = st.pg, st.layout, st.s
+    cx, cy, cw, ch = L.canvas
+    surf = st.surface
+    surf.set_clip(pg.Rect(L.canvas))
+    # the viewport's frame
+    W, H = s.viewport
+    tl = st.to_window(np.array([0.0, 0.0]))
+    pg.draw.rect(surf, (28, 31, 39), (tl[0], tl[1], W * L.scale, H * L.scale))
+    pg.draw.rect(surf, A.GRID, (tl[0], tl[1], W * L.scale, H * L.scale), 1)
+    # other movable nodes, dim, to click on
+    if st._cand_cache is None or st._cand_cache[0] is not s.motion:
+        st._cand_cache = (s.motion, {k: v for k, v in s.candidate_paths().items() if k != s.target_name})
+    for name, pts in st._cand_cache[1].items():
+        _lines(st, A.PATH_DIM, pts, 1.5)
+    m = s.motion
+    # the span being (or to be) performed
+    i0, i1 = st._take_target_path()[1]
+    _lines(st, A.PATH, m.screen, 3)
+    if st.span is not None:
+        _lines(st, A.SPANC, m.screen[i0 : i1 + 1], 7)
+        a, b = st.span
+        j0, j1 = np.searchsorted(m.t, [a, b]).clip(0, len(m.t) - 1)
+        _lines(st, (170, 140, 255), m.screen[j0 : j1 + 1], 4)
+    # keys: white diamonds, numbered
+    keys = m.screen[s.key_index]
+    r = 6 * L.ui
+    for k, p in enumerate(st.to_window(keys)):
+        sel = st.mode == A.SPAN and st.span_first == k
+        poly = [(p[0], p[1] - r), (p[0] + r, p[1]), (p[0], p[1] + r), (p[0] - r, p[1])]
+        pg.draw.polygon(st.surface, A.SEL if not sel else A.SPANC, poly)
+        pg.draw.polygon(st.surface, (0, 0, 0), poly, 1)
+        _text(st, f"k{k}", (p[0] + r + 2, p[1] - r - 2), 13, A.DIM, "bottomleft")
+    # the take: finished (as matched) or in progress
+    ts = st._timing_screen() if s.state.take is not None else np.zeros((0, 2))
+    if st.mode == A.RECORDING:
+        xs = st._samples_so_far()
+        ok = (xs["flags"] & A.FLAG_VALID) != 0
+        if st.input.three_d:
+            pts = np.column_stack([xs["x"][ok] * st.input.scale + st.input.offset[0],
+                                   xs["y"][ok] * st.input.scale + st.input.offset[1]])
+        else:
+            pts = np.column_stack([xs["x"][ok], xs["y"][ok]])
+        _lines(st, A.LIVE, pts, 3)
+        if st.live is not None:
+            _match(st, [(mm, tt, c, False) for mm, tt, c in st.live.pairs], pts, numbers=True)
+            pp = st.to_window(m.screen[st.live.progress])
+            pg.draw.circle(st.surface, A.LIVE, (int(pp[0]), int(pp[1])), int(9 * L.ui), 2)
+    elif ts.shape[0]:
+        _lines(st, A.TAKE, ts, 2)
+        _match(st, s.pairs(), ts, numbers=True)
+    # the pending half of a new pair, the dragged marker
+    if st.mode == A.EDIT and st.pending is not None:
+        side, i = st.pending
+        p = (m.screen[i] if side == "motion" else ts[i])
+        q = st.to_window(p)
+        pg.draw.circle(st.surface, A.SEL, (int(q[0]), int(q[1])), int(8 * L.ui), 2)
+    if st.mode == A.EDIT and st.drag is not None and st.drag_pos is not None:
+        n, side = st.drag
+        pts = m.screen if side == "motion" else ts
+        rng = st._span_range() if side == "motion" else None
+        j = st._nearest_sample(pts, st.drag_pos, rng)
+        q = st.to_window(pts[j])
+        pg.draw.circle(st.surface, A.SEL, (int(q[0]), int(q[1])), int(9 * L.ui), 2)
+    # the target, where the preview (or the ghost while performing) has it
+    if st.mode == A.RECORDING and st.ghost:
+        lo = s.span_limits(st.span, st.overlap)[0]
+        t0 = float(s.warp(np.array([m.t[lo]]))[0])
+        tt = t0 + (st.clock.now() - st.take_started) * st.speed
+        tt = min(tt, s.time_range()[1])
+        p = st.to_window(s.position(tt))
+        pg.draw.circle(st.surface, (120, 220, 255), (int(p[0]), int(p[1])), int(10 * L.ui))
+        _text(st, f"animation at {st.speed:g}x", (p[0] + 12 * L.ui, p[1] + 12 * L.ui), 13, (120, 220, 255))
+    elif st.mode not in (A.ARMED, A.RECORDING):
+        if st.compare and s.result is not None:
+            lo0, hi0 = s.time_range(False)
+            t_orig = min(max(st.preview_t - s.time_range()[0] + lo0, lo0), hi0)
+            q = st.to_window(s.position(t_orig, retimed=False))
+            pg.draw.circle(st.surface, A.ORIG, (int(q[0]), int(q[1])), int(10 * L.ui), 2)
+        p = st.to_window(s.position(st.preview_t))
+        pg.draw.circle(st.surface, (255, 90, 160), (int(p[0]), int(p[1])), int(10 * L.ui))
+        pg.draw.circle(st.surface, (0, 0, 0), (int(p[0]), int(p[1])), int(10 * L.ui), 1)
+    # the input's cursor (a tablet's pen, the wand's 2-D position)
+    if st.input.name != "mouse" and st.input.cursor is not None:
+        c = st.to_window(np.array(st.input.cursor))
+        pg.draw.circle(st.surface, A.SEL, (int(c[0]), int(c[1])), int(5 * L.ui), 1)
+        pg.draw.line(st.surface, A.SEL, (c[0] - 9 * L.ui, c[1]), (c[0] + 9 * L.ui, c[1]))
+        pg.draw.line(st.surface, A.SEL, (c[0], c[1] - 9 * L.ui), (c[0], c[1] + 9 * L.ui))
+    if st.mode == A.ARMED:
+        _text(st, "perform now: " + ("press and trace" if st.input.name == "mouse" else
+                                      "pen down and trace" if st.input.has_contact else "Space starts"),
+              (cx + cw / 2, cy + 14 * L.ui), 22, A.WARN, "midtop")
+    surf.set_clip(None)
+
+
+def _match(st: "Studio", pairs, take_xy: np.ndarray, numbers: bool = True) -> None:
+    """Correspondences: a line between the two points, numbered markers on both, coloured by confidence."""
+    pg, L, m = st.pg, st.layout, st.s.motion
+    if not pairs or take_xy.shape[0] == 0:
+        return
+    off = st._label_offset()
+    r = int(max(7, 10 * L.ui))
+    f = st._font(13 * L.ui)
+    for n, (mi, ti, conf, pinned) in enumerate(pairs):
+        if ti >= take_xy.shape[0]:
+            continue
+        a = m.screen[mi]
+        b = take_xy[ti]
+        col = A.confidence_colour(conf)
+        wa, wb = st.to_window(a), st.to_window(b)
+        pg.draw.line(st.surface, (110, 110, 120), wa, wb, 1)
+        sel = st.selected == n and st.mode == A.EDIT
+        hov = st.hover is not None and st.hover[0] == n and st.mode == A.EDIT
+        for p, d, edge in ((a, -1, A.PATH), (b, 1, A.TAKE)):
+            w = st.to_window(p)
+            lab = st.to_window(p + d * off)
+            pg.draw.line(st.surface, edge, w, lab, 1)
+            pg.draw.circle(st.surface, edge, (int(w[0]), int(w[1])), max(2, int(3 * L.ui)))
+            if not numbers:
+                continue
+            c = (int(lab[0]), int(lab[1]))
+            if pinned:
+                pg.draw.rect(st.surface, col, (c[0] - r, c[1] - r, 2 * r, 2 * r))
+            else:
+                pg.draw.circle(st.surface, col, c, r)
+            pg.draw.circle(st.surface, A.SEL if (sel or hov) else edge, c, r + (2 if sel else 0), 2 if (sel or hov) else 1) \
+                if not pinned else pg.draw.rect(st.surface, A.SEL if (sel or hov) else edge,
+                                                (c[0] - r, c[1] - r, 2 * r, 2 * r), 2 if (sel or hov) else 1)
+            img = f.render(str(n), True, (0, 0, 0))
+            st.surface.blit(img, img.get_rect(center=c))
+
+
+def timeline(st: "Studio") -> None:
+    pg, L, s = st.pg, st.layout, st.s
+    x, y, w, h = L.timeline
+    pg.draw.rect(st.surface, (27, 29, 36), L.timeline)
+    pg.draw.line(st.surface, A.GRID, (x, y), (x + w, y))
+    lo, hi = st._timeline_range()
+    mgn = int(60 * L.ui)
+
+    def X(t):
+        return x + mgn + (np.asarray(t) - lo) / max(hi - lo, 1e-9) * (w - 2 * mgn)
+
+    y_old, y_new = y + 0.32 * h, y + 0.72 * h
+    _text(st, "original", (x + 6 * L.ui, y_old), 13, A.DIM, "midleft")
+    _text(st, "retimed" if s.result is not None else "current", (x + 6 * L.ui, y_new), 13, A.DIM, "midleft")
+    pg.draw.line(st.surface, A.GRID, (X(lo), y_old), (X(hi), y_old))
+    pg.draw.line(st.surface, A.GRID, (X(lo), y_new), (X(hi), y_new))
+    old, new = s.key_times, s.current_key_times()
+    if st.span is not None:
+        a, b = st.span
+        wa, wb = s.warp(np.array([a, b]))
+        pg.draw.rect(st.surface, (60, 50, 100), (X(a), y_old - 8 * L.ui, max(X(b) - X(a), 2), 16 * L.ui))
+        pg.draw.rect(st.surface, (60, 50, 100), (X(wa), y_new - 8 * L.ui, max(X(wb) - X(wa), 2), 16 * L.ui))
+    for k, (o, n) in enumerate(zip(old, new)):
+        pg.draw.line(st.surface, (90, 95, 110), (X(o), y_old), (X(n), y_new), 1)
+        pg.draw.line(st.surface, A.ORIG, (X(o), y_old - 7 * L.ui), (X(o), y_old + 7 * L.ui), 2)
+        col = A.SPANC if st.mode == A.SPAN and st.span_first == k else A.KEY
+        pg.draw.line(st.surface, col, (X(n), y_new - 7 * L.ui), (X(n), y_new + 7 * L.ui), 2)
+    # seconds
+    step = _nice_step(hi - lo)
+    t = np.ceil(lo / step) * step
+    while t <= hi:
+        _text(st, f"{t:g}s", (X(t), y + h - 3 * L.ui), 12, A.DIM, "midbottom")
+        t += step
+    p = X(st.preview_t)
+    pg.draw.line(st.surface, (255, 90, 160), (p, y + 4), (p, y + h - 16 * L.ui), 2)
+    st_txt = f"{st.preview_t:.2f} s  {'playing' if st.playing else 'paused'} {st.preview_speed:g}x" + \
+        ("  loop" if st.loop else "") + ("  compare" if st.compare else "")
+    _text(st, st_txt, (x + w - 6 * L.ui, y + 4 * L.ui), 13, A.DIM, "topright")
+
+
+def _nice_step(span: float) -> float:
+    raw = max(span, 1e-6) / 8
+    mag = 10 ** np.floor(np.log10(raw))
+    for f in (1, 2, 5, 10):
+        if raw <= f * mag:
+            return float(f * mag)
+    return float(10 * mag)
+
+
+def panel(st: "Studio") -> None:
+    pg, L, s = st.pg, st.layout, st.s
+    x, y, w, h = L.panel
+    pg.draw.rect(st.surface, A.PANEL, L.panel)
+    pad = 10 * L.ui
+    cy = y + pad
+    lh = 19 * L.ui
+
+    def line(text, colour=A.TEXT, size=15, indent=0.0):
+        nonlocal cy
+        if cy > y + h - lh:
+            return
+        _text(st, text, (x + pad + indent, cy), size, colour)
+        cy += lh * size / 15
+
+    line("target", A.DIM, 13)
+    for name in s.candidates[:8]:
+        cur = name == s.target_name
+        line(("> " if cur else "   ") + name, A.TEXT if cur else A.DIM, 15, 4)
+    if len(s.candidates) > 8:
+        line(f"   … {len(s.candidates) - 8} more (T)", A.DIM, 13)
+    cy += 4
+    line(f"view    {s.view_spec}  (V, O)", A.TEXT)
+    line(f"method  {s.method}  (M)", A.TEXT)
+    line(f"input   {st.input.name[:28]}", A.TEXT)
+    line(f"perform at {st.speed:g}x  ghost {'on' if st.ghost else 'off'}  ([ ] G)", A.TEXT, 14)
+    line(f"retake  {st._span_text()}", A.TEXT if st.span else A.DIM, 14)
+    cy += 4
+    r = s.result
+    if r is not None:
+        pairs = s.pairs()
+        conf = [p[2] for p in pairs]
+        line(f"{len(pairs)} correspondences, {sum(p[3] for p in pairs)} pinned", A.TEXT)
+        if conf:
+            line(f"confidence  min {min(conf):.2f}  mean {np.mean(conf):.2f}", A.confidence_colour(min(conf)), 14)
+        dev = r.deviation.get("max_pixels")
+        if dev is not None:
+            line(f"path deviation {dev:.1e} px", A.GOOD if dev < 1e-3 else A.WARN, 14)
+        line(("unsaved" if s.unsaved else f"saved {s.last_saved.name}" if s.last_saved else ""),
+             A.WARN if s.unsaved else A.GOOD, 14)
+    line(f"undo {len(s._undo)}  redo {len(s._redo)}  (Ctrl+Z, Ctrl+Y)", A.DIM, 13)
+    cy += 6
+    line("key   old s    new s", A.DIM, 13)
+    old, new = s.key_times, s.current_key_times()
+    for k, (o, n) in enumerate(zip(old, new)):
+        if cy > y + h - 3 * lh:
+            line(f"… {len(old) - k} more", A.DIM, 13)
+            break
+        col = A.TEXT if abs(n - o) > 1e-6 else A.DIM
+        line(f"k{k:<3d} {o:7.3f}  {n:7.3f}", col, 14)
+    _text(st, "H: help   Esc: leave mode   Q: quit", (x + pad, y + h - pad), 13, A.DIM, "bottomleft")
+
+
+def help_overlay(st: "Studio") -> None:
+    pg, L = st.pg, st.layout
+    ov = pg.Surface((L.w, L.h), pg.SRCALPHA)
+    ov.fill((10, 10, 14, 225))
+    st.surface.blit(ov, (0, 0))
+    x0, y0 = 40 * L.ui, 40 * L.ui
+    _text(st, "perftime studio — keys and mouse", (x0, y0), 24, A.TEXT)
+    y = y0 + 36 * L.ui
+    kw = 190 * L.ui
+    f = st._font(15 * L.ui)
+    room = L.w - x0 - kw - 40 * L.ui
+    for keys, what in A.HELP:
+        _text(st, keys, (x0, y), 15, A.WARN)
+        words, row = what.split(), ""
+        for wd in words:
+            if f.size(row + " " + wd)[0] > room and row:
+                _text(st, row, (x0 + kw, y), 15, A.TEXT)
+                y += 19 * L.ui
+                row = wd
+            else:
+                row = (row + " " + wd).strip()
+        _text(st, row, (x0 + kw, y), 15, A.TEXT)
+        y += 24 * L.ui
+    _text(st, "Any key or click closes this help.", (x0, y + 8 * L.ui), 14, A.DIM)
