@@ -37,16 +37,44 @@ def _lines(st: "Studio", colour, xy: np.ndarray, width: float = 2) -> None:
         st.pg.draw.lines(st.surface, colour, False, _pts(st, xy), max(1, int(round(width * st.layout.ui))))
 
 
+def _cached(st: "Studio", name: str, key: tuple, rect, paint) -> None:
+    """Blit layer ``name`` of the window, repainting it (with ``paint``) only when ``key`` changes.
+
+    Layers are opaque surfaces of ``rect``'s size; ``paint`` draws on the
+    window surface as usual, which is redirected onto the layer.
+    """
+    cache = st.__dict__.setdefault("_layers", {})
+    hit = cache.get(name)
+    if hit is None or hit[0] != key:
+        x, y, w, h = rect
+        layer = st.pg.Surface((max(w, 1), max(h, 1)))
+        win = st.surface
+        win.set_clip(st.pg.Rect(rect))
+        paint()
+        win.set_clip(None)
+        layer.blit(win, (0, 0), st.pg.Rect(rect))
+        cache[name] = (key, layer)
+        return
+    st.surface.blit(hit[1], (rect[0], rect[1]))
+
+
 def frame(st: "Studio") -> None:
-    pg, surf, L = st.pg, st.surface, st.layout
-    surf.fill(A.BG)
-    canvas(st)
-    timeline(st)
-    panel(st)
+    """Draw the whole window: cached layers for what did not change, then what moves."""
+    surf, L, s = st.surface, st.layout, st.s
+    size = (L.w, L.h)
+    base = (size, id(s.motion), id(s.state), st.mode, st.span, st.span_first, st.overlap)
+    edit = (st.selected, st.hover, st.pending, st.drag) if st.mode == A.EDIT else None
+    _cached(st, "canvas", base + (edit, id(st._cand_cache[1]) if st._cand_cache else None), L.canvas,
+            lambda: canvas_static(st))
+    canvas_dynamic(st)
+    _cached(st, "timeline", base + (st._timeline_range(),), L.timeline, lambda: timeline_static(st))
+    timeline_dynamic(st)
+    lines = panel_lines(st)
+    _cached(st, "panel", (size, tuple(lines)), L.panel, lambda: panel(st, lines))
     topbar(st)
     if st.help:
         help_overlay(st)
-    del pg, L
+    del surf
 
 
 def topbar(st: "Studio") -> None:
@@ -65,12 +93,21 @@ def topbar(st: "Studio") -> None:
     _text(st, msg, (r.right + 16 * L.ui, h / 2), 15, lvl, "midleft")
 
 
-def canvas(st: "Studio") -> None:
+def _path_points(st: "Studio") -> list:
+    """Window points of the motion path (cached per path and layout)."""
+    key = (id(st.s.motion), st.layout.scale, st.layout.ox, st.layout.oy)
+    c = st.__dict__.get("_path_pts")
+    if c is None or c[0] != key:
+        c = (key, _pts(st, st.s.motion.screen))
+        st._path_pts = c
+    return c[1]
+
+
+def canvas_static(st: "Studio") -> None:
+    """The canvas as it stands between frames: viewport, other nodes' paths, the path, keys, the finished take and its match."""
     pg, L, s = st.pg, st.layout, st.s
-    cx, cy, cw, ch = L.canvas
     surf = st.surface
-    surf.set_clip(pg.Rect(L.canvas))
-    # the viewport's frame
+    surf.fill(A.BG, L.canvas)
     W, H = s.viewport
     tl = st.to_window(np.array([0.0, 0.0]))
     pg.draw.rect(surf, (28, 31, 39), (tl[0], tl[1], W * L.scale, H * L.scale))
@@ -81,9 +118,8 @@ def canvas(st: "Studio") -> None:
     for name, pts in st._cand_cache[1].items():
         _lines(st, A.PATH_DIM, pts, 1.5)
     m = s.motion
-    # the span being (or to be) performed
     i0, i1 = st._take_target_path()[1]
-    _lines(st, A.PATH, m.screen, 3)
+    pg.draw.lines(surf, A.PATH, False, _path_points(st), max(1, int(round(3 * L.ui))))
     if st.span is not None:
         _lines(st, A.SPANC, m.screen[i0 : i1 + 1], 7)
         a, b = st.span
@@ -95,40 +131,75 @@ def canvas(st: "Studio") -> None:
     for k, p in enumerate(st.to_window(keys)):
         sel = st.mode == A.SPAN and st.span_first == k
         poly = [(p[0], p[1] - r), (p[0] + r, p[1]), (p[0], p[1] + r), (p[0] - r, p[1])]
-        pg.draw.polygon(st.surface, A.SEL if not sel else A.SPANC, poly)
-        pg.draw.polygon(st.surface, (0, 0, 0), poly, 1)
+        pg.draw.polygon(surf, A.SEL if not sel else A.SPANC, poly)
+        pg.draw.polygon(surf, (0, 0, 0), poly, 1)
         _text(st, f"k{k}", (p[0] + r + 2, p[1] - r - 2), 13, A.DIM, "bottomleft")
-    # the take: finished (as matched) or in progress
-    ts = st._timing_screen() if s.state.take is not None else np.zeros((0, 2))
-    if st.mode == A.RECORDING:
-        xs = st._samples_so_far()
-        ok = (xs["flags"] & A.FLAG_VALID) != 0
-        if st.input.three_d:
-            pts = np.column_stack([xs["x"][ok] * st.input.scale + st.input.offset[0],
-                                   xs["y"][ok] * st.input.scale + st.input.offset[1]])
-        else:
-            pts = np.column_stack([xs["x"][ok], xs["y"][ok]])
-        _lines(st, A.LIVE, pts, 3)
-        if st.live is not None:
-            _match(st, [(mm, tt, c, False) for mm, tt, c in st.live.pairs], pts, numbers=True)
-            pp = st.to_window(m.screen[st.live.progress])
-            pg.draw.circle(st.surface, A.LIVE, (int(pp[0]), int(pp[1])), int(9 * L.ui), 2)
-    elif ts.shape[0]:
+    if st.mode not in (A.RECORDING,) and s.state.take is not None:
+        ts = st._timing_screen()
         _lines(st, A.TAKE, ts, 2)
         _match(st, s.pairs(), ts, numbers=True)
-    # the pending half of a new pair, the dragged marker
     if st.mode == A.EDIT and st.pending is not None:
         side, i = st.pending
-        p = (m.screen[i] if side == "motion" else ts[i])
+        p = (m.screen[i] if side == "motion" else st._timing_screen()[i])
         q = st.to_window(p)
-        pg.draw.circle(st.surface, A.SEL, (int(q[0]), int(q[1])), int(8 * L.ui), 2)
+        pg.draw.circle(surf, A.SEL, (int(q[0]), int(q[1])), int(8 * L.ui), 2)
+
+
+def _live_points(st: "Studio", xs: np.ndarray) -> list:
+    """Window points of the take in progress, converted once per sample (the take only grows)."""
+    key = (st.take_started, st.layout.scale, st.layout.ox, st.layout.oy)
+    c = st.__dict__.get("_live_pts")
+    if c is None or c[0] != key or c[1] > xs.shape[0]:
+        c = [key, 0, []]
+        st._live_pts = c
+    new = xs[c[1]:]
+    c[1] = xs.shape[0]
+    ok = (new["flags"] & A.FLAG_VALID) != 0
+    new = new[ok]
+    if new.shape[0]:
+        if st.input.three_d:
+            pts = np.column_stack([new["x"] * st.input.scale + st.input.offset[0],
+                                   new["y"] * st.input.scale + st.input.offset[1]])
+        else:
+            pts = np.column_stack([new["x"], new["y"]])
+        c[2].extend(st.to_window(pts.astype(np.float64)).tolist())
+    return c[2]
+
+
+def canvas_dynamic(st: "Studio") -> None:
+    """What moves every frame: the take being drawn and its live match, the ghost, the preview, cursors."""
+    pg, L, s = st.pg, st.layout, st.s
+    cx, cy, cw, ch = L.canvas
+    surf = st.surface
+    surf.set_clip(pg.Rect(L.canvas))
+    m = s.motion
+    if st.mode == A.RECORDING:
+        xs = st._samples_so_far()
+        wp = _live_points(st, xs)
+        if len(wp) >= 2:
+            pg.draw.lines(surf, A.LIVE, False, wp, max(1, int(round(3 * L.ui))))
+        if st.live is not None and st.live.pairs:
+            ok = (xs["flags"] & A.FLAG_VALID) != 0
+            v = xs[ok]
+            if st.input.three_d:
+                pts = np.column_stack([v["x"] * st.input.scale + st.input.offset[0],
+                                       v["y"] * st.input.scale + st.input.offset[1]])
+            else:
+                pts = np.column_stack([v["x"], v["y"]]).astype(np.float64)
+            t = np.asarray(v["t"], dtype=np.float64)
+            keep = np.concatenate([np.diff(t) > 0, [True]]) if t.shape[0] else np.zeros(0, bool)
+            _match(st, [(mm, tt, c, False) for mm, tt, c in st.live.pairs], pts[keep], numbers=True)
+        if st.live is not None:
+            pp = st.to_window(m.screen[st.live.progress])
+            pg.draw.circle(surf, A.LIVE, (int(pp[0]), int(pp[1])), int(9 * L.ui), 2)
+    ts = st._timing_screen() if s.state.take is not None else np.zeros((0, 2))
     if st.mode == A.EDIT and st.drag is not None and st.drag_pos is not None:
         n, side = st.drag
         pts = m.screen if side == "motion" else ts
         rng = st._span_range() if side == "motion" else None
         j = st._nearest_sample(pts, st.drag_pos, rng)
         q = st.to_window(pts[j])
-        pg.draw.circle(st.surface, A.SEL, (int(q[0]), int(q[1])), int(9 * L.ui), 2)
+        pg.draw.circle(surf, A.SEL, (int(q[0]), int(q[1])), int(9 * L.ui), 2)
     # the target, where the preview (or the ghost while performing) has it
     if st.mode == A.RECORDING and st.ghost:
         lo = s.span_limits(st.span, st.overlap)[0]
@@ -136,23 +207,23 @@ def canvas(st: "Studio") -> None:
         tt = t0 + (st.clock.now() - st.take_started) * st.speed
         tt = min(tt, s.time_range()[1])
         p = st.to_window(s.position(tt))
-        pg.draw.circle(st.surface, (120, 220, 255), (int(p[0]), int(p[1])), int(10 * L.ui))
+        pg.draw.circle(surf, (120, 220, 255), (int(p[0]), int(p[1])), int(10 * L.ui))
         _text(st, f"animation at {st.speed:g}x", (p[0] + 12 * L.ui, p[1] + 12 * L.ui), 13, (120, 220, 255))
     elif st.mode not in (A.ARMED, A.RECORDING):
         if st.compare and s.result is not None:
             lo0, hi0 = s.time_range(False)
             t_orig = min(max(st.preview_t - s.time_range()[0] + lo0, lo0), hi0)
             q = st.to_window(s.position(t_orig, retimed=False))
-            pg.draw.circle(st.surface, A.ORIG, (int(q[0]), int(q[1])), int(10 * L.ui), 2)
+            pg.draw.circle(surf, A.ORIG, (int(q[0]), int(q[1])), int(10 * L.ui), 2)
         p = st.to_window(s.position(st.preview_t))
-        pg.draw.circle(st.surface, (255, 90, 160), (int(p[0]), int(p[1])), int(10 * L.ui))
-        pg.draw.circle(st.surface, (0, 0, 0), (int(p[0]), int(p[1])), int(10 * L.ui), 1)
+        pg.draw.circle(surf, (255, 90, 160), (int(p[0]), int(p[1])), int(10 * L.ui))
+        pg.draw.circle(surf, (0, 0, 0), (int(p[0]), int(p[1])), int(10 * L.ui), 1)
     # the input's cursor (a tablet's pen, the wand's 2-D position)
     if st.input.name != "mouse" and st.input.cursor is not None:
         c = st.to_window(np.array(st.input.cursor))
-        pg.draw.circle(st.surface, A.SEL, (int(c[0]), int(c[1])), int(5 * L.ui), 1)
-        pg.draw.line(st.surface, A.SEL, (c[0] - 9 * L.ui, c[1]), (c[0] + 9 * L.ui, c[1]))
-        pg.draw.line(st.surface, A.SEL, (c[0], c[1] - 9 * L.ui), (c[0], c[1] + 9 * L.ui))
+        pg.draw.circle(surf, A.SEL, (int(c[0]), int(c[1])), int(5 * L.ui), 1)
+        pg.draw.line(surf, A.SEL, (c[0] - 9 * L.ui, c[1]), (c[0] + 9 * L.ui, c[1]))
+        pg.draw.line(surf, A.SEL, (c[0], c[1] - 9 * L.ui), (c[0], c[1] + 9 * L.ui))
     if st.mode == A.ARMED:
         _text(st, "perform now: " + ("press and trace" if st.input.name == "mouse" else
                                       "pen down and trace" if st.input.has_contact else "Space starts"),
@@ -197,40 +268,53 @@ def _match(st: "Studio", pairs, take_xy: np.ndarray, numbers: bool = True) -> No
             st.surface.blit(img, img.get_rect(center=c))
 
 
-def timeline(st: "Studio") -> None:
+def _timeline_x(st: "Studio"):
+    x, y, w, h = st.layout.timeline
+    lo, hi = st._timeline_range()
+    mgn = 60 * st.layout.ui
+    k = (w - 2 * mgn) / max(hi - lo, 1e-9)
+    return lambda t: x + mgn + (t - lo) * k
+
+
+def timeline_static(st: "Studio") -> None:
+    """The timeline's lanes: original key times above, current ones below, linked; the span; seconds."""
     pg, L, s = st.pg, st.layout, st.s
     x, y, w, h = L.timeline
-    pg.draw.rect(st.surface, (27, 29, 36), L.timeline)
-    pg.draw.line(st.surface, A.GRID, (x, y), (x + w, y))
+    surf = st.surface
+    pg.draw.rect(surf, (27, 29, 36), L.timeline)
+    pg.draw.line(surf, A.GRID, (x, y), (x + w, y))
     lo, hi = st._timeline_range()
-    mgn = int(60 * L.ui)
-
-    def X(t):
-        return x + mgn + (np.asarray(t) - lo) / max(hi - lo, 1e-9) * (w - 2 * mgn)
-
+    X = _timeline_x(st)
     y_old, y_new = y + 0.32 * h, y + 0.72 * h
     _text(st, "original", (x + 6 * L.ui, y_old), 13, A.DIM, "midleft")
     _text(st, "retimed" if s.result is not None else "current", (x + 6 * L.ui, y_new), 13, A.DIM, "midleft")
-    pg.draw.line(st.surface, A.GRID, (X(lo), y_old), (X(hi), y_old))
-    pg.draw.line(st.surface, A.GRID, (X(lo), y_new), (X(hi), y_new))
-    old, new = s.key_times, s.current_key_times()
+    pg.draw.line(surf, A.GRID, (X(lo), y_old), (X(hi), y_old))
+    pg.draw.line(surf, A.GRID, (X(lo), y_new), (X(hi), y_new))
+    old, new = s.key_times.tolist(), s.current_key_times().tolist()
     if st.span is not None:
         a, b = st.span
-        wa, wb = s.warp(np.array([a, b]))
-        pg.draw.rect(st.surface, (60, 50, 100), (X(a), y_old - 8 * L.ui, max(X(b) - X(a), 2), 16 * L.ui))
-        pg.draw.rect(st.surface, (60, 50, 100), (X(wa), y_new - 8 * L.ui, max(X(wb) - X(wa), 2), 16 * L.ui))
+        wa, wb = s.warp(np.array([a, b])).tolist()
+        pg.draw.rect(surf, (60, 50, 100), (X(a), y_old - 8 * L.ui, max(X(b) - X(a), 2), 16 * L.ui))
+        pg.draw.rect(surf, (60, 50, 100), (X(wa), y_new - 8 * L.ui, max(X(wb) - X(wa), 2), 16 * L.ui))
+    tick = 7 * L.ui
     for k, (o, n) in enumerate(zip(old, new)):
-        pg.draw.line(st.surface, (90, 95, 110), (X(o), y_old), (X(n), y_new), 1)
-        pg.draw.line(st.surface, A.ORIG, (X(o), y_old - 7 * L.ui), (X(o), y_old + 7 * L.ui), 2)
+        xo, xn = X(o), X(n)
+        pg.draw.line(surf, (90, 95, 110), (xo, y_old), (xn, y_new), 1)
+        pg.draw.line(surf, A.ORIG, (xo, y_old - tick), (xo, y_old + tick), 2)
         col = A.SPANC if st.mode == A.SPAN and st.span_first == k else A.KEY
-        pg.draw.line(st.surface, col, (X(n), y_new - 7 * L.ui), (X(n), y_new + 7 * L.ui), 2)
-    # seconds
+        pg.draw.line(surf, col, (xn, y_new - tick), (xn, y_new + tick), 2)
     step = _nice_step(hi - lo)
-    t = np.ceil(lo / step) * step
+    t = float(np.ceil(lo / step) * step)
     while t <= hi:
         _text(st, f"{t:g}s", (X(t), y + h - 3 * L.ui), 12, A.DIM, "midbottom")
         t += step
-    p = X(st.preview_t)
+
+
+def timeline_dynamic(st: "Studio") -> None:
+    """The playhead and the preview's state."""
+    pg, L = st.pg, st.layout
+    x, y, w, h = L.timeline
+    p = _timeline_x(st)(st.preview_t)
     pg.draw.line(st.surface, (255, 90, 160), (p, y + 4), (p, y + h - 16 * L.ui), 2)
     st_txt = f"{st.preview_t:.2f} s  {'playing' if st.playing else 'paused'} {st.preview_speed:g}x" + \
         ("  loop" if st.loop else "") + ("  compare" if st.compare else "")
@@ -246,20 +330,13 @@ def _nice_step(span: float) -> float:
     return float(10 * mag)
 
 
-def panel(st: "Studio") -> None:
-    pg, L, s = st.pg, st.layout, st.s
-    x, y, w, h = L.panel
-    pg.draw.rect(st.surface, A.PANEL, L.panel)
-    pad = 10 * L.ui
-    cy = y + pad
-    lh = 19 * L.ui
+def panel_lines(st: "Studio") -> list[tuple[str, tuple, int, float]]:
+    """The panel's text as (text, colour, size, indent) rows; the panel is repainted only when they change."""
+    s = st.s
+    out: list[tuple[str, tuple, int, float]] = []
 
     def line(text, colour=A.TEXT, size=15, indent=0.0):
-        nonlocal cy
-        if cy > y + h - lh:
-            return
-        _text(st, text, (x + pad + indent, cy), size, colour)
-        cy += lh * size / 15
+        out.append((text, tuple(colour), size, indent))
 
     line("target", A.DIM, 13)
     for name in s.candidates[:8]:
@@ -267,18 +344,18 @@ def panel(st: "Studio") -> None:
         line(("> " if cur else "   ") + name, A.TEXT if cur else A.DIM, 15, 4)
     if len(s.candidates) > 8:
         line(f"   … {len(s.candidates) - 8} more (T)", A.DIM, 13)
-    cy += 4
-    line(f"view    {s.view_spec}  (V, O)", A.TEXT)
-    line(f"method  {s.method}  (M)", A.TEXT)
-    line(f"input   {st.input.name[:28]}", A.TEXT)
+    line("", A.DIM, 6)
+    line(f"view    {s.view_spec}  (V, O)")
+    line(f"method  {s.method}  (M)")
+    line(f"input   {st.input.name[:28]}")
     line(f"perform at {st.speed:g}x  ghost {'on' if st.ghost else 'off'}  ([ ] G)", A.TEXT, 14)
     line(f"retake  {st._span_text()}", A.TEXT if st.span else A.DIM, 14)
-    cy += 4
+    line("", A.DIM, 6)
     r = s.result
     if r is not None:
         pairs = s.pairs()
         conf = [p[2] for p in pairs]
-        line(f"{len(pairs)} correspondences, {sum(p[3] for p in pairs)} pinned", A.TEXT)
+        line(f"{len(pairs)} correspondences, {sum(p[3] for p in pairs)} pinned")
         if conf:
             line(f"confidence  min {min(conf):.2f}  mean {np.mean(conf):.2f}", A.confidence_colour(min(conf)), 14)
         dev = r.deviation.get("max_pixels")
@@ -287,15 +364,29 @@ def panel(st: "Studio") -> None:
         line(("unsaved" if s.unsaved else f"saved {s.last_saved.name}" if s.last_saved else ""),
              A.WARN if s.unsaved else A.GOOD, 14)
     line(f"undo {len(s._undo)}  redo {len(s._redo)}  (Ctrl+Z, Ctrl+Y)", A.DIM, 13)
-    cy += 6
+    line("", A.DIM, 8)
     line("key   old s    new s", A.DIM, 13)
-    old, new = s.key_times, s.current_key_times()
+    old, new = s.key_times.tolist(), s.current_key_times().tolist()
     for k, (o, n) in enumerate(zip(old, new)):
-        if cy > y + h - 3 * lh:
-            line(f"… {len(old) - k} more", A.DIM, 13)
-            break
         col = A.TEXT if abs(n - o) > 1e-6 else A.DIM
         line(f"k{k:<3d} {o:7.3f}  {n:7.3f}", col, 14)
+    return out
+
+
+def panel(st: "Studio", rows: list[tuple[str, tuple, int, float]]) -> None:
+    pg, L = st.pg, st.layout
+    x, y, w, h = L.panel
+    pg.draw.rect(st.surface, A.PANEL, L.panel)
+    pad = 10 * L.ui
+    cy = y + pad
+    lh = 19 * L.ui
+    for i, (text, colour, size, indent) in enumerate(rows):
+        if cy > y + h - 3 * lh and i < len(rows) - 1:
+            _text(st, f"… {len(rows) - i} more rows (enlarge the window)", (x + pad, cy), 13, A.DIM)
+            break
+        if text:
+            _text(st, text, (x + pad + indent, cy), size, colour)
+        cy += lh * size / 15
     _text(st, "H: help   Esc: leave mode   Q: quit", (x + pad, y + h - pad), 13, A.DIM, "bottomleft")
 
 

@@ -212,6 +212,7 @@ class Session:
         self.key_times = np.unique(np.concatenate([c.curve.times for c in chans]))
         self.key_index = np.searchsorted(self.motion.t, self.key_times).clip(0, len(self.motion.t) - 1)
         self.u = feature_gap(self.motion)
+        self._identity = TimeWarp(self.key_times[[0, -1]], self.key_times[[0, -1]])
         self._editor: CorrespondenceEditor | None = None
         self._editor_state: State | None = None
 
@@ -277,7 +278,7 @@ class Session:
             return self.state.result.warp
         if self.state.base is not None:
             return self.state.base
-        return TimeWarp(self.key_times[[0, -1]], self.key_times[[0, -1]])
+        return self._identity
 
     def current_key_times(self) -> np.ndarray:
         """The target's key times under the current timing, seconds, shape (k,)."""
@@ -365,7 +366,7 @@ class Session:
             )
         from retime.partial import retime_span
 
-        b = base if base is not None else TimeWarp(self.key_times[[0, -1]], self.key_times[[0, -1]])
+        b = base if base is not None else self._identity
         return retime_span(
             self.scene, self.animation, self.target, self.view_factory, take.t, take.xy, b, take.span,
             take.overlap, self._options(take), motion=self.motion, correspondence=corr, perf_z=take.z,
