@@ -107,6 +107,27 @@ def _pygame():
     return pygame
 
 
+def _warm_up(method: str) -> None:
+    """Load the compiled matching kernels in the background while the user looks (~0.6 s from numba's cache)."""
+    import threading
+
+    def work() -> None:
+        try:
+            from retime.camera import preset_view
+            from retime.correspondence import correspond
+            from retime.paths import MotionPath, TimingPath, arc_length
+
+            t = np.linspace(0.0, 1.0, 64)
+            w = np.column_stack([t, np.sin(6 * t), 0 * t])
+            v = preset_view("front", w, 640, 480)
+            sc = v.project(w)
+            correspond(method, MotionPath(t, w, sc, arc_length(sc), v), TimingPath.from_arrays(t ** 1.3, sc + 0.5))
+        except Exception:  # only a warm-up: the real match reports its own errors
+            pass
+
+    threading.Thread(target=work, name="perftime-warm-up", daemon=True).start()
+
+
 class Studio:
     """The studio window.
 
@@ -179,6 +200,7 @@ class Studio:
 
         self.input = open_input(device, session.viewport, self.clock, self.to_view_from_window)
         self.layout = self._layout()
+        _warm_up(session.method)
 
     # ------------------------------------------------------------------ geometry
     def _layout(self) -> Layout:
