@@ -49,6 +49,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--size", metavar="WxH", default="1400x880", help="initial window size (resizable; default 1400x880)")
     p.add_argument("--method", choices=list(METHODS), default=DEFAULT_METHOD,
                    help=f"matching method after each take (default: {DEFAULT_METHOD}); M cycles in the window")
+    p.add_argument("-o", "--output", metavar="OUT", default=None,
+                   help="where Ctrl+S saves the retimed scene (.gltf, .glb or .json; default: SCENE-retimed.EXT beside "
+                        "the scene); never the input unless --force")
+    p.add_argument("--force", action="store_true", help="allow --output to be the input scene")
     p.add_argument("--takes", metavar="DIR", default=None, help="where takes are recorded (default: SCENE.takes/ beside the scene)")
     p.add_argument("--no-record", action="store_true", help="do not record takes")
     p.add_argument("--screenshot", metavar="DIR", default=None,
@@ -86,6 +90,12 @@ def run(args: argparse.Namespace) -> int:
     scene = Path(args.scene)
     if not scene.exists():
         raise UserError(f"{scene}: no such scene file")
+    out = Path(args.output) if args.output else None
+    if out is not None:
+        if out.suffix.lower() not in (".gltf", ".glb", ".json"):
+            raise UserError(f"--output {out}: expected a .gltf, .glb or .json file name")
+        if out.resolve() == scene.resolve() and not args.force:
+            raise UserError(f"--output {out}: that is the input scene; refusing to overwrite it (pass --force to allow)")
     if args.takes is not None and Path(args.takes).exists() and not Path(args.takes).is_dir():
         raise UserError(f"--takes {args.takes}: not a folder")
     if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY") or os.environ.get("SDL_VIDEODRIVER")
@@ -101,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         studio = Studio(session, device=args.device, size=size, record=not args.no_record,
-                        takes_dir=Path(args.takes) if args.takes else None)
+                        takes_dir=Path(args.takes) if args.takes else None, output=out, force=args.force)
     except Exception as exc:
         from capture.errors import CaptureError
 

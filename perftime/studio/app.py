@@ -143,10 +143,17 @@ class Studio:
         Save every take as a recording in ``SCENE.takes/``.
     clock : HostClock, optional
         Time source (tests pass a controllable one).
+    takes_dir : Path, optional
+        Where takes are recorded (default ``SCENE.takes/``).
+    output : Path, optional
+        Where Ctrl+S saves (default ``SCENE-retimed.EXT`` beside the scene).
+    force : bool
+        Allow ``output`` to be the input scene.
     """
 
     def __init__(self, session: Session, *, device: str | None = None, size: tuple[int, int] = (1400, 880),
-                 record: bool = True, clock: Any = None, takes_dir: Path | None = None) -> None:
+                 record: bool = True, clock: Any = None, takes_dir: Path | None = None,
+                 output: Path | None = None, force: bool = False) -> None:
         pg = _pygame()
         self.pg = pg
         pg.display.init()
@@ -158,6 +165,8 @@ class Studio:
         self.clock = clock or HostClock()
         self.record = record
         self.takes_dir = takes_dir
+        self.output = output
+        self.force = force
         self.mode = LOOK
         self.help = False
         self.running = True
@@ -383,21 +392,13 @@ class Studio:
             self._set_orbit(*self.orbit)
             self.say("orbit: arrow keys or drag; Enter leaves")
         elif k == pg.K_v:
-            specs = self.s.view_specs()
-            cur = self.s.view_spec
-            i = specs.index(cur) if cur in specs else -1
-            self._set_view(specs[(i + 1) % len(specs)])
+            self._next_view()
         elif k == pg.K_t:
             c = self.s.candidates
             i = c.index(self.s.target_name) if self.s.target_name in c else -1
             self._set_target(c[(i + 1) % len(c)])
         elif k == pg.K_m:
-            from retime.correspondence import METHODS
-
-            i = METHODS.index(self.s.method) if self.s.method in METHODS else -1
-            self.s.set_method(METHODS[(i + 1) % len(METHODS)])
-            self.say(f"method {self.s.method}")
-            self._after_change()
+            self._next_method()
         elif k == pg.K_g:
             self.ghost = not self.ghost
             self.say(f"animation beside the stroke while performing: {'on' if self.ghost else 'off'}")
@@ -480,6 +481,36 @@ class Studio:
         x, y, w, h = self.layout.canvas
         return x <= pos[0] < x + w and y <= pos[1] < y + h
 
+    def _in_panel(self, pos) -> bool:
+        x, y, w, h = self.layout.panel
+        return x <= pos[0] < x + w and y <= pos[1] < y + h
+
+    def _panel_click(self, pos) -> None:
+        """A click on a panel row: choose that target, or the next view or method."""
+        for (x, y, w, h), action in getattr(self, "panel_hits", []):
+            if x <= pos[0] < x + w and y <= pos[1] < y + h:
+                if action[0] == "target" and action[1] != self.s.target_name:
+                    self._set_target(action[1])
+                elif action[0] == "view":
+                    self._next_view()
+                elif action[0] == "method":
+                    self._next_method()
+                return
+
+    def _next_view(self) -> None:
+        specs = self.s.view_specs()
+        cur = self.s.view_spec
+        i = specs.index(cur) if cur in specs else -1
+        self._set_view(specs[(i + 1) % len(specs)])
+
+    def _next_method(self) -> None:
+        from retime.correspondence import METHODS
+
+        i = METHODS.index(self.s.method) if self.s.method in METHODS else -1
+        self.s.set_method(METHODS[(i + 1) % len(METHODS)])
+        self.say(f"method {self.s.method}" + ("; the take was matched again" if self.s.state.take is not None else ""))
+        self._after_change()
+
     def _in_timeline(self, pos) -> bool:
         x, y, w, h = self.layout.timeline
         return x <= pos[0] < x + w and y <= pos[1] < y + h
@@ -497,6 +528,9 @@ class Studio:
                 self.scrubbing = True
                 self.playing = False
                 self.preview_t = self._timeline_time(pos)
+            return
+        if self._in_panel(pos):
+            self._panel_click(pos)
             return
         if not self._in_canvas(pos):
             return
@@ -850,7 +884,7 @@ class Studio:
                     self.preview_t, self.playing = hi, False
 
     def _save(self) -> None:
-        p = self.s.save()
+        p = self.s.save(self.output, force=self.force)
         self.quit_armed = False
         self.say(f"saved {p}")
 

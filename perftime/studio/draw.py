@@ -330,23 +330,26 @@ def _nice_step(span: float) -> float:
     return float(10 * mag)
 
 
-def panel_lines(st: "Studio") -> list[tuple[str, tuple, int, float]]:
-    """The panel's text as (text, colour, size, indent) rows; the panel is repainted only when they change."""
+def panel_lines(st: "Studio") -> list[tuple]:
+    """The panel's rows as (text, colour, size, indent, action); repainted only when they change.
+
+    ``action`` (or None) is what a click on the row does: ``("target", name)``, ``("view",)``, ``("method",)``.
+    """
     s = st.s
-    out: list[tuple[str, tuple, int, float]] = []
+    out: list[tuple] = []
 
-    def line(text, colour=A.TEXT, size=15, indent=0.0):
-        out.append((text, tuple(colour), size, indent))
+    def line(text, colour=A.TEXT, size=15, indent=0.0, action=None):
+        out.append((text, tuple(colour), size, indent, action))
 
-    line("target", A.DIM, 13)
+    line("target (click one, or T)", A.DIM, 13)
     for name in s.candidates[:8]:
         cur = name == s.target_name
-        line(("> " if cur else "   ") + name, A.TEXT if cur else A.DIM, 15, 4)
+        line(("> " if cur else "   ") + name, A.TEXT if cur else A.DIM, 15, 4, ("target", name))
     if len(s.candidates) > 8:
         line(f"   … {len(s.candidates) - 8} more (T)", A.DIM, 13)
     line("", A.DIM, 6)
-    line(f"view    {s.view_spec}  (V, O)")
-    line(f"method  {s.method}  (M)")
+    line(f"view    {s.view_spec}  (V, O)", action=("view",))
+    line(f"method  {s.method}  (M)", action=("method",))
     line(f"input   {st.input.name[:28]}")
     line(f"perform at {st.speed:g}x  ghost {'on' if st.ghost else 'off'}  ([ ] G)", A.TEXT, 14)
     line(f"retake  {st._span_text()}", A.TEXT if st.span else A.DIM, 14)
@@ -373,20 +376,24 @@ def panel_lines(st: "Studio") -> list[tuple[str, tuple, int, float]]:
     return out
 
 
-def panel(st: "Studio", rows: list[tuple[str, tuple, int, float]]) -> None:
+def panel(st: "Studio", rows: list[tuple]) -> None:
     pg, L = st.pg, st.layout
     x, y, w, h = L.panel
     pg.draw.rect(st.surface, A.PANEL, L.panel)
     pad = 10 * L.ui
     cy = y + pad
     lh = 19 * L.ui
-    for i, (text, colour, size, indent) in enumerate(rows):
+    hits = []
+    for i, (text, colour, size, indent, action) in enumerate(rows):
         if cy > y + h - 3 * lh and i < len(rows) - 1:
             _text(st, f"… {len(rows) - i} more rows (enlarge the window)", (x + pad, cy), 13, A.DIM)
             break
         if text:
             _text(st, text, (x + pad + indent, cy), size, colour)
+        if action is not None:
+            hits.append(((x, cy, w, lh * size / 15), action))
         cy += lh * size / 15
+    st.panel_hits = hits
     _text(st, "H: help   Esc: leave mode   Q: quit", (x + pad, y + h - pad), 13, A.DIM, "bottomleft")
 
 
