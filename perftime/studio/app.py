@@ -178,6 +178,7 @@ class Studio:
         self.ghost = True
         self.take_parts: list[np.ndarray] = []
         self.take_started = 0.0
+        self.take_by_contact = True
         self.recorder = None
         self.live: LiveMatch | None = None
         self.span: tuple[float, float] | None = None
@@ -356,11 +357,12 @@ class Studio:
                 self._export()
             return
         if self.mode == RECORDING:
-            if k == pg.K_SPACE and not self.input.has_contact:
+            if k == pg.K_SPACE and not self.take_by_contact:
                 self._finish_take()
             return
-        if self.mode == ARMED and k == pg.K_SPACE and not self.input.has_contact:
-            self._start_take()
+        if self.mode == ARMED:
+            if k == pg.K_SPACE:
+                self._start_take(by_contact=False)
             return
         if self.mode == ORBIT:
             steps = {pg.K_LEFT: (-5, 0), pg.K_RIGHT: (5, 0), pg.K_UP: (0, 5), pg.K_DOWN: (0, -5)}
@@ -742,11 +744,14 @@ class Studio:
         self.mode = ARMED
         self.playing = False
         how = "press and trace with the mouse" if self.input.name == "mouse" else (
-            "put the pen down and trace" if self.input.has_contact else "Space starts, Space stops")
+            "put the pen down and trace, or Space starts and stops" if self.input.has_contact
+            else "Space starts, Space stops")
         self.say(f"perform {self._span_text()}: {how} (Esc cancels)")
 
-    def _start_take(self) -> None:
+    def _start_take(self, by_contact: bool = True) -> None:
+        """Start recording; a take started by pen contact ends when it lifts, one started by Space with Space."""
         self.mode = RECORDING
+        self.take_by_contact = by_contact
         self.take_parts = []
         self.live = None
         self.take_started = self.clock.now()
@@ -825,23 +830,23 @@ class Studio:
     def _poll(self, events: list[Any]) -> None:
         s = self.input.poll(events)
         if self.mode == ARMED:
-            if self.input.has_contact and s.shape[0]:
-                c = (s["flags"] & FLAG_CONTACT) != 0
-                if self.input.name == "mouse":
-                    W, H = self.s.viewport
-                    c &= (s["x"] >= 0) & (s["x"] < W) & (s["y"] >= 0) & (s["y"] < H)
-                if np.any(c):
-                    k = int(np.argmax(c))
-                    self._start_take()
-                    s = s[k:]
+            c = (s["flags"] & FLAG_CONTACT) != 0
+            if self.input.name == "mouse" and s.shape[0]:
+                W, H = self.s.viewport
+                c &= (s["x"] >= 0) & (s["x"] < W) & (s["y"] >= 0) & (s["y"] < H)
+            if np.any(c):
+                k = int(np.argmax(c))
+                self._start_take(by_contact=True)
+                s = s[k:]
             elif self.input.ended:
                 self.mode = LOOK
+                self.input.disarm()
                 self.say("the device stream ended before the take started", "error")
                 return
         if self.mode != RECORDING:
             return
         if s.shape[0]:
-            if self.input.has_contact:
+            if self.take_by_contact:
                 c = (s["flags"] & FLAG_CONTACT) != 0
                 if not np.all(c):
                     k = int(np.argmin(c))

@@ -52,8 +52,10 @@ class Driver:
         self.buttons = (0, 0, 0)
 
     def frames(self, n: int = 1) -> None:
+        adv = getattr(self.st.clock, "advance", None)  # a real clock runs by itself
         for _ in range(n):
-            self.st.clock.advance(self.dt)
+            if adv is not None:
+                adv(self.dt)
             self.st.step(dt=self.dt)
 
     def post(self, type_: int, **attrs: Any) -> None:
