@@ -13,6 +13,7 @@ from retime.errors import RetimeError, SceneError
 from retime.scene import Animation, Scene
 
 PRESETS = ("front", "side", "top")
+"""Orthographic preset views; :func:`make_view` also takes ``fit`` and ``orbit:AZ,EL``."""
 
 # camera-from-world rotations of the presets (rows: camera x, y, z axes in world coordinates)
 _PRESET_AXES = {
@@ -126,6 +127,38 @@ class View:
         }
 
 
+def _framed(name: str, R: np.ndarray, world_path: np.ndarray, width: int, height: int, margin: float) -> View:
+    """An orthographic view with camera-from-world rotation ``R`` that frames a path.
+
+    Parameters
+    ----------
+    name : str
+    R : ndarray, shape (3, 3)
+        Rows: the camera's x (right), y (up) and z (towards the viewer) axes
+        in world coordinates; the camera looks down its -z.
+    world_path : ndarray, shape (m, 3)
+        The points to frame, scene units.
+    width, height : int
+        Viewport, pixels.
+    margin : float
+        Fraction of the viewport left empty on each side.
+    """
+    cam = np.asarray(world_path, dtype=np.float64) @ R.T
+    lo = cam.min(axis=0)
+    hi = cam.max(axis=0)
+    centre = (lo + hi) / 2
+    ext = np.maximum(hi - lo, 1e-12)
+    usable_w = width * (1 - 2 * margin)
+    usable_h = height * (1 - 2 * margin)
+    scale = min(usable_w / ext[0], usable_h / ext[1])
+    if not np.isfinite(scale) or (ext[0] < 1e-9 and ext[1] < 1e-9):
+        scale = 1.0
+    M = np.eye(4)
+    M[:3, :3] = R
+    M[:3, 3] = -centre
+    return View(name, "orthographic", M, width, height, scale, scale, width / 2, height / 2)
+
+
 def preset_view(name: str, world_path: np.ndarray, width: int, height: int, margin: float = 0.1) -> View:
     """An orthographic preset view that frames a path.
 
@@ -141,21 +174,241 @@ def preset_view(name: str, world_path: np.ndarray, width: int, height: int, marg
     """
     if name not in _PRESET_AXES:
         raise RetimeError(f"unknown view preset {name!r}; expected one of {', '.join(PRESETS)}")
-    R = _PRESET_AXES[name]
-    cam = np.asarray(world_path, dtype=np.float64) @ R.T
-    lo = cam.min(axis=0)
-    hi = cam.max(axis=0)
-    centre = (lo + hi) / 2
-    ext = np.maximum(hi - lo, 1e-12)
-    usable_w = width * (1 - 2 * margin)
-    usable_h = height * (1 - 2 * margin)
-    scale = min(usable_w / ext[0], usable_h / ext[1])
-    if not np.isfinite(scale) or (ext[0] < 1e-9 and ext[1] < 1e-9):
-        scale = 1.0
-    M = np.eye(4)
-    M[:3, :3] = R
-    M[:3, 3] = -centre
-    return View(name, "orthographic", M, width, height, scale, scale, width / 2, height / 2)
+    return _framed(name, _PRESET_AXES[name], world_path, width, height, margin)
+
+
+# --------------------------------------------------------------------------- fit and orbit views
+def _path_points(world_path: np.ndarray, what: str) -> np.ndarray:
+    p = np.asarray(world_path, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 3 or p.shape[0] < 1:
+        raise RetimeError(f"{what}: world_path must be an (m, 3) array of points with m >= 1, got shape {p.shape}")
+    if not np.all(np.isfinite(p)):
+        raise RetimeError(f"{what}: world_path holds NaN or infinite coordinates")
+    return p
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.linalg.norm(v)
+
+
+_WORLD = np.eye(3)
+
+
+def _perpendicular(d: np.ndarray) -> np.ndarray:
+    """A unit vector perpendicular to unit ``d``: world +Z, else +X, made perpendicular to it."""
+    for axis in (_WORLD[2], _WORLD[0]):
+        v = axis - (axis @ d) * d
+        if np.linalg.norm(v) > 0.2:
+            return _unit(v)
+    return _unit(_WORLD[1] - (_WORLD[1] @ d) * d)  # not reached: d cannot be near both Z and X
+
+
+_FACING = np.ones(3) / np.sqrt(3.0)
+
+
+def _orient_normal(n: np.ndarray, tol: float = 1e-12) -> np.ndarray:
+    """``n`` or ``-n``: the one on the side of (1, 1, 1), ties broken towards +Z, else +X, else +Y.
+
+    For the axis planes this puts the camera at +Z (XY plane), +X (YZ) and
+    +Y (XZ, looking down); the sign only flips for planes whose normal is
+    perpendicular to (1, 1, 1), at least 35 degrees from any axis, so noise
+    on a path near an axis plane never turns the camera round.
+    """
+    f = float(n @ _FACING)
+    if abs(f) > tol:
+        return n if f > 0 else -n
+    for k in (2, 0, 1):
+        if abs(n[k]) > tol:
+            return n if n[k] > 0 else -n
+    return n
+
+
+def _plane(p: np.ndarray) -> tuple[np.ndarray, float, np.ndarray | None]:
+    """Normal (oriented), flatness and the largest-spread axis (None for a point) of points (m, 3)."""
+    c = p - p.mean(axis=0)
+    if p.shape[0] < 2:
+        s = np.zeros(3)
+        vt = _WORLD
+    else:
+        _u, s, vt = np.linalg.svd(c, full_matrices=False)
+        s = np.concatenate([s, np.zeros(3 - s.shape[0])])
+        if vt.shape[0] < 3:
+            vt = np.vstack([vt, np.zeros((3 - vt.shape[0], 3))])
+    scale = float(np.abs(p).max()) if p.size else 0.0
+    if not s[0] > 1e-12 * max(scale, 1e-300):
+        # a point: any plane; the front one
+        return _WORLD[2].copy(), 0.0, None
+    d = _unit(vt[0])
+    if not s[1] > 1e-9 * s[0]:
+        # a line: any plane containing it; the one facing +Z (else +X) most
+        return _orient_normal(_perpendicular(d)), 0.0, d
+    n = _unit(vt[2]) if np.linalg.norm(vt[2]) > 0 else _unit(np.cross(vt[0], vt[1]))
+    return _orient_normal(n), float(s[2] / s[0]), d
+
+
+def plane_fit(world_path: np.ndarray) -> tuple[np.ndarray, float]:
+    """The plane that best fits a path (least squares, through its centroid).
+
+    Parameters
+    ----------
+    world_path : ndarray, shape (m, 3)
+        Points, scene units.
+
+    Returns
+    -------
+    normal : ndarray, shape (3,)
+        Unit normal (the direction of least spread), on the side of
+        (1, 1, 1) (so +Z for the XY plane, +X for YZ, +Y for XZ; ties broken
+        towards +Z, else +X, else +Y).  For a line (no unique plane), the
+        perpendicular nearest +Z (else +X); for a point, +Z.
+    flatness : float
+        Smallest over largest singular value of the centred points: 0 for
+        a planar path (and a line or a point), up to 1 for a path spread
+        evenly in 3-D.
+
+    Raises
+    ------
+    RetimeError
+        ``world_path`` is not an (m, 3) array of finite numbers.
+    """
+    n, flat, _d = _plane(_path_points(world_path, "plane_fit"))
+    return n, flat
+
+
+def fit_view(world_path: np.ndarray, width: int, height: int, margin: float = 0.1) -> View:
+    """The suggested view: orthographic, looking along the normal of the path's best-fit plane.
+
+    The camera sits on the side of the plane given by :func:`plane_fit`
+    (+Z for the XY plane, +X for YZ, above for XZ).  Screen up is world +Y
+    projected into the plane when that projection is long enough (more
+    than 0.2); for a (nearly) horizontal plane, seen from above, it is
+    world -Z projected into the plane, as in the ``top`` preset.  Screen
+    right completes a right-handed camera (right = up x towards-viewer).
+    A path in the XY plane gets exactly the ``front`` preset's projection,
+    one in the XZ plane the ``top`` preset's, one in the YZ plane the
+    ``side`` preset's.  A line or a point gets a valid view (a plane
+    containing it, see :func:`plane_fit`).  The path is framed as
+    :func:`preset_view` does.
+
+    Parameters
+    ----------
+    world_path : ndarray, shape (m, 3)
+        The points to view and frame, scene units.
+    width, height : int
+        Viewport, pixels.
+    margin : float
+        Fraction of the viewport left empty on each side.
+
+    Returns
+    -------
+    View
+        Named ``"fit"``.
+    """
+    p = _path_points(world_path, "fit_view")
+    n, _flat, _d = _plane(p)
+    up = _WORLD[1] - (_WORLD[1] @ n) * n
+    if not np.linalg.norm(up) > 0.2:
+        # a (nearly) horizontal plane, seen from above: up is -Z in the plane, as in the top preset
+        up = -_WORLD[2] - (-_WORLD[2] @ n) * n
+    up = _unit(up)
+    right = np.cross(up, n)
+    R = np.vstack([right, up, n])
+    return _framed("fit", R, p, width, height, margin)
+
+
+def _cos_sin_deg(deg: float) -> tuple[float, float]:
+    """cos and sin of an angle in degrees, exact at multiples of 90."""
+    q, r = divmod(float(deg), 90.0)
+    if r == 0.0:
+        return ((1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0))[int(q) % 4]
+    a = np.radians(deg)
+    return float(np.cos(a)), float(np.sin(a))
+
+
+def orbit_axes(azimuth: float, elevation: float) -> np.ndarray:
+    """Camera-from-world rotation of an orbit view (rows: camera x, y, z in world coordinates).
+
+    The ``front`` camera turned by ``azimuth`` degrees about world +Y
+    (right-handed: 90 brings it to +X, the ``side`` preset), then raised by
+    ``elevation`` degrees (clamped to [-90, 90]; positive puts the camera
+    above, looking down; 90 at azimuth 0 is the ``top`` preset).
+    """
+    el = float(np.clip(elevation, -90.0, 90.0))
+    ca, sa = _cos_sin_deg(azimuth)
+    ce, se = _cos_sin_deg(el)
+    right = np.array([ca, 0.0, -sa])
+    up = np.array([-se * sa, ce, -se * ca])
+    back = np.array([ce * sa, se, ce * ca])
+    return np.vstack([right, up, back])
+
+
+def orbit_view(
+    world_path: np.ndarray, azimuth: float, elevation: float, width: int, height: int, margin: float = 0.1
+) -> View:
+    """An orthographic view orbiting the ``front`` view, framing a path.
+
+    Parameters
+    ----------
+    world_path : ndarray, shape (m, 3)
+        The points to frame, scene units.
+    azimuth : float
+        Degrees about world +Y from the front view (90: the ``side`` preset).
+    elevation : float
+        Degrees up from the horizon, clamped to [-90, 90] (positive: camera
+        above, looking down; 90 with azimuth 0: the ``top`` preset).
+    width, height : int
+        Viewport, pixels.
+    margin : float
+        Fraction of the viewport left empty on each side.
+
+    Returns
+    -------
+    View
+        Named ``"orbit:AZ,EL"`` (elevation after clamping).
+
+    Raises
+    ------
+    RetimeError
+        A non-finite angle.
+    """
+    if not (np.isfinite(azimuth) and np.isfinite(elevation)):
+        raise RetimeError(f"orbit_view: azimuth and elevation must be finite degrees, got {azimuth!r}, {elevation!r}")
+    el = float(np.clip(elevation, -90.0, 90.0))
+    p = _path_points(world_path, "orbit_view")
+    return _framed(f"orbit:{float(azimuth):g},{el:g}", orbit_axes(azimuth, el), p, width, height, margin)
+
+
+def parse_orbit(spec: str) -> tuple[float, float]:
+    """``"orbit:AZ,EL"`` to (azimuth, elevation) in degrees.
+
+    Raises
+    ------
+    RetimeError
+        Not ``orbit:`` followed by two finite numbers separated by a comma.
+    """
+    head, _, rest = spec.partition(":")
+    vals: list[float] = []
+    if head == "orbit":
+        try:
+            vals = [float(v) for v in rest.split(",")]
+        except ValueError:
+            vals = []
+    if len(vals) != 2 or not all(np.isfinite(vals)):
+        raise RetimeError(
+            f"view {spec!r}: expected orbit:AZIMUTH,ELEVATION in degrees, e.g. orbit:30,15 "
+            "(azimuth about +Y from the front view, elevation up from the horizon)"
+        )
+    return vals[0], vals[1]
+
+
+VIEW_SPECS_HELP = (
+    "front, side, top: orthographic presets looking down -Z, -X, -Y; "
+    "fit: orthographic, looking straight at the plane that best fits the path; "
+    "orbit:AZ,EL: the front view turned AZ degrees about +Y, then raised EL degrees "
+    "(e.g. orbit:30,15; orbit:90,0 is side, orbit:0,90 is top); "
+    "or the name of a camera in the scene"
+)
+"""What :func:`make_view` accepts, for a command line's help."""
 
 
 def camera_view(scene: Scene, name: str, width: int, height: int, animation: Animation | None = None) -> View:
@@ -178,6 +431,7 @@ def camera_view(scene: Scene, name: str, width: int, height: int, animation: Ani
         known = ", ".join(names) if names else "none"
         raise SceneError(
             f"unknown camera {name!r}; the scene's cameras are {known}; presets: {', '.join(PRESETS)}"
+            "; also fit and orbit:AZ,EL (e.g. orbit:30,15)"
         )
     i = hits[0]
     cam = scene.cameras[scene.nodes[i].camera]
@@ -206,7 +460,22 @@ def make_view(
     height: int,
     animation: Animation | None = None,
 ) -> View:
-    """A preset name or a scene camera's name to a :class:`View`."""
+    """A view spec to a :class:`View` (see :data:`VIEW_SPECS_HELP`).
+
+    ``front``, ``side``, ``top`` (presets), ``fit`` (:func:`fit_view`),
+    ``orbit:AZ,EL`` (:func:`orbit_view`, degrees), else the name of a scene
+    camera.  The built-in names win over a camera of the same name.
+
+    Raises
+    ------
+    RetimeError
+        A malformed ``orbit:`` spec; :class:`SceneError` for an unknown camera.
+    """
     if spec in PRESETS:
         return preset_view(spec, world_path, width, height)
+    if spec == "fit":
+        return fit_view(world_path, width, height)
+    if spec.startswith("orbit:"):
+        az, el = parse_orbit(spec)
+        return orbit_view(world_path, az, el, width, height)
     return camera_view(scene, spec, width, height, animation)
