@@ -124,8 +124,45 @@ class KeyChange:
 
 
 @dataclass
+class SpanInfo:
+    """Where a partial retake (:func:`retime.partial.retime_span`) sits in the animation.
+
+    Attributes
+    ----------
+    a, b : float
+        The performed span, original animation time, seconds.
+    overlap_before, overlap_after : float
+        The blend on each side, seconds of original time (the requested
+        overlap clipped to the animation's key range).
+    i0 : int
+        Index in the full motion path of the first sample of the sub-path
+        that was performed: correspondence pair ``p`` is at full-path sample
+        ``p.motion + i0``.
+    i1 : int
+        Index in the full motion path of its last sample.
+    """
+
+    a: float
+    b: float
+    overlap_before: float
+    overlap_after: float
+    i0: int
+    i1: int
+
+    @property
+    def performed(self) -> tuple[float, float]:
+        """(first, last) original time of the performed sub-path, seconds: the span and its overlaps."""
+        return self.a - self.overlap_before, self.b + self.overlap_after
+
+
+@dataclass
 class RetimeResult:
-    """Everything a retiming produced."""
+    """Everything a retiming produced.
+
+    ``span`` is None for a whole retiming; for a partial retake it says
+    which part of ``motion`` the take, the correspondence and the anchors
+    belong to (the correspondence indexes that sub-path).
+    """
 
     scene: Scene
     animation: Animation
@@ -139,11 +176,13 @@ class RetimeResult:
     deviation: dict
     notes: list[str]
     offset: float
+    span: SpanInfo | None = None
 
     def report(self) -> dict:
         """A JSON-ready report: keys, correspondences, anchors, deviation, notes."""
         m, tp = self.motion, self.timing
-        return {
+        i0 = self.span.i0 if self.span is not None else 0
+        out = {
             "method": self.correspondence.method,
             "view": self.motion.view.describe(),
             "keys": [
@@ -157,9 +196,9 @@ class RetimeResult:
                     "confidence": p.confidence,
                     "pinned": p.pinned,
                     "motion": {
-                        "time": float(m.t[p.motion]),
-                        "arc": float(m.arc[p.motion]),
-                        "xy": m.screen[p.motion].tolist(),
+                        "time": float(m.t[p.motion + i0]),
+                        "arc": float(m.arc[p.motion + i0]),
+                        "xy": m.screen[p.motion + i0].tolist(),
                     },
                     "timing": {
                         "time": float(tp.t[p.timing]),
@@ -175,6 +214,11 @@ class RetimeResult:
             "performance": {"samples": int(tp.t.shape[0]), "duration": tp.duration, "time_offset": tp.t_offset},
             "notes": self.notes + self.correspondence.notes,
         }
+        if self.span is not None:
+            sp = self.span
+            out["span"] = {"a": sp.a, "b": sp.b, "overlap_before": sp.overlap_before,
+                           "overlap_after": sp.overlap_after, "motion_samples": [sp.i0, sp.i1]}
+        return out
 
 
 # --------------------------------------------------------------------------- target
@@ -421,6 +465,251 @@ def _strictly_increasing(x: np.ndarray, gap: float) -> np.ndarray:
     return y
 
 
+def _effective_gap(opts: RetimeOptions) -> float:
+    """Least time between successive keys, seconds: ``opts.min_key_gap``, at least a frame when snapping."""
+    gap = opts.min_key_gap
+    if opts.snap:
+        if not opts.fps or opts.fps <= 0:
+            raise RetimeError("--snap needs --fps N (a positive frame rate)")
+        gap = max(gap, 1.0 / opts.fps)
+    return gap
+
+
+def _check_target(scene: Scene, animation: Animation, target: Target) -> tuple[list[Channel], list[Channel], str]:
+    """The channels of ``target`` and those that drive it; raise if there is no timing to change."""
+    chans = scene.target_channels(target, animation)
+    driving = scene.driving_channels(target, animation)
+    tname = scene.nodes[target.node].name
+    if not driving:
+        raise RetimeError(
+            f"target {tname!r} is not animated in {animation.name!r}: no channel of it or its parents moves it"
+            + ("; its own rotation/scale do not move its origin: try --target NODE@x,y,z" if chans else "")
+        )
+    few = [c for c in driving if c.curve.n_keys < 2]
+    if len(few) == len(driving):
+        raise RetimeError(f"target {tname!r} has fewer than two keys; there is no timing to change")
+    return chans, driving, tname
+
+
+def _check_moves(motion: MotionPath, tname: str) -> None:
+    if not motion.arc[-1] > 1e-9 * max(motion.size, 1.0) or motion.size <= 0:
+        raise RetimeError(
+            f"target {tname!r} does not move in view {motion.view.name!r}; choose another view or target"
+        )
+
+
+def _match(
+    motion: MotionPath,
+    perf_t: np.ndarray,
+    perf_xy: np.ndarray,
+    perf_z: np.ndarray | None,
+    opts: RetimeOptions,
+    o: RetimeOptions,
+    correspondence: Correspondence | None,
+    performance_name: str,
+    notes: list[str],
+) -> tuple[TimingPath, MotionPath, Correspondence, list[Anchor]]:
+    """Timing path, the motion path anchors follow, correspondence and anchors of a take of ``motion``."""
+    from retime import take3d as _t3
+
+    mode3 = _t3.resolve_mode(opts.take3d, perf_z)
+    anchor_motion = motion
+    if mode3 == "ignore":
+        timing = TimingPath.from_arrays(perf_t, perf_xy, opts.smoothing, performance_name)
+        if perf_z is not None and _t3.depth_fraction(perf_z) > 0:
+            notes.append("take3d: ignore — the take's depth left out; x, y used as a sketch in pixels")
+    else:
+        xyz = np.column_stack([np.asarray(perf_xy, dtype=np.float64).reshape(-1, 2),
+                               np.asarray(perf_z, dtype=np.float64).reshape(-1)])
+        timing, _proj, tnotes = _t3.timing_path_3d(perf_t, xyz, motion, mode3, opts.smoothing, performance_name)
+        notes.extend(tnotes)
+        if mode3 == "match3d":
+            # anchors follow the path in space on both sides (the take's arc is its 3-D arc)
+            anchor_motion = _t3.with_world_arc(motion)
+    u = opts.feature_gap if opts.feature_gap is not None else feature_gap(motion)
+    if correspondence is None and mode3 == "match3d":
+        corr = _t3.match3d_correspondence(anchor_motion, timing)
+        if opts.method != DEFAULT_METHOD:
+            notes.append(f"take3d: method {opts.method!r} is for 2-D sketches; the 3-D take was matched by match3d "
+                         "(--take3d project uses the method)")
+    else:
+        corr = correspondence or correspond(opts.method, motion, timing, u)
+    corr.validate(len(motion.t), len(timing.t))
+    anchors = build_anchors(anchor_motion, timing, corr, o, notes)
+    return timing, anchor_motion, corr, anchors
+
+
+def _snap_knots(new_knots: np.ndarray, opts: RetimeOptions) -> np.ndarray:
+    """Knot times put on frames of ``opts.fps`` when snapping (order kept), else as they are."""
+    if opts.snap:
+        fr = np.round(new_knots * opts.fps) / opts.fps
+        return _strictly_increasing(fr, 1.0 / opts.fps)
+    return new_knots
+
+
+def warp_knots(scene: Scene, animation: Animation, target: Target) -> tuple[np.ndarray, np.ndarray]:
+    """The key times of ``target``'s channels and which of them may be knots of a warp.
+
+    A key time strictly inside a moving segment of another driving channel
+    is not a knot: it must follow its neighbours linearly so the channels
+    stay in step (see the module's docstring).
+
+    Returns
+    -------
+    key_times : ndarray, shape (k,)
+        Every key time of the channels of ``target`` (its own and its
+        parents'), seconds, sorted, unique.
+    knot_ok : ndarray of bool, shape (k,)
+        True where the key time is a free knot; ``key_times[knot_ok]`` are
+        the knots of every warp :func:`retime_animation` builds.
+    """
+    chans = scene.target_channels(target, animation)
+    driving = scene.driving_channels(target, animation)
+    if not chans:
+        raise RetimeError("the target has no animated channels")
+    key_times = np.unique(np.concatenate([c.curve.times for c in chans]))
+    return key_times, _knot_mask(key_times, driving)
+
+
+@dataclass
+class AppliedWarp:
+    """The original channels moved in time by a warp (:func:`apply_warp`).
+
+    Attributes
+    ----------
+    scene : Scene
+        A copy of the scene with the retimed animation in place of the old one.
+    animation : Animation
+        The retimed animation (channels that do not drive the target unchanged).
+    channels : list of Channel
+        The retimed channels of the target, in :meth:`Scene.target_channels` order.
+    keys : list of KeyChange
+        Every key's old and new time.
+    deviation : dict
+        Measured spatial deviation (see :class:`RetimeResult`).
+    notes : list of str
+        Tangents fixed or broken, keys that follow their neighbours.
+    """
+
+    scene: Scene
+    animation: Animation
+    channels: list[Channel]
+    keys: list[KeyChange]
+    deviation: dict
+    notes: list[str]
+
+
+def apply_warp(
+    scene: Scene,
+    animation: Animation,
+    target: Target,
+    warp: TimeWarp,
+    opts: RetimeOptions | None = None,
+    *,
+    motion: MotionPath,
+    measure: bool = True,
+) -> AppliedWarp:
+    """Move every key of the channels that drive ``target`` to its warped time, keeping the path.
+
+    Each key goes to ``warp(old time)`` (put on frames with ``opts.snap``,
+    and kept strictly increasing, at least ``opts.min_key_gap`` apart
+    where the warp would bring keys together); handle time offsets are
+    scaled per segment (auto tangents frozen, handles broken where the
+    speed differs on each side) so each curve's path is unchanged.
+
+    Parameters
+    ----------
+    scene, animation, target
+        What to retime; never modified.
+    warp : TimeWarp
+        Old animation time to new time, seconds.  Its knots inside the key
+        range must be free knots (:func:`warp_knots`), as every warp
+        retiming builds: a knot inside another driving channel's moving
+        segment would put the channels out of step.
+    opts : RetimeOptions
+        ``snap``, ``fps`` and ``min_key_gap`` are used.
+    motion : MotionPath
+        The target's motion path (of the original animation), for the
+        measured deviation.
+    measure : bool
+        Measure the spatial deviation (one more evaluation of the path).
+
+    Returns
+    -------
+    AppliedWarp
+
+    Raises
+    ------
+    RetimeError
+        ``warp`` has a knot where no knot may be; ``--snap`` without ``--fps``.
+    """
+    opts = opts or RetimeOptions()
+    gap = _effective_gap(opts)
+    key_times, knot_ok = warp_knots(scene, animation, target)
+    knots = key_times[knot_ok]
+    inner = warp.old[(warp.old > key_times[0]) & (warp.old < key_times[-1])]
+    if inner.size:
+        tol = 1e-9 * max(float(key_times[-1] - key_times[0]), 1e-300)
+        k = np.searchsorted(knots, inner)
+        hi = np.minimum(k, knots.shape[0] - 1)
+        lo = np.maximum(k - 1, 0)
+        near = np.minimum(np.abs(knots[hi] - inner), np.abs(knots[lo] - inner))
+        bad = inner[near > tol]
+        if bad.size:
+            raise RetimeError(
+                f"apply_warp: warp has knot(s) at {', '.join(f'{b:.6g}' for b in bad[:5])} s, which are not free key "
+                "times of the target's channels; build warps on warp_knots(...) so the path stays the same"
+            )
+    notes: list[str] = []
+    chans = scene.target_channels(target, animation)
+    new_channels: list[Channel] = []
+    keys: list[KeyChange] = []
+    by_id = {}
+    for ch in chans:
+        nt = warp(ch.curve.times)
+        if opts.snap:
+            nt = np.round(nt * opts.fps) / opts.fps
+            nt = _strictly_increasing(nt, 1.0 / opts.fps)
+        elif ch.curve.n_keys > 1 and not np.all(np.diff(nt) > 0):
+            nt = _strictly_increasing(nt, gap)
+        curve, cnotes = ch.curve.retimed(nt)
+        if cnotes["frozen_auto"]:
+            notes.append(f"{ch.label(scene)}: {len(cnotes['frozen_auto'])} auto tangent(s) fixed so the path stays put")
+        if cnotes["broken"]:
+            notes.append(f"{ch.label(scene)}: handles of key(s) {cnotes['broken']} broken (speed differs on each side)")
+        new_ch = replace(ch, curve=curve)
+        new_channels.append(new_ch)
+        by_id[id(ch)] = new_ch
+        follows = ~np.isin(ch.curve.times, knots)
+        for i in range(ch.curve.n_keys):
+            keys.append(KeyChange(ch.label(scene), i, float(ch.curve.times[i]), float(nt[i]), bool(follows[i])))
+    new_anim = Animation(animation.name, [by_id.get(id(c), c) for c in animation.channels])
+    new_scene = replace(
+        scene, animations=[new_anim if a is animation else a for a in scene.animations], meta=dict(scene.meta)
+    )
+
+    # measured spatial deviation: the new animation at W(t) against the old one at t
+    size = motion.world_size
+    deviation: dict = {"measured": measure, "path_size_world": size, "samples": int(motion.t.shape[0])}
+    if measure:
+        new_world = new_scene.world_points(target, warp(motion.t), new_anim)
+        dev_world = np.linalg.norm(new_world - motion.world, axis=1)
+        dev_px = np.linalg.norm(motion.view.project(new_world) - motion.screen, axis=1)
+        deviation.update(
+            max_world=float(dev_world.max()),
+            max_pixels=float(dev_px.max()),
+            relative=float(dev_world.max() / size) if size > 0 else 0.0,
+            meaning="largest distance between the old path at t and the new path at warp(t); "
+            "bounds the Hausdorff distance between the two paths",
+        )
+    if np.sum(~knot_ok):
+        notes.append(
+            f"{int(np.sum(~knot_ok))} key time(s) lie inside another driving channel's moving segment; "
+            "they follow their neighbours so the channels stay in step"
+        )
+    return AppliedWarp(new_scene, new_anim, new_channels, keys, deviation, notes)
+
+
 def retime_animation(
     scene: Scene,
     animation: Animation,
@@ -472,57 +761,16 @@ def retime_animation(
     """
     opts = opts or RetimeOptions()
     notes: list[str] = []
-    chans = scene.target_channels(target, animation)
-    driving = scene.driving_channels(target, animation)
-    tname = scene.nodes[target.node].name
-    if not driving:
-        raise RetimeError(
-            f"target {tname!r} is not animated in {animation.name!r}: no channel of it or its parents moves it"
-            + ("; its own rotation/scale do not move its origin: try --target NODE@x,y,z" if chans else "")
-        )
-    few = [c for c in driving if c.curve.n_keys < 2]
-    if len(few) == len(driving):
-        raise RetimeError(f"target {tname!r} has fewer than two keys; there is no timing to change")
-
-    gap = opts.min_key_gap
-    if opts.snap:
-        if not opts.fps or opts.fps <= 0:
-            raise RetimeError("--snap needs --fps N (a positive frame rate)")
-        gap = max(gap, 1.0 / opts.fps)
+    chans, driving, tname = _check_target(scene, animation, target)
+    gap = _effective_gap(opts)
     o = replace(opts, min_key_gap=gap)
 
     if motion is None:
         motion = motion_path(scene, animation, target, view_factory, opts.samples)
-    if not motion.arc[-1] > 1e-9 * max(motion.size, 1.0) or motion.size <= 0:
-        raise RetimeError(
-            f"target {tname!r} does not move in view {motion.view.name!r}; choose another view or target"
-        )
-    from retime import take3d as _t3
-
-    mode3 = _t3.resolve_mode(opts.take3d, perf_z)
-    anchor_motion = motion
-    if mode3 == "ignore":
-        timing = TimingPath.from_arrays(perf_t, perf_xy, opts.smoothing, performance_name)
-        if perf_z is not None and _t3.depth_fraction(perf_z) > 0:
-            notes.append("take3d: ignore — the take's depth left out; x, y used as a sketch in pixels")
-    else:
-        xyz = np.column_stack([np.asarray(perf_xy, dtype=np.float64).reshape(-1, 2),
-                               np.asarray(perf_z, dtype=np.float64).reshape(-1)])
-        timing, _proj, tnotes = _t3.timing_path_3d(perf_t, xyz, motion, mode3, opts.smoothing, performance_name)
-        notes.extend(tnotes)
-        if mode3 == "match3d":
-            # anchors follow the path in space on both sides (the take's arc is its 3-D arc)
-            anchor_motion = _t3.with_world_arc(motion)
-    u = opts.feature_gap if opts.feature_gap is not None else feature_gap(motion)
-    if correspondence is None and mode3 == "match3d":
-        corr = _t3.match3d_correspondence(anchor_motion, timing)
-        if opts.method != DEFAULT_METHOD:
-            notes.append(f"take3d: method {opts.method!r} is for 2-D sketches; the 3-D take was matched by match3d "
-                         "(--take3d project uses the method)")
-    else:
-        corr = correspondence or correspond(opts.method, motion, timing, u)
-    corr.validate(len(motion.t), len(timing.t))
-    anchors = build_anchors(anchor_motion, timing, corr, o, notes)
+    _check_moves(motion, tname)
+    timing, anchor_motion, corr, anchors = _match(
+        motion, perf_t, perf_xy, perf_z, opts, o, correspondence, performance_name, notes
+    )
 
     key_times = np.unique(np.concatenate([c.curve.times for c in chans]))
     knot_ok = _knot_mask(key_times, driving)
@@ -532,59 +780,14 @@ def retime_animation(
     first_old = float(key_times[0])
     start = first_old if opts.start is None else float(opts.start)
     offset = start - float(new_knots[0])
-    new_knots = new_knots + offset
-    if opts.snap:
-        fr = np.round(new_knots * opts.fps) / opts.fps
-        new_knots = _strictly_increasing(fr, 1.0 / opts.fps)
+    new_knots = _snap_knots(new_knots + offset, opts)
     if knots.shape[0] < 2:
         raise RetimeError("only one key time can move freely; nothing to retime")
     warp = TimeWarp(knots, new_knots)
 
-    new_channels: list[Channel] = []
-    keys: list[KeyChange] = []
-    by_id = {}
-    for ch in chans:
-        nt = warp(ch.curve.times)
-        if opts.snap:
-            nt = np.round(nt * opts.fps) / opts.fps
-            nt = _strictly_increasing(nt, 1.0 / opts.fps)
-        elif ch.curve.n_keys > 1 and not np.all(np.diff(nt) > 0):
-            nt = _strictly_increasing(nt, gap)
-        curve, cnotes = ch.curve.retimed(nt)
-        if cnotes["frozen_auto"]:
-            notes.append(f"{ch.label(scene)}: {len(cnotes['frozen_auto'])} auto tangent(s) fixed so the path stays put")
-        if cnotes["broken"]:
-            notes.append(f"{ch.label(scene)}: handles of key(s) {cnotes['broken']} broken (speed differs on each side)")
-        new_ch = replace(ch, curve=curve)
-        new_channels.append(new_ch)
-        by_id[id(ch)] = new_ch
-        follows = ~np.isin(ch.curve.times, knots)
-        for i in range(ch.curve.n_keys):
-            keys.append(KeyChange(ch.label(scene), i, float(ch.curve.times[i]), float(nt[i]), bool(follows[i])))
-    new_anim = Animation(animation.name, [by_id.get(id(c), c) for c in animation.channels])
-    new_scene = replace(
-        scene, animations=[new_anim if a is animation else a for a in scene.animations], meta=dict(scene.meta)
-    )
-
-    # measured spatial deviation: the new animation at W(t) against the old one at t
-    size = motion.world_size
-    deviation: dict = {"measured": measure, "path_size_world": size, "samples": int(motion.t.shape[0])}
-    if measure:
-        new_world = new_scene.world_points(target, warp(motion.t), new_anim)
-        dev_world = np.linalg.norm(new_world - motion.world, axis=1)
-        dev_px = np.linalg.norm(motion.view.project(new_world) - motion.screen, axis=1)
-        deviation.update(
-            max_world=float(dev_world.max()),
-            max_pixels=float(dev_px.max()),
-            relative=float(dev_world.max() / size) if size > 0 else 0.0,
-            meaning="largest distance between the old path at t and the new path at warp(t); "
-            "bounds the Hausdorff distance between the two paths",
-        )
-    if np.sum(~knot_ok):
-        notes.append(
-            f"{int(np.sum(~knot_ok))} key time(s) lie inside another driving channel's moving segment; "
-            "they follow their neighbours so the channels stay in step"
-        )
+    applied = apply_warp(scene, animation, target, warp, opts, motion=motion, measure=measure)
+    notes.extend(applied.notes)
     return RetimeResult(
-        new_scene, new_anim, new_channels, warp, motion, timing, corr, anchors, keys, deviation, notes, offset
+        applied.scene, applied.animation, applied.channels, warp, motion, timing, corr, anchors, applied.keys,
+        applied.deviation, notes, offset
     )
