@@ -41,8 +41,10 @@ def add_retime_arguments(p: argparse.ArgumentParser, scene_required: bool = True
                    help="the node whose timing was performed, or a point fixed in its frame "
                         "(default: the node that moves the most)")
     p.add_argument("--animation", metavar="NAME", default=None, help="which animation (default: the first)")
-    p.add_argument("--view", metavar="CAMERA|front|side|top", default=None,
-                   help="the view the performance was drawn in: a scene camera's name or a preset that frames the path "
+    p.add_argument("--view", metavar="SPEC", default=None,
+                   help="the view the performance was drawn in: a scene camera's name, a preset that frames the path "
+                        "(front, side, top), fit (looking square-on at the plane that fits the path best) or "
+                        "orbit:AZ,EL (the front view turned AZ degrees about +Y, raised EL degrees) "
                         "(default: the recording's own, else front)")
     p.add_argument("--viewport", metavar="WxH", default=None,
                    help="viewport size in pixels (default: the recording's own, else 1280x720)")

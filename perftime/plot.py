@@ -24,6 +24,8 @@ def plot_result(result, path: Path, title: str = "") -> Path:
     from replay.csvfile import atomic_write_bytes
 
     m, tp, corr = result.motion, result.timing, result.correspondence
+    span = getattr(result, "span", None)
+    i0 = span.i0 if span is not None else 0  # a partial retake's pairs index its sub-path
     fig, (ax, cx, bx) = plt.subplots(1, 3, figsize=(19, 6), gridspec_kw={"width_ratios": [1.6, 1, 1]})
     ax.plot(m.screen[:, 0], m.screen[:, 1], color="#1f5fbf", lw=2, label="motion path")
     ax.plot(tp.screen[:, 0], tp.screen[:, 1], color="#e07b00", lw=1, alpha=0.85, label="performance (timing path)")
@@ -33,7 +35,7 @@ def plot_result(result, path: Path, title: str = "") -> Path:
                label="keys")
     off = 0.012 * max(m.view.width, m.view.height)
     for i, p in enumerate(corr.pairs):
-        a, b = m.screen[p.motion], tp.screen[p.timing]
+        a, b = m.screen[p.motion + i0], tp.screen[p.timing]
         ax.plot([a[0], b[0]], [a[1], b[1]], color="grey", lw=0.8, ls="--", zorder=3)
         col = plt.cm.RdYlGn(0.15 + 0.7 * float(p.confidence))
         for q, edge, d in ((a, "#1f5fbf", -1), (b, "#e07b00", 1)):
@@ -58,7 +60,7 @@ def plot_result(result, path: Path, title: str = "") -> Path:
             label="performance")
     cx.plot(result.warp(m.t), m.arc / m.arc[-1], color="#1a9641", lw=1.2, ls="--", label="retimed animation")
     for i, p in enumerate(corr.pairs):
-        cx.axhline(m.arc[p.motion] / m.arc[-1], color="grey", lw=0.4, alpha=0.5)
+        cx.axhline(m.arc[p.motion + i0] / m.arc[-1], color="grey", lw=0.4, alpha=0.5)
     cx.set_xlabel("time (s)")
     cx.set_ylabel("fraction of the path travelled")
     cx.set_title("timing: how far along the path, when")

@@ -305,15 +305,19 @@ class Session:
 
     # ------------------------------------------------------------------ takes
     def span_limits(self, span: tuple[float, float] | None, overlap: float) -> tuple[int, int]:
-        """Motion-path samples ``(i0, i1)`` a take of ``span`` (with ``overlap``) performs."""
+        """Motion-path samples ``(i0, i1)`` a take of ``span`` (with ``overlap``) performs.
+
+        The same samples :func:`retime.partial.span_motion` picks, so the
+        correspondence of a span take indexes what the retiming uses.
+        """
         if span is None:
             return 0, len(self.motion.t) - 1
-        a, b = span
-        lo = max(a - overlap, float(self.motion.t[0]))
-        hi = min(b + overlap, float(self.motion.t[-1]))
-        i0 = int(np.argmin(np.abs(self.motion.t - lo)))
-        i1 = int(np.argmin(np.abs(self.motion.t - hi)))
-        return i0, i1
+        from retime.partial import span_motion
+
+        lo = max(span[0] - overlap, float(self.key_times[0]))
+        hi = min(span[1] + overlap, float(self.key_times[-1]))
+        sub, i0 = span_motion(self.motion, lo, hi)
+        return i0, i0 + len(sub.t) - 1
 
     def take_motion(self, take: Take | None = None) -> tuple[MotionPath, int]:
         """The motion path (or sub-path) ``take`` performs and its first sample's index in the full path."""
@@ -367,11 +371,14 @@ class Session:
         from retime.partial import retime_span
 
         b = base if base is not None else self._identity
-        return retime_span(
+        r = retime_span(
             self.scene, self.animation, self.target, self.view_factory, take.t, take.xy, b, take.span,
             take.overlap, self._options(take), motion=self.motion, correspondence=corr, perf_z=take.z,
             performance_name="take",
         )
+        if r.span is not None and r.span.i0 != self.take_motion(take)[1]:  # pragma: no cover - a bug
+            raise StudioError("internal: the retake's sub-path and the retiming's differ; please report this")
+        return r
 
     def perform(self, take: Take) -> RetimeResult:
         """Match and retime a finished take (undoable); returns the result."""
