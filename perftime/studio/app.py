@@ -294,9 +294,14 @@ class Studio:
         return 0
 
     def close(self) -> None:
+        """Stop a recording in progress (it stays on disk), release the input, close the window."""
         self._stop_recorder("studio closed")
         try:
             self.input.close()
+        except Exception:
+            pass
+        try:
+            self.pg.display.quit()
         except Exception:
             pass
 
@@ -752,6 +757,8 @@ class Studio:
         """Start recording; a take started by pen contact ends when it lifts, one started by Space with Space."""
         self.mode = RECORDING
         self.take_by_contact = by_contact
+        self.say("recording: trace to the end, then " + ("lift the pen" if by_contact else "press Space")
+                 + (f" (the animation plays beside it at {self.speed:g}x)" if self.ghost else "") + "; Esc cancels")
         self.take_parts = []
         self.live = None
         self.take_started = self.clock.now()
