@@ -67,7 +67,8 @@ def _size(text: str, opt: str) -> tuple[int, int]:
     try:
         return parse_viewport(text)
     except Exception as exc:
-        raise UserError(f"{opt} {text!r}: {exc}") from None
+        msg = str(exc)
+        raise UserError(msg.replace("--viewport", opt) if text in msg else f"{opt} {text!r}: {msg}") from None
 
 
 def run(args: argparse.Namespace) -> int:

@@ -156,13 +156,12 @@ class Studio:
                  output: Path | None = None, force: bool = False) -> None:
         pg = _pygame()
         self.pg = pg
-        pg.display.init()
-        pg.font.init()
-        flags = pg.RESIZABLE
-        self.surface = pg.display.set_mode(size, flags)
-        pg.display.set_caption(f"perftime studio — {session.scene_path.name}")
         self.s = session
         self.clock = clock or HostClock()
+        from perftime.studio.inputs import is_mouse, open_input
+
+        # a device opens before the window, so a bad URL is reported without a window flashing up
+        self.input = None if is_mouse(device) else open_input(device, session.viewport, self.clock, self.to_view_from_window)
         self.record = record
         self.takes_dir = takes_dir
         self.output = output
@@ -188,6 +187,7 @@ class Studio:
         self.selected: int | None = None
         self.drag: tuple[int, str] | None = None  # (number, "motion"|"take")
         self.drag_pos: tuple[float, float] | None = None
+        self.drag_from: tuple[float, float] | None = None
         self.pending: tuple[str, int] | None = None  # ("motion"|"take", sample) of a half-made pair
         self.hover: tuple[int, str] | None = None
         # preview
@@ -206,9 +206,12 @@ class Studio:
         self._timing_cache: tuple[Any, np.ndarray] | None = None
         self._cand_cache: tuple[Any, dict] | None = None
         self.frame_times: list[float] = []
-        from perftime.studio.inputs import open_input
-
-        self.input = open_input(device, session.viewport, self.clock, self.to_view_from_window)
+        pg.display.init()
+        pg.font.init()
+        self.surface = pg.display.set_mode(size, pg.RESIZABLE)
+        pg.display.set_caption(f"perftime studio — {session.scene_path.name}")
+        if self.input is None:
+            self.input = open_input(device, session.viewport, self.clock, self.to_view_from_window)
         self.layout = self._layout()
         _warm_up(session.method)
 
@@ -349,6 +352,9 @@ class Studio:
             return
         if self.help:
             self.help = False
+        if ctrl and self.mode in (ARMED, RECORDING):
+            self.say("finish the take first (or Esc cancels it)", "warn")
+            return
         if ctrl:
             if k == pg.K_z and mod & pg.KMOD_SHIFT or k == pg.K_y:
                 self.say(f"redone: {self.s.redo()}")
@@ -557,6 +563,7 @@ class Studio:
                 self.selected, side = hit
                 self.drag = hit
                 self.drag_pos = v
+                self.drag_from = (float(pos[0]), float(pos[1]))
                 self.pending = None
                 self.say(f"correspondence {hit[0]} selected: drag to move it, Del deletes it")
                 return
@@ -609,11 +616,10 @@ class Studio:
             n, side = self.drag
             self.drag = None
             v = self.to_view_from_window(*pos)
-            start = self.drag_pos
             self.drag_pos = None
-            mm, _ = self._marker_xy(n, side)
-            if np.hypot(v[0] - mm[0], v[1] - mm[1]) < 3 / self.layout.scale:
-                return  # a click, not a drag
+            fx, fy = getattr(self, "drag_from", (pos[0], pos[1]))
+            if np.hypot(pos[0] - fx, pos[1] - fy) < 4:
+                return  # a click (it selects), not a drag
             if side == "motion":
                 i = self._nearest_sample(self.s.motion.screen, v, self._span_range())
                 n2 = self.s.move_pair(n, motion_sample=i)
@@ -623,7 +629,6 @@ class Studio:
             self.selected = n2
             self.say(f"correspondence {n} moved (now {n2}, pinned); the rest matched again")
             self._after_change()
-            del start
 
     # ------------------------------------------------------------------ hit testing
     def _timing_screen(self) -> np.ndarray:
@@ -702,12 +707,17 @@ class Studio:
         self.mode = ORBIT
 
     def _set_target(self, name: str) -> None:
+        if name == self.s.target_name:
+            others = [c for c in self.s.candidates if c != name]
+            self.say(f"{name} is already the target" + ("" if others else " (the only thing that moves)"))
+            return
+        previous = self.s.target_name
         self.s.set_target(name)
         self._cand_cache = None
         self.span = None
         self.mode = LOOK
         self.preview_t = self.s.time_range()[0]
-        self.say(f"target {name}: timing starts from the original again")
+        self.say(f"target {name}: its original timing (Ctrl+Z brings back {previous} and its timing)")
 
     # ------------------------------------------------------------------ span selection
     def _span_text(self) -> str:

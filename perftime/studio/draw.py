@@ -62,9 +62,9 @@ def frame(st: "Studio") -> None:
     """Draw the whole window: cached layers for what did not change, then what moves."""
     surf, L, s = st.surface, st.layout, st.s
     size = (L.w, L.h)
-    base = (size, id(s.motion), id(s.state), st.mode, st.span, st.span_first, st.overlap)
+    base = (size, s.path_version, s.state.serial, st.mode, st.span, st.span_first, st.overlap)
     edit = (st.selected, st.hover, st.pending, st.drag) if st.mode == A.EDIT else None
-    _cached(st, "canvas", base + (edit, id(st._cand_cache[1]) if st._cand_cache else None), L.canvas,
+    _cached(st, "canvas", base + (edit,), L.canvas,
             lambda: canvas_static(st))
     canvas_dynamic(st)
     _cached(st, "timeline", base + (st._timeline_range(),), L.timeline, lambda: timeline_static(st))
@@ -95,7 +95,7 @@ def topbar(st: "Studio") -> None:
 
 def _path_points(st: "Studio") -> list:
     """Window points of the motion path (cached per path and layout)."""
-    key = (id(st.s.motion), st.layout.scale, st.layout.ox, st.layout.oy)
+    key = (st.s.path_version, st.s.target_spec, st.layout.scale, st.layout.ox, st.layout.oy)
     c = st.__dict__.get("_path_pts")
     if c is None or c[0] != key:
         c = (key, _pts(st, st.s.motion.screen))

@@ -190,8 +190,11 @@ class SimPathInput(StudioInput):
 
         if url.split("?")[0].rstrip("/") not in (SIM_PATH_PREFIX, "sim://path"):
             raise DeviceURLError(f"{url!r}: expected sim:path[?OPTION=VALUE&...]")
-        parsed = split_url(url.replace("sim:path", "sim:", 1) if url.startswith("sim:path") else url.replace("sim://path", "sim:", 1))
-        opts: dict[str, Any] = SimDevice.parse_options(parsed)
+        inner = url.replace("sim:path", "sim:", 1) if url.startswith("sim:path") else url.replace("sim://path", "sim:", 1)
+        try:
+            opts: dict[str, Any] = SimDevice.parse_options(split_url(inner))
+        except DeviceURLError as exc:  # quote the URL as the user typed it
+            raise DeviceURLError(str(exc).replace(repr(inner), repr(url)).replace(inner, url)) from None
         opts.setdefault("period", 3.0)
         opts.setdefault("duration", opts["period"])
         opts.setdefault("profile", "ease")
@@ -235,10 +238,15 @@ class SimPathInput(StudioInput):
         self.dev = None
 
 
+def is_mouse(url: str | None) -> bool:
+    """Whether ``--device`` means the studio window's own mouse."""
+    return url is None or url.split("?")[0] in ("mouse:", "mouse", "mouse://")
+
+
 def open_input(url: str | None, viewport: tuple[int, int], clock: HostClock,
                to_view: Callable[[float, float], tuple[float, float]]) -> StudioInput:
     """The input for ``--device URL`` (None or ``mouse:`` for the mouse)."""
-    if url is None or url.split("?")[0] in ("mouse:", "mouse", "mouse://"):
+    if is_mouse(url):
         return MouseInput(viewport, clock, to_view)
     if url.startswith(SIM_PATH_PREFIX) or url.startswith("sim://path"):
         return SimPathInput(url, viewport, clock)

@@ -24,8 +24,9 @@ device's camera frame) and is flattened onto its best plane for matching
 
 from __future__ import annotations
 
+import itertools
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -80,9 +81,16 @@ class Take:
     path: Path | None = None
 
 
+_SERIAL = itertools.count(1)
+
+
 @dataclass(frozen=True)
 class State:
-    """One undoable state of the session."""
+    """One undoable state of the session.
+
+    ``view`` and ``target`` are the view and target spec the state belongs
+    to (undo brings them back); ``serial`` is unique per state, for caches.
+    """
 
     base: TimeWarp | None  # timing a span take is spliced onto (None: the original timing)
     take: Take | None
@@ -91,6 +99,9 @@ class State:
     corr: Correspondence | None = None
     result: RetimeResult | None = None
     label: str = ""
+    view: str = ""
+    target: str = ""
+    serial: int = field(default_factory=lambda: next(_SERIAL), compare=False)
 
 
 @dataclass
@@ -170,7 +181,8 @@ class Session:
         self.view_spec = view
         self._undo: list[State] = []
         self._redo: list[State] = []
-        self.state = State(None, None, label="opened")
+        self.path_version = 0
+        self.state = State(None, None, label="opened", view=view, target=self.target_spec)
         self.saved_state: State | None = self.state
         self.last_saved: Path | None = None
         self._recompute_path()
@@ -203,6 +215,7 @@ class Session:
         return make_view(self.scene, self.view_spec, world, self.viewport[0], self.viewport[1], self.animation)
 
     def _recompute_path(self) -> None:
+        self.path_version += 1
         self.motion: MotionPath = motion_path(self.scene, self.animation, self.target, self.view_factory, self.n_samples)
         if not self.motion.arc[-1] > 0:
             raise StudioError(
@@ -217,7 +230,9 @@ class Session:
         self._editor_state: State | None = None
 
     def set_view(self, spec: str) -> None:
-        """Change the view; a take drawn in the old view keeps its timing but is no longer editable."""
+        """Change the view (undoable); a take drawn in the old view keeps its timing but is not editable here."""
+        if spec == self.view_spec:
+            return
         old = self.view_spec
         self.view_spec = spec
         try:
@@ -226,12 +241,13 @@ class Session:
             self.view_spec = old
             self._recompute_path()
             raise StudioError(f"view {spec!r}: {exc}") from None
-        if self.state.take is not None:
-            self._push(State(self.warp if self.state.result else None, None, result=self.state.result,
-                             label=f"view {spec}"))
+        keep = self.warp if self.state.result is not None else self.state.base
+        self._push(State(keep, None, result=self.state.result, label=f"view {spec}"))
 
     def set_target(self, spec: str) -> None:
-        """Retarget; the timing goes back to the original (undo brings the old target's timing back)."""
+        """Retarget (undoable: undo brings the old target back with its timing); the new one starts from its original timing."""
+        if spec == self.target_spec:
+            return
         old_t, old_spec = self.target, self.target_spec
         try:
             self.target = parse_target(self.scene, spec)
@@ -241,9 +257,18 @@ class Session:
             self.target, self.target_spec = old_t, old_spec
             self._recompute_path()
             raise StudioError(f"target {spec!r}: {exc}") from None
-        self._undo.clear()
-        self._redo.clear()
-        self.state = State(None, None, label=f"target {spec}")
+        self._push(State(None, None, label=f"target {spec}"))
+
+    def _sync_to_state(self) -> None:
+        """After undo/redo: bring back the state's view and target."""
+        st = self.state
+        if (st.view and st.view != self.view_spec) or (st.target and st.target != self.target_spec):
+            if st.target:
+                self.target = parse_target(self.scene, st.target)
+                self.target_spec = st.target
+            if st.view:
+                self.view_spec = st.view
+            self._recompute_path()
 
     def candidate_paths(self, n: int = 400) -> dict[str, np.ndarray]:
         """Every movable node's path in the current view, ``{name: (n, 2) pixels}`` (for picking)."""
@@ -508,6 +533,7 @@ class Session:
 
     # ------------------------------------------------------------------ undo
     def _push(self, st: State) -> None:
+        st = replace(st, view=self.view_spec, target=self.target_spec, serial=st.serial)
         self._undo.append(self.state)
         del self._undo[:-200]
         self._redo.clear()
@@ -526,6 +552,7 @@ class Session:
         self._redo.append(self.state)
         label = self.state.label
         self.state = self._undo.pop()
+        self._sync_to_state()
         return label
 
     def redo(self) -> str:
@@ -534,12 +561,17 @@ class Session:
             raise StudioError("nothing to redo")
         self._undo.append(self.state)
         self.state = self._redo.pop()
+        self._sync_to_state()
         return self.state.label
 
     # ------------------------------------------------------------------ saving
     @property
     def unsaved(self) -> bool:
-        return self.state.result is not None and self.state is not self.saved_state
+        """A retiming would be lost: the newest state with a result (this one, or one undo can bring back) is not saved."""
+        for st in [self.state, *reversed(self._undo)]:
+            if st.result is not None:
+                return st is not self.saved_state
+        return False
 
     def default_output(self) -> Path:
         """``SCENE-retimed.EXT`` beside the scene."""
@@ -552,7 +584,15 @@ class Session:
             raise StudioError("nothing to save yet: perform a take first")
         o = Path(out) if out is not None else self.default_output()
         r = self.state.result
-        path = save_scene(self.sf, r.scene, o, r.channels, force=force)
+        if not force and o.resolve() in [p.resolve() for p in self.sf.input_files()]:
+            raise StudioError(f"{o}: that is an input file; the studio never saves over it "
+                              "(start it with -o OTHER, or -o THIS --force to allow)")
+        try:
+            path = save_scene(self.sf, r.scene, o, r.channels, force=force)
+        except RetimeError as exc:
+            raise StudioError(f"saving {o}: {exc}") from None
+        except OSError as exc:
+            raise StudioError(f"saving {o}: {exc.strerror or exc}") from None
         self.saved_state = self.state
         self.last_saved = path
         return path
