@@ -25,6 +25,21 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+def _copy_for_studio(scene: Path, out_dir: Path) -> Path | None:
+    """A copy of the bundled scene to open in the studio (its takes then land beside it, not in the package)."""
+    import shutil
+
+    dst = out_dir / "studio" / scene.name
+    try:
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        for f in [scene, *scene.parent.glob("*.bin")]:
+            if not (dst.parent / f.name).exists():
+                shutil.copyfile(f, dst.parent / f.name)
+    except OSError:
+        return None
+    return dst
+
+
 def run(args: argparse.Namespace) -> int:
     import recordings
     from perftime.cmd_retime import do_retime, print_key_table, print_summary, write_report
@@ -58,5 +73,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"retimed scene: {written}")
     print(f"report:        {report}")
     print(f"picture:       {picture}")
+    studio_scene = _copy_for_studio(scene, out_dir)
     print(f"done in {time.perf_counter() - t0:.2f} s")
+    if studio_scene is not None:
+        print(f"perform it yourself: perftime studio {studio_scene}")
     return 0

@@ -43,6 +43,9 @@ def test_demo_writes_what_it_says(tmp_path, capsys):
     assert len(rep["keys"]) == 22 and len(rep["correspondences"]) >= 11
     png = (tmp_path / "d" / "bounce-retimed.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    # a copy to perform in the studio, so its takes land there and not in the installed package
+    copy = tmp_path / "d" / "studio" / "bounce.gltf"
+    assert copy.exists() and f"perftime studio {copy}" in out
 
 
 def test_retime_prints_every_key_and_writes_report(work, capsys):
