@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import textwrap
 from pathlib import Path
 
 from perftime.cli import UserError
@@ -16,14 +17,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "studio",
         help="interactive window: perform over the path, see and fix the match, preview, save",
-        description=(
+        description=textwrap.fill(
             "Open SCENE in a window showing the target's motion path with numbered keys. Press P and "
             "perform: trace the path at the speed you imagine (mouse by default, or --device). The match "
             "between your stroke and the path is drawn numbered and coloured by confidence; fix it with E, "
             "retake a span of keys with K, preview with Space, save with Ctrl+S (as SCENE-retimed.EXT beside "
             "the input, never over it). Every take is recorded in SCENE.takes/. Press H in the window for "
-            "every key and mouse action."
-        ),
+            "every key and mouse action.", 78),
         epilog=(
             "examples:\n"
             "  perftime studio ball.gltf\n"
@@ -34,7 +34,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("scene", metavar="SCENE", nargs="?", default=None,
-                   help="glTF 2.0 (.gltf/.glb) or perftime .json scene (default with --screenshot: the bundled bouncing ball, copied)")
+                   help="glTF 2.0 (.gltf/.glb) or perftime .json scene (with --screenshot: copied into DIR/scene first; "
+                        "default there: the bundled bouncing ball)")
     p.add_argument("--target", metavar="NODE[@x,y,z]", default=None, help="node to perform (default: the one that moves most)")
     p.add_argument("--animation", metavar="NAME", default=None, help="which animation (default: the first)")
     p.add_argument("--device", metavar="URL", default=None,

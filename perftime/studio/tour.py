@@ -129,6 +129,24 @@ def _check(ok: bool, studio: Any) -> None:
         raise TourError(f"studio tour: a step failed in mode {studio.mode!r}: {studio.message}")
 
 
+def scene_copy(scene: Path, folder: Path) -> Path:
+    """Copy ``scene`` and the files it reads (buffers, images beside it) into ``folder``; the copy's path."""
+    from retime.formats import load_scene
+
+    scene = Path(scene)
+    base = scene.parent.resolve()
+    folder.mkdir(parents=True, exist_ok=True)
+    for f in load_scene(scene).input_files():
+        f = Path(f).resolve()
+        try:
+            rel = f.relative_to(base)
+        except ValueError:
+            continue  # a file outside the scene's folder is read where it is
+        (folder / rel).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(f, folder / rel)
+    return folder / scene.name
+
+
 def bundled_scene_copy(folder: Path) -> Path:
     """Copy the bundled bouncing-ball scene into ``folder`` and return the copy's path."""
     import recordings
@@ -147,8 +165,8 @@ def run_tour(out: Path, *, scene: Path | None = None, size: tuple[int, int] = (1
              ) -> tuple[list[Path], dict]:
     """Play a whole studio session headless and write a screenshot of each state into ``out``.
 
-    The scene (default: a copy of the bundled bouncing ball in ``out/scene``)
-    is opened, performed with a simulated pen that eases along the path,
+    A copy of the scene (default: the bundled bouncing ball) in
+    ``out/scene`` is opened (so its takes and the saved result land there), performed with a simulated pen that eases along the path,
     one correspondence is moved and one deleted, a span of keys is
     retaken, the result is previewed against the original and saved.
 
@@ -165,8 +183,7 @@ def run_tour(out: Path, *, scene: Path | None = None, size: tuple[int, int] = (1
     say = progress or (lambda m: None)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    if scene is None:
-        scene = bundled_scene_copy(out / "scene")
+    scene = bundled_scene_copy(out / "scene") if scene is None else scene_copy(Path(scene), out / "scene")
     session = Session(scene, viewport=viewport)
     studio = Studio(session, device="sim:path?period=2.5&profile=ease&rate=200&seed=3", size=size,
                     clock=ManualClock())
