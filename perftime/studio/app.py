@@ -107,7 +107,7 @@ def _pygame():
     return pygame
 
 
-def _warm_up(method: str) -> None:
+def _warm_up(method: str):
     """Load the compiled matching kernels in the background while the user looks (~0.6 s from numba's cache)."""
     import threading
 
@@ -125,7 +125,9 @@ def _warm_up(method: str) -> None:
         except Exception:  # only a warm-up: the real match reports its own errors
             pass
 
-    threading.Thread(target=work, name="perftime-warm-up", daemon=True).start()
+    th = threading.Thread(target=work, name="perftime-warm-up", daemon=True)
+    th.start()
+    return th
 
 
 class Studio:
@@ -213,7 +215,7 @@ class Studio:
         if self.input is None:
             self.input = open_input(device, session.viewport, self.clock, self.to_view_from_window)
         self.layout = self._layout()
-        _warm_up(session.method)
+        self._warm = _warm_up(session.method)
 
     # ------------------------------------------------------------------ geometry
     def _layout(self) -> Layout:
@@ -291,7 +293,8 @@ class Studio:
         clock = self.pg.time.Clock()
         try:
             while self.step():
-                clock.tick(fps)
+                # while recording, poll as often as frames allow: mouse samples are stamped when polled
+                clock.tick(max(fps, 500) if self.mode == RECORDING else fps)
         finally:
             self.close()
         return 0
@@ -754,6 +757,14 @@ class Studio:
     def _arm(self) -> None:
         if self.mode in (ARMED, RECORDING):
             return
+        if self._warm is not None and self._warm.is_alive():
+            # never record while the matcher compiles (first run after an install): a busy
+            # interpreter would delay the polls that time-stamp the mouse
+            self.say("preparing the matcher (the first run after an install compiles it; a few seconds) ...", "warn")
+            self.draw()
+            self.pg.display.flip()
+            self._warm.join(120)
+        self._warm = None
         path, _ = self._take_target_path()
         self.input.arm(path)
         self.mode = ARMED
