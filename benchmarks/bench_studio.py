@@ -1,6 +1,6 @@
 """Benchmark: the studio's frame time while a take is drawn and re-matched live.
 
-    python benchmarks/bench_studio.py [--rate HZ ...] [--seconds S] [--size WxH]
+    python benchmarks/bench_studio.py [--rate HZ ...] [--seconds S] [--size WxH] [--quick]
 
 Headless (SDL dummy driver).  A ball keyed 50 times (25 bounces) whose
 motion path has 5,000 samples, performed by the studio's simulated pen
@@ -83,19 +83,23 @@ def run(rate: float, seconds: float, size: tuple[int, int], method: str, folder:
             "pairs": len(session.pairs())}
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--rate", type=float, nargs="+", default=[200.0, 1000.0], help="pen rates, Hz (default 200 1000)")
     ap.add_argument("--seconds", type=float, default=5.0, help="length of the take, s (default 5)")
     ap.add_argument("--size", default="1400x880", help="window size (default 1400x880)")
     ap.add_argument("--method", default="auto", help="method run at pen-up (default auto)")
-    args = ap.parse_args()
+    ap.add_argument("--quick", action="store_true", help="a 1 s take at 200 Hz only (a smoke run)")
+    args = ap.parse_args(argv)
+    if args.quick:
+        args.rate, args.seconds = [200.0], 1.0
     w, h = (int(v) for v in args.size.lower().split("x"))
     print(f"studio frame time, 5,000-sample path, {args.seconds:g} s take, window {w}x{h}, SDL "
           f"{os.environ.get('SDL_VIDEODRIVER')}; live method minmax, pen-up method {args.method}")
     with tempfile.TemporaryDirectory() as tmp:
         # warm numba and the font cache once so the first rate is not charged for compiling
-        run(60.0, 1.0, (w, h), args.method, Path(tmp))
+        if not args.quick:
+            run(60.0, 1.0, (w, h), args.method, Path(tmp))
         for rate in args.rate:
             r = run(rate, args.seconds, (w, h), args.method, Path(tmp))
             idle, rec = r["idle"], r["rec"]
