@@ -19,6 +19,7 @@ from capture.hid.simulated import FakeHidBackend, FakeHidDevice, builtin_tablet,
 from capture.registry import scheme_class
 from capture.samples import FLAG_CONTACT, FLAG_IN_RANGE
 from test_hid_helpers import CAPTURES, descriptor_files, rel
+from _devices import read_until
 
 PENPARTNER = CAPTURES / "wacom-penpartner.hidrecord.txt"
 
@@ -35,17 +36,7 @@ def _drain(dev, timeout: float = 5.0) -> np.ndarray:
     return np.concatenate(parts) if parts else np.empty(0)
 
 
-def _take(dev, n: int, timeout: float = 5.0) -> np.ndarray:
-    """Read until ``n`` samples arrived (a hardware-like device never ends by itself)."""
-    parts, got = [], 0
-    t0 = time.monotonic()
-    while got < n and time.monotonic() - t0 < timeout:
-        b = dev.read()
-        parts.append(b)
-        got += b.shape[0]
-        if not b.shape[0]:
-            time.sleep(0.002)
-    return np.concatenate(parts)
+_take = read_until
 
 
 def test_scheme_is_registered() -> None:

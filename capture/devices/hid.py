@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import collections
 import glob
+import logging
 import os
 import sys
 import threading
@@ -48,6 +49,8 @@ from capture.hid.recording import read_capture, write_capture
 from capture.hid.simulated import BUILTIN_DESCRIPTORS, FakeHidBackend, FakeHidDevice, builtin_tablet, simulated_tablet
 from capture.info import DeviceInfo
 from capture.samples import empty_samples
+
+log = logging.getLogger(__name__)
 
 UDEV_RULE = (
     "# /etc/udev/rules.d/70-perftime-tablets.rules\n"
@@ -157,6 +160,14 @@ class HidTabletDevice(Device):
         Option("serial", "str", "", "USB serial number, to pick one of several identical tablets"),
         Option("reconnect", "bool", True, "reopen the tablet when it is unplugged and plugged back (0: read() raises)"),
         Option("init", "bool", True, "send the profile's init report (native mode) when the profile decodes a vendor byte layout"),
+        Option(
+            "vendor",
+            "choice",
+            "verified",
+            "vendor byte layouts on interfaces whose descriptor shows no pen: 'verified' (checked against real reports), "
+            "'any' (also partly verified ones, e.g. XP-Pen), 'off' (descriptor only)",
+            choices=("verified", "any", "off"),
+        ),
         Option("raw", "str", "", "also write every report to this hid-recorder capture file"),
         Option("tablet", "choice", "xppen-deco-l", "hid://sim: built-in real descriptor", choices=tuple(BUILTIN_DESCRIPTORS)),
         Option("descriptor", "str", "", "hid://sim: path of a real report descriptor (.hid.bin) to simulate instead"),
@@ -190,6 +201,9 @@ class HidTabletDevice(Device):
         self._raw: IO[str] | None = None
         self._source_done = False
         self.reports_read = 0
+        self.notes: list[str] = []
+        self.init_sent = 0
+        self._vendor_mode = False
 
     # -- URLs and listing ----------------------------------------------------------------
     @classmethod
@@ -269,7 +283,18 @@ class HidTabletDevice(Device):
             ) from None
         return h
 
+    def _vendor_allowed(self, prof: Profile) -> bool:
+        mode = self.options["vendor"]
+        if mode == "off":
+            return False
+        return mode == "any" or prof.layout_verified.startswith("real")
+
     def _pick(self, hid: Any, target: tuple) -> tuple[Any, dict[str, Any], bytes, list[PenLayout], Profile | None]:
+        """Open the interface to read: a vendor layout (after its init) where allowed, else the descriptor's pen.
+
+        Returns ``(handle, entry, descriptor, layouts, profile)``; ``layouts``
+        is empty when the profile's vendor layout decodes this interface.
+        """
         cands = self._candidates(hid, target)
         if not cands:
             vid, pid = target[1], target[2]
@@ -278,7 +303,9 @@ class HidTabletDevice(Device):
             if not others and sys.platform.startswith("linux") and unreadable_hidraw():
                 hint += f". {access_advice()}"
             raise DeviceNotFoundError(f"{self.url}: no tablet {vid:04x}:{pid:04x} with the requested interface/serial{hint}")
-        tried = []
+        tried: list[str] = []
+        by_descriptor: tuple | None = None
+        by_profile: tuple | None = None
         for e in cands:
             h = self._open_handle(hid, e)
             try:
@@ -288,6 +315,7 @@ class HidTabletDevice(Device):
                 raise HidAccessError(
                     f"{self.url}: cannot read the report descriptor ({exc}); hidapi >= 0.14 is needed: pip install -U 'hidapi>=0.14'"
                 ) from None
+            h.close()
             try:
                 layouts = layouts_from_descriptor(parse_descriptor(desc))
             except DescriptorError as exc:
@@ -297,17 +325,27 @@ class HidTabletDevice(Device):
             iface = e.get("interface_number", -1)
             strings = {"product": e.get("product_string") or "", "manufacturer": e.get("manufacturer_string") or ""}
             prof = find_profile(vid, pid, interface=iface if iface >= 0 else None, strings=strings) if vid else None
-            plays = prof.pen_layout() if prof is not None else None
-            if plays is not None:
-                layouts = [plays]
             if layouts:
-                return h, e, desc, layouts, prof
+                by_descriptor = by_descriptor or (e, desc, layouts, prof)
+                continue
+            if prof is not None and prof.layout_spec is not None:
+                if self._vendor_allowed(prof):
+                    by_profile = by_profile or (e, desc, [], prof)
+                    continue
+                tried.append(
+                    f"interface {iface}: profile {prof.id} has the {prof.layout_name} vendor layout, but it is only "
+                    f"{prof.layout_verified or 'unverified'}; open with ?vendor=any to use it"
+                )
+                continue
             tried.append(f"interface {iface}: no pen in its descriptor")
-            h.close()
-        raise DeviceNotFoundError(
-            f"{self.url}: found the device but no interface describes a pen and no profile knows it ({'; '.join(tried)}). "
-            "Try another interface=N, or record a capture (hid-recorder) and open an issue with it."
-        )
+        chosen = by_profile or by_descriptor
+        if chosen is None:
+            raise DeviceNotFoundError(
+                f"{self.url}: found the device but no interface describes a pen and no profile knows it ({'; '.join(tried)}). "
+                "Try another interface=N, or record a capture (hid-recorder) and open an issue with it."
+            )
+        e, desc, layouts, prof = chosen
+        return self._open_handle(hid, e), e, desc, layouts, prof
 
     def _open(self) -> DeviceInfo:
         kind = self.target[0]
@@ -326,7 +364,25 @@ class HidTabletDevice(Device):
             self._fake = None
             h, entry, desc, layouts, prof = self._pick(self._hid(), self.target)
         self._handle, self._entry, self.descriptor, self.profile = h, entry, desc, prof
-        self.decoder = PenDecoder(layouts, allow_padding=True)
+        self.notes = []
+        self.init_sent = 0
+        self._vendor_mode = not layouts
+        if layouts:
+            self.decoder = PenDecoder(layouts, allow_padding=True)
+            summary = layouts[0]
+        else:
+            assert prof is not None
+            vdec = prof.vendor_decoder(allow_padding=True)
+            if vdec is not None:
+                self.decoder = vdec
+                summary = vdec.summary()
+            else:
+                plays = prof.pen_layout()
+                assert plays is not None
+                self.decoder = PenDecoder([plays], allow_padding=True)
+                summary = plays
+            if not prof.layout_verified.startswith("real"):
+                self._note(f"profile {prof.id}: the {prof.layout_name} layout is {prof.layout_verified or 'unverified'}")
         self._send_init()
         if o["raw"]:
             try:
@@ -345,10 +401,10 @@ class HidTabletDevice(Device):
                 vendor_id=int(entry.get("vendor_id") or 0),
                 product_id=int(entry.get("product_id") or 0),
             )
-        self._read_len = max(lay.report_length for lay in layouts) + 64
+        self._read_len = summary.report_length + 64
         self._thread = threading.Thread(target=self._run, name=f"hid-reader {self.url}", daemon=True)
         self._thread.start()
-        return self._make_info(layouts[0], entry, prof)
+        return self._make_info(summary, entry, prof)
 
     def _make_fake(self) -> FakeHidDevice:
         o = self.options
@@ -377,22 +433,56 @@ class HidTabletDevice(Device):
         dev, _, _ = builtin_tablet(o["tablet"], **kw)
         return dev
 
+    def _note(self, text: str) -> None:
+        """Remember a note (events, ``info.extra['notes']``) and log it as a warning."""
+        self.notes.append(text)
+        self.events.append((self.clock.now(), f"note: {text}"))
+        log.warning("%s: %s", self.url, text)
+
     def _send_init(self) -> None:
+        """Send the profile's init report (or read its init string) if a vendor layout decodes this interface.
+
+        Never sent when the interface's own descriptor decodes the pen:
+        switching the tablet to its vendor mode would change the report
+        format under us.  A refusal is noted (events, log), not raised: some
+        tablets are already in native mode.
+        """
         prof = self.profile
-        if prof is None or prof.init_report is None or not self.options["init"]:
+        if prof is None or not self._vendor_mode:
             return
-        if prof.layout_spec is None:
-            # the pen is decoded from this interface's own descriptor; switching the tablet to its
-            # vendor mode would change the report format under us, so the init report is not sent
+        if prof.init_report is None and prof.init_string is None:
             return
-        kind, data = prof.init_report
+        what = (
+            f"{prof.init_report[0]} report {prof.init_report[1].hex(' ')}" if prof.init_report is not None else f"USB string {prof.init_string}"
+        )
+        if not self.options["init"]:
+            self._note(
+                f"init report not sent (init=0): the {what} of profile {prof.id} switches the tablet to the reports the "
+                f"{prof.layout_name} layout decodes; without it this interface sends no pen reports"
+            )
+            return
+        h = self._handle
         try:
-            if kind == "feature":
-                self._handle.send_feature_report(data)
+            if prof.init_report is not None:
+                kind, data = prof.init_report
+                n = h.send_feature_report(data) if kind == "feature" else h.write(data)
+                if isinstance(n, int) and n < 0:
+                    raise OSError(f"hidapi returned {n}")
             else:
-                self._handle.write(data)
+                getter = getattr(h, "get_indexed_string", None)
+                if getter is None:
+                    raise OSError("this hidapi cannot read USB string descriptors (get_indexed_string)")
+                getter(prof.init_string)
         except (OSError, IOError, ValueError) as exc:
-            self.events.append((self.clock.now(), f"init report failed: {exc}"))
+            self._note(
+                f"the tablet refused the init {what} ({exc}); it may stay in its compatibility mode and send no pen reports "
+                "here. On Linux a kernel driver (hid-uclogic, wacom) may already have switched it: try the interface whose "
+                "descriptor describes the pen (interface=N), or init=0"
+            )
+            return
+        self.init_sent += 1
+        self.events.append((self.clock.now(), f"init sent: {what}"))
+        log.info("%s: sent init %s (profile %s)", self.url, what, prof.id)
 
     def _make_info(self, lay: PenLayout, entry: dict[str, Any], prof: Profile | None) -> DeviceInfo:
         ranges: dict[str, tuple[float, float]] = {"x": (0.0, float(lay.width)), "y": (0.0, float(lay.height))}
@@ -428,6 +518,17 @@ class HidTabletDevice(Device):
                 "serial": entry.get("serial_number"),
                 "descriptor": self.descriptor.hex(),
                 "max_pressure_count": lay.max_pressure_count,
+                "layout_verified": prof.layout_verified if prof is not None and self._vendor_mode else "descriptor",
+                "init": (
+                    None
+                    if prof is None or not self._vendor_mode
+                    else prof.init_report[0] + " " + prof.init_report[1].hex()
+                    if prof.init_report is not None
+                    else f"string {prof.init_string}"
+                    if prof.init_string is not None
+                    else None
+                ),
+                "notes": list(self.notes),
                 "simulated": self.target[0] == "sim",
                 "capture": str(self.target[1]) if self.target[0] == "capture" else None,
                 "timestamps": "host clock when hidapi's read() returned, on a dedicated thread",

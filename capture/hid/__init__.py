@@ -2,6 +2,7 @@
 
 - :mod:`capture.hid.descriptor` — HID report descriptor parser (bytes → fields);
 - :mod:`capture.hid.pen` — pen layouts and the report decoder (bytes → samples in mm);
+- :mod:`capture.hid.vendor` — vendor-mode report layouts (Huion v2, XP-Pen) the descriptor does not describe;
 - :mod:`capture.hid.profiles` — known tablets as data (``profiles.json``);
 - :mod:`capture.hid.recording` — hid-recorder captures (read, write, decode);
 - :mod:`capture.hid.simulated` — a fake hidapi device from a real descriptor;

@@ -22,8 +22,20 @@ from pathlib import Path
 
 from capture.hid.descriptor import parse_descriptor
 from capture.hid.pen import layouts_from_descriptor
+from capture.hid.vendor import VENDOR_LAYOUTS
 
 OTD_COMMIT = "ada667ba1527869834b143aa0bf4c32ba6dee836"
+
+#: OpenTabletDriver report parsers whose vendor-mode reports one of our vendor layouts
+#: (capture/hid/vendor.py) decodes, for reports of the layout's length.  A single-model
+#: profile with such a parser gets that layout: it is used on an interface whose own
+#: descriptor describes no pen, after the init report.
+VENDOR_PARSERS = {
+    "OpenTabletDriver.Configurations.Parsers.UCLogic.UCLogicReportParser": "uclogic-v2",
+    "OpenTabletDriver.Configurations.Parsers.UCLogic.UCLogicTiltReportParser": "uclogic-v2",
+    "OpenTabletDriver.Configurations.Parsers.UCLogic.UCLogicV2ReportParser": "uclogic-v2",
+    "OpenTabletDriver.Configurations.Parsers.XP_Pen.XP_PenReportParser": "xppen-v1",
+}
 
 
 def _maxima(path: Path) -> list[tuple[int, int, int, int, str]]:
@@ -132,6 +144,22 @@ def build(desc_dir: Path, otd_dir: Path, crosscheck: Path, keep: list[dict]) -> 
                         "source": src + cfgs[0] + f" DigitizerIdentifiers[].{key} (base64 {ident[key][0]})",
                     }
                     break
+            vendor = VENDOR_PARSERS.get(ident.get("ReportParser") or "")
+            fits = vendor is not None and all(c[k] <= VENDOR_LAYOUTS[vendor].max_counts[k[4:]] for k in ("max_x", "max_y"))
+            if vendor is not None and fits and ident.get("InputReportLength") == VENDOR_LAYOUTS[vendor].report_length:
+                strings = ident.get("InitializationStrings") or []
+                if "init_report" not in entry and strings:
+                    entry["init_string"] = {
+                        "index": int(strings[0]),
+                        "source": src + cfgs[0] + f" DigitizerIdentifiers[].InitializationStrings[0] (read USB string {strings[0]})",
+                    }
+                if "init_report" in entry or "init_string" in entry:
+                    entry["layout"] = vendor
+                    entry["layout_note"] = (
+                        f"OTD reads this tablet's vendor reports with {ident['ReportParser'].rsplit('.', 1)[-1]} "
+                        f"({ident['InputReportLength']}-byte reports after the init report); our {vendor} layout decodes them. "
+                        "Used only on an interface whose own descriptor describes no pen."
+                    )
         else:
             entry["name"] = f"shared id {vid:04x}:{pid:04x} ({len(cfgs)} models)"
             entry["shared"] = {

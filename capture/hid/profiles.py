@@ -23,6 +23,7 @@ from typing import Any
 
 from capture.hid.errors import ProfileError
 from capture.hid.pen import BitField, PenLayout
+from capture.hid.vendor import VENDOR_LAYOUTS, VendorPenDecoder, VendorScale
 
 PROFILES_PATH = Path(__file__).with_name("profiles.json")
 _FIGURES = ("width_mm", "height_mm", "max_x", "max_y", "max_pressure", "nominal_rate")
@@ -42,14 +43,21 @@ class Profile:
         Extra keys: ``interface`` (int), ``report_length`` (int), ``strings``
         (USB string name -> regular expression).
     layout_name : str
-        ``"descriptor"`` or a key of the file's ``layouts``.
+        ``"descriptor"`` or a key of the file's ``layouts``: a bit-field
+        layout (``fields``) or a vendor decoder of :mod:`capture.hid.vendor`
+        (``decoder``).  A layout is used on an interface whose own
+        descriptor describes no pen (after the init report, if any).
     figures : dict of str to float
         Values of ``width_mm``, ``height_mm``, ``max_x``, ``max_y``,
         ``max_pressure``, ``nominal_rate`` where given.
     sources : dict of str to str
         Where each figure came from.
     init_report : (str, bytes) or None
-        (``"feature"`` or ``"output"``, bytes) to send on open.
+        (``"feature"`` or ``"output"``, bytes): the report that switches the
+        tablet to the layout's native mode, sent on every open.
+    init_string : int or None
+        Index of a USB string descriptor to read on every open instead (what
+        switches Huion / Gaomon tablets to their native mode).
     raw : dict
         The entry as stored.
     """
@@ -65,6 +73,7 @@ class Profile:
     init_report: tuple[str, bytes] | None
     raw: dict[str, Any]
     layout_spec: dict[str, Any] | None = None
+    init_string: int | None = None
 
     def matches(self, interface: int | None = None, report_length: int | None = None, strings: dict[str, str] | None = None) -> bool:
         """Whether a device with these properties is this profile (unknown properties match)."""
@@ -80,9 +89,32 @@ class Profile:
                 return False
         return True
 
+    @property
+    def layout_verified(self) -> str:
+        """What the layout was checked against (``"real capture"``, ``"real bytes: ..."``, ``"partial: ..."``); "" if nothing."""
+        return str((self.layout_spec or {}).get("verified", ""))
+
+    def vendor_decoder(self, *, allow_padding: bool = False) -> VendorPenDecoder | None:
+        """A decoder for a vendor-decoder layout (``"decoder"`` in the layout), else None.
+
+        Raises
+        ------
+        ProfileError
+            The profile lacks the figures that give millimetres and pressure.
+        """
+        spec = self.layout_spec
+        if spec is None or "decoder" not in spec:
+            return None
+        fig = self.figures
+        try:
+            scale = VendorScale(fig["width_mm"], fig["height_mm"], fig["max_x"], fig["max_y"], fig["max_pressure"])
+        except (KeyError, ValueError) as exc:
+            raise ProfileError(f"profile {self.id}: layout {self.layout_name} needs width_mm, height_mm, max_x, max_y, max_pressure ({exc})") from None
+        return VendorPenDecoder(spec["decoder"], scale, source=f"profile {self.id}", allow_padding=allow_padding)
+
     def pen_layout(self) -> PenLayout | None:
-        """The byte layout as a :class:`PenLayout`, None for ``"descriptor"``."""
-        if self.layout_spec is None:
+        """The byte layout as a :class:`PenLayout`, None for ``"descriptor"`` and vendor-decoder layouts."""
+        if self.layout_spec is None or "fields" not in self.layout_spec:
             return None
         spec = self.layout_spec
         fig = self.figures
@@ -134,8 +166,19 @@ def validate_profiles(doc: Any) -> list[str]:
     layouts = doc.get("layouts", {})
     for lname, spec in layouts.items():
         w = f"layouts.{lname}"
+        if isinstance(spec, dict) and "decoder" in spec:
+            if not spec.get("source"):
+                p.append(f"{w}: no 'source' saying where the layout comes from")
+            if not spec.get("verified"):
+                p.append(f"{w}: no 'verified' saying what the decoder was checked against")
+            dec = VENDOR_LAYOUTS.get(spec["decoder"])
+            if dec is None:
+                p.append(f"{w}.decoder: {spec['decoder']!r} is not one of {', '.join(VENDOR_LAYOUTS)}")
+            elif (spec.get("report_id"), spec.get("report_length")) != (dec.report_id, dec.report_length):
+                p.append(f"{w}: report_id/report_length must be the decoder's {dec.report_id}/{dec.report_length}")
+            continue
         if not isinstance(spec, dict) or not isinstance(spec.get("fields"), dict):
-            p.append(f"{w}: expected an object with 'fields'")
+            p.append(f"{w}: expected an object with 'fields' or 'decoder'")
             continue
         if not spec.get("source"):
             p.append(f"{w}: no 'source' saying where the layout comes from")
@@ -180,6 +223,10 @@ def validate_profiles(doc: Any) -> list[str]:
             p.append(f"{w}.layout: {lay!r} is neither 'descriptor' nor a key of layouts")
         if lay != "descriptor" and not ("width_mm" in e and "max_x" in e) and lay in layouts:
             p.append(f"{w}: a byte layout needs width_mm/height_mm and max_x/max_y to give millimetres")
+        if lay in layouts and isinstance(layouts[lay], dict) and "decoder" in layouts[lay]:
+            missing = [k for k in ("width_mm", "height_mm", "max_x", "max_y", "max_pressure") if k not in e]
+            if missing:
+                p.append(f"{w}: the vendor layout {lay} needs {', '.join(missing)}")
         for fig in _FIGURES:
             if fig in e:
                 v = e[fig]
@@ -193,6 +240,12 @@ def validate_profiles(doc: Any) -> list[str]:
                 ok = False
             if not ok:
                 p.append(f"{w}.init_report: expected {{'kind': 'feature'|'output', 'hex': bytes, 'source': text}}")
+        ins = e.get("init_string")
+        if ins is not None:
+            if not (isinstance(ins, dict) and isinstance(ins.get("index"), int) and 1 <= ins["index"] <= 255 and ins.get("source")):
+                p.append(f"{w}.init_string: expected {{'index': 1..255, 'source': text}}")
+            elif init is not None:
+                p.append(f"{w}: give init_report or init_string, not both")
         m = e.get("match", {})
         if not isinstance(m, dict) or any(key not in _MATCH_KEYS for key in m):
             p.append(f"{w}.match: expected an object with keys from {', '.join(_MATCH_KEYS)}")
@@ -221,6 +274,7 @@ def _profile(e: dict[str, Any], layouts: dict[str, Any]) -> Profile:
         init_report=(init["kind"], bytes.fromhex(init["hex"])) if init else None,
         raw=e,
         layout_spec=layouts.get(e["layout"]) if e["layout"] != "descriptor" else None,
+        init_string=int(e["init_string"]["index"]) if e.get("init_string") else None,
     )
 
 

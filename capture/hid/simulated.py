@@ -176,6 +176,15 @@ class FakeHidDevice:
         What :meth:`open_path` accepts.
     loop : bool
         Start again from the first report after the last one.
+    init : tuple, optional
+        A vendor-mode tablet: ``("feature", bytes)``, ``("output", bytes)``
+        or ``("string", index)``.  The device starts in its compatibility
+        ("mouse") mode, handing out only ``mouse_reports`` (none: this
+        interface is silent, as a real vendor interface is), and switches to
+        ``reports`` (timed from that moment) when it receives exactly that
+        init report or string request.  Unplugging resets it to mouse mode.
+    mouse_reports : sequence of bytes
+        What the device sends, over and over, before its init report.
     """
 
     def __init__(
@@ -192,8 +201,15 @@ class FakeHidDevice:
         path: bytes = b"sim:0",
         interface: int = 0,
         loop: bool = False,
+        init: tuple[str, bytes | int] | None = None,
+        mouse_reports: Sequence[bytes] = (),
     ) -> None:
         self.descriptor = bytes(descriptor)
+        self.init = init
+        self.native = init is None
+        self.mouse_reports = [bytes(r) for r in mouse_reports]
+        self._mouse_next = 0
+        self.strings_read: list[int] = []
         self.reports = [bytes(r) for r in reports]
         self.times = None if times is None else np.asarray(times, dtype=np.float64)
         self.vendor_id, self.product_id = vendor_id, product_id
@@ -250,12 +266,28 @@ class FakeHidDevice:
     def send_feature_report(self, data: Sequence[int] | bytes) -> int:
         self._check()
         self.feature_reports.append(bytes(data))
+        self._maybe_switch(("feature", bytes(data)))
         return len(data)
 
     def write(self, data: Sequence[int] | bytes) -> int:
         self._check()
         self.output_reports.append(bytes(data))
+        self._maybe_switch(("output", bytes(data)))
         return len(data)
+
+    def get_indexed_string(self, index: int) -> str:
+        """A USB string descriptor (reading the init string switches a Huion-like tablet)."""
+        self._check()
+        self.strings_read.append(int(index))
+        self._maybe_switch(("string", int(index)))
+        return "simulated parameters"
+
+    def _maybe_switch(self, what: tuple[str, bytes | int]) -> None:
+        if self.init is not None and not self.native and what == self.init:
+            with self._lock:
+                self.native = True
+                self._next = 0
+                self._t0 = time.monotonic()
 
     def read(self, max_length: int, timeout_ms: int = 0) -> list[int]:
         """Next report as a list of ints; ``[]`` when none is due within the timeout.
@@ -266,6 +298,15 @@ class FakeHidDevice:
             The device was unplugged or is not open (as hidapi does).
         """
         self._check()
+        if not self.native:
+            if self.mouse_reports:
+                time.sleep(0.005)
+                r = self.mouse_reports[self._mouse_next % len(self.mouse_reports)]
+                self._mouse_next += 1
+                return list(r[:max_length])
+            if timeout_ms:
+                time.sleep(min(timeout_ms, 20) / 1000.0)
+            return []
         with self._lock:
             if self._next >= len(self.reports):
                 if not self.loop or not self.reports:
@@ -299,6 +340,7 @@ class FakeHidDevice:
         """Make every call fail as when the cable is pulled."""
         self.plugged = False
         self.is_open = False
+        self.native = self.init is None  # a vendor-mode tablet loses its mode with power
 
     def replug(self) -> None:
         """Plug back in (must be opened again)."""
@@ -306,8 +348,8 @@ class FakeHidDevice:
 
     @property
     def exhausted(self) -> bool:
-        """All reports handed out (and not looping)."""
-        return self._next >= len(self.reports) and not self.loop
+        """All reports handed out (and not looping); never before a vendor tablet's init."""
+        return self.native and self._next >= len(self.reports) and not self.loop
 
     def info(self) -> dict[str, Any]:
         """An entry as ``hid.enumerate()`` returns it."""
@@ -436,6 +478,132 @@ def simulated_tablet(
     return dev, trajectory, lay
 
 
+def encode_vendor_trajectory(
+    layout: Any, traj: PenTrajectory, *, width_mm: float, height_mm: float, max_x: float, max_y: float, max_pressure: float
+) -> tuple[list[bytes], PenTrajectory]:
+    """Encode a trajectory into vendor-layout reports (see :mod:`capture.hid.vendor`).
+
+    Parameters
+    ----------
+    layout : capture.hid.vendor.VendorLayout
+    traj : PenTrajectory
+        Positions in mm, pressure 0..1, tilt in degrees.
+    width_mm, height_mm, max_x, max_y, max_pressure : float
+        The profile's figures (counts = mm * max / size, rounded).
+
+    Returns
+    -------
+    (list of bytes, PenTrajectory)
+        The reports and the points they carry.  A layout without an
+        in-range bit sends nothing while the pen is away (those points are
+        dropped); one with it sends one out-of-range report when the pen
+        leaves, then nothing.  The eraser is sent as the pen where the
+        layout has no eraser bit.
+    """
+    out: list[bytes] = []
+    keep = np.zeros(len(traj), dtype=bool)
+    was_in = False
+    for k in range(len(traj)):
+        if not traj.in_range[k]:
+            if layout.in_range_bit and was_in:
+                out.append(layout.encode(x=0, y=0, in_range=False))
+                keep[k] = True
+            was_in = False
+            continue
+        was_in = True
+        touching = bool(traj.contact[k])
+        out.append(
+            layout.encode(
+                x=round(traj.x[k] * max_x / width_mm),
+                y=round(traj.y[k] * max_y / height_mm),
+                pressure=round(traj.pressure[k] * max_pressure) if touching else 0,
+                tilt_x=round(traj.tilt_x[k]),
+                tilt_y=round(traj.tilt_y[k]),
+                tip=touching,
+                barrel=bool(traj.barrel[k]),
+                secondary_barrel=bool(traj.secondary_barrel[k]),
+                eraser=bool(traj.eraser[k]),
+            )
+        )
+        keep[k] = True
+    return out, PenTrajectory(**{k: v[keep] for k, v in traj.__dict__.items()})
+
+
+def simulated_vendor_tablet(
+    profile: Any,
+    descriptor: bytes,
+    trajectory: PenTrajectory | None = None,
+    *,
+    realtime: bool = True,
+    loop: bool = False,
+    rate: float = 200.0,
+    duration: float = 3.0,
+    seed: int = 0,
+    path: bytes = b"sim:vendor",
+    interface: int = 0,
+    mouse_reports: Sequence[bytes] = (),
+) -> tuple[FakeHidDevice, PenTrajectory]:
+    """A fake vendor-mode tablet: silent (or ``mouse_reports``) until its profile's init report.
+
+    Parameters
+    ----------
+    profile : capture.hid.profiles.Profile
+        A profile with a vendor-decoder layout and an init report or init string.
+    descriptor : bytes
+        The real descriptor of the tablet's vendor interface (one that
+        describes no pen, e.g. a vendor-defined blob).
+    trajectory : PenTrajectory, optional
+        Default: :func:`demo_trajectory` over the profile's area.
+
+    Returns
+    -------
+    (FakeHidDevice, PenTrajectory)
+        The device and the points its reports carry (see :func:`encode_vendor_trajectory`).
+
+    Raises
+    ------
+    HidError
+        The profile has no vendor layout or no init.
+    """
+    from capture.hid.vendor import VENDOR_LAYOUTS
+
+    spec = profile.layout_spec or {}
+    if spec.get("decoder") not in VENDOR_LAYOUTS:
+        raise HidError(f"simulated vendor tablet: profile {profile.id} has no vendor-decoder layout (layout {profile.layout_name!r})")
+    if profile.init_report is not None:
+        init: tuple[str, bytes | int] = profile.init_report
+    elif profile.init_string is not None:
+        init = ("string", profile.init_string)
+    else:
+        raise HidError(f"simulated vendor tablet: profile {profile.id} has no init report or init string")
+    fig = profile.figures
+    if trajectory is None:
+        trajectory = demo_trajectory(fig["width_mm"], fig["height_mm"], rate=rate, duration=duration, seed=seed)
+    reports, sent = encode_vendor_trajectory(
+        VENDOR_LAYOUTS[spec["decoder"]],
+        trajectory,
+        width_mm=fig["width_mm"],
+        height_mm=fig["height_mm"],
+        max_x=fig["max_x"],
+        max_y=fig["max_y"],
+        max_pressure=fig["max_pressure"],
+    )
+    dev = FakeHidDevice(
+        descriptor,
+        reports,
+        sent.t - sent.t[0] if realtime and len(sent) else None,
+        vendor_id=profile.vendor_id,
+        product_id=profile.product_id,
+        product=f"{profile.name} (simulated, vendor interface)",
+        path=path,
+        interface=interface,
+        loop=loop,
+        init=init,
+        mouse_reports=mouse_reports,
+    )
+    return dev, sent
+
+
 def builtin_tablet(name: str = "xppen-deco-l", **kw: Any) -> tuple[FakeHidDevice, PenTrajectory, PenLayout]:
     """:func:`simulated_tablet` from one of :data:`BUILTIN_DESCRIPTORS`."""
     if name not in BUILTIN_DESCRIPTORS:
@@ -451,6 +619,8 @@ __all__ = [
     "FakeHidDevice",
     "FakeHidBackend",
     "simulated_tablet",
+    "simulated_vendor_tablet",
+    "encode_vendor_trajectory",
     "builtin_tablet",
     "BUILTIN_DESCRIPTORS",
 ]
