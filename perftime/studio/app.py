@@ -272,6 +272,9 @@ class Studio:
         if dt is None:
             dt = min(t0 - self._last, 0.1)
         self._last = t0
+        cur = pg.display.get_surface()  # a resized window may hand out a new display surface
+        if cur is not None:
+            self.surface = cur
         self.layout = self._layout()
         for ev in events:
             try:
