@@ -6,7 +6,9 @@ Headless (SDL dummy driver).  A ball keyed 50 times (25 bounces) whose
 motion path has 5,000 samples, performed by the studio's simulated pen
 (``sim:path``) with an ease-in/out timing at each ``--rate``; every frame
 reads the new samples, matches the take so far against the path up to the
-pen (the live method, min-max), and draws the window.  Frames are stepped
+pen (the live method, min-max), and draws the window.  At pen-up the whole
+take is matched with the session's method, once in the frame and once on
+the studio's worker thread while frames go on at 60 Hz, as the window does.  Frames are stepped
 on a manual clock at 60 Hz, so every run draws the same take; the wall
 time of each ``Studio.step`` is measured.
 
@@ -40,7 +42,8 @@ def _stats(ms: list[float]) -> str:
     return f"median {np.median(a):6.2f} ms   p90 {np.percentile(a, 90):6.2f} ms   worst {a.max():6.2f} ms"
 
 
-def run(rate: float, seconds: float, size: tuple[int, int], method: str, folder: Path) -> dict:
+def run(rate: float, seconds: float, size: tuple[int, int], method: str, folder: Path,
+        background: bool = False) -> dict:
     from perftime.studio.app import Studio
     from perftime.studio.session import Session
     from perftime.studio.tour import Driver, ManualClock
@@ -52,7 +55,7 @@ def run(rate: float, seconds: float, size: tuple[int, int], method: str, folder:
         save_native(scene, path)
     session = Session(path, target="Ball", samples=5000, method=method)
     st = Studio(session, device=f"sim:path?period={seconds}&profile=ease&rate={rate}&seed=2", size=size,
-                clock=ManualClock(), record=False)
+                clock=ManualClock(), record=False, background_match=background)
     d = Driver(st)
     try:
         d.frames(5)  # first frames: fonts, caches
@@ -62,9 +65,11 @@ def run(rate: float, seconds: float, size: tuple[int, int], method: str, folder:
             d.frames(1)
             idle.append((time.perf_counter() - t0) * 1e3)
         d.key("p")
-        rec = []
+        rec: list[float] = []
+        matching: list[float] = []
         n_take = 0
         stall = None
+        t_up = None
         while True:
             t0 = time.perf_counter()
             d.frames(1)
@@ -72,14 +77,21 @@ def run(rate: float, seconds: float, size: tuple[int, int], method: str, folder:
             if st.mode == "recording":
                 rec.append(dt)
                 n_take = len(st._samples_so_far())
+            elif st.mode == "matching":
+                matching.append(dt)
+                t_up = t_up or t0
+                time.sleep(max(0.0, 1 / 60 - dt / 1e3))  # the window's loop waits for the next 60 Hz frame
             elif st.mode == "look" and rec:
-                stall = dt  # the frame whose pen-up ran the full match and retiming
+                # in the frame: the frame whose pen-up ran the full match and retiming;
+                # in the background: pen-up to the match shown
+                stall = dt if t_up is None else (time.perf_counter() - t_up) * 1e3
                 break
             if len(rec) > 60 * seconds * 3:
                 raise RuntimeError("the take did not end")
     finally:
         st.close()
     return {"rate": rate, "path": len(session.motion.t), "idle": idle, "rec": rec, "stall": stall, "take": n_take,
+            "matching": matching,
             "pairs": len(session.pairs())}
 
 
@@ -108,7 +120,11 @@ def main(argv: list[str] | None = None) -> int:
             print(f"  idle frames (ref) {_stats(idle)}")
             print(f"  ratio of medians  {np.median(rec) / np.median(idle):.2f}x; frames over 16 ms: "
                   f"{int(np.sum(np.asarray(rec) > 16.0))} of {len(rec)}")
-            print(f"  pen-up frame (full {args.method} match + retime + draw): {r['stall']:.1f} ms")
+            print(f"  pen-up frame (full {args.method} match + retime + draw, in the frame): {r['stall']:.1f} ms")
+            b = run(rate, args.seconds, (w, h), args.method, Path(tmp), background=True)
+            if b["matching"]:
+                print(f"  matched in the background: shown {b['stall']:.1f} ms after pen-up; "
+                      f"{len(b['matching'])} frames meanwhile, {_stats(b['matching'])}")
     return 0
 
 

@@ -657,3 +657,46 @@ def test_a_bad_device_fails_before_a_window_opens(scene: Path) -> None:
     with pytest.raises(CaptureError):
         Studio(Session(scene), device="sim:path?period=abc", clock=ManualClock())
     assert not pygame.display.get_init()
+
+
+def test_a_take_matched_in_the_background_keeps_the_window_drawing(scene: Path, open_studio) -> None:
+    from perftime.studio.app import MATCHING
+
+    s = Session(scene)
+    st, d = open_studio(s, device="sim:path?period=1&profile=ease&rate=200&seed=2", record=False,
+                        background_match=True)
+    d.key("p")
+    d.wait_until(lambda: st.mode != RECORDING and st.mode != ARMED)
+    seen = st.mode
+    d.wait_until(lambda: st.mode == LOOK, 100000)
+    assert s.result is not None, st.message
+    assert seen in (MATCHING, LOOK)
+    # the same take matched in the frame gives the same keys
+    prep = s.prepare(s.state.take)
+    np.testing.assert_array_equal(prep.result.warp(s.key_times), s.current_key_times())
+
+
+def test_escape_drops_a_background_match(scene: Path, open_studio) -> None:
+    from perftime.studio.app import MATCHING
+
+    s = Session(scene)
+    st, d = open_studio(s, device="sim:path?period=1&profile=ease&rate=200&seed=2", record=False,
+                        background_match=True)
+    gate = __import__("threading").Event()
+    real = s.prepare
+
+    def slow(take):
+        gate.wait(10)
+        return real(take)
+
+    s.prepare = slow
+    d.key("p")
+    d.wait_until(lambda: st.mode == MATCHING)
+    d.key("e")  # keys wait while matching
+    assert st.mode == MATCHING and "matching" in st.message
+    d.key("escape")
+    assert st.mode == LOOK
+    gate.set()
+    st._pool.shutdown(wait=True)
+    d.frames(2)
+    assert s.result is None and not s.can_undo()

@@ -21,12 +21,13 @@ from capture.clock import HostClock
 from capture.samples import FLAG_CONTACT, FLAG_VALID
 from perftime.studio.session import PLAYBACK_SPEEDS, LiveMatch, Session, StudioError
 
-LOOK, ARMED, RECORDING, EDIT, SPAN, ORBIT = "look", "armed", "recording", "edit", "span", "orbit"
+LOOK, ARMED, RECORDING, MATCHING, EDIT, SPAN, ORBIT = "look", "armed", "recording", "matching", "edit", "span", "orbit"
 
 MODE_TITLES = {
     LOOK: "look",
     ARMED: "perform: ready",
     RECORDING: "perform: recording",
+    MATCHING: "matching the take",
     EDIT: "fix the match",
     SPAN: "select keys for a partial retake",
     ORBIT: "orbit the view",
@@ -151,11 +152,14 @@ class Studio:
         Where Ctrl+S saves (default ``SCENE-retimed.EXT`` beside the scene).
     force : bool
         Allow ``output`` to be the input scene.
+    background_match : bool, optional
+        Match a finished take on a worker thread while the window keeps
+        drawing (default: yes, except on a :class:`~perftime.studio.tour.ManualClock`).
     """
 
     def __init__(self, session: Session, *, device: str | None = None, size: tuple[int, int] = (1400, 880),
                  record: bool = True, clock: Any = None, takes_dir: Path | None = None,
-                 output: Path | None = None, force: bool = False) -> None:
+                 output: Path | None = None, force: bool = False, background_match: bool | None = None) -> None:
         pg = _pygame()
         self.pg = pg
         self.s = session
@@ -168,6 +172,11 @@ class Studio:
         self.takes_dir = takes_dir
         self.output = output
         self.force = force
+        from perftime.studio.tour import ManualClock
+
+        # a scripted session (manual clock) matches in the frame, so every run is the same
+        self.background_match = (not isinstance(self.clock, ManualClock)) if background_match is None else background_match
+        self._matching = None
         self.mode = LOOK
         self.help = False
         self.running = True
@@ -305,6 +314,9 @@ class Studio:
     def close(self) -> None:
         """Stop a recording in progress (it stays on disk), release the input, close the window."""
         self._stop_recorder("studio closed")
+        pool = getattr(self, "_pool", None)
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
         try:
             self.input.close()
         except Exception:
@@ -358,6 +370,9 @@ class Studio:
             return
         if self.help:
             self.help = False
+        if self.mode == MATCHING:
+            self.say("matching the take ... (Esc cancels)", "warn")
+            return
         if ctrl and self.mode in (ARMED, RECORDING):
             self.say("finish the take first (or Esc cancels it)", "warn")
             return
@@ -463,6 +478,11 @@ class Studio:
     def _escape(self) -> None:
         if self.help:
             self.help = False
+        elif self.mode == MATCHING:
+            self._matching = None  # its result is dropped when it arrives
+            self.mode = LOOK
+            self.take_parts = []
+            self.say("match cancelled (the take's recording is kept)")
         elif self.mode == RECORDING:
             self._cancel_take()
         elif self.mode == ARMED:
@@ -535,7 +555,7 @@ class Studio:
         return x <= pos[0] < x + w and y <= pos[1] < y + h
 
     def _press(self, pos) -> None:
-        if self.mode in (ARMED, RECORDING):
+        if self.mode in (ARMED, RECORDING, MATCHING):
             return  # the take's own samples
         if self.help:
             self.help = False
@@ -845,11 +865,38 @@ class Studio:
         try:
             take = self.s.make_take(samples, speed=self.speed, span=self.span, overlap=self.overlap if self.span else 0.0,
                                     path=path, three_d=self.input.three_d)
-            t0 = time.perf_counter()
-            res = self.s.perform(take)
+        except Exception as exc:
+            self.say(f"the take could not be used: {exc}" + (f" (recorded in {path})" if path else ""), "error")
+            return
+        t0 = time.perf_counter()
+        if self.background_match:
+            import concurrent.futures
+
+            # the window keeps drawing while the whole take is matched (tens of ms, more on long takes)
+            self._pool = getattr(self, "_pool", None) or concurrent.futures.ThreadPoolExecutor(1, "perftime-match")
+            self._matching = (self._pool.submit(self.s.prepare, take), path, t0)
+            self.mode = MATCHING
+            self.say(f"matching the take ({self.s.method}) ... Esc cancels")
+            return
+        try:
+            self._matched(self.s.prepare(take), path, t0)
         except Exception as exc:
             self.say(f"the take could not be matched: {exc}" + (f" (recorded in {path})" if path else ""), "error")
+
+    def _check_matching(self) -> None:
+        """Commit a background match once it is done."""
+        fut, path, t0 = self._matching
+        if not fut.done():
             return
+        self._matching = None
+        self.mode = LOOK
+        try:
+            self._matched(fut.result(), path, t0)
+        except Exception as exc:
+            self.say(f"the take could not be matched: {exc}" + (f" (recorded in {path})" if path else ""), "error")
+
+    def _matched(self, prep, path, t0: float) -> None:
+        res = self.s.commit(prep)
         ms = (time.perf_counter() - t0) * 1e3
         self.take_parts = []
         self.preview_t = self.s.time_range()[0]
@@ -859,6 +906,8 @@ class Studio:
                  + (f"; recorded {path.name}" if path else ""), "info")
 
     def _poll(self, events: list[Any]) -> None:
+        if self._matching is not None:
+            self._check_matching()
         s = self.input.poll(events)
         if self.mode == ARMED:
             c = (s["flags"] & FLAG_CONTACT) != 0

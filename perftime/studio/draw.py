@@ -82,7 +82,7 @@ def topbar(st: "Studio") -> None:
     x, y, w, h = L.top
     pg.draw.rect(st.surface, A.PANEL, L.top)
     mode = A.MODE_TITLES[st.mode]
-    col = {"recording": A.BAD, "armed": A.WARN}.get(st.mode, A.TEXT)
+    col = {"recording": A.BAD, "armed": A.WARN, "matching": A.WARN}.get(st.mode, A.TEXT)
     r = _text(st, f"perftime studio  ·  {st.s.scene_path.name}  ·  {mode}", (8 * L.ui, h / 2), 18, col, "midleft")
     lvl = {"error": A.BAD, "warn": A.WARN}.get(st.message_level, A.DIM)
     msg = st.message
@@ -134,7 +134,7 @@ def canvas_static(st: "Studio") -> None:
         pg.draw.polygon(surf, A.SEL if not sel else A.SPANC, poly)
         pg.draw.polygon(surf, (0, 0, 0), poly, 1)
         _text(st, f"k{k}", (p[0] + r + 2, p[1] - r - 2), 13, A.DIM, "bottomleft")
-    if st.mode not in (A.RECORDING,) and s.state.take is not None:
+    if st.mode not in (A.RECORDING, A.MATCHING) and s.state.take is not None:
         ts = st._timing_screen()
         _lines(st, A.TAKE, ts, 2)
         _match(st, s.pairs(), ts, numbers=True)
@@ -173,12 +173,12 @@ def canvas_dynamic(st: "Studio") -> None:
     surf = st.surface
     surf.set_clip(pg.Rect(L.canvas))
     m = s.motion
-    if st.mode == A.RECORDING:
+    if st.mode in (A.RECORDING, A.MATCHING):
         xs = st._samples_so_far()
         wp = _live_points(st, xs)
         if len(wp) >= 2:
             pg.draw.lines(surf, A.LIVE, False, wp, max(1, int(round(3 * L.ui))))
-        if st.live is not None and st.live.pairs:
+        if st.mode == A.RECORDING and st.live is not None and st.live.pairs:
             ok = (xs["flags"] & A.FLAG_VALID) != 0
             v = xs[ok]
             if st.input.three_d:
@@ -189,7 +189,7 @@ def canvas_dynamic(st: "Studio") -> None:
             t = np.asarray(v["t"], dtype=np.float64)
             keep = np.concatenate([np.diff(t) > 0, [True]]) if t.shape[0] else np.zeros(0, bool)
             _match(st, [(mm, tt, c, False) for mm, tt, c in st.live.pairs], pts[keep], numbers=True)
-        if st.live is not None:
+        if st.mode == A.RECORDING and st.live is not None:
             pp = st.to_window(m.screen[st.live.progress])
             pg.draw.circle(surf, A.LIVE, (int(pp[0]), int(pp[1])), int(9 * L.ui), 2)
     ts = st._timing_screen() if s.state.take is not None else np.zeros((0, 2))

@@ -120,6 +120,19 @@ class LiveMatch:
     pairs: list[tuple[int, int, float]] = field(default_factory=list)
 
 
+@dataclass
+class Prepared:
+    """A take matched and retimed by :meth:`Session.prepare`, not yet the session's state."""
+
+    take: Take
+    base: TimeWarp | None
+    editor: CorrespondenceEditor
+    corr: Correspondence
+    result: RetimeResult
+    path_version: int
+    state_serial: int
+
+
 def _performance_span(samples: np.ndarray) -> np.ndarray:
     from perftime.cmd_retime import _performance_span as span
 
@@ -407,16 +420,28 @@ class Session:
 
     def perform(self, take: Take) -> RetimeResult:
         """Match and retime a finished take (undoable); returns the result."""
+        return self.commit(self.prepare(take))
+
+    def prepare(self, take: Take) -> "Prepared":
+        """Match and retime ``take`` without changing the session (safe to run on a worker thread
+        as long as nothing else changes the session meanwhile); :meth:`commit` makes it the current state."""
         base = None
         if take.span is not None:
             base = self.warp  # the timing the span is spliced onto
         ed = CorrespondenceEditor(self.take_motion(take)[0], self.take_timing(take), self.method, self.u)
         corr = ed.correspondence
         result = self._retime(take, corr, base)
+        return Prepared(take, base, ed, corr, result, self.path_version, self.state.serial)
+
+    def commit(self, prep: "Prepared") -> RetimeResult:
+        """Make a prepared take the current (undoable) state; refused if the session changed since."""
+        if prep.path_version != self.path_version or prep.state_serial != self.state.serial:
+            raise StudioError("the view, target or timing changed while the take was matched; perform it again")
+        take = prep.take
         label = "take" if take.span is None else f"retake {take.span[0]:g}-{take.span[1]:g} s"
-        self._push(State(base, take, corr=corr, result=result, label=label))
-        self._editor, self._editor_state = ed, self.state
-        return result
+        self._push(State(prep.base, take, corr=prep.corr, result=prep.result, label=label))
+        self._editor, self._editor_state = prep.editor, self.state
+        return prep.result
 
     # ------------------------------------------------------------------ live matching
     def live_match(self, xy: np.ndarray, t: np.ndarray, prev: int = 0, span: tuple[int, int] | None = None) -> LiveMatch:
