@@ -412,6 +412,9 @@ class Studio:
             self._arm()
         elif k == pg.K_e:
             if self.s.state.take is None:
+                if self.s.result is not None:
+                    raise StudioError("the take was matched in another view or for another target: "
+                                      "Ctrl+Z goes back to it, or perform again (P)")
                 raise StudioError("no take to fix yet: perform first (P)")
             self.mode = EDIT if self.mode != EDIT else LOOK
             self.selected = self.pending = None
@@ -688,12 +691,6 @@ class Studio:
             if dt < dm:
                 return "take", j, dt
         return "motion", m, dm
-
-    def _marker_xy(self, n: int, side: str) -> tuple[np.ndarray, int]:
-        m, t, _c, _p = self.s.pairs()[n]
-        if side == "motion":
-            return self.s.motion.screen[m], m
-        return self._timing_screen()[t], t
 
     def _label_offset(self) -> float:
         return 16.0 / self.layout.scale
