@@ -360,7 +360,7 @@ def test_a_view_change_keeps_the_timing_but_the_take_cannot_be_fixed(scene: Path
     assert s.view_spec == "side" and "cannot be fixed in this view" in st.message
     np.testing.assert_array_equal(s.current_key_times(), keys)
     d.key("e")
-    assert st.mode == LOOK and st.message_level == "error" and "perform first" in st.message
+    assert st.mode == LOOK and st.message_level == "error" and "Ctrl+Z goes back to it" in st.message
     d.ctrl("s")
     check_saved(s, s.last_saved)
 
