@@ -146,6 +146,14 @@ def do_retime(args: argparse.Namespace, scene_path: Path, perf_path: Path, out: 
         print(f"note: performed at {meta['playback_speed']:g}x playback speed; times scaled back to full speed",
               file=sys.stderr)
     header = meta.get("header") or {}
+    studio = (header.get("extra") or {}).get("studio") if isinstance(header.get("extra"), dict) else None
+    if isinstance(studio, dict) and studio.get("span"):
+        a, b = studio["span"][:2]
+        raise UserError(
+            f"{perf_path}: a partial retake made in the studio (keys {a:g}-{b:g} s only, on top of the timing the "
+            "studio had then); it cannot time the whole animation by itself: open the scene in 'perftime studio', "
+            "or use a take of the whole path"
+        )
     view_spec = args.view or (header.get("view") if isinstance(header.get("view"), str) else None) or "front"
     vp = args.viewport
     if vp is None and isinstance(header.get("viewport"), (list, tuple)) and len(header["viewport"]) == 2:

@@ -526,6 +526,12 @@ def test_partial_retake_in_the_window(scene: Path, open_studio) -> None:
     assert all(i0 <= p[0] <= i1 for p in s.pairs())
     _samples, meta = load_performance(take.path)
     assert meta["header"]["extra"]["studio"]["span"] == [2.0, 3.0]
+    assert meta["header"]["extra"]["studio"]["overlap"] == pytest.approx(0.2)
+    # on its own it cannot time the whole animation: the command line says so instead of retiming wrongly
+    from perftime.cli import main
+
+    assert main(["retime", str(scene), str(take.path), "-o", str(scene.with_name("x.gltf"))]) == 2
+    assert not scene.with_name("x.gltf").exists()
     d.key("escape")  # clears the span
     assert st.span is None
     d.ctrl("z")

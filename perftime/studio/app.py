@@ -810,7 +810,7 @@ class Studio:
 
                 path = self._next_take_path()
                 path.parent.mkdir(parents=True, exist_ok=True)
-                h = self.s.recording_header(self.span)
+                h = self.s.recording_header(self.span, self.overlap)
                 self.recorder = Recorder(path, self.input.info(), clock=self.clock if isinstance(self.clock, HostClock) else None,
                                          playback_speed=self.speed, scene=h["scene"], target=h["target"],
                                          view=h["view"], viewport=h["viewport"], extra=h["extra"])

@@ -639,15 +639,19 @@ class Session:
             n = max(nums, default=0) + 1
         return d / f"take-{n:03d}.perf"
 
-    def recording_header(self, take_span: tuple[float, float] | None = None) -> dict[str, Any]:
-        """What a recorded take was performed against (goes into its header)."""
+    def recording_header(self, take_span: tuple[float, float] | None = None, overlap: float = 0.0) -> dict[str, Any]:
+        """What a recorded take was performed against (goes into its header).
+
+        A partial retake records its span and overlap (original seconds): it
+        times only those keys, on top of the timing the session had then.
+        """
         return {
             "scene": str(self.scene_path.resolve()),
             "target": self.target_spec,
             "view": self.view_spec,
             "viewport": list(self.viewport),
             "extra": {"studio": {"animation": self.animation.name, "span": list(take_span) if take_span else None,
-                                 "method": self.method}},
+                                 "overlap": float(overlap) if take_span else None, "method": self.method}},
         }
 
     def export_take(self, out: str | Path, *, overwrite: bool = False) -> Path:
