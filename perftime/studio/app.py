@@ -955,6 +955,13 @@ class Studio:
                 self.say(f"recording stopped: {exc}", "warn")
                 self._stop_recorder("write failed")
 
+    def ghost_time(self) -> float:
+        """Current-timing seconds the animation beside the stroke has reached (from the performed span's start)."""
+        s = self.s
+        lo = s.span_limits(self.span, self.overlap)[0]
+        t0 = float(s.warp(np.array([s.motion.t[lo]]))[0])
+        return float(min(t0 + (self.clock.now() - self.take_started) * self.speed, s.time_range()[1]))
+
     def _advance(self, dt: float) -> None:
         if self.playing:
             lo, hi = self.s.time_range()

@@ -202,11 +202,7 @@ def canvas_dynamic(st: "Studio") -> None:
         pg.draw.circle(surf, A.SEL, (int(q[0]), int(q[1])), int(9 * L.ui), 2)
     # the target, where the preview (or the ghost while performing) has it
     if st.mode == A.RECORDING and st.ghost:
-        lo = s.span_limits(st.span, st.overlap)[0]
-        t0 = float(s.warp(np.array([m.t[lo]]))[0])
-        tt = t0 + (st.clock.now() - st.take_started) * st.speed
-        tt = min(tt, s.time_range()[1])
-        p = st.to_window(s.position(tt))
+        p = st.to_window(s.position(st.ghost_time()))
         pg.draw.circle(surf, (120, 220, 255), (int(p[0]), int(p[1])), int(10 * L.ui))
         _text(st, f"animation at {st.speed:g}x", (p[0] + 12 * L.ui, p[1] + 12 * L.ui), 13, (120, 220, 255))
     elif st.mode not in (A.ARMED, A.RECORDING):
@@ -314,7 +310,7 @@ def timeline_dynamic(st: "Studio") -> None:
     """The playhead and the preview's state."""
     pg, L = st.pg, st.layout
     x, y, w, h = L.timeline
-    p = _timeline_x(st)(st.preview_t)
+    p = _timeline_x(st)(st.ghost_time() if st.mode == A.RECORDING and st.ghost else st.preview_t)
     pg.draw.line(st.surface, (255, 90, 160), (p, y + 4), (p, y + h - 16 * L.ui), 2)
     st_txt = f"{st.preview_t:.2f} s  {'playing' if st.playing else 'paused'} {st.preview_speed:g}x" + \
         ("  loop" if st.loop else "") + ("  compare" if st.compare else "")
