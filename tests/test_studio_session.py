@@ -511,18 +511,7 @@ def test_undo_of_a_view_change_brings_its_view_back(performed: Session) -> None:
     np.testing.assert_array_equal(s.motion.screen, front)
 
 
-TWO_NODES = """{
-  "format": "perftime-scene", "version": 1,
-  "nodes": [{"name": "Ball"}, {"name": "Box"}],
-  "animations": [{"name": "move", "channels": [
-    {"node": "Ball", "path": "translation", "interp": "bezier", "keys": [
-      {"t": 0.0, "v": [-2.0, 1.0, 0.0]}, {"t": 1.0, "v": [-0.7, 2.0, 0.0]},
-      {"t": 2.0, "v": [0.7, 1.0, 0.0]}, {"t": 3.0, "v": [2.0, 2.0, 0.0]}]},
-    {"node": "Box", "path": "translation", "interp": "linear", "keys": [
-      {"t": 0.0, "v": [-1.0, 1.2, 0.0]}, {"t": 1.5, "v": [0.0, 1.6, 0.0]}, {"t": 3.0, "v": [1.0, 1.2, 0.0]}]}
-  ]}]
-}
-"""
+TWO_NODES = (Path(__file__).parent / "fixtures" / "studio" / "two-nodes.perftime.json").read_text()
 
 
 @pytest.fixture

@@ -365,18 +365,7 @@ def test_a_view_change_keeps_the_timing_but_the_take_cannot_be_fixed(scene: Path
     check_saved(s, s.last_saved)
 
 
-TWO_NODES = """{
-  "format": "perftime-scene", "version": 1,
-  "nodes": [{"name": "Ball"}, {"name": "Box"}],
-  "animations": [{"name": "move", "channels": [
-    {"node": "Ball", "path": "translation", "interp": "bezier", "keys": [
-      {"t": 0.0, "v": [-2.0, 1.0, 0.0]}, {"t": 1.0, "v": [-0.7, 2.0, 0.0]},
-      {"t": 2.0, "v": [0.7, 1.0, 0.0]}, {"t": 3.0, "v": [2.0, 2.0, 0.0]}]},
-    {"node": "Box", "path": "translation", "interp": "linear", "keys": [
-      {"t": 0.0, "v": [-1.0, 1.2, 0.0]}, {"t": 1.5, "v": [0.0, 1.6, 0.0]}, {"t": 3.0, "v": [1.0, 1.2, 0.0]}]}
-  ]}]
-}
-"""
+TWO_NODES = (Path(__file__).parent / "fixtures" / "studio" / "two-nodes.perftime.json").read_text()
 
 
 def test_changing_the_target(scene: Path, tmp_path: Path, open_studio) -> None:
