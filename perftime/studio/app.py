@@ -808,7 +808,7 @@ class Studio:
             try:
                 from replay.recorder import Recorder
 
-                path = self._next_take_path()
+                path = self.s.next_take_path(self.takes_dir)
                 path.parent.mkdir(parents=True, exist_ok=True)
                 h = self.s.recording_header(self.span, self.overlap)
                 self.recorder = Recorder(path, self.input.info(), clock=self.clock if isinstance(self.clock, HostClock) else None,
@@ -817,14 +817,6 @@ class Studio:
             except Exception as exc:
                 self.recorder = None
                 self.say(f"the take is not being recorded: {exc}", "warn")
-
-    def _next_take_path(self) -> Path:
-        if self.takes_dir is None:
-            return self.s.next_take_path()
-        d = Path(self.takes_dir)
-        n = 1 + max([int(p.stem.split("-")[1]) for p in d.glob("take-*.perf") if p.stem.split("-")[1].isdigit()],
-                    default=0) if d.is_dir() else 1
-        return d / f"take-{n:03d}.perf"
 
     def _stop_recorder(self, why: str) -> Path | None:
         rec, self.recorder = self.recorder, None

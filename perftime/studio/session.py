@@ -113,11 +113,15 @@ class LiveMatch:
     progress : int
         Motion-path sample the pen has reached.
     pairs : list of (int, int, float)
-        (motion sample, take sample, confidence) of each correspondence so far.
+        (motion sample, take sample, confidence) of each correspondence so far;
+        take samples index ``xy``.
+    xy : ndarray, shape (n, 2)
+        The take so far as matched, viewport pixels.
     """
 
     progress: int
     pairs: list[tuple[int, int, float]] = field(default_factory=list)
+    xy: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
 
 
 @dataclass
@@ -470,7 +474,7 @@ class Session:
         seg = scr[lo : hi + 1]
         progress = lo + int(np.argmin((seg[:, 0] - p[0]) ** 2 + (seg[:, 1] - p[1]) ** 2))
         progress = max(progress, prev)
-        live = LiveMatch(progress)
+        live = LiveMatch(progress, xy=xy)
         if xy.shape[0] < 4 or progress - i0 < 3:
             return live
         try:
@@ -626,8 +630,9 @@ class Session:
         """Where takes are recorded: ``SCENE.takes/`` beside the scene."""
         return self.scene_path.with_name(self.scene_path.stem + ".takes")
 
-    def next_take_path(self) -> Path:
-        d = self.takes_dir()
+    def next_take_path(self, folder: Path | None = None) -> Path:
+        """The next free ``take-NNN.perf`` in ``folder`` (default :meth:`takes_dir`)."""
+        d = Path(folder) if folder is not None else self.takes_dir()
         n = 1
         if d.is_dir():
             nums = []
