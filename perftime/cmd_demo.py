@@ -27,17 +27,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _copy_for_studio(scene: Path, out_dir: Path) -> Path | None:
     """A copy of the bundled scene to open in the studio (its takes then land beside it, not in the package)."""
-    import shutil
+    from perftime.studio.tour import scene_copy
 
-    dst = out_dir / "studio" / scene.name
     try:
-        dst.parent.mkdir(parents=True, exist_ok=True)
-        for f in [scene, *scene.parent.glob("*.bin")]:
-            if not (dst.parent / f.name).exists():
-                shutil.copyfile(f, dst.parent / f.name)
+        return scene_copy(scene, out_dir / "studio", overwrite=False)
     except OSError:
         return None
-    return dst
 
 
 def run(args: argparse.Namespace) -> int:

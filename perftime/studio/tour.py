@@ -129,8 +129,11 @@ def _check(ok: bool, studio: Any) -> None:
         raise TourError(f"studio tour: a step failed in mode {studio.mode!r}: {studio.message}")
 
 
-def scene_copy(scene: Path, folder: Path) -> Path:
-    """Copy ``scene`` and the files it reads (buffers, images beside it) into ``folder``; the copy's path."""
+def scene_copy(scene: Path, folder: Path, *, overwrite: bool = True) -> Path:
+    """Copy ``scene`` and the files it reads (buffers, images beside it) into ``folder``; the copy's path.
+
+    With ``overwrite=False`` files already in ``folder`` are left as they are.
+    """
     from retime.formats import load_scene
 
     scene = Path(scene)
@@ -143,7 +146,8 @@ def scene_copy(scene: Path, folder: Path) -> Path:
         except ValueError:
             continue  # a file outside the scene's folder is read where it is
         (folder / rel).parent.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(f, folder / rel)
+        if overwrite or not (folder / rel).exists():
+            shutil.copyfile(f, folder / rel)
     return folder / scene.name
 
 
@@ -151,13 +155,7 @@ def bundled_scene_copy(folder: Path) -> Path:
     """Copy the bundled bouncing-ball scene into ``folder`` and return the copy's path."""
     import recordings
 
-    src = recordings.path("bounce", "bounce.gltf")
-    folder.mkdir(parents=True, exist_ok=True)
-    dst = folder / src.name
-    shutil.copyfile(src, dst)
-    for extra in src.parent.glob("*.bin"):
-        shutil.copyfile(extra, folder / extra.name)
-    return dst
+    return scene_copy(recordings.path("bounce", "bounce.gltf"), folder)
 
 
 def run_tour(out: Path, *, scene: Path | None = None, size: tuple[int, int] = (1400, 880),
