@@ -154,16 +154,18 @@ def _live_points(st: "Studio", xs: np.ndarray) -> list:
         st._live_pts = c
     new = xs[c[1]:]
     c[1] = xs.shape[0]
-    ok = (new["flags"] & A.FLAG_VALID) != 0
-    new = new[ok]
-    if new.shape[0]:
-        if st.input.three_d:
-            pts = np.column_stack([new["x"] * st.input.scale + st.input.offset[0],
-                                   new["y"] * st.input.scale + st.input.offset[1]])
-        else:
-            pts = np.column_stack([new["x"], new["y"]])
-        c[2].extend(st.to_window(pts.astype(np.float64)).tolist())
+    pts = _view_points(st, new[(new["flags"] & A.FLAG_VALID) != 0])
+    if pts.shape[0]:
+        c[2].extend(st.to_window(pts).tolist())
     return c[2]
+
+
+def _view_points(st: "Studio", v: np.ndarray) -> np.ndarray:
+    """Viewport pixels (n, 2) of take samples: as given, or a 3-D take's x, y mapped like its cursor."""
+    if st.input.three_d:
+        return np.column_stack([v["x"] * st.input.scale + st.input.offset[0],
+                                v["y"] * st.input.scale + st.input.offset[1]]).astype(np.float64)
+    return np.column_stack([v["x"], v["y"]]).astype(np.float64)
 
 
 def canvas_dynamic(st: "Studio") -> None:
@@ -179,16 +181,7 @@ def canvas_dynamic(st: "Studio") -> None:
         if len(wp) >= 2:
             pg.draw.lines(surf, A.LIVE, False, wp, max(1, int(round(3 * L.ui))))
         if st.mode == A.RECORDING and st.live is not None and st.live.pairs:
-            ok = (xs["flags"] & A.FLAG_VALID) != 0
-            v = xs[ok]
-            if st.input.three_d:
-                pts = np.column_stack([v["x"] * st.input.scale + st.input.offset[0],
-                                       v["y"] * st.input.scale + st.input.offset[1]])
-            else:
-                pts = np.column_stack([v["x"], v["y"]]).astype(np.float64)
-            t = np.asarray(v["t"], dtype=np.float64)
-            keep = np.concatenate([np.diff(t) > 0, [True]]) if t.shape[0] else np.zeros(0, bool)
-            _match(st, [(mm, tt, c, False) for mm, tt, c in st.live.pairs], pts[keep], numbers=True)
+            _match(st, [(mm, tt, c, False) for mm, tt, c in st.live.pairs], st.live.xy, numbers=True)
         if st.mode == A.RECORDING and st.live is not None:
             pp = st.to_window(m.screen[st.live.progress])
             pg.draw.circle(surf, A.LIVE, (int(pp[0]), int(pp[1])), int(9 * L.ui), 2)
