@@ -155,6 +155,21 @@ class CorrespondenceEditor:
         """Drop every pin and suppression."""
         self.pins, self._suppressed, self._corr = [], [], None
 
+    def snapshot(self) -> tuple[tuple[tuple[int, int], ...], tuple[float, ...], Correspondence | None]:
+        """The editor's state: (pins, removed automatic pairs as motion arc positions in pixels, the
+        correspondence computed from them or None); :meth:`restore` brings it back (undo)."""
+        return tuple(self.pins), tuple(self._suppressed), self._corr
+
+    def restore(self, pins, suppressed=(), corr: Correspondence | None = None) -> None:
+        """Set the state :meth:`snapshot` gave; ``corr`` None recomputes the correspondence when next read."""
+        self.pins = sorted(tuple(p) for p in pins)
+        self._suppressed = [float(q) for q in suppressed]
+        self._corr = corr
+
+    def recompute(self) -> None:
+        """Forget the correspondence so the next read matches again (e.g. after changing :attr:`method`)."""
+        self._corr = None
+
     # ------------------------------------------------------------------ internals
     def _apply(self, pins: list[tuple[int, int]]) -> None:
         corr = self._compute(pins)  # raises before anything changes if the pins conflict

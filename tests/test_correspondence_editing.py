@@ -121,3 +121,20 @@ def test_cli_pin_goes_through_the_editor(tmp_path):
     rc = main(["retime", str(scene), str(perf), "-o", str(tmp_path / "o2.gltf"), "-q",
                "--pin", "1.0:3.0", "--pin", "3.0:1.0"])
     assert rc != 0
+
+
+def test_snapshot_and_restore_bring_an_edit_back(wave):
+    case, mp, tp = wave
+    ed = CorrespondenceEditor(mp, tp)
+    before = ed.snapshot()
+    pairs0 = [(p.motion, p.timing, p.pinned) for p in ed.correspondence.pairs]
+    ed.add_times(case.key_old[3], 0.4 * case.duration)
+    ed.remove(next(i for i, p in enumerate(ed.correspondence.pairs[1:-1], 1) if not p.pinned))
+    ed.correspondence  # matched again now, so the snapshot holds it
+    after = ed.snapshot()
+    assert after[0] and after != before
+    ed.restore(*before)
+    assert ed.pins == [] and [(p.motion, p.timing, p.pinned) for p in ed.correspondence.pairs] == pairs0
+    ed.restore(after[0], after[1])  # without a correspondence: matched again from the pins and removals
+    assert ed.snapshot()[:2] == after[:2]
+    assert [(p.motion, p.timing) for p in ed.correspondence.pairs] == [(p.motion, p.timing) for p in after[2].pairs]

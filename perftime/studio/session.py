@@ -25,7 +25,6 @@ device's camera frame) and is flattened onto its best plane for matching
 from __future__ import annotations
 
 import itertools
-import json
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -494,9 +493,7 @@ class Session:
             raise StudioError("no take yet: perform first (P)")
         if self._editor is None or self._editor_state is not st:
             ed = CorrespondenceEditor(self.take_motion()[0], self.take_timing(st.take), self.method, self.u)
-            ed.pins = list(st.pins)
-            ed._suppressed = list(st.suppressed)
-            ed._corr = st.corr
+            ed.restore(st.pins, st.suppressed, st.corr)
             self._editor, self._editor_state = ed, st
         return self._editor
 
@@ -512,17 +509,18 @@ class Session:
         ed = self.editor
         corr = ed.correspondence
         result = self._retime(self.state.take, corr, self.state.base)
-        self._push(State(self.state.base, self.state.take, tuple(ed.pins), tuple(ed._suppressed), corr, result, label))
+        pins, suppressed, _ = ed.snapshot()
+        self._push(State(self.state.base, self.state.take, pins, suppressed, corr, result, label))
         self._editor_state = self.state
 
     def _edit(self, fn, label: str) -> Any:
         ed = self.editor
-        saved = (list(ed.pins), list(ed._suppressed), ed._corr)
+        saved = ed.snapshot()
         try:
             out = fn(ed)
             self._edited(label)
         except Exception as exc:
-            ed.pins, ed._suppressed, ed._corr = saved
+            ed.restore(*saved)
             raise StudioError(str(exc)) from None
         return out
 
@@ -557,7 +555,7 @@ class Session:
         if self.state.take is not None:
             ed = self.editor
             ed.method = method
-            ed._corr = None
+            ed.recompute()
             self._edit(lambda e: None, f"method {method}")
 
     # ------------------------------------------------------------------ undo
@@ -696,8 +694,4 @@ class Session:
         }
 
 
-def dumps(obj: Any) -> str:
-    return json.dumps(obj, indent=2, default=lambda o: o.tolist() if hasattr(o, "tolist") else str(o))
-
-
-__all__ = ["Session", "Take", "State", "LiveMatch", "StudioError", "PLAYBACK_SPEEDS", "dumps"]
+__all__ = ["Session", "Take", "State", "LiveMatch", "Prepared", "StudioError", "PLAYBACK_SPEEDS"]
