@@ -105,3 +105,24 @@ def make_samples(
     out["buttons"] = buttons
     out["flags"] = flags
     return out
+
+
+def performance_span(samples: np.ndarray) -> np.ndarray:
+    """The samples a performance is made of.
+
+    Parameters
+    ----------
+    samples : numpy.ndarray
+        Shape ``(n,)``, dtype :data:`SAMPLE_DTYPE`.
+
+    Returns
+    -------
+    numpy.ndarray
+        The valid samples (``FLAG_VALID``); when the device reports pressure
+        and contact, only those from the first to the last sample in contact.
+    """
+    s = samples[(samples["flags"] & FLAG_VALID) != 0]
+    c = np.nonzero((s["flags"] & FLAG_CONTACT) != 0)[0]
+    if c.size >= 2 and "pressure" in s.dtype.names and np.any(np.isfinite(s["pressure"])):
+        s = s[c[0] : c[-1] + 1]
+    return s

@@ -159,7 +159,9 @@ def do_retime(args: argparse.Namespace, scene_path: Path, perf_path: Path, out: 
     if vp is None and isinstance(header.get("viewport"), (list, tuple)) and len(header["viewport"]) == 2:
         vp = f"{int(header['viewport'][0])}x{int(header['viewport'][1])}"
     width, height = parse_viewport(vp or "1280x720")
-    samples = _performance_span(samples)
+    from capture.samples import performance_span
+
+    samples = performance_span(samples)
     opts = RetimeOptions(
         method=args.method, start=args.start, fps=args.fps, snap=args.snap,
         feature_gap=args.feature_gap, take3d=getattr(args, "take3d", "auto"),
@@ -189,17 +191,6 @@ def do_retime(args: argparse.Namespace, scene_path: Path, perf_path: Path, out: 
     if out is not None:
         written = save_scene(sf, result.scene, out, result.channels, force=force)
     return sf, result, written, target
-
-
-def _performance_span(samples: np.ndarray) -> np.ndarray:
-    """Valid samples; when the device reports contact, those from first to last contact."""
-    from capture.samples import FLAG_CONTACT, FLAG_VALID
-
-    s = samples[(samples["flags"] & FLAG_VALID) != 0]
-    c = np.nonzero((s["flags"] & FLAG_CONTACT) != 0)[0]
-    if c.size >= 2 and "pressure" in s.dtype.names and np.any(np.isfinite(s["pressure"])):
-        s = s[c[0] : c[-1] + 1]
-    return s
 
 
 def print_key_table(result, file=None) -> None:

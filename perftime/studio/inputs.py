@@ -15,7 +15,7 @@ import numpy as np
 
 from capture.clock import HostClock
 from capture.info import DeviceInfo
-from capture.samples import FLAG_CONTACT, FLAG_VALID, empty_samples
+from capture.samples import FLAG_VALID, empty_samples
 
 #: the studio's own simulated pen that traces the motion path being performed
 SIM_PATH_PREFIX = "sim:path"
@@ -251,8 +251,3 @@ def open_input(url: str | None, viewport: tuple[int, int], clock: HostClock,
     if url.startswith(SIM_PATH_PREFIX) or url.startswith("sim://path"):
         return SimPathInput(url, viewport, clock)
     return DeviceInput(url, viewport, clock)
-
-
-def contact_mask(s: np.ndarray) -> np.ndarray:
-    """Samples in contact, shape (n,) bool."""
-    return (s["flags"] & FLAG_CONTACT) != 0

@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from capture.samples import performance_span
 from retime.camera import PRESETS, make_view
 from retime.correspondence import DEFAULT_METHOD, METHODS, Correspondence, correspond, feature_gap, sub_motion
 from retime.editing import CorrespondenceEditor
@@ -134,12 +135,6 @@ class Prepared:
     result: RetimeResult
     path_version: int
     state_serial: int
-
-
-def _performance_span(samples: np.ndarray) -> np.ndarray:
-    from perftime.cmd_retime import _performance_span as span
-
-    return span(samples)
 
 
 class Session:
@@ -381,7 +376,7 @@ class Session:
     def make_take(self, samples: np.ndarray, *, speed: float = 1.0, span: tuple[float, float] | None = None,
                   overlap: float = 0.0, path: Path | None = None, three_d: bool = False) -> Take:
         """A :class:`Take` from captured samples (SAMPLE_DTYPE, host seconds, viewport pixels or metres)."""
-        s = _performance_span(samples)
+        s = performance_span(samples)
         if s.shape[0] < 2:
             raise StudioError(f"the take has {s.shape[0]} usable sample(s); draw along the path")
         if not (0 < speed <= 4):
