@@ -172,10 +172,9 @@ class Studio:
         self.takes_dir = takes_dir
         self.output = output
         self.force = force
-        from perftime.studio.tour import ManualClock
-
-        # a scripted session (manual clock) matches in the frame, so every run is the same
-        self.background_match = (not isinstance(self.clock, ManualClock)) if background_match is None else background_match
+        # a scripted session (a clock that moves only when told) matches in the frame, so every run is the same
+        scripted = bool(getattr(self.clock, "scripted", False))
+        self.background_match = (not scripted) if background_match is None else background_match
         self._matching = None
         self.mode = LOOK
         self.help = False

@@ -23,6 +23,9 @@ from capture.clock import HostClock
 class ManualClock(HostClock):
     """A host clock that moves only when told (seconds)."""
 
+    #: a scripted session: the studio then does all its work in the frame (deterministic)
+    scripted = True
+
     def __init__(self, start: float = 0.0) -> None:
         super().__init__()
         self.t = float(start)
