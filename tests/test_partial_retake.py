@@ -234,7 +234,16 @@ def test_retake_twice_as_slow(bounce, current, span, overlap):
 @given(i=st.integers(0, 9), length=st.integers(1, 10), overlap=st.sampled_from([0.0, 0.25, 0.5, 1.5]),
        seed=st.integers(0, 2**32 - 1))
 def test_retake_properties(bounce, current, i, length, overlap, seed):
-    """Any span of keys, any overlap, any performed timing: the invariants hold."""
+    """Any span of keys, any overlap, any performed timing: the invariants hold.
+
+    The take's correspondence is given exactly (a pair at every key of the
+    performed sub-path, on the take sample nearest its true time), so this
+    checks the splice, not how well a matcher recovers abrupt speed changes
+    (that is the correspondence benchmarks' job).
+    """
+    from retime.correspondence import Correspondence, Pair
+    from retime.features import FeatureKind
+
     scene, anim, target, vf, motion, _t, _xy = bounce
     knots = current.warp.old
     j = min(i + length, len(knots) - 1)
@@ -244,7 +253,12 @@ def test_retake_properties(bounce, current, i, length, overlap, seed):
     slopes = {}
     T, xy, true = synthetic_take(scene, anim, target, motion.view, knots, L, R,
                                  lambda k0, k1: slopes.setdefault((k0, k1), rng.uniform(0.4, 2.5)))
-    res = retime_span(scene, anim, target, vf, T, xy, current.warp, (a, b), overlap, motion=motion)
+    sub, _i0 = span_motion(motion, L, R)
+    pairs = [Pair(int(np.argmin(np.abs(sub.t - q))), int(np.argmin(np.abs(T - T[0] - true(q)))), int(FeatureKind.USER))
+             for q in true.old]
+    corr = Correspondence(pairs, "exact")
+    res = retime_span(scene, anim, target, vf, T, xy, current.warp, (a, b), overlap, motion=motion,
+                      correspondence=corr)
     new, base = res.warp.new, current.warp.new
     assert np.all(np.diff(new) > 0)
     assert np.array_equal(new[knots < L], base[knots < L])
