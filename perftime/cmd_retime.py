@@ -217,35 +217,54 @@ def print_summary(result, target_name: str, file=None) -> None:
         print(f"note: {n}", file=file)
 
 
+def report_text(result, extra: dict) -> str:
+    """The JSON report of a retiming (docs/report-format.md), with ``extra`` fields added."""
+    rep = result.report()
+    rep.update(extra)
+    return json.dumps(rep, indent=2) + "\n"
+
+
 def write_report(path: Path, result, extra: dict) -> None:
     from replay.csvfile import atomic_write_text
 
-    rep = result.report()
-    rep.update(extra)
-    atomic_write_text(path, json.dumps(rep, indent=2) + "\n")
+    atomic_write_text(path, report_text(result, extra))
 
 
 def run(args: argparse.Namespace) -> int:
+    from perftime.outputs import Outputs
+    from retime.formats import render_scene
+
     scene_path = Path(args.scene)
     perf_path = Path(args.performance)
     out = Path(args.output)
+    # every output is checked before any work, and all are written together at the end
+    outputs = Outputs([scene_path, perf_path], force=args.force)
+    outputs.claim("-o", out, may_replace_input=True)
+    if out.suffix.lower() == ".gltf":
+        outputs.claim("-o", out.with_suffix(".bin"), check_exists=False, sidecar=True)
     for opt, p in (("--report", args.report), ("--plot", args.plot)):
-        if p is not None and Path(p).resolve() in (scene_path.resolve(), perf_path.resolve()):
-            raise UserError(f"{opt} {p}: that is an input file; refusing to overwrite it")
+        if p is not None:
+            outputs.claim(opt, p)
     t0 = time.perf_counter()
-    sf, result, written, target = do_retime(args, scene_path, perf_path, out, force=args.force)
+    sf, result, _, target = do_retime(args, scene_path, perf_path, None, force=args.force)
+    outputs.add_inputs(sf.input_files())
     tname = sf.scene.nodes[target.node].name
+    files = [("-o", p, data) for p, data in render_scene(sf, result.scene, out, result.channels, force=args.force)]
+    if args.report:
+        text = report_text(result, {"scene": str(scene_path), "performance": str(perf_path),
+                                    "output": str(out), "target": tname})
+        files.append(("--report", Path(args.report), text.encode("utf-8")))
+    if args.plot:
+        from perftime.plot import render_plot
+
+        files.append(("--plot", Path(args.plot), render_plot(result, title=f"{scene_path.name}: {tname}")))
+    outputs.write_all(files)
     if not args.quiet:
         print_key_table(result)
     print_summary(result, tname)
     if args.report:
-        write_report(Path(args.report), result, {"scene": str(scene_path), "performance": str(perf_path),
-                                                  "output": str(written), "target": tname})
         print(f"report: {args.report}")
     if args.plot:
-        from perftime.plot import plot_result
-
-        plot_result(result, Path(args.plot), title=f"{scene_path.name}: {tname}")
         print(f"picture: {args.plot}")
-    print(f"wrote {written} in {time.perf_counter() - t0:.2f} s")
+    print(f"wrote {out} in {time.perf_counter() - t0:.2f} s")
     return 0

@@ -9,7 +9,15 @@ import numpy as np
 
 
 def plot_result(result, path: Path, title: str = "") -> Path:
-    """Draw a retiming result to a PNG, atomically.
+    """Draw a retiming result to a PNG file, atomically (see :func:`render_plot`)."""
+    from replay.csvfile import atomic_write_bytes
+
+    atomic_write_bytes(Path(path), render_plot(result, title))
+    return Path(path)
+
+
+def render_plot(result, title: str = "") -> bytes:
+    """Draw a retiming result as PNG bytes.
 
     Left: the motion path (blue, keys as dots) and the timing path
     (orange) in viewport pixels, y down as on screen, with each
@@ -20,8 +28,6 @@ def plot_result(result, path: Path, title: str = "") -> Path:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from replay.csvfile import atomic_write_bytes
 
     m, tp, corr = result.motion, result.timing, result.correspondence
     span = getattr(result, "span", None)
@@ -87,5 +93,4 @@ def plot_result(result, path: Path, title: str = "") -> Path:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=100)
     plt.close(fig)
-    atomic_write_bytes(Path(path), buf.getvalue())
-    return Path(path)
+    return buf.getvalue()

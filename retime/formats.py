@@ -71,6 +71,40 @@ def load_scene(path: str | os.PathLike) -> SceneFile:
     )
 
 
+def render_scene(
+    src: SceneFile, scene: Scene, out: str | os.PathLike, channels: list[Channel], *, force: bool = False
+) -> list[tuple[Path, bytes]]:
+    """The files :func:`save_scene` would write, in memory, without writing anything.
+
+    Returns
+    -------
+    list of (Path, bytes)
+        For a ``.gltf`` output its changed external buffers come first; the scene file is last.
+
+    Raises
+    ------
+    SceneError
+        As :func:`save_scene`.
+    """
+    o = Path(out)
+    if not force and o.resolve() in src.input_files():
+        raise SceneError(f"-o {o}: that is an input file; refusing to overwrite it (pass --force to allow)")
+    suf = o.suffix.lower()
+    if suf in NATIVE_SUFFIXES:
+        from retime.native import render_native
+
+        return [(o, render_native(scene, o).encode("utf-8"))]
+    if suf in GLTF_SUFFIXES:
+        if src.kind != "gltf":
+            raise SceneError(
+                f"-o {o}: a perftime .json scene can only be written as .json (glTF output needs a glTF input)"
+            )
+        from retime.gltf import render_gltf
+
+        return render_gltf(src.doc, scene, o, channels=channels, force=force)
+    raise SceneError(f"-o {o}: unknown output format {suf!r}; expected .gltf, .glb or .json")
+
+
 def save_scene(
     src: SceneFile, scene: Scene, out: str | os.PathLike, channels: list[Channel], *, force: bool = False
 ) -> Path:

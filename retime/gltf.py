@@ -47,7 +47,7 @@ from retime.curves import Curve, Interp, TangentMode
 from retime.errors import CurveError, SceneError
 from retime.scene import Animation, Camera, Channel, Node, Scene
 
-__all__ = ["GltfDocument", "load_gltf", "save_gltf"]
+__all__ = ["GltfDocument", "load_gltf", "render_gltf", "save_gltf"]
 
 _GLB_MAGIC = 0x46546C67  # b"glTF"
 _CHUNK_JSON = 0x4E4F534A  # b"JSON"
@@ -1017,6 +1017,17 @@ def save_gltf(doc: GltfDocument, scene: Scene, out_path: str | os.PathLike, *,
               channels: list[Channel], force: bool = False) -> None:
     """Write a copy of ``doc`` with the given channels' timing replaced.
 
+    The files of :func:`render_gltf`, each written atomically (the buffer
+    files first, the document last); see there for what is written.
+    """
+    for p, data in render_gltf(doc, scene, out_path, channels=channels, force=force):
+        _atomic_write(p, data)
+
+
+def render_gltf(doc: GltfDocument, scene: Scene, out_path: str | os.PathLike, *,
+                channels: list[Channel], force: bool = False) -> list[tuple[pathlib.Path, bytes]]:
+    """The files of a copy of ``doc`` with the given channels' timing replaced, not yet written.
+
     For each channel (from ``scene.animations[...]``, its ``.curve``
     replaced by a retimed curve with the same number of keys and values),
     the sampler's input times are written and, for ``CUBICSPLINE``, the
@@ -1045,6 +1056,11 @@ def save_gltf(doc: GltfDocument, scene: Scene, out_path: str | os.PathLike, *,
     force : bool
         Allow ``out_path`` to be the input file or one of its buffer files.
 
+    Returns
+    -------
+    list of (Path, bytes)
+        Every file to write: the external buffers first, ``out_path`` last.
+
     Raises
     ------
     SceneError
@@ -1059,6 +1075,8 @@ def save_gltf(doc: GltfDocument, scene: Scene, out_path: str | os.PathLike, *,
         raise SceneError(f"{out.name}: refusing to overwrite an image the document uses")
     if not out.parent.is_dir():
         raise SceneError(f"{out.name}: the output folder {out.parent} does not exist")
+    if out.is_dir():
+        raise SceneError(f"{out}: is a folder; expected a file name such as {out.stem}-retimed{out.suffix}")
     missing = {i for i, b in enumerate(doc.json.get("buffers", [])) if "uri" not in b and not (doc.is_glb and i == 0)}
     ctx = _Ctx(doc.path.name, doc.json, doc.buffers, missing)
     w = _Writer(ctx, doc, out_glb)
@@ -1221,9 +1239,6 @@ def save_gltf(doc: GltfDocument, scene: Scene, out_path: str | os.PathLike, *,
     else:
         pretty = (not out_glb) and doc.json_text is not None and b"\n" in doc.json_text.strip()
         jtext = _dump_json(js, pretty)
-    for p, data in written:
-        _atomic_write(p, data)
     if out_glb:
-        _atomic_write(out, _glb_bytes(jtext, bin_chunk, doc.glb_extra_chunks))
-    else:
-        _atomic_write(out, jtext)
+        return written + [(out, _glb_bytes(jtext, bin_chunk, doc.glb_extra_chunks))]
+    return written + [(out, jtext)]

@@ -50,6 +50,7 @@ __all__ = [
     "VERSION",
     "SUFFIX",
     "load_native",
+    "render_native",
     "save_native",
     "scene_to_dict",
     "scene_from_dict",
@@ -836,6 +837,29 @@ def load_native(path: str | os.PathLike | dict) -> Scene:
     return scene_from_dict(d, source=src)
 
 
+def render_native(scene: Scene, path: str | os.PathLike = "scene.perftime.json") -> str:
+    """The text :func:`save_native` writes, checked by reading it back, without writing anything.
+
+    Parameters
+    ----------
+    scene : Scene
+    path : str or path-like
+        Only named in messages.
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    SceneError
+        The scene cannot be written validly.
+    """
+    d = scene_to_dict(scene)
+    scene_from_dict(copy.deepcopy(d), source=f"{path} (scene being saved)")
+    return _render(d, 0) + "\n"
+
+
 def save_native(scene: Scene, path: str | os.PathLike, *, overwrite: bool = False) -> None:
     """Write a scene as a native ``.perftime.json`` file, atomically.
 
@@ -859,9 +883,7 @@ def save_native(scene: Scene, path: str | os.PathLike, *, overwrite: bool = Fals
         missing or unwritable, or the scene cannot be written validly.
     """
     dst = Path(os.fspath(path))
-    d = scene_to_dict(scene)
-    scene_from_dict(copy.deepcopy(d), source=f"{dst} (scene being saved)")
-    text = _render(d, 0) + "\n"
+    text = render_native(scene, dst)
     if dst.is_dir():
         raise SceneError(f"{dst}: is a directory; give a file name such as scene{SUFFIX}")
     if not overwrite and dst.exists():
