@@ -20,6 +20,7 @@ COMMAND_MODULES = (
     "perftime.cli_capture",
     "perftime.cmd_calibrate",
     "perftime.cmd_studio",
+    "perftime.cmd_path",
 )
 
 
