@@ -27,8 +27,10 @@ state changes and contact strokes off decoded samples.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import ClassVar, Iterable, Sequence
+import logging
+from collections import Counter
 
 import numpy as np
 
@@ -93,6 +95,9 @@ class BitField:
         Bits, 1..32.
     signed : bool
         Two's complement.
+    big_endian : bool
+        The bytes are most significant first (whole bytes only; a vendor
+        quirk: HID itself is little-endian).
     scale, offset : float
         ``value = offset + scale * count`` in the layout's units.
     equals : int, optional
@@ -110,10 +115,13 @@ class BitField:
     equals: int | None = None
     logical_min: int = 0
     logical_max: int = 1
+    big_endian: bool = False
 
     def __post_init__(self) -> None:
         if not (1 <= self.bit_size <= 32) or self.bit_offset < 0:
             raise ReportError(f"BitField: expected 1..32 bits at a non-negative offset, got {self.bit_size} bits at {self.bit_offset}")
+        if self.big_endian and (self.bit_offset % 8 or self.bit_size % 8):
+            raise ReportError(f"BitField: a big-endian value must be whole bytes at a byte boundary, got {self.bit_size} bits at {self.bit_offset}")
 
     @property
     def end_byte(self) -> int:
@@ -134,9 +142,13 @@ class BitField:
         """
         first = self.bit_offset // 8
         last = (self.bit_offset + self.bit_size - 1) // 8
+        nb = last - first + 1
+        if nb == 1 and self.bit_size == 8 and not self.signed:
+            return data[:, first].astype(np.int64)
         acc = np.zeros(data.shape[0], dtype=np.uint64)
-        for k in range(last - first + 1):
-            acc |= data[:, first + k].astype(np.uint64) << np.uint64(8 * k)
+        for k in range(nb):
+            shift = 8 * (nb - 1 - k) if self.big_endian else 8 * k
+            acc |= data[:, first + k].astype(np.uint64) << np.uint64(shift)
         acc >>= np.uint64(self.bit_offset - 8 * first)
         acc &= np.uint64((1 << self.bit_size) - 1)
         out = acc.astype(np.int64)
@@ -161,6 +173,9 @@ class BitField:
         first = self.bit_offset // 8
         shift = self.bit_offset - 8 * first
         nbytes = (shift + self.bit_size + 7) // 8
+        if self.big_endian:
+            buf[first : first + nbytes] = raw.to_bytes(nbytes, "big")
+            return
         cur = int.from_bytes(buf[first : first + nbytes], "little")
         mask = ((1 << self.bit_size) - 1) << shift
         cur = (cur & ~mask) | (raw << shift)
@@ -197,6 +212,15 @@ class PenLayout:
         Where the layout came from (``"descriptor"`` or a profile id).
     max_pressure_count : int
         Largest pressure count (for information).
+    size_source : str
+        Where the millimetres come from (the descriptor's units, a profile,
+        a quirk entry, UC-Logic parameters...); "" while :attr:`units` is
+        ``"counts"``.
+    tilt_units : str
+        ``"degrees"``, or ``"counts"`` when the descriptor gives tilt no
+        angular unit (the counts are passed through).
+    quirks : tuple of str
+        Ids of the quirk entries (:mod:`capture.hid.quirks`) applied.
     """
 
     report_id: int
@@ -218,6 +242,9 @@ class PenLayout:
     source: str = "descriptor"
     max_pressure_count: int = 0
     extra: dict = field(default_factory=dict, compare=False)
+    size_source: str = ""
+    tilt_units: str = "degrees"
+    quirks: tuple[str, ...] = ()
 
     STATE_NAMES: ClassVar[tuple[str, ...]] = ("in_range", "tip", "barrel", "secondary_barrel", "invert", "eraser")
 
@@ -230,6 +257,54 @@ class PenLayout:
     def needed_bytes(self) -> int:
         """Bytes a report needs to hold every field."""
         return max(bf.end_byte for bf in self.bitfields().values())
+
+    def field_units(self) -> dict[str, str]:
+        """The unit of each value this layout gives, by sample field name.
+
+        ``x``/``y``: ``"mm"`` or ``"counts"``; ``pressure``: ``"0..1"``;
+        ``tilt_x``/``tilt_y``: ``"degrees"`` or ``"counts"``.  Values the
+        layout does not carry are left out.
+        """
+        out = {"x": self.units, "y": self.units}
+        if self.pressure is not None:
+            out["pressure"] = "0..1"
+        for n in ("tilt_x", "tilt_y"):
+            if getattr(self, n) is not None:
+                out[n] = self.tilt_units
+        return out
+
+    def with_size(self, width_mm: float, height_mm: float, source: str) -> "PenLayout":
+        """This layout with X/Y mapped to millimetres over a known active area.
+
+        The logical range of each axis is taken to span the area (as the
+        compatibility reports of tablets do: 0..32767 or 0..2047 across the
+        whole surface).
+
+        Parameters
+        ----------
+        width_mm, height_mm : float
+            Active area in millimetres (positive).
+        source : str
+            Where the size comes from (kept in :attr:`size_source`).
+
+        Raises
+        ------
+        ReportError
+            A non-positive size or an axis without a range.
+        """
+        if not (width_mm > 0 and height_mm > 0 and math.isfinite(width_mm) and math.isfinite(height_mm)):
+            raise ReportError(f"with_size: expected a positive width and height in mm, got {width_mm} x {height_mm}")
+
+        def axis(bf: BitField, size: float) -> BitField:
+            span = bf.logical_max - bf.logical_min
+            if span <= 0:
+                raise ReportError(f"with_size: the axis at bit {bf.bit_offset} has no logical range ({bf.logical_min}..{bf.logical_max})")
+            sc = size / span
+            return replace(bf, scale=sc, offset=-sc * bf.logical_min)
+
+        return replace(
+            self, x=axis(self.x, width_mm), y=axis(self.y, height_mm), units="mm", width=float(width_mm), height=float(height_mm), size_source=source
+        )
 
 
 # -- layouts from descriptors -----------------------------------------------------------
@@ -317,6 +392,8 @@ def layout_from_report(report: Report, *, source: str = "descriptor") -> PenLayo
     bx, width = axis(fx, ix, mx)
     by, height = axis(fy, iy, my)
     kw: dict = {}
+    if units == "mm":
+        kw["size_source"] = f"report descriptor (input report {report.report_id}: physical range and length unit of X/Y)"
     if DIG_TIP_PRESSURE in um:
         f, i = um[DIG_TIP_PRESSURE]
         span = max(f.logical_max - f.logical_min, 1)
@@ -330,8 +407,9 @@ def layout_from_report(report: Report, *, source: str = "descriptor") -> PenLayo
             if deg is not None and span > 0:
                 scale = (f.physical_max - f.physical_min) * deg / span
                 kw[name] = _bit(f, i, scale, f.physical_min * deg - scale * f.logical_min)
-            else:  # no angular unit: the counts are taken as degrees
+            else:  # no angular unit: the counts are passed through, and labelled so
                 kw[name] = _bit(f, i)
+                kw["tilt_units"] = "counts"
     for name, u in (
         ("in_range", DIG_IN_RANGE),
         ("tip", DIG_TIP_SWITCH),
@@ -376,13 +454,50 @@ def as_report_array(reports: Sequence[bytes] | np.ndarray, length: int) -> np.nd
     return np.frombuffer(b"".join(bytes(r) for r in reports), dtype=np.uint8).reshape(-1, length)
 
 
+def harmonise_units(layouts: Sequence[PenLayout]) -> list[PenLayout]:
+    """Give every layout of one stream the same units for X and Y.
+
+    A descriptor may declare one report in inches and another (the
+    "absolute mouse" compatibility report) without units: decoded as is,
+    the stream would mix millimetres and counts.  Each counts layout is
+    mapped onto the active area of the first millimetre layout (both
+    reports span the whole surface).  When no layout knows a size, every
+    layout is mapped onto the first one's count range, so the stream is in
+    one kind of counts.
+
+    Returns
+    -------
+    list of PenLayout
+        Same order; layouts already consistent are returned unchanged.
+    """
+    lays = list(layouts)
+    if not lays:
+        return lays
+    ref = next((lay for lay in lays if lay.units == "mm"), None)
+    out = []
+    for lay in lays:
+        if ref is not None and lay.units != "mm":
+            lay = lay.with_size(ref.width, ref.height, f"{ref.size_source or 'the millimetre layout'}, mapped from report {ref.report_id}'s area "
+                                f"(report {lay.report_id} declares no length unit)")
+        elif ref is None and lay is not lays[0] and (lay.width, lay.height) != (lays[0].width, lays[0].height) and lay.width > 0 and lay.height > 0:
+            sx, sy = lays[0].width / lay.width, lays[0].height / lay.height
+            lay = replace(lay, x=replace(lay.x, scale=lay.x.scale * sx, offset=lay.x.offset * sx),
+                          y=replace(lay.y, scale=lay.y.scale * sy, offset=lay.y.offset * sy), width=lays[0].width, height=lays[0].height)
+        out.append(lay)
+    return out
+
+
+_log = logging.getLogger("capture.hid")
+
+
 class PenDecoder:
     """Decode pen reports of one or more layouts into samples.
 
     Parameters
     ----------
     layouts : sequence of PenLayout
-        One per report id (the first layout wins where ids repeat).
+        One per report id (the first layout wins where ids repeat).  Their
+        units are made consistent (:func:`harmonise_units`).
     allow_padding : bool
         Accept reports longer than the layout (hidapi on Windows pads every
         report to the device's longest); the extra bytes are ignored.
@@ -394,22 +509,53 @@ class PenDecoder:
         buttons, mouse-mode reports...).
     rejected : int
         Reports of a pen id but the wrong length (non-strict decoding only).
+    decoded : int
+        Samples produced so far.
+    ignored_ids : collections.Counter
+        Report id -> reports ignored (what :meth:`empty_take_problem` names).
+    warnings : list of str
+        One line per field whose raw values went past its declared logical
+        maximum (each also logged once on logger ``capture.hid``).
+    learned : dict of (int, str) to int
+        (report id, field) -> the largest raw count seen past the declared
+        maximum; the field's range is that from then on.
     """
 
     def __init__(self, layouts: Sequence[PenLayout], *, allow_padding: bool = False) -> None:
         if not layouts:
             raise ReportError("PenDecoder: no pen layout given; the descriptor describes no pen and no profile matches")
         self.layouts: dict[int, PenLayout] = {}
-        for lay in layouts:
+        for lay in harmonise_units(layouts):
             self.layouts.setdefault(lay.report_id, lay)
         self.allow_padding = allow_padding
         self.ignored = 0
         self.rejected = 0
+        self.decoded = 0
+        self.ignored_ids: Counter = Counter()
+        self.warnings: list[str] = []
+        self.learned: dict[tuple[int, str], int] = {}
 
     @property
     def primary(self) -> PenLayout:
         """The first layout (its units and extent describe the stream)."""
         return next(iter(self.layouts.values()))
+
+    @property
+    def expected_ids(self) -> list[int]:
+        """Report ids the decoder turns into samples."""
+        return sorted(self.layouts)
+
+    def empty_take_problem(self) -> str | None:
+        """Why a take gave no sample although reports came, or None.
+
+        Returns
+        -------
+        str or None
+            A sentence naming the report ids seen (with counts) and the ones
+            expected, when every report was ignored or rejected; None when
+            samples were decoded or no report came at all.
+        """
+        return empty_take_message(self.decoded, self.ignored_ids, self.rejected, self.expected_ids)
 
     def _layout_for(self, report: bytes) -> PenLayout:
         if not report:
@@ -448,7 +594,8 @@ class PenDecoder:
         strict : bool
             Raise on a pen report of the wrong length (default); otherwise
             skip it and count it in :attr:`rejected`.  Reports of other ids
-            are always skipped and counted in :attr:`ignored`.
+            are always skipped and counted in :attr:`ignored` and
+            :attr:`ignored_ids`.
 
         Returns
         -------
@@ -460,29 +607,64 @@ class PenDecoder:
         if times.shape != (len(reps),):
             raise ReportError(f"decode: expected {len(reps)} times, got shape {times.shape}")
         groups: dict[int, list[int]] = {}
+        layouts = self.layouts
+        fallback = layouts.get(0)
         for k, r in enumerate(reps):
             rid = r[0] if r else -1
-            lay = self.layouts.get(rid) or self.layouts.get(0)
+            lay = layouts.get(rid) or fallback
             if lay is None:
                 self.ignored += 1
+                self.ignored_ids[rid] += 1
                 continue
             n = len(r)
-            if n < lay.report_length or (n > lay.report_length and not self.allow_padding):
+            if n != lay.report_length and (n < lay.report_length or not self.allow_padding):
                 if strict:
                     raise ReportError(f"report {k} (id {rid}) is {n} bytes: expected {lay.report_length}", min(n, lay.report_length))
                 self.rejected += 1
                 continue
             groups.setdefault(lay.report_id, []).append(k)
+        if not groups:
+            return empty_samples(0)
+        if len(groups) == 1:
+            (rid, idx), = groups.items()
+            lay = layouts[rid]
+            L = lay.report_length
+            arr = as_report_array([reps[k][:L] for k in idx] if self.allow_padding else [reps[k] for k in idx], L)
+            return self.decode_array(arr, times[idx] if len(idx) != len(reps) else times, lay)
         parts, order = [], []
         for rid, idx in groups.items():
-            lay = self.layouts[rid]
+            lay = layouts[rid]
             arr = as_report_array([reps[k][: lay.report_length] for k in idx], lay.report_length)
             parts.append(self.decode_array(arr, times[idx], lay))
             order.extend(idx)
-        if not parts:
-            return empty_samples(0)
         out = np.concatenate(parts)
         return out[np.argsort(np.asarray(order), kind="stable")]
+
+    def _past_maximum(self, lay: PenLayout, name: str, top: int) -> PenLayout:
+        """Learn a field's range from a raw count past its declared maximum; warn once per field."""
+        bf = getattr(lay, name)
+        key = (lay.report_id, name)
+        first = key not in self.learned
+        self.learned[key] = top
+        if name == "pressure":
+            span = max(top - bf.logical_min, 1)
+            new = replace(bf, scale=1.0 / span, offset=-bf.logical_min / span, logical_max=top)
+            lay = replace(lay, pressure=new, max_pressure_count=top)
+        else:  # positions keep their mm per count; the extent grows
+            new = replace(bf, logical_max=top)
+            ext = abs(new.scale * (top - bf.logical_min))
+            lay = replace(lay, **{name: new, ("width" if name == "x" else "height"): ext})
+        if first:
+            msg = (
+                f"report {lay.report_id} {name}: raw value {top} is past the declared logical maximum {bf.logical_max}; "
+                f"the range 0..{top} is used from now on"
+                + (" (pressure is normalised to it; reports decoded before this are not re-scaled)" if name == "pressure" else "")
+            )
+            self.warnings.append(msg)
+            _log.warning("%s", msg)
+        if self.layouts.get(lay.report_id) is not None:
+            self.layouts[lay.report_id] = lay
+        return lay
 
     def decode_array(self, data: np.ndarray, t: np.ndarray | None = None, layout: PenLayout | None = None) -> np.ndarray:
         """Decode reports of one layout held as rows of a uint8 array (the fast path).
@@ -500,8 +682,19 @@ class PenDecoder:
         -------
         numpy.ndarray
             Shape ``(n,)``, dtype SAMPLE_DTYPE.
+
+        Notes
+        -----
+        Raw pressure or X/Y counts past the field's declared logical maximum
+        are not clipped silently: the first time per field a warning says
+        which field and the largest count seen (:attr:`warnings`), and that
+        range is used from then on (:attr:`learned`).
         """
         lay = layout or self.primary
+        if self.learned and layout is not None:
+            cur = self.layouts.get(layout.report_id)
+            if cur is not None and cur is not layout and cur.source == layout.source:
+                lay = cur  # a range learned since the caller took the layout
         if data.ndim != 2 or data.shape[1] < lay.needed_bytes:
             raise ReportError(f"decode_array: expected shape (n, >= {lay.needed_bytes}), got {data.shape}")
         n = data.shape[0]
@@ -509,34 +702,98 @@ class PenDecoder:
         out["t"] = np.nan if t is None else t
         out["device_t"] = np.nan
         out["z"] = np.nan
-        in_range = lay.in_range.truth(data) if lay.in_range is not None else np.ones(n, dtype=bool)
+        if n == 0:
+            return out
+        cx, cy = lay.x.counts(data), lay.y.counts(data)
+        cp = lay.pressure.counts(data) if lay.pressure is not None else None
+        if cp is not None and lay.pressure.logical_max > lay.pressure.logical_min:
+            top = int(cp.max())
+            if top > lay.pressure.logical_max:
+                lay = self._past_maximum(lay, "pressure", top)
+        for name, c in (("x", cx), ("y", cy)):
+            bf = getattr(lay, name)
+            if bf.logical_max > bf.logical_min:
+                top = int(c.max())
+                if top > bf.logical_max:
+                    lay = self._past_maximum(lay, name, top)
+        in_range = lay.in_range.truth(data) if lay.in_range is not None else None
+        all_in = in_range is None or bool(in_range.all())
+        if in_range is None:
+            in_range = np.ones(n, dtype=bool)
         tip = lay.tip.truth(data) if lay.tip is not None else None
-        pressure = np.clip(lay.pressure.values(data), 0.0, 1.0) if lay.pressure is not None else None
+        pressure = np.clip(lay.pressure.offset + lay.pressure.scale * cp, 0.0, 1.0) if cp is not None else None
         if tip is None:
             tip = pressure > 0 if pressure is not None else np.zeros(n, dtype=bool)
-        tip &= in_range
-        eraser = np.zeros(n, dtype=bool)
+        if not all_in:
+            tip &= in_range
+        eraser = None
         for bf in (lay.invert, lay.eraser):
             if bf is not None:
-                eraser |= bf.truth(data)
-        eraser &= in_range
+                e = bf.truth(data)
+                eraser = e if eraser is None else eraser | e
+        if eraser is not None and not all_in:
+            eraser &= in_range
         nan = np.float64(np.nan)
-        out["x"] = np.where(in_range, lay.x.values(data), nan)
-        out["y"] = np.where(in_range, lay.y.values(data), nan)
-        out["pressure"] = np.where(in_range, pressure, 0.0) if pressure is not None else np.nan
-        out["tilt_x"] = np.where(in_range, lay.tilt_x.values(data), nan) if lay.tilt_x is not None else np.nan
-        out["tilt_y"] = np.where(in_range, lay.tilt_y.values(data), nan) if lay.tilt_y is not None else np.nan
+        xv = lay.x.offset + lay.x.scale * cx
+        yv = lay.y.offset + lay.y.scale * cy
+        if all_in:
+            out["x"] = xv
+            out["y"] = yv
+            out["pressure"] = pressure if pressure is not None else np.nan
+            out["tilt_x"] = lay.tilt_x.values(data) if lay.tilt_x is not None else np.nan
+            out["tilt_y"] = lay.tilt_y.values(data) if lay.tilt_y is not None else np.nan
+        else:
+            out["x"] = np.where(in_range, xv, nan)
+            out["y"] = np.where(in_range, yv, nan)
+            out["pressure"] = np.where(in_range, pressure, 0.0) if pressure is not None else np.nan
+            out["tilt_x"] = np.where(in_range, lay.tilt_x.values(data), nan) if lay.tilt_x is not None else np.nan
+            out["tilt_y"] = np.where(in_range, lay.tilt_y.values(data), nan) if lay.tilt_y is not None else np.nan
         buttons = tip.astype(np.uint32)
         if lay.barrel is not None:
-            buttons |= (lay.barrel.truth(data) & in_range).astype(np.uint32) << np.uint32(1)
+            b = lay.barrel.truth(data)
+            buttons |= (b if all_in else b & in_range).astype(np.uint32) << np.uint32(1)
         if lay.secondary_barrel is not None:
-            buttons |= (lay.secondary_barrel.truth(data) & in_range).astype(np.uint32) << np.uint32(2)
+            b = lay.secondary_barrel.truth(data)
+            buttons |= (b if all_in else b & in_range).astype(np.uint32) << np.uint32(2)
         out["buttons"] = buttons
-        flags = np.where(in_range, FLAG_IN_RANGE | FLAG_VALID, 0).astype(np.uint16)
-        flags |= np.where(tip, FLAG_CONTACT, 0).astype(np.uint16)
-        flags |= np.where(eraser, FLAG_ERASER, 0).astype(np.uint16)
+        if all_in:
+            flags = np.full(n, FLAG_IN_RANGE | FLAG_VALID, dtype=np.uint16)
+        else:
+            flags = np.where(in_range, FLAG_IN_RANGE | FLAG_VALID, 0).astype(np.uint16)
+        flags |= tip.astype(np.uint16) * np.uint16(FLAG_CONTACT)
+        if eraser is not None:
+            flags |= eraser.astype(np.uint16) * np.uint16(FLAG_ERASER)
         out["flags"] = flags
+        self.decoded += n
         return out
+
+
+def empty_take_message(decoded: int, ignored_ids: Counter | dict, rejected: int, expected: Sequence[int]) -> str | None:
+    """The sentence for a take whose every report was ignored (None if it is not such a take).
+
+    Parameters
+    ----------
+    decoded : int
+        Samples decoded.
+    ignored_ids : mapping of int to int
+        Report id -> reports ignored (-1 for empty reports).
+    rejected : int
+        Reports of a pen id with the wrong length.
+    expected : sequence of int
+        Report ids the decoder decodes.
+    """
+    seen = sum(ignored_ids.values()) + rejected
+    if decoded or not seen:
+        return None
+    ids = ", ".join(f"{rid} ({k} report{'s' if k != 1 else ''})" for rid, k in sorted(ignored_ids.items()))
+    parts = [f"every one of the {seen} reports was ignored: report ids seen: {ids or 'none'}"]
+    if rejected:
+        parts.append(f"{rejected} report(s) of a pen id had the wrong length")
+    parts.append(f"the pen layout(s) expect report id(s) {', '.join(str(r) for r in expected) or 'none'}")
+    return "; ".join(parts) + (
+        ". The tablet sends reports its descriptor does not describe as a pen (a vendor mode or quirk perftime does not know): "
+        "record a capture (raw=FILE) and open an issue with it, or try another interface=N"
+    )
 
 
 # -- states, transitions, strokes -----------------------------------------------------------
@@ -583,6 +840,8 @@ def strokes(samples: np.ndarray) -> list[tuple[int, int]]:
 
 
 __all__ = [
+    "harmonise_units",
+    "empty_take_message",
     "BitField",
     "PenLayout",
     "PenDecoder",
