@@ -156,8 +156,8 @@ def open_device(url: str, *, clock: HostClock | None = None, do_open: bool = Tru
     ------
     DeviceURLError
         Malformed URL, unknown scheme, unknown or bad option; the message
-        quotes the grammar and lists the known schemes or the scheme's
-        options.
+        quotes the grammar and names the known schemes (in one line) or
+        lists the scheme's options.
     CaptureError
         The device cannot be opened.
     """
@@ -166,8 +166,9 @@ def open_device(url: str, *, clock: HostClock | None = None, do_open: bool = Tru
         cls = scheme_class(parsed.scheme)
     except DeviceURLError:
         raise DeviceURLError(
-            f"{url!r}: unknown device scheme {parsed.scheme!r}. A device URL reads {URL_GRAMMAR}. "
-            f"Known schemes:\n{describe_schemes()}"
+            f"{url!r}: unknown device scheme {parsed.scheme!r}; known schemes: "
+            f"{', '.join(s + ':' for s in known_schemes())} (a device URL reads {URL_GRAMMAR}; "
+            "see 'perftime devices' for every scheme's options)"
         ) from None
     dev = cls.from_url(parsed, clock=clock)
     if do_open:

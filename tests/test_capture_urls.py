@@ -32,14 +32,15 @@ def test_not_a_url_quotes_the_grammar(url):
     assert URL_GRAMMAR in str(ei.value)
 
 
-def test_unknown_scheme_lists_known_schemes_and_options():
+def test_unknown_scheme_names_known_schemes_in_one_line():
     with pytest.raises(DeviceURLError) as ei:
         open_device("tablet9000://x?y=1")
     msg = str(ei.value)
     assert "'tablet9000'" in msg and URL_GRAMMAR in msg
     for scheme in ("mouse:", "sim:", "replay:"):
         assert scheme in msg
-    assert "rate=FLOAT" in msg and "speed=FLOAT" in msg and "size=WxH" in msg
+    # every scheme's options are 'perftime devices'' job (issue 14: 75 lines were too many)
+    assert "\n" not in msg and "perftime devices" in msg
 
 
 @pytest.mark.parametrize(
@@ -169,7 +170,7 @@ def test_third_party_scheme_through_entry_points(tmp_path, monkeypatch):
     # a broken plugin is reported in the listing, not fatal
     with pytest.raises(DeviceURLError) as ei:
         open_device("nosuch:")
-    assert "broken:  (unavailable" in str(ei.value)
+    assert "broken:" in str(ei.value)  # named; why it is unavailable is what 'perftime devices' shows
     sys.modules.pop("perftime_fakeplugin", None)
 
 
