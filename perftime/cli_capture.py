@@ -16,17 +16,27 @@ import numpy as np
 
 def register(subparsers: Any) -> None:
     """Add the capture sub-commands to the ``perftime`` parser."""
-    p = subparsers.add_parser("devices", help="list device schemes, their options and what can be opened now")
+    p = subparsers.add_parser(
+        "devices",
+        help="list device schemes, their options and what can be opened now",
+        description="For every device URL scheme (mouse:, hid:, serial:, wand:, sim:, replay:), print what it is, "
+        "what its location means, every option with its default, and the devices of that kind found now. "
+        "Open one with 'perftime record URL FILE' or 'perftime studio SCENE --device URL'.",
+    )
     p.set_defaults(func=cmd_devices)
 
     p = subparsers.add_parser(
         "record",
         help="record a device to a native recording",
         description="Record samples from a device URL (e.g. mouse:, sim://figure8?rate=200) to FILE, "
-        "flushing as they arrive, until Ctrl-C, --duration, or the device's stream ends.",
+        "flushing as they arrive, until Ctrl-C, --duration, or the device's stream ends. "
+        "FILE may be given after the URL or with -o: 'perftime record URL take.perf' is "
+        "'perftime record URL -o take.perf'.",
     )
-    p.add_argument("url", metavar="URL", help="device URL: SCHEME:[//LOCATION][/PATH][?OPTION=VALUE&...]")
-    p.add_argument("-o", "--output", required=True, metavar="FILE", help="output recording (.perf)")
+    p.add_argument("url", metavar="URL", help="device URL: SCHEME:[//LOCATION][/PATH][?OPTION=VALUE&...]; "
+                   "'perftime devices' lists the schemes")
+    p.add_argument("file", metavar="FILE", nargs="?", default=None, help="output recording (.perf)")
+    p.add_argument("-o", "--output", metavar="FILE", default=None, help="output recording (.perf), as FILE")
     p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
     p.add_argument("--force", action="store_true", help="replace FILE if it exists")
     p.add_argument(
@@ -35,7 +45,7 @@ def register(subparsers: Any) -> None:
         metavar="F",
         help="speed the animation played at while performing (0.5 = half speed); stored in the header",
     )
-    p.add_argument("--quiet", action="store_true", help="no live status line")
+    p.add_argument("-q", "--quiet", action="store_true", help="no live status line")
     p.set_defaults(func=cmd_record)
 
     p = subparsers.add_parser(
@@ -56,13 +66,46 @@ def register(subparsers: Any) -> None:
         description="Convert IN to the format OUT's name says (.csv: every field, lossless; .perf: native). "
         "Written atomically; an existing OUT is refused unless --force; IN is never overwritten.",
     )
-    p.add_argument("input", metavar="IN")
-    p.add_argument("output", metavar="OUT")
+    p.add_argument("input", metavar="IN", help="a native recording (.perf), a CSV performance (.csv) or a "
+                   "hid-recorder capture")
+    p.add_argument("output", metavar="OUT", help="the file to write: .csv (every sample field, the header as a "
+                   "comment) or .perf (native recording)")
     p.add_argument("--force", action="store_true", help="replace OUT if it exists")
     p.set_defaults(func=cmd_convert)
 
 
 # -- devices ---------------------------------------------------------------------------
+#: what libraries print on stderr while probing that says nothing to the user
+_PROBE_NOISE = ("XDG_RUNTIME_DIR",)
+
+
+def _probe(cls: Any) -> list[str]:
+    """``cls.enumerate()`` with what C libraries print on stderr meanwhile filtered (SDL's XDG_RUNTIME_DIR line)."""
+    import tempfile
+
+    sys.stderr.flush()
+    try:
+        saved = os.dup(2)
+    except OSError:  # no real stderr (embedded): probe as is
+        return cls.enumerate()
+    with tempfile.TemporaryFile() as tmp:
+        os.dup2(tmp.fileno(), 2)
+        try:
+            found = cls.enumerate()
+        except Exception as exc:  # a probe must not stop the listing
+            found = [f"(probe failed: {exc})"]
+        finally:
+            sys.stderr.flush()
+            os.dup2(saved, 2)
+            os.close(saved)
+        tmp.seek(0)
+        text = tmp.read().decode("utf-8", "replace")
+    kept = [ln for ln in text.splitlines() if ln.strip() and not any(n in ln for n in _PROBE_NOISE)]
+    if kept:
+        print("\n".join(kept), file=sys.stderr)
+    return found
+
+
 def cmd_devices(args: argparse.Namespace) -> int:
     from capture.device import URL_GRAMMAR
     from capture.errors import CaptureError
@@ -80,10 +123,7 @@ def cmd_devices(args: argparse.Namespace) -> int:
         print(f"  location: {cls.location_help}")
         print("  options:")
         print("\n".join("  " + line for line in cls.option_text().splitlines()))
-        try:
-            found = cls.enumerate()
-        except Exception as exc:  # a probe must not stop the listing
-            found = [f"(probe failed: {exc})"]
+        found = _probe(cls)
         print("  available now:" + ("" if found else " (nothing found)"))
         for item in found:
             print(f"    {item}")
@@ -135,7 +175,11 @@ def cmd_record(args: argparse.Namespace) -> int:
     from perftime.cli import UserError
     from replay.recorder import Recorder
 
-    out = Path(args.output)
+    if args.file is not None and args.output is not None and args.file != args.output:
+        raise UserError(f"two output files given ({args.file} and -o {args.output}); give one")
+    if args.file is None and args.output is None:
+        raise UserError("no output file: give one after the URL (perftime record URL take.perf) or with -o FILE")
+    out = Path(args.file if args.file is not None else args.output)
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise UserError(f"--duration: expected a positive number of seconds, got {args.duration}")
     if args.playback_speed is not None and not (math.isfinite(args.playback_speed) and args.playback_speed > 0):
@@ -148,6 +192,8 @@ def cmd_record(args: argparse.Namespace) -> int:
             raise UserError(f"{out}: exists; refusing to overwrite (choose another name or pass --force)")
         if out.is_dir():
             raise UserError(f"{out}: is a directory; expected a file name for the recording")
+    if not out.parent.is_dir():
+        raise UserError(f"{out}: the folder {out.parent} does not exist")
     dev = open_device(args.url)
     status = _Status(args.quiet)
     # Ctrl-C and SIGTERM set a flag the loop checks, so a signal never lands inside a write

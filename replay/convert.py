@@ -84,7 +84,11 @@ def convert(src: str | os.PathLike, dst: str | os.PathLike, *, overwrite: bool =
         ``samples`` written, ``truncated`` (the input was cut off), ``problem``.
     """
     s, d = Path(src), Path(dst)
+    if d.is_dir():
+        raise ReplayError(f"{d}: is a folder; expected a file name ending in .csv or .perf")
     fmt = output_format(d)
+    if not d.parent.is_dir():
+        raise ReplayError(f"{d}: the folder {d.parent} does not exist")
     if d.exists():
         if s.exists() and os.path.samefile(s, d):
             raise ReplayError(f"{d}: is the input file; refusing to overwrite an input")
