@@ -40,9 +40,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--animation", metavar="NAME", default=None, help="which animation (default: the first)")
     p.add_argument("--device", metavar="URL", default=None,
                    help="input for takes: mouse: (default), hid://VID:PID, serial:///dev/ttyUSB0?protocol=isdv4, "
-                        "wand://0?marker=aruco&id=7, replay:///take.perf, sim:path?period=3 (a simulated pen "
+                        "wand://0?marker=aruco&id=7, replay://take.perf, sim:path?period=3 (a simulated pen "
                         "tracing the path); 'perftime devices' lists what is attached")
-    p.add_argument("--view", metavar="SPEC", default="front",
+    p.add_argument("--view", metavar="SPEC", default=None,
                    help="front, side, top, fit (the plane that fits the path best), orbit:AZ,EL (degrees) or a "
                         "scene camera's name (default: front)")
     p.add_argument("--viewport", metavar="WxH", default="1280x720",
@@ -79,10 +79,25 @@ def run(args: argparse.Namespace) -> int:
     size = _size(args.size, "--size")
     if args.screenshot is not None:
         from perftime.studio.tour import run_tour
+        from retime.correspondence import DEFAULT_METHOD
+        from retime.errors import RetimeError
 
+        # the scripted session performs with its own simulated pen in the front view: say what it ignores
+        ignored = [opt for opt, given in (("--device", args.device), ("--view", args.view), ("--target", args.target),
+                                          ("--animation", args.animation), ("-o/--output", args.output),
+                                          ("--takes", args.takes), ("--no-record", args.no_record),
+                                          ("--force", args.force), ("--method", args.method != DEFAULT_METHOD))
+                   if given]
+        for opt in ignored:
+            print(f"warning: {opt} has no effect with --screenshot (the scripted session uses its own simulated pen, "
+                  "the front view and the scene's first animation)", file=sys.stderr)
         out = Path(args.screenshot)
-        files, summary = run_tour(out, scene=Path(args.scene) if args.scene else None, size=size, viewport=viewport,
-                                  progress=lambda m: print(m, flush=True))
+        try:
+            files, summary = run_tour(out, scene=Path(args.scene) if args.scene else None, size=size,
+                                      viewport=viewport, progress=lambda m: print(m, flush=True))
+        except (RetimeError, StudioError) as exc:
+            msg = str(exc)
+            raise UserError(msg if (args.scene is None or str(args.scene) in msg) else f"{args.scene}: {msg}") from None
         for f in files:
             print(f"screenshot: {f}")
         print(f"saved: {summary['saved']}")
@@ -105,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
         raise UserError("no display: the studio needs a window (set DISPLAY, or try "
                         "'perftime studio --screenshot DIR' for a headless scripted session)")
     try:
-        session = Session(scene, target=args.target, animation=args.animation, view=args.view,
+        session = Session(scene, target=args.target, animation=args.animation, view=args.view or "front",
                           viewport=viewport, method=args.method)
     except StudioError as exc:
         raise UserError(str(exc)) from None

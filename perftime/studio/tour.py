@@ -179,13 +179,29 @@ def run_tour(out: Path, *, scene: Path | None = None, size: tuple[int, int] = (1
     os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
     os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
     from perftime.studio.app import Studio
-    from perftime.studio.session import Session
+    from perftime.studio.session import Session, StudioError
 
     say = progress or (lambda m: None)
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    scene = bundled_scene_copy(out / "scene") if scene is None else scene_copy(Path(scene), out / "scene")
-    session = Session(scene, viewport=viewport)
+    if out.exists() and not out.is_dir():
+        raise StudioError(f"--screenshot {out}: is a file; expected a folder for the screenshots")
+    # what this call creates is removed again if the scene cannot be opened: nothing is left behind
+    made = [d for d in (out, out / "scene") if not d.exists()]
+    before = set((out / "scene").rglob("*")) if (out / "scene").is_dir() else set()
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        scene = bundled_scene_copy(out / "scene") if scene is None else scene_copy(Path(scene), out / "scene")
+        session = Session(scene, viewport=viewport)
+    except BaseException:
+        new = set((out / "scene").rglob("*")) - before if (out / "scene").is_dir() else set()
+        for f in sorted(new, key=lambda q: len(q.parts), reverse=True):
+            f.rmdir() if f.is_dir() else f.unlink(missing_ok=True)
+        for d in reversed(made):
+            try:
+                d.rmdir()
+            except OSError:
+                pass
+        raise
     studio = Studio(session, device="sim:path?period=2.5&profile=ease&rate=200&seed=3", size=size,
                     clock=ManualClock())
     d = Driver(studio)
