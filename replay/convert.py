@@ -52,7 +52,8 @@ def read_any(path: str | os.PathLike) -> Recording:
                           has_tilt=bool(np.isfinite(samples["tilt_x"]).any()),
                           timestamp_source="host")
         header = make_header(info.to_dict(), extra={"imported_from": str(p), "hid_capture": {
-            k: about[k] for k in ("reports", "ignored", "rejected", "bad_lines", "layout", "profile") if k in about}})
+            k: about[k] for k in ("reports", "ignored", "rejected", "bad_lines", "layout", "profile", "field_units", "size_source",
+                                  "layouts", "quirks", "ignored_ids", "warnings", "learned") if k in about}})
         return Recording(str(p), header, samples, complete=True, truncated=False)
     if is_native(p) or p.suffix.lower() != ".csv":
         return read_recording(p)  # names what is wrong: missing, empty, not a recording, version...

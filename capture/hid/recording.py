@@ -221,31 +221,41 @@ def decode_capture(path: str | os.PathLike, *, device: int = 0) -> tuple[np.ndar
         Shape ``(n,)``, dtype SAMPLE_DTYPE, one per pen report; ``t`` is the
         capture's time in seconds from its first event.
     about : dict
-        ``name``, ``vendor_id``, ``product_id``, ``units``, ``width``,
-        ``height``, ``layout`` (its source), ``profile`` (id or None),
-        ``reports``, ``ignored`` (other report ids), ``rejected`` (wrong
-        length), ``bad_lines``.
+        ``name``, ``vendor_id``, ``product_id``, ``units`` (of X/Y),
+        ``field_units`` (unit of each sample field), ``size_source`` (where
+        the millimetres come from; "" in counts), ``width``, ``height``,
+        ``layout`` (its source), ``layouts`` (per report id: units, source,
+        quirks), ``quirks`` (entries of :mod:`capture.hid.quirks` applied),
+        ``profile`` (id or None), ``reports``, ``ignored`` (other report
+        ids), ``ignored_ids`` (per id), ``rejected`` (wrong length),
+        ``warnings`` (values past a declared maximum), ``learned`` (the
+        ranges learned from them), ``bad_lines``.
 
     Raises
     ------
     CaptureFileError
-        Unreadable capture, or neither its descriptor nor a profile describes a pen.
+        Unreadable capture; neither its descriptor nor a profile describes a
+        pen; or reports came but every one was ignored (the message names the
+        report ids seen and the ones expected).
     """
     from capture.hid.descriptor import parse_descriptor
     from capture.hid.errors import DescriptorError
-    from capture.hid.pen import PenDecoder, layouts_from_descriptor
+    from capture.hid.pen import PenDecoder
     from capture.hid.profiles import find_profile
+    from capture.hid.quirks import resolve_layouts
 
     cap = read_capture(path, device=device)
     prof = find_profile(cap.vendor_id, cap.product_id) if cap.vendor_id else None
     layouts = []
+    applied: list = []
     if prof is not None and prof.pen_layout() is not None:
         layouts = [prof.pen_layout()]
     else:
         try:
-            layouts = layouts_from_descriptor(parse_descriptor(cap.descriptor))
+            desc = parse_descriptor(cap.descriptor)
         except DescriptorError as exc:
             raise CaptureFileError(f"{path}: the capture's report descriptor is malformed ({exc})") from None
+        layouts, applied = resolve_layouts(desc, cap.vendor_id, cap.product_id, profile=prof)
     if not layouts:
         raise CaptureFileError(
             f"{path}: neither the capture's descriptor nor a profile for {cap.vendor_id:04x}:{cap.product_id:04x} describes a pen"
@@ -253,19 +263,30 @@ def decode_capture(path: str | os.PathLike, *, device: int = 0) -> tuple[np.ndar
     dec = PenDecoder(layouts, allow_padding=True)
     t = cap.times - (cap.times[0] if cap.times.shape[0] else 0.0)
     samples = dec.decode(cap.reports, t, strict=False)
-    lay = layouts[0]
+    problem = dec.empty_take_problem()
+    if problem is not None:
+        raise CaptureFileError(f"{path}: no pen sample: {problem}")
+    lay = dec.primary
     about = {
         "name": cap.name,
         "vendor_id": cap.vendor_id,
         "product_id": cap.product_id,
         "units": lay.units,
+        "field_units": lay.field_units(),
+        "size_source": lay.size_source,
         "width": lay.width,
         "height": lay.height,
         "layout": lay.source,
+        "layouts": {str(rid): {"units": l.units, "source": l.source, "size_source": l.size_source, "quirks": list(l.quirks)}
+                    for rid, l in dec.layouts.items()},
+        "quirks": [q.id for q in applied],
         "profile": prof.id if prof is not None else None,
         "reports": len(cap.reports),
         "ignored": dec.ignored,
+        "ignored_ids": {str(k): v for k, v in sorted(dec.ignored_ids.items())},
         "rejected": dec.rejected,
+        "warnings": list(dec.warnings),
+        "learned": {f"{rid}:{name}": top for (rid, name), top in dec.learned.items()},
         "bad_lines": cap.bad_lines,
     }
     return samples, about
