@@ -1,0 +1,382 @@
+"""Fidelity: do the keys land where a (simulated) human performer put them?
+
+Run::
+
+    python benchmarks/bench_fidelity.py                # every scene, 3 seeds per preset (a few minutes)
+    python benchmarks/bench_fidelity.py --quick        # a subset, one seed (under a minute)
+    python benchmarks/bench_fidelity.py --method auto  # one method (plus the DTW baseline)
+
+For every scene of :mod:`benchmarks.fidelity_scenes` (the bundled scenes and
+generated ones: zero-tangent turnarounds, eases into holds, a 400-key bounce,
+a 1,000-key baked curve, retracing pendulums, loops, letters) the human
+performer model (:mod:`capture.performer`, presets ``careful`` and
+``sloppy``) traces the motion path (view ``front``, 1280x720) to a random
+smooth new timing, and each method of :data:`retime.correspondence.METHODS`
+retimes the scene to the take through :func:`retime.retime.retime_animation`.
+Turnaround scenes are also performed without tremor, wobble, hooks or
+sample jitter (``careful-jitterfree``).
+
+Error of key ``i`` (a free knot of the warp), in frames @24 fps::
+
+    (new_i - result.offset) - (truth_i - take.t[0])
+
+``new_i - offset`` is the key's time in the performance (seconds from its
+first sample); ``truth_i`` is when the performer passed the key's point
+(see :mod:`capture.performer` for the exact definition at cusps and holds).
+
+Baseline ``dtw``: classic dynamic time warping, written here, between the
+motion path resampled by arc length (keys inserted) and the take, both ends
+anchored, Euclidean cost, steps (1,0), (0,1), (1,1); computed coarse to fine
+(a full DTW on both sequences decimated, then a full-resolution DTW inside a
+band around it).  A key's time is the middle of the take samples matched to
+its point (the first key: the last sample matched to the start; the last
+key: the first sample matched to the end; a hold's two keys: the first and
+the last sample matched to it).
+
+Printed: median / p90 / worst |error| per method, per scene class and per
+preset, failures (a method's exception is counted and printed, its keys
+scored as the take's whole duration), then the issue's must-show figures,
+each with its target and PASS/FAIL.  Progress goes to stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+import traceback
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+if __name__ == "__main__":  # runnable from anywhere in the checkout
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from benchmarks.fidelity_scenes import CLASSES, FPS, Case, all_scenes, make_take  # noqa: E402
+
+BASELINE = "dtw"
+PRESETS = ("careful", "sloppy")
+QUICK_SCENES = ("bounce.gltf", "pendulum.gltf", "turn-cubicspline", "turn-shuttle", "ease-final-hold",
+                "mid-hold", "bounce-400keys", "pendulum-retrace", "loops", "letter-brace", "letter-m")
+
+
+# --------------------------------------------------------------------------- DTW baseline
+def _dtw_full(a: np.ndarray, b: np.ndarray) -> list[tuple[int, int]]:
+    """Classic DTW path between (n, 2) and (m, 2), ends anchored; O(n m) memory."""
+    n, m = a.shape[0], b.shape[0]
+    D = np.empty((n, m))
+    prev = None
+    for i in range(n):
+        c = np.sqrt(np.sum((b - a[i]) ** 2, axis=1))
+        C = np.cumsum(c)
+        if prev is None:
+            D[0] = C
+        else:
+            A = np.minimum(prev, np.concatenate([[np.inf], prev[:-1]]))
+            Cp = np.concatenate([[0.0], C[:-1]])
+            D[i] = C + np.minimum.accumulate(A - Cp)
+        prev = D[i]
+    return _backtrack(lambda i, j: D[i, j] if 0 <= j < m else np.inf, n, m)
+
+
+def _backtrack(get, n: int, m: int) -> list[tuple[int, int]]:
+    i, j = n - 1, m - 1
+    path = [(i, j)]
+    while i > 0 or j > 0:
+        if i == 0:
+            j -= 1
+        elif j == 0:
+            i -= 1
+        else:
+            d, u, l = get(i - 1, j - 1), get(i - 1, j), get(i, j - 1)
+            if d <= u and d <= l:
+                i, j = i - 1, j - 1
+            elif u <= l:
+                i -= 1
+            else:
+                j -= 1
+        path.append((i, j))
+    return path[::-1]
+
+
+def dtw_path(a: np.ndarray, b: np.ndarray, coarse: int = 1200, radius: int = 3) -> tuple[np.ndarray, np.ndarray]:
+    """DTW alignment of ``a`` (n, 2) and ``b`` (m, 2), ends anchored, coarse to fine.
+
+    Returns
+    -------
+    ii, jj : ndarray of int
+        The warping path: ``a[ii[k]]`` is matched to ``b[jj[k]]``; both
+        non-decreasing, from (0, 0) to (n - 1, m - 1).
+    """
+    n, m = a.shape[0], b.shape[0]
+    if n * m <= 4_000_000:
+        p = np.asarray(_dtw_full(a, b))
+        return p[:, 0], p[:, 1]
+    fa = max(1, int(np.ceil(n / coarse)))
+    fb = max(1, int(np.ceil(m / coarse)))
+    ca = a[::fa]
+    cb = b[::fb]
+    cp = np.asarray(_dtw_full(ca, cb))
+    # band: for every coarse row, the coarse columns on the path, widened by radius
+    nc = ca.shape[0]
+    lo_c = np.full(nc, np.iinfo(np.int64).max)
+    hi_c = np.full(nc, -1)
+    np.minimum.at(lo_c, cp[:, 0], cp[:, 1])
+    np.maximum.at(hi_c, cp[:, 0], cp[:, 1])
+    lo_w = np.empty(nc, dtype=np.int64)
+    hi_w = np.empty(nc, dtype=np.int64)
+    for r in range(nc):
+        rs = slice(max(0, r - radius), min(nc, r + radius + 1))
+        lo_w[r] = max(0, lo_c[rs].min() - radius)
+        hi_w[r] = hi_c[rs].max() + radius
+    rows = np.minimum(np.arange(n) // fa, nc - 1)
+    lo = np.maximum(lo_w[rows] * fb, 0)
+    hi = np.minimum((hi_w[rows] + 1) * fb, m) - 1
+    lo[0] = 0
+    hi[-1] = m - 1
+    lo = np.minimum.accumulate(lo[::-1])[::-1]  # monotone band edges
+    hi = np.maximum.accumulate(hi)
+    Ds: list[np.ndarray] = []
+    for i in range(n):
+        js = slice(lo[i], hi[i] + 1)
+        c = np.sqrt(np.sum((b[js] - a[i]) ** 2, axis=1))
+        C = np.cumsum(c)
+        if i == 0:
+            Ds.append(C)
+            continue
+        pl, ph, prev = lo[i - 1], hi[i - 1], Ds[i - 1]
+        j = np.arange(lo[i], hi[i] + 1)
+        up = np.where((j >= pl) & (j <= ph), prev[np.clip(j - pl, 0, ph - pl)], np.inf)
+        diag = np.where((j - 1 >= pl) & (j - 1 <= ph), prev[np.clip(j - 1 - pl, 0, ph - pl)], np.inf)
+        A = np.minimum(up, diag)
+        Cp = np.concatenate([[0.0], C[:-1]])
+        Ds.append(C + np.minimum.accumulate(A - Cp))
+
+    def get(i: int, j: int) -> float:
+        if j < lo[i] or j > hi[i]:
+            return np.inf
+        return float(Ds[i][j - lo[i]])
+
+    p = np.asarray(_backtrack(get, n, m))
+    return p[:, 0], p[:, 1]
+
+
+def dtw_key_times(case: Case) -> np.ndarray:
+    """Key times (s from the take's first sample) by the plain endpoint-anchored DTW baseline."""
+    motion, take = case.motion, case.take
+    arc = motion.arc
+    key_arc = np.interp(case.knots, motion.t, arc)
+    n_take = take.t.shape[0]
+    n_res = int(np.clip(n_take, 300, 12000))
+    s = np.unique(np.concatenate([np.linspace(0.0, arc[-1], n_res), key_arc]))
+    path_pts = np.column_stack([np.interp(s, arc, motion.screen[:, j]) for j in range(2)])
+    ii, jj = dtw_path(path_pts, take.xy[:, :2])
+    rows = np.searchsorted(s, key_arc)
+    t = take.t - take.t[0]
+    k = key_arc.shape[0]
+    out = np.empty(k)
+    for q in range(k):
+        cols = jj[ii == rows[q]]
+        first, last = t[cols.min()], t[cols.max()]
+        in_hold_prev = q > 0 and rows[q - 1] == rows[q]
+        in_hold_next = q < k - 1 and rows[q + 1] == rows[q]
+        if in_hold_next and not in_hold_prev:
+            out[q] = first  # a hold begins: the pen arrives
+        elif in_hold_prev and not in_hold_next:
+            out[q] = last  # a hold ends: the pen leaves
+        elif q == 0:
+            out[q] = last  # the pen leaves the start
+        elif q == k - 1:
+            out[q] = first  # the pen reaches the end
+        else:
+            out[q] = 0.5 * (first + last)
+    return np.maximum.accumulate(out)
+
+
+# --------------------------------------------------------------------------- one run
+@dataclass
+class Outcome:
+    """Errors of one method on one case (frames @24 fps, signed), or its failure."""
+
+    case: Case
+    method: str
+    err: np.ndarray
+    seconds: float
+    failure: str | None = None
+
+
+def run_method(case: Case, method: str) -> Outcome:
+    """Retime ``case`` with ``method`` (or the DTW baseline); never raises."""
+    t0 = time.perf_counter()
+    truth = case.truth
+    try:
+        if method == BASELINE:
+            perf = dtw_key_times(case)
+        else:
+            from retime.retime import RetimeOptions, retime_animation
+
+            fs, take = case.fs, case.take
+            res = retime_animation(fs.scene, fs.animation, fs.target, fs.view_factory(), take.t, take.xy[:, :2],
+                                   RetimeOptions(method=method), measure=False)
+            perf = np.asarray(res.warp(case.knots), dtype=np.float64) - res.offset
+        err = (perf - truth) * FPS
+        if not np.all(np.isfinite(err)):
+            raise FloatingPointError("non-finite key times")
+        return Outcome(case, method, err, time.perf_counter() - t0)
+    except Exception as exc:  # a method that fails is counted, never fatal
+        msg = f"{type(exc).__name__}: {exc}"
+        full = np.full(truth.shape, case.take.duration * FPS)
+        return Outcome(case, method, full, time.perf_counter() - t0, msg + "\n" + traceback.format_exc(limit=3))
+
+
+def _stats(v: np.ndarray) -> tuple[float, float, float]:
+    a = np.abs(v)
+    if a.size == 0:
+        return (np.nan, np.nan, np.nan)
+    return float(np.median(a)), float(np.percentile(a, 90)), float(a.max())
+
+
+def _cell(st: tuple[float, float, float]) -> str:
+    if np.isnan(st[0]):
+        return "-"
+    return "{:.2f}/{:.2f}/{:.2f}".format(*st)
+
+
+def _verdict(ok: bool) -> str:
+    return "PASS" if ok else "FAIL"
+
+
+# --------------------------------------------------------------------------- main
+def build_cases(quick: bool, seeds: int, scene_filter: str | None = None) -> list[Case]:
+    scenes = all_scenes()
+    if quick:
+        scenes = [s for s in scenes if s.name in QUICK_SCENES]
+    if scene_filter:
+        scenes = [s for s in scenes if scene_filter in s.name or scene_filter == s.cls]
+    cases = []
+    for fs in scenes:
+        for p in PRESETS:
+            for seed in range(seeds):
+                cases.append(make_take(fs, p, seed))
+        if fs.cls == "turnaround" or fs.turn_times:
+            cases.append(make_take(fs, "careful-jitterfree", 0))
+    return cases
+
+
+def main(argv: list[str] | None = None) -> int:
+    from retime.correspondence import DEFAULT_METHOD, METHODS
+
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="a subset of the scenes, one seed (under a minute)")
+    ap.add_argument("--seeds", type=int, default=None, help="seeds per scene and preset (default 3, 1 with --quick)")
+    ap.add_argument("--method", default=None, help=f"only this method (one of {', '.join(METHODS)}), plus the DTW baseline")
+    ap.add_argument("--scene", default=None, help="only scenes whose name contains this, or a class name")
+    ap.add_argument("--no-baseline", action="store_true", help="skip the DTW baseline")
+    ap.add_argument("--verbose", action="store_true", help="print a line per case and method")
+    args = ap.parse_args(argv)
+    seeds = args.seeds or (1 if args.quick else 3)
+    if args.method is not None and args.method not in METHODS:
+        ap.error(f"--method {args.method!r}: expected one of {', '.join(METHODS)}")
+    methods = [args.method] if args.method else list(METHODS)
+    if not args.no_baseline:
+        methods.append(BASELINE)
+    default = DEFAULT_METHOD if DEFAULT_METHOD in methods else methods[0]
+
+    t_start = time.perf_counter()
+    cases = build_cases(args.quick, seeds, args.scene)
+    if not cases:
+        print("no scene matches", file=sys.stderr)
+        return 2
+    outcomes: list[Outcome] = []
+    for ci, case in enumerate(cases):
+        for m in methods:
+            print(f"\r[{ci + 1}/{len(cases)}] {case.fs.name} {case.preset} seed {case.seed}: {m:<10}",
+                  end="", file=sys.stderr, flush=True)
+            o = run_method(case, m)
+            outcomes.append(o)
+            if o.failure:
+                print(f"\n  {m} failed on {case.fs.name}/{case.preset}/{case.seed}: {o.failure.splitlines()[0]}",
+                      file=sys.stderr)
+            if args.verbose:
+                st = _stats(o.err)
+                print(f"\n  {case.fs.name:<26}{case.preset:<20}{case.seed:>2} {m:<10}{_cell(st):>20}"
+                      f"{o.seconds:>8.2f}s", file=sys.stderr)
+    print(file=sys.stderr)
+    elapsed = time.perf_counter() - t_start
+
+    def sel(method, preset=None, cls=None, scene=None):
+        return [o for o in outcomes if o.method == method and (preset is None or o.case.preset == preset)
+                and (cls is None or o.case.fs.cls == cls) and (scene is None or o.case.fs.name == scene)]
+
+    def cat(os_):
+        return np.concatenate([o.err for o in os_]) if os_ else np.zeros(0)
+
+    classes = [c for c in CLASSES if any(o.case.fs.cls == c for o in outcomes)]
+    n_keys = sum(o.err.shape[0] for o in outcomes if o.method == methods[0])
+    print(f"bench_fidelity: {len(cases)} takes ({len({c.fs.name for c in cases})} scenes; presets "
+          f"{', '.join(PRESETS)} x {seeds} seed(s), + careful-jitterfree on turning scenes), {n_keys} keys per method, "
+          f"{elapsed:.0f} s")
+    print("key time error |new - truth|, frames @24 fps: median/p90/worst\n")
+    for preset in PRESETS + ("careful-jitterfree",):
+        if not any(o.case.preset == preset for o in outcomes):
+            continue
+        cols = ["all"] + [c for c in classes if sel(methods[0], preset, c)]
+        w = 18
+        print(f"[{preset}]")
+        print(f"{'method':<10}" + "".join(f"{c:>{w}}" for c in cols) + f"{'failed':>8}{'s/take':>8}")
+        for m in methods:
+            row = [_stats(cat(sel(m, preset)))] + [_stats(cat(sel(m, preset, c))) for c in cols[1:]]
+            os_ = sel(m, preset)
+            fails = sum(1 for o in os_ if o.failure)
+            secs = np.mean([o.seconds for o in os_]) if os_ else 0.0
+            print(f"{m:<10}" + "".join(f"{_cell(st):>{w}}" for st in row) + f"{fails:>8}{secs:>8.2f}")
+        print()
+
+    # ---------------------------------------------------------------- must show
+    print(f"must show (default method: {default}):")
+    rows = []
+    careful = _stats(cat(sel(default, "careful")))
+    sloppy = _stats(cat(sel(default, "sloppy")))
+    rows.append(("careful median (frames)", careful[0], "<= 0.1", careful[0] <= 0.1))
+    rows.append(("careful worst (frames)", careful[2], "<= 0.5", careful[2] <= 0.5))
+    rows.append(("sloppy median (frames)", sloppy[0], "<= 0.5", sloppy[0] <= 0.5))
+    rows.append(("sloppy worst (frames)", sloppy[2], "<= 2", sloppy[2] <= 2.0))
+    b = np.abs(cat(sel(default, "careful", "bounce400")))
+    if b.size:
+        rows.append(("400-key bounce mean (frames, careful)", float(b.mean()), "<= 0.25", b.mean() <= 0.25))
+        rows.append(("400-key bounce max (frames, careful)", float(b.max()), "<= 1", b.max() <= 1.0))
+    turn_ms = []
+    for o in sel(default, "careful-jitterfree"):
+        tt = np.asarray(o.case.fs.turn_times)
+        if tt.size:
+            q = np.nonzero(np.isin(np.round(o.case.knots, 9), np.round(tt, 9)))[0]
+            turn_ms.append(np.abs(o.err[q]) / FPS * 1000.0)
+    if turn_ms:
+        v = np.concatenate(turn_ms)
+        rows.append(("zero-tangent turns, jitter-free: worst (ms)", float(v.max()), "<= 5", v.max() <= 5.0))
+    hold_ms = []
+    for o in sel(default, "careful"):
+        ft = o.case.fs.final_hold_time
+        if ft is not None:
+            q = int(np.argmin(np.abs(o.case.knots - ft)))
+            hold_ms.append(abs(o.err[q]) / FPS * 1000.0)
+    if hold_ms:
+        rows.append(("final hold arrival, careful: worst (ms)", float(max(hold_ms)), "<= 10", max(hold_ms) <= 10.0))
+    if BASELINE in methods and default != BASELINE:
+        d = _stats(cat(sel(BASELINE, "careful")))
+        rows.append((f"faithful (careful): {default} median - dtw median", careful[0] - d[0], "<= 0",
+                     careful[0] <= d[0] + 1e-3))
+        rows.append((f"faithful (careful): {default} worst - dtw worst", careful[2] - d[2], "<= 0",
+                     careful[2] <= d[2] + 1e-3))
+        rows.append(("  (dtw careful median / worst, frames)", d[0], f"{d[2]:.3f}", True))
+    fails = sum(1 for o in outcomes if o.failure and o.method == default)
+    rows.append((f"{default} failures", float(fails), "0", fails == 0))
+    for label, val, target, ok in rows:
+        verdict = "" if label.startswith("  (") else _verdict(bool(ok))
+        print(f"  {label:<48}{val:>9.3f}   target {target:<8}{verdict}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
