@@ -24,6 +24,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         ),
     )
     add_retime_arguments(p)
+    from perftime.taps_ease import add_arguments as add_taps_ease_arguments  # --taps, --ease
+
+    add_taps_ease_arguments(p)
     p.add_argument("-o", "--output", required=True, metavar="OUT",
                    help="retimed scene to write (.gltf, .glb, or .json for a perftime scene); never an input unless --force")
     p.add_argument("--force", action="store_true", help="allow OUT to be an input file")
@@ -187,6 +190,10 @@ def do_retime(args: argparse.Namespace, scene_path: Path, perf_path: Path, out: 
                                               pins, str(perf_path))
     result = retime_animation(scene, animation, target, view_factory, samples["t"], xy, opts,
                               perf_z=z, performance_name=str(perf_path), correspondence=corr, motion=motion)
+    if getattr(args, "ease", False):  # handle time offsets from the take's speed (perftime/taps_ease.py)
+        from perftime.taps_ease import ease_result
+
+        result = ease_result(result, target, getattr(args, "ease_window", None))
     written = None
     if out is not None:
         written = save_scene(sf, result.scene, out, result.channels, force=force)
@@ -231,6 +238,10 @@ def write_report(path: Path, result, extra: dict) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if getattr(args, "taps", None):  # a file of taps, not a stroke (perftime/taps_ease.py)
+        from perftime.taps_ease import run_taps
+
+        return run_taps(args)
     from perftime.outputs import Outputs
     from retime.formats import render_scene
 

@@ -1,0 +1,244 @@
+"""``perftime retime --taps`` and ``--ease``: the command-line side of :mod:`retime.taps` and :mod:`retime.ease`.
+
+Kept apart from :mod:`perftime.cmd_retime` so that command only gains a
+few hook lines: :func:`add_arguments` in its ``register``, :func:`run_taps`
+at the top of its ``run`` and :func:`ease_result` after its retiming.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+import sys
+import time
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+import numpy as np
+
+from perftime.cli import UserError
+from retime.ease import EaseResult
+from retime.retime import RetimeResult
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """``--taps [keys|features]``, ``--tap-buttons MASK``, ``--ease``, ``--ease-window S``."""
+    p.add_argument("--taps", nargs="?", const="keys", default=None, choices=["keys", "features"],
+                   help="PERFORMANCE holds taps, not a stroke: a CSV with a column t (one tap per line, seconds), "
+                        "or a recording whose button presses are the taps; one tap per key time of the target "
+                        "('keys', the default) or per feature of its path in the view ('features': start, x/y "
+                        "turning points, end); keys land on the taps exactly, the first on its own time or --start")
+    p.add_argument("--tap-buttons", type=lambda s: int(s, 0), default=1, metavar="MASK",
+                   help="with --taps and a recording: which buttons tap (bitmask; default 1, the primary button "
+                        "or pen tip)")
+    p.add_argument("--ease", action="store_true",
+                   help="after retiming, set each key's Bezier handle time offsets so the speed entering and "
+                        "leaving it follows the performance's speed there (path unchanged); LINEAR, STEP and glTF "
+                        "CUBICSPLINE keys cannot ease and are left as they are")
+    p.add_argument("--ease-window", type=float, default=None, metavar="SECONDS",
+                   help="with --ease: how long a stretch of the take on each side of a key gives its speed "
+                        "(default 0.03)")
+
+
+# ----------------------------------------------------------------------------- taps
+def read_taps(path: Path, buttons: int = 1) -> tuple[np.ndarray, str]:
+    """Tap times from a file.
+
+    Parameters
+    ----------
+    path : Path
+        A CSV whose header has a column ``t`` (seconds, one tap per row;
+        ``#`` lines are comments); a CSV export of a recording with a
+        ``buttons`` column; or a native recording (``perftime record``).
+        For the last two, a tap is a sample at which a button of
+        ``buttons`` goes down, and times are scaled back to full speed.
+    buttons : int
+        Bitmask of the buttons that tap.
+
+    Returns
+    -------
+    taps : ndarray, shape (k,)
+        Seconds, as in the file (not checked for order).
+    source : str
+        ``"t column"`` or ``"button presses"``.
+    """
+    from replay.csvfile import read_csv_header
+    from replay.native import is_native, read_recording
+    from retime.taps import taps_from_buttons
+
+    if not path.exists():
+        raise UserError(f"{path}: no such taps file")
+    if path.suffix.lower() != ".csv" or is_native(path):
+        rec = read_recording(path)
+        s = rec.samples
+        taps = taps_from_buttons(s["t"], s["buttons"], buttons) * float(rec.playback_speed)
+        if taps.size == 0:
+            raise UserError(f"{path}: no button presses (mask {buttons:#x}) in the recording; tap with a device's "
+                            "button or pen tip, or give a CSV with a column t")
+        return taps, "button presses"
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise UserError(f"{path}: cannot read taps ({exc})") from None
+    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    if not lines:
+        raise UserError(f"{path}: empty; expected a header line 't' and one tap time per line")
+    rows = list(csv.reader(io.StringIO("\n".join(lines))))
+    header = [h.strip().lower() for h in rows[0]]
+    if "t" not in header:
+        raise UserError(f"{path}: header {','.join(header)!r} has no column t; expected 't' and one tap per line")
+    it = header.index("t")
+    ib = header.index("buttons") if "buttons" in header else None
+    vals, btn = [], []
+    for n, row in enumerate(rows[1:], start=2):
+        try:
+            vals.append(float(row[it]))
+            if ib is not None:
+                btn.append(int(row[ib]))
+        except (ValueError, IndexError):
+            raise UserError(f"{path}: data line {n}: expected a number of seconds in column t"
+                            + (" and an integer in buttons" if ib is not None else "")) from None
+    t = np.asarray(vals, dtype=np.float64)
+    if ib is not None:
+        speed = float((read_csv_header(path) or {}).get("playback_speed", 1.0))
+        taps = taps_from_buttons(t, np.asarray(btn), buttons) * speed
+        if taps.size == 0:
+            raise UserError(f"{path}: no button presses (mask {buttons:#x}) in its buttons column")
+        return taps, "button presses"
+    return t, "t column"
+
+
+def run_taps(args: argparse.Namespace) -> int:
+    """``perftime retime SCENE TAPS --taps [keys|features]``."""
+    from perftime.cmd_retime import print_key_table
+    from perftime.outputs import Outputs
+    from retime.camera import make_view, parse_viewport
+    from retime.formats import load_scene, render_scene
+    from retime.paths import motion_path
+    from retime.retime import RetimeOptions, apply_warp, choose_target, parse_target
+    from retime.taps import tap_timing
+
+    scene_path, taps_path, out = Path(args.scene), Path(args.performance), Path(args.output)
+    for opt, bad in (("--ease", args.ease), ("--pin", args.pin), ("--plot", args.plot)):
+        if bad:
+            raise UserError(f"{opt} cannot be used with --taps (taps have no stroke: no speed, no path to match)")
+    if args.snap and not args.fps:
+        raise UserError("--snap needs --fps N")
+    if args.fps is not None and not args.fps > 0:
+        raise UserError(f"--fps {args.fps}: expected a positive frame rate")
+    outputs = Outputs([scene_path, taps_path], force=args.force)
+    outputs.claim("-o", out, may_replace_input=True)
+    if out.suffix.lower() == ".gltf":
+        outputs.claim("-o", out.with_suffix(".bin"), check_exists=False, sidecar=True)
+    if args.report:
+        outputs.claim("--report", args.report)
+    t0 = time.perf_counter()
+    sf = load_scene(scene_path)
+    outputs.add_inputs(sf.input_files())
+    scene = sf.scene
+    animation = scene.animation(args.animation)
+    if not animation.channels:
+        raise UserError(f"{scene_path}: animation {animation.name!r} has no channels")
+    target = parse_target(scene, args.target) if args.target else choose_target(scene, animation)
+    tname = scene.nodes[target.node].name
+    taps, source = read_taps(taps_path, args.tap_buttons)
+    width, height = parse_viewport(args.viewport or "1280x720")
+    view_spec = args.view or "front"
+    opts = RetimeOptions(start=args.start, fps=args.fps, snap=args.snap)
+
+    def view_factory(world: np.ndarray):
+        return make_view(scene, view_spec, world, width, height, animation)
+
+    motion = motion_path(scene, animation, target, view_factory, opts.samples)
+    tt = tap_timing(scene, animation, target, taps, args.taps, motion=motion, start=args.start,
+                    gap=args.feature_gap, name=str(taps_path))
+    applied = apply_warp(scene, animation, target, tt.warp, opts, motion=motion)
+    files = [("-o", p, data) for p, data in render_scene(sf, applied.scene, out, applied.channels, force=args.force)]
+    if args.report:
+        rep = {
+            "scene": str(scene_path), "taps": str(taps_path), "output": str(out), "target": tname,
+            "mode": tt.mode, "source": source, "offset": tt.offset,
+            "tapped": [{"old": float(a), "new": float(b)} for a, b in zip(tt.tapped, tt.taps)],
+            "keys": [k.__dict__ for k in applied.keys],
+            "warp": {"old": tt.warp.old.tolist(), "new": tt.warp.new.tolist()},
+            "deviation": applied.deviation, "notes": applied.notes,
+        }
+        if tt.mode == "features":
+            rep["view"] = motion.view.describe()
+        files.append(("--report", Path(args.report), (json.dumps(rep, indent=2) + "\n").encode("utf-8")))
+    outputs.write_all(files)
+    if not args.quiet:
+        print_key_table(applied)
+    d = applied.deviation
+    what = "key time" if tt.mode == "keys" else "feature"
+    print(f"target {tname}: {len(applied.keys)} keys moved to {len(taps)} taps (one per {what}, from the {source} "
+          f"of {taps_path.name}), path deviation {d['max_pixels']:.2e} px ({d['relative']:.1e} of the path's size)")
+    for n in applied.notes:
+        print(f"note: {n}")
+    if args.report:
+        print(f"report: {args.report}")
+    print(f"wrote {out} in {time.perf_counter() - t0:.2f} s")
+    return 0
+
+
+# ----------------------------------------------------------------------------- ease
+def ease_result(result, target, window: float | None = None):
+    """A :class:`retime.retime.RetimeResult` with its keys eased (:func:`retime.ease.ease_animation`).
+
+    Its scene, animation and channels are replaced by the eased ones, the
+    deviation grows by the ease's (rounding), and the ease's notes and
+    per-key speeds are added.
+    """
+    from retime.ease import WINDOW, ease_animation
+
+    w = WINDOW if window is None else float(window)
+    if not (np.isfinite(w) and w > 0):
+        raise UserError(f"--ease-window {window}: expected a positive number of seconds")
+    e = ease_animation(result.scene, result.animation, target, result.motion.view, result.timing, result.offset,
+                       window=w)
+    dev = dict(result.deviation)
+    if dev.get("measured"):
+        # the ease re-parametrises the retimed curves exactly: the two deviations add up at most
+        dev["max_world"] = dev["max_world"] + e.deviation["max_world"]
+        dev["max_pixels"] = dev["max_pixels"] + e.deviation["max_pixels"]
+        size = dev.get("path_size_world", 0.0)
+        dev["relative"] = dev["max_world"] / size if size > 0 else 0.0
+        dev["meaning"] = (dev.get("meaning", "") + "; plus the ease's: the retimed path at t against the eased one "
+                          "when it reaches the same curve parameter")
+    base = {f.name: getattr(result, f.name) for f in fields(result)}
+    base.update(scene=e.scene, animation=e.animation, channels=e.channels, deviation=dev,
+                notes=list(result.notes) + e.notes)
+    return EasedResult(**base, ease=e)
+
+
+@dataclass
+class EasedResult(RetimeResult):
+    """A retiming with its keys eased; its report has an ``ease`` section (per-key speeds, px/s)."""
+
+    ease: EaseResult | None = None
+
+    def report(self) -> dict:
+        out = super().report()
+        if self.ease is not None:
+            out["ease"] = {
+                "deviation": self.ease.deviation,
+                "keys": [{k: (None if isinstance(v, float) and not np.isfinite(v) else v)
+                          for k, v in key.__dict__.items()} for key in self.ease.keys],
+                "segments": [{"t0": s.t0, "t1": s.t1, "status": s.status, "handles_before": [s.a, s.c],
+                              "handles_after": [s.a_new, s.c_new]} for s in self.ease.segments],
+            }
+        return out
+
+
+def print_ease_table(e, file=None) -> None:
+    """Every key's speed entering and leaving, before and after easing, and what the take asked for."""
+    file = file or sys.stdout
+    print(f"{'key (s)':>9}  {'in: was':>8} {'take':>8} {'now':>8} {'':<9} {'out: was':>8} {'take':>8} {'now':>8}",
+          file=file)
+    for k in e.keys:
+        def f(x):
+            return f"{x:8.1f}" if np.isfinite(x) else f"{'-':>8}"
+        print(f"{k.time:9.4f}  {f(k.before_in)} {f(k.wanted_in)} {f(k.after_in)} {k.status_in:<9} "
+              f"{f(k.before_out)} {f(k.wanted_out)} {f(k.after_out)} {k.status_out}", file=file)
