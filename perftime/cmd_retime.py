@@ -148,19 +148,20 @@ def do_retime(args: argparse.Namespace, scene_path: Path, perf_path: Path, out: 
     if meta.get("playback_speed", 1.0) != 1.0:
         print(f"note: performed at {meta['playback_speed']:g}x playback speed; times scaled back to full speed",
               file=sys.stderr)
-    header = meta.get("header") or {}
-    studio = (header.get("extra") or {}).get("studio") if isinstance(header.get("extra"), dict) else None
-    if isinstance(studio, dict) and studio.get("span"):
-        a, b = studio["span"][:2]
+    from replay.context import PerformedAgainst
+
+    against = PerformedAgainst.from_header(meta.get("header"), str(perf_path))
+    if against.partial:
+        a, b = against.span
         raise UserError(
             f"{perf_path}: a partial retake made in the studio (keys {a:g}-{b:g} s only, on top of the timing the "
             "studio had then); it cannot time the whole animation by itself: open the scene in 'perftime studio', "
             "or use a take of the whole path"
         )
-    view_spec = args.view or (header.get("view") if isinstance(header.get("view"), str) else None) or "front"
+    view_spec = args.view or against.view or "front"
     vp = args.viewport
-    if vp is None and isinstance(header.get("viewport"), (list, tuple)) and len(header["viewport"]) == 2:
-        vp = f"{int(header['viewport'][0])}x{int(header['viewport'][1])}"
+    if vp is None and against.viewport is not None:
+        vp = f"{against.viewport[0]}x{against.viewport[1]}"
     width, height = parse_viewport(vp or "1280x720")
     from capture.samples import performance_span
 

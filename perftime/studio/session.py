@@ -643,14 +643,19 @@ class Session:
         A partial retake records its span and overlap (original seconds): it
         times only those keys, on top of the timing the session had then.
         """
-        return {
-            "scene": str(self.scene_path.resolve()),
-            "target": self.target_spec,
-            "view": self.view_spec,
-            "viewport": list(self.viewport),
-            "extra": {"studio": {"animation": self.animation.name, "span": list(take_span) if take_span else None,
-                                 "overlap": float(overlap) if take_span else None, "method": self.method}},
-        }
+        return self.performed_against(take_span, overlap).to_header()
+
+    def performed_against(self, take_span: tuple[float, float] | None = None,
+                          overlap: float = 0.0) -> "PerformedAgainst":
+        """The scene, target, view, viewport (and span) a take is performed against, as one value."""
+        from replay.context import PerformedAgainst
+
+        return PerformedAgainst(
+            scene=str(self.scene_path.resolve()), target=self.target_spec, view=self.view_spec,
+            viewport=(int(self.viewport[0]), int(self.viewport[1])), animation=self.animation.name,
+            span=(float(take_span[0]), float(take_span[1])) if take_span else None,
+            overlap=float(overlap) if take_span else None, method=self.method,
+        )
 
     def export_take(self, out: str | Path, *, overwrite: bool = False) -> Path:
         """Write the current take as a performance CSV (t in seconds scaled to full speed, x, y[, z])."""
@@ -667,9 +672,10 @@ class Session:
             s["z"] = take.z
         s["flags"] = FLAG_VALID | FLAG_IN_RANGE | FLAG_CONTACT
         o = Path(out)
-        hdr = {"view": self.view_spec, "viewport": list(self.viewport), "target": self.target_spec,
-               "span": list(take.span) if take.span else None, "note": "times scaled to full speed"}
-        write_performance_csv(o, s, overwrite=overwrite, header={"studio_export": hdr})
+        # the same description a recorded take carries, so 'perftime retime' reads view, viewport and span back
+        hdr = self.performed_against(take.span, getattr(take, "overlap", 0.0) or 0.0).to_header()
+        hdr["note"] = "exported from the studio; times scaled to full speed"
+        write_performance_csv(o, s, overwrite=overwrite, header=hdr)
         return o
 
     def summary(self) -> dict[str, Any]:
