@@ -249,7 +249,10 @@ def cmd_record(args: argparse.Namespace) -> int:
         device_report = dev.take_report()
         if device_report:
             print("device: " + ", ".join(f"{k.replace('_', ' ')} {v}" for k, v in device_report.items()
-                                         if v not in (0, None, "")), file=sys.stderr)
+                                         if v not in (0, None, "") and k != "error"), file=sys.stderr)
+        if device_report.get("error") and failure is None:  # e.g. a tablet whose every report was ignored
+            failure = str(device_report["error"])
+            reason = "device error"
         rec.close(
             device_report=device_report or None,
             reason=reason,

@@ -43,9 +43,13 @@ from capture.device import Device, Option, ParsedURL
 from capture.errors import CaptureError, DeviceDisconnectedError, DeviceNotFoundError, DeviceURLError
 from capture.hid.descriptor import parse_descriptor
 from capture.hid.errors import DescriptorError, HidAccessError, HidError
-from capture.hid.pen import PenDecoder, PenLayout, layouts_from_descriptor
+
+from capture.hid.pen import PenDecoder, PenLayout
 from capture.hid.profiles import Profile, find_profile, load_profiles
+from capture.hid.quirks import resolve_layouts
 from capture.hid.recording import read_capture, write_capture
+from capture.hid.uclogic import STRING_V1, STRING_V2, UCLOGIC_VENDOR_IDS, UCLogicParams, read_params, v1_pen_layout
+from capture.hid.vendor import UCLogicV2, VendorPenDecoder, VendorScale
 from capture.hid.simulated import BUILTIN_DESCRIPTORS, FakeHidBackend, FakeHidDevice, builtin_tablet, simulated_tablet
 from capture.info import DeviceInfo
 from capture.samples import empty_samples
@@ -168,6 +172,13 @@ class HidTabletDevice(Device):
             "'any' (also partly verified ones, e.g. XP-Pen), 'off' (descriptor only)",
             choices=("verified", "any", "off"),
         ),
+        Option(
+            "uclogic",
+            "bool",
+            True,
+            "Huion/Gaomon/Ugee/XP-Pen interfaces that describe no pen: read the UC-Logic pen parameters (USB string 200, "
+            "else 100), which switches the tablet to its vendor reports (0: never)",
+        ),
         Option("raw", "str", "", "also write every report to this hid-recorder capture file"),
         Option("tablet", "choice", "xppen-deco-l", "hid://sim: built-in real descriptor", choices=tuple(BUILTIN_DESCRIPTORS)),
         Option("descriptor", "str", "", "hid://sim: path of a real report descriptor (.hid.bin) to simulate instead"),
@@ -204,6 +215,11 @@ class HidTabletDevice(Device):
         self.notes: list[str] = []
         self.init_sent = 0
         self._vendor_mode = False
+        self.quirks: list[str] = []
+        self.uclogic: UCLogicParams | None = None
+        self.samples_out = 0
+        self._warned: list[str] = []
+        self._mode = ""
 
     # -- URLs and listing ----------------------------------------------------------------
     @classmethod
@@ -289,11 +305,14 @@ class HidTabletDevice(Device):
             return False
         return mode == "any" or prof.layout_verified.startswith("real")
 
-    def _pick(self, hid: Any, target: tuple) -> tuple[Any, dict[str, Any], bytes, list[PenLayout], Profile | None]:
-        """Open the interface to read: a vendor layout (after its init) where allowed, else the descriptor's pen.
+    def _pick(self, hid: Any, target: tuple) -> tuple[list[tuple], list[str]]:
+        """The interfaces worth opening, best first, and why the others were passed over.
 
-        Returns ``(handle, entry, descriptor, layouts, profile)``; ``layouts``
-        is empty when the profile's vendor layout decodes this interface.
+        Each choice is ``(mode, entry, descriptor, layouts, profile, quirk ids)``,
+        ``mode`` one of ``"profile"`` (a profile's vendor layout, after its
+        init), ``"descriptor"`` (the descriptor's pen, corrected by quirks)
+        or ``"uclogic"`` (the UC-Logic handshake decides, at open).  Order:
+        profile, descriptor in mm, UC-Logic, descriptor in counts.
         """
         cands = self._candidates(hid, target)
         if not cands:
@@ -304,8 +323,10 @@ class HidTabletDevice(Device):
                 hint += f". {access_advice()}"
             raise DeviceNotFoundError(f"{self.url}: no tablet {vid:04x}:{pid:04x} with the requested interface/serial{hint}")
         tried: list[str] = []
-        by_descriptor: tuple | None = None
-        by_profile: tuple | None = None
+        by_profile: list[tuple] = []
+        by_mm: list[tuple] = []
+        by_uclogic: list[tuple] = []
+        by_counts: list[tuple] = []
         for e in cands:
             h = self._open_handle(hid, e)
             try:
@@ -316,36 +337,84 @@ class HidTabletDevice(Device):
                     f"{self.url}: cannot read the report descriptor ({exc}); hidapi >= 0.14 is needed: pip install -U 'hidapi>=0.14'"
                 ) from None
             h.close()
-            try:
-                layouts = layouts_from_descriptor(parse_descriptor(desc))
-            except DescriptorError as exc:
-                layouts = []
-                tried.append(f"interface {e.get('interface_number')}: bad descriptor ({exc})")
             vid, pid = int(e.get("vendor_id") or 0), int(e.get("product_id") or 0)
             iface = e.get("interface_number", -1)
             strings = {"product": e.get("product_string") or "", "manufacturer": e.get("manufacturer_string") or ""}
             prof = find_profile(vid, pid, interface=iface if iface >= 0 else None, strings=strings) if vid else None
+            try:
+                layouts, applied = resolve_layouts(parse_descriptor(desc), vid, pid, profile=prof)
+            except DescriptorError as exc:
+                layouts, applied = [], []
+                tried.append(f"interface {iface}: bad descriptor ({exc})")
+            qids = [q.id for q in applied]
             if layouts:
-                by_descriptor = by_descriptor or (e, desc, layouts, prof)
+                (by_mm if layouts[0].units == "mm" else by_counts).append(("descriptor", e, desc, layouts, prof, qids))
                 continue
             if prof is not None and prof.layout_spec is not None:
                 if self._vendor_allowed(prof):
-                    by_profile = by_profile or (e, desc, [], prof)
+                    by_profile.append(("profile", e, desc, [], prof, qids))
                     continue
                 tried.append(
                     f"interface {iface}: profile {prof.id} has the {prof.layout_name} vendor layout, but it is only "
                     f"{prof.layout_verified or 'unverified'}; open with ?vendor=any to use it"
                 )
                 continue
+            if vid in UCLOGIC_VENDOR_IDS and self.options["uclogic"] and self.options["vendor"] != "off":
+                by_uclogic.append(("uclogic", e, desc, [], prof, qids))
+                continue
             tried.append(f"interface {iface}: no pen in its descriptor")
-        chosen = by_profile or by_descriptor
-        if chosen is None:
-            raise DeviceNotFoundError(
-                f"{self.url}: found the device but no interface describes a pen and no profile knows it ({'; '.join(tried)}). "
-                "Try another interface=N, or record a capture (hid-recorder) and open an issue with it."
-            )
-        e, desc, layouts, prof = chosen
-        return self._open_handle(hid, e), e, desc, layouts, prof
+        return by_profile[:1] + by_mm[:1] + by_uclogic[:1] + by_counts[:1], tried
+
+    def _uclogic_handshake(self, h: Any) -> tuple[UCLogicParams | None, list[str]]:
+        """Read the UC-Logic parameter strings through an open handle (switches the tablet)."""
+        getter = getattr(h, "get_indexed_string", None)
+        if getter is None:
+            return None, ["this hidapi cannot read USB string descriptors (get_indexed_string)"]
+        return read_params(getter)
+
+    def _choose(self, hid: Any, target: tuple) -> tuple[Any, dict[str, Any], bytes, Any, PenLayout, Profile | None, str, list[str]]:
+        """Open the best interface and build its decoder: ``(handle, entry, descriptor, decoder, summary, profile, mode, quirk ids)``."""
+        choices, tried = self._pick(hid, target)
+        for mode, e, desc, layouts, prof, qids in choices:
+            if mode == "descriptor":
+                dec = PenDecoder(layouts, allow_padding=True)
+                return self._open_handle(hid, e), e, desc, dec, dec.primary, prof, mode, qids
+            if mode == "profile":
+                assert prof is not None
+                vdec = prof.vendor_decoder(allow_padding=True)
+                if vdec is not None:
+                    return self._open_handle(hid, e), e, desc, vdec, vdec.summary(), prof, mode, qids
+                plays = prof.pen_layout()
+                assert plays is not None
+                dec = PenDecoder([plays], allow_padding=True)
+                return self._open_handle(hid, e), e, desc, dec, dec.primary, prof, mode, qids
+            h = self._open_handle(hid, e)
+            params, lines = self._uclogic_handshake(h)
+            iface = e.get("interface_number", -1)
+            if params is not None and params.protocol == 2 and params.resolution:
+                vdec = VendorPenDecoder(
+                    UCLogicV2(),
+                    VendorScale(params.width_mm, params.height_mm, params.max_x, params.max_y, params.max_pressure),  # type: ignore[arg-type]
+                    source="UC-Logic protocol 2",
+                    allow_padding=True,
+                )
+                vdec.size_source = params.source
+                self.uclogic = params
+                self._uclogic_lines = lines
+                return h, e, desc, vdec, vdec.summary(), prof, mode, qids
+            if params is not None and params.protocol == 1:
+                dec = PenDecoder([v1_pen_layout(params)], allow_padding=True)
+                self.uclogic = params
+                self._uclogic_lines = lines
+                return h, e, desc, dec, dec.primary, prof, mode, qids
+            h.close()
+            if params is not None:
+                lines.append("protocol 2 without a resolution: no millimetres")
+            tried.append(f"interface {iface}: UC-Logic handshake found no pen parameters ({'; '.join(lines)})")
+        raise DeviceNotFoundError(
+            f"{self.url}: found the device but no interface describes a pen and no profile knows it ({'; '.join(tried)}). "
+            "Try another interface=N, or record a capture (hid-recorder) and open an issue with it."
+        )
 
     def _open(self) -> DeviceInfo:
         kind = self.target[0]
@@ -355,34 +424,35 @@ class HidTabletDevice(Device):
         self._disconnected = False
         self._source_done = False
         self.events = []
+        self.uclogic = None
+        self._uclogic_lines: list[str] = []
+        self.samples_out = 0
+        self._warned = []
+        self.notes = []
+        self.init_sent = 0
         if kind in ("sim", "capture"):
             dev = self._make_fake()
             self._backend = FakeHidBackend([dev])
             self._fake = dev
-            h, entry, desc, layouts, prof = self._pick(self._backend, ("ids", dev.vendor_id, dev.product_id))
+            h, entry, desc, decoder, summary, prof, mode, qids = self._choose(self._backend, ("ids", dev.vendor_id, dev.product_id))
         else:
             self._fake = None
-            h, entry, desc, layouts, prof = self._pick(self._hid(), self.target)
+            h, entry, desc, decoder, summary, prof, mode, qids = self._choose(self._hid(), self.target)
         self._handle, self._entry, self.descriptor, self.profile = h, entry, desc, prof
-        self.notes = []
-        self.init_sent = 0
-        self._vendor_mode = not layouts
-        if layouts:
-            self.decoder = PenDecoder(layouts, allow_padding=True)
-            summary = layouts[0]
-        else:
+        self.decoder = decoder
+        self.quirks = qids
+        self._mode = mode
+        self._vendor_mode = mode == "profile"
+        if mode == "profile":
             assert prof is not None
-            vdec = prof.vendor_decoder(allow_padding=True)
-            if vdec is not None:
-                self.decoder = vdec
-                summary = vdec.summary()
-            else:
-                plays = prof.pen_layout()
-                assert plays is not None
-                self.decoder = PenDecoder([plays], allow_padding=True)
-                summary = plays
             if not prof.layout_verified.startswith("real"):
                 self._note(f"profile {prof.id}: the {prof.layout_name} layout is {prof.layout_verified or 'unverified'}")
+        if mode == "uclogic":
+            assert self.uclogic is not None
+            idx = STRING_V2 if self.uclogic.protocol == 2 else STRING_V1
+            self.init_sent += 1
+            self.events.append((self.clock.now(), f"init sent: UC-Logic string {idx} read ({'; '.join(self._uclogic_lines)})"))
+            log.info("%s: UC-Logic handshake: %s", self.url, "; ".join(self._uclogic_lines))
         self._send_init()
         if o["raw"]:
             try:
@@ -511,6 +581,19 @@ class HidTabletDevice(Device):
             has_tilt=lay.tilt_x is not None,
             extra={
                 "layout": lay.source,
+                "field_units": lay.field_units(),
+                "size_source": lay.size_source,
+                "layouts": {
+                    str(rid): {"units": l.units, "source": l.source, "size_source": l.size_source, "quirks": list(l.quirks)}
+                    for rid, l in getattr(self.decoder, "layouts", {}).items()
+                },
+                "quirks": list(self.quirks),
+                "uclogic": (
+                    None
+                    if self.uclogic is None
+                    else {"protocol": self.uclogic.protocol, "max_x": self.uclogic.max_x, "max_y": self.uclogic.max_y,
+                          "max_pressure": self.uclogic.max_pressure, "resolution": self.uclogic.resolution}
+                ),
                 "profile": prof.id if prof else None,
                 "report_id": lay.report_id,
                 "report_length": lay.report_length,
@@ -520,7 +603,9 @@ class HidTabletDevice(Device):
                 "max_pressure_count": lay.max_pressure_count,
                 "layout_verified": prof.layout_verified if prof is not None and self._vendor_mode else "descriptor",
                 "init": (
-                    None
+                    f"UC-Logic string {STRING_V2 if self.uclogic.protocol == 2 else STRING_V1}"
+                    if self.uclogic is not None
+                    else None
                     if prof is None or not self._vendor_mode
                     else prof.init_report[0] + " " + prof.init_report[1].hex()
                     if prof.init_report is not None
@@ -581,7 +666,13 @@ class HidTabletDevice(Device):
                 h.open_path(c["path"])
                 self._handle, self._entry = h, c
                 self._disconnected = False
-                self._send_init()
+                if self._mode == "uclogic":  # the tablet lost its vendor mode with power: read the string again
+                    params, lines = self._uclogic_handshake(h)
+                    self.events.append((self.clock.now(), f"init sent: UC-Logic handshake again ({'; '.join(lines)})"))
+                    if params is not None:
+                        self.init_sent += 1
+                else:
+                    self._send_init()
                 self.events.append((self.clock.now(), "replugged"))
                 return True
         except (OSError, IOError, ValueError):
@@ -603,6 +694,10 @@ class HidTabletDevice(Device):
             assert self.decoder is not None
             times = np.fromiter((t for t, _ in items), dtype=np.float64, count=len(items))
             batch = self.decoder.decode([d for _, d in items], times, strict=False)
+            self.samples_out += batch.shape[0]
+            for w in self.decoder.warnings[len(self._warned):]:
+                self._warned.append(w)
+                self.events.append((self.clock.now(), f"note: {w}"))
         else:
             batch = empty_samples(0)
         if not items and self._disconnected and not self.options["reconnect"]:
@@ -612,7 +707,41 @@ class HidTabletDevice(Device):
             )
         if self._source_done and not q:
             self.ended = True
+            problem = self.empty_take_problem()
+            if problem is not None:
+                raise HidError(f"{self.url}: no pen sample: {problem}")
         return batch
+
+    def empty_take_problem(self) -> str | None:
+        """Why the take so far has no pen sample although reports came (None if it has samples or no report came).
+
+        The sentence names the report ids seen and the ones the decoder expects.
+        """
+        if self.decoder is None or self.samples_out:
+            return None
+        return self.decoder.empty_take_problem()
+
+    def take_report(self) -> dict[str, Any]:
+        """Reports read, pen samples, ignored report ids, learned ranges; ``error`` when every report was ignored."""
+        if self.decoder is None:
+            return {}
+        dec = self.decoder
+        out: dict[str, Any] = {
+            "reports": self.reports_read,
+            "pen_samples": self.samples_out,
+            "ignored": dec.ignored,
+            "rejected": dec.rejected,
+        }
+        if dec.ignored_ids:
+            out["ignored_ids"] = {str(k): v for k, v in sorted(dec.ignored_ids.items())}
+        if dec.learned:
+            out["learned"] = {f"{rid}:{name}": top for (rid, name), top in dec.learned.items()}
+        if dec.warnings:
+            out["warnings"] = list(dec.warnings)
+        problem = self.empty_take_problem()
+        if problem is not None:
+            out["error"] = f"no pen sample: {problem}"
+        return out
 
     def _close(self) -> None:
         self._stop.set()

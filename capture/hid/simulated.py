@@ -185,6 +185,12 @@ class FakeHidDevice:
         init report or string request.  Unplugging resets it to mouse mode.
     mouse_reports : sequence of bytes
         What the device sends, over and over, before its init report.
+    strings : dict of int to str, optional
+        USB string descriptors by index, as hidapi's ``get_indexed_string``
+        returns them (a UC-Logic tablet's pen parameters: see
+        :mod:`capture.hid.uclogic`).  With it, an index not in the dict
+        fails as hidapi does (``OSError``); without it every index reads
+        ``"simulated parameters"``.
     """
 
     def __init__(
@@ -203,8 +209,10 @@ class FakeHidDevice:
         loop: bool = False,
         init: tuple[str, bytes | int] | None = None,
         mouse_reports: Sequence[bytes] = (),
+        strings: dict[int, str] | None = None,
     ) -> None:
         self.descriptor = bytes(descriptor)
+        self.strings = None if strings is None else dict(strings)
         self.init = init
         self.native = init is None
         self.mouse_reports = [bytes(r) for r in mouse_reports]
@@ -279,8 +287,10 @@ class FakeHidDevice:
         """A USB string descriptor (reading the init string switches a Huion-like tablet)."""
         self._check()
         self.strings_read.append(int(index))
+        if self.strings is not None and int(index) not in self.strings:
+            raise OSError(f"string descriptor {index} not found")
         self._maybe_switch(("string", int(index)))
-        return "simulated parameters"
+        return "simulated parameters" if self.strings is None else self.strings[int(index)]
 
     def _maybe_switch(self, what: tuple[str, bytes | int]) -> None:
         if self.init is not None and not self.native and what == self.init:
@@ -604,6 +614,88 @@ def simulated_vendor_tablet(
     return dev, sent
 
 
+def simulated_uclogic_tablet(
+    protocol: int,
+    descriptor: bytes,
+    *,
+    max_x: int,
+    max_y: int,
+    max_pressure: int,
+    resolution: int,
+    trajectory: PenTrajectory | None = None,
+    vendor_id: int = 0x256C,
+    product_id: int = 0x006E,
+    product: str = "simulated UC-Logic tablet",
+    realtime: bool = True,
+    rate: float = 200.0,
+    duration: float = 3.0,
+    seed: int = 0,
+    path: bytes = b"sim:uclogic",
+    interface: int = 0,
+    text_200: str | None = None,
+) -> tuple[FakeHidDevice, PenTrajectory]:
+    """A fake tablet speaking the UC-Logic protocol (see :mod:`capture.hid.uclogic`).
+
+    It answers USB string 200 (protocol 2) or 100 (protocol 1) with its pen
+    parameters in the published byte format, stays silent on the pen
+    interface until that string is read, then sends vendor-layout reports
+    (id 8, 12 bytes for protocol 2; id 7, 8 bytes for protocol 1).
+
+    Parameters
+    ----------
+    protocol : {1, 2}
+    descriptor : bytes
+        The interface's real descriptor (one that describes no pen: a
+        vendor-defined blob).
+    max_x, max_y, max_pressure, resolution : int
+        What the parameter string says (resolution in counts per inch).
+    trajectory : PenTrajectory, optional
+        In mm (default :func:`demo_trajectory` over the area).
+    text_200 : str, optional
+        For protocol 1: what string 200 reads instead (e.g. a firmware
+        version text, as an XP-Pen G430 answers); absent: string 200 is refused.
+
+    Returns
+    -------
+    (FakeHidDevice, PenTrajectory)
+        The device and the points its reports carry.
+    """
+    from capture.hid.uclogic import STRING_V1, STRING_V2, descriptor_text, encode_params, parse_params_v1, parse_params_v2, v1_pen_layout
+    from capture.hid.vendor import UCLogicV2
+
+    raw = encode_params(protocol, max_x, max_y, max_pressure, resolution)
+    params = parse_params_v2(raw) if protocol == 2 else parse_params_v1(raw)
+    w, h = params.width_mm or float(max_x), params.height_mm or float(max_y)
+    if trajectory is None:
+        trajectory = demo_trajectory(w, h, rate=rate, duration=duration, seed=seed)
+    strings: dict[int, str] = {}
+    if protocol == 2:
+        strings[STRING_V2] = descriptor_text(raw)
+        reports, sent = encode_vendor_trajectory(UCLogicV2(), trajectory, width_mm=w, height_mm=h, max_x=max_x, max_y=max_y, max_pressure=max_pressure)
+        init: tuple[str, bytes | int] = ("string", STRING_V2)
+    else:
+        strings[STRING_V1] = descriptor_text(raw)
+        if text_200 is not None:
+            strings[STRING_V2] = text_200
+        lay = v1_pen_layout(params)
+        reports = encode_trajectory(lay, trajectory)
+        sent = trajectory
+        init = ("string", STRING_V1)
+    dev = FakeHidDevice(
+        descriptor,
+        reports,
+        sent.t - sent.t[0] if realtime and len(sent) else None,
+        vendor_id=vendor_id,
+        product_id=product_id,
+        product=product,
+        path=path,
+        interface=interface,
+        init=init,
+        strings=strings,
+    )
+    return dev, sent
+
+
 def builtin_tablet(name: str = "xppen-deco-l", **kw: Any) -> tuple[FakeHidDevice, PenTrajectory, PenLayout]:
     """:func:`simulated_tablet` from one of :data:`BUILTIN_DESCRIPTORS`."""
     if name not in BUILTIN_DESCRIPTORS:
@@ -620,6 +712,7 @@ __all__ = [
     "FakeHidBackend",
     "simulated_tablet",
     "simulated_vendor_tablet",
+    "simulated_uclogic_tablet",
     "encode_vendor_trajectory",
     "builtin_tablet",
     "BUILTIN_DESCRIPTORS",

@@ -40,13 +40,14 @@ NAME, ...}}``) and records how far it is verified against real report bytes
 
 from __future__ import annotations
 
+from collections import Counter
 from dataclasses import dataclass
 from typing import ClassVar, Iterable, Sequence
 
 import numpy as np
 
 from capture.hid.errors import ReportError
-from capture.hid.pen import BitField, PenLayout
+from capture.hid.pen import BitField, PenLayout, empty_take_message
 from capture.samples import FLAG_CONTACT, FLAG_ERASER, FLAG_IN_RANGE, FLAG_VALID, SAMPLE_DTYPE, empty_samples
 
 #: what the decoders return per report (arrays of shape (n,))
@@ -284,6 +285,20 @@ class VendorPenDecoder:
         self.allow_padding = allow_padding
         self.ignored = 0
         self.rejected = 0
+        self.decoded = 0
+        self.ignored_ids: Counter = Counter()
+        self.warnings: list[str] = []
+        self.learned: dict[tuple[int, str], int] = {}
+        self.size_source = source
+
+    @property
+    def expected_ids(self) -> list[int]:
+        """Report ids the decoder turns into samples."""
+        return [self.layout.report_id]
+
+    def empty_take_problem(self) -> str | None:
+        """Why a take gave no sample although reports came, or None (see :meth:`PenDecoder.empty_take_problem <capture.hid.pen.PenDecoder.empty_take_problem>`)."""
+        return empty_take_message(self.decoded, self.ignored_ids, self.rejected, self.expected_ids)
 
     def summary(self) -> PenLayout:
         """A :class:`PenLayout` describing the stream (units, extent, ranges) for device info.
@@ -306,6 +321,7 @@ class VendorPenDecoder:
             height=float(sc.height_mm),
             source=f"{self.source} ({lay.name} vendor layout)",
             max_pressure_count=int(sc.max_pressure),
+            size_source=self.size_source,
         )
 
     def _check(self, k: int, r: bytes) -> bool:
@@ -360,6 +376,7 @@ class VendorPenDecoder:
                 keep.append(k)
             else:
                 self.ignored += 1
+                self.ignored_ids[r[0] if r else -1] += 1
         if not keep:
             return empty_samples(0)
         L = self.layout.report_length
@@ -388,7 +405,10 @@ class VendorPenDecoder:
         data = data.astype(np.uint8, copy=False)
         c = lay.counts(data)
         pen = c["pen"]
-        self.ignored += int((~pen).sum())
+        aux = int((~pen).sum())
+        if aux:
+            self.ignored += aux
+            self.ignored_ids[lay.report_id] += aux
         c = {k: v[pen] for k, v in c.items()}
         n = int(pen.sum())
         out = np.empty(n, dtype=SAMPLE_DTYPE)
@@ -415,6 +435,7 @@ class VendorPenDecoder:
         flags |= np.where(tip, FLAG_CONTACT, 0).astype(np.uint16)
         flags |= np.where(c["eraser"] & inr, FLAG_ERASER, 0).astype(np.uint16)
         out["flags"] = flags
+        self.decoded += n
         return out
 
 
