@@ -943,6 +943,71 @@ class _Writer:
             acc["max"] = [float(x) for x in data.max(axis=0)]
 
 
+def _pack_buffers(w: _Writer, buffers: list[bytes], files: list[pathlib.Path | None], missing: set[int],
+                  ) -> tuple[list[bytes], list[pathlib.Path | None], set[int]]:
+    """Move every buffer with data into buffer 0, the BIN chunk of a ``.glb`` being written.
+
+    Each packed buffer starts on an 8-byte boundary after the previous one;
+    its buffer views (and ``EXT_meshopt_compression`` views) are pointed at
+    buffer 0 with their offsets shifted, and it is removed from the buffer
+    list.  Buffers without data of their own (``missing``) stay, renumbered.
+
+    Parameters
+    ----------
+    w : _Writer
+        Its ``js`` and ``bufs`` are changed in place.
+    buffers, files : list
+        The source bytes and file of each buffer, by index.
+    missing : set of int
+        Buffers with no data (extension fallbacks).
+
+    Returns
+    -------
+    (buffers, files, missing)
+        The same, indexed by the new buffer numbers.
+    """
+    js = w.js
+    jbufs = js.get("buffers", [])
+    if len(jbufs) < 2 or 0 in missing:
+        return buffers, files, missing
+    packed = [i for i in range(1, len(jbufs)) if i not in missing]
+    if not packed:
+        return buffers, files, missing
+    ba = w.buf(0)
+    del ba[int(jbufs[0]["byteLength"]):]
+    base: dict[int, int] = {}
+    for i in packed:
+        ba.extend(b"\0" * ((-len(ba)) % 8))
+        base[i] = len(ba)
+        data = bytes(w.bufs[i]) if i in w.bufs else buffers[i]
+        ba.extend(data[: int(jbufs[i]["byteLength"])])
+    jbufs[0]["byteLength"] = len(ba)
+    keep = [i for i in range(len(jbufs)) if i not in base]
+    renumber = {old: new for new, old in enumerate(keep)}
+
+    def repoint(obj: dict, offset_key: str) -> None:
+        b = obj.get("buffer", 0)
+        if not isinstance(b, int):
+            return
+        if b in base:
+            obj[offset_key] = int(obj.get(offset_key, 0)) + base[b]
+            obj["buffer"] = 0
+        elif b in renumber:
+            obj["buffer"] = renumber[b]
+
+    for bv in js.get("bufferViews", []) or []:
+        if not isinstance(bv, dict):
+            continue
+        repoint(bv, "byteOffset")
+        mo = (bv.get("extensions") or {}).get("EXT_meshopt_compression")
+        if isinstance(mo, dict):
+            repoint(mo, "byteOffset")
+    js["buffers"] = [jbufs[i] for i in keep]
+    w.bufs = {renumber[i]: b for i, b in w.bufs.items() if i in renumber}
+    return ([buffers[i] for i in keep], [files[i] for i in keep],
+            {renumber[i] for i in missing if i in renumber})
+
+
 def _out_format(out: pathlib.Path) -> bool:
     suf = out.suffix.lower()
     if suf not in (".gltf", ".glb"):
@@ -1181,6 +1246,9 @@ def render_gltf(doc: GltfDocument, scene: Scene, out_path: str | os.PathLike, *,
             js["animations"][r[0]]["samplers"][r[1]][r[2]] = new_acc[key]
 
     # ---- buffers and URIs
+    src_buffers, src_files = list(doc.buffers), list(doc.buffer_files)
+    if out_glb:  # a .glb carries every buffer in its one BIN chunk
+        src_buffers, src_files, missing = _pack_buffers(w, src_buffers, src_files, missing)
     out_dir = out.parent.resolve()
     in_dir = doc.path.parent.resolve()
     moved = out_dir != in_dir
@@ -1188,7 +1256,7 @@ def render_gltf(doc: GltfDocument, scene: Scene, out_path: str | os.PathLike, *,
     files_to_write: list[int] = []
     for i, jb in enumerate(js.get("buffers", [])):
         changed = i in w.bufs
-        data = bytes(w.bufs[i]) if changed else doc.buffers[i]
+        data = bytes(w.bufs[i]) if changed else src_buffers[i]
         uri = jb.get("uri")
         if i in missing:
             continue
@@ -1206,7 +1274,7 @@ def render_gltf(doc: GltfDocument, scene: Scene, out_path: str | os.PathLike, *,
         elif changed:
             files_to_write.append(i)
         elif moved and not _has_scheme(uri) and not pathlib.Path(urllib.parse.unquote(uri)).is_absolute():
-            jb["uri"] = _rel_uri(doc.buffer_files[i], out_dir)
+            jb["uri"] = _rel_uri(src_files[i], out_dir)
     if moved:
         for im in js.get("images", []) or []:
             uri = im.get("uri") if isinstance(im, dict) else None
@@ -1215,7 +1283,7 @@ def render_gltf(doc: GltfDocument, scene: Scene, out_path: str | os.PathLike, *,
                 im["uri"] = _rel_uri(in_dir / urllib.parse.unquote(uri), out_dir)
 
     # names for written buffers: never a file the output still refers to
-    keep_files = [f for i, f in enumerate(doc.buffer_files) if f is not None and i not in files_to_write]
+    keep_files = [f for i, f in enumerate(src_files) if f is not None and i not in files_to_write]
     keep_files += _image_files(doc) + [out]
     avoid = keep_files + ([] if force else inputs)
     taken: list[pathlib.Path] = []
@@ -1229,7 +1297,7 @@ def render_gltf(doc: GltfDocument, scene: Scene, out_path: str | os.PathLike, *,
             k += 1
         taken.append(cand)
         jb = js["buffers"][i]
-        data = bytes(w.bufs[i]) if i in w.bufs else doc.buffers[i]
+        data = bytes(w.bufs[i]) if i in w.bufs else src_buffers[i]
         written.append((cand, data[: jb["byteLength"]]))
         jb["uri"] = urllib.parse.quote(cand.name)
 

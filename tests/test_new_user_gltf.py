@@ -1,0 +1,138 @@
+"""Issue 14, glTF rows: .glb buffer packing, KHR_animation_pointer, keys before 0 s -- through ``python -m perftime``.
+
+The scenes are built here from the bundled bouncing ball (the project's own
+data), so no third-party file is needed; when the Khronos glTF-Validator is
+installed (``npm install gltf-validator``, found through ``GLTF_VALIDATOR_DIR``
+or ``/tmp/gv``), its verdict is checked too.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import os
+import shutil
+import struct
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import recordings
+from tests.test_new_user import one_line_error, perftime, snapshot
+
+BOUNCE = recordings.path("bounce", "bounce.gltf")
+PERF = recordings.path("bounce", "bounce-performance.csv")
+
+
+def split_into_data_uri_buffers(dst: Path) -> Path:
+    """The ball scene with each buffer view in its own ``data:`` buffer (as some exporters write it)."""
+    doc = json.loads(BOUNCE.read_text())
+    blob = recordings.path("bounce", "bounce.bin").read_bytes()
+    bufs = []
+    for bv in doc["bufferViews"]:
+        chunk = blob[bv.get("byteOffset", 0): bv.get("byteOffset", 0) + bv["byteLength"]]
+        bufs.append({"byteLength": len(chunk),
+                     "uri": "data:application/octet-stream;base64," + base64.b64encode(chunk).decode()})
+        bv["buffer"] = len(bufs) - 1
+        bv["byteOffset"] = 0
+    doc["buffers"] = bufs
+    dst.write_text(json.dumps(doc, indent=1))
+    return dst
+
+
+def read_glb(path: Path) -> tuple[dict, bytes]:
+    data = path.read_bytes()
+    assert data[:4] == b"glTF"
+    (jlen,) = struct.unpack_from("<I", data, 12)
+    js = json.loads(data[20: 20 + jlen])
+    (blen,) = struct.unpack_from("<I", data, 20 + jlen)
+    return js, data[28 + jlen: 28 + jlen + blen]
+
+
+def accessor_values(path: Path) -> list[np.ndarray]:
+    """Every accessor's values, through perftime's own reader (independent of how buffers are laid out)."""
+    from retime.gltf import _Ctx, _read_document
+
+    doc, missing = _read_document(path)
+    ctx = _Ctx(path.name, doc.json, doc.buffers, missing)
+    return [ctx.accessor(i, f"accessor {i}")[0] for i in range(len(doc.json["accessors"]))]
+
+
+def validator(path: Path) -> dict | None:
+    """The Khronos validator's counts for ``path``, or None when it is not installed."""
+    gv = Path(os.environ.get("GLTF_VALIDATOR_DIR", "/tmp/gv"))
+    node = shutil.which("node")
+    if node is None or not (gv / "node_modules" / "gltf-validator").is_dir():
+        return None
+    script = (
+        "const v=require('gltf-validator'),fs=require('fs'),p=require('path');const f=process.argv[1];"
+        "v.validateBytes(new Uint8Array(fs.readFileSync(f)),{uri:f,externalResourceFunction:u=>new Promise("
+        "(ok,no)=>{try{ok(new Uint8Array(fs.readFileSync(p.join(p.dirname(f),decodeURIComponent(u)))))}"
+        "catch(e){no(''+e)}})}).then(r=>{const c={};for(const m of r.issues.messages)c[m.code]=(c[m.code]||0)+1;"
+        "console.log(JSON.stringify({errors:r.issues.numErrors,warnings:r.issues.numWarnings,codes:c}))})"
+    )
+    r = subprocess.run([node, "-e", script, str(path)], cwd=gv, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    return json.loads(r.stdout)
+
+
+# ---------------------------------------------------------------- .glb from several data-URI buffers
+def test_glb_from_several_data_uri_buffers_packs_them_all(tmp_path: Path) -> None:
+    src = split_into_data_uri_buffers(tmp_path / "split.gltf")
+    shutil.copy(PERF, tmp_path / "take.csv")
+    r = perftime("retime", "split.gltf", "take.csv", "-o", "out.glb", "-q", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    js, bin_chunk = read_glb(tmp_path / "out.glb")
+    assert len(js["buffers"]) == 1 and "uri" not in js["buffers"][0]
+    assert "data:" not in json.dumps(js)
+    assert js["buffers"][0]["byteLength"] <= len(bin_chunk)
+    assert all(bv["buffer"] == 0 and bv.get("byteOffset", 0) + bv["byteLength"] <= len(bin_chunk)
+               for bv in js["bufferViews"])
+    # every accessor that was not retimed reads back byte for byte (the mesh, the ground, the camera's data)
+    before, after = accessor_values(src), accessor_values(tmp_path / "out.glb")
+    anim = {a for s in json.loads(src.read_text())["animations"][0]["samplers"] for a in (s["input"], s["output"])}
+    for i, (a, b) in enumerate(zip(before, after)):
+        if i not in anim:
+            np.testing.assert_array_equal(a, b)
+    # and the same keys as retiming the original two-file scene
+    ref = perftime("retime", BOUNCE, "take.csv", "-o", "ref.glb", "-q", cwd=tmp_path)
+    assert ref.returncode == 0
+    from retime.formats import load_scene
+
+    def key_times(p: Path) -> list[np.ndarray]:
+        sc = load_scene(p).scene
+        return [c.curve.times for c in sc.animations[0].channels]
+
+    for a, b in zip(key_times(tmp_path / "out.glb"), key_times(tmp_path / "ref.glb")):
+        np.testing.assert_allclose(a, b, atol=1e-6)
+    v_in, v_out = validator(src), validator(tmp_path / "out.glb")
+    if v_out is not None:
+        assert v_out["errors"] == 0 and "DATA_URI_GLB" not in v_out["codes"], v_out
+        assert v_out["warnings"] <= v_in["warnings"], (v_in, v_out)
+
+
+def test_glb_from_a_glb_with_an_extra_data_uri_buffer(tmp_path: Path) -> None:
+    """A .glb whose buffer 1 is a data URI: written back with one buffer, the BIN chunk."""
+    src = split_into_data_uri_buffers(tmp_path / "split.gltf")
+    shutil.copy(PERF, tmp_path / "take.csv")
+    r = perftime("retime", "split.gltf", "take.csv", "-o", "a.glb", "-q", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    js, chunk = read_glb(tmp_path / "a.glb")
+    extra = b"\x01\x02\x03\x04" * 3
+    js["buffers"].append({"byteLength": len(extra), "uri": "data:application/octet-stream;base64,"
+                          + base64.b64encode(extra).decode()})
+    js["bufferViews"].append({"buffer": 1, "byteLength": len(extra)})
+    js["accessors"].append({"bufferView": len(js["bufferViews"]) - 1, "componentType": 5126, "count": 3,
+                            "type": "SCALAR"})
+    jb = json.dumps(js).encode()
+    jb += b" " * ((-len(jb)) % 4)
+    body = struct.pack("<II", len(jb), 0x4E4F534A) + jb + struct.pack("<II", len(chunk), 0x004E4942) + chunk
+    (tmp_path / "two.glb").write_bytes(struct.pack("<III", 0x46546C67, 2, 12 + len(body)) + body)
+    r = perftime("retime", "two.glb", "take.csv", "-o", "b.glb", "-q", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    js2, _ = read_glb(tmp_path / "b.glb")
+    assert len(js2["buffers"]) == 1 and "data:" not in json.dumps(js2)
+    np.testing.assert_array_equal(accessor_values(tmp_path / "b.glb")[-1], np.frombuffer(extra, "<f4")[:, None])
+    assert src.exists()
