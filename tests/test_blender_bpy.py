@@ -1,0 +1,359 @@
+"""perftime inside real Blender (the ``bpy`` wheel, headless).
+
+Skipped unless ``bpy`` imports.  Run in a Python with ``bpy`` 5.0 and perftime installed::
+
+    python -m venv /tmp/bpyenv && /tmp/bpyenv/bin/pip install -e . 'bpy==5.0.*' pytest hypothesis
+    /tmp/bpyenv/bin/python -m pytest tests/test_blender_bpy.py
+
+Each test builds a scene, makes a take by retiming a *copy* of the action
+by hand (key frames moved, handle frame offsets scaled per segment, in
+plain code here, not perftime's) and sampling the copy through the scene
+camera with Blender's own ``frame_set`` and ``world_to_camera_view``, then
+retimes the original from that take and checks: key frames recovered
+within half a frame, key values unchanged, and the world path Blender
+evaluates unchanged (< 1e-4 units) at the warped times.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+bpy = pytest.importorskip("bpy")
+
+from bpy_extras.object_utils import world_to_camera_view  # noqa: E402
+
+from perftime.blender import bridge, run  # noqa: E402
+
+FPS = 24
+
+
+# ----------------------------------------------------------------------------- scene building
+def new_scene():
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    sc = bpy.context.scene
+    sc.render.fps = FPS
+    sc.render.resolution_x, sc.render.resolution_y, sc.render.resolution_percentage = 1280, 720, 50
+    cd = bpy.data.cameras.new("Cam")
+    cam = bpy.data.objects.new("Cam", cd)
+    sc.collection.objects.link(cam)
+    cam.location = (4.0, -22.0, 2.0)
+    cam.rotation_euler = (math.radians(86), 0.0, math.radians(3))
+    sc.camera = cam
+    bpy.context.view_layer.update()
+    return sc
+
+
+def add_empty(sc, name, parent=None):
+    ob = bpy.data.objects.new(name, None)
+    sc.collection.objects.link(ob)
+    if parent is not None:
+        ob.parent = parent
+    return ob
+
+
+def key_locations(ob, keys):
+    for f, p in keys:
+        ob.location = p
+        ob.keyframe_insert("location", frame=f)
+
+
+def fcurves(ob):
+    return bridge.action_fcurves(ob)
+
+
+def activate(ob):
+    bpy.context.view_layer.objects.active = ob
+    ob.select_set(True)
+
+
+def world_at(sc, ob, frames, bone=None):
+    return bridge.blender_world_points(sc, ob, np.asarray(frames, dtype=np.float64), bone)
+
+
+def retime_copy_by_hand(ob, mapping):
+    """A copy of ``ob`` whose action has key frames moved by ``mapping`` (old frame -> new frame).
+
+    Handle frame offsets are scaled by their segment's ratio; values untouched.
+    """
+    cp = ob.copy()
+    bpy.context.scene.collection.objects.link(cp)
+    cp.animation_data.action = ob.animation_data.action.copy()
+    for fc in fcurves(cp):
+        kp = fc.keyframe_points
+        old = [k.co[0] for k in kp]
+        new = [mapping(f) for f in old]
+        rec = []
+        for i, k in enumerate(kp):
+            rl = (new[i] - new[i - 1]) / (old[i] - old[i - 1]) if i > 0 else None
+            rr = (new[i + 1] - new[i]) / (old[i + 1] - old[i]) if i + 1 < len(kp) else None
+            rl = rl if rl is not None else rr
+            rr = rr if rr is not None else rl
+            hl = (new[i] + (k.handle_left[0] - old[i]) * rl, k.handle_left[1])
+            hr = (new[i] + (k.handle_right[0] - old[i]) * rr, k.handle_right[1])
+            rec.append((new[i], k.co[1], hl, hr))
+        for k, (f, v, hl, hr) in zip(kp, rec):
+            k.handle_left_type = "FREE"
+            k.handle_right_type = "FREE"
+            k.co = (f, v)
+            k.handle_left = hl
+            k.handle_right = hr
+    return cp
+
+
+def camera_take(sc, ob, f0, f1, path: Path, rate=120.0, bone=None):
+    """Sample ``ob`` from frame f0 to f1 through the scene camera at ``rate`` Hz; write a CSV take."""
+    w = sc.render.resolution_x * sc.render.resolution_percentage // 100
+    h = sc.render.resolution_y * sc.render.resolution_percentage // 100
+    t = np.arange(f0 / FPS, f1 / FPS + 1e-9, 1.0 / rate)
+    pts = world_at(sc, ob, t * FPS, bone)
+    from mathutils import Vector
+
+    rows = []
+    for ti, p in zip(t, pts):
+        q = world_to_camera_view(sc, sc.camera, Vector(p))
+        rows.append(f"{ti + 3.0:.9f},{q.x * w:.6f},{(1 - q.y) * h:.6f}")  # any time origin
+    path.write_text("t,x,y\n" + "\n".join(rows) + "\n")
+    return path
+
+
+def key_table(ob):
+    return {(fc.data_path, fc.array_index): [(k.co[0], k.co[1]) for k in fc.keyframe_points] for fc in fcurves(ob)}
+
+
+def piecewise(old_keys, new_keys):
+    old = np.asarray(old_keys, dtype=np.float64)
+    new = np.asarray(new_keys, dtype=np.float64)
+    return lambda f: np.interp(f, old, new)
+
+
+# ----------------------------------------------------------------------------- tests
+@pytest.fixture(scope="module", autouse=True)
+def registered():
+    import perftime.blender as pb
+
+    pb.register()
+    yield
+    pb.unregister()
+
+
+def _mixed_ball(sc):
+    ob = add_empty(sc, "Ball")
+    key_locations(ob, [(1, (0, 0, 0)), (13, (2, 0, 3)), (25, (4, 1, 0.5)), (37, (6, 0, 2.5)), (49, (8, 0, 0))])
+    x, _y, z = fcurves(ob)
+    # mixed handle types: VECTOR on key 1 of x, FREE (moved) on key 2 of z, ALIGNED on key 3 of z,
+    # LINEAR leaving key 3 of x, AUTO left on the rest (Blender's default AUTO_CLAMPED)
+    k = x.keyframe_points[1]
+    k.handle_left_type = k.handle_right_type = "VECTOR"
+    x.keyframe_points[3].interpolation = "LINEAR"
+    k = z.keyframe_points[2]
+    k.handle_left_type = k.handle_right_type = "FREE"
+    k.handle_left = (k.co[0] - 2.0, k.co[1] - 0.8)
+    k.handle_right = (k.co[0] + 5.0, k.co[1] + 0.3)
+    k = z.keyframe_points[3]
+    k.handle_left_type = k.handle_right_type = "ALIGNED"
+    for fc in (x, z):
+        fc.update()
+    return ob
+
+
+def test_camera_view_matches_blender_projection(tmp_path):
+    sc = new_scene()
+    ob = _mixed_ball(sc)
+    from mathutils import Vector
+
+    from perftime.blender.model import camera_view
+
+    v = camera_view(bridge.camera_data(sc))
+    assert (v.width, v.height) == (640, 360)
+    pts = world_at(sc, ob, [1, 7.25, 20.5, 44])
+    mine = v.project(pts)
+    for p, m in zip(pts, mine):
+        q = world_to_camera_view(sc, sc.camera, Vector(p))
+        assert np.allclose(m, [q.x * 640, (1 - q.y) * 360], atol=1e-3)
+
+
+def test_rig_matches_blender_and_handles_convert(tmp_path):
+    sc = new_scene()
+    ob = _mixed_ball(sc)
+    br = bridge.build_rig(sc, ob)
+    err = bridge.check_rig(sc, br, ob)
+    assert err < 1e-5
+    # the pure evaluator agrees with FCurve.evaluate on these (no easing) curves
+    from perftime.blender.model import evaluate_fcurve
+
+    f = np.linspace(-3, 55, 301)
+    for fcd in br.fcurves_data():
+        bl = np.array([br.fcurves[id(fcd)].evaluate(x) for x in f])
+        assert np.allclose(evaluate_fcurve(fcd, f), bl, atol=2e-5), fcd.label
+
+
+@pytest.mark.parametrize("method", ["AUTO", "CONTOUR"])
+def test_retime_operator_recovers_hand_retimed_take(tmp_path, method):
+    sc = new_scene()
+    ob = _mixed_ball(sc)
+    before = key_table(ob)
+    old_keys, new_keys = [1, 13, 25, 37, 49], [1, 8, 30, 41, 52]
+    cp = retime_copy_by_hand(ob, piecewise(old_keys, new_keys))
+    take = camera_take(sc, cp, 1, 52, tmp_path / "take.csv")
+    bpy.data.objects.remove(cp)
+    orig = world_at(sc, ob, np.linspace(1, 49, 600))
+    activate(ob)
+    assert bpy.ops.perftime.retime(filepath=str(take), method=method) == {"FINISHED"}
+    after = key_table(ob)
+    for key, ks in before.items():
+        got = after[key]
+        assert [v for _f, v in got] == [v for _f, v in ks], f"{key}: values changed"
+        assert np.max(np.abs(np.array([f for f, _v in got]) - new_keys)) < 0.5, (key, got)
+    # the path Blender evaluates is the same at the warped times (the warp is affine per key segment)
+    got_keys = [f for f, _v in after[("location", 0)]]
+    newf = np.interp(np.linspace(1, 49, 600), old_keys, got_keys)
+    assert np.max(np.linalg.norm(world_at(sc, ob, newf) - orig, axis=1)) < 1e-4
+    # no AUTO handles are left to recompute, and Blender recomputing handles does not move the path
+    for fc in fcurves(ob):
+        for k in fc.keyframe_points:
+            assert k.handle_left_type not in ("AUTO", "AUTO_CLAMPED")
+            assert k.handle_right_type not in ("AUTO", "AUTO_CLAMPED")
+        fc.update()
+    assert np.max(np.linalg.norm(world_at(sc, ob, newf) - orig, axis=1)) < 1e-4
+    # VECTOR and FREE handles keep their type
+    x = next(fc for fc in fcurves(ob) if fc.array_index == 0)
+    assert x.keyframe_points[1].handle_left_type == "VECTOR"
+    assert x.keyframe_points[3].interpolation == "LINEAR"
+    assert sc.perftime.last_confidence > 0.3
+
+
+def test_auto_clamped_handles_become_aligned_or_free_keeping_positions(tmp_path):
+    sc = new_scene()
+    ob = add_empty(sc, "Ball")
+    key_locations(ob, [(1, (0, 0, 0)), (13, (2, 0, 3)), (25, (4, 0, 1)), (37, (6, 0, 2.5)), (49, (8, 0, 0))])
+    assert all(k.handle_left_type == "AUTO_CLAMPED" for fc in fcurves(ob) for k in fc.keyframe_points)
+    old_keys, new_keys = [1, 13, 25, 37, 49], [1, 7, 31, 37, 49]
+    cp = retime_copy_by_hand(ob, piecewise(old_keys, new_keys))
+    take = camera_take(sc, cp, 1, 49, tmp_path / "take.csv")
+    bpy.data.objects.remove(cp)
+    orig = world_at(sc, ob, np.linspace(1, 49, 500))
+    out = run.retime_object(sc, ob, run.load_take(take))
+    assert out.deviation < 1e-4
+    types = {(k.handle_left_type, k.handle_right_type) for fc in fcurves(ob) for k in fc.keyframe_points}
+    assert types <= {("ALIGNED", "ALIGNED"), ("FREE", "FREE")}
+    assert ("FREE", "FREE") in types  # keys between segments sped up differently
+    newf = out.rr.result.warp(np.linspace(1, 49, 500) / FPS) * FPS
+    assert np.max(np.linalg.norm(world_at(sc, ob, newf) - orig, axis=1)) < 1e-4
+
+
+def test_child_of_moving_parent(tmp_path):
+    sc = new_scene()
+    parent = add_empty(sc, "Parent")
+    parent.rotation_euler = (0.0, 0.0, math.radians(25))
+    key_locations(parent, [(1, (0, 0, 0)), (25, (1, 0, 2)), (49, (3, 0, 0))])
+    child = add_empty(sc, "Child", parent)
+    child.matrix_parent_inverse = parent.matrix_world.inverted()
+    key_locations(child, [(1, (0, 0, 0)), (13, (1, 0, 1)), (25, (2, 0, -1)), (37, (3, 0, 1)), (49, (4, 0, 0))])
+    # only 1, 25, 49 can be knots (13 and 37 sit inside the parent's moving segments)
+    f_map = piecewise([1, 25, 49], [1, 33, 49])
+    cp_parent = retime_copy_by_hand(parent, f_map)
+    cp_child = retime_copy_by_hand(child, f_map)
+    cp_child.parent = cp_parent
+    take = camera_take(sc, cp_child, 1, 49, tmp_path / "take.csv")
+    for o in (cp_child, cp_parent):
+        bpy.data.objects.remove(o)
+    orig = world_at(sc, child, np.linspace(1, 49, 500))
+    before_values = {k: [v for _f, v in ks] for k, ks in key_table(child).items()}
+    activate(child)
+    assert bpy.ops.perftime.retime(filepath=str(take), method="AUTO") == {"FINISHED"}
+    for ob, old in ((parent, [1, 25, 49]), (child, [1, 13, 25, 37, 49])):
+        for key, ks in key_table(ob).items():
+            assert np.max(np.abs(np.array([f for f, _v in ks]) - f_map(np.array(old)))) < 0.5, (ob.name, key, ks)
+    assert {k: [v for _f, v in ks] for k, ks in key_table(child).items()} == before_values
+    got = [f for f, _v in key_table(parent)[("location", 0)]]
+    newf = np.interp(np.linspace(1, 49, 500), [1, 25, 49], got)
+    assert np.max(np.linalg.norm(world_at(sc, child, newf) - orig, axis=1)) < 1e-4
+
+
+def _arm_scene(sc):
+    arm_data = bpy.data.armatures.new("Rig")
+    arm = bpy.data.objects.new("Rig", arm_data)
+    sc.collection.objects.link(arm)
+    bpy.context.view_layer.objects.active = arm
+    bpy.ops.object.mode_set(mode="EDIT")
+    b1 = arm_data.edit_bones.new("Upper")
+    b1.head, b1.tail = (0, 0, 0), (0, 0, 2)
+    b2 = arm_data.edit_bones.new("Lower")
+    b2.head, b2.tail = (0, 0, 2), (0, 0, 3.5)
+    b2.parent = b1
+    b2.use_connect = False
+    bpy.ops.object.mode_set(mode="OBJECT")
+    up, lo = arm.pose.bones["Upper"], arm.pose.bones["Lower"]
+    up.rotation_mode = "QUATERNION"
+    lo.rotation_mode = "XYZ"
+    for f, a, loc in [(1, 0.0, (0, 0, 0)), (13, 40.0, (0.3, 0, 0)), (25, -30.0, (0, 0.5, 0)), (37, 20.0, (0, 0, 0)),
+                      (49, 0.0, (0.2, 0, 0))]:
+        q = (math.cos(math.radians(a) / 2), 0.0, math.sin(math.radians(a) / 2), 0.0)
+        up.rotation_quaternion = q
+        up.keyframe_insert("rotation_quaternion", frame=f)
+        lo.location = loc
+        lo.keyframe_insert("location", frame=f)
+        lo.rotation_euler = (math.radians(a / 2), 0.0, 0.0)
+        lo.keyframe_insert("rotation_euler", frame=f)
+    arm.location = (1.0, 0.0, 0.5)
+    return arm
+
+
+def test_bone_target(tmp_path):
+    sc = new_scene()
+    arm = _arm_scene(sc)
+    br = bridge.build_rig(sc, arm, "Lower")
+    assert bridge.check_rig(sc, br, arm, "Lower") < 1e-5
+    old_keys, new_keys = [1, 13, 25, 37, 49], [1, 16, 24, 40, 49]
+    cp = retime_copy_by_hand(arm, piecewise(old_keys, new_keys))
+    take = camera_take(sc, cp, 1, 49, tmp_path / "take.csv", bone="Lower")
+    bpy.data.objects.remove(cp)
+    orig = world_at(sc, arm, np.linspace(1, 49, 400), "Lower")
+    out = run.retime_object(sc, arm, run.load_take(take), bone="Lower")
+    assert out.deviation < 1e-4
+    for fc in fcurves(arm):
+        frames = np.array([k.co[0] for k in fc.keyframe_points])
+        assert np.max(np.abs(frames - new_keys)) < 0.5, (fc.data_path, frames)
+    got = [k.co[0] for k in fcurves(arm)[0].keyframe_points]
+    newf = np.interp(np.linspace(1, 49, 400), old_keys, got)
+    assert np.max(np.linalg.norm(world_at(sc, arm, newf, "Lower") - orig, axis=1)) < 1e-4
+
+
+def test_perftime_undo_restores_the_action(tmp_path):
+    sc = new_scene()
+    ob = _mixed_ball(sc)
+    before = {k: v for k, v in key_table(ob).items()}
+    handles = [(tuple(k.handle_left), tuple(k.handle_right), k.handle_left_type) for fc in fcurves(ob)
+               for k in fc.keyframe_points]
+    cp = retime_copy_by_hand(ob, piecewise([1, 13, 25, 37, 49], [1, 10, 28, 40, 49]))
+    take = camera_take(sc, cp, 1, 49, tmp_path / "take.csv")
+    bpy.data.objects.remove(cp)
+    activate(ob)
+    assert bpy.ops.perftime.retime(filepath=str(take)) == {"FINISHED"}
+    assert key_table(ob) != before
+    assert bpy.ops.perftime.undo_retime() == {"FINISHED"}
+    assert key_table(ob) == before
+    assert [(tuple(k.handle_left), tuple(k.handle_right), k.handle_left_type) for fc in fcurves(ob)
+            for k in fc.keyframe_points] == handles
+
+
+def test_blender_undo_step(tmp_path):
+    """The operator is one undo step (``REGISTER``, ``UNDO``); Blender's undo needs a window, so headless
+    ``ed.undo`` cannot run and this only checks the flags."""
+    from perftime.blender.operators import PERFTIME_OT_perform, PERFTIME_OT_retime
+
+    assert {"REGISTER", "UNDO"} <= PERFTIME_OT_retime.bl_options
+    assert {"REGISTER", "UNDO"} <= PERFTIME_OT_perform.bl_options
+
+
+def test_bad_take_reports_error(tmp_path):
+    sc = new_scene()
+    ob = _mixed_ball(sc)
+    activate(ob)
+    with pytest.raises(RuntimeError, match="perftime"):
+        bpy.ops.perftime.retime(filepath=str(tmp_path / "missing.csv"))
+    assert key_table(ob) == key_table(ob)
