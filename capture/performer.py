@@ -289,6 +289,12 @@ class PerformedTake:
         Clock-time spans, s, over which each hesitation slows the pen.
     hooked : ndarray of bool, shape (c,)
         Whether each dwell has a hook or overshoot.
+    key_kind : ndarray of str, shape (k,)
+        What the pen does at each key: ``"start"`` (leaves the start),
+        ``"end"`` (reaches the end), ``"arrive"`` / ``"leave"`` (a hold's
+        first / last key), ``"turn"`` (a cusp or reversal: dwell and hook),
+        ``"pass"`` (moves through it), ``"hold"`` (a key inside a hold of
+        three or more keys at one point: its intended time, as performed).
     tremor_frequency : float
         Centre of the tremor band drawn for this take, Hz.
     lag : float
@@ -310,6 +316,7 @@ class PerformedTake:
     holds: np.ndarray
     hesitations: np.ndarray
     hooked: np.ndarray
+    key_kind: np.ndarray
     tremor_frequency: float
     lag: float
     params: PerformerParams
@@ -766,6 +773,15 @@ def perform(
         truth[-1] = float(tt[-1])
 
     # ---- events
+    kind = np.array(["pass"] * k, dtype=object)
+    kind[key_cusp] = "turn"
+    for i in np.nonzero(hold_seg)[0]:
+        kind[i] = "arrive" if kind[i] != "leave" else "hold"
+        kind[i + 1] = "leave"
+    if kind[0] == "pass":
+        kind[0] = "start"
+    if kind[-1] == "pass":
+        kind[-1] = "end"
     dwell_spans = [(float(clock(NX[nd])), float(clock(NX[nd], after=True))) for nd in cusp_nodes]
     dwell_keys = [int(Nkey[nd]) for nd in cusp_nodes]
     holds = [(0.0, float(truth[1]) if starts_hold else lag)]
@@ -840,6 +856,7 @@ def perform(
         holds=np.asarray(holds, dtype=np.float64).reshape(-1, 2) + origin,
         hesitations=np.asarray(hes_spans, dtype=np.float64).reshape(-1, 2) + origin,
         hooked=hooked,
+        key_kind=kind.astype(str),
         tremor_frequency=f0,
         lag=lag,
         params=params,
