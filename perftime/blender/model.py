@@ -618,3 +618,105 @@ def new_rig(rig: Rig, rr: RigRetime) -> Rig:
     """The rig with the retimed F-curves in place of the old ones."""
     m = {id(old): new for _i, old, new in rr.fcurves}
     return Rig([_with_fcurves(nd, m) for nd in rig.nodes], rig.fps)
+
+
+# ============================================================================ export for the command line
+def _quat_xyzw_from_matrix(R: np.ndarray) -> np.ndarray:
+    """Unit quaternion (x, y, z, w) of a rotation matrix (3, 3)."""
+    tr = np.trace(R)
+    if tr > 0:
+        s = np.sqrt(tr + 1.0) * 2
+        q = [(R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s, 0.25 * s]
+    else:
+        i = int(np.argmax(np.diag(R)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = np.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k]) * 2
+        q = [0.0, 0.0, 0.0, 0.0]
+        q[i] = 0.25 * s
+        q[j] = (R[j, i] + R[i, j]) / s
+        q[k] = (R[k, i] + R[i, k]) / s
+        q[3] = (R[k, j] - R[j, k]) / s
+    q = np.asarray(q)
+    return q / np.linalg.norm(q)
+
+
+_QUAT_COMPONENT = {0: 3, 1: 0, 2: 1, 3: 2}  # Blender (w, x, y, z) index -> glTF/perftime (x, y, z, w)
+
+
+def rig_to_scene(rig: Rig, target: int, view=None):
+    """The rig (and the view's camera) as a perftime :class:`~retime.scene.Scene` the command line can retime.
+
+    Each node becomes a static node holding ``pre`` (when it is not the
+    identity) and a child with the node's name carrying its translation,
+    rotation and scale channels (quaternion channels reordered to
+    ``(x, y, z, w)``).  ``view``, a perspective or orthographic
+    :class:`retime.camera.View` with its optical axis at the image centre,
+    becomes a camera node named like the view.
+
+    Returns
+    -------
+    scene : Scene
+    target_name : str
+        The node to pass as ``--target``.
+
+    Raises
+    ------
+    RigError
+        What perftime's scene model cannot say: animated Euler or
+        axis-angle rotation, easing interpolations, a shifted lens.
+    """
+    from retime.curves import TangentMode
+    from retime.scene import Animation, Camera, Channel, Node, Scene
+
+    nodes: list[Node] = []
+    chans: list[Channel] = []
+    index: dict[int, int] = {}
+    for i in reversed(rig.ancestors(target)):
+        nd = rig.nodes[i]
+        parent = index.get(nd.parent) if nd.parent is not None else None
+        if not np.allclose(nd.pre, np.eye(4), atol=1e-12):
+            nodes.append(Node(f"{nd.name}.parent_inverse", parent, matrix=nd.pre))
+            parent = len(nodes) - 1
+        rot_fcs = [fc for fc in nd.fcurves if nd.prop(fc) == nd.active_rotation_prop()]
+        if nd.rotation_mode == "QUATERNION":
+            q = nd.rotation_quaternion
+            static_q = np.array([q[1], q[2], q[3], q[0]])
+        else:
+            if rot_fcs:
+                raise RigError(f"{nd.name}: animated {nd.rotation_mode} rotation has no equivalent in a perftime "
+                               "scene (quaternions only); the take can still be retimed inside Blender")
+            R = (euler_matrices(nd.rotation_euler[None], nd.rotation_mode)[0] if nd.rotation_mode in EULER_ORDERS
+                 else axis_angle_matrices(nd.rotation_axis_angle[None])[0])
+            static_q = _quat_xyzw_from_matrix(R)
+        loc = np.zeros(3) if nd.ignore_location else nd.location
+        nodes.append(Node(nd.name, parent, translation=loc, rotation=static_q / np.linalg.norm(static_q),
+                          scale=nd.scale))
+        k = len(nodes) - 1
+        index[i] = k
+        for fc in nd.fcurves:
+            prop = nd.prop(fc)
+            if prop is None or (prop.startswith("rotation_") and prop != nd.active_rotation_prop()):
+                continue
+            if prop == "location" and nd.ignore_location:
+                continue
+            if any(s not in ("CONSTANT", "LINEAR", "BEZIER") for s in fc.interpolation[:-1]) or fc.modifiers:
+                raise RigError(f"{nd.name}: {fc.label} uses easing or modifiers, which a perftime scene cannot hold")
+            curve, _n = to_curve(fc, rig.fps)
+            curve.mode[:] = TangentMode.FIXED
+            comp = _QUAT_COMPONENT[fc.index] if prop == "rotation_quaternion" else fc.index
+            chans.append(Channel(k, _PROP_PATH[prop], curve, component=comp))
+    cameras = []
+    if view is not None:
+        if abs(view.cx - view.width / 2) > 1e-6 or abs(view.cy - view.height / 2) > 1e-6:
+            raise RigError(f"view {view.name!r}: a shifted lens has no equivalent in a perftime scene camera")
+        if abs(view.fx - view.fy) > 1e-9 * view.fx:
+            raise RigError(f"view {view.name!r}: non-square pixels")
+        C2W = np.linalg.inv(view.world_to_camera)
+        if view.kind == "perspective":
+            cam = Camera(view.name, "perspective", yfov=float(2 * np.arctan(view.height / 2 / view.fy)),
+                         aspect=None, znear=float(max(view.znear, 1e-6)))
+        else:
+            cam = Camera(view.name, "orthographic", xmag=view.width / 2 / view.fx, ymag=view.height / 2 / view.fy)
+        cameras.append(cam)
+        nodes.append(Node(view.name, None, matrix=C2W, camera=0))
+    return Scene(nodes=nodes, animations=[Animation("blender", chans)], cameras=cameras), rig.nodes[target].name

@@ -106,6 +106,8 @@ class PerformSession:
     result: Any = None
     error: str | None = None
     motion: Any = None
+    scene_file: Path | None = None
+    scene_note: str | None = None
 
     def __post_init__(self) -> None:
         if not 0.25 <= self.playback_speed <= 1.0:
@@ -210,14 +212,34 @@ class PerformSession:
                            view=self.view.name, viewport=[int(self.view.width), int(self.view.height)],
                            extra={"blender": dict(extra or {})})
 
-    def save(self, folder: str | Path, **header_fields) -> Path:
-        """Write the stroke as the next ``take-NNN.perf`` in ``folder`` (created if needed)."""
+    def save(self, folder: str | Path, *, export_scene: bool = True, **header_fields) -> Path:
+        """Write the stroke as the next ``take-NNN.perf`` in ``folder`` (created if needed).
+
+        With ``export_scene``, the target's rig and the view's camera are
+        also written beside it as ``take-NNN.perftime.json`` (a perftime
+        scene, before retiming) where perftime's scene model can hold them,
+        so ``perftime retime take-NNN.perftime.json take-NNN.perf --target
+        NAME`` retimes the same keys from the command line;
+        :attr:`scene_file` is then its path, else None and
+        :attr:`scene_note` says why.
+        """
         from replay.native import write_recording
 
         d = Path(folder)
         d.mkdir(parents=True, exist_ok=True)
         path = next_take_path(d)
         write_recording(path, self.samples_array(), self.header(**header_fields))
+        self.scene_file, self.scene_note = None, None
+        if export_scene:
+            from perftime.blender.model import RigError, rig_to_scene
+            from retime.native import save_native
+
+            try:
+                scene, _name = rig_to_scene(self.rig, self.target, self.view)
+                self.scene_file = path.with_suffix(".perftime.json")
+                save_native(scene, self.scene_file, overwrite=True)
+            except RigError as exc:
+                self.scene_note = str(exc)
         return path
 
     # ------------------------------------------------------------- drawing data
