@@ -56,7 +56,7 @@ MAX_HANDLE = 0.98
 #: the two handles of a segment share at most this fraction of it
 MAX_SPAN = 0.999
 #: default one-sided window over which the take's speed at a key is measured, seconds
-WINDOW = 0.03
+WINDOW = 0.04
 
 _TOL = 1e-9
 
@@ -226,16 +226,52 @@ def _normalised(c: Curve, k: int) -> tuple[float, float]:
     return float(c.out_dt[k] / h), float(-c.in_dt[k + 1] / h)
 
 
-def _screen_speeds(scene: Scene, animation: Animation, target: Target, view: View,
-                   times: np.ndarray, sides: np.ndarray, steps: np.ndarray) -> np.ndarray:
-    """One-sided screen speeds at ``times`` (pixels/s): second-order one-sided differences."""
-    sgn = np.where(sides == "out", 1.0, -1.0)
-    q = np.concatenate([times, times + sgn * steps, times + 2 * sgn * steps])
-    p = view.project(scene.world_points(target, q, animation))
-    m = times.shape[0]
-    p0, p1, p2 = p[:m], p[m:2 * m], p[2 * m:]
-    d = (-3 * p0 + 4 * p1 - p2) / (2 * steps[:, None])
-    return np.linalg.norm(d, axis=1)
+def _window_points(ok: list[Segment], a: np.ndarray, c: np.ndarray, W: np.ndarray, n: int) -> np.ndarray:
+    """Times, in the un-eased animation, of ``n`` points spread over each segment's first and last ``W`` seconds.
+
+    With handle fractions ``a``, ``c`` a segment reaches Bézier parameter
+    ``s`` at ``t0 + h X_{a,1-c}(s)``; the window ``[t0, t0 + W]`` is
+    ``s`` in ``[0, s_out]`` with ``X(s_out) = W / h`` (and ``[s_in, 1]``
+    at the end).  The same parameters are reached in the un-eased
+    animation at ``t0 + h X_{a0,1-c0}(s)``, which is where the points are
+    evaluated.
+
+    Returns
+    -------
+    ndarray, shape (k, 2, n)
+        Seconds of the un-eased animation: ``[:, 0]`` the window leaving
+        ``t0``, ``[:, 1]`` the window entering ``t1``.
+    """
+    k = len(ok)
+    t0 = np.array([sg.t0 for sg in ok])
+    h = np.array([sg.t1 - sg.t0 for sg in ok])
+    a0 = np.array([sg.a for sg in ok])
+    c0 = np.array([sg.c for sg in ok])
+    f = W / h
+    s_out = solve_bezier_time(a, 1 - c, f)
+    s_in = solve_bezier_time(a, 1 - c, 1 - f)
+    lam = np.linspace(0.0, 1.0, n)
+    s = np.stack([s_out[:, None] * lam, s_in[:, None] + (1 - s_in[:, None]) * lam], axis=1)  # (k, 2, n)
+    A0 = np.broadcast_to(a0[:, None, None], s.shape)
+    B0 = 1 - np.broadcast_to(c0[:, None, None], s.shape)
+    w = 1 - s
+    X = 3 * A0 * s * w * w + 3 * B0 * s * s * w + s ** 3
+    return t0[:, None, None] + h[:, None, None] * X
+
+
+def _window_speeds(scene: Scene, animation: Animation, target: Target, view: View, ok: list[Segment],
+                   a: np.ndarray, c: np.ndarray, W: np.ndarray, n: int = 12) -> np.ndarray:
+    """Mean screen speed (pixels/s) over each segment's first and last ``W`` seconds with handles ``a``, ``c``.
+
+    Returns
+    -------
+    ndarray, shape (k, 2)
+        Leaving ``t0`` and entering ``t1``.
+    """
+    q = _window_points(ok, a, c, W, n)
+    p = view.project(scene.world_points(target, q.reshape(-1), animation)).reshape(q.shape + (2,))
+    arc = np.sum(np.linalg.norm(np.diff(p, axis=2), axis=3), axis=2)
+    return arc / W[:, None]
 
 
 def ease_animation(
@@ -347,63 +383,55 @@ def ease_animation(
         }
         raise RetimeError("--ease: no key of the target can ease: " + "; ".join(reasons[w] for w in why or ["linear"]))
 
-    # speeds: the animation's now, and the take's (scaled to the path, segment by segment)
-    keys = {float(t): KeyEase(float(t)) for t in K}
-    q_t, q_side, q_step, q_seg = [], [], [], []
-    for sg in ok:
-        h = sg.t1 - sg.t0
-        for side, t in (("out", sg.t0), ("in", sg.t1)):
-            q_t.append(t)
-            q_side.append(side)
-            q_step.append(1e-5 * h)
-            q_seg.append(sg)
-    q_t_a = np.array(q_t)
-    q_side_a = np.array(q_side)
-    before = _screen_speeds(scene, animation, target, view, q_t_a, q_side_a, np.array(q_step))
-    # the path's arc length and the take's over each eased segment give the take-to-path scale
-    dense = np.concatenate([np.linspace(s.t0, s.t1, 64) for s in ok])
-    scr = view.project(scene.world_points(target, dense, animation)).reshape(len(ok), 64, 2)
-    path_arc = np.array([arc_length(p)[-1] for p in scr])
-    T0 = np.array([s.t0 for s in ok]) - offset
-    T1 = np.array([s.t1 for s in ok]) - offset
+    # the take's mean speed over the window next to each key, scaled to the path segment by segment
+    n_ok = len(ok)
+    h = np.array([sg.t1 - sg.t0 for sg in ok])
+    W = np.minimum(window, 0.5 * h)
+    T0 = np.array([sg.t0 for sg in ok]) - offset
+    T1 = np.array([sg.t1 for sg in ok]) - offset
     take_arc = np.interp(T1, timing.t, timing.arc) - np.interp(T0, timing.t, timing.arc)
+    dense = np.concatenate([np.linspace(sg.t0, sg.t1, 64) for sg in ok])
+    scr = view.project(scene.world_points(target, dense, animation)).reshape(n_ok, 64, 2)
+    path_arc = np.sum(np.linalg.norm(np.diff(scr, axis=1), axis=2), axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
         scale = np.where(take_arc > 1e-9 * max(float(timing.arc[-1]), 1e-300), path_arc / take_arc, np.nan)
-    scale_of = {id(s): scale[i] for i, s in enumerate(ok)}
-    wanted = np.empty(q_t_a.shape[0])
-    for side in ("in", "out"):
-        m = q_side_a == side
-        wanted[m] = take_speed(timing, q_t_a[m] - offset, side, window)
-    wanted *= np.array([scale_of[id(s)] for s in q_seg])
-
-    # wanted handle fractions
-    # a one-sided speed below a thousandth of the mean is a flat tangent (at rest); the handle cannot change it
-    rest = 1e-3 * float(np.sum(path_arc)) / max(sum(s.t1 - s.t0 for s in ok), 1e-300)
-    for i, sg in enumerate(q_seg):
-        kk = keys[float(q_t_a[i])]
-        side = q_side_a[i]
-        cur, want = float(before[i]), float(wanted[i])
-        setattr(kk, f"before_{side}", cur)
-        setattr(kk, f"wanted_{side}", want)
-        frac = sg.a if side == "out" else sg.c
-        if cur <= rest:
-            setattr(kk, f"status_{side}", "at rest")
-            continue
-        if not np.isfinite(want):
-            setattr(kk, f"status_{side}", "no take")
-            continue
-        new = frac * cur / max(want, 1e-300)
-        new = float(np.clip(new, MIN_HANDLE, MAX_HANDLE))
-        if side == "out":
-            sg.a_new = new
-        else:
-            sg.c_new = new
-        setattr(kk, f"status_{side}", "eased")
-    for sg in ok:
-        tot = sg.a_new + sg.c_new
-        if tot > MAX_SPAN:
-            sg.a_new *= MAX_SPAN / tot
-            sg.c_new *= MAX_SPAN / tot
+    want = np.empty((n_ok, 2))
+    for j, (side, T) in enumerate((("out", T0), ("in", T1))):
+        want[:, j] = np.array([take_speed(timing, T[i:i + 1], side, W[i])[0] for i in range(n_ok)]) * scale
+    a0 = np.array([sg.a for sg in ok])
+    c0 = np.array([sg.c for sg in ok])
+    before = _window_speeds(scene, animation, target, view, ok, a0, c0, W)
+    valid = np.isfinite(want) & (before > 0)
+    # fixed point: a window's mean speed falls as its handle grows (about as 1 / handle)
+    a, c = a0.copy(), c0.copy()
+    cur = before
+    for _ in range(30):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(valid & (cur > 0), cur / np.maximum(want, 1e-300), 1.0)
+        ratio = np.clip(ratio, 1e-3, 1e3) ** 0.8
+        a_n = np.clip(a * ratio[:, 0], MIN_HANDLE, MAX_HANDLE)
+        c_n = np.clip(c * ratio[:, 1], MIN_HANDLE, MAX_HANDLE)
+        tot = a_n + c_n
+        over = tot > MAX_SPAN
+        a_n[over] *= MAX_SPAN / tot[over]
+        c_n[over] *= MAX_SPAN / tot[over]
+        done = np.max(np.abs(a_n - a) + np.abs(c_n - c)) < 1e-6
+        a, c = a_n, c_n
+        cur = _window_speeds(scene, animation, target, view, ok, a, c, W)
+        if done:
+            break
+    keys = {float(t): KeyEase(float(t)) for t in K}
+    for i, sg in enumerate(ok):
+        sg.a_new, sg.c_new = float(a[i]), float(c[i])
+        for j, (side, t) in enumerate((("out", sg.t0), ("in", sg.t1))):
+            kk = keys[float(t)]
+            setattr(kk, f"before_{side}", float(before[i, j]))
+            setattr(kk, f"wanted_{side}", float(want[i, j]))
+            if not valid[i, j]:
+                setattr(kk, f"status_{side}", "at rest" if before[i, j] <= 0 else "no take")
+                continue
+            off = abs(cur[i, j] - want[i, j]) > 0.05 * want[i, j] + 1e-9 * before[i, j]
+            setattr(kk, f"status_{side}", "limited" if off else "eased")
 
     # the new curves
     new_curves: dict[int, Curve] = {}
@@ -435,17 +463,17 @@ def ease_animation(
     channels = [by_id[id(c)] for c in chans]
 
     # the speeds after, and whether each reached what was wanted
-    after = _screen_speeds(new_scene, new_anim, target, view, q_t_a, q_side_a, np.array(q_step))
-    limited = 0
-    for i in range(q_t_a.shape[0]):
-        kk = keys[float(q_t_a[i])]
-        side = q_side_a[i]
-        setattr(kk, f"after_{side}", float(after[i]))
-        if getattr(kk, f"status_{side}") == "eased":
-            want = float(wanted[i])
-            if abs(after[i] - want) > 0.25 * want + 1e-6 * max(float(before[i]), 1e-300):
-                setattr(kk, f"status_{side}", "limited")
-                limited += 1
+    # measured afresh on the eased animation, in its own time
+    lam = np.linspace(0.0, 1.0, 12)
+    t0s = np.array([sg.t0 for sg in ok])
+    t1s = np.array([sg.t1 for sg in ok])
+    q = np.stack([t0s[:, None] + W[:, None] * lam, t1s[:, None] - W[:, None] * lam[::-1]], axis=1)
+    p = view.project(new_scene.world_points(target, q.reshape(-1), new_anim)).reshape(q.shape + (2,))
+    after = np.sum(np.linalg.norm(np.diff(p, axis=2), axis=3), axis=2) / W[:, None]
+    for i, sg in enumerate(ok):
+        keys[float(sg.t0)].after_out = float(after[i, 0])
+        keys[float(sg.t1)].after_in = float(after[i, 1])
+    limited = sum((k.status_in == "limited") + (k.status_out == "limited") for k in keys.values())
     for sg in segments:
         if sg.status == "ok":
             continue
