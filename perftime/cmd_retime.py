@@ -30,6 +30,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("-o", "--output", required=True, metavar="OUT",
                    help="retimed scene to write (.gltf, .glb, or .json for a perftime scene); never an input unless --force")
     p.add_argument("--force", action="store_true", help="allow OUT to be an input file")
+    p.add_argument("--accept-low-confidence", action="store_true",
+                   help="write the result even when the take fits the path badly (drawn in another view, at "
+                        "another viewport, of another path); without it such a retiming prints warning: lines, "
+                        "writes nothing and exits with status 3")
     p.set_defaults(func=run)
 
 
@@ -118,6 +122,21 @@ def _pinned_correspondence(scene, animation, target, view_factory, perf_t, xy, o
     return motion, ed.correspondence
 
 
+def _no_channels(scene, animation) -> str:
+    """Why an animation has nothing to retime: no channels, or only channels perftime does not read."""
+    unread = (scene.meta.get("unread_channels") or {}).get(animation.name) or []
+    if not unread:
+        return f"animation {animation.name!r} has no channels"
+    pointers = [what.split(" ", 1)[1] for _, what in unread if what.startswith("KHR_animation_pointer")]
+    if pointers:
+        shown = ", ".join(pointers[:3]) + (", ..." if len(pointers) > 3 else "")
+        return (f"animation {animation.name!r} uses KHR_animation_pointer, which perftime does not read yet: its "
+                f"{len(pointers)} channel(s) point at {shown} (only /nodes/N/translation, rotation, scale and "
+                "weights are read)")
+    return (f"animation {animation.name!r} has {len(unread)} channel(s), none of them on a node's translation, "
+            f"rotation, scale or weights (e.g. {unread[0][1]})")
+
+
 def do_retime(args: argparse.Namespace, scene_path: Path, perf_path: Path, out: Path | None, force: bool = False):
     """Run the retiming described by ``args``; returns (scene file, result, written path)."""
     from replay.load import load_performance
@@ -137,7 +156,7 @@ def do_retime(args: argparse.Namespace, scene_path: Path, perf_path: Path, out: 
     scene = sf.scene
     animation = scene.animation(args.animation)
     if not animation.channels:
-        raise UserError(f"{scene_path}: animation {animation.name!r} has no channels")
+        raise UserError(f"{scene_path}: {_no_channels(scene, animation)}")
     target = parse_target(scene, args.target) if args.target else choose_target(scene, animation)
     samples, meta = load_performance(perf_path)
     if meta.get("truncated"):
@@ -261,6 +280,15 @@ def run(args: argparse.Namespace) -> int:
     sf, result, _, target = do_retime(args, scene_path, perf_path, None, force=args.force)
     outputs.add_inputs(sf.input_files())
     tname = sf.scene.nodes[target.node].name
+    from retime.retime import fit_warnings
+
+    doubts = fit_warnings(result)
+    for w in doubts:
+        print(f"warning: {w}", file=sys.stderr)
+    if doubts and not getattr(args, "accept_low_confidence", False):
+        print("warning: nothing written; fix --view/--viewport/--target, or pass --accept-low-confidence to "
+              "write it anyway", file=sys.stderr)
+        return 3
     files = [("-o", p, data) for p, data in render_scene(sf, result.scene, out, result.channels, force=args.force)]
     if args.report:
         text = report_text(result, {"scene": str(scene_path), "performance": str(perf_path),

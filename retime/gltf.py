@@ -477,6 +477,7 @@ def load_gltf(path: str | os.PathLike) -> tuple[Scene, GltfDocument]:
 
     # animations
     animations: list[Animation] = []
+    unread: dict[int, list[tuple[int, str]]] = {}  # animation -> (channel, what it targets) not read
     for ai, ja in enumerate(js.get("animations", [])):
         if not isinstance(ja, dict):
             raise ctx.err(f"animation {ai} is not a JSON object")
@@ -496,8 +497,20 @@ def load_gltf(path: str | os.PathLike) -> tuple[Scene, GltfDocument]:
                 raise ctx.err(f"{cw} has no target object")
             p = tgt.get("path")
             node = tgt.get("node")
+            via_pointer = False
+            if p == "pointer":
+                ptr = _animation_pointer(tgt)
+                if ptr is not None and isinstance(ptr[0], int):
+                    node, p, via_pointer = ptr[0], ptr[1], True  # /nodes/N/translation: an ordinary channel
+                else:
+                    unread.setdefault(ai, []).append(
+                        (ci, f"KHR_animation_pointer {ptr[1] if ptr else None!r}"))
+                    notes.append(f"{cw}: KHR_animation_pointer target {ptr[1] if ptr else None!r} is not retimed; "
+                                 "it is kept in the file untouched")
+                    continue
             if p not in _PATH_TYPE or node is None:
                 ext = ", ".join(sorted((tgt.get("extensions") or {}).keys())) or "no extension"
+                unread.setdefault(ai, []).append((ci, f"target path {p!r} ({ext})"))
                 notes.append(
                     f"{cw}: target path {p!r} ({ext}) is not retimed; it is kept in the file untouched"
                 )
@@ -510,8 +523,10 @@ def load_gltf(path: str | os.PathLike) -> tuple[Scene, GltfDocument]:
                     "glTF allows animating only nodes given as translation/rotation/scale"
                 )
             curve = _sampler_curve(ctx, ai, si, samplers[si], p, node)
-            anim.channels.append(Channel(node=node, path=p, curve=curve,
-                                         meta={"gltf_animation": ai, "gltf_channel": ci, "gltf_sampler": si}))
+            cmeta = {"gltf_animation": ai, "gltf_channel": ci, "gltf_sampler": si}
+            if via_pointer:
+                cmeta["gltf_pointer"] = f"/nodes/{node}/{p}"
+            anim.channels.append(Channel(node=node, path=p, curve=curve, meta=cmeta))
         animations.append(anim)
     for ai, anim in enumerate(animations):
         seen_t: dict[tuple[int, str], int] = {}
@@ -525,8 +540,27 @@ def load_gltf(path: str | os.PathLike) -> tuple[Scene, GltfDocument]:
             seen_t[key] = c.meta["gltf_channel"]
 
     meta: dict[str, Any] = {"source": str(path), "format": "glb" if doc.is_glb else "gltf",
-                            "notes": notes + ctx.notes, "unnamed_nodes": unnamed}
+                            "notes": notes + ctx.notes, "unnamed_nodes": unnamed,
+                            "unread_channels": {animations[ai].name: v for ai, v in unread.items()}}
     return Scene(nodes=nodes, animations=animations, cameras=cameras, meta=meta), doc
+
+
+_NODE_POINTER = re.compile(r"^/nodes/(\d+)/(translation|rotation|scale|weights)$")
+
+
+def _animation_pointer(target: dict) -> tuple[int | None, str] | None:
+    """A ``KHR_animation_pointer`` target as ``(node, path)`` for ``/nodes/N/PATH``, ``(None, pointer)`` else.
+
+    None when the target has no pointer string at all.
+    """
+    ext = (target.get("extensions") or {}).get("KHR_animation_pointer")
+    ptr = ext.get("pointer") if isinstance(ext, dict) else None
+    if not isinstance(ptr, str):
+        return None
+    m = _NODE_POINTER.match(ptr)
+    if m is None:
+        return None, ptr
+    return int(m.group(1)), m.group(2)
 
 
 def _floats(ctx: _Ctx, v: Any, n: int, what: str) -> np.ndarray:
@@ -713,7 +747,11 @@ def _request(ctx: _Ctx, doc: GltfDocument, scene: Scene, ch: Channel) -> _Req | 
     if not 0 <= ai < len(anims) or not 0 <= ci < len(anims[ai].get("channels", [])):
         raise ctx.err(f"channel {label} names animation {ai} channel {ci}, which this document does not have")
     jc = anims[ai]["channels"][ci]
-    if jc.get("sampler") != si or jc.get("target", {}).get("path") != ch.path or jc.get("target", {}).get("node") != ch.node:
+    tgt = jc.get("target", {}) if isinstance(jc.get("target"), dict) else {}
+    node_path = (tgt.get("node"), tgt.get("path"))
+    if tgt.get("path") == "pointer":
+        node_path = _animation_pointer(tgt) or (None, None)
+    if jc.get("sampler") != si or node_path != (ch.node, ch.path):
         raise ctx.err(f"channel {label} does not match animation {ai} channel {ci} of this document (wrong document?)")
     if ch.component is not None:
         raise ctx.err(f"channel {label} is a single-component curve; glTF samplers hold whole vectors")

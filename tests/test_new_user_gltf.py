@@ -136,3 +136,41 @@ def test_glb_from_a_glb_with_an_extra_data_uri_buffer(tmp_path: Path) -> None:
     assert len(js2["buffers"]) == 1 and "data:" not in json.dumps(js2)
     np.testing.assert_array_equal(accessor_values(tmp_path / "b.glb")[-1], np.frombuffer(extra, "<f4")[:, None])
     assert src.exists()
+
+
+# ---------------------------------------------------------------- KHR_animation_pointer
+def with_pointers(dst: Path, pointers: list[str]) -> Path:
+    """The ball scene with its channels' targets written as KHR_animation_pointer pointers."""
+    doc = json.loads(BOUNCE.read_text())
+    for ch, ptr in zip(doc["animations"][0]["channels"], pointers):
+        ch["target"] = {"path": "pointer", "extensions": {"KHR_animation_pointer": {"pointer": ptr}}}
+    doc["extensionsUsed"] = sorted(set(doc.get("extensionsUsed", [])) | {"KHR_animation_pointer"})
+    dst.write_text(json.dumps(doc, indent=1))
+    shutil.copy(recordings.path("bounce", "bounce.bin"), dst.parent / "bounce.bin")
+    return dst
+
+
+def test_node_trs_pointers_are_read_as_ordinary_channels(tmp_path: Path) -> None:
+    with_pointers(tmp_path / "ptr.gltf", ["/nodes/0/translation", "/nodes/0/rotation"])
+    shutil.copy(PERF, tmp_path / "take.csv")
+    r = perftime("retime", "ptr.gltf", "take.csv", "-o", "out.gltf", cwd=tmp_path)
+    ref = perftime("retime", BOUNCE, "take.csv", "-o", "ref.gltf", cwd=tmp_path)
+    assert r.returncode == 0 and ref.returncode == 0, r.stderr
+    table = [ln for ln in r.stdout.splitlines() if ln.startswith("Ball.")]
+    assert len(table) == 22
+    assert table == [ln for ln in ref.stdout.splitlines() if ln.startswith("Ball.")]
+    out = json.loads((tmp_path / "out.gltf").read_text())
+    assert [c["target"]["extensions"]["KHR_animation_pointer"]["pointer"] for c in out["animations"][0]["channels"]] \
+        == ["/nodes/0/translation", "/nodes/0/rotation"]  # the targets are written back as they were
+
+
+def test_an_animation_of_other_pointers_says_so(tmp_path: Path) -> None:
+    with_pointers(tmp_path / "mat.gltf", ["/materials/0/pbrMetallicRoughness/baseColorFactor",
+                                          "/materials/0/emissiveFactor"])
+    shutil.copy(PERF, tmp_path / "take.csv")
+    before = snapshot(tmp_path)
+    r = perftime("retime", "mat.gltf", "take.csv", "-o", "out.gltf", cwd=tmp_path)
+    line = one_line_error(r, "mat.gltf", "uses KHR_animation_pointer, which perftime does not read yet",
+                          "2 channel(s)", "/materials/0/emissiveFactor")
+    assert "has no channels" not in line
+    assert snapshot(tmp_path) == before
