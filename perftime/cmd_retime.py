@@ -122,7 +122,7 @@ def _pinned_correspondence(scene, animation, target, view_factory, perf_t, xy, o
     return motion, ed.correspondence
 
 
-def _no_channels(scene, animation) -> str:
+def no_channels_message(scene, animation) -> str:
     """Why an animation has nothing to retime: no channels, or only channels perftime does not read."""
     unread = (scene.meta.get("unread_channels") or {}).get(animation.name) or []
     if not unread:
@@ -156,7 +156,7 @@ def do_retime(args: argparse.Namespace, scene_path: Path, perf_path: Path, out: 
     scene = sf.scene
     animation = scene.animation(args.animation)
     if not animation.channels:
-        raise UserError(f"{scene_path}: {_no_channels(scene, animation)}")
+        raise UserError(f"{scene_path}: {no_channels_message(scene, animation)}")
     target = parse_target(scene, args.target) if args.target else choose_target(scene, animation)
     samples, meta = load_performance(perf_path)
     if meta.get("truncated"):

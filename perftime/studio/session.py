@@ -179,7 +179,9 @@ class Session:
         self.scene = self.sf.scene
         self.animation = self.scene.animation(animation)
         if not self.animation.channels:
-            raise StudioError(f"{self.scene_path}: animation {self.animation.name!r} has no channels")
+            from perftime.cmd_retime import no_channels_message
+
+            raise StudioError(f"{self.scene_path}: {no_channels_message(self.scene, self.animation)}")
         self.viewport = (int(viewport[0]), int(viewport[1]))
         self.method = method
         self.live_method = live_method
