@@ -30,10 +30,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("-o", "--output", required=True, metavar="OUT",
                    help="retimed scene to write (.gltf, .glb, or .json for a perftime scene); never an input unless --force")
     p.add_argument("--force", action="store_true", help="allow OUT to be an input file")
-    p.add_argument("--accept-low-confidence", action="store_true",
-                   help="write the result even when the take fits the path badly (drawn in another view, at "
-                        "another viewport, of another path); without it such a retiming prints warning: lines, "
-                        "writes nothing and exits with status 3")
     p.set_defaults(func=run)
 
 
@@ -280,15 +276,6 @@ def run(args: argparse.Namespace) -> int:
     sf, result, _, target = do_retime(args, scene_path, perf_path, None, force=args.force)
     outputs.add_inputs(sf.input_files())
     tname = sf.scene.nodes[target.node].name
-    from retime.retime import fit_warnings
-
-    doubts = fit_warnings(result)
-    for w in doubts:
-        print(f"warning: {w}", file=sys.stderr)
-    if doubts and not getattr(args, "accept_low_confidence", False):
-        print("warning: nothing written; fix --view/--viewport/--target, or pass --accept-low-confidence to "
-              "write it anyway", file=sys.stderr)
-        return 3
     files = [("-o", p, data) for p, data in render_scene(sf, result.scene, out, result.channels, force=args.force)]
     if args.report:
         text = report_text(result, {"scene": str(scene_path), "performance": str(perf_path),
