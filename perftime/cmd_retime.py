@@ -29,7 +29,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_taps_ease_arguments(p)
     p.add_argument("-o", "--output", required=True, metavar="OUT",
                    help="retimed scene to write (.gltf, .glb, or .json for a perftime scene); never an input unless --force")
-    p.add_argument("--force", action="store_true", help="allow OUT to be an input file")
+    p.add_argument("--force", action="store_true",
+                   help="replace outputs that exist already (and let OUT be an input file)")
+    p.add_argument("--shift-to-zero", action="store_true",
+                   help="move every animation of the scene by one offset so its first key is at 0 s "
+                        "(glTF refuses negative key times; some exporters write them)")
     p.set_defaults(func=run)
 
 
@@ -118,6 +122,29 @@ def _pinned_correspondence(scene, animation, target, view_factory, perf_t, xy, o
     return motion, ed.correspondence
 
 
+def shift_to_zero(scene) -> float:
+    """Move every key of every animation by one offset so the earliest key is at 0 s (in place).
+
+    A pure shift keeps every segment's length, so tangents and the path are
+    unchanged.  Prints a note when something moved.
+
+    Returns
+    -------
+    float
+        The offset added to every key time, seconds (0 when the first key is at 0 s already).
+    """
+    times = [float(c.curve.times.min()) for a in scene.animations for c in a.channels if c.curve.n_keys]
+    if not times or min(times) == 0.0:
+        return 0.0
+    offset = -min(times)
+    for a in scene.animations:
+        for c in a.channels:
+            c.curve, _ = c.curve.retimed(c.curve.times + offset)
+    print(f"note: --shift-to-zero: every animation moved by {offset:+.6g} s (its first key was at {-offset:.6g} s)",
+          file=sys.stderr)
+    return offset
+
+
 def no_channels_message(scene, animation) -> str:
     """Why an animation has nothing to retime: no channels, or only channels perftime does not read."""
     unread = (scene.meta.get("unread_channels") or {}).get(animation.name) or []
@@ -150,6 +177,8 @@ def do_retime(args: argparse.Namespace, scene_path: Path, perf_path: Path, out: 
                 raise UserError(f"-o {out}: that is an input file; refusing to overwrite it (pass --force to allow)")
     sf = load_scene(scene_path)
     scene = sf.scene
+    if getattr(args, "shift_to_zero", False):
+        shift_to_zero(scene)
     animation = scene.animation(args.animation)
     if not animation.channels:
         raise UserError(f"{scene_path}: {no_channels_message(scene, animation)}")
@@ -276,7 +305,11 @@ def run(args: argparse.Namespace) -> int:
     sf, result, _, target = do_retime(args, scene_path, perf_path, None, force=args.force)
     outputs.add_inputs(sf.input_files())
     tname = sf.scene.nodes[target.node].name
-    files = [("-o", p, data) for p, data in render_scene(sf, result.scene, out, result.channels, force=args.force)]
+    channels = list(result.channels)
+    if args.shift_to_zero:  # every animation moved: write all their channels, not only the retimed ones
+        ids = {id(c) for c in channels}
+        channels += [c for a in result.scene.animations for c in a.channels if id(c) not in ids]
+    files = [("-o", p, data) for p, data in render_scene(sf, result.scene, out, channels, force=args.force)]
     if args.report:
         text = report_text(result, {"scene": str(scene_path), "performance": str(perf_path),
                                     "output": str(out), "target": tname})

@@ -370,7 +370,10 @@ def apply_quirks(
             if q not in applied:
                 applied.append(q)
         out.append(lay)
-    out.sort(key=lambda l: (l.pressure is None, l.tilt_x is None, l.units != "mm"))
+    # what the tablet is known to send first (a report added by a quirk), then the richest
+    added = {q.params["report"]["report_id"] if q.cls == "extra_report" else q.match.get("report_id") for q in applied
+             if q.cls in ("extra_report", "absolute_report")}
+    out.sort(key=lambda l: (l.report_id not in added, l.pressure is None, l.tilt_x is None, l.units != "mm"))
     return out, applied
 
 
