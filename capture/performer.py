@@ -134,7 +134,9 @@ class PerformerParams:
     hesitation_rate : float
         Hesitations per second of moving segment (Poisson).
     hesitation : float
-        Mean time a hesitation adds, s (the pen slows almost to a stop).
+        Median time a hesitation adds, s (the pen slows almost to a stop).
+    hesitation_spread : float
+        Log-spread of each hesitation's added time.
     hesitation_width : float
         Intended-time width of a hesitation, s (shorter = closer to a full stop).
     tremor : float
@@ -176,6 +178,7 @@ class PerformerParams:
     hook_time: float = 0.05
     hesitation_rate: float = 0.05
     hesitation: float = 0.06
+    hesitation_spread: float = 0.3
     hesitation_width: float = 0.06
     tremor: float = 0.12
     tremor_band: tuple[float, float] = (8.0, 12.0)
@@ -190,7 +193,7 @@ class PerformerParams:
     def __post_init__(self) -> None:
         for name in ("lag", "end_rest", "tempo_drift", "dwell", "overshoot", "hook", "hook_time",
                      "hesitation_rate", "hesitation", "tremor", "wobble", "time_jitter", "quantum",
-                     "lag_spread", "dwell_spread", "tremor_bandwidth", "wobble_taper"):
+                     "lag_spread", "dwell_spread", "hesitation_spread", "tremor_bandwidth", "wobble_taper"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise PerformerError(f"PerformerParams.{name}={v!r}: expected a finite number >= 0")
@@ -287,6 +290,8 @@ class PerformedTake:
         start's and end's rests included.
     hesitations : ndarray, shape (q, 2)
         Clock-time spans, s, over which each hesitation slows the pen.
+    hesitation_time : ndarray, shape (q,)
+        Time each hesitation adds to the take, s.
     hooked : ndarray of bool, shape (c,)
         Whether each dwell has a hook or overshoot.
     key_kind : ndarray of str, shape (k,)
@@ -315,6 +320,7 @@ class PerformedTake:
     dwell_keys: np.ndarray
     holds: np.ndarray
     hesitations: np.ndarray
+    hesitation_time: np.ndarray
     hooked: np.ndarray
     key_kind: np.ndarray
     tremor_frequency: float
@@ -715,7 +721,7 @@ def perform(
         for _ in range(int(n_h)):
             xc = NX[i] + span * rng.uniform(0.25, 0.75)
             hes_x.append(xc)
-            hes_add.append(params.hesitation * float(np.exp(0.3 * rng.standard_normal())))
+            hes_add.append(params.hesitation * float(np.exp(params.hesitation_spread * rng.standard_normal())))
     extra = np.zeros(nx)
     for xc, add in zip(hes_x, hes_add):
         a = int(np.searchsorted(xg, xc - params.hesitation_width / 2))
@@ -855,6 +861,7 @@ def perform(
         dwell_keys=np.asarray(dwell_keys, dtype=np.int64),
         holds=np.asarray(holds, dtype=np.float64).reshape(-1, 2) + origin,
         hesitations=np.asarray(hes_spans, dtype=np.float64).reshape(-1, 2) + origin,
+        hesitation_time=np.asarray(hes_add, dtype=np.float64),
         hooked=hooked,
         key_kind=kind.astype(str),
         tremor_frequency=f0,

@@ -25,6 +25,17 @@ device maps device time onto host time with a
 :class:`~capture.clock.ClockMapping`, as a real driver with a device clock
 does.  :attr:`SimDevice.truth` keeps the true times for tests.
 
+With ``performer=careful`` or ``performer=sloppy`` the path is traced once
+by the human performer model (:mod:`capture.performer`): a reaction lag at
+the start, the two-thirds power law, minimum-jerk starts and stops, dwells
+and hooks at cusps and reversals, tempo drift, hesitations, tremor and a
+lateral wobble, at about ``period`` seconds for the whole path, then a rest
+on the last point; the stream ends with the take (or at ``duration`` if that
+comes first).  ``profile`` and ``jitter`` are the performer's then (its own
+sample-time jitter); ``noise``, dropouts, pen lifts and ``devclock`` apply as
+usual.  :attr:`SimDevice.performed` holds the
+:class:`~capture.performer.PerformedTake` with its truth.
+
 Pacing: ``realtime=1`` releases samples when the host clock passes their
 time (arrival time with ``devclock``); ``realtime=0`` hands them out as fast
 as :meth:`read` is called, ``batch`` at a time, with times from 0.
@@ -62,6 +73,7 @@ SHAPES: dict[str, tuple[bool, int]] = {
 
 PROFILES = ("constant", "ease", "random")
 PENS = ("down", "hover", "updown")
+PERFORMERS = ("off", "careful", "sloppy")
 
 
 def shape_points(shape: str, n: int = 2049) -> np.ndarray:
@@ -192,6 +204,9 @@ class SimDevice(Device):
         Option("tick", "float", 0.0, "devclock: device clock resolution (s), 0 = exact", minimum=0.0),
         Option("latency", "float", 0.002, "devclock: mean arrival delay beyond a 1 ms floor (s)", minimum=0.0),
         Option("stalls", "float", 0.0, "devclock: fraction of samples delayed 20-80 ms", minimum=0.0, maximum=1.0),
+        Option("performer", "choice", "off",
+               "trace the path once as a person would (capture.performer): off, careful or sloppy",
+               choices=PERFORMERS),
     )
 
     def __init__(
@@ -244,6 +259,13 @@ class SimDevice(Device):
         self._arc = arc / arc[-1]
         self.truth: dict[str, list[np.ndarray]] = {"t": [], "arrival": [], "device_t": []}
         self.dropped_truth = 0
+        self.performed = None
+        if o["performer"] != "off":
+            from capture.performer import perform, preset
+
+            #: the human performer's take (capture.performer.PerformedTake), times from 0
+            self.performed = perform(pts, np.array([0, pts.shape[0] - 1]), np.array([0.0, o["period"]]),
+                                     preset(o["performer"]), seed=o["seed"], rate=o["rate"])
 
     @classmethod
     def from_url(cls, parsed: ParsedURL, *, clock: HostClock | None = None) -> "SimDevice":
@@ -291,8 +313,9 @@ class SimDevice(Device):
         self._last_mapped = -np.inf
         self.truth = {"t": [], "arrival": [], "device_t": []}
         self.dropped_truth = 0
-        lo = self.points.min(axis=0) - 4 * o["noise"]
-        hi = self.points.max(axis=0) + 4 * o["noise"]
+        traced = self.points if self.performed is None else np.vstack([self.points, self.performed.xy])
+        lo = traced.min(axis=0) - 4 * o["noise"]
+        hi = traced.max(axis=0) + 4 * o["noise"]
         ranges: dict[str, tuple[float, float]] = {"x": (float(lo[0]), float(hi[0])), "y": (float(lo[1]), float(hi[1]))}
         if self.dims == 3:
             ranges["z"] = (float(lo[2]), float(hi[2]))
@@ -318,6 +341,7 @@ class SimDevice(Device):
                 "period": o["period"],
                 "duration": o["duration"],
                 "realtime": bool(o["realtime"]),
+                "performer": o["performer"],
             },
         )
 
@@ -357,9 +381,18 @@ class SimDevice(Device):
         acc = self._t_last + np.cumsum(dev_steps)
         self._t_last = float(acc[-1])
         tau = np.arange(self._next_index, self._next_index + n) * interval + acc
+        take = self.performed
+        if take is not None:  # the performer's own sample times; the stream ends with the take
+            idx = np.arange(self._next_index, self._next_index + n)
+            tau = np.where(idx < take.t.shape[0], take.t[np.minimum(idx, take.t.shape[0] - 1)], np.inf)
         self._next_index += n
-        if o["duration"] > 0:
-            keep_n = int(np.searchsorted(tau, o["duration"] * (1 + 1e-12), side="right"))
+        if take is not None and not np.isfinite(tau[-1]):
+            self._exhausted = True
+        if o["duration"] > 0 or take is not None:
+            limit = o["duration"] * (1 + 1e-12) if o["duration"] > 0 else np.inf
+            keep_n = int(np.searchsorted(tau, limit, side="right"))
+            if take is not None:
+                keep_n = min(keep_n, int(np.sum(np.isfinite(tau))))
             if keep_n < n:
                 self._exhausted = True
         else:
@@ -380,10 +413,15 @@ class SimDevice(Device):
         sl = slice(0, keep_n)
         tau, noise, lat, stall_u, stall_len = tau[sl], noise[sl], lat[sl], stall_u[sl], stall_len[sl]
         self.dropped_truth += int(lost.sum())
-        s, phase = self._progress(tau)
-        pos = np.empty((keep_n, self.dims))
-        for j in range(self.dims):
-            pos[:, j] = np.interp(s, self._arc, self.points[:, j])
+        if take is not None:
+            first = self._next_index - n
+            pos = take.xy[first:first + keep_n].copy()
+            phase = tau / max(take.duration, 1e-300)
+        else:
+            s, phase = self._progress(tau)
+            pos = np.empty((keep_n, self.dims))
+            for j in range(self.dims):
+                pos[:, j] = np.interp(s, self._arc, self.points[:, j])
         pos += o["noise"] * noise
         out = np.zeros(keep_n, dtype=SAMPLE_DTYPE)
         out["t"] = self._t0 + tau
@@ -461,4 +499,4 @@ class SimDevice(Device):
         return {k: (np.concatenate(v) if v else np.empty(0)) for k, v in self.truth.items()}
 
 
-__all__ = ["SimDevice", "SHAPES", "PROFILES", "shape_points", "read_path_csv", "CaptureError"]
+__all__ = ["SimDevice", "SHAPES", "PROFILES", "PERFORMERS", "shape_points", "read_path_csv", "CaptureError"]
