@@ -766,7 +766,8 @@ def _request(ctx: _Ctx, doc: GltfDocument, scene: Scene, ch: Channel) -> _Req | 
         raise ctx.err(f"{cw}: the curve has {c.n_keys} keys, the sampler {n}; retiming must keep the keys")
     t32 = c.times.astype(np.float32)
     if np.any(t32 < 0):
-        raise ctx.err(f"{cw}: key time {float(c.times.min())} s is negative; glTF needs times >= 0")
+        raise ctx.err(f"{cw}: key time {float(c.times.min()):.6g} s is negative; glTF needs times >= 0 "
+                      "(perftime retime --shift-to-zero moves every animation so the first key is at 0 s)")
     if n > 1 and not np.all(np.diff(t32) > 0):
         k = int(np.argmax(~(np.diff(t32) > 0)))
         raise ctx.err(f"{cw}: keys {k} and {k + 1} ({c.times[k]} s, {c.times[k + 1]} s) are not strictly increasing as 32-bit floats")

@@ -174,3 +174,49 @@ def test_an_animation_of_other_pointers_says_so(tmp_path: Path) -> None:
                           "2 channel(s)", "/materials/0/emissiveFactor")
     assert "has no channels" not in line
     assert snapshot(tmp_path) == before
+
+
+# ---------------------------------------------------------------- keys before 0 s
+def shifted_scene(src: Path, dst_dir: Path, by: float) -> Path:
+    """A copy of a one-buffer .gltf scene with every animation's key times moved by ``by`` seconds."""
+    doc = json.loads(src.read_text())
+    if src == BOUNCE:  # a second animation, sharing the ball's key times, that turns the ground
+        doc["animations"].append({"name": "Turn", "channels": [{"sampler": 0, "target": {"node": 1, "path": "rotation"}}],
+                                  "samplers": [dict(doc["animations"][0]["samplers"][1])]})
+    blob = bytearray((src.parent / doc["buffers"][0]["uri"]).read_bytes())
+    inputs = sorted({s["input"] for a in doc["animations"] for s in a["samplers"]})
+    for ai in inputs:
+        acc = doc["accessors"][ai]
+        bv = doc["bufferViews"][acc["bufferView"]]
+        off = bv.get("byteOffset", 0) + acc.get("byteOffset", 0)
+        t = np.frombuffer(bytes(blob[off: off + 4 * acc["count"]]), "<f4") + np.float32(by)
+        blob[off: off + 4 * acc["count"]] = t.astype("<f4").tobytes()
+        acc["min"], acc["max"] = [float(t.min())], [float(t.max())]
+    doc["buffers"][0]["uri"] = f"{src.stem}-shifted.bin"
+    (dst_dir / doc["buffers"][0]["uri"]).write_bytes(bytes(blob))
+    dst = dst_dir / f"{src.stem}-shifted.gltf"
+    dst.write_text(json.dumps(doc, indent=1))
+    return dst
+
+
+def test_keys_before_zero_refused_for_writing_unless_shift_to_zero(tmp_path: Path) -> None:
+    from retime.formats import load_scene
+
+    src = BOUNCE
+    neg = shifted_scene(src, tmp_path, -1.25)
+    shutil.copy(PERF, tmp_path / "take.csv")
+    before = snapshot(tmp_path)
+    r = perftime("retime", neg.name, "take.csv", "-o", "out.gltf", "-q", cwd=tmp_path)
+    line = one_line_error(r, neg.name, "is negative", "--shift-to-zero")
+    assert "np.float" not in line and "-1.25 s" in line
+    assert snapshot(tmp_path) == before
+    r = perftime("retime", neg.name, "take.csv", "-o", "out.gltf", "-q", "--shift-to-zero", cwd=tmp_path)
+    assert r.returncode == 0 and "Traceback" not in r.stderr, r.stderr
+    assert "every animation moved by +1.25 s" in r.stderr
+    orig, out = load_scene(src).scene, load_scene(tmp_path / "out.gltf").scene
+    assert min(float(c.curve.times.min()) for a in out.animations for c in a.channels) == 0.0
+    # the other animation ("Turn") is moved by the same offset (back to the original times), values unchanged
+    assert [a.name for a in out.animations] == ["Bounce", "Turn"]
+    turn = out.animations[1].channels[0]
+    np.testing.assert_allclose(turn.curve.times, orig.animations[0].channels[1].curve.times, atol=1e-6)
+    np.testing.assert_array_equal(turn.curve.values, orig.animations[0].channels[1].curve.values)
