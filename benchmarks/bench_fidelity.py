@@ -342,7 +342,7 @@ def main(argv: list[str] | None = None) -> int:
         if not any(o.case.preset == preset for o in outcomes):
             continue
         cols = ["all"] + [c for c in classes if sel(methods[0], preset, c)]
-        w = 18
+        w = 19
         print(f"[{preset}]")
         print(f"{'method':<10}" + "".join(f"{c:>{w}}" for c in cols) + f"{'failed':>8}{'s/take':>8}")
         for m in methods:
@@ -350,7 +350,7 @@ def main(argv: list[str] | None = None) -> int:
             os_ = sel(m, preset)
             fails = sum(1 for o in os_ if o.failure)
             secs = np.mean([o.seconds for o in os_]) if os_ else 0.0
-            print(f"{m:<10}" + "".join(f"{_cell(st):>{w}}" for st in row) + f"{fails:>8}{secs:>8.2f}")
+            print(f"{m:<10}" + "".join(f" {_cell(st):>{w - 1}}" for st in row) + f"{fails:>8}{secs:>8.2f}")
         print()
 
     kinds = ("start", "pass", "turn", "arrive", "leave", "end")
@@ -359,7 +359,7 @@ def main(argv: list[str] | None = None) -> int:
     for preset in PRESETS + ("careful-jitterfree",):
         if not any(o.case.preset == preset for o in outcomes):
             continue
-        w = 18
+        w = 19
         print(f"[{preset}]")
         print(f"{'method':<10}" + "".join(f"{k:>{w}}" for k in kinds))
         for m in methods:
@@ -368,7 +368,7 @@ def main(argv: list[str] | None = None) -> int:
             for kd in kinds:
                 v = [o.err[o.case.take.key_kind == kd] for o in os_]
                 cells.append(_cell(_stats(np.concatenate(v) if v else np.zeros(0))))
-            print(f"{m:<10}" + "".join(f"{c:>{w}}" for c in cells))
+            print(f"{m:<10}" + "".join(f" {c:>{w - 1}}" for c in cells))
         print()
 
     # ---------------------------------------------------------------- must show

@@ -113,7 +113,9 @@ class PerformerParams:
         Standard deviation of the log time scale, dimensionless: 0.05 means
         the performer runs about 5 % fast or slow at times.
     tempo_period : float
-        Typical period of the tempo's wander, s of intended time.
+        Time scale of the tempo's wander, s of intended time: the log time
+        scale is white noise through a Gaussian low-pass of standard
+        deviation ``1 / tempo_period`` Hz.
     dwell : float
         Mean dwell at a cusp or reversal, s.
     dwell_spread : float

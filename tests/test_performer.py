@@ -327,3 +327,24 @@ def test_a_3d_path_is_traced_in_3d():
     assert tk.xy.shape[1] == 3
     clean = np.column_stack([np.interp(tk.truth, tk.t, tk.clean[:, j]) for j in range(3)])
     assert np.allclose(clean, pts[[0, 1500, 2999]], atol=1e-4)
+
+
+def test_the_docs_list_every_parameter_with_both_presets_values():
+    from dataclasses import fields
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "performer-model.md").read_text(encoding="utf-8")
+    rows = {}
+    for line in text.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) >= 5 and cells[0].startswith("`") and cells[0].endswith("`"):
+            rows[cells[0].strip("`")] = cells
+
+    def fmt(v):
+        return f"{v[0]:g}–{v[1]:g}" if isinstance(v, tuple) else f"{v:g}"
+
+    for f in fields(PerformerParams):
+        assert f.name in rows, f"docs/performer-model.md does not list {f.name}"
+        assert rows[f.name][1] == fmt(getattr(CAREFUL, f.name)), f.name
+        assert rows[f.name][2] == fmt(getattr(SLOPPY, f.name)), f.name
+        assert rows[f.name][3], f"{f.name} has no unit in the docs"
