@@ -357,3 +357,79 @@ def test_bad_take_reports_error(tmp_path):
     with pytest.raises(RuntimeError, match="perftime"):
         bpy.ops.perftime.retime(filepath=str(tmp_path / "missing.csv"))
     assert key_table(ob) == key_table(ob)
+
+
+def test_perform_session_in_blender_then_retime_and_command_line(tmp_path):
+    """The modal operator's logic (PerformSession) on a Blender rig, fed synthetic events; Enter's path
+    (save the take, load it, retime through the same code as ``perftime.retime``) and the command line on
+    the scene exported beside the take give the same keys."""
+    import json
+    import subprocess
+    import sys
+
+    from perftime.blender.model import camera_view
+    from perftime.blender.perform import PerformSession, PixelMap
+
+    sc = new_scene()
+    ob = _mixed_ball(sc)
+    x = next(fc for fc in fcurves(ob) if fc.array_index == 0)
+    x.keyframe_points[3].interpolation = "BEZIER"  # keep the scene within what a perftime scene can hold
+    br = bridge.build_rig(sc, ob)
+    cam = bridge.camera_data(sc)
+    view = camera_view(cam)
+    pm = PixelMap(40, 30, 320, 180, cam.width, cam.height)  # the camera frame at half size in the region
+    ses = PerformSession(br.rig, br.target, view, pm, playback_speed=0.5, values=br.sampler())
+    old_keys, new_keys = [1, 13, 25, 37, 49], [1, 9, 29, 40, 49]
+    cp = retime_copy_by_hand(ob, piecewise(old_keys, new_keys))
+    take_csv = camera_take(sc, cp, 1, 49, tmp_path / "hand.csv", rate=60.0)
+    bpy.data.objects.remove(cp)
+    rows = np.loadtxt(take_csv, delimiter=",", skiprows=1)
+    reg = pm.to_region(rows[:, 1:])
+    t = 500.0 + (rows[:, 0] - rows[0, 0]) / 0.5  # performed at half speed
+    ses.press(t[0], *reg[0])
+    for ti, (px, py) in zip(t[1:-1], reg[1:-1]):
+        ses.move(ti, px, py)
+    ses.release(t[-1], *reg[-1])
+    assert ses.error is None, ses.error
+    live = {fc.label: fc.co[:, 0].copy() for _i, fc0, fc in ses.result.fcurves}
+    for frames in live.values():
+        assert np.max(np.abs(frames - new_keys)) < 0.5
+    path = ses.save(tmp_path / "shot.takes", target="Ball")
+    assert ses.scene_file is not None, ses.scene_note
+    activate(ob)
+    assert bpy.ops.perftime.retime(filepath=str(path), method="AUTO") == {"FINISHED"}
+    for fc in fcurves(ob):
+        got = np.array([k.co[0] for k in fc.keyframe_points])
+        assert np.allclose(got, live[f"{fc.data_path}[{fc.array_index}]"], atol=1e-4)
+    out, report = tmp_path / "out.perftime.json", tmp_path / "report.json"
+    r = subprocess.run([sys.executable, "-m", "perftime", "retime", str(ses.scene_file), str(path), "--target", "Ball",
+                        "-o", str(out), "--report", str(report), "-q"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    cli = sorted({k["new"] * FPS for k in json.loads(report.read_text())["keys"]})
+    blender = sorted({float(f) for frames in live.values() for f in frames})
+    assert np.allclose(cli, blender, atol=0.05), (cli, blender)
+
+
+def test_extension_zip_installs_in_blender(tmp_path):
+    """``python -m perftime.blender build`` makes a zip Blender 5 installs and enables (in a private user folder)."""
+    import os
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-m", "perftime.blender", "build", "-o", str(tmp_path / "dist")],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    (z,) = (tmp_path / "dist").glob("perftime-*.zip")
+    code = (
+        "import bpy, sys\n"
+        "r = bpy.ops.extensions.package_install_files(filepath=sys.argv[1], repo='user_default', "
+        "enable_on_install=True)\n"
+        "print(r, 'bl_ext.user_default.perftime' in bpy.context.preferences.addons.keys(), "
+        "bpy.ops.perftime.retime.get_rna_type().identifier)\n"
+    )
+    env = dict(os.environ, BLENDER_USER_RESOURCES=str(tmp_path / "user"))
+    r = subprocess.run([sys.executable, "-c", code, str(z)], capture_output=True, text=True, env=env, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert "{'FINISHED'} True PERFTIME_OT_retime" in r.stdout
+    site = tmp_path / "user" / "extensions" / ".local" / "lib" / "python3.11" / "site-packages"
+    assert (site / "retime" / "curves.py").exists() and (site / "perftime" / "blender" / "operators.py").exists()
