@@ -99,8 +99,44 @@ def _parse_pins(pins: list[str]) -> list[tuple[float, float]]:
             raise UserError(f"--pin {s!r}: expected OLD:NEW, two times in seconds, e.g. --pin 1.5:2.1") from None
         if not all(np.isfinite(pin)):
             raise UserError(f"--pin {s!r}: both times must be finite numbers of seconds")
+        if pin[1] < 0:
+            raise UserError(f"--pin {s}: NEW is seconds from the take's first sample, so it cannot be negative")
         out.append(pin)
+    # pins keep their order on both the animation and the take: said in the seconds the user typed
+    order = sorted(range(len(out)), key=lambda i: out[i][0])
+    for i, j in zip(order, order[1:]):
+        (o1, n1), (o2, n2) = out[i], out[j]
+        if not (o1 < o2 and n1 < n2):
+            raise UserError(
+                f"--pin {pins[i]} and --pin {pins[j]} cross or coincide: animation time {o1:g} s comes "
+                f"{'before' if o1 < o2 else 'at'} {o2:g} s, performance time {n1:g} s "
+                f"{'after' if n1 > n2 else 'at'} {n2:g} s; pins must keep their order on both")
     return out
+
+
+def check_retime_options(args: argparse.Namespace) -> None:
+    """Validate option values before any work (one line naming the option), and warn about ones without effect.
+
+    Raises
+    ------
+    UserError
+        A value out of range: ``--fps`` not positive, ``--snap`` without ``--fps``, a negative
+        ``--feature-gap``, a ``--start`` that is not a finite number.
+    """
+    import math
+
+    fps = args.fps
+    if fps is not None and not (math.isfinite(fps) and fps > 0):
+        raise UserError(f"--fps {fps:g}: expected a positive frame rate, e.g. --fps 24")
+    if args.snap and fps is None:
+        raise UserError("--snap needs --fps N, e.g. --fps 24 --snap")
+    if fps is not None and not args.snap and not getattr(args, "taps", None):
+        print(f"warning: --fps {fps:g} has no effect without --snap", file=sys.stderr)
+    gap = getattr(args, "feature_gap", None)
+    if gap is not None and not (math.isfinite(gap) and gap >= 0):
+        raise UserError(f"--feature-gap {gap:g}: expected a distance in pixels, 0 or more")
+    if args.start is not None and not math.isfinite(args.start):
+        raise UserError(f"--start {args.start}: expected a time in seconds")
 
 
 def _pinned_correspondence(scene, animation, target, view_factory, perf_t, xy, opts, pins, name):
@@ -167,10 +203,7 @@ def do_retime(args: argparse.Namespace, scene_path: Path, perf_path: Path, out: 
     from retime.formats import load_scene, save_scene
     from retime.retime import RetimeOptions, choose_target, parse_target, retime_animation
 
-    if args.snap and not args.fps:
-        raise UserError("--snap needs --fps N")
-    if args.fps is not None and not args.fps > 0:
-        raise UserError(f"--fps {args.fps}: expected a positive frame rate")
+    check_retime_options(args)
     if out is not None and not force:
         for inp in (scene_path, perf_path):
             if out.resolve() == inp.resolve():
@@ -293,6 +326,8 @@ def run(args: argparse.Namespace) -> int:
     scene_path = Path(args.scene)
     perf_path = Path(args.performance)
     out = Path(args.output)
+    if args.start is not None and args.start < 0 and out.suffix.lower() in (".gltf", ".glb"):
+        raise UserError(f"--start {args.start:g}: glTF key times cannot be negative; give --start 0 or later")
     # every output is checked before any work, and all are written together at the end
     outputs = Outputs([scene_path, perf_path], force=args.force)
     outputs.claim("-o", out, may_replace_input=True)

@@ -496,3 +496,15 @@ def test_fuzz_extra_report_specs_raise_only_report_errors(spec: dict) -> None:
     except ReportError:
         return
     assert lay.report_length >= lay.needed_bytes
+
+
+def test_docs_table_names_every_quirk_class_and_its_models() -> None:
+    text = (Path(__file__).parents[1] / "docs" / "tablets.md").read_text()
+    doc = json.loads(QUIRKS_PATH.read_text())
+    rows = {line.split("|")[1].strip().strip("`"): line for line in text.splitlines() if line.startswith("| `")}
+    for cls in doc["classes"]:
+        assert cls in rows, f"docs/tablets.md has no row for the quirk class {cls}"
+    for q in doc["quirks"]:
+        brand_model = q["models"][0].split(" (")[0].split()[-1]  # e.g. "H58L", "0052", "G430", "M406"
+        assert brand_model in rows[q["class"]], (q["id"], brand_model)
+    assert "`uclogic=0`" in text
