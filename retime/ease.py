@@ -164,23 +164,45 @@ def ease_time_map(segments: list[Segment], t: np.ndarray) -> np.ndarray:
     In an eased segment a time ``t`` is reached at Bézier parameter ``s``
     with ``X_{a, 1-c}(s) = (t - t0) / h``; after easing the same ``s`` is
     reached at ``t0 + h X_{a', 1-c'}(s)``.
+
+    Parameters
+    ----------
+    segments : list of Segment
+    t : array_like, shape (m,)
+        Seconds of the un-eased animation.
+
+    Returns
+    -------
+    ndarray, shape (m,)
+        Seconds of the eased animation.
     """
-    tt = np.atleast_1d(np.asarray(t, dtype=np.float64)).copy()
+    tt = np.atleast_1d(np.asarray(t, dtype=np.float64))
     out = tt.copy()
-    for sg in segments:
-        if sg.status != "ok":
-            continue
-        m = (tt > sg.t0) & (tt < sg.t1)
-        if not np.any(m):
-            continue
-        h = sg.t1 - sg.t0
-        u = (tt[m] - sg.t0) / h
-        k = u.shape[0]
-        s = solve_bezier_time(np.full(k, sg.a), np.full(k, 1 - sg.c), u)
-        a2, b2 = sg.a_new, 1 - sg.c_new
-        w = 1 - s
-        out[m] = sg.t0 + h * (3 * a2 * s * w * w + 3 * b2 * s * s * w + s * s * s)
+    ok = [sg for sg in segments if sg.status == "ok"]
+    if not ok:
+        return out
+    t0 = np.array([sg.t0 for sg in ok])
+    t1 = np.array([sg.t1 for sg in ok])
+    j = np.searchsorted(t0, tt, side="right") - 1
+    jj = np.clip(j, 0, len(ok) - 1)
+    m = (j >= 0) & (tt > t0[jj]) & (tt < t1[jj])
+    if not np.any(m):
+        return out
+    k = jj[m]
+    h = t1[k] - t0[k]
+    a0 = np.array([sg.a for sg in ok])[k]
+    c0 = np.array([sg.c for sg in ok])[k]
+    a1 = np.array([sg.a_new for sg in ok])[k]
+    c1 = np.array([sg.c_new for sg in ok])[k]
+    sp = solve_bezier_time(a0, 1 - c0, (tt[m] - t0[k]) / h)
+    out[m] = t0[k] + h * _bezier_time(a1, c1, sp)
     return out
+
+
+def _bezier_time(a: np.ndarray, c: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Normalised time ``X(s) = 3a s(1-s)^2 + 3(1-c) s^2(1-s) + s^3`` of a segment with handle fractions a, c."""
+    w = 1 - s
+    return 3 * a * s * w * w + 3 * (1 - c) * s * s * w + s * s * s
 
 
 def take_speed(timing: TimingPath, T: np.ndarray, side: str, window: float) -> np.ndarray:
@@ -194,7 +216,7 @@ def take_speed(timing: TimingPath, T: np.ndarray, side: str, window: float) -> n
     side : {"in", "out"}
         Over ``[T - window, T]`` (arriving) or ``[T, T + window]`` (leaving),
         clipped to the take.
-    window : float
+    window : float or ndarray, shape (m,)
         Seconds.
 
     Returns
@@ -204,6 +226,7 @@ def take_speed(timing: TimingPath, T: np.ndarray, side: str, window: float) -> n
         NaN where the window is empty.
     """
     T = np.asarray(T, dtype=np.float64)
+    window = np.asarray(window, dtype=np.float64)
     t0, t1 = float(timing.t[0]), float(timing.t[-1])
     if side == "in":
         a, b = np.clip(T - window, t0, t1), np.clip(T, t0, t1)
@@ -226,52 +249,121 @@ def _normalised(c: Curve, k: int) -> tuple[float, float]:
     return float(c.out_dt[k] / h), float(-c.in_dt[k + 1] / h)
 
 
-def _window_points(ok: list[Segment], a: np.ndarray, c: np.ndarray, W: np.ndarray, n: int) -> np.ndarray:
-    """Times, in the un-eased animation, of ``n`` points spread over each segment's first and last ``W`` seconds.
-
-    With handle fractions ``a``, ``c`` a segment reaches Bézier parameter
-    ``s`` at ``t0 + h X_{a,1-c}(s)``; the window ``[t0, t0 + W]`` is
-    ``s`` in ``[0, s_out]`` with ``X(s_out) = W / h`` (and ``[s_in, 1]``
-    at the end).  The same parameters are reached in the un-eased
-    animation at ``t0 + h X_{a0,1-c0}(s)``, which is where the points are
-    evaluated.
-
-    Returns
-    -------
-    ndarray, shape (k, 2, n)
-        Seconds of the un-eased animation: ``[:, 0]`` the window leaving
-        ``t0``, ``[:, 1]`` the window entering ``t1``.
-    """
-    k = len(ok)
-    t0 = np.array([sg.t0 for sg in ok])
-    h = np.array([sg.t1 - sg.t0 for sg in ok])
-    a0 = np.array([sg.a for sg in ok])
-    c0 = np.array([sg.c for sg in ok])
-    f = W / h
-    s_out = solve_bezier_time(a, 1 - c, f)
-    s_in = solve_bezier_time(a, 1 - c, 1 - f)
-    lam = np.linspace(0.0, 1.0, n)
-    s = np.stack([s_out[:, None] * lam, s_in[:, None] + (1 - s_in[:, None]) * lam], axis=1)  # (k, 2, n)
-    A0 = np.broadcast_to(a0[:, None, None], s.shape)
-    B0 = 1 - np.broadcast_to(c0[:, None, None], s.shape)
-    w = 1 - s
-    X = 3 * A0 * s * w * w + 3 * B0 * s * s * w + s ** 3
-    return t0[:, None, None] + h[:, None, None] * X
+#: Bézier parameters at which each eased segment's arc length is tabulated
+_TABLE = np.linspace(0.0, 1.0, 97)
 
 
-def _window_speeds(scene: Scene, animation: Animation, target: Target, view: View, ok: list[Segment],
-                   a: np.ndarray, c: np.ndarray, W: np.ndarray, n: int = 12) -> np.ndarray:
-    """Mean screen speed (pixels/s) over each segment's first and last ``W`` seconds with handles ``a``, ``c``.
+def _rows_interp(x: np.ndarray, xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
+    """``np.interp(x[i], xp[i], fp[i])`` for every row ``i`` at once.
+
+    Parameters
+    ----------
+    x : ndarray, shape (k,)
+    xp, fp : ndarray, shape (k, m)
+        Rows of ``xp`` increasing.
 
     Returns
     -------
-    ndarray, shape (k, 2)
-        Leaving ``t0`` and entering ``t1``.
+    ndarray, shape (k,)
     """
-    q = _window_points(ok, a, c, W, n)
-    p = view.project(scene.world_points(target, q.reshape(-1), animation)).reshape(q.shape + (2,))
-    arc = np.sum(np.linalg.norm(np.diff(p, axis=2), axis=3), axis=2)
-    return arc / W[:, None]
+    k, m = xp.shape
+    x = np.asarray(x, dtype=np.float64)
+    r = np.arange(k)
+    # one searchsorted for all rows: row i mapped into [2i, 2i + 1]
+    lo, hi = xp[:, 0], xp[:, -1]
+    width = np.where(hi > lo, hi - lo, 1.0)
+    flat = ((xp - lo[:, None]) / width[:, None] + 2 * r[:, None]).reshape(-1)
+    zq = np.clip((x - lo) / width, 0.0, 1.0) + 2 * r
+    j = np.searchsorted(flat, zq) - r * m
+    j = np.clip(j, 1, m - 1)
+    x0, x1 = xp[r, j - 1], xp[r, j]
+    y0, y1 = fp[r, j - 1], fp[r, j]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = np.where(x1 > x0, (x - x0) / (x1 - x0), 0.0)
+    return y0 + np.clip(u, 0.0, 1.0) * (y1 - y0)
+
+
+def _solve_handles(s_out: np.ndarray, s_in: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Handle fractions that reach parameter ``s_out`` at normalised time ``f`` and ``s_in`` at ``1 - f``.
+
+    ``X(s) - s^3 = a 3s(1-s)^2 + b 3s^2(1-s)`` with ``b = 1 - c`` is linear
+    in ``(a, b)``: two equations, one per window.  Where their solution is
+    outside the triangle ``a, c >= MIN_HANDLE``, ``a + c <= MAX_SPAN`` the
+    point of the triangle with the least squared residual is taken (it lies
+    on an edge).
+
+    Parameters
+    ----------
+    s_out, s_in, f : ndarray, shape (k,)
+
+    Returns
+    -------
+    a, c : ndarray, shape (k,)
+    limited : ndarray of bool, shape (k,)
+        The equations could not both be met.
+    """
+    def rows(s):
+        w = 1 - s
+        return 3 * s * w * w, 3 * s * s * w
+
+    p0, q0 = rows(s_out)
+    p1, q1 = rows(s_in)
+    r0 = f - s_out ** 3
+    r1 = (1 - f) - s_in ** 3
+    det = p0 * q1 - q0 * p1
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a = (r0 * q1 - q0 * r1) / det
+        b = (p0 * r1 - r0 * p1) / det
+    c = 1 - b
+    m, S = MIN_HANDLE, MAX_SPAN
+    bad = ~(np.isfinite(a) & np.isfinite(c) & (a >= m) & (c >= m) & (a + c <= S))
+    if np.any(bad):
+        P = [np.array([m, m]), np.array([S - m, m]), np.array([m, S - m])]
+        best_f = np.full(bad.sum(), np.inf)
+        best_a = np.full(bad.sum(), m)
+        best_c = np.full(bad.sum(), m)
+        e = (p0[bad], q0[bad], r0[bad]), (p1[bad], q1[bad], r1[bad])
+        for A, B in ((P[0], P[1]), (P[0], P[2]), (P[1], P[2])):
+            # residuals along the edge A + lam (B - A): rho_i(lam) = u_i + lam v_i
+            u = [pp * A[0] + qq * (1 - A[1]) - rr for pp, qq, rr in e]
+            v = [pp * (B[0] - A[0]) - qq * (B[1] - A[1]) for pp, qq, rr in e]
+            den = v[0] * v[0] + v[1] * v[1]
+            lam = np.clip(-(u[0] * v[0] + u[1] * v[1]) / np.maximum(den, 1e-300), 0.0, 1.0)
+            fval = (u[0] + lam * v[0]) ** 2 + (u[1] + lam * v[1]) ** 2
+            better = fval < best_f
+            best_f = np.where(better, fval, best_f)
+            best_a = np.where(better, A[0] + lam * (B[0] - A[0]), best_a)
+            best_c = np.where(better, A[1] + lam * (B[1] - A[1]), best_c)
+        a[bad], c[bad] = best_a, best_c
+    return a, c, bad
+
+
+def _with_handles(animation: Animation, ok: list[Segment], a: np.ndarray, c: np.ndarray) -> Animation:
+    """A copy of ``animation`` whose eased segments' member curves have handle fractions ``a``, ``c``.
+
+    Handles broken where the in and out slopes at a key are no longer the same.
+    """
+    new_curves: dict[int, Curve] = {}
+    for i, sg in enumerate(ok):
+        for ci, k in sg.members:
+            cv = new_curves.get(ci)
+            if cv is None:
+                cv = new_curves[ci] = animation.channels[ci].curve.copy()
+            hk = cv.times[k + 1] - cv.times[k]
+            cv.out_dt[k] = a[i] * hk
+            cv.in_dt[k + 1] = -c[i] * hk
+    for cv in new_curves.values():
+        inner = np.arange(1, cv.n_keys - 1)
+        if inner.size:
+            bez = (cv.interp[inner - 1] == Interp.BEZIER) & (cv.interp[inner] == Interp.BEZIER)
+            si, so = cv.in_slopes()[inner], cv.out_slopes()[inner]
+            still = np.all(np.isclose(si, so, rtol=1e-9, atol=1e-12), axis=1)
+            cv.joined[inner[bez & ~still]] = False
+        cv.validate()
+    from dataclasses import replace
+
+    return Animation(animation.name, [replace(ch, curve=new_curves[i]) if i in new_curves else ch
+                                      for i, ch in enumerate(animation.channels)])
 
 
 def ease_animation(
@@ -327,6 +419,7 @@ def ease_animation(
     span = max(float(K[-1] - K[0]), 1e-300)
     tol = _TOL * span
     followers = [c for c in chans if all(c is not d for d in driving)]
+    moving = {id(c): c.curve.active_segments() for c in driving}
 
     segments: list[Segment] = []
     for j in range(K.shape[0] - 1):
@@ -337,7 +430,7 @@ def ease_animation(
         active = []
         for c in driving:
             k = _segment_of(c.curve, mid)
-            if k >= 0 and c.curve.active_segments()[k]:
+            if k >= 0 and moving[id(c)][k]:
                 active.append((c, k))
         if not active:
             continue
@@ -383,96 +476,90 @@ def ease_animation(
         }
         raise RetimeError("--ease: no key of the target can ease: " + "; ".join(reasons[w] for w in why or ["linear"]))
 
-    # the take's mean speed over the window next to each key, scaled to the path segment by segment
+    # each eased segment's arc length on screen against its Bezier parameter (fixed by its value handles)
     n_ok = len(ok)
-    h = np.array([sg.t1 - sg.t0 for sg in ok])
-    W = np.minimum(window, 0.5 * h)
-    T0 = np.array([sg.t0 for sg in ok]) - offset
-    T1 = np.array([sg.t1 for sg in ok]) - offset
-    take_arc = np.interp(T1, timing.t, timing.arc) - np.interp(T0, timing.t, timing.arc)
-    dense = np.concatenate([np.linspace(sg.t0, sg.t1, 64) for sg in ok])
-    scr = view.project(scene.world_points(target, dense, animation)).reshape(n_ok, 64, 2)
-    path_arc = np.sum(np.linalg.norm(np.diff(scr, axis=1), axis=2), axis=1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        scale = np.where(take_arc > 1e-9 * max(float(timing.arc[-1]), 1e-300), path_arc / take_arc, np.nan)
-    want = np.empty((n_ok, 2))
-    for j, (side, T) in enumerate((("out", T0), ("in", T1))):
-        want[:, j] = np.array([take_speed(timing, T[i:i + 1], side, W[i])[0] for i in range(n_ok)]) * scale
+    t0s = np.array([sg.t0 for sg in ok])
+    t1s = np.array([sg.t1 for sg in ok])
+    h = t1s - t0s
     a0 = np.array([sg.a for sg in ok])
     c0 = np.array([sg.c for sg in ok])
-    before = _window_speeds(scene, animation, target, view, ok, a0, c0, W)
-    valid = np.isfinite(want) & (before > 0)
-    # fixed point: a window's mean speed falls as its handle grows (about as 1 / handle)
-    a, c = a0.copy(), c0.copy()
-    cur = before
-    for _ in range(30):
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = np.where(valid & (cur > 0), cur / np.maximum(want, 1e-300), 1.0)
-        ratio = np.clip(ratio, 1e-3, 1e3) ** 0.8
-        a_n = np.clip(a * ratio[:, 0], MIN_HANDLE, MAX_HANDLE)
-        c_n = np.clip(c * ratio[:, 1], MIN_HANDLE, MAX_HANDLE)
-        tot = a_n + c_n
-        over = tot > MAX_SPAN
-        a_n[over] *= MAX_SPAN / tot[over]
-        c_n[over] *= MAX_SPAN / tot[over]
-        done = np.max(np.abs(a_n - a) + np.abs(c_n - c)) < 1e-6
-        a, c = a_n, c_n
-        cur = _window_speeds(scene, animation, target, view, ok, a, c, W)
-        if done:
-            break
+    # (evaluated on a copy whose eased segments have handles a third long: there time is the parameter)
+    thirds = _with_handles(animation, ok, np.full(n_ok, 1 / 3), np.full(n_ok, 1 / 3))
+    q = t0s[:, None] + h[:, None] * _TABLE[None, :]
+    world_tab = scene.world_points(target, q.reshape(-1), thirds)
+    scr = view.project(world_tab).reshape(n_ok, _TABLE.shape[0], 2)
+    arc = np.concatenate([np.zeros((n_ok, 1)), np.cumsum(np.linalg.norm(np.diff(scr, axis=1), axis=2), axis=1)],
+                         axis=1)
+    L = arc[:, -1]
+    # the take's mean speed over the window beside each key, scaled to the path segment by segment
+    W = np.minimum(window, 0.5 * h)
+    T0, T1 = t0s - offset, t1s - offset
+    take_arc = np.interp(T1, timing.t, timing.arc) - np.interp(T0, timing.t, timing.arc)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        scale = np.where(take_arc > 1e-9 * max(float(timing.arc[-1]), 1e-300), L / take_arc, np.nan)
+    want = np.column_stack([take_speed(timing, T0, "out", W), take_speed(timing, T1, "in", W)]) * scale[:, None]
+    # the speeds now: the parameter reached after (before) W seconds, and the arc to it
+    f = W / h
+    X0 = _bezier_time(a0[:, None], c0[:, None], _TABLE[None, :])  # (k, m), increasing along rows
+    tab = np.broadcast_to(_TABLE, X0.shape)
+    s_w = np.column_stack([_rows_interp(f, X0, tab), _rows_interp(1 - f, X0, tab)])
+
+    def arc_at(s_: np.ndarray) -> np.ndarray:
+        return _rows_interp(s_, np.broadcast_to(_TABLE, arc.shape), arc)
+
+    before = np.column_stack([arc_at(s_w[:, 0]), L - arc_at(s_w[:, 1])]) / W[:, None]
+    valid = np.isfinite(want) & (L[:, None] > 0)
+    # the parameters the windows should reach: where the path has come the wanted arc from (to) the key
+    eps = 1e-6
+    go = np.where(valid[:, 0], np.clip(want[:, 0] * W, eps * L, (1 - eps) * L), arc_at(s_w[:, 0]))
+    come = np.where(valid[:, 1], np.clip(L - want[:, 1] * W, eps * L, (1 - eps) * L), arc_at(s_w[:, 1]))
+    arc_n = arc + 1e-9 * L[:, None] * _TABLE[None, :]  # strictly increasing where a value handle is flat
+    s_out = _rows_interp(go, arc_n, np.broadcast_to(_TABLE, arc.shape))
+    s_in = _rows_interp(come, arc_n, np.broadcast_to(_TABLE, arc.shape))
+    a, c, _ = _solve_handles(s_out, s_in, f)
     keys = {float(t): KeyEase(float(t)) for t in K}
     for i, sg in enumerate(ok):
-        sg.a_new, sg.c_new = float(a[i]), float(c[i])
+        if valid[i].any():
+            sg.a_new, sg.c_new = float(a[i]), float(c[i])
         for j, (side, t) in enumerate((("out", sg.t0), ("in", sg.t1))):
             kk = keys[float(t)]
             setattr(kk, f"before_{side}", float(before[i, j]))
             setattr(kk, f"wanted_{side}", float(want[i, j]))
-            if not valid[i, j]:
-                setattr(kk, f"status_{side}", "at rest" if before[i, j] <= 0 else "no take")
-                continue
-            off = abs(cur[i, j] - want[i, j]) > 0.05 * want[i, j] + 1e-9 * before[i, j]
-            setattr(kk, f"status_{side}", "limited" if off else "eased")
+            setattr(kk, f"status_{side}", "eased" if valid[i, j] else "no take")
 
     # the new curves
-    new_curves: dict[int, Curve] = {}
-    for sg in ok:
-        for ci, k in sg.members:
-            cv = new_curves.get(ci)
-            if cv is None:
-                cv = new_curves[ci] = animation.channels[ci].curve.copy()
-            h = cv.times[k + 1] - cv.times[k]
-            cv.out_dt[k] = sg.a_new * h
-            cv.in_dt[k + 1] = -sg.c_new * h
-    for cv in new_curves.values():
-        inner = np.arange(1, cv.n_keys - 1)
-        if inner.size:
-            bez_in = cv.interp[inner - 1] == Interp.BEZIER
-            bez_out = cv.interp[inner] == Interp.BEZIER
-            si, so = cv.in_slopes()[inner], cv.out_slopes()[inner]
-            still = np.all(np.isclose(si, so, rtol=1e-9, atol=1e-12), axis=1)
-            cv.joined[inner[bez_in & bez_out & ~still]] = False
-        cv.validate()
+    new_anim = _with_handles(animation, ok, np.array([sg.a_new for sg in ok]), np.array([sg.c_new for sg in ok]))
     from dataclasses import replace
 
-    new_channels_all = [replace(c, curve=new_curves[i]) if i in new_curves else c
-                        for i, c in enumerate(animation.channels)]
-    new_anim = Animation(animation.name, new_channels_all)
+    new_channels_all = new_anim.channels
     new_scene = replace(scene, animations=[new_anim if a is animation else a for a in scene.animations],
                         meta=dict(scene.meta))
     by_id = {id(c): new_channels_all[i] for i, c in enumerate(animation.channels)}
     channels = [by_id[id(c)] for c in chans]
 
     # the speeds after, and whether each reached what was wanted
-    # measured afresh on the eased animation, in its own time
-    lam = np.linspace(0.0, 1.0, 12)
-    t0s = np.array([sg.t0 for sg in ok])
-    t1s = np.array([sg.t1 for sg in ok])
-    q = np.stack([t0s[:, None] + W[:, None] * lam, t1s[:, None] - W[:, None] * lam[::-1]], axis=1)
-    p = view.project(new_scene.world_points(target, q.reshape(-1), new_anim)).reshape(q.shape + (2,))
-    after = np.sum(np.linalg.norm(np.diff(p, axis=2), axis=3), axis=2) / W[:, None]
+    a1 = np.array([sg.a_new for sg in ok])[:, None]
+    c1 = np.array([sg.c_new for sg in ok])[:, None]
+    if measure:
+        # measured afresh on the eased animation, in its own time: the windows, and (for the deviation)
+        # every 6th tabulated parameter (17 per segment, both ends included)
+        lam = np.linspace(0.0, 1.0, 7)
+        qq = np.stack([t0s[:, None] + W[:, None] * lam, t1s[:, None] - W[:, None] * lam[::-1]], axis=1)
+        q_dev = (t0s[:, None] + h[:, None] * _bezier_time(a1, c1, _TABLE[None, ::6])).reshape(-1)
+        w_new = new_scene.world_points(target, np.concatenate([qq.reshape(-1), q_dev]), new_anim)
+        pp = view.project(w_new[:qq.size]).reshape(qq.shape + (2,))
+        after = np.sum(np.linalg.norm(np.diff(pp, axis=2), axis=3), axis=2) / W[:, None]
+    else:
+        # predicted from the table: the parameter the new handles reach after (before) W seconds
+        X1 = _bezier_time(a1, c1, _TABLE[None, :])
+        after = np.column_stack([arc_at(_rows_interp(f, X1, tab)), L - arc_at(_rows_interp(1 - f, X1, tab))]) / W[:, None]
     for i, sg in enumerate(ok):
-        keys[float(sg.t0)].after_out = float(after[i, 0])
-        keys[float(sg.t1)].after_in = float(after[i, 1])
+        for j, (side, t) in enumerate((("out", sg.t0), ("in", sg.t1))):
+            kk = keys[float(t)]
+            setattr(kk, f"after_{side}", float(after[i, j]))
+            if valid[i, j]:  # met (to 5 %) or not, as measured on the eased animation
+                met = abs(after[i, j] - want[i, j]) <= 0.05 * want[i, j] + 1e-9 * before[i, j]
+                setattr(kk, f"status_{side}", "eased" if met else "limited")
     limited = sum((k.status_in == "limited") + (k.status_out == "limited") for k in keys.values())
     for sg in segments:
         if sg.status == "ok":
@@ -499,13 +586,13 @@ def ease_animation(
 
     deviation: dict = {"measured": measure}
     if measure:
-        t = np.linspace(float(K[0]), float(K[-1]), 4001)
-        old = scene.world_points(target, t, animation)
-        new = new_scene.world_points(target, ease_time_map(segments, t), new_anim)
+        new = w_new[qq.size:]
+        ref = world_tab.reshape(n_ok, _TABLE.shape[0], 3)[:, ::6].reshape(-1, 3)
         deviation.update(
-            max_world=float(np.max(np.linalg.norm(new - old, axis=1))),
-            max_pixels=float(np.max(np.linalg.norm(view.project(new) - view.project(old), axis=1))),
-            meaning="largest distance between the animation before easing at t and after easing when it reaches "
-                    "the same curve parameter",
+            max_world=float(np.max(np.linalg.norm(new - ref, axis=1))),
+            max_pixels=float(np.max(np.linalg.norm(view.project(new) - view.project(ref), axis=1))),
+            samples=int(new.shape[0]),
+            meaning="largest distance, over eased segments (the others are unchanged), between the path at a "
+                    "curve parameter before easing and the eased animation at the time it reaches it",
         )
     return EaseResult(new_scene, new_anim, channels, segments, [keys[float(t)] for t in K], notes, deviation)
