@@ -1,13 +1,14 @@
 """Benchmark: the whole retime step (min-max correspondence unless --method says otherwise).
 
-    python benchmarks/bench_retime.py [--repeat N] [--method minmax|auto|...]
+    python benchmarks/bench_retime.py [--repeat N] [--method minmax|auto|...] [--ease]
 
 A ball keyed 50 times (25 bounces), a 5,000-sample motion path and a
 5,000-sample performance (the path traced at another timing, with jitter).
 Prints the median and 90th-percentile time of `retime_animation` and, as a
 reference measured in the same run, the time numpy takes to evaluate the
 same curve at 5,000 times (the least any retiming must do), and their ratio.
-The interactive budget is one frame, 16 ms.
+The interactive budget is one frame, 16 ms.  With --ease, also the ease step
+(retime.ease.ease_animation on the retimed result) alone and the two together.
 """
 
 from __future__ import annotations
@@ -50,6 +51,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeat", type=int, default=40)
     ap.add_argument("--method", default="minmax", help="correspondence method (default minmax, the paper's)")
+    ap.add_argument("--ease", action="store_true", help="also time --ease (retime.ease) on the retimed result")
     args = ap.parse_args()
     scene, anim, vf, T, xy, n_uniform = make_case()
     opts = RetimeOptions(samples=n_uniform, method=args.method)
@@ -86,6 +88,27 @@ def main() -> int:
     print(f"reference (evaluate the curve at 5,000 times): median {np.median(ref_ms):.3f} ms")
     print(f"ratio retime / reference: {np.median(times_ms) / np.median(ref_ms):.1f}x")
     print(f"path deviation after retiming: {res.deviation['max_pixels']:.2e} px")
+    if args.ease:
+        from retime.ease import ease_animation
+
+        def ease(measure: bool):
+            return ease_animation(res.scene, res.animation, Target(0), res.motion.view, res.timing, res.offset,
+                                  measure=measure)
+
+        ease(True)  # warm up
+        for measure in (True, False):
+            et = []
+            for _ in range(args.repeat):
+                a = time.perf_counter()
+                e = ease(measure)
+                et.append(time.perf_counter() - a)
+            et_ms = np.array(et) * 1e3
+            what = "with its path check" if measure else "without the path check"
+            print(f"ease step {what}: median {np.median(et_ms):.2f} ms, p90 {np.percentile(et_ms, 90):.2f} ms; "
+                  f"retime + ease: median {np.median(times_ms) + np.median(et_ms):.2f} ms "
+                  f"({np.median(et_ms) / np.median(ref_ms):.1f}x the reference for the ease alone)")
+        e = ease(True)
+        print(f"path deviation after easing: {e.deviation['max_pixels']:.2e} px; " + "; ".join(e.notes))
     return 0
 
 
