@@ -135,8 +135,8 @@ class Curve:
         if n > 1 and not np.all(np.diff(self.times) > 0):
             k = int(np.argmax(~(np.diff(self.times) > 0)))
             raise CurveError(
-                f"curve: key times must be strictly increasing; key {k} at {self.times[k]!r} s "
-                f"is followed by {self.times[k + 1]!r} s"
+                f"curve: key times must be strictly increasing; key {k} at {float(self.times[k])!r} s "
+                f"is followed by {float(self.times[k + 1])!r} s"
             )
         if np.any(self.interp > Interp.BEZIER):
             raise CurveError(f"curve: unknown interpolation code(s) {sorted(set(self.interp[self.interp > 2].tolist()))}")

@@ -633,7 +633,7 @@ def _read_input(ctx: _Ctx, ai: int, si: int, idx: Any) -> tuple[np.ndarray, dict
     if t.shape[0] > 1 and not np.all(np.diff(t) > 0):
         k = int(np.argmax(~(np.diff(t) > 0)))
         raise ctx.err(
-            f"{aw}: key times must be strictly increasing; key {k} at {t[k]!r} s is followed by {t[k + 1]!r} s"
+            f"{aw}: key times must be strictly increasing; key {k} at {float(t[k]):.9g} s is followed by {float(t[k + 1]):.9g} s"
         )
     return t, acc
 

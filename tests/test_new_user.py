@@ -274,3 +274,41 @@ def test_csv_exported_by_an_older_studio_is_read_too(work: Path) -> None:
     old = json.dumps({"studio_export": {"view": "bogus-view", "viewport": [800, 600]}})
     (work / "old2.csv").write_text(f"# perftime-recording {old}\n{text}")
     one_line_error(perftime("retime", "bounce.gltf", "old2.csv", "-o", "o.gltf", cwd=work), "bogus-view")
+
+
+# ---------------------------------------------------------------- option values and messages
+@pytest.mark.parametrize("extra, needles", [
+    (["--start", "-5"], ["--start -5", "cannot be negative"]),
+    (["--pin", "3:1", "--pin", "1:3"], ["--pin 1:3 and --pin 3:1 cross", "animation time 1 s", "performance time 3 s"]),
+    (["--pin", "1:-2"], ["--pin 1:-2", "cannot be negative"]),
+    (["--fps", "0", "--snap"], ["--fps 0", "positive frame rate"]),
+    (["--snap"], ["--snap needs --fps"]),
+    (["--feature-gap", "-1"], ["--feature-gap -1", "0 or more"]),
+], ids=["start", "pins-cross", "pin-negative", "fps0", "snap", "feature-gap"])
+def test_option_values_are_validated_and_the_option_named(work: Path, extra: list[str], needles: list[str]) -> None:
+    before = snapshot(work)
+    line = one_line_error(perftime(*RETIME, "-o", "o.gltf", *extra, cwd=work), *needles)
+    assert "bounce.gltf" not in line and "sample" not in line.split("error:")[1][:40]
+    assert snapshot(work) == before
+
+
+def test_fps_without_snap_warns_that_it_has_no_effect(work: Path) -> None:
+    r = perftime(*RETIME, "-o", "o.gltf", "--fps", "24", cwd=work)
+    assert r.returncode == 0 and "warning: --fps 24 has no effect without --snap" in r.stderr, r.stderr
+
+
+def test_messages_print_plain_numbers(work: Path) -> None:
+    """A file with two equal key times: the message quotes them as numbers, not numpy reprs."""
+    doc = json.loads((work / "bounce.gltf").read_text())
+    blob = bytearray((work / "bounce.bin").read_bytes())
+    acc = doc["accessors"][doc["animations"][0]["samplers"][0]["input"]]
+    off = doc["bufferViews"][acc["bufferView"]].get("byteOffset", 0) + acc.get("byteOffset", 0)
+    t = np.frombuffer(bytes(blob[off: off + 4 * acc["count"]]), "<f4").copy()
+    t[3] = t[2]
+    blob[off: off + 4 * acc["count"]] = t.tobytes()
+    (work / "dup.bin").write_bytes(bytes(blob))
+    doc["buffers"][0]["uri"] = "dup.bin"
+    (work / "dup.gltf").write_text(json.dumps(doc))
+    line = one_line_error(perftime("retime", "dup.gltf", "bounce-performance.csv", "-o", "o.gltf", cwd=work),
+                          "dup.gltf", "key 2 at 1 s is followed by 1 s")
+    assert "np." not in line and "float" not in line
