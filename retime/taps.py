@@ -227,7 +227,13 @@ def tap_timing(
 
     tapped = expected_taps(scene, animation, target, mode, motion=motion, gap=gap)
     what = "key time" if mode == "keys" else "feature of the path (start and end included)"
-    t = check_taps(taps, tapped.shape[0], what, name)
+    try:
+        t = check_taps(taps, tapped.shape[0], what, name)
+    except PerformanceError as exc:
+        if np.asarray(taps).reshape(-1).shape[0] == tapped.shape[0]:
+            raise
+        shown = ", ".join(f"{x:.4g}" for x in tapped[:8]) + (", ..." if tapped.shape[0] > 8 else "")
+        raise PerformanceError(f"{exc} (at {shown} s of the animation)") from None
     key_times, ok = warp_knots(scene, animation, target)
     knots = key_times[ok]
     if knots.shape[0] < 2:
