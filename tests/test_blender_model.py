@@ -359,3 +359,26 @@ def test_build_writes_an_installable_extension_zip(tmp_path):
     with zipfile.ZipFile(tmp_path / wheel) as wf:
         assert "capture/hid/profiles.json" in wf.namelist()
         assert not any("__pycache__" in n for n in wf.namelist())
+
+
+def test_retime_runs_without_numba():
+    """Blender bundles numpy but not numba: the extension uses the core's numpy path."""
+    code = (
+        "import sys; sys.modules['numba'] = None\n"
+        "sys.path.insert(0, sys.argv[1])\n"
+        "import numpy as np, test_blender_model as T\n"
+        "from perftime.blender.model import camera_view, retime_rig\n"
+        "rig = T.ball_rig(); view = camera_view(T._camera())\n"
+        "old, new = [1, 13, 25, 37, 49], [1, 8, 30, 41, 52]\n"
+        "t, xy = T.take_of(rig, 0, view, lambda f: np.interp(f, old, new))\n"
+        "for m in ('auto', 'contour', 'hybrid'):\n"
+        "    rr = retime_rig(rig, 0, view, t, xy, __import__('retime.retime', fromlist=['x']).RetimeOptions(method=m))\n"
+        "    assert max(abs(rr.fcurves[0][2].co[:, 0] - new)) < 0.5, (m, rr.fcurves[0][2].co[:, 0])\n"
+        "print('numba' in sys.modules and sys.modules['numba'] is None)\n"
+    )
+    from pathlib import Path
+
+    r = subprocess.run([sys.executable, "-c", code, str(Path(__file__).parent)], capture_output=True, text=True,
+                       timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert r.stdout.strip() == "True"

@@ -172,7 +172,14 @@ def main(argv: list[str] | None = None) -> int:
     b.add_argument("-o", "--output", default="dist", metavar="DIR", help="folder for the zip (default dist/)")
     b.add_argument("--wheels", default=None, metavar="DIR",
                    help="also bundle every .whl in DIR (scipy for each platform; see docs/blender.md)")
+    sh = sub.add_parser("screenshot", help="render the perform overlay over the camera view to a PNG (needs bpy)")
+    sh.add_argument("-o", "--output", default="docs/img/blender-overlay.png", metavar="PNG")
     args = p.parse_args(argv)
+    if args.cmd == "screenshot":
+        from perftime.blender.screenshot import make
+
+        print(f"wrote {make(Path(args.output))}")
+        return 0
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
     z = build(out, Path(args.wheels) if args.wheels else None)

@@ -68,7 +68,8 @@ def draw_overlay_gpu(ov: dict) -> None:
     gpu.state.point_size_set(1.0)
 
 
-def render_overlay_png(ov: dict, width: int, height: int, path: str | Path, title: str = "") -> Path:
+def render_overlay_png(ov: dict, width: int, height: int, path: str | Path, title: str = "",
+                       background: str | Path | None = None) -> Path:
     """Draw an overlay to a PNG with matplotlib (the same geometry the viewport draws).
 
     Parameters
@@ -77,6 +78,8 @@ def render_overlay_png(ov: dict, width: int, height: int, path: str | Path, titl
         From :meth:`PerformSession.overlay`.
     width, height : int
         Region size, pixels.
+    background : path, optional
+        An image of the view (e.g. a render through the camera) drawn under the overlay.
     """
     import matplotlib
 
@@ -87,6 +90,9 @@ def render_overlay_png(ov: dict, width: int, height: int, path: str | Path, titl
     fig = plt.figure(figsize=(width / dpi, height / dpi), dpi=dpi)
     ax = fig.add_axes([0, 0, 1, 1])
     ax.set_facecolor((0.22, 0.22, 0.22))
+    if background is not None:
+        img = plt.imread(str(background))
+        ax.imshow(img, extent=(0, width, 0, height), origin="upper", zorder=0)
     ax.set_xlim(0, width)
     ax.set_ylim(0, height)
     ax.set_xticks([])
@@ -103,7 +109,7 @@ def render_overlay_png(ov: dict, width: int, height: int, path: str | Path, titl
     for n, (x, y) in ov["keys"]:
         ax.plot([x], [y], "o", color=KEY_COLOUR[:3], ms=6)
         ax.text(x + 6, y + 6, str(n), color=KEY_COLOUR[:3], fontsize=10, weight="bold")
-    ax.text(20, 30, ov["status"], color="white", fontsize=10)
+    ax.text(12, 14, ov["status"], color="white", fontsize=7)
     if title:
         ax.text(20, height - 30, title, color="white", fontsize=11)
     out = Path(path)
