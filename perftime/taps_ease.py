@@ -110,6 +110,16 @@ def read_taps(path: Path, buttons: int = 1) -> tuple[np.ndarray, str]:
     return t, "t column"
 
 
+def _header(path: Path) -> dict:
+    """The recording header of a taps file (a native recording or a CSV's first line), or {}."""
+    from replay.csvfile import read_csv_header
+    from replay.native import is_native, read_recording
+
+    if path.suffix.lower() != ".csv" or is_native(path):
+        return read_recording(path).header or {}
+    return read_csv_header(path) or {}
+
+
 def run_taps(args: argparse.Namespace) -> int:
     """``perftime retime SCENE TAPS --taps [keys|features]``."""
     from perftime.cmd_retime import print_key_table
@@ -144,8 +154,14 @@ def run_taps(args: argparse.Namespace) -> int:
     target = parse_target(scene, args.target) if args.target else choose_target(scene, animation)
     tname = scene.nodes[target.node].name
     taps, source = read_taps(taps_path, args.tap_buttons)
-    width, height = parse_viewport(args.viewport or "1280x720")
-    view_spec = args.view or "front"
+    # the view matters for --taps features: a recording made in the studio says which it was
+    header = _header(taps_path)
+    vp = args.viewport
+    hv = header.get("viewport")
+    if vp is None and isinstance(hv, (list, tuple)) and len(hv) == 2:
+        vp = f"{int(hv[0])}x{int(hv[1])}"
+    width, height = parse_viewport(vp or "1280x720")
+    view_spec = args.view or (header.get("view") if isinstance(header.get("view"), str) else None) or "front"
     opts = RetimeOptions(start=args.start, fps=args.fps, snap=args.snap)
 
     def view_factory(world: np.ndarray):
