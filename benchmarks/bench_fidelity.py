@@ -54,6 +54,7 @@ if __name__ == "__main__":  # runnable from anywhere in the checkout
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks.fidelity_scenes import CLASSES, FPS, Case, all_scenes, make_take  # noqa: E402
+from capture.performer import ONSET_FRACTION  # noqa: E402
 
 BASELINE = "dtw"
 PRESETS = ("careful", "sloppy")
@@ -250,6 +251,12 @@ def run_method(case: Case, method: str) -> Outcome:
         return Outcome(case, method, full, time.perf_counter() - t0, msg + "\n" + traceback.format_exc(limit=3))
 
 
+def _onset_err(o: Outcome) -> np.ndarray:
+    """Errors (frames) against the 5 %-of-peak-speed onset / offset at stops; NaN at other keys."""
+    tk = o.case.take
+    return o.err - (tk.onset_truth - tk.truth) * FPS
+
+
 def _stats(v: np.ndarray) -> tuple[float, float, float]:
     a = np.abs(v)
     if a.size == 0:
@@ -294,6 +301,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--scene", default=None, help="only scenes whose name contains this, or a class name")
     ap.add_argument("--no-baseline", action="store_true", help="skip the DTW baseline")
     ap.add_argument("--verbose", action="store_true", help="print a line per case and method")
+    ap.add_argument("--json", metavar="FILE", default=None,
+                    help="also write every key's error (frames) per case and method, and the must-show rows, as JSON")
     args = ap.parse_args(argv)
     seeds = args.seeds or (1 if args.quick else 3)
     if args.method is not None and args.method not in METHODS:
@@ -371,6 +380,26 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{m:<10}" + "".join(f" {c:>{w - 1}}" for c in cells))
         print()
 
+    onset_kinds = ("start", "arrive", "leave", "end")
+    print(f"stops measured instead against the movement onset / offset (speed at "
+          f"{ONSET_FRACTION:.0%} of the submovement's peak, the motor-control convention; "
+          "the exact truth is when the pen's minimum-jerk stop ends)\n")
+    for preset in PRESETS + ("careful-jitterfree",):
+        if not any(o.case.preset == preset for o in outcomes):
+            continue
+        w = 19
+        print(f"[{preset}]")
+        print(f"{'method':<10}" + "".join(f"{k:>{w}}" for k in onset_kinds))
+        for m in methods:
+            os_ = sel(m, preset)
+            cells = []
+            for kd in onset_kinds:
+                v = [_onset_err(o)[o.case.take.key_kind == kd] for o in os_]
+                v = np.concatenate(v) if v else np.zeros(0)
+                cells.append(_cell(_stats(v[np.isfinite(v)])))
+            print(f"{m:<10}" + "".join(f" {c:>{w - 1}}" for c in cells))
+        print()
+
     # ---------------------------------------------------------------- must show
     print(f"must show (default method: {default}):")
     rows = []
@@ -406,6 +435,12 @@ def main(argv: list[str] | None = None) -> int:
                 rows.append((f"final hold arrival, {preset}: worst (ms)", worst, "<= 10", worst <= 10.0))
             else:
                 rows.append((f"  (final hold arrival, {preset}: worst, ms)", worst, "info", True))
+            ons = [abs(_onset_err(o)[int(np.argmin(np.abs(o.case.knots - o.case.fs.final_hold_time)))]) / FPS * 1000
+                   for o in sel(default, preset) if o.case.fs.final_hold_time is not None]
+            ons = [v for v in ons if np.isfinite(v)]
+            if ons:
+                rows.append((f"  (final hold, {preset}, vs {ONSET_FRACTION:.0%}-speed offset, ms)", float(max(ons)),
+                             "info", True))
     if BASELINE in methods and default != BASELINE:
         d = _stats(cat(sel(BASELINE, "careful")))
         rows.append((f"faithful (careful): {default} median - dtw median", careful[0] - d[0], "<= 0",
@@ -417,7 +452,21 @@ def main(argv: list[str] | None = None) -> int:
     rows.append((f"{default} failures", float(fails), "0", fails == 0))
     for label, val, target, ok in rows:
         verdict = "" if label.startswith("  (") else _verdict(bool(ok))
-        print(f"  {label:<48}{val:>9.3f}   target {target:<8}{verdict}")
+        print(f"  {label:<60}{val:>9.3f}   target {target:<8}{verdict}")
+    if args.json:
+        import json
+
+        doc = {
+            "methods": methods,
+            "default": default,
+            "seconds": elapsed,
+            "must_show": [{"label": lb.strip(), "value": float(v), "target": tg,
+                           "pass": None if lb.startswith("  (") else bool(ok)} for lb, v, tg, ok in rows],
+            "cases": [{"scene": o.case.fs.name, "class": o.case.fs.cls, "preset": o.case.preset, "seed": o.case.seed,
+                       "method": o.method, "failure": o.failure, "key_kind": list(o.case.take.key_kind),
+                       "error_frames": [float(e) for e in o.err]} for o in outcomes],
+        }
+        Path(args.json).write_text(json.dumps(doc, indent=1), encoding="utf-8")
     return 0
 
 

@@ -84,7 +84,12 @@ __all__ = [
     "noiseless",
     "natural_times",
     "find_stops",
+    "ONSET_FRACTION",
 ]
+
+
+#: movement onset / offset convention of the motor-control literature: speed at 5 % of the peak
+ONSET_FRACTION = 0.05
 
 
 class PerformerError(CaptureError, ValueError):
@@ -296,6 +301,15 @@ class PerformedTake:
         Time each hesitation adds to the take, s.
     hooked : ndarray of bool, shape (c,)
         Whether each dwell has a hook or overshoot.
+    onset_truth : ndarray, shape (k,)
+        For keys where the pen starts or stops moving (``start``, ``end``,
+        ``arrive``, ``leave``): when its speed along the path crosses
+        :data:`ONSET_FRACTION` of the peak speed of the submovement that
+        leaves or reaches the key (the usual movement onset / offset of
+        motor-control studies), s, same clock as ``t``; NaN for other
+        keys.  A minimum-jerk stop creeps over its last fraction of a
+        pixel, so this observable moment comes a little before ``truth``
+        on arrival and after it on departure.
     key_kind : ndarray of str, shape (k,)
         What the pen does at each key: ``"start"`` (leaves the start),
         ``"end"`` (reaches the end), ``"arrive"`` / ``"leave"`` (a hold's
@@ -324,6 +338,7 @@ class PerformedTake:
     hesitations: np.ndarray
     hesitation_time: np.ndarray
     hooked: np.ndarray
+    onset_truth: np.ndarray
     key_kind: np.ndarray
     tremor_frequency: float
     lag: float
@@ -804,6 +819,32 @@ def perform(
         b = xc + params.hesitation_width / 2
         hes_spans.append(tuple(float(np.interp(v, xs, ts)) for v in (a, b)))
 
+    onset = np.full(k, np.nan)
+    v_s = np.gradient(s_s, tt)
+    for i in range(k):
+        if kind[i] in ("arrive", "end") and i > 0:
+            m = (tt > truth[i - 1]) & (tt <= truth[i])
+            side = -1
+        elif kind[i] in ("leave", "start") and i < k - 1:
+            m = (tt >= truth[i]) & (tt < truth[i + 1])
+            side = +1
+        else:
+            continue
+        j = np.nonzero(m)[0]
+        if j.shape[0] < 2:
+            continue
+        thr = ONSET_FRACTION * float(v_s[j].max())
+        above = j[v_s[j] > thr]
+        if above.shape[0] == 0:
+            continue
+        a = int(above[-1]) if side < 0 else int(above[0])
+        b = a + 1 if side < 0 else a - 1
+        if 0 <= b < tt.shape[0] and v_s[a] != v_s[b]:  # the crossing, linearly between samples
+            f = (v_s[a] - thr) / (v_s[a] - v_s[b])
+            onset[i] = tt[a] + f * (tt[b] - tt[a])
+        else:
+            onset[i] = tt[a]
+
     # ---- the hand: hooks, wobble, tremor, quantisation
     xy = clean.copy()
     hooked = np.zeros(len(dwell_spans), dtype=bool)
@@ -865,6 +906,7 @@ def perform(
         hesitations=np.asarray(hes_spans, dtype=np.float64).reshape(-1, 2) + origin,
         hesitation_time=np.asarray(hes_add, dtype=np.float64),
         hooked=hooked,
+        onset_truth=onset + origin,
         key_kind=kind.astype(str),
         tremor_frequency=f0,
         lag=lag,
