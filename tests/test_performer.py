@@ -348,3 +348,19 @@ def test_the_docs_list_every_parameter_with_both_presets_values():
         assert rows[f.name][1] == fmt(getattr(CAREFUL, f.name)), f.name
         assert rows[f.name][2] == fmt(getattr(SLOPPY, f.name)), f.name
         assert rows[f.name][3], f"{f.name} has no unit in the docs"
+
+
+def test_onset_truth_is_where_the_speed_crosses_5_percent_of_the_peak():
+    pts = wave()
+    pts = np.vstack([pts[:1500], pts[1499:1500], pts[1500:]])  # a hold at index 1499/1500
+    idx = np.array([0, 700, 1499, 1500, 3000])
+    tk = perform(pts, idx, np.array([0.0, 0.6, 1.2, 2.0, 2.8]), replace(STILL, lag=0.2), seed=0, rate=1000.0)
+    assert list(tk.key_kind) == ["start", "pass", "arrive", "leave", "end"]
+    assert np.isnan(tk.onset_truth[1])
+    assert tk.onset_truth[0] > tk.truth[0] and tk.onset_truth[3] > tk.truth[3]  # departures: after
+    assert tk.onset_truth[2] < tk.truth[2] and tk.onset_truth[4] < tk.truth[4]  # arrivals: before
+    v = np.abs(np.gradient(tk.progress, tk.t))
+    for i, (a, b) in ((0, (0, 1)), (2, (1, 2)), (3, (3, 4)), (4, (3, 4))):
+        seg = (tk.t >= tk.truth[a]) & (tk.t <= tk.truth[b])
+        at = np.interp(tk.onset_truth[i], tk.t, v)
+        assert at == pytest.approx(0.05 * v[seg].max(), rel=0.05)
