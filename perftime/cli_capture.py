@@ -328,8 +328,14 @@ def cmd_replay(args: argparse.Namespace) -> int:
         s = rec.samples
         st = _stats_of(s, rate)
         print(f"file:           {rec.path}")
-        print(f"format:         {rec.header.get('format', '?')} version {rec.header.get('version', '?')}")
-        print(f"created:        {rec.header.get('created', '?')}")
+        if rec.header.get("source_format") == "csv":
+            carried = " with a perftime-recording header line" if "format" in rec.header and \
+                rec.header.get("device", {}).get("scheme") != "csv" else ""
+            print(f"format:         CSV performance{carried}")
+        else:
+            print(f"format:         {rec.header.get('format', '?')} version {rec.header.get('version', '?')}")
+        if rec.header.get("created"):
+            print(f"created:        {rec.header['created']}")
         print(f"device:         {dev.get('name', '?')} ({dev.get('url') or dev.get('scheme', '?')})")
         if info is not None:
             rng = ", ".join(f"{k} {v[0]:g}..{v[1]:g}" for k, v in info.ranges.items())
@@ -350,9 +356,14 @@ def cmd_replay(args: argparse.Namespace) -> int:
         for note in rec.notes:
             print(f"note:           {note}")
         if rec.end is not None:
-            print(f"ended:          {rec.end.get('reason', '?')}")
+            why = rec.end.get("reason") or rec.end.get("end")  # studio takes before 2026-12 wrote "end"
+            print(f"ended:          {why or 'with an end record (no reason given)'}")
+    # exit status (docs/cli.md): 1 when the file was read but holds less than it should (cut off, or no samples)
     if rec.truncated:
         print(f"perftime replay: warning: {rec.path}: {rec.problem}", file=sys.stderr)
+        return 1
+    if rec.samples.shape[0] == 0:
+        print(f"perftime replay: warning: {rec.path}: no samples", file=sys.stderr)
         return 1
     return 0
 
@@ -393,5 +404,8 @@ def cmd_convert(args: argparse.Namespace) -> int:
     print(f"wrote {res['samples']} samples to {args.output}", file=sys.stderr)
     if res["truncated"]:
         print(f"perftime convert: warning: {args.input}: {res['problem']}; converted what was there", file=sys.stderr)
+        return 1
+    if res["samples"] == 0:
+        print(f"perftime convert: warning: {args.input}: no samples; {args.output} holds none", file=sys.stderr)
         return 1
     return 0

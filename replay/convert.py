@@ -53,7 +53,7 @@ def read_any(path: str | os.PathLike) -> Recording:
                           timestamp_source="host")
         header = make_header(info.to_dict(), extra={"imported_from": str(p), "hid_capture": {
             k: about[k] for k in ("reports", "ignored", "rejected", "bad_lines", "layout", "profile", "field_units", "size_source",
-                                  "layouts", "quirks", "ignored_ids", "warnings", "learned") if k in about}})
+                                  "layouts", "quirks", "ignored_ids", "warnings", "learned", "notes") if k in about}})
         return Recording(str(p), header, samples, complete=True, truncated=False)
     if is_native(p) or p.suffix.lower() != ".csv":
         return read_recording(p)  # names what is wrong: missing, empty, not a recording, version...
@@ -63,6 +63,12 @@ def read_any(path: str | os.PathLike) -> Recording:
         dims = 3 if (samples.shape[0] and (samples["z"] == samples["z"]).any()) else 2
         info = DeviceInfo(scheme="csv", name=p.name, url=str(p), units="pixels", dims=dims)
         header = make_header(info.to_dict(), extra={"imported_from": str(p)})
+        # a plain CSV says nothing of when or by what it was made: no invented creation time or writer
+        for key in ("created", "writer"):
+            header.pop(key, None)
+        header["source_format"] = "csv"
+    else:
+        header = dict(header, source_format="csv")
     return Recording(str(p), header, samples, complete=True, truncated=False)
 
 

@@ -42,6 +42,8 @@ def load_performance(path: str | os.PathLike) -> tuple[np.ndarray, dict[str, Any
         Unknown format, unreadable or corrupt file, fewer than two samples.
     """
     p = Path(path)
+    if p.is_dir():
+        raise ReplayError(f"{p}: is a folder; expected a performance file (.csv or a .perf recording)")
     if p.suffix.lower() == ".csv" and not is_native(p):
         s = read_performance_csv(p)
         header = read_csv_header(p)

@@ -56,6 +56,8 @@ def load_scene(path: str | os.PathLike) -> SceneFile:
     p = Path(path)
     if not p.exists():
         raise SceneError(f"{p}: no such scene file")
+    if p.is_dir():
+        raise SceneError(f"{p}: is a folder; expected a scene file (.gltf, .glb or a perftime .json)")
     suf = p.suffix.lower()
     if suf in GLTF_SUFFIXES:
         from retime.gltf import load_gltf

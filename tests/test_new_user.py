@@ -312,3 +312,65 @@ def test_messages_print_plain_numbers(work: Path) -> None:
     line = one_line_error(perftime("retime", "dup.gltf", "bounce-performance.csv", "-o", "o.gltf", cwd=work),
                           "dup.gltf", "key 2 at 1 s is followed by 1 s")
     assert "np." not in line and "float" not in line
+
+
+# ---------------------------------------------------------------- folders as inputs, replay's description, exit codes
+def test_a_folder_given_as_scene_or_performance(work: Path) -> None:
+    (work / "nobin").mkdir()
+    before = snapshot(work)
+    one_line_error(perftime("retime", "nobin", "bounce-performance.csv", "-o", "o.gltf", cwd=work),
+                   "nobin", "is a folder", "scene file")
+    one_line_error(perftime("retime", "bounce.gltf", "nobin", "-o", "o.gltf", cwd=work),
+                   "nobin", "is a folder", "performance file")
+    assert snapshot(work) == before
+
+
+def test_replay_describes_a_csv_as_a_csv_and_invents_nothing(work: Path) -> None:
+    r = perftime("replay", "bounce-performance.csv", cwd=work)
+    assert r.returncode == 0, r.stderr
+    assert "format:         CSV performance" in r.stdout
+    assert "perftime-recording" not in r.stdout and "created:" not in r.stdout
+    assert "samples:        513" in r.stdout
+
+
+def test_exit_status_rule_for_files_with_no_samples(work: Path, take: Path) -> None:
+    """Read but holding less than it should -- cut off, or no samples at all -- is exit 1, with a warning line."""
+    (work / "header-only.csv").write_text("t,x,y\n")
+    r = perftime("replay", "header-only.csv", cwd=work)
+    assert r.returncode == 1 and "warning: header-only.csv: no samples" in r.stderr and "Traceback" not in r.stderr
+    data = take.read_bytes()
+    from replay.native import read_recording
+
+    # cut right after the header's chunk: a recording with no samples and no end record
+    for n in range(16, len(data)):
+        (work / "cut.perf").write_bytes(data[:n])
+        try:
+            rec = read_recording(work / "cut.perf")
+        except Exception:
+            continue
+        if rec.samples.shape[0] == 0:
+            break
+    r = perftime("replay", "cut.perf", cwd=work)
+    assert r.returncode == 1 and "warning:" in r.stderr and "Traceback" not in r.stderr, r.stderr
+    # unusable for retiming either way: a refusal (2), nothing written
+    before = snapshot(work)
+    for perf in ("header-only.csv", "cut.perf"):
+        one_line_error(perftime("retime", "bounce.gltf", perf, "-o", "o.gltf", cwd=work), perf)
+    assert snapshot(work) == before
+
+
+def test_studio_takes_say_how_they_ended(tmp_path: Path) -> None:
+    from perftime.studio.app import Studio
+    from perftime.studio.session import Session
+    from perftime.studio.tour import ManualClock, bundled_scene_copy
+
+    scene = bundled_scene_copy(tmp_path / "scene")
+    st = Studio(Session(scene), device="sim:path?period=1&rate=200&seed=1", size=(800, 500), clock=ManualClock())
+    try:
+        st._start_take(by_contact=False)
+        path = st._stop_recorder("take ended")
+    finally:
+        st.close()
+    assert path is not None and path.exists()
+    r = perftime("replay", path, cwd=tmp_path)
+    assert "ended:          take ended" in r.stdout, r.stdout

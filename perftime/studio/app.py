@@ -822,7 +822,7 @@ class Studio:
         if rec is None:
             return None
         try:
-            rec.close(end=why)
+            rec.close(reason=why)
         except Exception:
             pass
         return rec.path
