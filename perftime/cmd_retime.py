@@ -304,7 +304,12 @@ def print_summary(result, target_name: str, file=None) -> None:
 
 def report_text(result, extra: dict) -> str:
     """The JSON report of a retiming (docs/report-format.md), with ``extra`` fields added."""
+    from retime.features import FeatureKind
+
     rep = result.report()
+    for c in rep.get("correspondences", []):  # names, as anchors[].kind has, not FeatureKind codes
+        if isinstance(c.get("kind"), int):
+            c["kind"] = FeatureKind(c["kind"]).name.lower()
     rep.update(extra)
     return json.dumps(rep, indent=2) + "\n"
 
