@@ -11,7 +11,6 @@ import argparse
 import csv
 import io
 import json
-import sys
 import time
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -246,15 +245,3 @@ class EasedResult(RetimeResult):
                               "handles_after": [s.a_new, s.c_new]} for s in self.ease.segments],
             }
         return out
-
-
-def print_ease_table(e, file=None) -> None:
-    """Every key's speed entering and leaving, before and after easing, and what the take asked for."""
-    file = file or sys.stdout
-    print(f"{'key (s)':>9}  {'in: was':>8} {'take':>8} {'now':>8} {'':<9} {'out: was':>8} {'take':>8} {'now':>8}",
-          file=file)
-    for k in e.keys:
-        def f(x):
-            return f"{x:8.1f}" if np.isfinite(x) else f"{'-':>8}"
-        print(f"{k.time:9.4f}  {f(k.before_in)} {f(k.wanted_in)} {f(k.after_in)} {k.status_in:<9} "
-              f"{f(k.before_out)} {f(k.wanted_out)} {f(k.after_out)} {k.status_out}", file=file)

@@ -9,19 +9,29 @@ ease-in there; one that leaves fast asks for no ease-out.
 ``(t(s), v(s))`` for ``s`` in [0, 1]; its value path ``v(s)`` depends on
 the value offsets alone, so changing the time offsets ``out_dt`` /
 ``in_dt`` re-parametrises the segment in time and leaves the path exactly
-as it was.  The screen speed leaving key ``i`` is
-``|d screen / ds| / (dt / ds)`` at ``s = 0``, and ``dt/ds(0) = 3 out_dt``:
-the speed is inversely proportional to the handle's time offset.  So the
-handle that gives a target speed is ``out_dt * current / target`` (and
-likewise ``in_dt`` for the speed entering).
+as it was.
 
-**What limits it.**  The time offsets of a segment's two handles must fit
-in the segment (``out_dt_i - in_dt_{i+1} <= h``), so a key can slow down
-only so far: with the handle a third of the segment long (glTF, auto
-tangents) at most about 3 times, less when the other end of the segment
-wants a long handle too.  A key whose value handle is flat (the path has no
-tangent there, the target already arrives at rest) needs nothing.  Such
-keys are reported as ``limited`` or ``at rest``.
+**How.**  The take's mean speed over ``window`` seconds beside each key
+(scaled to the path: path arc / take arc between the segment's two keys)
+says how far along the segment the animation should be ``window`` seconds
+after leaving its first key and before reaching its second.  The screen
+arc length against the Bézier parameter is fixed by the value handles, so
+those distances give two parameters ``s_out``, ``s_in``; the normalised
+time curve ``X(s) = 3a s(1-s)^2 + 3(1-c) s^2(1-s) + s^3`` is linear in the
+handle fractions ``a = out_dt / h`` and ``c = -in_dt / h``, so
+``X(s_out) = window / h`` and ``X(s_in) = 1 - window / h`` are two linear
+equations.  Their solution is kept in the triangle ``a, c >= MIN_HANDLE``,
+``a + c <= MAX_SPAN`` (the handles inside their segment; least squares on
+its edges otherwise).
+
+**What limits it.**  Near the key the speed is
+``|d screen / ds| / (dt / ds)``, with ``dt/ds(0) = 3 out_dt <= 3h``: a key
+slows down only until its handle spans its segment, and how slow that is
+depends on the value handle (the path's tangent).  With a value handle a
+third of the segment long the speed at the key falls to about a third of
+the mean at most; to stop dead, the value handle must be short or flat.
+Key sides whose measured speed misses the wanted one by more than 5 % are
+reported as ``limited``.
 
 **What cannot ease.**
 
@@ -47,12 +57,11 @@ import numpy as np
 from retime.camera import View
 from retime.curves import Curve, Interp, solve_bezier_time
 from retime.errors import RetimeError
-from retime.paths import TimingPath, arc_length
+from retime.paths import TimingPath
 from retime.scene import Animation, Channel, Scene, Target
 
-#: time offset bounds of an eased handle, as a fraction of its segment
+#: shortest eased handle time offset, as a fraction of its segment
 MIN_HANDLE = 0.02
-MAX_HANDLE = 0.98
 #: the two handles of a segment share at most this fraction of it
 MAX_SPAN = 0.999
 #: default one-sided window over which the take's speed at a key is measured, seconds
@@ -95,11 +104,11 @@ class Segment:
 class KeyEase:
     """The speed at one key time, screen pixels per second, on each side.
 
-    ``before`` and ``after`` are the animation's one-sided speeds before
-    and after easing, ``wanted`` the take's (scaled to the path); NaN on a
-    side that was not eased.  ``status`` per side: ``eased``, ``limited``
-    (the handle could not reach the wanted speed), ``at rest``, or the
-    segment's status (``linear``, ``hermite``, ...).
+    ``before`` and ``after`` are the animation's mean speeds over the
+    window beside the key before and after easing, ``wanted`` the take's
+    (scaled to the path); NaN on a side that was not eased.  ``status`` per side: ``eased``, ``limited``
+    (the handle could not reach the wanted speed), ``no take`` (the take
+    does not move over the segment), or the segment's status (``linear``, ``hermite``, ...).
     """
 
     time: float
