@@ -310,6 +310,9 @@ def report_text(result, extra: dict) -> str:
     for c in rep.get("correspondences", []):  # names, as anchors[].kind has, not FeatureKind codes
         if isinstance(c.get("kind"), int):
             c["kind"] = FeatureKind(c["kind"]).name.lower()
+    extra = dict(extra)
+    if isinstance(rep.get("performance"), dict) and "performance" in extra:  # the file joins the take's facts
+        rep["performance"] = {"file": extra.pop("performance"), **rep["performance"]}
     rep.update(extra)
     return json.dumps(rep, indent=2) + "\n"
 
