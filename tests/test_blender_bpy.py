@@ -433,3 +433,84 @@ def test_extension_zip_installs_in_blender(tmp_path):
     assert "{'FINISHED'} True PERFTIME_OT_retime" in r.stdout
     site = tmp_path / "user" / "extensions" / ".local" / "lib" / "python3.11" / "site-packages"
     assert (site / "retime" / "curves.py").exists() and (site / "perftime" / "blender" / "operators.py").exists()
+
+
+class _FakeOp:
+    """The perform operator's methods on a plain object (Blender builds operator instances only for a window)."""
+
+    def __init__(self):
+        from perftime.blender.operators import PERFTIME_OT_perform as Op
+
+        for name in ("invoke", "modal", "_finish", "_apply", "_start_playback", "_stop_playback"):
+            setattr(self, name, Op.__dict__[name].__get__(self))
+        self._handle = self._timer = self.session = None
+        self.reports = []
+
+    def report(self, kind, msg):
+        self.reports.append((next(iter(kind)), msg))
+
+
+def test_perform_operator_methods_with_a_fake_window(tmp_path):
+    """invoke / modal / Enter of ``perftime.perform`` in real Blender with a stand-in window, region and events
+    (``View: Current viewport``), events fed in real time so the operator's own timestamps are used."""
+    import time
+    from types import SimpleNamespace
+
+    from mathutils import Matrix
+
+    sc = new_scene()
+    ob = _mixed_ball(sc)
+    activate(ob)
+    sc.perftime.view = "VIEWPORT"
+    cam = sc.camera
+    W, H = 640, 360
+    f = 2 * (W * 50 / 36) / W  # the camera's projection as the viewport's: P[0,0] = 2 fx / W
+    P = Matrix(((f, 0, 0, 0), (0, f * W / H, 0, 0), (0, 0, -1.002, -0.2002), (0, 0, -1, 0)))
+    timers = []
+    wm = SimpleNamespace(event_timer_add=lambda *_a, **_k: timers.append(1) or "timer",
+                         event_timer_remove=lambda _t: timers.pop(), modal_handler_add=lambda _op: None)
+    ctx = SimpleNamespace(
+        scene=sc, active_object=ob, active_pose_bone=None, window=None, window_manager=wm,
+        region=SimpleNamespace(width=W, height=H),
+        region_data=SimpleNamespace(view_matrix=cam.matrix_world.normalized().inverted(), window_matrix=P,
+                                    view_perspective="PERSP"),
+        area=SimpleNamespace(type="VIEW_3D", tag_redraw=lambda: None),
+        screen=SimpleNamespace(is_animation_playing=False),
+    )
+    op = _FakeOp()
+    assert op.invoke(ctx, None) == {"RUNNING_MODAL"}, op.reports
+    ses = op.session
+    # the same view as the camera's: a take drawn through the camera fits it
+    cp = retime_copy_by_hand(ob, piecewise([1, 13, 25, 37, 49], [1, 9, 29, 40, 49]))
+    rows = np.loadtxt(camera_take(sc, cp, 1, 49, tmp_path / "hand.csv", rate=60.0), delimiter=",", skiprows=1)
+    bpy.data.objects.remove(cp)
+
+    def ev(kind, value, x, y):
+        return SimpleNamespace(type=kind, value=value, mouse_region_x=int(round(x)), mouse_region_y=int(round(H - y)),
+                               pressure=1.0, tilt=(0.0, 0.0), is_tablet=False)
+
+    t0 = time.perf_counter() - rows[0, 0]
+    for k, (t, x, y) in enumerate(rows):
+        while time.perf_counter() - t0 < t:
+            time.sleep(0.001)
+        kind, value = ("LEFTMOUSE", "PRESS") if k == 0 else (
+            ("LEFTMOUSE", "RELEASE") if k == len(rows) - 1 else ("MOUSEMOVE", "NOTHING"))
+        assert op.modal(ctx, ev(kind, value, x, y)) == {"RUNNING_MODAL"}
+    assert ses.state == "done" and ses.error is None, ses.error
+    assert op.modal(ctx, ev("RET", "PRESS", 0, 0)) == {"FINISHED"}, op.reports
+    assert timers == []
+    frames = np.array([k.co[0] for k in next(fc for fc in fcurves(ob) if fc.array_index == 0).keyframe_points])
+    print("perform operator frames", frames)
+    assert np.max(np.abs(frames - [1, 9, 29, 40, 49])) < 1.0  # event-loop timestamps, integer pixels
+    msgs = [m for _k, m in op.reports]
+    assert any(m.startswith("perftime: take saved as") for m in msgs)
+    assert any("confidence" in m for m in msgs)
+    saved = Path(next(m for m in msgs if m.startswith("perftime: take saved as")).split(" as ", 1)[1])
+    assert saved.exists() and saved.name.startswith("take-")
+    # Esc cancels and changes nothing
+    before = key_table(ob)
+    op2 = _FakeOp()
+    assert op2.invoke(ctx, None) == {"RUNNING_MODAL"}
+    op2.modal(ctx, ev("LEFTMOUSE", "PRESS", 100, 100))
+    assert op2.modal(ctx, ev("ESC", "PRESS", 0, 0)) == {"CANCELLED"}
+    assert key_table(ob) == before
