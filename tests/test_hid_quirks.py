@@ -508,3 +508,23 @@ def test_docs_table_names_every_quirk_class_and_its_models() -> None:
         brand_model = q["models"][0].split(" (")[0].split()[-1]  # e.g. "H58L", "0052", "G430", "M406"
         assert brand_model in rows[q["class"]], (q["id"], brand_model)
     assert "`uclogic=0`" in text
+
+
+def test_in_range_polarity_is_told_apart_per_stream() -> None:
+    """Same ids and descriptor, two behaviours: H58L-like (0x80 in range, 0xC0 leaving) and K26-like
+    (0xC0 hovering, 0xC1 touching, 0x80 leaving); each stream is read the way it is sent."""
+    desc = _shared("0003_5543_004D.000D.hid.bin")
+    pd = parse_descriptor(desc)
+    lays, _ = resolve_layouts(pd, 0x5543, 0x004D)
+    lay = lays[0]
+    traj = demo_trajectory(lay.width, lay.height, rate=200, duration=1.0)
+    quirk_style = _encode_v1_out_of_range(encode_trajectory(lay, traj), traj)
+    declared = [bytes([r[0], r[1] | 0x40]) + r[2:] if r[1] != 0xC0 else bytes([r[0], 0x80]) + r[2:] for r in quirk_style]
+    assert {r[1] for r in declared} >= {0xC0, 0xC1, 0x80}
+    for reports, uses_quirk in ((quirk_style, True), (declared, False)):
+        dec = PenDecoder(lays)
+        s = np.concatenate([dec.decode(reports[k : k + 3]) for k in range(0, len(reports), 3)])  # live-sized batches
+        inr = (s["flags"] & FLAG_IN_RANGE) != 0
+        assert inr.sum() == traj.in_range.sum()  # every point the pen was near; the leaving reports out
+        assert ("as quirk uclogic-v1-in-range says" in dec.notes[0]) == uses_quirk
+        assert ("uclogic-v1-in-range" in dec.layouts[7].quirks) == uses_quirk

@@ -695,9 +695,10 @@ class HidTabletDevice(Device):
             times = np.fromiter((t for t, _ in items), dtype=np.float64, count=len(items))
             batch = self.decoder.decode([d for _, d in items], times, strict=False)
             self.samples_out += batch.shape[0]
-            for w in self.decoder.warnings[len(self._warned):]:
-                self._warned.append(w)
-                self.events.append((self.clock.now(), f"note: {w}"))
+            for w in self.decoder.warnings + getattr(self.decoder, "notes", []):
+                if w not in self._warned:
+                    self._warned.append(w)
+                    self.events.append((self.clock.now(), f"note: {w}"))
         else:
             batch = empty_samples(0)
         if not items and self._disconnected and not self.options["reconnect"]:
@@ -738,6 +739,10 @@ class HidTabletDevice(Device):
             out["learned"] = {f"{rid}:{name}": top for (rid, name), top in dec.learned.items()}
         if dec.warnings:
             out["warnings"] = list(dec.warnings)
+        if getattr(dec, "notes", None):
+            out["notes"] = list(dec.notes)
+        if isinstance(dec, PenDecoder):
+            out["quirks"] = sorted({q for lay in dec.layouts.values() for q in lay.quirks})
         problem = self.empty_take_problem()
         if problem is not None:
             out["error"] = f"no pen sample: {problem}"

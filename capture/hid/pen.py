@@ -519,6 +519,9 @@ class PenDecoder:
     learned : dict of (int, str) to int
         (report id, field) -> the largest raw count seen past the declared
         maximum; the field's range is that from then on.
+    notes : list of str
+        What the decoder decided about the stream (e.g. which reading of
+        the in-range bits a tablet uses).
     """
 
     def __init__(self, layouts: Sequence[PenLayout], *, allow_padding: bool = False) -> None:
@@ -534,6 +537,8 @@ class PenDecoder:
         self.ignored_ids: Counter = Counter()
         self.warnings: list[str] = []
         self.learned: dict[tuple[int, str], int] = {}
+        self.notes: list[str] = []
+        self._polarity: dict[int, list[int]] = {}
 
     @property
     def primary(self) -> PenLayout:
@@ -666,6 +671,47 @@ class PenDecoder:
             self.layouts[lay.report_id] = lay
         return lay
 
+    def _detect_in_range(self, lay: PenLayout, data: np.ndarray) -> PenLayout:
+        """Decide which meaning of the in-range bits a stream uses (an ``in_range_bit`` quirk with ``detect``).
+
+        Evidence accumulates per report id: a touching report (tip bit) with
+        the declared In Range bit clear but the marker bit set means the
+        quirk's reading; with it set, the declared one.  Without three
+        touches, the state most of 32 reports are in counts as "in range"
+        (a leaving report comes once).  Until then each batch uses the
+        current leader; once decided, the layout is fixed and a note says so.
+        """
+        det = lay.extra["in_range_detect"]
+        rid = lay.report_id
+        declared = det["declared"].truth(data)
+        marker = BitField(det["marker_bit"], 1).truth(data)
+        tip = BitField(det["tip_bit"], 1).truth(data)
+        ev = self._polarity.setdefault(rid, [0, 0, 0, 0])
+        ev[0] += int((tip & declared).sum())
+        ev[1] += int((tip & ~declared & marker).sum())
+        ev[2] += int(declared.sum())
+        ev[3] += int((~declared & marker).sum())
+        decided = ev[0] + ev[1] >= 3 or ev[2] + ev[3] >= 32
+        quirk_reading = ev[1] > ev[0] if ev[0] != ev[1] else ev[3] >= ev[2]
+        chosen = det["quirk"] if quirk_reading else det["declared"]
+        if not decided:
+            return replace(lay, in_range=chosen)
+        extra = {k: v for k, v in lay.extra.items() if k != "in_range_detect"}
+        quirks = lay.quirks if quirk_reading else tuple(q for q in lay.quirks if q != det["id"])
+        new = replace(lay, in_range=chosen, extra=extra, quirks=quirks)
+        msg = (
+            f"report {rid}: in range read from bits {det['declared'].bit_offset % 8}-{det['marker_bit'] % 8} of byte "
+            f"{det['marker_bit'] // 8} equal to binary 10, as quirk {det['id']} says (touches with the declared In Range bit clear: "
+            f"{ev[1]}, set: {ev[0]})"
+            if quirk_reading
+            else f"report {rid}: the In Range bit means what the descriptor declares (quirk {det['id']} not needed: touches with it set: {ev[0]}, clear: {ev[1]})"
+        )
+        self.notes.append(msg)
+        _log.info("%s", msg)
+        if rid in self.layouts:
+            self.layouts[rid] = new
+        return new
+
     def decode_array(self, data: np.ndarray, t: np.ndarray | None = None, layout: PenLayout | None = None) -> np.ndarray:
         """Decode reports of one layout held as rows of a uint8 array (the fast path).
 
@@ -691,7 +737,7 @@ class PenDecoder:
         range is used from then on (:attr:`learned`).
         """
         lay = layout or self.primary
-        if self.learned and layout is not None:
+        if (self.learned or self.notes) and layout is not None:
             cur = self.layouts.get(layout.report_id)
             if cur is not None and cur is not layout and cur.source == layout.source:
                 lay = cur  # a range learned since the caller took the layout
@@ -704,22 +750,22 @@ class PenDecoder:
         out["z"] = np.nan
         if n == 0:
             return out
-        cx, cy = lay.x.counts(data), lay.y.counts(data)
-        cp = lay.pressure.counts(data) if lay.pressure is not None else None
-        if cp is not None and lay.pressure.logical_max > lay.pressure.logical_min:
-            top = int(cp.max())
-            if top > lay.pressure.logical_max:
-                lay = self._past_maximum(lay, "pressure", top)
-        for name, c in (("x", cx), ("y", cy)):
-            bf = getattr(lay, name)
-            if bf.logical_max > bf.logical_min:
-                top = int(c.max())
-                if top > bf.logical_max:
-                    lay = self._past_maximum(lay, name, top)
+        if lay.extra and "in_range_detect" in lay.extra:
+            lay = self._detect_in_range(lay, data)
         in_range = lay.in_range.truth(data) if lay.in_range is not None else None
         all_in = in_range is None or bool(in_range.all())
         if in_range is None:
             in_range = np.ones(n, dtype=bool)
+        cx, cy = lay.x.counts(data), lay.y.counts(data)
+        cp = lay.pressure.counts(data) if lay.pressure is not None else None
+        if all_in or in_range.any():  # out-of-range reports may hold anything (0x7fff, stale values): not checked
+            for name, c in (("pressure", cp), ("x", cx), ("y", cy)):
+                bf = getattr(lay, name)
+                if c is None or bf.logical_max <= bf.logical_min:
+                    continue
+                top = int(c.max() if all_in else c[in_range].max())
+                if top > bf.logical_max:
+                    lay = self._past_maximum(lay, name, top)
         tip = lay.tip.truth(data) if lay.tip is not None else None
         pressure = np.clip(lay.pressure.offset + lay.pressure.scale * cp, 0.0, 1.0) if cp is not None else None
         if tip is None:

@@ -127,6 +127,9 @@ def validate_quirks(doc: Any) -> list[str]:
                 p.append(f"{w}.in_range: expected {{'bit': int, 'size': 1..8, 'equals': int}}")
             if rid is None:
                 p.append(f"{w}.match: an in_range_bit quirk needs report_id")
+            det = e.get("detect")
+            if det is not None and not (isinstance(det, dict) and all(isinstance(det.get(k), int) for k in ("declared_bit", "marker_bit", "tip_bit"))):
+                p.append(f"{w}.detect: expected {{'declared_bit': int, 'marker_bit': int, 'tip_bit': int}}")
         elif cls == "byte_order":
             if e.get("field") not in _FIELDS or e.get("byte_order") != "big":
                 p.append(f"{w}: expected 'field' (a pen field) and 'byte_order': 'big'")
@@ -346,7 +349,18 @@ def apply_quirks(
                 if "padding_bit" in m and not _constant_at(desc, lay.report_id, int(m["padding_bit"])):
                     continue
                 ir = q.params["in_range"]
-                lay = mark(replace(lay, in_range=BitField(int(ir["bit"]), int(ir["size"]), False, 1.0, 0.0, ir.get("equals"), 0, (1 << int(ir["size"])) - 1)), q)
+                new_ir = BitField(int(ir["bit"]), int(ir["size"]), False, 1.0, 0.0, ir.get("equals"), 0, (1 << int(ir["size"])) - 1)
+                extra = dict(lay.extra)
+                det = q.params.get("detect")
+                if det:  # the decoder tells the two readings apart on the stream itself
+                    extra["in_range_detect"] = {
+                        "declared": lay.in_range,
+                        "quirk": new_ir,
+                        "marker_bit": int(det["marker_bit"]),
+                        "tip_bit": int(det["tip_bit"]),
+                        "id": q.id,
+                    }
+                lay = mark(replace(lay, in_range=new_ir, extra=extra), q)
             elif q.cls == "byte_order":
                 bf = getattr(lay, q.params["field"])
                 if bf is None or bf.bit_offset % 8 or bf.bit_size % 8:

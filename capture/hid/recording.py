@@ -279,7 +279,8 @@ def decode_capture(path: str | os.PathLike, *, device: int = 0) -> tuple[np.ndar
         "layout": lay.source,
         "layouts": {str(rid): {"units": l.units, "source": l.source, "size_source": l.size_source, "quirks": list(l.quirks)}
                     for rid, l in dec.layouts.items()},
-        "quirks": [q.id for q in applied],
+        "quirks": [q.id for q in applied if any(q.id in l.quirks for l in dec.layouts.values())],
+        "notes": list(dec.notes),
         "profile": prof.id if prof is not None else None,
         "reports": len(cap.reports),
         "ignored": dec.ignored,
