@@ -364,7 +364,8 @@ def main(argv: list[str] | None = None) -> int:
 
     kinds = ("start", "pass", "turn", "arrive", "leave", "end")
     print("the same by what the pen does at the key (start: leaves the start after the lag; turn: dwell and "
-          "hook at a cusp or reversal; arrive/leave: a hold; end: reaches the end, then rests)\n")
+          "hook at a cusp or reversal; arrive/leave: a hold; end: reaches the end, then rests; not shown: "
+          "rest-start/rest-end, an animation that starts/ends with a hold, timed by the take's first/last sample)\n")
     for preset in PRESETS + ("careful-jitterfree",):
         if not any(o.case.preset == preset for o in outcomes):
             continue

@@ -313,7 +313,10 @@ class PerformedTake:
     key_kind : ndarray of str, shape (k,)
         What the pen does at each key: ``"start"`` (leaves the start),
         ``"end"`` (reaches the end), ``"arrive"`` / ``"leave"`` (a hold's
-        first / last key), ``"turn"`` (a cusp or reversal: dwell and hook),
+        first / last key), ``"rest-start"`` / ``"rest-end"`` (the first key
+        of an animation that starts with a hold, the last of one that ends
+        with a hold: the take's first / last sample), ``"turn"`` (a cusp or
+        reversal: dwell and hook),
         ``"pass"`` (moves through it), ``"hold"`` (a key inside a hold of
         three or more keys at one point: its intended time, as performed).
     tremor_frequency : float
@@ -647,8 +650,7 @@ def perform(
     hold_seg = np.diff(S) <= tol  # segment i (key i -> i+1) is a hold
     if np.all(hold_seg):
         raise PerformerError("key_index: every key sits at one point; there is no path to trace")
-    S = arc_pts[idx]
-    for i in np.nonzero(hold_seg)[0]:
+    for i in np.nonzero(hold_seg)[0]:  # a hold's keys share one arc length exactly
         S[i + 1] = S[i]
 
     # ---- stops: cusps at keys or inside segments
@@ -772,9 +774,9 @@ def perform(
 
     # ---- samples on the clock
     t_total = move_end + (0.0 if ends_hold else params.end_rest)
-    n_s = int(np.floor(t_total * rate)) + 1
-    jit = rng.standard_normal(n_s + 1)
-    steps = np.maximum(1.0 + params.time_jitter * jit[:n_s - 1], 0.05) / rate
+    n_s = int(np.ceil(t_total * rate * 1.2)) + 16  # enough steps to pass t_total whatever the jitter
+    jit = rng.standard_normal(n_s)
+    steps = np.maximum(1.0 + params.time_jitter * jit, 0.05) / rate
     tt = np.concatenate([[0.0], np.cumsum(steps)])
     tt = tt[tt < t_total]
     tt = np.append(tt, t_total) if t_total - tt[-1] > 0.25 / rate else np.append(tt[:-1], t_total)
@@ -801,10 +803,8 @@ def perform(
     for i in np.nonzero(hold_seg)[0]:
         kind[i] = "arrive" if kind[i] != "leave" else "hold"
         kind[i + 1] = "leave"
-    if kind[0] == "pass":
-        kind[0] = "start"
-    if kind[-1] == "pass":
-        kind[-1] = "end"
+    kind[0] = "rest-start" if starts_hold else "start"
+    kind[-1] = "rest-end" if ends_hold else "end"
     dwell_spans = [(float(clock(NX[nd])), float(clock(NX[nd], after=True))) for nd in cusp_nodes]
     dwell_keys = [int(Nkey[nd]) for nd in cusp_nodes]
     holds = [(0.0, float(truth[1]) if starts_hold else lag)]

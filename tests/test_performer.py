@@ -115,7 +115,7 @@ def test_truth_is_when_the_pen_is_at_each_key(params):
     K = np.concatenate([[0.0], np.cumsum(rng.uniform(0.4, 0.9, idx.shape[0] - 1))])
     tk = perform(pts, idx, K, params, seed=3)
     kinds = list(tk.key_kind)
-    assert kinds == ["start"] + ["turn"] * 5 + ["arrive", "leave"]
+    assert kinds == ["start"] + ["turn"] * 5 + ["arrive", "rest-end"]
     # on the path, the performer's progress at the truth is each key's arc length
     prog = np.interp(tk.truth, tk.t, tk.progress)
     assert np.allclose(prog, tk.key_arc, atol=1e-6 * tk.key_arc[-1])
@@ -153,7 +153,7 @@ def test_holds_the_start_and_the_end():
     K = np.array([0.0, 0.5, 1.0, 1.6, 2.4, 3.2])
     p = replace(CAREFUL, lag=0.2)
     tk = perform(pts, idx, K, p, seed=4)
-    assert list(tk.key_kind) == ["arrive", "leave", "pass", "arrive", "leave", "end"]
+    assert list(tk.key_kind) == ["rest-start", "leave", "pass", "arrive", "leave", "end"]
     assert tk.truth[0] == tk.t[0]  # the animation starts with a hold: nothing shows when it began
     # the pen stands still (on the path) from arrival to departure, and moves just outside
     for a, b in ((0, 1), (3, 4)):
