@@ -30,8 +30,10 @@ by the human performer model (:mod:`capture.performer`): a reaction lag at
 the start, the two-thirds power law, minimum-jerk starts and stops, dwells
 and hooks at cusps and reversals, tempo drift, hesitations, tremor and a
 lateral wobble, at about ``period`` seconds for the whole path, then a rest
-on the last point; the stream ends with the take (or at ``duration`` if that
-comes first).  ``profile`` and ``jitter`` are the performer's then (its own
+on the last point; the stream ends with the take, or at ``duration`` if that
+comes first (the take outlasts ``period`` by its lag, dwells and rest: give
+``duration=0`` for all of it, e.g. ``sim:path?performer=careful&duration=0``
+in the studio).  ``profile`` and ``jitter`` are the performer's then (its own
 sample-time jitter); ``noise``, dropouts, pen lifts and ``devclock`` apply as
 usual.  :attr:`SimDevice.performed` holds the
 :class:`~capture.performer.PerformedTake` with its truth.
