@@ -271,7 +271,7 @@ def do_retime(args: argparse.Namespace, scene_path: Path, perf_path: Path, out: 
     if getattr(args, "ease", False):  # handle time offsets from the take's speed (perftime/taps_ease.py)
         from perftime.taps_ease import ease_result
 
-        result = ease_result(result, target, getattr(args, "ease_window", None))
+        result = ease_result(result, target, getattr(args, "ease_window", None), getattr(args, "output", None))
     written = None
     if out is not None:
         written = save_scene(sf, result.scene, out, result.channels, force=force)

@@ -199,20 +199,25 @@ def run_taps(args: argparse.Namespace) -> int:
 
 
 # ----------------------------------------------------------------------------- ease
-def ease_result(result, target, window: float | None = None):
+def ease_result(result, target, window: float | None = None, output: str | None = None):
     """A :class:`retime.retime.RetimeResult` with its keys eased (:func:`retime.ease.ease_animation`).
 
     Its scene, animation and channels are replaced by the eased ones, the
     deviation grows by the ease's (rounding), and the ease's notes and
-    per-key speeds are added.
+    per-key speeds are added.  ``output`` (the file the result goes to)
+    decides whether glTF ``CUBICSPLINE`` curves may ease: only when it is a
+    perftime scene (``.json``), which holds 2-D handles.
     """
     from retime.ease import WINDOW, ease_animation
 
     w = WINDOW if window is None else float(window)
     if not (np.isfinite(w) and w > 0):
         raise UserError(f"--ease-window {window}: expected a positive number of seconds")
+    from retime.formats import NATIVE_SUFFIXES
+
+    native = output is not None and Path(output).suffix.lower() in NATIVE_SUFFIXES
     e = ease_animation(result.scene, result.animation, target, result.motion.view, result.timing, result.offset,
-                       window=w)
+                       window=w, keep_hermite=not native)
     dev = dict(result.deviation)
     if dev.get("measured"):
         # the ease re-parametrises the retimed curves exactly: the two deviations add up at most

@@ -368,6 +368,8 @@ def _with_handles(animation: Animation, ok: list[Segment], a: np.ndarray, c: np.
             si, so = cv.in_slopes()[inner], cv.out_slopes()[inner]
             still = np.all(np.isclose(si, so, rtol=1e-9, atol=1e-12), axis=1)
             cv.joined[inner[bez & ~still]] = False
+        if "hermite" in cv.meta:
+            cv.meta["hermite"] = cv.is_hermite()
         cv.validate()
     from dataclasses import replace
 
@@ -385,6 +387,7 @@ def ease_animation(
     *,
     window: float = WINDOW,
     measure: bool = True,
+    keep_hermite: bool = True,
 ) -> EaseResult:
     """Set handle time offsets so the speed at each key follows the take's.
 
@@ -405,6 +408,11 @@ def ease_animation(
         side of a key.
     measure : bool
         Measure the deviation of the eased path from the un-eased one.
+    keep_hermite : bool
+        Leave curves read from glTF ``CUBICSPLINE`` samplers as they are
+        (a glTF file could not hold their eased handles).  False when the
+        result is saved as a perftime scene, which holds 2-D handles: such
+        curves then ease like any Bézier curve (and are no longer Hermite).
 
     Returns
     -------
@@ -449,7 +457,7 @@ def ease_animation(
             if cv.interp[k] != Interp.BEZIER:
                 sg.status = "linear"
                 break
-            if "hermite" in cv.meta:
+            if keep_hermite and "hermite" in cv.meta:
                 sg.status = "hermite"
                 break
             if abs(cv.times[k] - t0) > tol or abs(cv.times[k + 1] - t1) > tol:
@@ -469,7 +477,7 @@ def ease_animation(
             for c in followers:
                 k = _segment_of(c.curve, mid)
                 cv = c.curve
-                if (k >= 0 and cv.interp[k] == Interp.BEZIER and "hermite" not in cv.meta
+                if (k >= 0 and cv.interp[k] == Interp.BEZIER and not (keep_hermite and "hermite" in cv.meta)
                         and abs(cv.times[k] - t0) <= tol and abs(cv.times[k + 1] - t1) <= tol):
                     ac = _normalised(cv, k)
                     if abs(ac[0] - hand[0]) <= 1e-9 and abs(ac[1] - hand[1]) <= 1e-9:
@@ -479,8 +487,9 @@ def ease_animation(
         why = sorted({s.status for s in segments if s.status != "still"})
         reasons = {
             "linear": "its keys are LINEAR or STEP, which have no handles to ease with",
-            "hermite": "its curves are glTF CUBICSPLINE, whose tangents must stay a third of each segment "
-                       "(easing them would need a split of the segments, not done)",
+            "hermite": "its curves are glTF CUBICSPLINE, whose tangents must stay a third of each segment in a "
+                       "glTF file (easing them there would need segment splits, not done); write the result as a "
+                       "perftime scene (-o NAME.perftime.json), which holds 2-D handles, to ease them",
             "out of step": "the channels moving it do not share key times and handles",
         }
         raise RetimeError("--ease: no key of the target can ease: " + "; ".join(reasons[w] for w in why or ["linear"]))
@@ -579,11 +588,11 @@ def ease_animation(
 
     notes = []
     n_eased = sum((k.status_in in ("eased", "limited")) + (k.status_out in ("eased", "limited")) for k in keys.values())
-    notes.append(f"ease: {n_eased} key side(s) eased to the take's speed over {window * 1000:g} ms; only handle "
-                 "time offsets changed, so the path is the same")
+    notes.append(f"ease: {n_eased} key side(s) eased toward the take's speed over {window * 1000:g} ms; only "
+                 "handle time offsets changed, so the path is the same")
     if limited:
-        notes.append(f"ease: {limited} key side(s) limited by their handles (a key slows down at most until its "
-                     "handle spans its segment; the path's tangent there sets the rest)")
+        notes.append(f"ease: {limited} of them limited by their handles, more than 5% off the take's speed (a key "
+                     "slows down at most until its handle spans its segment; the path's tangent there sets the rest)")
     for status, what in (("linear", "LINEAR keys (no handles)"),
                          ("hermite", "glTF CUBICSPLINE keys (tangents fixed at a third of the segment; easing "
                                      "would need a segment split, not done)"),

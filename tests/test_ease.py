@@ -207,6 +207,23 @@ def bounce(tmp_path):
     return tmp_path
 
 
+def test_cli_ease_of_cubicspline_keys_into_a_perftime_scene(bounce, capsys):
+    """A perftime scene holds 2-D handles, so glTF CUBICSPLINE keys can ease when written as one."""
+    code, out, err = run(["retime", bounce / "bounce.gltf", bounce / "bounce-performance.csv", "--ease", "-o",
+                          bounce / "out.perftime.json", "--report", bounce / "r.json", "-q"], capsys)
+    assert code == 0, err
+    rep = json.loads((bounce / "r.json").read_text())
+    assert rep["deviation"]["max_pixels"] < 1e-9
+    assert any(s["status"] == "ok" and s["handles_after"] != s["handles_before"] for s in rep["ease"]["segments"])
+    from retime.native import load_native
+
+    chans = load_native(bounce / "out.perftime.json").animations[0].channels
+    assert chans[0].curve.meta["hermite"] is False  # the file says it no longer fits CUBICSPLINE
+    # the ball's rotation (LINEAR, keyed with its motion) cannot ease: it keeps its keys at the new times
+    assert np.all(chans[1].curve.interp[:-1] == Interp.LINEAR)
+    assert np.array_equal(chans[0].curve.times, chans[1].curve.times)
+
+
 def test_cli_ease_on_cubicspline_and_linear_is_one_line_exit_2(bounce, tmp_path, capsys):
     code, out, err = run(["retime", bounce / "bounce.gltf", bounce / "bounce-performance.csv", "--ease", "-o",
                           bounce / "out.gltf"], capsys)
