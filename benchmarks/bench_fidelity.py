@@ -301,6 +301,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--scene", default=None, help="only scenes whose name contains this, or a class name")
     ap.add_argument("--no-baseline", action="store_true", help="skip the DTW baseline")
     ap.add_argument("--verbose", action="store_true", help="print a line per case and method")
+    ap.add_argument("--by-scene", action="store_true", help="also print median/p90/worst per scene and method")
     ap.add_argument("--json", metavar="FILE", default=None,
                     help="also write every key's error (frames) per case and method, and the must-show rows, as JSON")
     args = ap.parse_args(argv)
@@ -361,6 +362,18 @@ def main(argv: list[str] | None = None) -> int:
             secs = np.mean([o.seconds for o in os_]) if os_ else 0.0
             print(f"{m:<10}" + "".join(f" {_cell(st):>{w - 1}}" for st in row) + f"{fails:>8}{secs:>8.2f}")
         print()
+
+    if args.by_scene:
+        w = 19
+        for preset in PRESETS + ("careful-jitterfree",):
+            scenes = list(dict.fromkeys(o.case.fs.name for o in outcomes if o.case.preset == preset))
+            if not scenes:
+                continue
+            print(f"[{preset}] per scene")
+            print(f"{'scene':<26}" + "".join(f"{m:>{w}}" for m in methods))
+            for sc in scenes:
+                print(f"{sc:<26}" + "".join(f" {_cell(_stats(cat(sel(m, preset, scene=sc)))):>{w - 1}}" for m in methods))
+            print()
 
     kinds = ("start", "pass", "turn", "arrive", "leave", "end")
     print("the same by what the pen does at the key (start: leaves the start after the lag; turn: dwell and "
