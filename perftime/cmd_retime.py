@@ -34,6 +34,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--shift-to-zero", action="store_true",
                    help="move every animation of the scene by one offset so its first key is at 0 s "
                         "(glTF refuses negative key times; some exporters write them)")
+    p.add_argument("--accept-low-confidence", action="store_true",
+                   help="write the result even when the take fits the path badly (drawn in another view, at "
+                        "another viewport, of another path); without it such a retiming prints warning: lines, "
+                        "writes nothing and exits with status 3")
     p.set_defaults(func=run)
 
 
@@ -348,6 +352,15 @@ def run(args: argparse.Namespace) -> int:
     sf, result, _, target = do_retime(args, scene_path, perf_path, None, force=args.force)
     outputs.add_inputs(sf.input_files())
     tname = sf.scene.nodes[target.node].name
+    from retime.retime import fit_warnings
+
+    doubts = fit_warnings(result)
+    for w in doubts:
+        print(f"warning: {w}", file=sys.stderr)
+    if doubts and not getattr(args, "accept_low_confidence", False):
+        print("warning: nothing written; fix --view/--viewport/--target, or pass --accept-low-confidence to "
+              "write it anyway", file=sys.stderr)
+        return 3
     channels = list(result.channels)
     if args.shift_to_zero:  # every animation moved: write all their channels, not only the retimed ones
         ids = {id(c) for c in channels}

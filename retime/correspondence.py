@@ -86,6 +86,11 @@ class Correspondence:
         The sketch-to-screen normalisation the method used, if any.
     confidence : float
         0..1 for the whole correspondence.
+    dense : tuple of two ndarrays, shape (m,) each, or None
+        A dense map behind the pairs, where the method computed one:
+        motion arc positions (pixels, increasing) and the matched timing
+        arc positions (pixels, non-decreasing).  Key times are read off
+        the take near it (:mod:`retime.follow`).
     """
 
     pairs: list[Pair]
@@ -95,6 +100,7 @@ class Correspondence:
     notes: list[str] = field(default_factory=list)
     transform: Similarity | None = None
     confidence: float = 1.0
+    dense: tuple[np.ndarray, np.ndarray] | None = None
 
     def validate(self, n_motion: int, n_timing: int) -> None:
         """Check order and range; raise :class:`CorrespondenceError` if broken."""
@@ -434,6 +440,8 @@ def auto_correspondence(
     n_pairs: int | None = None,
     max_gap: float = 0.08,
     snap_window: float = 0.03,
+    samples_per_feature: int = 8,
+    detail_limit: int = 4000,
     **_: object,
 ) -> Correspondence:
     """The robust default (:mod:`retime.robust`): similarity-normalised, slope-constrained, open-ended.
@@ -458,31 +466,47 @@ def auto_correspondence(
         its turning point is more precise than the nearest point.  Gentle
         extremes are left to the alignment (on a wobbly sketch they move).
         0 turns snapping off.
+    samples_per_feature : int
+        Motion-path samples of the final alignment per feature of the path
+        (min-max and curvature), when that is more than the coarse
+        alignment's; at most ``detail_limit``.
+    detail_limit : int
+        Most samples of the final alignment.
 
     Notes
     -----
     Falls back to the contour method, with a note, if the sketch cannot be
     aligned within the slope limit.
     """
-    from retime.robust import robust_match
+    from retime.robust import refine_match, robust_match
 
     notes: list[str] = []
     n = _resample_count(motion, 400)
+    if u is None:
+        u = feature_gap(motion)
+    mm = minmax_features(motion.screen, motion.arc, u)
+    cv = curvature_features(motion.screen, motion.arc)
+    feats = merge_features(mm, cv)
     try:
         dm = robust_match(motion.screen, motion.arc, timing.smooth, timing.arc, n=n, open_start=open_start,
-                          open_end=open_end, transform=transform)
+                          open_end=open_end, transform=transform, end_radius=end_radii(motion, feats))
     except CorrespondenceError as exc:
         corr = contour_correspondence(motion, timing, u)
         corr.method = "auto"
         corr.notes.append(f"auto: {exc}; fell back to contour matching")
         corr.confidence = min(corr.confidence, 0.3)
         return corr
-    conf = _residual_confidence(dm.residual)
-    if u is None:
-        u = feature_gap(motion)
-    mm = minmax_features(motion.screen, motion.arc, u)
-    cv = curvature_features(motion.screen, motion.arc)
-    feats = merge_features(mm, cv)
+    # resolution that scales with the path's detail: a dense path (hundreds of bounces or keys) is
+    # aligned once more at several samples per feature, with the normalisation found at the coarse one
+    n_detail = int(max(n, min(detail_limit, samples_per_feature * (len(feats) + 1))))
+    coarse_residual = dm.residual
+    coarse_s = dm.s_motion
+    if transform is None:
+        dm = refine_match(dm, motion.screen, motion.arc, timing.smooth, timing.arc, n=n_detail,
+                          open_start=open_start, open_end=open_end, end_radius=end_radii(motion, feats),
+                          raw=timing.screen)
+    # confidence from the global fit (a polish of the normalisation must not make a wrong take look right)
+    conf = _residual_confidence(np.interp(dm.s_motion, coarse_s, coarse_residual))
     inner, start, end = dense_pairs(motion, timing, dm.s_motion, dm.s_timing, conf, n_pairs, feats.index,
                                      max_gap)
     if snap_window > 0:
@@ -502,9 +526,35 @@ def auto_correspondence(
     if c < 0.5:
         notes.append(f"auto: the performance lies far from the path after alignment (confidence {c:.2f}); check the picture")
     notes.append(f"auto: sketch normalised by rotation {rot:+.1f} deg, scale {tr.scale:.3f}")
-    corr = Correspondence(pairs, "auto", notes=notes, transform=tr, confidence=c)
+    corr = Correspondence(pairs, "auto", notes=notes, transform=tr, confidence=c, dense=(dm.s_motion, dm.s_timing))
     corr.validate(len(motion.t), n_t)
     return corr
+
+
+def end_radii(motion: MotionPath, feats: Features, lo: float = 0.01, hi: float = 0.1,
+              min_features: int = 16) -> tuple[float, float] | None:
+    """Radii about the path's ends within which the take's ends are looked for, pixels.
+
+    Half the distance from each end to the nearest feature of the path
+    (its first turn or corner), between ``lo`` and ``hi`` of the path's
+    size: a path whose shape repeats (a long run of bounces) gets a small
+    radius, so the take's first visit there is one repetition, not ten.
+    None (no restriction) for a path of fewer than ``min_features``
+    features, whose open ends the alignment settles well on its own.
+    """
+    size = max(motion.size, 1e-300)
+    P = motion.screen
+    idx = feats.index[(feats.index > 0) & (feats.index < len(P) - 1)] if len(feats) else np.zeros(0, dtype=int)
+    if idx.size < min_features:
+        return None  # a path of few features: the alignment's own open ends (see robust_match)
+    out = []
+    for end, pick in ((0, 0), (len(P) - 1, -1)):
+        if idx.size:
+            d = 0.5 * float(np.linalg.norm(P[int(idx[pick])] - P[end]))
+        else:
+            d = hi * size
+        out.append(float(np.clip(d, lo * size, hi * size)))
+    return out[0], out[1]
 
 
 def _snap_to_features(motion, timing, dm, feats: Features, inner: list[Pair], u: float, window: float, *,

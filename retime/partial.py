@@ -385,13 +385,13 @@ def retime_span(
             f"target {tname!r} does not move in view {motion.view.name!r} between {L:.6g} and {R:.6g} s; "
             "choose a span where it moves"
         )
+    tol = _TOL * (t_hi - t_lo)
+    inside = knots[(knots >= L - tol) & (knots <= R + tol)]
     timing, anchor_motion, corr, anchors = _match(
-        sub, perf_t, perf_xy, perf_z, opts, o, correspondence, performance_name, notes
+        sub, perf_t, perf_xy, perf_z, opts, o, correspondence, performance_name, notes, inside
     )
 
     # the take warp: performed times at the knots of the sub-range and at its ends
-    tol = _TOL * (t_hi - t_lo)
-    inside = knots[(knots >= L - tol) & (knots <= R + tol)]
     lo_extra = inside.size == 0 or inside[0] > L + tol
     hi_extra = inside.size == 0 or inside[-1] < R - tol
     q = np.concatenate([[L] if lo_extra else [], inside, [R] if hi_extra else []])

@@ -221,6 +221,62 @@ class RetimeResult:
         return out
 
 
+# --------------------------------------------------------------------------- fit
+#: below this whole-match confidence (median over the path: 0.5 is a median distance of 5 % of the path's
+#: size between the path and the aligned take) a retiming is reported as doubtful
+LOW_CONFIDENCE = 0.5
+#: the take's normalisation beyond these (scale factor either way, rotation in degrees) is doubtful
+DOUBTFUL_SCALE = 2.0
+DOUBTFUL_ROTATION = 45.0
+
+
+def fit_warnings(result: "RetimeResult") -> list[str]:
+    """What looks wrong with how a take fits its path, as sentences a user can act on (empty: nothing).
+
+    A take drawn in another view, at another viewport size, or of another
+    path shows as a low confidence (:data:`LOW_CONFIDENCE`), a large
+    normalisation (:data:`DOUBTFUL_SCALE`, :data:`DOUBTFUL_ROTATION`), or
+    many correspondences far from the path.  ``perftime retime`` refuses to
+    write such a result unless told to (``--accept-low-confidence``).
+
+    Parameters
+    ----------
+    result : RetimeResult
+
+    Returns
+    -------
+    list of str
+    """
+    from retime.contour import Similarity
+
+    corr = result.correspondence
+    if result.timing.world is not None or corr.method == "match3d":
+        return []  # 3-D takes report their own fit in the notes (retime.take3d)
+    view = result.motion.view
+    where = f"view {view.name!r}, viewport {view.width}x{view.height}"
+    out = []
+    if corr.confidence < LOW_CONFIDENCE:
+        out.append(f"the take lies far from the path after alignment (confidence {corr.confidence:.2f}, below "
+                   f"{LOW_CONFIDENCE}): was it drawn in this view and viewport ({where}) and of this target?")
+    tr = corr.transform
+    if isinstance(tr, Similarity):
+        if not (1.0 / DOUBTFUL_SCALE <= tr.scale <= DOUBTFUL_SCALE):
+            out.append(f"the take had to be scaled by {tr.scale:.2f} to fit the path: was it drawn at another "
+                       f"viewport size or in another view ({where})?")
+        rot = float(np.degrees(np.angle(np.exp(1j * tr.angle))))
+        if abs(rot) > DOUBTFUL_ROTATION:
+            out.append(f"the take had to be turned by {rot:+.0f} deg to fit the path: was it drawn in another view "
+                       f"({where})?")
+    inner = corr.pairs[1:-1]
+    if len(inner) >= 4 and corr.confidence >= LOW_CONFIDENCE:
+        far = sum(1 for p in inner if p.confidence < 0.3)
+        mean = float(np.mean([p.confidence for p in inner]))
+        if far > 0.25 * len(inner) or mean < LOW_CONFIDENCE + 0.1:
+            out.append(f"{far} of {len(inner)} correspondences lie far from the path: part of the take follows "
+                       "another course; check the picture (--plot)")
+    return out
+
+
 # --------------------------------------------------------------------------- target
 def parse_target(scene: Scene, spec: str) -> Target:
     """``NODE`` or ``NODE@x,y,z`` (a point in the node's frame, scene units)."""
@@ -327,14 +383,108 @@ def desired_times(q: np.ndarray, anchors: list[Anchor], motion: MotionPath, timi
     return out
 
 
+def follow_anchors(
+    motion: MotionPath,
+    timing: TimingPath,
+    corr: Correspondence,
+    knot_times: np.ndarray,
+    min_confidence: float = 0.2,
+) -> list[Anchor]:
+    """Point anchors at the keys, timed when the pen passed each key's point (:mod:`retime.follow`).
+
+    Used for a 2-D take matched by a method that normalises the sketch onto
+    the path (``auto``); the paper's methods keep their arc-length mapping
+    between features.  Keys at either end of the path or on a hold are
+    left to the end and hold anchors; a key the pen passed far from (less
+    than ``min_confidence``) is left to the arc-length mapping.
+
+    Parameters
+    ----------
+    knot_times : ndarray, shape (k,)
+        Old key times that are free knots of the warp, seconds; those that
+        are not samples of ``motion`` are ignored.
+
+    Returns
+    -------
+    list of Anchor
+        Kind ``"key"``, in order.
+    """
+    from retime.contour import Similarity
+    from retime.follow import follow_keys
+
+    tr = corr.transform
+    if corr.method != "auto" or not isinstance(tr, Similarity) or timing.world is not None:
+        return []
+    t_m = motion.t
+    n = t_m.shape[0]
+    kt = np.asarray(knot_times, dtype=np.float64)
+    idx = np.clip(np.searchsorted(t_m, kt), 0, n - 1)
+    exact = np.abs(t_m[idx] - kt) <= 1e-9 * max(float(t_m[-1] - t_m[0]), 1e-300)
+    idx = idx[exact & (idx > 0) & (idx < n - 1)]
+    if idx.size:
+        held = np.zeros(n, dtype=bool)
+        for i0, i1 in motion.holds():
+            held[i0 : i1 + 1] = True
+        idx = idx[~held[idx]]
+    if idx.size == 0:
+        return []
+    if corr.dense is not None:
+        s_m, s_t = corr.dense
+    else:
+        s_m = motion.arc[[p.motion for p in corr.pairs]]
+        s_t = timing.arc[[p.timing for p in corr.pairs]]
+    s_t = np.maximum.accumulate(np.asarray(s_t, dtype=np.float64))
+    first, last = corr.pairs[0].timing, corr.pairs[-1].timing
+    # keep the search inside the matched part of the take
+    s_t = np.clip(s_t, timing.arc[first], timing.arc[last])
+    kts = follow_keys(motion, timing, tr(timing.smooth), idx, np.asarray(s_m, dtype=np.float64), s_t,
+                      raw=tr(timing.screen))
+    T0, T1 = float(timing.t[first]), float(timing.t[last])
+    out = []
+    for i, T, c in zip(idx, kts.T, kts.confidence):
+        if c >= min_confidence and T0 < T < T1:
+            out.append(Anchor(float(t_m[i]), float(t_m[i]), float(T), float(T), "key"))
+    return out
+
+
+def _pen_frame(timing: TimingPath, corr: Correspondence) -> np.ndarray | None:
+    """The take's raw positions on the motion path's screen (None for a 3-D take)."""
+    from retime.contour import Similarity
+
+    if timing.world is not None:
+        return None
+    tr = corr.transform
+    return tr(timing.screen) if isinstance(tr, Similarity) else timing.screen
+
+
+def _edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: float, i: int, j_rest: int,
+          j_move: int, arrive: bool, reach: float) -> float | None:
+    """When the pen leaves (``arrive=False``) or reaches motion sample ``i``'s point, resting at ``j_rest``."""
+    from retime.follow import key_directions, rest_edge
+
+    if X is None:
+        return None
+    r = np.array([max(min(0.01 * motion.size, reach), 1e-9)])
+    t_in, t_out = key_directions(motion, np.array([i]), r)
+    d = -t_in[0] if arrive else t_out[0]
+    if not np.any(d):
+        return None
+    n = len(timing.t)
+    return rest_edge(timing.t, X, d, int(np.clip(j_rest, 0, n - 1)), int(np.clip(j_move, 0, n - 1)), reach, noise)
+
+
 def build_anchors(
     motion: MotionPath,
     timing: TimingPath,
     corr: Correspondence,
     opts: RetimeOptions,
     notes: list[str],
+    keys: list[Anchor] | None = None,
 ) -> list[Anchor]:
-    """Anchors from the ends, pins, holds matched to dwells, and correspondences (in that priority)."""
+    """Anchors from the ends, pins, holds matched to dwells, keys and correspondences (in that priority).
+
+    ``keys`` are point anchors at key times (:func:`follow_anchors`).
+    """
     gap = opts.min_key_gap
     t_m, T_p = motion.t, timing.t
     # the ends of the match: the motion path's ends, and wherever the method put them on the take
@@ -365,6 +515,21 @@ def build_anchors(
 
     radius = opts.dwell_radius if opts.dwell_radius is not None else max(3.0, 0.015 * motion.size)
     motion_holds = motion.holds()
+    X = _pen_frame(timing, corr)
+    if X is not None:
+        from retime.follow import jitter_level
+
+        noise = jitter_level(T_p, X, motion.size)
+    else:
+        noise = 0.0
+    L_m = float(motion.arc[-1])
+
+    def reach_to(i: int, j: int) -> float:
+        return max(abs(float(motion.arc[j] - motion.arc[i])), 1e-3 * L_m)
+
+    def refine(T_old: float, i: int, j_rest: int, j_move: int, arrive: bool, i_other: int) -> float:
+        e = _edge(motion, timing, X, noise, i, j_rest, j_move, arrive, reach_to(i, i_other))
+        return T_old if e is None else e
     dwells = timing.dwells(radius, opts.dwell_min) if motion_holds else []
     holds = []
     for i0, i1 in motion_holds:
@@ -382,29 +547,62 @@ def build_anchors(
                 score = d_sig + 1e-3 * d_t
                 if best is None or score < best[0]:
                     best = (score, j0, j1)
+        # the next / previous moving sample of the path beyond the hold (for the scale of the movement)
+        i_next = min(i1 + max(1, (len(t_m) - 1 - i1) // 8), len(t_m) - 1)
+        i_prev = max(i0 - max(1, i0 // 8), 0)
+        if best is not None:
+            j0, j1 = best[1], best[2]
+            jm = (j0 + j1) // 2
+            span_j = max(j1 - j0, 4)
+            # when the pen actually came to rest and left, from its motion, not from a radius
+            T_leave = refine(float(T_p[j1]), i1, jm, min(j1 + span_j, len(T_p) - 1), False, i_next)
+            T_arrive = refine(float(T_p[j0]), i0, jm, max(j0 - span_j, 0), True, i_prev)
+            if not T_arrive < T_leave:
+                T_arrive, T_leave = float(T_p[j0]), float(T_p[j1])
+            best = (best[0], j0, j1, T_arrive, T_leave)
         if i0 == 0:
             # a hold at the very start lasts until the performer first leaves the start
             if best is not None and best[1] <= first.timing + 1:
-                holds.append(Anchor(ta, tb, ends[0].T0, float(T_p[best[2]]), "hold", "dwell at start"))
+                holds.append(Anchor(ta, tb, ends[0].T0, max(best[4], ends[0].T0 + gap), "hold", "dwell at start"))
             else:
                 holds.append(Anchor(ta, tb, ends[0].T0, ends[0].T0 + gap, "hold", "no dwell at start"))
                 notes.append(f"hold {ta:.3f}-{tb:.3f} s at the start: the performance does not wait there; it now lasts {gap:.3f} s")
             continue
         if i1 == len(t_m) - 1:
             if best is not None and best[2] >= last.timing - 1:
-                holds.append(Anchor(ta, tb, float(T_p[best[1]]), ends[1].T0, "hold", "dwell at end"))
+                holds.append(Anchor(ta, tb, min(best[3], ends[1].T0 - gap), ends[1].T0, "hold", "dwell at end"))
             else:
                 holds.append(Anchor(ta, tb, ends[1].T0 - gap, ends[1].T0, "hold", "no dwell at end"))
                 notes.append(f"hold {ta:.3f}-{tb:.3f} s at the end: the performance does not wait there; it now lasts {gap:.3f} s")
             continue
         if best is not None:
-            holds.append(Anchor(ta, tb, float(T_p[best[1]]), float(T_p[best[2]]), "hold", "dwell"))
+            holds.append(Anchor(ta, tb, best[3], best[4], "hold", "dwell"))
         else:
             holds.append(Anchor(ta, tb, Tex - gap / 2, Tex + gap / 2, "hold", "no dwell"))
             notes.append(
                 f"hold {ta:.3f}-{tb:.3f} s: the performer did not pause there; it now lasts {gap:.3f} s "
                 "(pause the pointer where the object should wait)"
             )
+
+    if corr.method == "auto" and X is not None:
+        # the ends where the pen leaves the start and comes to rest at the end (a reaction lag and the rest
+        # after the stroke are not part of the timing)
+        n_m = len(t_m)
+        inner_T = sorted(a.T0 for a in (keys or []) + feats)
+        inner_t = sorted(a.t0 for a in (keys or []) + feats)
+        j_first, j_last = first.timing, last.timing
+        j_a = int(np.searchsorted(T_p, inner_T[0])) if inner_T else j_first + (j_last - j_first) // 4
+        i_a = int(np.searchsorted(t_m, inner_t[0])) if inner_t else n_m // 4
+        j_b = int(np.searchsorted(T_p, inner_T[-1])) if inner_T else j_last - (j_last - j_first) // 4
+        i_b = int(np.searchsorted(t_m, inner_t[-1])) if inner_t else 3 * n_m // 4
+        if not any(h.t0 == t_m[0] for h in holds):
+            e = _edge(motion, timing, X, noise, 0, j_first, j_a, False, reach_to(0, i_a))
+            if e is not None and e < (inner_T[0] if inner_T else ends[1].T0) - gap:
+                ends[0] = Anchor(ends[0].t0, ends[0].t1, e, e, "start", "where the pen leaves the start")
+        if not any(h.t1 == t_m[-1] for h in holds):
+            e = _edge(motion, timing, X, noise, n_m - 1, j_last, j_b, True, reach_to(n_m - 1, i_b))
+            if e is not None and e > (inner_T[-1] if inner_T else ends[0].T0) + gap:
+                ends[1] = Anchor(ends[1].t0, ends[1].t1, e, e, "end", "where the pen comes to rest at the end")
 
     anchors: list[Anchor] = []
     # ends first; a hold touching an end replaces that end
@@ -425,6 +623,8 @@ def build_anchors(
             continue
         if not _insert(anchors, h, gap):
             notes.append(f"hold {h.t0:.3f}-{h.t1:.3f} s could not be placed in order; it follows the arc mapping")
+    for a in keys or []:
+        _insert(anchors, a, gap)
     dropped = 0
     for a in feats:
         if not _insert(anchors, a, gap):
@@ -508,6 +708,7 @@ def _match(
     correspondence: Correspondence | None,
     performance_name: str,
     notes: list[str],
+    knot_times: np.ndarray | None = None,
 ) -> tuple[TimingPath, MotionPath, Correspondence, list[Anchor]]:
     """Timing path, the motion path anchors follow, correspondence and anchors of a take of ``motion``."""
     from retime import take3d as _t3
@@ -535,7 +736,8 @@ def _match(
     else:
         corr = correspondence or correspond(opts.method, motion, timing, u)
     corr.validate(len(motion.t), len(timing.t))
-    anchors = build_anchors(anchor_motion, timing, corr, o, notes)
+    keys = follow_anchors(anchor_motion, timing, corr, knot_times) if knot_times is not None else None
+    anchors = build_anchors(anchor_motion, timing, corr, o, notes, keys)
     return timing, anchor_motion, corr, anchors
 
 
@@ -768,13 +970,13 @@ def retime_animation(
     if motion is None:
         motion = motion_path(scene, animation, target, view_factory, opts.samples)
     _check_moves(motion, tname)
-    timing, anchor_motion, corr, anchors = _match(
-        motion, perf_t, perf_xy, perf_z, opts, o, correspondence, performance_name, notes
-    )
-
     key_times = np.unique(np.concatenate([c.curve.times for c in chans]))
     knot_ok = _knot_mask(key_times, driving)
     knots = key_times[knot_ok]
+    timing, anchor_motion, corr, anchors = _match(
+        motion, perf_t, perf_xy, perf_z, opts, o, correspondence, performance_name, notes, knots
+    )
+
     new_knots = desired_times(knots, anchors, anchor_motion, timing)
     new_knots = _strictly_increasing(new_knots, gap)
     first_old = float(key_times[0])

@@ -561,6 +561,7 @@ def robust_match(
     trim: float = 0.05,
     cut_tolerance: float = 0.002,
     in_place_rel: float = 0.02,
+    end_radius: tuple[float, float] | None = None,
 ) -> DenseMatch:
     """Match a sketch to a motion path, robust to similarity, wobble and overshoot.
 
@@ -615,6 +616,13 @@ def robust_match(
         the path's size is preferred when it fits as well (within
         ``cut_tolerance``) as the best one: it settles which of the equally
         good matches of a path whose ends run straight on is meant.
+    end_radius : (float, float), optional
+        Radii about the path's first and last point, pixels (motion path
+        units).  An open start may only be cut within the take's first
+        visit to the first radius (its run of samples inside it), an open
+        end only within its last visit to the second: the order along the
+        take decides where a path that comes back to its ends, or repeats
+        itself, begins and ends.  None: anywhere within ``max_cut``.
 
     Returns
     -------
@@ -638,6 +646,11 @@ def robust_match(
         frac = so / max(so[-1], 1e-300)
         start_ok = (frac <= max_cut) if o_start else (np.arange(m) == 0)
         end_ok = (frac >= 1.0 - max_cut) if o_end else (np.arange(m) == m - 1)
+        if end_radius is not None:
+            if o_start:
+                start_ok &= _first_visit(X, M[0], end_radius[0])
+            if o_end:
+                end_ok &= _first_visit(X[::-1], M[-1], end_radius[1])[::-1]
         path, cost = _slope_dp_points(M, X, tM, tX, 1.0 / (size * size), tangent_weight, start_ok, end_ok, max_slope)
         i, j = path[:, 0], path[:, 1]
         cnt = np.bincount(i, minlength=n)
@@ -708,6 +721,167 @@ def robust_match(
             and float(np.max(np.linalg.norm(in_place.transform(sk.P) - sk.P, axis=1))) <= in_place_rel * size):
         return in_place
     return _prefer_uncut(best, fit, starts[0], sk.s_orig[-1], open_start, open_end, cut_tolerance)
+
+
+def similarity_fit_to_lines(src: np.ndarray, dst: np.ndarray, normals: np.ndarray, weights: np.ndarray,
+                            along: float = 0.05) -> Similarity:
+    """The 2-D similarity taking points ``src`` onto the lines through ``dst`` with ``normals``.
+
+    Minimises ``sum w [((T(src) − dst) · n)² + along² ‖T(src) − dst‖²]``:
+    the distance to the path's tangent line at the matched point (so where
+    along the path a point was matched, which a dwell or a hook shifts,
+    does not pull the fit), plus a little of the plain distance so a
+    straight path is still held in place along itself.  In the
+    parametrisation ``T(x) = [[a, −b], [b, a]] x + t`` this is linear least
+    squares.
+
+    Parameters
+    ----------
+    src, dst : ndarray, shape (k, 2)
+        Matched sketch and path points, pixels.
+    normals : ndarray, shape (k, 2)
+        Unit normals of the path at ``dst``.
+    weights : ndarray, shape (k,)
+    along : float
+        Relative weight of the plain distance.
+
+    Returns
+    -------
+    Similarity
+    """
+    x, y = src[:, 0], src[:, 1]
+    nx, ny = normals[:, 0], normals[:, 1]
+    # rows: the normal component, and (weighted by `along`) the x and y components
+    A_n = np.column_stack([nx * x + ny * y, -nx * y + ny * x, nx, ny])
+    b_n = nx * dst[:, 0] + ny * dst[:, 1]
+    one, zero = np.ones_like(x), np.zeros_like(x)
+    A_x = np.column_stack([x, -y, one, zero]) * along
+    A_y = np.column_stack([y, x, zero, one]) * along
+    sw = np.sqrt(np.asarray(weights, dtype=np.float64))
+    A = np.vstack([A_n * sw[:, None], A_x * sw[:, None], A_y * sw[:, None]])
+    b = np.concatenate([b_n * sw, dst[:, 0] * along * sw, dst[:, 1] * along * sw])
+    sol, *_ = np.linalg.lstsq(A, b, rcond=None)
+    a, bb, tx, ty = (float(v) for v in sol)
+    scale = float(np.hypot(a, bb))
+    return Similarity(scale, float(np.arctan2(bb, a)), np.array([tx, ty]))
+
+
+def refine_match(dm: DenseMatch, motion_screen: np.ndarray, motion_arc: np.ndarray, sketch: np.ndarray,
+                 sketch_arc: np.ndarray, *, n: int, open_start: bool = True, open_end: bool = True,
+                 end_radius: tuple[float, float] | None = None, rounds: int = 3, trim: float = 0.02,
+                 raw: np.ndarray | None = None, in_place_tol: float = 0.002) -> DenseMatch:
+    """A match refitted point to point: the similarity from matched pairs, then aligned again at ``n`` samples.
+
+    The fit rounds of :func:`robust_match` pair the path with the sketch by
+    proportional arc length, which a sketch that dwells, hooks or cuts
+    corners stretches unevenly; fitted to the matched points themselves
+    (iterated closest points along the alignment), a take drawn over the
+    path comes out in place to a fraction of a pixel.  A round is kept only
+    while it lowers the residual (its median and 95th percentile).
+
+    Parameters
+    ----------
+    dm : DenseMatch
+        The match to start from.
+    motion_screen, motion_arc, sketch, sketch_arc
+        As for :func:`robust_match`.
+    n : int
+        Motion-path samples of each alignment.
+    open_start, open_end, end_radius
+        As for :func:`robust_match`.
+    rounds : int
+        Most refits.
+    trim : float
+        Fraction of the path's arc at each end left out of the fit.
+    raw : ndarray, shape like ``sketch``, optional
+        The sketch's positions before smoothing (same samples): the fit
+        uses them, since smoothing cuts corners and would pull it inwards.
+    in_place_tol : float
+        The take as drawn (no normalisation) is kept when its residual's
+        median and 95th percentile are within this fraction of the path's
+        size of the refitted match's.
+
+    Returns
+    -------
+    DenseMatch
+    """
+    sk = np.asarray(sketch if raw is None else raw, dtype=np.float64)
+    sa = np.asarray(sketch_arc, dtype=np.float64)
+    au, first = np.unique(sa, return_index=True)
+    skp = sk[first]
+    M, sM = resample_by_arc(motion_screen, motion_arc, n)
+    best = dm
+    Lm = float(motion_arc[-1])
+
+    size = float(np.linalg.norm(np.ptp(M, axis=0))) or Lm
+    centre = M.mean(axis=0)
+
+    def near(tr) -> bool:
+        # a polish of the coarse fit, not another fit: within 10 % of scale, 10 degrees and 10 % of the size
+        t0 = dm.transform
+        if not isinstance(tr, Similarity) or not isinstance(t0, Similarity):
+            return True
+        moved = float(np.linalg.norm(tr(centre[None])[0] - t0(centre[None])[0]))
+        return (abs(np.log(tr.scale / t0.scale)) <= 0.1 and _rotation_change(t0, tr) <= np.deg2rad(10.0)
+                and moved <= 0.1 * size)
+
+    def score(d: DenseMatch) -> tuple[float, float]:
+        return float(np.median(d.residual)), float(np.percentile(d.residual, 95))
+
+    for _ in range(max(0, rounds)):
+        Mi = _interp_cols(best.s_motion, sM, M) if best.s_motion.shape[0] != n else M
+        src = _interp_cols(best.s_timing, au, skp)
+        w = 1.0 / (1.0 + (best.residual / 0.05) ** 2)
+        w[(best.s_motion < trim * Lm) | (best.s_motion > (1 - trim) * Lm)] = 0.0
+        if not np.any(w > 0):
+            break
+        if Mi.shape[1] == 2:
+            nrm = _unit_tangents(Mi)[:, ::-1] * np.array([-1.0, 1.0])
+            tr = similarity_fit_to_lines(src, Mi, nrm, w)
+        else:
+            tr = _similarity_fit(src, Mi, w)
+        if not (np.isfinite(tr.scale) and tr.scale > 0):
+            break
+        try:
+            cand = robust_match(motion_screen, motion_arc, sketch, sketch_arc, n=n, open_start=open_start,
+                                open_end=open_end, transform=tr, end_radius=end_radius)
+        except CorrespondenceError:
+            break
+        a, b = score(cand), score(best)
+        if not (a[0] < b[0] and a[1] <= b[1] * (1 + 1e-6)):
+            break
+        best = cand
+    # a take drawn over the path stays where it was drawn when that fits as well: along a straight or
+    # gently curved path a shift along it costs the fit nothing, but it moves every key in time
+    if dm.transform.__class__ is Similarity:
+        try:
+            ident = robust_match(motion_screen, motion_arc, sketch, sketch_arc, n=n, open_start=open_start,
+                                 open_end=open_end, transform=Similarity(1.0, 0.0, np.zeros(2)),
+                                 end_radius=end_radius)
+        except CorrespondenceError:
+            ident = None
+        if ident is not None and near(ident.transform):
+            a, b = score(ident), score(best)
+            if a[0] <= b[0] + in_place_tol and a[1] <= b[1] + in_place_tol:
+                best = ident
+    return best
+
+
+def _first_visit(X: np.ndarray, p: np.ndarray, radius: float) -> np.ndarray:
+    """True up to the end of the first run of samples of ``X`` (m, d) within ``radius`` of ``p``.
+
+    All True when ``X`` never comes that close (nothing to go by).
+    """
+    inside = np.linalg.norm(X - p, axis=1) <= radius
+    m = X.shape[0]
+    if not np.any(inside):
+        return np.ones(m, dtype=bool)
+    j0 = int(np.argmax(inside))
+    out_after = np.nonzero(~inside[j0:])[0]
+    j1 = m - 1 if out_after.size == 0 else j0 + int(out_after[0]) - 1
+    ok = np.zeros(m, dtype=bool)
+    ok[: j1 + 1] = True
+    return ok
 
 
 def _fits_as_well(dm: DenseMatch, ref: DenseMatch, tolerance: float) -> bool:

@@ -1,0 +1,386 @@
+"""Key times that follow the pen: each key gets the moment the performer passed its point.
+
+A correspondence (a dense alignment or a few matched features) says
+roughly where on the take each part of the motion path was performed.
+Spreading time between sparse correspondences by arc-length fraction, as
+the paper does, loses whatever the pen did in between: a pause inside a
+segment, a hook at a reversal that adds arc the path does not have, the
+pen slowing into a corner.  This module reads each key's time off the take
+itself, at full sample resolution, near where the coarse map puts it:
+
+``pass``
+    the path runs through the key (its direction turns by less than
+    ``turn_angle``): the key's time is when the pen crosses the line
+    through the key's point normal to the path (interpolated between
+    samples, so neither the sample rate nor a lateral wobble matters).
+    Where the pen crosses that line several times (it dwelt at the key),
+    the middle of the first and last crossing.
+``turn``
+    the path turns sharply or reverses at the key (a bounce, a corner, an
+    out-and-back with zero tangents): the key's time is the pen's own
+    turning point, the middle of the span over which the pen is within
+    ``level`` pixels of its furthest reach into the corner (so a dwell or
+    a small hook at the reversal is centred, not cut at one side).
+
+Every threshold scales with the path's size on screen.  The coarse map
+only chooses the search window: half the way to each neighbouring key,
+so it may be off by almost half a key spacing without changing a result.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from retime.paths import MotionPath, TimingPath
+
+PASS, TURN = "pass", "turn"
+
+
+@dataclass
+class KeyTimes:
+    """Performance times of keys read off the take (:func:`follow_keys`).
+
+    Attributes
+    ----------
+    T : ndarray, shape (k,)
+        Seconds of performance time (from the take's first sample), non-decreasing.
+    confidence : ndarray, shape (k,)
+        0..1 from the pen's distance to the key's point at ``T`` after
+        alignment, relative to the path's size.
+    kind : list of str
+        ``"pass"`` or ``"turn"`` per key.
+    distance : ndarray, shape (k,)
+        That distance, pixels of the motion path's view.
+    """
+
+    T: np.ndarray
+    confidence: np.ndarray
+    kind: list[str]
+    distance: np.ndarray
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return v / np.where(n > 0, n, 1.0)
+
+
+def key_directions(motion: MotionPath, idx: np.ndarray, reach: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit directions in which the path arrives at and leaves each key, on screen.
+
+    Parameters
+    ----------
+    motion : MotionPath
+    idx : ndarray of int, shape (k,)
+        Motion samples of the keys.
+    reach : ndarray, shape (k,)
+        Arc distance, pixels, over which each direction is taken.
+
+    Returns
+    -------
+    t_in, t_out : ndarray, shape (k, 2)
+        Unit vectors (zero where the path does not move on that side).
+    """
+    s = motion.arc[idx]
+    L = float(motion.arc[-1])
+    au, first = np.unique(motion.arc, return_index=True)
+    pts = motion.screen[first]
+
+    def at(q: np.ndarray) -> np.ndarray:
+        q = np.clip(q, 0.0, L)
+        return np.column_stack([np.interp(q, au, pts[:, 0]), np.interp(q, au, pts[:, 1])])
+
+    p = motion.screen[idx]
+    return _unit(p - at(s - reach)), _unit(at(s + reach) - p)
+
+
+def _vertex(t: np.ndarray, g: np.ndarray) -> float:
+    """Time of the vertex of the parabola through three samples (the middle one when it is flat)."""
+    c = np.polyfit(t - t[1], g, 2)
+    if not c[0] < 0:
+        return float(t[1])
+    return float(t[1] + np.clip(-c[1] / (2 * c[0]), t[0] - t[1], t[2] - t[1]))
+
+
+def _run_above(g: np.ndarray, j: int, lev: float) -> tuple[int, int]:
+    """The contiguous run of samples around ``j`` where ``g >= lev`` (inclusive bounds)."""
+    above = g >= lev
+    left = j
+    below_l = np.nonzero(~above[:j])[0]
+    left = int(below_l[-1]) + 1 if below_l.size else 0
+    below_r = np.nonzero(~above[j + 1 :])[0]
+    right = j + int(below_r[0]) if below_r.size else g.shape[0] - 1
+    return left, right
+
+
+def _crossings(g: np.ndarray, t: np.ndarray, level: float, up: bool) -> np.ndarray:
+    """Times (interpolated) at which ``g`` crosses ``level`` upwards (or downwards)."""
+    a, b = g[:-1] - level, g[1:] - level
+    m = (a < 0) & (b >= 0) if up else (a >= 0) & (b < 0)
+    k = np.nonzero(m)[0]
+    if k.size == 0:
+        return np.zeros(0)
+    f = a[k] / (a[k] - b[k])
+    return t[k] + f * (t[k + 1] - t[k])
+
+
+def jitter_level(t: np.ndarray, points: np.ndarray, size: float, window: float = 0.04, factor: float = 3.0,
+                 floor_rel: float = 1e-4) -> float:
+    """How far the pen shakes about its own smooth course: ``factor`` robust sigmas, pixels.
+
+    The residual of the take against itself smoothed over ``window``
+    seconds holds jitter and tremor (8-12 Hz) but little of the stroke;
+    its median absolute deviation, pooled over both axes, is robust to the
+    few sharp turns where the smoothing cuts a corner.
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        Sample times, seconds.
+    points : ndarray, shape (n, d)
+        Positions, pixels.
+    size : float
+        The path's size, pixels; the result is at least ``floor_rel`` of it.
+    """
+    from scipy.ndimage import gaussian_filter1d
+
+    n = points.shape[0]
+    if n < 8:
+        return max(floor_rel * size, 1e-9)
+    dt = float(np.median(np.diff(t)))
+    sig = window / dt if dt > 0 else 3.0
+    r = points - gaussian_filter1d(points, max(sig, 1.0), axis=0, mode="nearest")
+    mad = float(np.median(np.abs(r - np.median(r, axis=0))))
+    return max(factor * 1.4826 * mad, floor_rel * size)
+
+
+def follow_keys(
+    motion: MotionPath,
+    timing: TimingPath,
+    aligned: np.ndarray,
+    key_idx: np.ndarray,
+    s_motion: np.ndarray,
+    s_timing: np.ndarray,
+    *,
+    raw: np.ndarray | None = None,
+    turn_angle: float = 50.0,
+    level: float | None = None,
+    reach_rel: float = 0.01,
+) -> KeyTimes:
+    """Performance time of each key: when the pen passed (or turned at) the key's point.
+
+    Parameters
+    ----------
+    motion : MotionPath
+    timing : TimingPath
+    aligned : ndarray, shape (n, 2)
+        The take's positions (``timing.smooth``) mapped onto the motion
+        path's screen by the correspondence's normalisation, pixels.
+    key_idx : ndarray of int, shape (k,)
+        Motion samples of the keys, increasing, none at either end of the
+        path (the ends of the match are found by the correspondence).
+    s_motion, s_timing : ndarray, shape (m,)
+        The coarse map: motion arc positions (increasing) and the matched
+        take arc positions (``timing.arc``, non-decreasing), pixels.
+    raw : ndarray, shape (n, 2), optional
+        The take's unsmoothed positions (``timing.screen``) under the same
+        normalisation: turns are read on them, since smoothing moves the
+        tip of a turn that is sharper on one side than the other.
+    turn_angle : float
+        Degrees: a key where the path's direction turns by more than this
+        is a ``turn``, else a ``pass``.
+    level : float, optional
+        ``level`` of a turn, pixels (default :func:`jitter_level` of the
+        aligned take: just above its jitter and tremor, so a clean take's
+        turn is read at its very tip and a shaky one's dwell is centred).
+    reach_rel : float
+        Arc over which the path's directions at a key are taken, fraction
+        of the path's size (at most 0.45 of the arc to a neighbouring key).
+
+    Returns
+    -------
+    KeyTimes
+    """
+    key_idx = np.asarray(key_idx, dtype=np.int64)
+    k = key_idx.shape[0]
+    size = max(motion.size, 1e-300)
+    T_all, arc_t = timing.t, timing.arc
+    n = T_all.shape[0]
+    if k == 0:
+        return KeyTimes(np.zeros(0), np.zeros(0), [], np.zeros(0))
+    s_key = motion.arc[key_idx]
+    sig = np.interp(s_key, s_motion, s_timing)
+    # windows: half way to the neighbouring keys' predicted points on the take (the ends of the match beyond)
+    sig_ext = np.concatenate([[s_timing[0]], sig, [s_timing[-1]]])
+    # at least a few steps of the coarse map either side: it is no more precise than its own sampling
+    step = 2.0 * float(s_timing[-1] - s_timing[0]) / max(s_timing.shape[0] - 1, 1)
+    lo_s = sig - np.maximum(0.5 * (sig - sig_ext[:-2]), step)
+    hi_s = sig + np.maximum(0.5 * (sig_ext[2:] - sig), step)
+    j_lo = np.clip(np.searchsorted(arc_t, lo_s, side="left") - 1, 0, n - 1)
+    j_hi = np.clip(np.searchsorted(arc_t, hi_s, side="right"), 0, n - 1)
+    s_ext = np.concatenate([[0.0], s_key, [float(motion.arc[-1])]])
+    gaps = np.minimum(s_key - s_ext[:-2], s_ext[2:] - s_key)
+    reach = np.maximum(np.minimum(reach_rel * size, 0.45 * gaps), 1e-9 * size)
+    t_in, t_out = key_directions(motion, key_idx, reach)
+    cos_turn = float(np.cos(np.deg2rad(turn_angle)))
+    if level is None:
+        level = jitter_level(timing.t, aligned if raw is None else raw, size)
+    T = np.empty(k)
+    dist = np.empty(k)
+    kinds: list[str] = []
+    for q in range(k):
+        a, b = int(j_lo[q]), int(j_hi[q])
+        if b - a < 2:
+            a, b = max(0, a - 1), min(n - 1, b + 1)
+        P = motion.screen[key_idx[q]]
+        X = aligned[a : b + 1]
+        Xr = X if raw is None else raw[a : b + 1]
+        tt = T_all[a : b + 1]
+        ti, to = t_in[q], t_out[q]
+        moving_in, moving_out = bool(np.any(ti)), bool(np.any(to))
+        if moving_in and moving_out and float(ti @ to) < cos_turn:
+            kinds.append(TURN)
+            d = _unit(ti - to)
+            g = (Xr - P) @ d
+            jm = int(np.argmax(g))
+            left, right = _run_above(g, jm, g[jm] - level)
+            # the shake at this turn: a parabola's residual over the run (and as much either side); a clean
+            # take's turn is then read at its tip, a shaky one's over the whole dwell
+            w = max(right - left, 2)
+            a0, a1 = max(0, left - w), min(g.shape[0] - 1, right + w)
+            if a1 - a0 >= 4:
+                x = tt[a0 : a1 + 1] - tt[jm]
+                coef = np.polyfit(x, g[a0 : a1 + 1], 2)
+                shake = 3.0 * float(np.std(g[a0 : a1 + 1] - np.polyval(coef, x)))
+                lev_q = min(level, max(shake, 1e-4 * size))
+                left, right = _run_above(g, jm, g[jm] - lev_q)
+                lev = g[jm] - lev_q
+            else:
+                lev = g[jm] - level
+            if right - left <= 4 and 0 < jm < g.shape[0] - 1:
+                # a sharp tip and no dwell: the vertex of the parabola through the three samples at the tip
+                T[q] = _vertex(tt[jm - 1 : jm + 2], g[jm - 1 : jm + 2])
+            else:
+                t0 = tt[left] if left == 0 else tt[left - 1] + (lev - g[left - 1]) / (g[left] - g[left - 1]) * (
+                    tt[left] - tt[left - 1])
+                t1 = tt[right] if right == g.shape[0] - 1 else tt[right] + (g[right] - lev) / (
+                    g[right] - g[right + 1]) * (tt[right + 1] - tt[right])
+                T[q] = 0.5 * (t0 + t1)
+        else:
+            kinds.append(PASS)
+            d = _unit(ti + to) if (moving_in or moving_out) else np.zeros(2)
+            cr = _crossings((X - P) @ d, tt, 0.0, True) if np.any(d) else np.zeros(0)
+            if cr.size:
+                if cr.size > 1:
+                    # several crossings: the pen dwelt or shivered at the key, or the window reaches another
+                    # pass of the line: the crossings closest to the key's point (within the shake)
+                    xc = np.column_stack([np.interp(cr, tt, X[:, c]) for c in range(X.shape[1])])
+                    dc = np.linalg.norm(xc - P, axis=1)
+                    cr = cr[dc <= dc.min() + 2.0 * level]
+                T[q] = 0.5 * (cr[0] + cr[-1])
+            else:  # no crossing in the window: the nearest point
+                dd = np.linalg.norm(X - P, axis=1)
+                T[q] = tt[int(np.argmin(dd))]
+        xi = np.column_stack([np.interp(T[q], T_all, aligned[:, c]) for c in range(aligned.shape[1])])[0]
+        dist[q] = float(np.linalg.norm(xi - P))
+    T = np.maximum.accumulate(T)
+    conf = 1.0 / (1.0 + (dist / (0.05 * size)) ** 2)
+    return KeyTimes(T, conf, kinds, dist)
+
+
+def rest_edge(
+    t: np.ndarray,
+    X: np.ndarray,
+    direction: np.ndarray,
+    j_rest: int,
+    j_move: int,
+    reach: float,
+    noise: float,
+    min_rest: float = 0.12,
+) -> float | None:
+    """When the pen leaves (or reaches) a point where it rests: the onset of its motion, extrapolated.
+
+    The pen eases out of a rest: its distance from the resting point grows
+    like ``a (t − t0)^p`` (``p = 3`` for a minimum-jerk start, 2 for a
+    constant push), so the first time it is measurably away comes late by
+    however long the distance takes to exceed the shake.  Over the samples
+    between ``2 noise`` and ``0.05 reach`` from the rest, ``g^(1/p)`` is
+    fitted by a straight line in time for ``p`` in 1..3 (the best fit
+    wins) and extrapolated to zero.
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        Sample times, seconds.
+    X : ndarray, shape (n, d)
+        Pen positions, pixels.
+    direction : ndarray, shape (d,)
+        Unit direction the pen moves in as it leaves.
+    j_rest : int
+        A sample where the pen rests.
+    j_move : int
+        A later sample (earlier, to find an arrival) where it is well on its
+        way; the search runs from ``j_rest`` towards ``j_move``.
+    reach : float
+        Distance, pixels, of the first key along the way (the scale of the
+        movement).
+    noise : float
+        The pen's shake, pixels (:func:`jitter_level`).
+    min_rest : float
+        Seconds the pen must stay within the shake from ``j_rest`` on for
+        a rest (else it is already moving and there is no onset to find).
+
+    Returns
+    -------
+    float or None
+        Seconds; None when the samples do not show an onset.
+    """
+    step = 1 if j_move >= j_rest else -1
+    js = np.arange(j_rest, j_move + step, step)
+    if js.size < 4:
+        return None
+    # the rest: at least ``min_rest`` seconds (and 3 samples) still within the shake
+    rest_n = max(3, int(np.searchsorted(step * (t[js] - t[js[0]]), min_rest)))
+    if rest_n >= js.size:
+        return None
+    # where it rests: the first few samples (a slow start moves the median of a longer stretch)
+    base = np.median(X[js[: min(rest_n, 5)]], axis=0)
+    g = (X[js] - base) @ direction
+    lo = max(2.0 * noise, 0.5)  # pixels: sub-pixel motion is a rest for any pointing device
+    hi = max(0.05 * reach, 3.0 * lo)
+    if float(np.ptp(g[:rest_n])) > lo:
+        return None  # the pen does not rest there: it is moving from the first sample on
+    above = np.nonzero(g > hi)[0]
+    if above.size == 0:
+        return None
+    jb = int(above[0])
+    below = np.nonzero(g[:jb] <= lo)[0]
+    if below.size == 0:
+        return None
+    ja = int(below[-1])
+    sel = np.arange(ja + 1, jb + 1)
+    sel = sel[g[sel] > lo]
+    if sel.size < 3:
+        # too few samples between the shake and the reach: where the pen crossed the shake
+        k = ja
+        f = (lo - g[k]) / (g[k + 1] - g[k]) if g[k + 1] != g[k] else 0.0
+        return float(t[js[k]] + f * (t[js[k + 1]] - t[js[k]]))
+    tt = t[js[sel]]
+    best = None
+    for p in (1.0, 1.5, 2.0, 2.5, 3.0):
+        y = g[sel] ** (1.0 / p)
+        A = np.column_stack([tt, np.ones_like(tt)])
+        coef, res, *_ = np.linalg.lstsq(A, y, rcond=None)
+        if not coef[0] * step > 0:
+            continue
+        r = float(np.sqrt(np.mean((A @ coef - y) ** 2)) / max(np.ptp(y), 1e-300))
+        t0 = -coef[1] / coef[0]
+        if best is None or r < best[0]:
+            best = (r, t0)
+    if best is None:
+        return None
+    t0 = float(best[1])
+    # never before the rest's own samples nor past the first clear sample of motion
+    lim_a, lim_b = float(t[js[0]]), float(t[js[sel[0]]])
+    return float(np.clip(t0, min(lim_a, lim_b), max(lim_a, lim_b)))

@@ -1,0 +1,84 @@
+"""Each failure class of the timing-fidelity issue, as a regression test whose truth is the performer model's.
+
+The takes come from :mod:`capture.performer` through the benchmark's scene
+generators (``benchmarks/fidelity_scenes.py``): a simulated hand traces
+each path with a lag at the start, power-law speed, minimum-jerk moves,
+dwells and hooks at reversals, tremor and drift, and reports exactly when
+it passed every key.  Errors are in frames at 24 fps; the bounds are the
+ones ``python benchmarks/bench_fidelity.py`` shows the default method
+meeting, with some room, and well below what it gave before (noted per
+test).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from benchmarks.fidelity_scenes import FPS, all_scenes, make_take
+from retime.retime import RetimeOptions, retime_animation
+
+
+def _errors(fs, preset: str, seed: int = 0, method: str = "auto") -> tuple[np.ndarray, object]:
+    case = make_take(fs, preset, seed)
+    take = case.take
+    res = retime_animation(fs.scene, fs.animation, fs.target, fs.view_factory(), take.t, take.xy[:, :2],
+                           RetimeOptions(method=method), measure=False)
+    perf = np.asarray(res.warp(case.knots), dtype=np.float64) - res.offset
+    return (perf - case.truth) * FPS, case
+
+
+def _scenes(cls: str):
+    return all_scenes((cls,))
+
+
+def test_reaction_lag_at_the_start_is_not_the_first_key():
+    # the pen sits at the start for ~0.15 s before moving: the first key is when it leaves
+    # (was: the take's first sample, 3-6 frames early)
+    fs = _scenes("letters")[0]
+    err, case = _errors(fs, "careful")
+    assert case.take.lag > 0.05
+    assert abs(err[0]) <= 2.0
+
+
+@pytest.mark.parametrize("preset", ["careful", "careful-jitterfree"])
+def test_zero_tangent_turnarounds_land_on_the_turn(preset):
+    # out and back with zero tangents at the reversals (was: up to 6 frames off)
+    for fs in _scenes("turnaround"):
+        err, _ = _errors(fs, preset)
+        assert np.median(np.abs(err)) <= 0.25, fs.name
+        assert np.max(np.abs(err)) <= 1.5, fs.name
+
+
+def test_a_hold_is_timed_by_when_the_pen_comes_to_rest():
+    # an ease into a hold: arrival from the pen's motion, not a distance radius (was: 11 frames early)
+    for fs in _scenes("hold"):
+        err, _ = _errors(fs, "careful")
+        assert np.max(np.abs(err)) <= 4.0, (fs.name, err)
+
+
+def test_400_key_bounce_keeps_every_key():
+    # 200 bounces in one view (was: ~100 frames off on average with default options)
+    fs = _scenes("bounce400")[0]
+    err, case = _errors(fs, "careful")
+    assert case.knots.shape[0] >= 400
+    assert np.mean(np.abs(err)) <= 0.25
+    assert np.max(np.abs(err)) <= 1.0
+
+
+def test_hand_drawn_strokes_follow_the_pen():
+    # letters with real pauses at cusps and hooks at reversals (was: up to 4 frames p90, 6 worst)
+    for fs in _scenes("letters"):
+        err, _ = _errors(fs, "careful")
+        assert np.median(np.abs(err)) <= 0.1, fs.name
+        assert np.max(np.abs(err)) <= 2.0, fs.name
+
+
+def test_the_paper_minmax_is_unchanged_by_following():
+    # following the pen is the default's; the paper's method keeps its arc-length mapping
+    fs = _scenes("turnaround")[0]
+    case = make_take(fs, "careful", 0)
+    take = case.take
+    res = retime_animation(fs.scene, fs.animation, fs.target, fs.view_factory(), take.t, take.xy[:, :2],
+                           RetimeOptions(method="minmax"), measure=False)
+    assert not any(a.kind == "key" for a in res.anchors)
