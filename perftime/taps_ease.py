@@ -35,7 +35,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ease", action="store_true",
                    help="after retiming, set each key's Bezier handle time offsets so the speed entering and "
                         "leaving it follows the performance's speed there (path unchanged); LINEAR, STEP and glTF "
-                        "CUBICSPLINE keys cannot ease and are left as they are")
+                        "CUBICSPLINE keys (unless OUT is a perftime .json scene) cannot ease and are left as they are")
     p.add_argument("--ease-window", type=float, default=None, metavar="SECONDS",
                    help="with --ease: how long a stretch of the take on each side of a key gives its speed "
                         "(default 0.03)")
