@@ -133,6 +133,8 @@ def run_taps(args: argparse.Namespace) -> int:
     for opt, bad in (("--ease", args.ease), ("--pin", args.pin), ("--plot", args.plot)):
         if bad:
             raise UserError(f"{opt} cannot be used with --taps (taps have no stroke: no speed, no path to match)")
+    if getattr(args, "shift_to_zero", False):
+        raise UserError("--shift-to-zero cannot be used with --taps: put the first key where you want it with --start S")
     if args.snap and not args.fps:
         raise UserError("--snap needs --fps N")
     if args.fps is not None and not args.fps > 0:
