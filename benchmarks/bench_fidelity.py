@@ -5,6 +5,8 @@ Run::
     python benchmarks/bench_fidelity.py                # every scene, 3 seeds per preset (a few minutes)
     python benchmarks/bench_fidelity.py --quick        # a subset, one seed (under a minute)
     python benchmarks/bench_fidelity.py --method auto  # one method (plus the DTW baseline)
+    python benchmarks/bench_fidelity.py --scene bounce400 --by-scene   # one class (or a name part), per scene
+    python benchmarks/bench_fidelity.py --json errors.json             # every key's error, for diffs
 
 For every scene of :mod:`benchmarks.fidelity_scenes` (the bundled scenes and
 generated ones: zero-tangent turnarounds, eases into holds, a 400-key bounce,
@@ -33,10 +35,19 @@ its point (the first key: the last sample matched to the start; the last
 key: the first sample matched to the end; a hold's two keys: the first and
 the last sample matched to it).
 
-Printed: median / p90 / worst |error| per method, per scene class and per
-preset, failures (a method's exception is counted and printed, its keys
-scored as the take's whole duration), then the issue's must-show figures,
-each with its target and PASS/FAIL.  Progress goes to stderr.
+Printed, for each preset:
+
+* median / p90 / worst |error| per method and scene class, with failures
+  (a method's exception is counted and printed, its keys scored as the
+  take's whole duration) and seconds per take;
+* the same by what the pen does at the key (``PerformedTake.key_kind``:
+  start, pass, turn, arrive, leave, end);
+* the stops once more against the movement onset / offset (speed at 5 % of
+  the submovement's peak: ``PerformedTake.onset_truth``), since a
+  minimum-jerk stop creeps over its last fraction of a pixel;
+
+then the must-show figures of issue 12, each with its target and
+PASS/FAIL (rows in parentheses are information).  Progress goes to stderr.
 """
 
 from __future__ import annotations

@@ -4,6 +4,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
@@ -43,3 +44,24 @@ def test_an_exact_correspondence_puts_every_key_at_the_performers_truth():
                                measure=False)
         err = (res.warp(case.knots) - res.offset - case.truth) * FPS
         assert np.abs(err).max() <= 0.6 * FPS / case.take.rate + 1e-9, fs.name  # the nearest sample: half an interval
+
+
+def test_the_coarse_to_fine_dtw_finds_the_full_dtw_path_on_a_take():
+    from benchmarks.bench_fidelity import dtw_path
+    from benchmarks.fidelity_scenes import make_take, turnaround_scenes
+
+    case = make_take(turnaround_scenes()[1], "sloppy", 0)
+    arc = case.motion.arc
+    s = np.linspace(0, arc[-1], 1400)
+    a = np.column_stack([np.interp(s, arc, case.motion.screen[:, j]) for j in range(2)])
+    b = case.take.xy
+    full = dtw_path(a, b, coarse=5000)  # one full table
+    banded = dtw_path(a, b, coarse=300, radius=2)  # decimated first, then a band around it
+    for ii, jj in (full, banded):
+        assert ii[0] == 0 and jj[0] == 0 and ii[-1] == a.shape[0] - 1 and jj[-1] == b.shape[0] - 1
+        assert np.all(np.diff(ii) >= 0) and np.all(np.diff(jj) >= 0) and np.all(np.diff(ii) + np.diff(jj) >= 1)
+
+    def cost(ii, jj):
+        return float(np.linalg.norm(a[ii] - b[jj], axis=1).sum())
+
+    assert cost(*banded) == pytest.approx(cost(*full), rel=1e-9)
