@@ -121,3 +121,26 @@ def test_existing_output_needs_force_and_the_scene_is_never_overwritten(work, ca
     code, out, err = run(["path", work / "bounce.gltf", "-o", work / "bounce.gltf", "--force"], capsys)
     assert code == 2 and (work / "bounce.gltf").read_bytes() == before
     assert not [p for p in work.iterdir() if ".tmp-" in p.name]
+
+
+def test_every_command_in_the_taps_and_ease_docs_parses():
+    """docs/taps-and-ease.md and the README section name only options the commands have."""
+    import re
+    import shlex
+    from pathlib import Path
+
+    from perftime.cli import build_parser
+
+    root = Path(__file__).resolve().parents[1]
+    text = (root / "docs" / "taps-and-ease.md").read_text(encoding="utf-8")
+    readme = (root / "README.md").read_text(encoding="utf-8")
+    text += readme[readme.index("## The path as a file, tap timing"):]
+    lines = [m.group(1) for m in re.finditer(r"^\s*(perftime (?:path|retime) .*)$", text, flags=re.M)]
+    assert len(lines) >= 8
+    parser = build_parser()
+    for line in lines:
+        argv = shlex.split(line.split("#")[0])[1:]
+        try:
+            parser.parse_args(argv)
+        except SystemExit:  # argparse's way of saying no
+            pytest.fail(f"the docs' command does not parse: {line}")
