@@ -770,7 +770,7 @@ def perform(
     xs, ts = xs[o], ts[o]
     if np.any(np.diff(ts) <= 0):  # equal clock times only where a dwell lasts 0 s
         ts = ts + np.arange(ts.shape[0]) * 1e-13
-    move_start, move_end = lag, float(ts[-1])
+    move_end = float(ts[-1])  # clock time the pen reaches the end
 
     # ---- samples on the clock
     t_total = move_end + (0.0 if ends_hold else params.end_rest)
