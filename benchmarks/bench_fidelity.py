@@ -72,7 +72,7 @@ PRESETS = ("careful", "sloppy")
 DTW_SPACING = 0.5  #: px between the baseline's motion-path points (at most DTW_MAX_ROWS of them)
 DTW_MAX_ROWS = 12000
 QUICK_SCENES = ("bounce.gltf", "pendulum.gltf", "turn-cubicspline", "turn-shuttle", "ease-final-hold",
-                "mid-hold", "bounce-400keys", "pendulum-retrace", "loops", "letter-brace", "letter-m")
+                "mid-hold", "bounce-400keys", "pendulum-retrace", "letter-brace")
 
 
 # --------------------------------------------------------------------------- DTW baseline
