@@ -180,3 +180,16 @@ def test_cli_bad_taps_one_line_exit_2(work, capsys, content, extra, message):
     assert code == 2
     assert message in err and len(err.strip().splitlines()) == 1
     assert not (work / "out.gltf").exists()
+
+
+def test_cli_taps_recorded_with_perftime_record(work, capsys):
+    """End to end: a simulated pen lifted once per traversal, recorded by 'perftime record', taps the keys."""
+    url = "sim://figure8?rate=500&period=0.1&duration=1.16&pen=updown"  # pen down again every 0.1 s: 11 presses
+    code, out, err = run(["record", url, "-o", work / "taps.perf"], capsys)
+    assert code == 0, err
+    code, out, err = run(["retime", work / "bounce.gltf", work / "taps.perf", "--taps", "-o", work / "out.gltf"],
+                         capsys)
+    assert code == 0, err
+    assert "11 taps (one per key time, from the button presses of taps.perf)" in out
+    for times in written_key_times(work):  # the sim's clock: presses 0.1 s apart to within its sample period
+        assert np.max(np.abs(np.diff(times) - 0.1)) <= 2.5e-3
