@@ -514,3 +514,109 @@ def test_perform_operator_methods_with_a_fake_window(tmp_path):
     op2.modal(ctx, ev("LEFTMOUSE", "PRESS", 100, 100))
     assert op2.modal(ctx, ev("ESC", "PRESS", 0, 0)) == {"CANCELLED"}
     assert key_table(ob) == before
+
+
+def test_perform_operator_through_the_camera_frame(tmp_path):
+    """``View: Scene camera``: the camera frame sits inside a larger region (zoomed and offset as Blender draws
+    it); a stroke drawn there is mapped to the camera's render pixels and recovers the keys."""
+    import time
+    from types import SimpleNamespace
+
+    from mathutils import Matrix
+
+    from perftime.blender.model import camera_view
+
+    sc = new_scene()
+    ob = _mixed_ball(sc)
+    activate(ob)
+    sc.perftime.view = "CAMERA"
+    cam = bridge.camera_data(sc)
+    W, H = cam.width, cam.height
+    Wr, Hr = 900, 560  # the region; the camera frame drawn at 700x393.75 px, 120 px in, 90 px up
+    x0, y0, w = 120.0, 90.0, 700.0
+    h = w * H / W
+    v = camera_view(cam)
+    n, fa = 0.1, 100.0
+    Pc = Matrix(((2 * v.fx / W, 0, 0, 0), (0, 2 * v.fy / H, 0, 0), (0, 0, (fa + n) / (n - fa), 2 * fa * n / (n - fa)),
+                 (0, 0, -1, 0)))
+    S = Matrix(((w / Wr, 0, 0, (2 * x0 + w) / Wr - 1), (0, h / Hr, 0, (2 * y0 + h) / Hr - 1), (0, 0, 1, 0),
+                (0, 0, 0, 1)))
+    V = sc.camera.matrix_world.normalized().inverted()
+    wm = SimpleNamespace(event_timer_add=lambda *_a, **_k: "timer", event_timer_remove=lambda _t: None,
+                         modal_handler_add=lambda _op: None)
+    ctx = SimpleNamespace(
+        scene=sc, active_object=ob, active_pose_bone=None, window=None, window_manager=wm,
+        region=SimpleNamespace(width=Wr, height=Hr),
+        region_data=SimpleNamespace(view_matrix=V, window_matrix=S @ Pc, perspective_matrix=S @ Pc @ V,
+                                    view_perspective="CAMERA"),
+        area=SimpleNamespace(type="VIEW_3D", tag_redraw=lambda: None),
+        screen=SimpleNamespace(is_animation_playing=False),
+    )
+    op = _FakeOp()
+    assert op.invoke(ctx, None) == {"RUNNING_MODAL"}, op.reports
+    pm = op.session.pixmap
+    assert np.allclose([pm.x0, pm.y0, pm.w, pm.h], [x0, y0, w, h], atol=0.05)
+    assert (op.session.view.width, op.session.view.height) == (W, H)
+    cp = retime_copy_by_hand(ob, piecewise([1, 13, 25, 37, 49], [1, 10, 27, 41, 49]))
+    rows = np.loadtxt(camera_take(sc, cp, 1, 49, tmp_path / "hand.csv", rate=60.0), delimiter=",", skiprows=1)
+    bpy.data.objects.remove(cp)
+
+    def ev(kind, value, px, py):  # camera pixels (y down) -> region pixels (y up), by the frame's placement
+        xr, yr = x0 + px / W * w, y0 + (1 - py / H) * h
+        return SimpleNamespace(type=kind, value=value, mouse_region_x=int(round(xr)), mouse_region_y=int(round(yr)),
+                               pressure=0.8, tilt=(0.1, -0.2), is_tablet=True)
+
+    t0 = time.perf_counter() - rows[0, 0]
+    for k, (t, px, py) in enumerate(rows):
+        while time.perf_counter() - t0 < t:
+            time.sleep(0.001)
+        kind, value = ("LEFTMOUSE", "PRESS") if k == 0 else (
+            ("LEFTMOUSE", "RELEASE") if k == len(rows) - 1 else ("MOUSEMOVE", "NOTHING"))
+        op.modal(ctx, ev(kind, value, px, py))
+    assert op.session.error is None, op.session.error
+    assert op.modal(ctx, ev("NUMPAD_ENTER", "PRESS", 0, 0)) == {"FINISHED"}, op.reports
+    frames = np.array([k.co[0] for k in next(fc for fc in fcurves(ob) if fc.array_index == 0).keyframe_points])
+    print("camera-frame perform frames", frames)
+    assert np.max(np.abs(frames - [1, 10, 27, 41, 49])) < 1.0
+    saved = Path(next(m for _k, m in op.reports if m.startswith("perftime: take saved as")).split(" as ", 1)[1])
+    take = run.load_take(saved)
+    assert take.viewport == (W, H) and take.view == "Cam"
+    from replay.native import read_recording
+
+    rec = read_recording(saved)
+    assert np.allclose(rec.samples["pressure"], 0.8) and np.all(np.isfinite(rec.samples["tilt_x"]))
+    assert rec.header["device"]["scheme"] == "blender" and rec.playback_speed == 1.0
+
+
+def test_panel_draws_with_real_settings():
+    """The sidebar panel's draw() against a recording stand-in layout: every property and operator it names exists."""
+    from types import SimpleNamespace
+
+    from perftime.blender.operators import VIEW3D_PT_perftime
+
+    calls = []
+
+    class Layout:
+        def __getattr__(self, name):
+            def call(*args, **kw):
+                calls.append((name, args, kw))
+                if name == "prop":
+                    assert hasattr(args[0], args[1]), args[1]
+                if name == "prop_search":
+                    assert hasattr(args[0], args[1]) and hasattr(args[2], args[3])
+                if name == "operator":
+                    mod, op = args[0].split(".")
+                    getattr(getattr(bpy.ops, mod), op).get_rna_type()
+                    return SimpleNamespace()
+                return Layout()
+            return call
+
+    sc = new_scene()
+    sc.perftime.last_report = "perftime: 15 keys retimed"
+    for ob in (_mixed_ball(sc), _arm_scene(sc)):
+        calls.clear()
+        fake = SimpleNamespace(layout=Layout())
+        VIEW3D_PT_perftime.draw(fake, SimpleNamespace(scene=sc, active_object=ob))
+        ops = [c[1][0] for c in calls if c[0] == "operator"]
+        assert ops == ["perftime.perform", "perftime.retime", "perftime.undo_retime"]
+        assert any(c[0] == "prop_search" for c in calls) == (ob.type == "ARMATURE")

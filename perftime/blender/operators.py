@@ -225,10 +225,10 @@ class PERFTIME_OT_perform(bpy.types.Operator):
             ses.tablet = True
         if event.type in {"MOUSEMOVE", "INBETWEEN_MOUSEMOVE"}:
             ses.move(now, x, y, pressure, tilt)
-        elif event.type in {"LEFTMOUSE", "PEN"} and event.value == "PRESS":
+        elif event.type == "LEFTMOUSE" and event.value == "PRESS":
             ses.press(now, x, y, pressure, tilt)
             self._start_playback(context)
-        elif event.type in {"LEFTMOUSE", "PEN"} and event.value == "RELEASE":
+        elif event.type == "LEFTMOUSE" and event.value == "RELEASE":
             ses.release(now, x, y)
             self._stop_playback(context)
         elif event.type in {"RET", "NUMPAD_ENTER"} and event.value == "PRESS":

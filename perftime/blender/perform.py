@@ -21,7 +21,6 @@ origin top-left, y down.
 
 from __future__ import annotations
 
-import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -303,7 +302,3 @@ def confidence_colour(c: float) -> tuple[float, float, float, float]:
     c = float(min(max(c, 0.0), 1.0))
     return (min(1.0, 2 * (1 - c)), min(1.0, 2 * c), 0.1, 1.0)
 
-
-def tilt_degrees(tilt: tuple[float, float]) -> tuple[float, float]:
-    """Blender's -1..1 tilt to degrees per axis."""
-    return tuple(math.degrees(math.asin(max(-1.0, min(1.0, v)))) for v in tilt)  # type: ignore[return-value]
