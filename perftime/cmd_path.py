@@ -10,10 +10,14 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from perftime.cli import UserError
+
+if TYPE_CHECKING:
+    from retime.scene import Animation, Scene, Target
 
 #: most samples one path file may hold (a typo in --rate should not fill the disk)
 MAX_SAMPLES = 2_000_000
@@ -72,8 +76,8 @@ def path_times(t0: float, t1: float, rate: float) -> np.ndarray:
     return np.concatenate([t, [t1]])
 
 
-def sample_path(scene, animation, target, view_spec: str, width: int, height: int, rate: float,
-                three_d: bool = False) -> tuple[np.ndarray, np.ndarray, dict]:
+def sample_path(scene: "Scene", animation: "Animation", target: "Target", view_spec: str, width: int, height: int,
+                rate: float, three_d: bool = False) -> tuple[np.ndarray, np.ndarray, dict]:
     """The target's path over its key range, projected as ``perftime retime`` would show it.
 
     Parameters
@@ -125,7 +129,7 @@ def sample_path(scene, animation, target, view_spec: str, width: int, height: in
     return t, pos, motion.view.describe()
 
 
-def _key_times(scene, animation, target) -> np.ndarray:
+def _key_times(scene: "Scene", animation: "Animation", target: "Target") -> np.ndarray:
     """Every key time of the channels that drive ``target``, seconds, sorted, unique."""
     from retime.retime import warp_knots
 
