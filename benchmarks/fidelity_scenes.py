@@ -143,8 +143,8 @@ def turnaround_scenes() -> list[FidelityScene]:
     c = Curve.from_keys(t, _xyz(pts), Interp.BEZIER, mode=mode)
     sc, an, tg = _one_node("Wiper", c)
     out.append(FidelityScene("turn-bezier-flat", "turnaround", sc, an, tg, "front", [1.3, 2.6]))
-    # a zero tangent at a sharp corner (110 degrees), not a full reversal
-    pts = np.array([[-3, -1], [-1, -0.2], [1, 0.6], [0.2, 2.0], [-0.8, 3.2]], dtype=float)
+    # a zero tangent at a sharp corner (about 120 degrees of turn), not a full reversal
+    pts = np.array([[-3, -1], [-1, -0.2], [1, 0.6], [-0.2, 1.6], [-1.4, 2.4]], dtype=float)
     t = np.array([0.0, 0.7, 1.4, 2.0, 2.8])
     mode = np.full(5, TangentMode.AUTO)
     mode[2] = TangentMode.FIXED

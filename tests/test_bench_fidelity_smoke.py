@@ -65,3 +65,18 @@ def test_the_coarse_to_fine_dtw_finds_the_full_dtw_path_on_a_take():
         return float(np.linalg.norm(a[ii] - b[jj], axis=1).sum())
 
     assert cost(*banded) == pytest.approx(cost(*full), rel=1e-9)
+
+
+def test_the_scenes_say_truly_where_they_turn_and_hold():
+    """Every key a scene lists as a zero-tangent turn is a turn for the performer; final holds are arrivals."""
+    from benchmarks.fidelity_scenes import all_scenes, make_take
+
+    for fs in all_scenes(("bundled", "turnaround", "hold", "pendulum", "letters")):
+        if not fs.turn_times and fs.final_hold_time is None:
+            continue
+        case = make_take(fs, "careful-jitterfree", 0)
+        q = np.nonzero(np.isin(np.round(case.knots, 9), np.round(fs.turn_times, 9)))[0]
+        assert q.shape[0] == len(fs.turn_times), fs.name
+        assert set(case.take.key_kind[q]) <= {"turn"}, fs.name
+        if fs.final_hold_time is not None:
+            assert case.take.key_kind[int(np.argmin(np.abs(case.knots - fs.final_hold_time)))] == "arrive"
