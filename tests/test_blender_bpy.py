@@ -620,3 +620,48 @@ def test_panel_draws_with_real_settings():
         ops = [c[1][0] for c in calls if c[0] == "operator"]
         assert ops == ["perftime.perform", "perftime.retime", "perftime.undo_retime"]
         assert any(c[0] == "prop_search" for c in calls) == (ob.type == "ARMATURE")
+
+
+def test_easing_and_rotating_parent_keep_the_path(tmp_path):
+    """Easing interpolations (retimed by moving their keys) under a parent rotating with Euler keys."""
+    sc = new_scene()
+    parent = add_empty(sc, "Spinner")
+    parent.rotation_mode = "ZXY"
+    for f, a in [(1, 0.0), (25, 35.0), (49, 10.0)]:
+        parent.rotation_euler = (math.radians(a / 3), 0.0, math.radians(a))
+        parent.keyframe_insert("rotation_euler", frame=f)
+    child = add_empty(sc, "Bob", parent)
+    key_locations(child, [(1, (1, 0, 0)), (13, (2, 0, 2)), (25, (3, 1, 0)), (37, (4, 0, 2)), (49, (5, 0, 0))])
+    for fc in fcurves(child):
+        fc.keyframe_points[0].interpolation = "SINE"
+        fc.keyframe_points[2].interpolation = "BACK"
+        fc.keyframe_points[2].easing = "EASE_IN_OUT"
+    f_map = piecewise([1, 25, 49], [1, 30, 49])
+    cps = retime_copy_by_hand(parent, f_map), retime_copy_by_hand(child, f_map)
+    cps[1].parent = cps[0]
+    take = camera_take(sc, cps[1], 1, 49, tmp_path / "take.csv")
+    for o in reversed(cps):
+        bpy.data.objects.remove(o)
+    orig = world_at(sc, child, np.linspace(1, 49, 500))
+    out = run.retime_object(sc, child, run.load_take(take))
+    assert out.deviation < 1e-4
+    got = [k.co[0] for k in fcurves(parent)[0].keyframe_points]
+    assert np.max(np.abs(np.array(got) - [1, 30, 49])) < 0.5, got
+    newf = np.interp(np.linspace(1, 49, 500), [1, 25, 49], got)
+    assert np.max(np.linalg.norm(world_at(sc, child, newf) - orig, axis=1)) < 1e-4
+    assert [k.interpolation for k in fcurves(child)[0].keyframe_points][:3] == ["SINE", "BEZIER", "BACK"]
+    assert fcurves(child)[0].keyframe_points[2].easing == "EASE_IN_OUT"
+
+
+def test_constraints_are_refused_and_nothing_changes(tmp_path):
+    sc = new_scene()
+    ob = _mixed_ball(sc)
+    c = ob.constraints.new("LIMIT_LOCATION")
+    c.use_max_z, c.max_z = True, 1.0
+    take = tmp_path / "take.csv"
+    take.write_text("t,x,y\n0,10,10\n0.5,100,100\n1,200,120\n")
+    before = key_table(ob)
+    activate(ob)
+    with pytest.raises(RuntimeError, match="constraints"):
+        bpy.ops.perftime.retime(filepath=str(take))
+    assert key_table(ob) == before
