@@ -374,3 +374,30 @@ def test_studio_takes_say_how_they_ended(tmp_path: Path) -> None:
     assert path is not None and path.exists()
     r = perftime("replay", path, cwd=tmp_path)
     assert "ended:          take ended" in r.stdout, r.stdout
+
+
+# ---------------------------------------------------------------- help
+def test_help_is_consistent() -> None:
+    import argparse
+
+    from perftime.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    for name, p in sub.choices.items():
+        assert p.description, f"perftime {name} --help has no description"
+        for a in p._actions:
+            if not a.option_strings and a.dest != "help":
+                assert a.help, f"perftime {name}: {a.metavar or a.dest} is undocumented"
+            if "--quiet" in a.option_strings:
+                assert "-q" in a.option_strings, f"perftime {name}: --quiet has no -q"
+    studio_help = sub.choices["studio"].format_help()
+    assert "replay:///" not in studio_help and "replay://take.perf" in studio_help  # as the README writes it
+
+
+def test_every_help_runs_through_the_entry_point(tmp_path: Path) -> None:
+    r = perftime("--help", cwd=tmp_path)
+    assert r.returncode == 0
+    for name in ("retime", "demo", "devices", "record", "replay", "convert", "studio", "calibrate"):
+        h = perftime(name, "--help", cwd=tmp_path)
+        assert h.returncode == 0 and "Traceback" not in h.stderr, (name, h.stderr)
