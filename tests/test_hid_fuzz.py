@@ -82,3 +82,30 @@ def test_capture_reader_on_broken_text(lines: list[str]) -> None:
     except CaptureFileError:
         return
     assert cap.bad_lines >= 0 and len(cap.reports) == cap.times.shape[0]
+
+
+def _reference_count(row: bytes, bit: int, size: int, signed: bool, big_endian: bool) -> int:
+    if big_endian:
+        v = int.from_bytes(row[bit // 8 : bit // 8 + size // 8], "big")
+    else:
+        v = (int.from_bytes(row, "little") >> bit) & ((1 << size) - 1)
+    if signed and v >> (size - 1):
+        v -= 1 << size
+    return v
+
+
+@BOUNDED
+@given(st.integers(0, 60), st.integers(1, 32), st.booleans(), st.booleans(), st.lists(st.binary(min_size=12, max_size=12), min_size=1, max_size=5))
+def test_bitfield_counts_match_a_pure_python_reading(bit: int, size: int, signed: bool, big_endian: bool, rows: list[bytes]) -> None:
+    """The vectorised reader (views of 1, 2, 4 or 8 bytes) agrees with int.from_bytes for every offset, size and byte order."""
+    from capture.hid.pen import BitField
+
+    if big_endian:
+        bit, size = 8 * (bit // 8), max(8, 8 * (size // 8))
+    if (bit + size + 7) // 8 > 12:
+        return
+    bf = BitField(bit, size, signed, big_endian=big_endian)
+    data = np.frombuffer(b"".join(rows), dtype=np.uint8).reshape(len(rows), 12)
+    assert bf.counts(data).tolist() == [_reference_count(r, bit, size, signed, big_endian) for r in rows]
+    if size == 1:
+        assert bf.truth(data).tolist() == [bool(_reference_count(r, bit, 1, False, False)) for r in rows]

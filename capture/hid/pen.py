@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from typing import ClassVar, Iterable, Sequence
 import logging
 from collections import Counter
@@ -140,22 +141,43 @@ class BitField:
         -------
         numpy.ndarray of int64, shape (n,)
         """
-        first = self.bit_offset // 8
-        last = (self.bit_offset + self.bit_size - 1) // 8
-        nb = last - first + 1
-        if nb == 1 and self.bit_size == 8 and not self.signed:
-            return data[:, first].astype(np.int64)
-        acc = np.zeros(data.shape[0], dtype=np.uint64)
-        for k in range(nb):
-            shift = 8 * (nb - 1 - k) if self.big_endian else 8 * k
-            acc |= data[:, first + k].astype(np.uint64) << np.uint64(shift)
-        acc >>= np.uint64(self.bit_offset - 8 * first)
-        acc &= np.uint64((1 << self.bit_size) - 1)
-        out = acc.astype(np.int64)
+        first, nb, width, shift = self._geometry
+        n = data.shape[0]
+        size = self.bit_size
+        if nb == 1:
+            v = data[:, first]
+            if size == 8:
+                return (v.view(np.int8) if self.signed else v).astype(np.int64)
+            v = (v >> np.uint8(shift)) & np.uint8((1 << size) - 1)
+            out = v.astype(np.int64)
+        else:
+            seg = data[:, first : first + nb]
+            if self.big_endian:
+                seg = seg[:, ::-1]
+            if nb == width:
+                buf = np.ascontiguousarray(seg)
+            else:
+                buf = np.zeros((n, width), dtype=np.uint8)
+                buf[:, :nb] = seg
+            if shift == 0 and size == 8 * width:  # a whole aligned integer: one view
+                return buf.view(f"<{'i' if self.signed else 'u'}{width}").reshape(n).astype(np.int64)
+            v = buf.view(f"<u{width}").reshape(n).astype(np.int64)
+            if shift:
+                v >>= shift
+            v &= (1 << size) - 1
+            out = v
         if self.signed:
-            top = 1 << (self.bit_size - 1)
-            out = np.where(out >= top, out - (1 << self.bit_size), out)
+            top = 1 << (size - 1)
+            out = np.where(out >= top, out - (1 << size), out)
         return out
+
+    @cached_property
+    def _geometry(self) -> tuple[int, int, int, int]:
+        """(first byte, bytes spanned, integer width in bytes, bit shift) of the value."""
+        first = self.bit_offset // 8
+        nb = (self.bit_offset + self.bit_size - 1) // 8 - first + 1
+        width = 1 if nb == 1 else 2 if nb == 2 else 4 if nb <= 4 else 8
+        return first, nb, width, self.bit_offset - 8 * first
 
     def values(self, data: np.ndarray) -> np.ndarray:
         """Counts mapped to units (float64, shape (n,))."""
@@ -163,6 +185,8 @@ class BitField:
 
     def truth(self, data: np.ndarray) -> np.ndarray:
         """A state: count equal to :attr:`equals`, or non-zero (bool, shape (n,))."""
+        if self.bit_size == 1 and self.equals is None:  # one bit: one mask
+            return (data[:, self.bit_offset // 8] & np.uint8(1 << (self.bit_offset % 8))) != 0
         c = self.counts(data)
         return c == self.equals if self.equals is not None else c != 0
 
@@ -253,7 +277,7 @@ class PenLayout:
         names = ("x", "y", "pressure", "tilt_x", "tilt_y") + self.STATE_NAMES
         return {n: getattr(self, n) for n in names if getattr(self, n) is not None}
 
-    @property
+    @cached_property
     def needed_bytes(self) -> int:
         """Bytes a report needs to hold every field."""
         return max(bf.end_byte for bf in self.bitfields().values())
