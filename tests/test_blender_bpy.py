@@ -507,6 +507,10 @@ def test_perform_operator_methods_with_a_fake_window(tmp_path):
     assert any("confidence" in m for m in msgs)
     saved = Path(next(m for m in msgs if m.startswith("perftime: take saved as")).split(" as ", 1)[1])
     assert saved.exists() and saved.name.startswith("take-")
+    # the take remembers the free viewport it was drawn in, so retime-from-file uses that view
+    rebuilt = run.view_from_take(sc, run.load_take(saved))
+    pts = world_at(sc, ob, [1, 20, 40])
+    assert rebuilt.name == "viewport" and np.allclose(rebuilt.project(pts), ses.view.project(pts))
     # Esc cancels and changes nothing
     before = key_table(ob)
     op2 = _FakeOp()

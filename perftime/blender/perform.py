@@ -209,7 +209,7 @@ class PerformSession:
                          extra={"timestamps": "time.perf_counter() when the modal handler received the event"})
         return make_header(dev.to_dict(), playback_speed=float(self.playback_speed), scene=scene, target=target,
                            view=self.view.name, viewport=[int(self.view.width), int(self.view.height)],
-                           extra={"blender": dict(extra or {})})
+                           extra={"blender": {**dict(extra or {}), "view": self.view.describe()}})
 
     def save(self, folder: str | Path, *, export_scene: bool = True, **header_fields) -> Path:
         """Write the stroke as the next ``take-NNN.perf`` in ``folder`` (created if needed).

@@ -119,6 +119,28 @@ def view_for(scene: Any, take_viewport: tuple[int, int] | None, cam_ob: Any = No
     return camera_view(cam)
 
 
+def view_from_take(scene: Any, take: Take):
+    """The view a take was drawn in.
+
+    A take performed in a free viewport (``view == "viewport"``) carries
+    that viewport's projection in its header (``extra.blender.view``, as
+    :meth:`retime.camera.View.describe` writes it); any other take is taken
+    to be drawn through the scene camera (:func:`view_for`).
+    """
+    from retime.camera import View
+
+    extra = take.header.get("extra") if isinstance(take.header.get("extra"), dict) else {}
+    desc = (extra.get("blender") or {}).get("view") if isinstance(extra.get("blender"), dict) else None
+    if take.view == "viewport" and isinstance(desc, dict):
+        try:
+            return View(desc["name"], desc["kind"], np.array(desc["world_to_camera"], dtype=np.float64),
+                        int(desc["viewport"][0]), int(desc["viewport"][1]), float(desc["fx"]), float(desc["fy"]),
+                        float(desc["cx"]), float(desc["cy"]))
+        except (KeyError, TypeError, ValueError, IndexError) as exc:
+            raise RigError(f"{take.path}: its viewport description is damaged ({exc})") from None
+    return view_for(scene, take.viewport)
+
+
 def retime_object(
     scene: Any,
     ob: Any,
@@ -143,7 +165,7 @@ def retime_object(
     bone : str, optional
         A bone of armature ``ob`` as the target.
     view : retime.camera.View, optional
-        Default: the scene camera at the take's viewport (:func:`view_for`).
+        Default: the view the take says it was drawn in (:func:`view_from_take`).
     snap : bool
         Put keys on whole frames.
     check : bool
@@ -163,7 +185,7 @@ def retime_object(
     br = build_rig(scene, ob, bone)
     if check:
         check_rig(scene, br, ob, bone)
-    view = view if view is not None else view_for(scene, take.viewport)
+    view = view if view is not None else view_from_take(scene, take)
     fps = br.rig.fps
     opts = RetimeOptions(method=method, fps=fps if snap else None, snap=snap)
     sampler = br.sampler()
