@@ -31,8 +31,9 @@ literature) is, in order of construction:
    smoothly), the dwells (they add time), and *hesitations* (short,
    smooth slow-downs to near standstill in the middle of segments).
 5. **The hand's imperfections**, added to the position on the path:
-   *hooks and overshoot* at stops that turn (the pen runs a little past the
-   turning point and curls back), *physiological tremor* (narrow-band noise
+   *landing* a little beside the start (the pen glides onto it during the
+   lag), *hooks and overshoot* at stops that turn (the pen runs a little
+   past the turning point and curls back) and past the end, *physiological tremor* (narrow-band noise
    at 8-12 Hz), a slow *lateral wobble* (perpendicular to the path, fading
    out at stops), and the device's *sample-time jitter* around ``rate`` Hz.
 
@@ -166,6 +167,14 @@ class PerformerParams:
         Radius of curvature, as a multiple of the path's bounding-box
         diagonal, at which the power law's floor ``alpha`` equals the
         curvature (``alpha = 1 / (straight_radius * size)``).
+    landing : float
+        How far from the first point the pen lands, path units: it glides
+        onto the start (minimum jerk) over the first half of the lag and sits
+        still for the second half.
+    end_overshoot : float
+        How far the pen runs on past the last point, path units, along its
+        final direction, settling back within the end rest (not after a
+        final hold).
     quantum : float
         Position resolution of the device, path units (0 = exact; 1 = the
         whole pixels a mouse reports).
@@ -195,11 +204,13 @@ class PerformerParams:
     wobble_taper: float = 0.02
     time_jitter: float = 0.02
     straight_radius: float = 2.0
+    landing: float = 0.5
+    end_overshoot: float = 0.5
     quantum: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("lag", "end_rest", "tempo_drift", "dwell", "overshoot", "hook", "hook_time",
-                     "hesitation_rate", "hesitation", "tremor", "wobble", "time_jitter", "quantum",
+                     "hesitation_rate", "hesitation", "tremor", "wobble", "time_jitter", "quantum", "landing", "end_overshoot",
                      "lag_spread", "dwell_spread", "hesitation_spread", "tremor_bandwidth", "wobble_taper"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
@@ -240,6 +251,8 @@ SLOPPY = PerformerParams(
     wobble=2.5,
     wobble_frequency=1.2,
     time_jitter=0.12,
+    landing=3.0,
+    end_overshoot=3.0,
 )
 
 PRESETS: dict[str, PerformerParams] = {"careful": CAREFUL, "sloppy": SLOPPY}
@@ -260,12 +273,13 @@ def preset(name: str) -> PerformerParams:
 
 
 def noiseless(params: PerformerParams) -> PerformerParams:
-    """``params`` without tremor, wobble, hooks, overshoot, quantisation or sample-time jitter.
+    """``params`` without tremor, wobble, hooks, overshoot, landing offset, quantisation or sample-time jitter.
 
     Timing (lag, drift, dwells, hesitations, power law, minimum jerk) is
     kept: a jitter-free take of the same performer.
     """
-    return replace(params, tremor=0.0, wobble=0.0, overshoot=0.0, hook=0.0, time_jitter=0.0, quantum=0.0)
+    return replace(params, tremor=0.0, wobble=0.0, overshoot=0.0, hook=0.0, time_jitter=0.0, quantum=0.0,
+                   landing=0.0, end_overshoot=0.0)
 
 
 @dataclass
@@ -890,6 +904,20 @@ def perform(
         nt = int(np.ceil(tt[-1] / tgrid_dt)) + 2
         tn = _band_noise(rng, nt, tgrid_dt, f0, params.tremor_bandwidth, dims)
         xy += params.tremor * np.column_stack([np.interp(tt, np.arange(nt) * tgrid_dt, tn[:, j]) for j in range(dims)])
+    # landing beside the start and gliding onto it; running on past the end and settling back
+    r = rng.standard_normal(dims)
+    r = r / max(float(np.linalg.norm(r)), 1e-300)
+    if params.landing > 0 and lag > 0:
+        m = tt < 0.5 * lag
+        xy[m] += params.landing * r * (1.0 - _smoothstep5(tt[m] / (0.5 * lag)))[:, None]
+    if params.end_overshoot > 0 and not ends_hold and params.end_rest > 0:
+        d_end = g.direction(g.length, -1)
+        t_arr = float(truth[-1])
+        half = min(2 * params.hook_time, 0.5 * params.end_rest + params.hook_time)
+        tc = t_arr + half - params.hook_time
+        m = slice(int(np.searchsorted(tt, tc - half, side="right")), int(np.searchsorted(tt, tc + half)))
+        z = (tt[m] - tc) / half
+        xy[m] += (params.end_overshoot * 0.5 * (1 + np.cos(np.pi * z)))[:, None] * d_end
     if params.quantum > 0:
         xy = np.round(xy / params.quantum) * params.quantum
 

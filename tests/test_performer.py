@@ -123,7 +123,7 @@ def test_truth_is_when_the_pen_is_at_each_key(params):
     assert np.allclose(clean, pts[idx], atol=1e-3)
     # the pen itself is near the key point: within hook, overshoot and a few tremor/wobble widths
     pen = np.column_stack([np.interp(tk.truth, tk.t, tk.xy[:, j]) for j in range(2)])
-    bound = params.overshoot + params.hook + 5 * params.tremor + 4 * params.wobble + 1e-9
+    bound = params.overshoot + params.hook + params.end_overshoot + 5 * params.tremor + 4 * params.wobble + 1e-9
     assert np.all(np.linalg.norm(pen - pts[idx], axis=1) <= bound)
     # at each reversal the truth is the middle of the dwell
     turn = np.nonzero(tk.key_kind == "turn")[0]
@@ -364,3 +364,20 @@ def test_onset_truth_is_where_the_speed_crosses_5_percent_of_the_peak():
         seg = (tk.t >= tk.truth[a]) & (tk.t <= tk.truth[b])
         at = np.interp(tk.onset_truth[i], tk.t, v)
         assert at == pytest.approx(0.05 * v[seg].max(), rel=0.05)
+
+
+def test_the_pen_lands_beside_the_start_and_runs_on_past_the_end():
+    pts = wave()
+    p = replace(STILL, lag=0.3, landing=4.0, end_overshoot=3.0, end_rest=0.4, hook_time=0.08)
+    tk = perform(pts, np.array([0, 2999]), np.array([0.0, 2.0]), p, seed=5)
+    t = tk.t - tk.t[0]
+    d0 = np.linalg.norm(tk.xy - pts[0], axis=1)
+    assert d0[0] == pytest.approx(4.0)
+    assert np.all(np.diff(d0[t < tk.lag / 2]) <= 1e-12)  # glides onto the start
+    assert np.all(d0[(t >= tk.lag / 2) & (t <= tk.lag)] < 1e-9)  # then sits still until it leaves
+    d_end = pts[-1] - pts[-40]
+    d_end /= np.linalg.norm(d_end)
+    past = (tk.xy - pts[-1]) @ d_end
+    after = t >= tk.truth[-1] - tk.t[0]
+    assert past[after].max() == pytest.approx(3.0, abs=0.05)
+    assert np.linalg.norm(tk.xy[-1] - pts[-1]) < 1e-9  # settled back by the end of the rest
