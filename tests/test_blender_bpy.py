@@ -669,3 +669,27 @@ def test_constraints_are_refused_and_nothing_changes(tmp_path):
     with pytest.raises(RuntimeError, match="constraints"):
         bpy.ops.perftime.retime(filepath=str(take))
     assert key_table(ob) == before
+
+
+def test_other_fcurves_follow_the_warp(tmp_path):
+    sc = new_scene()
+    ob = _mixed_ball(sc)
+    ob["glow"] = 0.0
+    for f, v in [(1, 0.0), (19, 1.0), (30, 0.2), (49, 0.5)]:
+        ob["glow"] = v
+        ob.keyframe_insert('["glow"]', frame=f)
+    glow = next(fc for fc in fcurves(ob) if fc.data_path == '["glow"]')
+    before = [(k.co[0], k.co[1]) for k in glow.keyframe_points]
+    cp = retime_copy_by_hand(ob, piecewise([1, 13, 25, 37, 49], [1, 8, 30, 41, 49]))
+    take = camera_take(sc, cp, 1, 49, tmp_path / "take.csv")
+    bpy.data.objects.remove(cp)
+    out = run.retime_object(sc, ob, run.load_take(take))
+    after = [(k.co[0], k.co[1]) for k in glow.keyframe_points]
+    assert [v for _f, v in after] == [v for _f, v in before]
+    expect = out.rr.result.warp(np.array([f for f, _v in before]) / FPS) * FPS
+    assert np.allclose([f for f, _v in after], expect, atol=1e-4)
+    assert any("other F-curve" in n for n in out.rr.notes)
+    run.undo_last(sc)
+    assert [(k.co[0], k.co[1]) for k in glow.keyframe_points] == before
+    kept = run.retime_object(sc, ob, run.load_take(take), others=False)
+    assert [(k.co[0], k.co[1]) for k in glow.keyframe_points] == before and kept.deviation < 1e-4

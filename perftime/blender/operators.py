@@ -82,6 +82,8 @@ class PERFTIME_OT_retime(bpy.types.Operator):
     method: EnumProperty(name="Method", items=method_items(), default="AUTO")
     bone: StringProperty(name="Bone", default="")
     snap: BoolProperty(name="Snap to frames", default=False)
+    others: BoolProperty(name="Move other F-curves", default=True,
+                         description="Also move the keys of the object's other F-curves with the same warp")
 
     def invoke(self, context, _event):
         if not self.filepath:
@@ -93,7 +95,8 @@ class PERFTIME_OT_retime(bpy.types.Operator):
         try:
             ob, bone = _target(context, self.bone)
             take = run.load_take(bpy.path.abspath(self.filepath))
-            out = run.retime_object(context.scene, ob, take, method=self.method.lower(), bone=bone, snap=self.snap)
+            out = run.retime_object(context.scene, ob, take, method=self.method.lower(), bone=bone, snap=self.snap,
+                                   others=self.others)
         except Exception as exc:  # every failure reaches the user as a report, not a traceback
             self.report({"ERROR"}, f"perftime: {exc}")
             return {"CANCELLED"}

@@ -152,6 +152,7 @@ def retime_object(
     snap: bool = False,
     check: bool = True,
     write: bool = True,
+    others: bool = True,
 ) -> BlenderRetime:
     """Retime the keys that place ``ob`` (or its ``bone``) in the world to ``take``.
 
@@ -172,6 +173,13 @@ def retime_object(
         Compare the rig's path with Blender's own first (:func:`check_rig`).
     write : bool
         Write the new keys into the F-curves (and push perftime's undo).
+    others : bool
+        Also move the keys of the object's other F-curves (custom
+        properties, visibility, ...; not for a bone target) to their warped
+        times, so what they animate stays in step with the retimed motion.
+        Their values are kept and their handle offsets scaled per segment;
+        inside a segment their timing follows the new keys' (the warp is
+        piecewise linear), which is exact where the warp is linear there.
 
     Returns
     -------
@@ -197,6 +205,26 @@ def retime_object(
             fc = br.fcurves[id(old)]
             undo["fcurves"].append((br.rig.nodes[i].owner, old.data_path, old.index, old))
             write_fcurve(fc, new)
+        if others and not bone:
+            from perftime.blender.bridge import snapshot
+            from perftime.blender.fcurves import retimed_fcurve
+
+            placed = list(br.fcurves.values())
+            moved = 0
+            for fc in action_fcurves(ob):
+                if any(fc == f for f in placed) or len(fc.keyframe_points) < 1:  # bpy structs compare by pointer
+                    continue
+                try:
+                    old = snapshot(fc)
+                except ValueError as exc:
+                    rr.notes.append(f"{fc.data_path}[{fc.array_index}] not moved: {exc}")
+                    continue
+                new = retimed_fcurve(old, rr.result.warp(old.co[:, 0] / fps) * fps, fps)[0]
+                undo["fcurves"].append((ob.name, old.data_path, old.index, old))
+                write_fcurve(fc, new)
+                moved += 1
+            if moved:
+                rr.notes.append(f"{moved} other F-curve(s) of {ob.name} moved with the same warp")
         _UNDO.append(undo)
         motion = rr.result.motion
         new_world = br.rig.world_points(br.target, rr.result.warp(motion.t) * fps, sampler)  # Blender's own curves, now retimed
