@@ -217,3 +217,39 @@ def test_fuzz_read_params_never_raises(answers: dict[int, str]) -> None:
     assert 1 <= len(lines) <= 2
     if p is not None:
         assert p.protocol in (1, 2)
+
+
+# -- captures of a UC-Logic tablet ------------------------------------------------------------------
+def test_raw_capture_keeps_the_parameters_and_converts_in_mm(tmp_path) -> None:
+    from capture.hid.recording import decode_capture, read_capture
+
+    raw = tmp_path / "take.hidrec.txt"
+    dev, sent = simulated_uclogic_tablet(2, _desc("0003_256C_0064.000D.hid.bin"), max_x=50800, max_y=31750, max_pressure=8191,
+                                          resolution=5080, vendor_id=0x256C, product_id=0x0064, realtime=False, duration=1.0)
+    d = _open(dev, raw=str(raw))
+    read_until(d, len(sent))
+    d.close()
+    cap = read_capture(raw)
+    assert 200 in cap.strings and parse_params_v2(cap.strings[200]).max_x == 50800
+    s, about = decode_capture(raw)
+    assert about["units"] == "mm" and "string descriptor 200" in about["size_source"]
+    inr = sent.in_range
+    assert np.max(np.abs(s["x"][inr] - sent.x[inr])) <= 254.0 / 50800 + 1e-9
+
+
+def test_capture_of_vendor_reports_without_parameters_decodes_in_counts(tmp_path) -> None:
+    import io
+
+    from capture.hid.recording import decode_capture, write_capture
+
+    dev, sent = simulated_uclogic_tablet(2, _desc("0003_256C_0064.000D.hid.bin"), max_x=50800, max_y=31750, max_pressure=8191,
+                                          resolution=5080, vendor_id=0x256C, product_id=0x006E, realtime=False, duration=1.0)
+    buf = io.StringIO()
+    write_capture(buf, dev.descriptor, [(k * 0.005, r) for k, r in enumerate(dev.reports)], vendor_id=0x256C, product_id=0x006E)
+    p = tmp_path / "gt191-like.txt"
+    p.write_text(buf.getvalue())
+    s, about = decode_capture(p)
+    assert about["units"] == "counts" and about["field_units"]["x"] == "counts" and about["size_source"] == ""
+    assert "not the tablet's parameters" in about["warnings"][0]
+    inr = sent.in_range
+    assert np.max(np.abs(s["x"][inr] - np.round(sent.x[inr] * 50800 / 254.0))) <= 1

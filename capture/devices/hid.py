@@ -470,6 +470,9 @@ class HidTabletDevice(Device):
                 phys=repr(entry.get("path")),
                 vendor_id=int(entry.get("vendor_id") or 0),
                 product_id=int(entry.get("product_id") or 0),
+                strings=(
+                    {STRING_V2 if self.uclogic.protocol == 2 else STRING_V1: self.uclogic.raw} if self.uclogic is not None else None
+                ),  # the pen parameters, so the capture decodes in mm later
             )
         self._read_len = summary.report_length + 64
         self._thread = threading.Thread(target=self._run, name=f"hid-reader {self.url}", daemon=True)

@@ -18,13 +18,14 @@ again later or attached to a bug report.
 from __future__ import annotations
 
 import os
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Iterable
+from typing import IO, Any, Iterable
 
 import numpy as np
 
-from capture.hid.errors import CaptureFileError
+from capture.hid.errors import CaptureFileError, ReportError
 
 
 @dataclass
@@ -47,6 +48,9 @@ class HidCapture:
         Lines skipped because they could not be read.
     problems : list of str
         The first few skipped lines with the reason (line number first).
+    strings : dict of int to bytes
+        USB string descriptors perftime read from the device (the UC-Logic
+        pen parameters), from ``# perftime string N: hex`` comment lines.
     """
 
     descriptor: bytes = b""
@@ -59,6 +63,10 @@ class HidCapture:
     reports: list[bytes] = field(default_factory=list)
     bad_lines: int = 0
     problems: list[str] = field(default_factory=list)
+    strings: dict[int, bytes] = field(default_factory=dict)
+
+
+_STRING_LINE = re.compile(r"#\s*perftime string (\d+):\s*([0-9a-fA-F ]*)$")
 
 
 def _hexbytes(tokens: list[str]) -> bytes:
@@ -83,7 +91,17 @@ def parse_capture(text: str, *, device: int = 0) -> HidCapture:
 
     for lineno, line in enumerate(text.splitlines(), 1):
         s = line.strip()
-        if not s or s.startswith("#"):
+        if not s:
+            continue
+        if s.startswith("#"):
+            m = _STRING_LINE.match(s)
+            if m:
+                try:
+                    sec = cur if cur is not None else select(0)
+                    cur = sec
+                    sec.strings[int(m.group(1))] = _hexbytes(m.group(2).split())
+                except ValueError as exc:
+                    bad.append((lineno, f"string line: {exc}"))
             continue
         tag, _, rest = s.partition(":")
         rest = rest.strip()
@@ -175,6 +193,7 @@ def write_capture(
     bus: int = 3,
     vendor_id: int = 0,
     product_id: int = 0,
+    strings: dict[int, bytes] | None = None,
 ) -> int:
     """Write a capture in the hid-recorder format; returns the number of events.
 
@@ -186,8 +205,14 @@ def write_capture(
         The report descriptor.
     events : iterable of (float, bytes)
         Time in seconds and report bytes.
+    strings : dict of int to bytes, optional
+        USB string descriptors read from the device (UC-Logic pen
+        parameters), written as ``# perftime string N: hex`` comments that
+        hid-tools ignores and :func:`read_capture` reads back.
     """
     out.write("D: 0\n")
+    for idx, raw in sorted((strings or {}).items()):
+        out.write(f"# perftime string {idx}: {bytes(raw).hex(' ')}\n")
     out.write(f"R: {len(descriptor)} {descriptor.hex(' ')}\n")
     out.write(f"N: {name}\n")
     out.write(f"P: {phys}\n")
@@ -256,17 +281,20 @@ def decode_capture(path: str | os.PathLike, *, device: int = 0) -> tuple[np.ndar
         except DescriptorError as exc:
             raise CaptureFileError(f"{path}: the capture's report descriptor is malformed ({exc})") from None
         layouts, applied = resolve_layouts(desc, cap.vendor_id, cap.product_id, profile=prof)
+    dec: Any = None
     if not layouts:
+        dec = _uclogic_decoder(cap)
+    if not layouts and dec is None:
         raise CaptureFileError(
             f"{path}: neither the capture's descriptor nor a profile for {cap.vendor_id:04x}:{cap.product_id:04x} describes a pen"
         )
-    dec = PenDecoder(layouts, allow_padding=True)
+    dec = dec or PenDecoder(layouts, allow_padding=True)
     t = cap.times - (cap.times[0] if cap.times.shape[0] else 0.0)
     samples = dec.decode(cap.reports, t, strict=False)
     problem = dec.empty_take_problem()
     if problem is not None:
         raise CaptureFileError(f"{path}: no pen sample: {problem}")
-    lay = dec.primary
+    lay = dec.primary if isinstance(dec, PenDecoder) else dec.summary()
     about = {
         "name": cap.name,
         "vendor_id": cap.vendor_id,
@@ -278,8 +306,8 @@ def decode_capture(path: str | os.PathLike, *, device: int = 0) -> tuple[np.ndar
         "height": lay.height,
         "layout": lay.source,
         "layouts": {str(rid): {"units": l.units, "source": l.source, "size_source": l.size_source, "quirks": list(l.quirks)}
-                    for rid, l in dec.layouts.items()},
-        "quirks": [q.id for q in applied if any(q.id in l.quirks for l in dec.layouts.values())],
+                    for rid, l in (dec.layouts.items() if isinstance(dec, PenDecoder) else [(lay.report_id, lay)])},
+        "quirks": [q.id for q in applied if isinstance(dec, PenDecoder) and any(q.id in l.quirks for l in dec.layouts.values())],
         "notes": list(dec.notes),
         "profile": prof.id if prof is not None else None,
         "reports": len(cap.reports),
@@ -291,6 +319,49 @@ def decode_capture(path: str | os.PathLike, *, device: int = 0) -> tuple[np.ndar
         "bad_lines": cap.bad_lines,
     }
     return samples, about
+
+
+def _uclogic_decoder(cap: HidCapture) -> Any:
+    """A decoder for the vendor reports of a UC-Logic tablet's capture, or None.
+
+    With the pen parameters perftime saved in the capture (``strings``):
+    millimetres.  Without them, a capture whose reports are the protocol 2
+    pen report (id 8, 12 bytes, status 0x8_ in byte 1) decodes in counts,
+    pressure normalised to its learned maximum.
+    """
+    from capture.hid.pen import PenDecoder
+    from capture.hid.uclogic import UCLOGIC_VENDOR_IDS, STRING_V1, STRING_V2, parse_params_v1, parse_params_v2, v1_pen_layout
+    from capture.hid.vendor import UCLogicV2, VendorPenDecoder, VendorScale
+
+    if cap.vendor_id not in UCLOGIC_VENDOR_IDS:
+        return None
+    for idx, parse in ((STRING_V2, parse_params_v2), (STRING_V1, parse_params_v1)):
+        if idx in cap.strings:
+            try:
+                p = parse(cap.strings[idx])
+            except ReportError:
+                continue
+            if p.protocol == 2 and p.resolution:
+                dec = VendorPenDecoder(UCLogicV2(), VendorScale(p.width_mm, p.height_mm, p.max_x, p.max_y, p.max_pressure),
+                                       source="UC-Logic protocol 2 (parameters saved in the capture)", allow_padding=True)
+                dec.size_source = p.source
+                return dec
+            if p.protocol == 1:
+                return PenDecoder([v1_pen_layout(p)], allow_padding=True)
+    v2 = [r for r in cap.reports if len(r) >= 12 and r[0] == 8 and r[1] & 0xF0 == 0x80]
+    if cap.reports and len(v2) >= 0.5 * len(cap.reports):
+        lay = UCLogicV2()
+        arr = np.frombuffer(b"".join(r[:12] for r in v2), dtype=np.uint8).reshape(-1, 12)
+        c = lay.counts(arr)
+        mx, my, mp = (max(int(c[k][c["pen"]].max()) if c["pen"].any() else 1, 1) for k in ("x", "y", "pressure"))
+        dec = VendorPenDecoder(lay, VendorScale(mx, my, mx, my, mp), source="UC-Logic protocol 2 reports (no parameters in the capture)",
+                               allow_padding=True, units="counts")
+        dec.warnings.append(
+            f"the capture holds UC-Logic protocol 2 pen reports but not the tablet's parameters: positions are in counts, "
+            f"pressure normalised to the largest value seen ({mp})"
+        )
+        return dec
+    return None
 
 
 __all__.append("decode_capture")

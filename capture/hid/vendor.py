@@ -265,6 +265,9 @@ class VendorPenDecoder:
         Recorded in :meth:`summary` (e.g. ``"profile 256c-0066"``).
     allow_padding : bool
         Accept reports longer than the layout (hidapi on Windows pads them).
+    units : {"mm", "counts"}
+        What ``scale`` maps X/Y to: ``"counts"`` when the tablet's size is
+        unknown (give ``width_mm = max_x`` and ``height_mm = max_y``).
 
     Attributes
     ----------
@@ -274,7 +277,9 @@ class VendorPenDecoder:
         Pen-id reports of the wrong length (non-strict decoding only).
     """
 
-    def __init__(self, layout: VendorLayout | str, scale: VendorScale, *, source: str = "vendor", allow_padding: bool = False) -> None:
+    def __init__(
+        self, layout: VendorLayout | str, scale: VendorScale, *, source: str = "vendor", allow_padding: bool = False, units: str = "mm"
+    ) -> None:
         if isinstance(layout, str):
             if layout not in VENDOR_LAYOUTS:
                 raise ReportError(f"unknown vendor layout {layout!r}; expected one of {', '.join(VENDOR_LAYOUTS)}")
@@ -289,7 +294,11 @@ class VendorPenDecoder:
         self.ignored_ids: Counter = Counter()
         self.warnings: list[str] = []
         self.learned: dict[tuple[int, str], int] = {}
-        self.size_source = source
+        self.notes: list[str] = []
+        self.size_source = source if units == "mm" else ""
+        if units not in ("mm", "counts"):
+            raise ReportError(f"VendorPenDecoder: units must be 'mm' or 'counts', got {units!r}")
+        self.units = units
 
     @property
     def expected_ids(self) -> list[int]:
@@ -316,7 +325,7 @@ class VendorPenDecoder:
             pressure=BitField(48, 16, False, 1.0 / sc.max_pressure, 0.0, None, 0, int(sc.max_pressure)),
             tilt_x=tilt,
             tilt_y=tilt,
-            units="mm",
+            units=self.units,
             width=float(sc.width_mm),
             height=float(sc.height_mm),
             source=f"{self.source} ({lay.name} vendor layout)",
