@@ -253,3 +253,16 @@ def test_capture_of_vendor_reports_without_parameters_decodes_in_counts(tmp_path
     assert "not the tablet's parameters" in about["warnings"][0]
     inr = sent.in_range
     assert np.max(np.abs(s["x"][inr] - np.round(sent.x[inr] * 50800 / 254.0))) <= 1
+
+
+def test_builtin_simulated_uclogic_tablet_by_url() -> None:
+    from capture.registry import open_device
+
+    d = open_device("hid://sim?tablet=huion-uclogic-v2&realtime=0&duration=0.5")
+    try:
+        assert d.fake is not None and d.fake.strings_read == [200]
+        assert d.info.units == "mm" and d.info.extra["uclogic"]["max_x"] == 50800
+        s = read_until(d, 50)
+        assert np.isfinite(s["x"]).any() and np.nanmax(s["x"]) <= 254.0
+    finally:
+        d.close()

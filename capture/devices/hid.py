@@ -50,7 +50,7 @@ from capture.hid.quirks import resolve_layouts
 from capture.hid.recording import read_capture, write_capture
 from capture.hid.uclogic import STRING_V1, STRING_V2, UCLOGIC_VENDOR_IDS, UCLogicParams, read_params, v1_pen_layout
 from capture.hid.vendor import UCLogicV2, VendorPenDecoder, VendorScale
-from capture.hid.simulated import BUILTIN_DESCRIPTORS, FakeHidBackend, FakeHidDevice, builtin_tablet, simulated_tablet
+from capture.hid.simulated import BUILTIN_DESCRIPTORS, BUILTIN_UCLOGIC, FakeHidBackend, FakeHidDevice, builtin_tablet, simulated_tablet
 from capture.info import DeviceInfo
 from capture.samples import empty_samples
 
@@ -180,7 +180,13 @@ class HidTabletDevice(Device):
             "else 100), which switches the tablet to its vendor reports (0: never)",
         ),
         Option("raw", "str", "", "also write every report to this hid-recorder capture file"),
-        Option("tablet", "choice", "xppen-deco-l", "hid://sim: built-in real descriptor", choices=tuple(BUILTIN_DESCRIPTORS)),
+        Option(
+            "tablet",
+            "choice",
+            "xppen-deco-l",
+            "hid://sim: built-in tablet (a real descriptor; huion-uclogic-v2 answers the UC-Logic handshake)",
+            choices=tuple(BUILTIN_DESCRIPTORS) + tuple(BUILTIN_UCLOGIC),
+        ),
         Option("descriptor", "str", "", "hid://sim: path of a real report descriptor (.hid.bin) to simulate instead"),
         Option("duration", "float", 3.0, "hid://sim: seconds of pen trajectory", minimum=0.01),
         Option("rate", "float", 200.0, "hid://sim: reports per second", minimum=1.0, maximum=10000.0),

@@ -633,6 +633,7 @@ def simulated_uclogic_tablet(
     path: bytes = b"sim:uclogic",
     interface: int = 0,
     text_200: str | None = None,
+    loop: bool = False,
 ) -> tuple[FakeHidDevice, PenTrajectory]:
     """A fake tablet speaking the UC-Logic protocol (see :mod:`capture.hid.uclogic`).
 
@@ -690,16 +691,49 @@ def simulated_uclogic_tablet(
         product=product,
         path=path,
         interface=interface,
+        loop=loop,
         init=init,
         strings=strings,
     )
     return dev, sent
 
 
+#: built-in UC-Logic tablets: name -> (vendor id, product id, product, descriptor hex, protocol,
+#: (max X, max Y, max pressure, counts per inch)).  The descriptor is a real vendor-interface one
+#: (linuxwacom wacom-hid-descriptors @ 3dd4a3d4, ODbL 1.0: Huion H580X 0003:256C:0064.000D, a
+#: vendor-defined 12-byte report 8); the parameters are those a Huion New 1060 Plus sends in its
+#: string descriptor 200 (DIGImend tablets probe.txt).
+BUILTIN_UCLOGIC: dict[str, tuple[int, int, str, str, int, tuple[int, int, int, int]]] = {
+    "huion-uclogic-v2": (
+        0x256C,
+        0x0064,
+        "Huion tablet (simulated, UC-Logic protocol 2)",
+        "0600ff0901a10185087558950109018102c0",
+        2,
+        (50800, 31750, 8191, 5080),
+    ),
+}
+
+
 def builtin_tablet(name: str = "xppen-deco-l", **kw: Any) -> tuple[FakeHidDevice, PenTrajectory, PenLayout]:
-    """:func:`simulated_tablet` from one of :data:`BUILTIN_DESCRIPTORS`."""
+    """:func:`simulated_tablet` from one of :data:`BUILTIN_DESCRIPTORS`, or :func:`simulated_uclogic_tablet` from :data:`BUILTIN_UCLOGIC`.
+
+    For a UC-Logic tablet the layout returned describes the stream (its
+    units and extent), as the transport's device info does.
+    """
+    if name in BUILTIN_UCLOGIC:
+        from capture.hid.vendor import UCLogicV2, VendorPenDecoder, VendorScale
+
+        vid, pid, product, hx, protocol, (mx, my, mp, res) = BUILTIN_UCLOGIC[name]
+        dev, traj = simulated_uclogic_tablet(
+            protocol, bytes.fromhex(hx), max_x=mx, max_y=my, max_pressure=mp, resolution=res, vendor_id=vid, product_id=pid,
+            product=product, path=f"sim:{name}".encode(), **kw,
+        )
+        w, h = mx / res * 25.4, my / res * 25.4
+        return dev, traj, VendorPenDecoder(UCLogicV2(), VendorScale(w, h, mx, my, mp), source="UC-Logic protocol 2").summary()
     if name not in BUILTIN_DESCRIPTORS:
-        raise HidError(f"unknown built-in simulated tablet {name!r}; expected one of {', '.join(BUILTIN_DESCRIPTORS)}")
+        known = ", ".join(list(BUILTIN_DESCRIPTORS) + list(BUILTIN_UCLOGIC))
+        raise HidError(f"unknown built-in simulated tablet {name!r}; expected one of {known}")
     vid, pid, product, hx = BUILTIN_DESCRIPTORS[name]
     return simulated_tablet(bytes.fromhex(hx), vendor_id=vid, product_id=pid, product=product, **kw)
 
@@ -716,4 +750,5 @@ __all__ = [
     "encode_vendor_trajectory",
     "builtin_tablet",
     "BUILTIN_DESCRIPTORS",
+    "BUILTIN_UCLOGIC",
 ]
