@@ -528,3 +528,15 @@ def test_in_range_polarity_is_told_apart_per_stream() -> None:
         assert inr.sum() == traj.in_range.sum()  # every point the pen was near; the leaving reports out
         assert ("as quirk uclogic-v1-in-range says" in dec.notes[0]) == uses_quirk
         assert ("uclogic-v1-in-range" in dec.layouts[7].quirks) == uses_quirk
+
+
+def test_placeholder_physical_size_is_not_taken_for_millimetres() -> None:
+    desc = _shared("0003_2FEB_0001.0006.hid.bin")  # VEIKK S640: report 2 declares 0.820 x 1.101 in
+    raw = layouts_from_descriptor(parse_descriptor(desc))[0]
+    assert raw.units == "mm" and raw.width == pytest.approx(20.828)
+    lays, applied = resolve_layouts(parse_descriptor(desc), 0x2FEB, 0x0001)
+    assert lays[0].units == "counts" and "uclogic-placeholder-size" in lays[0].quirks
+    # a tablet whose size is known gets it from its size entry (VEIKK A30's ids on the same descriptor template)
+    lays, applied = resolve_layouts(parse_descriptor(desc), 0x2FEB, 0x0002)
+    assert lays[0].units == "mm" and (lays[0].width, lays[0].height) == (254.0, 158.75)
+    assert [q.id for q in applied] == ["uclogic-placeholder-size", "veikk-a30-size"]

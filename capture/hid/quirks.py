@@ -30,7 +30,7 @@ from capture.hid.pen import BitField, PenLayout, _usage_map, layout_from_report,
 from capture.hid.descriptor import DIG_IN_RANGE, GD_X, GD_Y
 
 QUIRKS_PATH = Path(__file__).with_name("quirks.json")
-CLASSES = ("in_range_bit", "byte_order", "logical_max", "extra_report", "absolute_report", "size")
+CLASSES = ("in_range_bit", "physical_placeholder", "byte_order", "logical_max", "extra_report", "absolute_report", "size")
 _FIELDS = ("x", "y", "pressure", "tilt_x", "tilt_y") + PenLayout.STATE_NAMES
 
 
@@ -144,6 +144,10 @@ def validate_quirks(doc: Any) -> list[str]:
             b = e.get("buttons", {})
             if rid is None or not isinstance(b, dict) or "tip" not in b or any(n not in PenLayout.STATE_NAMES for n in b):
                 p.append(f"{w}: expected match.report_id and 'buttons' mapping pen states (tip at least) to button numbers")
+        elif cls == "physical_placeholder":
+            pm = m.get("physical_max")
+            if not (isinstance(pm, list) and len(pm) == 2 and all(isinstance(v, int) for v in pm) and isinstance(m.get("unit_exponent"), int)):
+                p.append(f"{w}.match: expected 'physical_max': [x, y] and 'unit_exponent'")
         elif cls == "size":
             for d in ("width_mm", "height_mm"):
                 v = e.get(d)
@@ -377,6 +381,23 @@ def apply_quirks(
                 else:
                     lay = replace(lay, **{name: replace(bf, logical_max=top)})
                 lay = mark(lay, q)
+            elif q.cls == "physical_placeholder" and lay.units == "mm":
+                rep = desc.input_reports.get(lay.report_id)
+                um = _usage_map(rep) if rep is not None else {}
+                if GD_X not in um or GD_Y not in um:
+                    continue
+                fx, fy = um[GD_X][0], um[GD_Y][0]
+                if [fx.physical_max, fy.physical_max] != q.match["physical_max"] or fx.unit_exponent != q.match["unit_exponent"]:
+                    continue
+                lay = mark(replace(
+                    lay,
+                    x=replace(lay.x, scale=1.0, offset=0.0),
+                    y=replace(lay.y, scale=1.0, offset=0.0),
+                    units="counts",
+                    width=float(lay.x.logical_max - lay.x.logical_min),
+                    height=float(lay.y.logical_max - lay.y.logical_min),
+                    size_source="",
+                ), q)
             elif q.cls == "size" and lay.units != "mm":
                 lay = mark(lay.with_size(float(q.params["width_mm"]), float(q.params["height_mm"]), f"quirk {q.id}: {q.source}"), q)
             else:
