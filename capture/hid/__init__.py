@@ -4,6 +4,8 @@
 - :mod:`capture.hid.pen` — pen layouts and the report decoder (bytes → samples in mm);
 - :mod:`capture.hid.vendor` — vendor-mode report layouts (Huion v2, XP-Pen) the descriptor does not describe;
 - :mod:`capture.hid.profiles` — known tablets as data (``profiles.json``);
+- :mod:`capture.hid.quirks` — ways real tablets depart from their descriptors, as data (``quirks.json``);
+- :mod:`capture.hid.uclogic` — the UC-Logic / Huion protocol: pen parameters from USB string descriptors;
 - :mod:`capture.hid.recording` — hid-recorder captures (read, write, decode);
 - :mod:`capture.hid.simulated` — a fake hidapi device from a real descriptor;
 - :mod:`capture.hid.errors` — the exception family (all :class:`~capture.errors.CaptureError`).
