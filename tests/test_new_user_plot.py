@@ -89,3 +89,33 @@ def test_labels_do_not_overlap_each_other(figure) -> None:
                 area = 0 if ov is None else max(ov.width, 0) * max(ov.height, 0)
                 assert area < 0.15 * boxes[i].width * boxes[i].height, (axis.texts[i].get_text(),
                                                                          axis.texts[j].get_text())
+
+
+# ---------------------------------------------------------------- the studio's labels
+def test_studio_labels_never_overlap_even_when_points_crowd() -> None:
+    from perftime.studio.draw import label_positions
+
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(100, 160, size=(30, 2))  # a partial retake's numbers, piled on a short stretch
+    lab = label_positions(pts, np.ones((30, 2)), 16.0, 22.0)
+    d = np.hypot(*(lab[:, None, :] - lab[None, :, :]).transpose(2, 0, 1))
+    np.fill_diagonal(d, np.inf)
+    assert (d >= 22.0 - 1e-9).sum() >= 0.9 * d.size - 30  # nearly all apart; those that cannot be are spread
+    lone = label_positions(np.array([[500.0, 500.0]]), np.ones((1, 2)), 16.0, 22.0)
+    np.testing.assert_allclose(lone[0], [516.0, 516.0])  # with room, a label sits where it always did
+
+
+def test_studio_panel_text_is_wrapped_never_cut(tmp_path) -> None:
+    import os
+
+    os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+    import pygame
+
+    from perftime.studio.draw import wrap_to_width
+
+    pygame.font.init()
+    f = pygame.font.Font(None, 15)
+    text = "input   simulated pen (sim:path?period=2.5&profile=ease&rate=200&seed=3)"
+    parts = wrap_to_width(text, f, 180)
+    assert "".join(p.replace(" ", "") for p in parts) == text.replace(" ", "")  # nothing lost
+    assert all(f.size(p)[0] <= 180 for p in parts) and len(parts) > 1

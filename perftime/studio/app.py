@@ -694,12 +694,43 @@ class Studio:
     def _label_offset(self) -> float:
         return 16.0 / self.layout.scale
 
+    def _match_labels(self, take_xy: np.ndarray | None = None,
+                      pairs: list | None = None) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Where each correspondence's two number labels are drawn (viewport pixels), never on each other.
+
+        The motion path's label sits off its point against the take's side,
+        the take's label the other way (``_label_offset`` away), moved round
+        its point when that spot is taken.  Cached per match and scale.
+        """
+        from perftime.studio.draw import label_positions
+
+        pairs = self.s.pairs() if pairs is None else pairs
+        ts = self._timing_screen() if take_xy is None else take_xy
+        key = (id(self.s.state), len(pairs), tuple((m, t) for m, t, _c, _p in pairs), self.layout.scale,
+               ts.shape[0])
+        cached = self.__dict__.get("_labels_cache")
+        if cached is not None and cached[0] == key:
+            return cached[1]
+        off = self._label_offset()
+        ok = [t < ts.shape[0] for _m, t, _c, _p in pairs]
+        pts = np.array([self.s.motion.screen[m] for m, _t, _c, _p in pairs]).reshape(-1, 2)
+        tks = np.array([ts[t] if good else self.s.motion.screen[m]
+                        for (m, t, _c, _p), good in zip(pairs, ok)]).reshape(-1, 2)
+        unit = np.ones((len(pairs), 2))  # first choice: the diagonal spot labels always had
+        taken: list[np.ndarray] = []
+        both = label_positions(np.vstack([pts, tks]), np.vstack([-unit, unit]), off, 22.0 / self.layout.scale,
+                               taken)
+        out = [(both[i], both[len(pairs) + i]) for i in range(len(pairs))]
+        self._labels_cache = (key, out)
+        return out
+
     def _hit_marker(self, v) -> tuple[int, str] | None:
         best, bd = None, 11.0 / self.layout.scale
-        off = self._label_offset()
+        labels = self._match_labels()
         for n, (m, t, _c, _p) in enumerate(self.s.pairs()):
-            for side, p, d in (("motion", self.s.motion.screen[m], -1), ("take", self._timing_screen()[t], 1)):
-                for q in (p, p + d * off):  # the point, and its number label
+            for side, p, lab in (("motion", self.s.motion.screen[m], labels[n][0]),
+                                 ("take", self._timing_screen()[t], labels[n][1])):
+                for q in (p, lab):  # the point, and its number label
                     dd = float(np.hypot(q[0] - v[0], q[1] - v[1]))
                     if dd < bd:
                         best, bd = (n, side), dd

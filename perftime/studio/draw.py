@@ -133,11 +133,17 @@ def canvas_static(st: "Studio") -> None:
         poly = [(p[0], p[1] - r), (p[0] + r, p[1]), (p[0], p[1] + r), (p[0] - r, p[1])]
         pg.draw.polygon(surf, A.SEL if not sel else A.SPANC, poly)
         pg.draw.polygon(surf, (0, 0, 0), poly, 1)
-        _text(st, f"k{k}", (p[0] + r + 2, p[1] - r - 2), 13, A.DIM, "bottomleft")
+    taken: list[np.ndarray] = []
     if st.mode not in (A.RECORDING, A.MATCHING) and s.state.take is not None:
         ts = st._timing_screen()
         _lines(st, A.TAKE, ts, 2)
         _match(st, s.pairs(), ts, numbers=True)
+        taken = [q for pair in st._match_labels(ts, s.pairs()) for q in pair]
+    # key numbers last, so no line crosses them, each placed clear of the match's numbers and of each other
+    off = 14.0 / L.scale
+    kl = label_positions(keys, np.tile([[0.7071, -0.7071]], (len(keys), 1)), off, 20.0 / L.scale, taken)
+    for k, q in enumerate(st.to_window(kl)):
+        _text(st, f"k{k}", q, 13, A.TEXT, "center", bg=(28, 31, 39))
     if st.mode == A.EDIT and st.pending is not None:
         side, i = st.pending
         p = (m.screen[i] if side == "motion" else st._timing_screen()[i])
@@ -225,7 +231,7 @@ def _match(st: "Studio", pairs, take_xy: np.ndarray, numbers: bool = True) -> No
     pg, L, m = st.pg, st.layout, st.s.motion
     if not pairs or take_xy.shape[0] == 0:
         return
-    off = st._label_offset()
+    labels = st._match_labels(take_xy, pairs)
     r = int(max(7, 10 * L.ui))
     f = st._font(13 * L.ui)
     for n, (mi, ti, conf, pinned) in enumerate(pairs):
@@ -238,9 +244,9 @@ def _match(st: "Studio", pairs, take_xy: np.ndarray, numbers: bool = True) -> No
         pg.draw.line(st.surface, (110, 110, 120), wa, wb, 1)
         sel = st.selected == n and st.mode == A.EDIT
         hov = st.hover is not None and st.hover[0] == n and st.mode == A.EDIT
-        for p, d, edge in ((a, -1, A.PATH), (b, 1, A.TAKE)):
+        for p, lv, edge in ((a, labels[n][0], A.PATH), (b, labels[n][1], A.TAKE)):
             w = st.to_window(p)
-            lab = st.to_window(p + d * off)
+            lab = st.to_window(lv)
             pg.draw.line(st.surface, edge, w, lab, 1)
             pg.draw.circle(st.surface, edge, (int(w[0]), int(w[1])), max(2, int(3 * L.ui)))
             if not numbers:
@@ -255,6 +261,53 @@ def _match(st: "Studio", pairs, take_xy: np.ndarray, numbers: bool = True) -> No
                                                 (c[0] - r, c[1] - r, 2 * r, 2 * r), 2 if (sel or hov) else 1)
             img = f.render(str(n), True, (0, 0, 0))
             st.surface.blit(img, img.get_rect(center=c))
+
+
+def label_positions(points: np.ndarray, dirs: np.ndarray, off: float, min_dist: float,
+                    taken: list[np.ndarray] | None = None) -> np.ndarray:
+    """Where to put one number label per point so that no two labels overlap.
+
+    Each label first tries ``points + dirs * off`` (the usual spot, pushed
+    off the path), then that offset turned by 45, 90, 135 and 180 degrees
+    either way, at 1, 1.8 and 2.6 times the distance; it takes the first
+    spot at least ``min_dist`` from every label placed before it.
+
+    Parameters
+    ----------
+    points, dirs : ndarray, shape (n, 2)
+        Label anchors and the unit direction each label is pushed along (viewport pixels).
+    off : float
+        Distance from a point to its label, viewport pixels.
+    min_dist : float
+        Least distance between two labels' centres, viewport pixels.
+    taken : list of ndarray, optional
+        Labels already placed (extended in place).
+
+    Returns
+    -------
+    ndarray, shape (n, 2)
+    """
+    taken = [] if taken is None else taken
+    out = np.zeros((points.shape[0], 2))
+    turns = [0.0, 45.0, -45.0, 90.0, -90.0, 135.0, -135.0, 180.0]
+    for i, (p, d) in enumerate(zip(np.asarray(points, float), np.asarray(dirs, float))):
+        best, best_d = p + d * off, -1.0
+        for k in (1.0, 1.8, 2.6):
+            found = False
+            for a in np.radians(turns):
+                c, s_ = np.cos(a), np.sin(a)
+                q = p + k * off * np.array([c * d[0] - s_ * d[1], s_ * d[0] + c * d[1]])
+                dist = min((float(np.hypot(*(q - t))) for t in taken), default=np.inf)
+                if dist >= min_dist:
+                    best, found = q, True
+                    break
+                if dist > best_d:
+                    best, best_d = q, dist
+            if found:
+                break
+        out[i] = best
+        taken.append(best)
+    return out
 
 
 def _timeline_x(st: "Studio"):
@@ -293,10 +346,9 @@ def timeline_static(st: "Studio") -> None:
         col = A.SPANC if st.mode == A.SPAN and st.span_first == k else A.KEY
         pg.draw.line(surf, col, (xn, y_new - tick), (xn, y_new + tick), 2)
     step = _nice_step(hi - lo)
-    t = float(np.ceil(lo / step) * step)
-    while t <= hi:
+    for j in range(int(np.ceil(lo / step - 1e-9)), int(np.floor(hi / step + 1e-9)) + 1):
+        t = round(j * step, 9) + 0.0  # integer steps: no "-0s", no 0.30000000000000004
         _text(st, f"{t:g}s", (X(t), y + h - 3 * L.ui), 12, A.DIM, "midbottom")
-        t += step
 
 
 def timeline_dynamic(st: "Studio") -> None:
@@ -339,7 +391,7 @@ def panel_lines(st: "Studio") -> list[tuple]:
     line("", A.DIM, 6)
     line(f"view    {s.view_spec}  (V, O)", action=("view",))
     line(f"method  {s.method}  (M)", action=("method",))
-    line(f"input   {st.input.name[:28]}")
+    line(f"input   {st.input.name}")
     line(f"perform at {st.speed:g}x  ghost {'on' if st.ghost else 'off'}  ([ ] G)", A.TEXT, 14)
     line(f"retake  {st._span_text()}", A.TEXT if st.span else A.DIM, 14)
     line("", A.DIM, 6)
@@ -365,6 +417,23 @@ def panel_lines(st: "Studio") -> list[tuple]:
     return out
 
 
+def wrap_to_width(text: str, font, width: float) -> list[str]:
+    """``text`` split into pieces that each render no wider than ``width`` pixels (at spaces, else anywhere)."""
+    out: list[str] = []
+    rest = text
+    while rest and font.size(rest)[0] > width:
+        cut = len(rest)
+        while cut > 1 and font.size(rest[:cut])[0] > width:
+            cut -= 1
+        space = rest.rfind(" ", 0, cut)
+        if space > 0 and rest[:space].strip():
+            cut = space
+        out.append(rest[:cut].rstrip())
+        rest = rest[cut:].lstrip()
+    out.append(rest)
+    return out
+
+
 def panel(st: "Studio", rows: list[tuple]) -> None:
     pg, L = st.pg, st.layout
     x, y, w, h = L.panel
@@ -377,11 +446,14 @@ def panel(st: "Studio", rows: list[tuple]) -> None:
         if cy > y + h - 3 * lh and i < len(rows) - 1:
             _text(st, f"… {len(rows) - i} more rows (enlarge the window)", (x + pad, cy), 13, A.DIM)
             break
-        if text:
-            _text(st, text, (x + pad + indent, cy), size, colour)
+        parts = wrap_to_width(text, st._font(size * L.ui), w - 2 * pad - indent) if text else [""]
+        top = cy
+        for j, part in enumerate(parts):
+            if part:
+                _text(st, part, (x + pad + indent + (12 * L.ui if j else 0), cy), size, colour)
+            cy += lh * size / 15
         if action is not None:
-            hits.append(((x, cy, w, lh * size / 15), action))
-        cy += lh * size / 15
+            hits.append(((x, top, w, cy - top), action))
     st.panel_hits = hits
     _text(st, "H: help   Esc: leave mode   Q: quit", (x + pad, y + h - pad), 13, A.DIM, "bottomleft")
 

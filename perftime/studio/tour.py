@@ -232,9 +232,9 @@ def run_tour(out: Path, *, scene: Path | None = None, size: tuple[int, int] = (1
             m, t, _c, _p = pairs[n]
             ts = studio._timing_screen()
             j = min(t + max(3, len(ts) // 40), len(ts) - 2)
-            d.drag_view(ts[t] + studio._label_offset(), ts[j])
+            d.drag_view(studio._match_labels()[n][1], ts[j])
             shot("fix-moved")
-            d.click_view(session.motion.screen[session.pairs()[1][0]] - studio._label_offset())
+            d.click_view(studio._match_labels()[1][0])
             d.key("delete")
             shot("fix-deleted")
             d.ctrl("z")
