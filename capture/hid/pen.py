@@ -26,12 +26,12 @@ state changes and contact strokes off decoded samples.
 
 from __future__ import annotations
 
+import logging
 import math
+from collections import Counter
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 from typing import ClassVar, Iterable, Sequence
-import logging
-from collections import Counter
 
 import numpy as np
 

@@ -24,10 +24,9 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any, Sequence
 
-from capture.hid.descriptor import PAGE_BUTTON, ReportDescriptor
+from capture.hid.descriptor import DIG_IN_RANGE, GD_X, GD_Y, PAGE_BUTTON, ReportDescriptor
 from capture.hid.errors import ProfileError, ReportError
 from capture.hid.pen import BitField, PenLayout, _usage_map, layout_from_report, layouts_from_descriptor
-from capture.hid.descriptor import DIG_IN_RANGE, GD_X, GD_Y
 
 QUIRKS_PATH = Path(__file__).with_name("quirks.json")
 CLASSES = ("in_range_bit", "physical_placeholder", "byte_order", "logical_max", "extra_report", "absolute_report", "size")
