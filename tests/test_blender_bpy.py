@@ -704,3 +704,19 @@ def test_other_fcurves_follow_the_warp(tmp_path):
     assert [(k.co[0], k.co[1]) for k in glow.keyframe_points] == before
     kept = run.retime_object(sc, ob, run.load_take(take), others=False)
     assert [(k.co[0], k.co[1]) for k in glow.keyframe_points] == before and kept.deviation < 1e-4
+
+
+def test_a_take_of_another_path_is_refused_unless_accepted(tmp_path):
+    sc = new_scene()
+    ob = _mixed_ball(sc)
+    take = tmp_path / "circle.csv"
+    a = np.linspace(0, 2 * np.pi, 200)
+    take.write_text("t,x,y\n" + "\n".join(f"{i / 100:.3f},{320 + 100 * np.cos(x):.3f},{180 + 100 * np.sin(x):.3f}"
+                                          for i, x in enumerate(a)) + "\n")
+    before = key_table(ob)
+    activate(ob)
+    with pytest.raises(RuntimeError, match="nothing changed"):
+        bpy.ops.perftime.retime(filepath=str(take))
+    assert key_table(ob) == before
+    assert bpy.ops.perftime.retime(filepath=str(take), accept_low_confidence=True) == {"FINISHED"}
+    assert key_table(ob) != before

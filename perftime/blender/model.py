@@ -468,9 +468,12 @@ class RigRetime:
 
     @property
     def confidence(self) -> float:
-        """Mean confidence of the correspondences (0..1)."""
-        pairs = self.result.correspondence.pairs
-        return float(np.mean([p.confidence for p in pairs])) if pairs else 0.0
+        """The correspondence's confidence (0..1): the core's summary, else the mean over pairs."""
+        corr = self.result.correspondence
+        c = getattr(corr, "confidence", None)  # the core's own summary where it has one
+        if c is not None:
+            return float(c)
+        return float(np.mean([p.confidence for p in corr.pairs])) if corr.pairs else 0.0
 
 
 def rig_scene(rig: Rig, target: int):

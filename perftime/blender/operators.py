@@ -84,6 +84,8 @@ class PERFTIME_OT_retime(bpy.types.Operator):
     snap: BoolProperty(name="Snap to frames", default=False)
     others: BoolProperty(name="Move other F-curves", default=True,
                          description="Also move the keys of the object's other F-curves with the same warp")
+    accept_low_confidence: BoolProperty(name="Accept low confidence", default=False,
+                                        description="Write the result even when the take fits its path badly")
 
     def invoke(self, context, _event):
         if not self.filepath:
@@ -96,7 +98,7 @@ class PERFTIME_OT_retime(bpy.types.Operator):
             ob, bone = _target(context, self.bone)
             take = run.load_take(bpy.path.abspath(self.filepath))
             out = run.retime_object(context.scene, ob, take, method=self.method.lower(), bone=bone, snap=self.snap,
-                                   others=self.others)
+                                   others=self.others, accept_low_confidence=self.accept_low_confidence)
         except Exception as exc:  # every failure reaches the user as a report, not a traceback
             self.report({"ERROR"}, f"perftime: {exc}")
             return {"CANCELLED"}
@@ -266,8 +268,9 @@ class PERFTIME_OT_perform(bpy.types.Operator):
                             extra={"object": self._ob.name, "bone": self._bone or "",
                                    "method": ses.method, "blender": bpy.app.version_string})
             take = run.load_take(path)
+            # Enter after seeing the match (and any fit warning in the overlay) accepts it
             out = run.retime_object(context.scene, self._ob, take, method=ses.method, bone=self._bone,
-                                    view=ses.view, check=False)
+                                    view=ses.view, check=False, accept_low_confidence=True)
         except Exception as exc:
             self.report({"ERROR"}, f"perftime: {exc}")
             return {"CANCELLED"}

@@ -271,8 +271,12 @@ class PerformSession:
         if self.error:
             status = f"perftime: {self.error}"
         elif self.result is not None:
+            from retime.retime import fit_warnings
+
+            doubt = fit_warnings(self.result.result)
             status = (f"perftime: {len(links)} correspondences, confidence {self.result.confidence:.2f} — "
-                      "Enter applies, draw again to retake, Esc cancels")
+                      + (f"WARNING: {doubt[0]} — " if doubt else "")
+                      + "Enter applies, draw again to retake, Esc cancels")
         elif self.state == "drawing":
             status = "perftime: drawing… release to match"
         else:

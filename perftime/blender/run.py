@@ -153,6 +153,7 @@ def retime_object(
     check: bool = True,
     write: bool = True,
     others: bool = True,
+    accept_low_confidence: bool = False,
 ) -> BlenderRetime:
     """Retime the keys that place ``ob`` (or its ``bone``) in the world to ``take``.
 
@@ -180,6 +181,15 @@ def retime_object(
         Their values are kept and their handle offsets scaled per segment;
         inside a segment their timing follows the new keys' (the warp is
         piecewise linear), which is exact where the warp is linear there.
+    accept_low_confidence : bool
+        Write a result that fits its take badly (:func:`retime.retime.fit_warnings`:
+        low confidence, a large rotation or scale); by default such a
+        result is refused, as ``perftime retime`` refuses it.
+
+    Raises
+    ------
+    RigError
+        The rig cannot be modelled, or the take fits badly (nothing is written).
 
     Returns
     -------
@@ -198,6 +208,13 @@ def retime_object(
     opts = RetimeOptions(method=method, fps=fps if snap else None, snap=snap)
     sampler = br.sampler()
     rr = retime_rig(br.rig, br.target, view, take.t, take.xy, opts, values=sampler, performance_name=take.path)
+    from retime.retime import fit_warnings
+
+    doubts = fit_warnings(rr.result)
+    if doubts and write and not accept_low_confidence:
+        raise RigError("; ".join(doubts) + " — nothing changed (retime with accept_low_confidence=True, or "
+                       "'Accept low confidence', to write it anyway)")
+    rr.notes.extend(f"fit: {d}" for d in doubts)
     deviation = float("nan")
     if write:
         undo = {"scene": scene.name, "fcurves": []}
