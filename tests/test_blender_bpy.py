@@ -418,7 +418,8 @@ def test_perform_session_in_blender_then_retime_and_command_line(tmp_path):
     assert r.returncode == 0, r.stderr
     cli = sorted({k["new"] * FPS for k in json.loads(report.read_text())["keys"]})
     blender = sorted({float(f) for frames in live.values() for f in frames})
-    assert np.allclose(cli, blender, atol=0.05), (cli, blender)
+    print("command line vs Blender, largest key difference (frames):", np.max(np.abs(np.array(cli) - blender)))
+    assert np.allclose(cli, blender, atol=1e-4), (cli, blender)  # 1.3e-7 frames when written
 
 
 def test_extension_zip_installs_in_blender(tmp_path):
