@@ -382,3 +382,26 @@ def test_retime_runs_without_numba():
                        timeout=600)
     assert r.returncode == 0, r.stderr[-2000:]
     assert r.stdout.strip() == "True"
+
+
+def test_build_lists_platform_wheels(tmp_path):
+    from perftime.blender.build import wheel_platforms
+
+    assert wheel_platforms("manylinux_2_27_x86_64.manylinux_2_28_x86_64") == ["linux-x64"]
+    assert wheel_platforms("manylinux_2_17_aarch64.manylinux2014_aarch64") == ["linux-arm64"]
+    assert wheel_platforms("win_amd64") == ["windows-x64"] and wheel_platforms("macosx_12_0_arm64") == ["macos-arm64"]
+    assert wheel_platforms("any") == []
+    wheels = tmp_path / "wheels"
+    wheels.mkdir()
+    for name in ("scipy-1.17.1-cp311-cp311-manylinux_2_27_x86_64.manylinux_2_28_x86_64.whl",
+                 "scipy-1.17.1-cp311-cp311-win_amd64.whl"):
+        with zipfile.ZipFile(wheels / name, "w") as z:
+            z.writestr("scipy/__init__.py", "")
+    r = subprocess.run([sys.executable, "-m", "perftime.blender", "build", "-o", str(tmp_path / "dist"),
+                        "--wheels", str(wheels)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    (z,) = (tmp_path / "dist").glob("*.zip")
+    with zipfile.ZipFile(z) as zf:
+        m = tomllib.loads(zf.read("blender_manifest.toml").decode())
+        assert all(w[2:] in zf.namelist() for w in m["wheels"])
+    assert m["platforms"] == ["linux-x64", "windows-x64"] and len(m["wheels"]) == 3

@@ -28,11 +28,6 @@ import zipfile
 from pathlib import Path
 
 PACKAGES = ("perftime", "retime", "replay", "capture")
-_PLATFORM_TAGS = {
-    "manylinux": "linux-x64", "linux_x86_64": "linux-x64", "linux_aarch64": "linux-arm64",
-    "win_amd64": "windows-x64", "win_arm64": "windows-arm64",
-    "macosx_11_0_arm64": "macos-arm64", "arm64": "macos-arm64", "x86_64": "macos-x64",
-}
 
 SHIM = '''"""perftime as a Blender extension: the code lives in the bundled perftime wheel (perftime.blender)."""
 
@@ -109,18 +104,30 @@ def write_core_wheel(out_dir: Path, version: str | None = None) -> Path:
     return path
 
 
-def _platforms(wheels: list[Path]) -> list[str]:
-    plats = set()
-    for w in wheels:
-        tag = w.stem.split("-")[-1]
-        if tag == "any":
+def wheel_platforms(tag: str) -> list[str]:
+    """Blender platform names of a wheel's platform tag (``any`` -> [])."""
+    out = set()
+    for t in tag.split("."):
+        if t == "any":
             continue
-        for key, plat in _PLATFORM_TAGS.items():
-            if key in tag:
-                plats.add(plat)
-                break
+        if "linux" in t:
+            out.add("linux-arm64" if "aarch64" in t else "linux-x64")
+        elif t.startswith("win"):
+            out.add("windows-arm64" if "arm64" in t else "windows-x64")
+        elif t.startswith("macosx"):
+            if t.endswith("universal2"):
+                out.update(("macos-arm64", "macos-x64"))
+            else:
+                out.add("macos-arm64" if t.endswith("arm64") else "macos-x64")
         else:
-            raise SystemExit(f"build: cannot tell the Blender platform of wheel {w.name}")
+            raise SystemExit(f"build: cannot tell the Blender platform of wheel tag {t!r}")
+    return sorted(out)
+
+
+def _platforms(wheels: list[Path]) -> list[str]:
+    plats: set[str] = set()
+    for w in wheels:
+        plats.update(wheel_platforms(w.stem.split("-")[-1]))
     return sorted(plats)
 
 
