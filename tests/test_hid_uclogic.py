@@ -266,3 +266,22 @@ def test_builtin_simulated_uclogic_tablet_by_url() -> None:
         assert np.isfinite(s["x"]).any() and np.nanmax(s["x"]) <= 254.0
     finally:
         d.close()
+
+
+def test_raw_capture_of_a_uclogic_take_replays_as_a_device(tmp_path) -> None:
+    from capture.registry import open_device
+
+    raw = tmp_path / "take.hidrec.txt"
+    dev, sent = simulated_uclogic_tablet(2, _desc("0003_256C_0064.000D.hid.bin"), max_x=50800, max_y=31750, max_pressure=8191,
+                                          resolution=5080, vendor_id=0x256C, product_id=0x0064, realtime=False, duration=0.5)
+    d = _open(dev, raw=str(raw))
+    read_until(d, len(sent))
+    d.close()
+    r = open_device(f"hid://{raw}?realtime=0")
+    try:
+        assert r.info.units == "mm" and r.info.extra["uclogic"]["max_x"] == 50800
+        s = read_until(r, len(sent))
+    finally:
+        r.close()
+    inr = sent.in_range
+    assert np.max(np.abs(s["x"][inr] - sent.x[inr])) <= 254.0 / 50800 + 1e-9

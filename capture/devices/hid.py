@@ -48,7 +48,7 @@ from capture.hid.pen import PenDecoder, PenLayout
 from capture.hid.profiles import Profile, find_profile, load_profiles
 from capture.hid.quirks import resolve_layouts
 from capture.hid.recording import read_capture, write_capture
-from capture.hid.uclogic import STRING_V1, STRING_V2, UCLOGIC_VENDOR_IDS, UCLogicParams, read_params, v1_pen_layout
+from capture.hid.uclogic import STRING_V1, STRING_V2, UCLOGIC_VENDOR_IDS, UCLogicParams, descriptor_text, read_params, v1_pen_layout
 from capture.hid.vendor import UCLogicV2, VendorPenDecoder, VendorScale
 from capture.hid.simulated import BUILTIN_DESCRIPTORS, BUILTIN_UCLOGIC, FakeHidBackend, FakeHidDevice, builtin_tablet, simulated_tablet
 from capture.info import DeviceInfo
@@ -500,6 +500,8 @@ class HidTabletDevice(Device):
                 manufacturer="",
                 path=str(self.target[1]).encode(),
                 loop=o["loop"],
+                # the UC-Logic parameters a raw= capture kept: the handshake reads them back on replay
+                strings={idx: descriptor_text(raw) for idx, raw in cap.strings.items()} if cap.strings else None,
             )
         kw = dict(realtime=o["realtime"], loop=o["loop"], rate=o["rate"], duration=o["duration"])
         if o["descriptor"]:
