@@ -721,3 +721,28 @@ def test_a_take_of_another_path_is_refused_unless_accepted(tmp_path):
     assert key_table(ob) == before
     assert bpy.ops.perftime.retime(filepath=str(take), accept_low_confidence=True) == {"FINISHED"}
     assert key_table(ob) != before
+
+
+def test_take_naming_another_camera_uses_it(tmp_path):
+    from perftime.blender.model import camera_view
+    from perftime.blender.perform import PerformSession, PixelMap
+
+    sc = new_scene()
+    ob = _mixed_ball(sc)
+    side = bpy.data.objects.new("Side", bpy.data.cameras.new("Side"))
+    sc.collection.objects.link(side)
+    side.location = (30.0, 2.0, 2.0)
+    side.rotation_euler = (math.radians(88), 0.0, math.radians(90))
+    bpy.context.view_layer.update()
+    br = bridge.build_rig(sc, ob)
+    view = camera_view(bridge.camera_data(sc, side))
+    ses = PerformSession(br.rig, br.target, view, PixelMap.identity(view.width, view.height), values=br.sampler())
+    ses.press(0.0, 10, 10)
+    ses.move(0.5, 200, 200)
+    ses.release(1.0, 300, 100)
+    take = run.load_take(ses.save(tmp_path / "t.takes", export_scene=False))
+    assert take.view == "Side"
+    pts = world_at(sc, ob, [1, 30])
+    assert np.allclose(run.view_from_take(sc, take).project(pts), view.project(pts))
+    take.view = "Nowhere"  # not a camera of this scene: the scene camera
+    assert run.view_from_take(sc, take).name == "Cam"

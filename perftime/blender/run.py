@@ -124,8 +124,9 @@ def view_from_take(scene: Any, take: Take):
 
     A take performed in a free viewport (``view == "viewport"``) carries
     that viewport's projection in its header (``extra.blender.view``, as
-    :meth:`retime.camera.View.describe` writes it); any other take is taken
-    to be drawn through the scene camera (:func:`view_for`).
+    :meth:`retime.camera.View.describe` writes it); a take whose header
+    names a camera of the scene was drawn through that camera; any other
+    take through the scene camera (:func:`view_for`).
     """
     from retime.camera import View
 
@@ -138,7 +139,12 @@ def view_from_take(scene: Any, take: Take):
                         float(desc["cx"]), float(desc["cy"]))
         except (KeyError, TypeError, ValueError, IndexError) as exc:
             raise RigError(f"{take.path}: its viewport description is damaged ({exc})") from None
-    return view_for(scene, take.viewport)
+    cam_ob = None
+    if take.view:
+        ob = scene.objects.get(take.view)
+        if ob is not None and ob.type == "CAMERA":
+            cam_ob = ob  # the camera the take names, when the scene has it (else the scene camera)
+    return view_for(scene, take.viewport, cam_ob)
 
 
 def retime_object(
