@@ -10,9 +10,17 @@ URLs::
     hid:///path/take.hidrec.txt         replay a hid-recorder capture (hid-tools text format)
 
 The transport splits as the design asks: hidapi I/O here, pure parsing in
-:mod:`capture.hid` (descriptor → :class:`~capture.hid.pen.PenLayout`, or a
-profile from :mod:`capture.hid.profiles` where the descriptor does not
-describe the pen).  A read thread blocks in ``hid.device.read`` and stamps
+:mod:`capture.hid` (descriptor → :class:`~capture.hid.pen.PenLayout`,
+corrected by the vendor quirks of :mod:`capture.hid.quirks` and sized from
+a profile of :mod:`capture.hid.profiles` where the descriptor gives no
+units; a profile's vendor layout where the descriptor does not describe the
+pen; or, on a silent Huion / UC-Logic / XP-Pen interface, the UC-Logic
+handshake of :mod:`capture.hid.uclogic`).  Interfaces are tried in this
+order: a profile's vendor layout, a descriptor pen in millimetres, the
+UC-Logic handshake, a descriptor pen in counts.  A take whose every report
+is ignored is an error naming the report ids seen and expected
+(:meth:`HidTabletDevice.take_report`, and :meth:`read` when a simulated or
+replayed stream ends).  A read thread blocks in ``hid.device.read`` and stamps
 each report with the host clock the moment it returns
 (``timestamp_source="host"``); :meth:`HidTabletDevice.read` decodes what
 has arrived.  When the tablet is unplugged the thread closes the handle,
