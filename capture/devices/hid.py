@@ -760,8 +760,9 @@ class HidTabletDevice(Device):
             out["warnings"] = list(dec.warnings)
         if getattr(dec, "notes", None):
             out["notes"] = list(dec.notes)
-        if isinstance(dec, PenDecoder):
-            out["quirks"] = sorted({q for lay in dec.layouts.values() for q in lay.quirks})
+        quirks = sorted({q for lay in dec.layouts.values() for q in lay.quirks}) if isinstance(dec, PenDecoder) else []
+        if quirks:
+            out["quirks"] = quirks
         problem = self.empty_take_problem()
         if problem is not None:
             out["error"] = f"no pen sample: {problem}"
