@@ -239,9 +239,13 @@ def test_exported_take_is_retimed_in_the_view_and_viewport_it_was_drawn_in(tmp_p
     assert r.returncode == 0, r.stderr
     np.testing.assert_allclose(_keys(r.stdout), s.current_key_times(), atol=1e-3)
     # the same take retimed in the default front view at 1280x720 (what happened before) gives other keys
+    # (or is refused as a bad fit, exit 3, once retime checks the fit)
     r2 = perftime("retime", scene, out, "-o", "o2.gltf", "--view", "front", "--viewport", "1280x720", cwd=tmp_path)
-    assert r2.returncode == 0
-    assert not np.allclose(_keys(r2.stdout), s.current_key_times(), atol=1e-3)
+    assert r2.returncode in (0, 3), r2.stderr
+    if r2.returncode == 0:
+        assert not np.allclose(_keys(r2.stdout), s.current_key_times(), atol=1e-3)
+    else:
+        assert not (tmp_path / "o2.gltf").exists()
 
 
 def test_exported_partial_retake_is_refused(tmp_path: Path) -> None:
