@@ -51,14 +51,13 @@ from capture.device import Device, Option, ParsedURL
 from capture.errors import CaptureError, DeviceDisconnectedError, DeviceNotFoundError, DeviceURLError
 from capture.hid.descriptor import parse_descriptor
 from capture.hid.errors import DescriptorError, HidAccessError, HidError
-
 from capture.hid.pen import PenDecoder, PenLayout
 from capture.hid.profiles import Profile, find_profile, load_profiles
 from capture.hid.quirks import resolve_layouts
 from capture.hid.recording import read_capture, write_capture
+from capture.hid.simulated import BUILTIN_DESCRIPTORS, BUILTIN_UCLOGIC, FakeHidBackend, FakeHidDevice, builtin_tablet, simulated_tablet
 from capture.hid.uclogic import STRING_V1, STRING_V2, UCLOGIC_VENDOR_IDS, UCLogicParams, descriptor_text, read_params, v1_pen_layout
 from capture.hid.vendor import UCLogicV2, VendorPenDecoder, VendorScale
-from capture.hid.simulated import BUILTIN_DESCRIPTORS, BUILTIN_UCLOGIC, FakeHidBackend, FakeHidDevice, builtin_tablet, simulated_tablet
 from capture.info import DeviceInfo
 from capture.samples import empty_samples
 
