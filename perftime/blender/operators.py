@@ -4,8 +4,7 @@ Importing this module imports ``bpy``; :mod:`perftime.blender` imports it
 only from ``register()``.
 """
 
-from __future__ import annotations
-
+# no ``from __future__ import annotations`` here: bpy reads the property annotations as objects
 import time
 from pathlib import Path
 

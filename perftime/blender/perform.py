@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from capture.samples import FLAG_CONTACT, FLAG_IN_RANGE, FLAG_VALID, SAMPLE_DTYPE, empty_samples
+from capture.samples import FLAG_CONTACT, FLAG_IN_RANGE, FLAG_VALID, empty_samples
 
 PLAYBACK_SPEEDS = (0.25, 0.5, 0.75, 1.0)
 
