@@ -501,8 +501,11 @@ def harmonise_units(layouts: Sequence[PenLayout]) -> list[PenLayout]:
     out = []
     for lay in lays:
         if ref is not None and lay.units != "mm":
-            lay = lay.with_size(ref.width, ref.height, f"{ref.size_source or 'the millimetre layout'}, mapped from report {ref.report_id}'s area "
-                                f"(report {lay.report_id} declares no length unit)")
+            try:
+                lay = lay.with_size(ref.width, ref.height, f"{ref.size_source or 'the millimetre layout'}, mapped from report {ref.report_id}'s area "
+                                    f"(report {lay.report_id} declares no length unit)")
+            except ReportError:  # an axis without a range cannot be mapped; it stays in counts (and says so)
+                pass
         elif ref is None and lay is not lays[0] and (lay.width, lay.height) != (lays[0].width, lays[0].height) and lay.width > 0 and lay.height > 0:
             sx, sy = lays[0].width / lay.width, lays[0].height / lay.height
             lay = replace(lay, x=replace(lay.x, scale=lay.x.scale * sx, offset=lay.x.offset * sx),
