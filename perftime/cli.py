@@ -21,6 +21,7 @@ COMMAND_MODULES = (
     "perftime.cmd_calibrate",
     "perftime.cmd_studio",
     "perftime.cmd_path",
+    "perftime.cmd_evaluate",
 )
 
 
