@@ -70,6 +70,10 @@ class Result:
         Paper's error against the desired timing, frames (NaN when the method failed).
     method_error : float
         The same measure against what the performer actually did (the truth), frames.
+    trimmed_error : float
+        The method's error against the truth on the take cut to where the pen moves (from the
+        performer's true first key to its last), frames: a diagnostic that uses the truth, so it
+        separates what the method does at the take's ends from its matching in between.
     failure : str
         Why the method failed ("" when it did not).
     """
@@ -79,6 +83,7 @@ class Result:
     method: str
     error: float
     method_error: float
+    trimmed_error: float = np.nan
     failure: str = ""
 
 
@@ -169,19 +174,24 @@ def evaluate(methods: list[str], subjects: int, seed: int, device: str, scenes: 
     for sc in scs:
         for sub in subs:
             take = perform_scene(sub, sc, device)
-            truth = take.truth - take.performed.t[0]
-            out.append(Result(sc.name, sub.name, "initial", paper_error(sc.initial, sc.desired), np.nan))
-            out.append(Result(sc.name, sub.name, "performer", paper_error(truth, sc.desired), 0.0))
+            # one clock for everything: the device's, from its first sample
             t_rel = take.t - take.t[0]
+            truth = take.truth - take.t[0]
+            moving = (t_rel >= truth[0]) & (t_rel <= truth[-1])
+            out.append(Result(sc.name, sub.name, "initial", paper_error(sc.initial, sc.desired), np.nan))
+            out.append(Result(sc.name, sub.name, "performer", paper_error(truth, sc.desired), 0.0, 0.0))
             for m in methods:
                 try:
                     keys = retime_take(sc, t_rel, take.xy, m)
-                    # keys are on the device's clock from its first sample; the truth on the performer's
-                    shift = take.t[0] - take.performed.t[0]
-                    out.append(Result(sc.name, sub.name, m, paper_error(keys, sc.desired),
-                                      paper_error(keys + shift, truth)))
                 except Exception as exc:  # a method that fails is counted, never fatal
-                    out.append(Result(sc.name, sub.name, m, np.nan, np.nan, f"{type(exc).__name__}: {exc}"))
+                    out.append(Result(sc.name, sub.name, m, np.nan, np.nan, np.nan, f"{type(exc).__name__}: {exc}"))
+                    continue
+                try:
+                    tm = t_rel[moving]
+                    trimmed = paper_error(retime_take(sc, tm - tm[0], take.xy[moving], m), truth)
+                except Exception:
+                    trimmed = np.nan
+                out.append(Result(sc.name, sub.name, m, paper_error(keys, sc.desired), paper_error(keys, truth), trimmed))
             prog.step(f"{sc.name} {sub.name}")
     return out, {"scenes": scs, "subjects": subs, "seconds": time.perf_counter() - t0}
 
@@ -202,13 +212,15 @@ def summarise(results: list[Result], methods: list[str], default: str) -> list[d
         for m in list(REFERENCES) + methods:
             e = _errors(results, sc, m)
             me = _errors(results, sc, m, "method_error")
+            te = _errors(results, sc, m, "trimmed_error")
             ok = np.isfinite(e)
             row = {"scene": sc, "method": m, "n": int(e.size), "failed": int((~ok).sum()),
                    "mean_frames": float(np.mean(e[ok])) if ok.any() else np.nan,
                    "sd_frames": float(np.std(e[ok], ddof=1)) if ok.sum() > 1 else np.nan,
                    "median_frames": float(np.median(e[ok])) if ok.any() else np.nan,
                    "p90_frames": float(np.percentile(e[ok], 90)) if ok.any() else np.nan,
-                   "method_error_mean_frames": float(np.nanmean(me)) if np.isfinite(me).any() else np.nan}
+                   "method_error_mean_frames": float(np.nanmean(me)) if np.isfinite(me).any() else np.nan,
+                   "trimmed_error_median_frames": float(np.nanmedian(te)) if np.isfinite(te).any() else np.nan}
             if m != default and m in methods or m == "performer":
                 both = ok & np.isfinite(base)
                 c = compare(e[both], base[both]) if both.sum() >= 1 else None
@@ -255,10 +267,15 @@ def tables(rows: list[dict], methods: list[str], default: str, info: dict) -> st
     lines.append("  (as keyed): the scene's arbitrary timing left alone; (performer): the subject's true timing, "
                  "what a perfect retimer would give; * default; Fn: n failures")
     lines.append("")
-    lines.append(f"Method's own error (against what the performer did, not the desired timing), frames: mean")
-    lines.append("  " + "method".ljust(w) + "".join(s.ljust(10) for s in scenes))
+    lines.append("Method's own error, frames, against what the performer did (not the desired timing): "
+                 "mean | median on the take cut to where the pen moves")
+    lines.append("  " + "method".ljust(w) + "".join(s.ljust(16) for s in scenes))
     for m in methods:
-        lines.append("  " + m.ljust(w) + "".join(_f(by[(s, m)]["method_error_mean_frames"]).ljust(10) for s in scenes))
+        lines.append("  " + m.ljust(w) + "".join(
+            f"{_f(by[(s, m)]['method_error_mean_frames'])} | {_f(by[(s, m)]['trimmed_error_median_frames'])}".ljust(16)
+            for s in scenes))
+    lines.append("  (the cut uses the performer's truth: a diagnostic of where a method loses time -- at the take's "
+                 "ends, or in the matching between them)")
     others = [m for m in methods if m != default]
     if others:
         lines.append("")
@@ -301,7 +318,7 @@ def results_csv(results: list[Result], methods: list[str]) -> str:
 
 
 SUMMARY_COLUMNS = ("scene", "method", "n", "failed", "mean_frames", "sd_frames", "median_frames", "p90_frames",
-                   "method_error_mean_frames", "vs", "pairs", "better_share", "default_better_share", "wilcoxon_n",
+                   "method_error_mean_frames", "trimmed_error_median_frames", "vs", "pairs", "better_share", "default_better_share", "wilcoxon_n",
                    "W", "z", "p", "p_exact")
 
 
