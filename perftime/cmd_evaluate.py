@@ -54,6 +54,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "frames and takes about 3 s per take)")
     p.add_argument("--scenes", nargs="+", metavar="SCENE", default=None,
                    help="only these study scenes (default: bounce osu pencil jingle)")
+    p.add_argument("--takes", action="store_true",
+                   help="also write every take as DIR/takes/SCENE-SUBJECT.perf (a native recording whose header names "
+                        "the scene, target, view and viewport, and keeps the subject's true and desired key times), "
+                        "so 'perftime retime' or the studio can replay it")
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="folder for results.csv, summary.csv, study.png")
     p.add_argument("--force", action="store_true", help="replace those files if DIR already holds them")
     p.set_defaults(func=run)
@@ -105,10 +109,12 @@ def _methods(values: list[str]) -> list[str]:
     return out
 
 
-def _check_outputs(out: Path, force: bool) -> None:
+def _check_outputs(out: Path, force: bool, takes: bool = False) -> None:
     if out.exists() and not out.is_dir():
         raise UserError(f"-o {out}: exists and is not a folder")
     there = [n for n in OUTPUTS if (out / n).exists()]
+    if takes and (out / "takes").is_dir() and any((out / "takes").glob("*.perf")):
+        there.append("takes/*.perf")
     if there and not force:
         raise UserError(f"-o {out}: already holds {', '.join(there)}; refusing to overwrite (choose another folder or pass --force)")
     parent = out if out.exists() else out.parent
@@ -144,7 +150,7 @@ class Progress:
 
 
 def evaluate(methods: list[str], subjects: int, seed: int, device: str, scenes: list[str] | None,
-             progress: Progress | None = None) -> tuple[list[Result], dict]:
+             progress: Progress | None = None, takes_dir: Path | None = None) -> tuple[list[Result], dict]:
     """Run the study: every scene x subject x method.
 
     Returns
@@ -155,6 +161,11 @@ def evaluate(methods: list[str], subjects: int, seed: int, device: str, scenes: 
         perfect retimer would give).
     info : dict
         ``scenes`` (StudyScene list), ``subjects`` (Subject list), ``seconds``.
+
+    Parameters
+    ----------
+    takes_dir : Path, optional
+        Write every take there as ``SCENE-SUBJECT.perf`` (:func:`write_take`).
     """
     from perftime.study import STUDY_SCENES, StudyError, draw_subjects, load_study_scenes, perform_scene, retime_take
     from retime.study_metrics import paper_error
@@ -178,6 +189,8 @@ def evaluate(methods: list[str], subjects: int, seed: int, device: str, scenes: 
             t_rel = take.t - take.t[0]
             truth = take.truth - take.t[0]
             moving = (t_rel >= truth[0]) & (t_rel <= truth[-1])
+            if takes_dir is not None:
+                write_take(takes_dir / f"{sc.name}-{sub.name}.perf", sc, sub, take)
             out.append(Result(sc.name, sub.name, "initial", paper_error(sc.initial, sc.desired), np.nan))
             out.append(Result(sc.name, sub.name, "performer", paper_error(truth, sc.desired), 0.0, 0.0))
             for m in methods:
@@ -194,6 +207,28 @@ def evaluate(methods: list[str], subjects: int, seed: int, device: str, scenes: 
                 out.append(Result(sc.name, sub.name, m, paper_error(keys, sc.desired), paper_error(keys, truth), trimmed))
             prog.step(f"{sc.name} {sub.name}")
     return out, {"scenes": scs, "subjects": subs, "seconds": time.perf_counter() - t0}
+
+
+def write_take(path: Path, sc, sub, take) -> None:
+    """Write a study take as a native recording (pixels of the scene's view), atomically.
+
+    The header says what it was performed against (``scene``: the glTF's path, ``target``, ``view``,
+    ``viewport``) and keeps, under ``extra.study``, the subject and the take's key times: ``truth``
+    (when the performer passed each key, s on the recording's clock), ``desired`` and ``intended``.
+    """
+    from capture.samples import make_samples
+    from replay.native import make_header, write_recording
+
+    samples = make_samples(take.t, take.xy[:, 0], take.xy[:, 1])
+    header = make_header(
+        {"name": f"perftime evaluate ({take.device})", "scheme": take.device, "units": "pixels"},
+        scene=str(sc.path), target=sc.target_spec, view=sc.view, viewport=list(sc.viewport),
+        extra={"study": {"scene": sc.name, "subject": sub.name, "sloppiness": sub.sloppiness,
+                         "tempo_scale": sub.tempo_scale, "device": take.device,
+                         "truth": [float(v) for v in take.truth],
+                         "desired": [float(v) for v in sc.desired], "intended": [float(v) for v in take.intended]}},
+    )
+    write_recording(path, samples, header, overwrite=True, end={"reason": "simulated study take"})
 
 
 # --------------------------------------------------------------------------- tables
@@ -381,11 +416,14 @@ def run(args: argparse.Namespace) -> int:
     if args.seed < 0:
         raise UserError(f"--seed {args.seed}: expected a number >= 0")
     out = Path(args.output)
-    _check_outputs(out, args.force)
+    _check_outputs(out, args.force, args.takes)
     default = RetimeOptions().method
     if default not in methods:
         default = methods[0]
-    results, info = evaluate(methods, args.subjects, args.seed, args.device, args.scenes)
+    takes_dir = out / "takes" if args.takes else None
+    if takes_dir is not None:
+        takes_dir.mkdir(parents=True, exist_ok=True)
+    results, info = evaluate(methods, args.subjects, args.seed, args.device, args.scenes, takes_dir=takes_dir)
     info.update(device=args.device, seed=args.seed)
     rows = summarise(results, methods, default)
     text = tables(rows, methods, default, info)

@@ -289,3 +289,32 @@ def test_evaluate_errors_are_one_line_and_write_nothing(tmp_path, capsys, argv, 
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and says in err[0]
     assert not (out / "results.csv").exists()
+
+
+def test_a_take_written_by_evaluate_retimes_to_the_same_error_through_perftime_retime(tmp_path, capsys):
+    """device -> samples -> recording -> ``perftime retime``: the same keys as evaluate's own retiming."""
+    import json
+
+    from perftime.cli import main
+    from replay.native import read_recording
+
+    out = tmp_path / "o"
+    assert main(["evaluate", "--subjects", "1", "--seed", "4", "--scenes", "osu", "--methods", "auto",
+                 "--takes", "-o", str(out)]) == 0
+    with open(out / "results.csv", newline="") as fh:
+        (row,) = list(csv.DictReader(fh))
+    take = out / "takes" / "osu-S01.perf"
+    rec = read_recording(take)
+    study = rec.header["extra"]["study"]
+    assert rec.header["target"] == "Pen" and rec.header["view"] == "front" and study["subject"] == "S01"
+    sc = load_study_scene("osu")
+    assert np.allclose(study["desired"], sc.desired)
+    report = tmp_path / "r.json"
+    assert main(["retime", str(sc.path), str(take), "--target", "Pen", "--view", "front", "-o",
+                 str(tmp_path / "r.gltf"), "--report", str(report)]) == 0
+    keys = json.loads(report.read_text())["keys"]
+    new = np.array([k["new"] for k in sorted(keys, key=lambda k: k["index"])])
+    assert paper_error(new, sc.desired) == pytest.approx(float(row["error_frames"]), abs=1e-5)
+    # a second run over the same folder needs --force, takes included
+    capsys.readouterr()
+    assert main(["evaluate", "--subjects", "1", "--scenes", "osu", "--methods", "auto", "--takes", "-o", str(out)]) == 2
