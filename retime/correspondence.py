@@ -499,14 +499,11 @@ def auto_correspondence(
     # resolution that scales with the path's detail: a dense path (hundreds of bounces or keys) is
     # aligned once more at several samples per feature, with the normalisation found at the coarse one
     n_detail = int(max(n, min(detail_limit, samples_per_feature * (len(feats) + 1))))
-    coarse_residual = dm.residual
-    coarse_s = dm.s_motion
     if transform is None:
         dm = refine_match(dm, motion.screen, motion.arc, timing.smooth, timing.arc, n=n_detail,
                           open_start=open_start, open_end=open_end, end_radius=end_radii(motion, feats),
                           raw=timing.screen)
-    # confidence from the global fit (a polish of the normalisation must not make a wrong take look right)
-    conf = _residual_confidence(np.interp(dm.s_motion, coarse_s, coarse_residual))
+    conf = _residual_confidence(dm.residual)
     inner, start, end = dense_pairs(motion, timing, dm.s_motion, dm.s_timing, conf, n_pairs, feats.index,
                                      max_gap)
     if snap_window > 0:

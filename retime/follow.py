@@ -103,6 +103,36 @@ def _vertex(t: np.ndarray, g: np.ndarray) -> float:
     return float(t[1] + np.clip(-c[1] / (2 * c[0]), t[0] - t[1], t[2] - t[1]))
 
 
+def _peak_time(tt: np.ndarray, g: np.ndarray, level: float, size: float) -> float:
+    """Time of the peak of ``g`` (samples at ``tt``): its vertex if sharp, else the middle of its plateau.
+
+    The plateau is the run of samples within the local shake of the peak
+    (3 sigmas of a parabola's residual over the run within ``level`` of it,
+    and as much either side; at most ``level``): a clean take's peak is read
+    at the vertex of the parabola through its three highest samples, a
+    shaky dwell's at the middle of the run.
+    """
+    jm = int(np.argmax(g))
+    left, right = _run_above(g, jm, g[jm] - level)
+    w = max(right - left, 2)
+    a0, a1 = max(0, left - w), min(g.shape[0] - 1, right + w)
+    lev = g[jm] - level
+    if a1 - a0 >= 4:
+        x = tt[a0 : a1 + 1] - tt[jm]
+        coef = np.polyfit(x, g[a0 : a1 + 1], 2)
+        shake = 3.0 * float(np.std(g[a0 : a1 + 1] - np.polyval(coef, x)))
+        lev_q = min(level, max(shake, 1e-4 * size))
+        left, right = _run_above(g, jm, g[jm] - lev_q)
+        lev = g[jm] - lev_q
+    if right - left <= 4 and 0 < jm < g.shape[0] - 1:
+        return _vertex(tt[jm - 1 : jm + 2], g[jm - 1 : jm + 2])
+    t0 = tt[left] if left == 0 else tt[left - 1] + (lev - g[left - 1]) / (g[left] - g[left - 1]) * (
+        tt[left] - tt[left - 1])
+    t1 = tt[right] if right == g.shape[0] - 1 else tt[right] + (g[right] - lev) / (
+        g[right] - g[right + 1]) * (tt[right + 1] - tt[right])
+    return 0.5 * (t0 + t1)
+
+
 def _run_above(g: np.ndarray, j: int, lev: float) -> tuple[int, int]:
     """The contiguous run of samples around ``j`` where ``g >= lev`` (inclusive bounds)."""
     above = g >= lev
@@ -126,13 +156,15 @@ def _crossings(g: np.ndarray, t: np.ndarray, level: float, up: bool) -> np.ndarr
 
 
 def jitter_level(t: np.ndarray, points: np.ndarray, size: float, window: float = 0.04, factor: float = 3.0,
-                 floor_rel: float = 1e-4) -> float:
+                 floor_rel: float = 1e-4, cap_rel: float = 0.01) -> float:
     """How far the pen shakes about its own smooth course: ``factor`` robust sigmas, pixels.
 
     The residual of the take against itself smoothed over ``window``
     seconds holds jitter and tremor (8-12 Hz) but little of the stroke;
-    its median absolute deviation, pooled over both axes, is robust to the
-    few sharp turns where the smoothing cuts a corner.
+    its median absolute deviation over the slowest fifth of the samples
+    (where the smoothing hardly bends the stroke), pooled over the axes,
+    is robust to the turns where the smoothing cuts a corner.  Between
+    ``floor_rel`` and ``cap_rel`` of the path's size.
 
     Parameters
     ----------
@@ -150,9 +182,15 @@ def jitter_level(t: np.ndarray, points: np.ndarray, size: float, window: float =
         return max(floor_rel * size, 1e-9)
     dt = float(np.median(np.diff(t)))
     sig = window / dt if dt > 0 else 3.0
-    r = points - gaussian_filter1d(points, max(sig, 1.0), axis=0, mode="nearest")
-    mad = float(np.median(np.abs(r - np.median(r, axis=0))))
-    return max(factor * 1.4826 * mad, floor_rel * size)
+    sm = gaussian_filter1d(points, max(sig, 1.0), axis=0, mode="nearest")
+    r = points - sm
+    # where the pen is slowest: there the smoothing barely bends the stroke (its error grows with the
+    # square of the speed), so what is left is the shake itself
+    speed = np.linalg.norm(np.gradient(sm, axis=0), axis=1)
+    slow = speed <= np.percentile(speed, 20)
+    rs = r[slow] if np.count_nonzero(slow) >= 8 else r
+    mad = float(np.median(np.abs(rs - np.median(rs, axis=0))))
+    return float(np.clip(factor * 1.4826 * mad, floor_rel * size, cap_rel * size))
 
 
 def follow_keys(
@@ -167,6 +205,7 @@ def follow_keys(
     turn_angle: float = 50.0,
     level: float | None = None,
     reach_rel: float = 0.01,
+    turn_near_rel: float = 0.002,
 ) -> KeyTimes:
     """Performance time of each key: when the pen passed (or turned at) the key's point.
 
@@ -197,6 +236,11 @@ def follow_keys(
     reach_rel : float
         Arc over which the path's directions at a key are taken, fraction
         of the path's size (at most 0.45 of the arc to a neighbouring key).
+    turn_near_rel : float
+        A turn key whose path, within half the way to its neighbours, runs
+        on past the key's point (in the direction of the turn) by more than
+        this fraction of the path's size (at least 0.5 px) is not the tip
+        of the turn: it is timed at the pen's closest approach to the point.
 
     Returns
     -------
@@ -243,30 +287,15 @@ def follow_keys(
             kinds.append(TURN)
             d = _unit(ti - to)
             g = (Xr - P) @ d
-            jm = int(np.argmax(g))
-            left, right = _run_above(g, jm, g[jm] - level)
-            # the shake at this turn: a parabola's residual over the run (and as much either side); a clean
-            # take's turn is then read at its tip, a shaky one's over the whole dwell
-            w = max(right - left, 2)
-            a0, a1 = max(0, left - w), min(g.shape[0] - 1, right + w)
-            if a1 - a0 >= 4:
-                x = tt[a0 : a1 + 1] - tt[jm]
-                coef = np.polyfit(x, g[a0 : a1 + 1], 2)
-                shake = 3.0 * float(np.std(g[a0 : a1 + 1] - np.polyval(coef, x)))
-                lev_q = min(level, max(shake, 1e-4 * size))
-                left, right = _run_above(g, jm, g[jm] - lev_q)
-                lev = g[jm] - lev_q
+            # is the key the tip of the path there?  (a corner the path runs on past, in that direction, is
+            # not: the pen's closest approach to the key's point times it instead)
+            i_lo = int(np.searchsorted(motion.arc, s_key[q] - 0.5 * (s_key[q] - s_ext[q]), side="left"))
+            i_hi = int(np.searchsorted(motion.arc, s_key[q] + 0.5 * (s_ext[q + 2] - s_key[q]), side="right"))
+            past = float(np.max((motion.screen[i_lo : max(i_hi, i_lo + 1)] - P) @ d))
+            if past > max(turn_near_rel * size, 0.5):
+                T[q] = _peak_time(tt, -np.linalg.norm(Xr - P, axis=1), level, size)
             else:
-                lev = g[jm] - level
-            if right - left <= 4 and 0 < jm < g.shape[0] - 1:
-                # a sharp tip and no dwell: the vertex of the parabola through the three samples at the tip
-                T[q] = _vertex(tt[jm - 1 : jm + 2], g[jm - 1 : jm + 2])
-            else:
-                t0 = tt[left] if left == 0 else tt[left - 1] + (lev - g[left - 1]) / (g[left] - g[left - 1]) * (
-                    tt[left] - tt[left - 1])
-                t1 = tt[right] if right == g.shape[0] - 1 else tt[right] + (g[right] - lev) / (
-                    g[right] - g[right + 1]) * (tt[right + 1] - tt[right])
-                T[q] = 0.5 * (t0 + t1)
+                T[q] = _peak_time(tt, g, level, size)
         else:
             kinds.append(PASS)
             d = _unit(ti + to) if (moving_in or moving_out) else np.zeros(2)
@@ -287,6 +316,112 @@ def follow_keys(
     T = np.maximum.accumulate(T)
     conf = 1.0 / (1.0 + (dist / (0.05 * size)) ** 2)
     return KeyTimes(T, conf, kinds, dist)
+
+
+def onset_by_speed(
+    t: np.ndarray,
+    X: np.ndarray,
+    direction: np.ndarray,
+    j_rest: int,
+    j_move: int,
+    reach: float,
+    noise: float,
+    min_rest: float = 0.1,
+    smooth: float = 0.015,
+) -> float | None:
+    """When the pen leaves (or reaches) a point where it rests: the onset of its motion, extrapolated.
+
+    Read on the pen's speed along ``direction`` (smoothed over ``smooth``
+    seconds), not on its distance from the rest: a hand that has come to
+    rest still creeps and shakes, which moves it a few pixels but never
+    fast.  The pen eases out of a rest, its speed growing like
+    ``(t − t0)^q`` (``q = 2`` for a minimum-jerk start, 1 for a constant
+    push): over the rise from 5 % to 40 % of the first movement's peak
+    speed above the resting speed, ``(v − v_rest)^(1/q)`` is fitted by a
+    straight line in time for ``q`` in {1, 1.5, 2} (the best fit wins) and
+    extrapolated to the resting speed.
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        Sample times, seconds.
+    X : ndarray, shape (n, d)
+        Pen positions, pixels.
+    direction : ndarray, shape (d,)
+        Unit direction the pen moves in as it leaves.
+    j_rest : int
+        A sample where the pen rests.
+    j_move : int
+        A later sample (earlier, to find an arrival) where it is well on its
+        way; the search runs from ``j_rest`` towards ``j_move``.
+    reach : float
+        Distance, pixels, of the first key along the way (unused beyond a
+        sanity bound: the pen must get 1 % of it away).
+    noise : float
+        The pen's shake, pixels (:func:`jitter_level`).
+    min_rest : float
+        Seconds of rest needed from ``j_rest`` on (else there is no onset
+        to find: the pen is already moving).
+    smooth : float
+        Gaussian smoothing of the positions before the speed, seconds.
+
+    Returns
+    -------
+    float or None
+        Seconds; None when the samples do not show a rest and an onset.
+    """
+    from scipy.ndimage import gaussian_filter1d
+
+    step = 1 if j_move >= j_rest else -1
+    js = np.arange(j_rest, j_move + step, step)
+    if js.size < 8:
+        return None
+    tt = t[js]
+    dt = float(np.median(np.abs(np.diff(tt))))
+    if not dt > 0:
+        return None
+    P = gaussian_filter1d(X[js].astype(np.float64), max(smooth / dt, 0.5), axis=0, mode="nearest")
+    g = P @ direction
+    v = np.gradient(g, tt * step)  # progress speed, positive away from the rest (in search order)
+    rest_n = int(np.searchsorted(step * (tt - tt[0]), min_rest))
+    if rest_n < 4 or rest_n >= js.size - 3:
+        return None
+    v_rest = float(np.median(np.abs(v[:rest_n])))
+    jp = rest_n + int(np.argmax(v[rest_n:]))
+    v_peak = float(v[jp])
+    if not v_peak > 5.0 * v_rest + 1e-12 or abs(g[jp] - g[0]) < max(0.01 * reach, 2.0 * noise):
+        return None
+    # the pen must really rest at first: no fast motion in the rest stretch
+    if float(np.max(np.abs(v[:rest_n]))) > 0.25 * v_peak:
+        return None
+    rise = v[: jp + 1] - v_rest
+    lo, hi = 0.05 * (v_peak - v_rest), 0.4 * (v_peak - v_rest)
+    above = np.nonzero(rise >= hi)[0]
+    jb = int(above[0]) if above.size else jp
+    below = np.nonzero(rise[:jb] <= lo)[0]
+    if below.size == 0:
+        return None
+    ja = int(below[-1])
+    sel = np.arange(ja, jb + 1)
+    sel = sel[rise[sel] > 0]
+    if sel.size < 3:
+        return float(tt[ja])
+    x = tt[sel]
+    best = None
+    for q in (1.0, 1.5, 2.0):
+        y = rise[sel] ** (1.0 / q)
+        A = np.column_stack([x, np.ones_like(x)])
+        coef, *_ = np.linalg.lstsq(A, y, rcond=None)
+        if not coef[0] * step > 0:
+            continue
+        r = float(np.sqrt(np.mean((A @ coef - y) ** 2)) / max(np.ptp(y), 1e-300))
+        if best is None or r < best[0]:
+            best = (r, -coef[1] / coef[0])
+    if best is None:
+        return None
+    t0 = float(best[1])
+    lim_a, lim_b = float(tt[0]), float(tt[jb])
+    return float(np.clip(t0, min(lim_a, lim_b), max(lim_a, lim_b)))
 
 
 def rest_edge(

@@ -458,9 +458,13 @@ def _pen_frame(timing: TimingPath, corr: Correspondence) -> np.ndarray | None:
 
 
 def _edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: float, i: int, j_rest: int,
-          j_move: int, arrive: bool, reach: float) -> float | None:
-    """When the pen leaves (``arrive=False``) or reaches motion sample ``i``'s point, resting at ``j_rest``."""
-    from retime.follow import key_directions, rest_edge
+          j_move: int, arrive: bool, reach: float, by_speed: bool = False) -> float | None:
+    """When the pen leaves (``arrive=False``) or reaches motion sample ``i``'s point, resting at ``j_rest``.
+
+    ``by_speed``: read on the pen's speed (:func:`retime.follow.onset_by_speed`), else on its distance
+    from the rest (:func:`retime.follow.rest_edge`).
+    """
+    from retime.follow import key_directions, onset_by_speed, rest_edge
 
     if X is None:
         return None
@@ -470,7 +474,27 @@ def _edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: f
     if not np.any(d):
         return None
     n = len(timing.t)
-    return rest_edge(timing.t, X, d, int(np.clip(j_rest, 0, n - 1)), int(np.clip(j_move, 0, n - 1)), reach, noise)
+    fn = onset_by_speed if by_speed else rest_edge
+    return fn(timing.t, X, d, int(np.clip(j_rest, 0, n - 1)), int(np.clip(j_move, 0, n - 1)), reach, noise)
+
+
+def _pairs_on_keys(motion: MotionPath, timing: TimingPath, corr: Correspondence, keys: list[Anchor]) -> None:
+    """Move the correspondences that sit on keys to the take sample nearest each key's followed time.
+
+    So the numbers a user sees on the take are where the keys' times come
+    from (to within half a sample); pinned pairs and the ends stay.
+    """
+    at = {float(a.t0): a.T0 for a in keys}
+    pairs = corr.pairs
+    for k in range(1, len(pairs) - 1):
+        p = pairs[k]
+        T = at.get(float(motion.t[p.motion]))
+        if T is None or p.pinned:
+            continue
+        j = int(np.clip(np.searchsorted(timing.t, T), 1, len(timing.t) - 1))
+        j = j if abs(timing.t[j] - T) <= abs(timing.t[j - 1] - T) else j - 1
+        if pairs[k - 1].timing < j < pairs[k + 1].timing:
+            pairs[k] = replace(p, timing=j)
 
 
 def build_anchors(
@@ -591,16 +615,22 @@ def build_anchors(
         inner_T = sorted(a.T0 for a in (keys or []) + feats)
         inner_t = sorted(a.t0 for a in (keys or []) + feats)
         j_first, j_last = first.timing, last.timing
+        # the pen resting at an end of the path before (after) the matched part: an onset there is the end
+        tol_end = max(0.02 * motion.size, 4.0 * noise)
+        n_t = len(T_p)
+        # (the part of the take cut off before the match is a rest, not overshoot, when the pen hardly moves)
+        rest0 = 0 if float(np.ptp(X[: j_first + 1], axis=0).max()) <= tol_end else j_first
+        rest1 = n_t - 1 if float(np.ptp(X[j_last:], axis=0).max()) <= tol_end else j_last
         j_a = int(np.searchsorted(T_p, inner_T[0])) if inner_T else j_first + (j_last - j_first) // 4
         i_a = int(np.searchsorted(t_m, inner_t[0])) if inner_t else n_m // 4
         j_b = int(np.searchsorted(T_p, inner_T[-1])) if inner_T else j_last - (j_last - j_first) // 4
         i_b = int(np.searchsorted(t_m, inner_t[-1])) if inner_t else 3 * n_m // 4
         if not any(h.t0 == t_m[0] for h in holds):
-            e = _edge(motion, timing, X, noise, 0, j_first, j_a, False, reach_to(0, i_a))
+            e = _edge(motion, timing, X, noise, 0, rest0, j_a, False, reach_to(0, i_a), by_speed=True)
             if e is not None and e < (inner_T[0] if inner_T else ends[1].T0) - gap:
                 ends[0] = Anchor(ends[0].t0, ends[0].t1, e, e, "start", "where the pen leaves the start")
         if not any(h.t1 == t_m[-1] for h in holds):
-            e = _edge(motion, timing, X, noise, n_m - 1, j_last, j_b, True, reach_to(n_m - 1, i_b))
+            e = _edge(motion, timing, X, noise, n_m - 1, rest1, j_b, True, reach_to(n_m - 1, i_b))
             if e is not None and e > (inner_T[-1] if inner_T else ends[0].T0) + gap:
                 ends[1] = Anchor(ends[1].t0, ends[1].t1, e, e, "end", "where the pen comes to rest at the end")
 
@@ -737,6 +767,8 @@ def _match(
         corr = correspondence or correspond(opts.method, motion, timing, u)
     corr.validate(len(motion.t), len(timing.t))
     keys = follow_anchors(anchor_motion, timing, corr, knot_times) if knot_times is not None else None
+    if keys:
+        _pairs_on_keys(anchor_motion, timing, corr, keys)
     anchors = build_anchors(anchor_motion, timing, corr, o, notes, keys)
     return timing, anchor_motion, corr, anchors
 

@@ -813,18 +813,6 @@ def refine_match(dm: DenseMatch, motion_screen: np.ndarray, motion_arc: np.ndarr
     best = dm
     Lm = float(motion_arc[-1])
 
-    size = float(np.linalg.norm(np.ptp(M, axis=0))) or Lm
-    centre = M.mean(axis=0)
-
-    def near(tr) -> bool:
-        # a polish of the coarse fit, not another fit: within 10 % of scale, 10 degrees and 10 % of the size
-        t0 = dm.transform
-        if not isinstance(tr, Similarity) or not isinstance(t0, Similarity):
-            return True
-        moved = float(np.linalg.norm(tr(centre[None])[0] - t0(centre[None])[0]))
-        return (abs(np.log(tr.scale / t0.scale)) <= 0.1 and _rotation_change(t0, tr) <= np.deg2rad(10.0)
-                and moved <= 0.1 * size)
-
     def score(d: DenseMatch) -> tuple[float, float]:
         return float(np.median(d.residual)), float(np.percentile(d.residual, 95))
 
@@ -860,7 +848,7 @@ def refine_match(dm: DenseMatch, motion_screen: np.ndarray, motion_arc: np.ndarr
                                  end_radius=end_radius)
         except CorrespondenceError:
             ident = None
-        if ident is not None and near(ident.transform):
+        if ident is not None:
             a, b = score(ident), score(best)
             if a[0] <= b[0] + in_place_tol and a[1] <= b[1] + in_place_tol:
                 best = ident

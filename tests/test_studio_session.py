@@ -210,7 +210,10 @@ def test_a_correspondence_on_a_key_sets_its_time(performed: Session) -> None:
     s = performed
     n, k = pair_at_key(s, 1)
     take = s.state.take
-    assert s.current_key_times()[k] == pytest.approx(take.t[s.pairs()[n][1]], abs=1e-9)
+    # the key's time is read off the take between samples (retime.follow); its correspondence sits on the
+    # sample nearest to it
+    half = 0.5 * float(np.max(np.diff(take.t)))
+    assert s.current_key_times()[k] == pytest.approx(take.t[s.pairs()[n][1]], abs=half + 1e-9)
 
 
 def test_move_pair_on_the_take_pins_it_and_changes_the_timing(performed: Session) -> None:
@@ -225,8 +228,10 @@ def test_move_pair_on_the_take_pins_it_and_changes_the_timing(performed: Session
     assert s.state.pins == ((m, t + 20),)
     assert len(s.pairs()) == n0
     new = s.current_key_times()
-    assert new[k] == pytest.approx(s.state.take.t[t + 20], abs=1e-9)  # 0.1 s later
-    assert new[k] - before[k] == pytest.approx(0.1, abs=1e-6)
+    assert new[k] == pytest.approx(s.state.take.t[t + 20], abs=1e-9)  # a pin: exactly there
+    # 0.1 s later than before, where the followed time lay within half a sample of the pair's sample
+    half = 0.5 * float(np.max(np.diff(s.state.take.t)))
+    assert new[k] - before[k] == pytest.approx(0.1, abs=half + 1e-6)
     assert s.state.label == f"move {n}"
 
 
