@@ -19,10 +19,14 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, TextIO
 
 import numpy as np
 
 from perftime.cli import UserError
+
+if TYPE_CHECKING:
+    from perftime.study import StudyScene, StudyTake, Subject
 
 #: files written into the output folder
 OUTPUTS = ("results.csv", "summary.csv", "study.png")
@@ -125,7 +129,7 @@ def _check_outputs(out: Path, force: bool, takes: bool = False) -> None:
 class Progress:
     """A one-line progress bar on stderr (redrawn in place on a terminal, every 10 % otherwise)."""
 
-    def __init__(self, total: int, stream=None) -> None:
+    def __init__(self, total: int, stream: TextIO | None = None) -> None:
         self.total = max(total, 1)
         self.done = 0
         self.stream = stream or sys.stderr
@@ -209,7 +213,7 @@ def evaluate(methods: list[str], subjects: int, seed: int, device: str, scenes: 
     return out, {"scenes": scs, "subjects": subs, "seconds": time.perf_counter() - t0}
 
 
-def write_take(path: Path, sc, sub, take) -> None:
+def write_take(path: Path, sc: "StudyScene", sub: "Subject", take: "StudyTake") -> None:
     """Write a study take as a native recording (pixels of the scene's view), atomically.
 
     The header says what it was performed against (``scene``: the glTF's path, ``target``, ``view``,

@@ -46,9 +46,9 @@ from __future__ import annotations
 
 import json
 import zlib
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -119,14 +119,14 @@ class StudyScene:
     meta: dict = field(default_factory=dict)
     _motion: Any = field(default=None, repr=False)
 
-    def view_factory(self):
+    def view_factory(self) -> Callable[[np.ndarray], Any]:
         """``world path (m, 3) -> View`` as ``perftime retime --view`` builds it."""
         from retime.camera import make_view
 
         w, h = self.viewport
         return lambda world: make_view(self.scene, self.view, world, w, h, self.animation)
 
-    def motion(self):
+    def motion(self) -> Any:
         """The target's dense motion path in the view (cached), :class:`retime.paths.MotionPath`."""
         if self._motion is None:
             from retime.paths import motion_path
