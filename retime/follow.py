@@ -97,10 +97,17 @@ def key_directions(motion: MotionPath, idx: np.ndarray, reach: np.ndarray) -> tu
 
 def _vertex(t: np.ndarray, g: np.ndarray) -> float:
     """Time of the vertex of the parabola through three samples (the middle one when it is flat)."""
-    c = np.polyfit(t - t[1], g, 2)
-    if not c[0] < 0:
+    # the parabola through (x0, g0), (0, g1), (x2, g2) in closed form
+    x0, x2 = float(t[0] - t[1]), float(t[2] - t[1])
+    g0, g1, g2 = float(g[0]), float(g[1]), float(g[2])
+    den = x0 * x2 * (x0 - x2)
+    if den == 0:
         return float(t[1])
-    return float(t[1] + np.clip(-c[1] / (2 * c[0]), t[0] - t[1], t[2] - t[1]))
+    a = (x2 * (g0 - g1) - x0 * (g2 - g1)) / den
+    b = (x0 * x0 * (g2 - g1) - x2 * x2 * (g0 - g1)) / den
+    if not a < 0:
+        return float(t[1])
+    return float(t[1] + np.clip(-b / (2 * a), x0, x2))
 
 
 def _peak_time(tt: np.ndarray, g: np.ndarray, level: float, size: float) -> float:
@@ -119,8 +126,10 @@ def _peak_time(tt: np.ndarray, g: np.ndarray, level: float, size: float) -> floa
     lev = g[jm] - level
     if a1 - a0 >= 4:
         x = tt[a0 : a1 + 1] - tt[jm]
-        coef = np.polyfit(x, g[a0 : a1 + 1], 2)
-        shake = 3.0 * float(np.std(g[a0 : a1 + 1] - np.polyval(coef, x)))
+        y = g[a0 : a1 + 1]
+        V = np.column_stack([x * x, x, np.ones_like(x)])
+        coef = np.linalg.solve(V.T @ V + 1e-18 * np.eye(3), V.T @ y)
+        shake = 3.0 * float(np.std(y - V @ coef))
         lev_q = min(level, max(shake, 1e-4 * size))
         left, right = _run_above(g, jm, g[jm] - lev_q)
         lev = g[jm] - lev_q
