@@ -53,7 +53,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help=f"correspondence methods to compare, space or comma separated (default: all: {' '.join(METHODS)})")
     p.add_argument("--subjects", type=int, default=20, metavar="N", help="simulated subjects (default: 20)")
     p.add_argument("--seed", type=int, default=1, metavar="S", help="seed of the population and its takes (default: 1)")
-    p.add_argument("--device", default="sim", choices=("sim", "hid-sim", "wand-sim"),
+    p.add_argument("--device", default="sim", choices=("sim", "mouse-sim", "hid-sim", "wand-sim"),
                    help="the device simulator the subjects perform through (default: sim; wand-sim renders camera "
                         "frames and takes about 3 s per take)")
     p.add_argument("--scenes", nargs="+", metavar="SCENE", default=None,

@@ -24,6 +24,14 @@ Devices (each starts from the performer's exact take, ``PerformedTake``):
     mode) with a simulated device clock (``devclock=1``: 50 ppm drift, late
     arrival, mapped back by a :class:`~capture.clock.ClockMapping`) and
     0.3 px position noise; the samples read are the take.
+``mouse-sim``
+    The take, performed at a mouse's 125 Hz, becomes pygame ``MOUSEMOTION``
+    events (whole pixels, left button held, SDL millisecond timestamps) that
+    a 60 Hz application loop hands to :meth:`capture.devices.mouse.MouseDevice.feed`
+    on a simulated host clock; the device maps the millisecond ticks onto the
+    host clock (:class:`~capture.clock.ClockMapping`) as it does for a real
+    mouse.  It opens a pygame window (``SDL_VIDEODRIVER=dummy`` when no
+    driver is set).
 ``hid-sim``
     The take is mapped onto the active area of a simulated XP-Pen Deco L
     (a real report descriptor, :func:`capture.hid.simulated.builtin_tablet`),
@@ -62,7 +70,7 @@ __all__ = [
 #: the paper's four scenes, in its order
 STUDY_SCENES = ("bounce", "osu", "pencil", "jingle")
 #: device simulators a subject can perform through
-DEVICES = ("sim", "hid-sim", "wand-sim")
+DEVICES = ("sim", "mouse-sim", "hid-sim", "wand-sim")
 #: parameters that vary over the population (the rest are the careful preset's)
 VARYING = ("lag", "lag_spread", "end_rest", "tempo_drift", "tempo_period", "dwell", "dwell_spread", "overshoot",
            "hook", "hook_time", "hesitation_rate", "hesitation", "hesitation_width", "tremor", "tremor_bandwidth",
@@ -319,7 +327,7 @@ def perform_scene(subject: Subject, sc: StudyScene, device: str = "sim", rate: f
     device : str
         One of :data:`DEVICES`.
     rate : float, optional
-        The performer's sample rate, Hz (default 200; the wand's camera is 30 frames/s regardless).
+        The performer's sample rate, Hz (default 200, a mouse 125; the wand's camera is 30 frames/s regardless).
 
     Returns
     -------
@@ -332,9 +340,11 @@ def perform_scene(subject: Subject, sc: StudyScene, device: str = "sim", rate: f
     d = sc.desired
     intended = d[0] + subject.tempo_scale * (d - d[0])
     take = perform(m.screen, idx, intended, subject.params, seed=_take_seed(subject, sc.name),
-                   rate=float(rate or 200.0))
+                   rate=float(rate or (125.0 if device == "mouse-sim" else 200.0)))
     if device == "sim":
         t, xy = _through_sim(take, m.screen, _take_seed(subject, sc.name))
+    elif device == "mouse-sim":
+        t, xy = _through_mouse(take, sc.viewport)
     elif device == "hid-sim":
         t, xy = _through_hid(take, sc.viewport)
     else:
@@ -366,6 +376,56 @@ def _clean(t: np.ndarray, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     t, xy = t[ok], xy[ok]
     keep = np.concatenate([[True], np.diff(t) > 0])
     return np.asarray(t[keep], dtype=np.float64), np.asarray(xy[keep], dtype=np.float64)
+
+
+class _SimulatedHostClock:
+    """A host clock that reads what it is set to (s): the application loop's simulated time."""
+
+    def __init__(self) -> None:
+        from capture.clock import HostClock
+
+        self._real = HostClock()
+        self.origin_ns = self._real.origin_ns
+        self.origin_wall = self._real.origin_wall
+        self.resolution = 1e-9
+        self.t = 0.0
+
+    def now(self) -> float:
+        return self.t
+
+    def from_monotonic(self, t_monotonic: float | np.ndarray) -> float | np.ndarray:
+        return self._real.from_monotonic(t_monotonic)
+
+
+def _through_mouse(take: PerformedTake, viewport: tuple[int, int], poll: float = 1 / 60) -> tuple[np.ndarray, np.ndarray]:
+    """Feed ``take`` as pygame mouse events (whole pixels, ms stamps) to the mouse device, polled at 60 Hz."""
+    import os
+
+    os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+    os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
+    import pygame as pg
+
+    from capture.devices.mouse import MouseDevice
+
+    clock = _SimulatedHostClock()
+    W, H = viewport
+    dev = MouseDevice("mouse:?size=%dx%d" % (W, H), clock=clock, size=(W, H))  # type: ignore[arg-type]
+    t0 = take.t - take.t[0]
+    ticks = np.floor(t0 * 1000.0 + 5000.0)  # SDL ticks: ms since SDL started (here 5 s before the take)
+    px = np.rint(take.xy).astype(int)
+    out = []
+    with dev:
+        for start in np.arange(0.0, t0[-1] + poll, poll):
+            sel = (t0 >= start) & (t0 < start + poll)
+            events = [pg.event.Event(pg.MOUSEMOTION, pos=(int(x), int(y)), rel=(0, 0), buttons=(1, 0, 0),
+                                     timestamp=int(k)) for (x, y), k in zip(px[sel], ticks[sel])]
+            clock.t = start + poll + 0.001  # the loop polls at the end of the frame, a little late
+            if events:
+                b = dev.feed(events)
+                if b.shape[0]:
+                    out.append(b)
+    s = np.concatenate(out)
+    return _clean(s["t"] + take.t[0], np.column_stack([s["x"], s["y"]]))
 
 
 def _through_hid(take: PerformedTake, viewport: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:

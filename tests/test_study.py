@@ -236,9 +236,12 @@ def test_a_take_through_each_device_is_the_performers_take(device):
         x = np.interp(tk.t, pt.t, pt.xy[:, 0])
         y = np.interp(tk.t, pt.t, pt.xy[:, 1])
         rms = float(np.sqrt(np.mean((tk.xy[:, 0] - x) ** 2 + (tk.xy[:, 1] - y) ** 2)))
-        # hid: positions in tablet counts, report times as captured; wand: a ball tracked in a 320x240 image
-        assert rms < {"hid-sim": 0.05, "wand-sim": 2.0}[device]
-        assert abs((tk.t[-1] - tk.t[0]) - pt.duration) < {"hid-sim": 1e-6, "wand-sim": 0.04}[device]
+        # mouse: whole pixels, ms ticks mapped onto the host clock; hid: positions in tablet counts, report times as
+        # captured; wand: a ball tracked in a 320x240 image
+        assert rms < {"mouse-sim": 1.5, "hid-sim": 0.05, "wand-sim": 2.0}[device]
+        assert abs((tk.t[-1] - tk.t[0]) - pt.duration) < {"mouse-sim": 0.003, "hid-sim": 1e-6, "wand-sim": 0.04}[device]
+    if device == "mouse-sim":
+        assert np.array_equal(tk.xy, np.rint(tk.xy)) and tk.t.shape == pt.t.shape
     keys = retime_take(sc, tk.t - tk.t[0], tk.xy, "auto")
     # wand-sim: at 30 frames/s with the tracker's jitter, auto does not find the rest before the stroke and puts
     # the first key on the first frame (the reaction lag, about 7 frames, comes back as error): a finding
