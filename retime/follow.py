@@ -327,6 +327,25 @@ def follow_keys(
     return KeyTimes(T, conf, kinds, dist)
 
 
+def _power_onset(x: np.ndarray, y: np.ndarray, powers: tuple[float, ...], step: int) -> tuple[float, float] | None:
+    """Where ``y = a (x − x0)^p`` (``p`` among ``powers``, the best straight fit of ``y^(1/p)``) starts.
+
+    ``step`` is +1 for a rise with ``x``, −1 for a rise against it.  Returns
+    (relative residual, x0), or None when no power gives a rise that way.
+    """
+    A = np.column_stack([x, np.ones_like(x)])
+    best = None
+    for p in powers:
+        yp = y ** (1.0 / p)
+        coef, *_ = np.linalg.lstsq(A, yp, rcond=None)
+        if not coef[0] * step > 0:
+            continue
+        r = float(np.sqrt(np.mean((A @ coef - yp) ** 2)) / max(np.ptp(yp), 1e-300))
+        if best is None or r < best[0]:
+            best = (r, float(-coef[1] / coef[0]))
+    return best
+
+
 def onset_by_speed(
     t: np.ndarray,
     X: np.ndarray,
@@ -416,16 +435,7 @@ def onset_by_speed(
     if sel.size < 3:
         return float(tt[ja])
     x = tt[sel]
-    best = None
-    for q in (1.0, 1.5, 2.0):
-        y = rise[sel] ** (1.0 / q)
-        A = np.column_stack([x, np.ones_like(x)])
-        coef, *_ = np.linalg.lstsq(A, y, rcond=None)
-        if not coef[0] * step > 0:
-            continue
-        r = float(np.sqrt(np.mean((A @ coef - y) ** 2)) / max(np.ptp(y), 1e-300))
-        if best is None or r < best[0]:
-            best = (r, -coef[1] / coef[0])
+    best = _power_onset(x, rise[sel], (1.0, 1.5, 2.0), step)
     if best is None:
         return None
     t0 = float(best[1])
@@ -511,17 +521,7 @@ def rest_edge(
         f = (lo - g[k]) / (g[k + 1] - g[k]) if g[k + 1] != g[k] else 0.0
         return float(t[js[k]] + f * (t[js[k + 1]] - t[js[k]]))
     tt = t[js[sel]]
-    best = None
-    for p in (1.0, 1.5, 2.0, 2.5, 3.0):
-        y = g[sel] ** (1.0 / p)
-        A = np.column_stack([tt, np.ones_like(tt)])
-        coef, res, *_ = np.linalg.lstsq(A, y, rcond=None)
-        if not coef[0] * step > 0:
-            continue
-        r = float(np.sqrt(np.mean((A @ coef - y) ** 2)) / max(np.ptp(y), 1e-300))
-        t0 = -coef[1] / coef[0]
-        if best is None or r < best[0]:
-            best = (r, t0)
+    best = _power_onset(tt, g[sel], (1.0, 1.5, 2.0, 2.5, 3.0), step)
     if best is None:
         return None
     t0 = float(best[1])
