@@ -769,7 +769,7 @@ def similarity_fit_to_lines(src: np.ndarray, dst: np.ndarray, normals: np.ndarra
 def refine_match(dm: DenseMatch, motion_screen: np.ndarray, motion_arc: np.ndarray, sketch: np.ndarray,
                  sketch_arc: np.ndarray, *, n: int, open_start: bool = True, open_end: bool = True,
                  end_radius: tuple[float, float] | None = None, rounds: int = 3, trim: float = 0.02,
-                 raw: np.ndarray | None = None, in_place_tol: float = 0.002) -> DenseMatch:
+                 raw: np.ndarray | None = None, in_place_tol: float = 0.002, improve: float = 0.5) -> DenseMatch:
     """A match refitted point to point: the similarity from matched pairs, then aligned again at ``n`` samples.
 
     The fit rounds of :func:`robust_match` pair the path with the sketch by
@@ -796,6 +796,9 @@ def refine_match(dm: DenseMatch, motion_screen: np.ndarray, motion_arc: np.ndarr
     raw : ndarray, shape like ``sketch``, optional
         The sketch's positions before smoothing (same samples): the fit
         uses them, since smoothing cuts corners and would pull it inwards.
+    improve : float
+        A refit is kept only if it brings the median residual below this
+        fraction of the match's (and the 95th percentile no higher).
     in_place_tol : float
         The take as drawn (no normalisation) is kept when its residual's
         median and 95th percentile are within this fraction of the path's
@@ -811,6 +814,12 @@ def refine_match(dm: DenseMatch, motion_screen: np.ndarray, motion_arc: np.ndarr
     skp = sk[first]
     M, sM = resample_by_arc(motion_screen, motion_arc, n)
     best = dm
+    if dm.s_motion.shape[0] != n:  # the same normalisation aligned again at the finer resolution
+        try:
+            best = robust_match(motion_screen, motion_arc, sketch, sketch_arc, n=n, open_start=open_start,
+                                open_end=open_end, transform=dm.transform, end_radius=end_radius)
+        except CorrespondenceError:
+            best = dm
     Lm = float(motion_arc[-1])
 
     def score(d: DenseMatch) -> tuple[float, float]:
@@ -836,7 +845,9 @@ def refine_match(dm: DenseMatch, motion_screen: np.ndarray, motion_arc: np.ndarr
         except CorrespondenceError:
             break
         a, b = score(cand), score(best)
-        if not (a[0] < b[0] and a[1] <= b[1] * (1 + 1e-6)):
+        # only a clearly better fit: a coarse normalisation that is plainly off (a dense path aliased at
+        # the coarse resolution), not a polish that follows the noise of a wobbly sketch
+        if not (a[0] < improve * b[0] and a[1] <= b[1] * (1 + 1e-6)):
             break
         best = cand
     # a take drawn over the path stays where it was drawn when that fits as well: along a straight or

@@ -58,15 +58,13 @@ def test_a_hold_is_timed_by_when_the_pen_comes_to_rest():
 
 
 def test_400_key_bounce_keeps_every_key():
-    # 200 bounces in one view (was: ~100 frames off on average with default options).  The two end keys are
-    # still up to 3.3 frames off on this take (where the pen leaves its rest and arrives: an open item of the
-    # issue), so the worst-key bound is on the keys between them
+    # 200 bounces in one view (was: ~100 frames off on average with default options; the ends 3.3 frames
+    # off while the coarse alignment's plainly wrong normalisation was kept)
     fs = _scenes("bounce400")[0]
     err, case = _errors(fs, "careful")
     assert case.knots.shape[0] >= 400
     assert np.mean(np.abs(err)) <= 0.25
-    assert np.max(np.abs(err[1:-1])) <= 1.0
-    assert np.max(np.abs(err)) <= 4.0
+    assert np.max(np.abs(err)) <= 1.0
 
 
 def test_hand_drawn_strokes_follow_the_pen():
