@@ -402,7 +402,7 @@ def onset_by_speed(
 
     step = 1 if j_move >= j_rest else -1
     js = np.arange(j_rest, j_move + step, step)
-    if js.size < 8:
+    if js.size < 6:  # (a 30 Hz webcam gives 3 samples in 0.1 s)
         return None
     tt = t[js]
     dt = float(np.median(np.abs(np.diff(tt))))
@@ -412,7 +412,7 @@ def onset_by_speed(
     g = P @ direction
     v = np.gradient(g, tt * step)  # progress speed, positive away from the rest (in search order)
     rest_n = int(np.searchsorted(step * (tt - tt[0]), min_rest))
-    if rest_n < 4 or rest_n >= js.size - 3:
+    if rest_n < 3 or rest_n >= js.size - 2:
         return None
     v_rest = float(np.median(np.abs(v[:rest_n])))
     jp = rest_n + int(np.argmax(v[rest_n:]))

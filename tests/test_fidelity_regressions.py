@@ -83,3 +83,15 @@ def test_the_paper_minmax_is_unchanged_by_following():
     res = retime_animation(fs.scene, fs.animation, fs.target, fs.view_factory(), take.t, take.xy[:, :2],
                            RetimeOptions(method="minmax"), measure=False)
     assert not any(a.kind == "key" for a in res.anchors)
+
+
+def test_a_30_hz_take_still_finds_where_the_pen_leaves_the_start():
+    # a webcam wand delivers 30 samples a second: 0.1 s of rest is three samples (was: the lag kept, 3-6 frames)
+    fs = _scenes("letters")[0]
+    case = make_take(fs, "careful", 0, rate=30.0)
+    take = case.take
+    res = retime_animation(fs.scene, fs.animation, fs.target, fs.view_factory(), take.t, take.xy[:, :2],
+                           RetimeOptions(), measure=False)
+    err = (np.asarray(res.warp(case.knots)) - res.offset - case.truth) * FPS
+    assert abs(err[0]) <= 1.0
+    assert np.median(np.abs(err)) <= 0.25
