@@ -571,3 +571,18 @@ def test_work_of_an_old_target_counts_as_unsaved(two_nodes: Session) -> None:
 def test_saving_over_the_input_says_how_to_allow_it(performed: Session) -> None:
     with pytest.raises(StudioError, match="never saves over it"):
         performed.save(performed.scene_path)
+
+
+def test_a_take_of_another_path_is_flagged_as_retime_would_refuse_it(session: Session, performed: Session) -> None:
+    # the studio shows the same doubts `perftime retime` exits 3 on (retime.retime.fit_warnings)
+    assert performed.fit_warnings() == []
+    m = session.motion
+    # a circle where the path is a row of bounces
+    a = np.linspace(0, 2 * np.pi, 600)
+    c = m.screen.mean(axis=0)
+    r = 0.3 * float(np.ptp(m.screen[:, 0]))
+    circle = np.column_stack([c[0] + r * np.cos(a), c[1] + r * np.sin(a)])
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(circle, axis=0), axis=1))])
+    session.perform(session.make_take(synthetic_samples(circle, arc, 3.0, "ease")))
+    doubts = session.fit_warnings()
+    assert doubts, "a circle traced over a bounce must look doubtful"

@@ -920,6 +920,11 @@ class Studio:
         self.take_parts = []
         self.preview_t = self.s.time_range()[0]
         lo = min(p[2] for p in self.s.pairs()) if self.s.pairs() else 1.0
+        doubts = self.s.fit_warnings()
+        if doubts:  # the threshold perftime retime refuses a take by
+            self.say(f"doubtful match: {doubts[0]}; check the view and target, or E to fix it"
+                     + (f" (recorded {path.name})" if path else ""), "warn")
+            return
         self.say(f"{len(res.correspondence.pairs)} correspondences ({res.correspondence.method}, {ms:.0f} ms); "
                  f"lowest confidence {lo:.2f}; E fixes, Space previews, Ctrl+S saves"
                  + (f"; recorded {path.name}" if path else ""), "info")

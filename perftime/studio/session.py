@@ -309,6 +309,16 @@ class Session:
     def result(self) -> RetimeResult | None:
         return self.state.result
 
+    def fit_warnings(self) -> list[str]:
+        """What looks wrong with how the current take fits the path (:func:`retime.retime.fit_warnings`).
+
+        The same test ``perftime retime`` refuses a take by (exit 3); empty
+        when there is no take or nothing looks wrong.
+        """
+        from retime.retime import fit_warnings
+
+        return fit_warnings(self.state.result) if self.state.result is not None else []
+
     @property
     def warp(self) -> TimeWarp:
         """Original time -> current time."""
