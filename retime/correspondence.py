@@ -532,10 +532,11 @@ def end_radii(motion: MotionPath, feats: Features, lo: float = 0.01, hi: float =
               min_features: int = 16) -> tuple[float, float] | None:
     """Radii about the path's ends within which the take's ends are looked for, pixels.
 
-    Half the distance from each end to the nearest feature of the path
-    (its first turn or corner), between ``lo`` and ``hi`` of the path's
-    size: a path whose shape repeats (a long run of bounces) gets a small
-    radius, so the take's first visit there is one repetition, not ten.
+    Half the distance from each end to the nearest point of the path past
+    its first (before its last) feature, between ``lo`` and ``hi`` of the
+    path's size: a path whose shape repeats (a long run of bounces) gets a
+    small radius, so the take's first visit there is one repetition, not
+    ten.
     None (no restriction) for a path of fewer than ``min_features``
     features, whose open ends the alignment settles well on its own.
     """
@@ -546,10 +547,11 @@ def end_radii(motion: MotionPath, feats: Features, lo: float = 0.01, hi: float =
         return None  # a path of few features: the alignment's own open ends (see robust_match)
     out = []
     for end, pick in ((0, 0), (len(P) - 1, -1)):
-        if idx.size:
-            d = 0.5 * float(np.linalg.norm(P[int(idx[pick])] - P[end]))
-        else:
-            d = hi * size
+        # half the way to the nearest part of the path beyond its first (last) feature: the neighbouring
+        # repetition, not the feature itself (a bounce's top is far above its floor, the next bounce near)
+        f = int(idx[pick])
+        rest = P[f:] if pick == 0 else P[: f + 1]
+        d = 0.5 * float(np.min(np.linalg.norm(rest - P[end], axis=1)))
         out.append(float(np.clip(d, lo * size, hi * size)))
     return out[0], out[1]
 

@@ -215,6 +215,7 @@ def follow_keys(
     level: float | None = None,
     reach_rel: float = 0.01,
     turn_near_rel: float = 0.002,
+    window_rel: float = 0.06,
 ) -> KeyTimes:
     """Performance time of each key: when the pen passed (or turned at) the key's point.
 
@@ -245,6 +246,10 @@ def follow_keys(
     reach_rel : float
         Arc over which the path's directions at a key are taken, fraction
         of the path's size (at most 0.45 of the arc to a neighbouring key).
+    window_rel : float
+        Least half-width of a key's search window on the take, fraction of
+        the path's size (the window is otherwise half the way to each
+        neighbouring key).
     turn_near_rel : float
         A turn key whose path, within half the way to its neighbours, runs
         on past the key's point (in the direction of the turn) by more than
@@ -266,8 +271,9 @@ def follow_keys(
     sig = np.interp(s_key, s_motion, s_timing)
     # windows: half way to the neighbouring keys' predicted points on the take (the ends of the match beyond)
     sig_ext = np.concatenate([[s_timing[0]], sig, [s_timing[-1]]])
-    # at least a few steps of the coarse map either side: it is no more precise than its own sampling
-    step = 2.0 * float(s_timing[-1] - s_timing[0]) / max(s_timing.shape[0] - 1, 1)
+    # at least a few steps of the coarse map either side (it is no more precise than its own sampling), and
+    # ``window_rel`` of the path's size: where the pen hesitates the map can be a few per cent off
+    step = max(2.0 * float(s_timing[-1] - s_timing[0]) / max(s_timing.shape[0] - 1, 1), window_rel * size)
     lo_s = sig - np.maximum(0.5 * (sig - sig_ext[:-2]), step)
     hi_s = sig + np.maximum(0.5 * (sig_ext[2:] - sig), step)
     j_lo = np.clip(np.searchsorted(arc_t, lo_s, side="left") - 1, 0, n - 1)
@@ -316,6 +322,14 @@ def follow_keys(
                     xc = np.column_stack([np.interp(cr, tt, X[:, c]) for c in range(X.shape[1])])
                     dc = np.linalg.norm(xc - P, axis=1)
                     cr = cr[dc <= dc.min() + 2.0 * level]
+                    if cr.size > 1:
+                        # one dwell only while the pen stays near the point between them; else separate passes,
+                        # and the one nearest where the coarse map expects the key
+                        dd = np.linalg.norm(X - P, axis=1)
+                        k_a, k_b = np.searchsorted(tt, [cr[0], cr[-1]])
+                        if float(dd[k_a : k_b + 1].max()) > max(4.0 * level, 0.005 * size):
+                            t_exp = float(np.interp(sig[q], arc_t, T_all))
+                            cr = cr[[int(np.argmin(np.abs(cr - t_exp)))]]
                 T[q] = 0.5 * (cr[0] + cr[-1])
             else:  # no crossing in the window: the nearest point
                 dd = np.linalg.norm(X - P, axis=1)

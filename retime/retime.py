@@ -225,6 +225,7 @@ class RetimeResult:
 #: below this whole-match confidence (median over the path: 0.5 is a median distance of 5 % of the path's
 #: size between the path and the aligned take) a retiming is reported as doubtful
 LOW_CONFIDENCE = 0.5
+HOLD_BY_SPEED = False
 #: the take's normalisation beyond these (scale factor either way, rotation in degrees) is doubtful
 DOUBTFUL_SCALE = 2.0
 DOUBTFUL_ROTATION = 45.0
@@ -474,8 +475,24 @@ def _edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: f
     if not np.any(d):
         return None
     n = len(timing.t)
-    fn = onset_by_speed if by_speed else rest_edge
-    return fn(timing.t, X, d, int(np.clip(j_rest, 0, n - 1)), int(np.clip(j_move, 0, n - 1)), reach, noise)
+    j_rest, j_move = int(np.clip(j_rest, 0, n - 1)), int(np.clip(j_move, 0, n - 1))
+    if arrive and j_move < j_rest:
+        # a pen that runs on past the point before settling back reached it where it first crossed the
+        # line through the point across the path (its rest is then no sign of when it arrived)
+        P = motion.screen[i]
+        g = (X[j_move : j_rest + 1] - P) @ t_in[0]
+        up = np.nonzero((g[:-1] < 0) & (g[1:] >= 0))[0]
+        if up.size:
+            k = int(up[0])
+            past = float(g[k + 1 :].max())
+            if past > max(3.0 * noise, 0.003 * motion.size):
+                tt = timing.t[j_move : j_rest + 1]
+                return float(tt[k] + (-g[k]) / (g[k + 1] - g[k]) * (tt[k + 1] - tt[k]))
+    if by_speed:
+        return onset_by_speed(timing.t, X, d, j_rest, j_move, reach, noise)
+    e = rest_edge(timing.t, X, d, j_rest, j_move, reach, noise)
+    # a hand that creeps while it rests shows no still stretch; its speed still shows the onset
+    return e if e is not None else onset_by_speed(timing.t, X, d, j_rest, j_move, reach, noise)
 
 
 def _pairs_on_keys(motion: MotionPath, timing: TimingPath, corr: Correspondence, keys: list[Anchor]) -> None:
@@ -551,9 +568,17 @@ def build_anchors(
     def reach_to(i: int, j: int) -> float:
         return max(abs(float(motion.arc[j] - motion.arc[i])), 1e-3 * L_m)
 
-    def refine(T_old: float, i: int, j_rest: int, j_move: int, arrive: bool, i_other: int) -> float:
-        e = _edge(motion, timing, X, noise, i, j_rest, j_move, arrive, reach_to(i, i_other))
+    def refine(T_old: float, i: int, j_rest: int, j_move: int, arrive: bool, i_other: int,
+               by_speed: bool = False) -> float:
+        e = _edge(motion, timing, X, noise, i, j_rest, j_move, arrive, reach_to(i, i_other), by_speed)
         return T_old if e is None else e
+
+    def neighbour_T(t_old: float, before: bool) -> float | None:
+        # the performance time of the nearest provisional anchor before (after) old time t_old
+        cands = [a.T1 for a in prov if a.t1 < t_old] if before else [a.T0 for a in prov if a.t0 > t_old]
+        if not cands:
+            return None
+        return max(cands) if before else min(cands)
     dwells = timing.dwells(radius, opts.dwell_min) if motion_holds else []
     holds = []
     for i0, i1 in motion_holds:
@@ -579,8 +604,12 @@ def build_anchors(
             jm = (j0 + j1) // 2
             span_j = max(j1 - j0, 4)
             # when the pen actually came to rest and left, from its motion, not from a radius
-            T_leave = refine(float(T_p[j1]), i1, jm, min(j1 + span_j, len(T_p) - 1), False, i_next)
-            T_arrive = refine(float(T_p[j0]), i0, jm, max(j0 - span_j, 0), True, i_prev)
+            # on the pen's speed over the whole move into (out of) the hold, from the neighbouring anchor
+            Tb, Ta = neighbour_T(ta, True), neighbour_T(tb, False)
+            jb_move = int(np.searchsorted(T_p, Tb)) if Tb is not None else max(j0 - span_j, 0)
+            ja_move = int(np.searchsorted(T_p, Ta)) if Ta is not None else min(j1 + span_j, len(T_p) - 1)
+            T_leave = refine(float(T_p[j1]), i1, jm, ja_move, False, i_next, HOLD_BY_SPEED)
+            T_arrive = refine(float(T_p[j0]), i0, jm, jb_move, True, i_prev, HOLD_BY_SPEED)
             if not T_arrive < T_leave:
                 T_arrive, T_leave = float(T_p[j0]), float(T_p[j1])
             best = (best[0], j0, j1, T_arrive, T_leave)

@@ -500,7 +500,7 @@ def _project_kernel():
 
 
 def _refine_end(X: np.ndarray, p: np.ndarray, tangent: np.ndarray, j0: float, window: int, size: float,
-                dead_zone: float = 0.015) -> float:
+                dead_zone: float = 0.015, allowed: np.ndarray | None = None) -> float:
     """Where the sketch crosses the line through the path's end ``p`` normal to the path.
 
     The nearest point of a wobbly sketch to the end slides along the path
@@ -509,7 +509,8 @@ def _refine_end(X: np.ndarray, p: np.ndarray, tangent: np.ndarray, j0: float, wi
     fractional sample index (``j0`` when there is no nearby crossing, the
     sketch's own end when it stops short of the normal line, or when the
     crossing lies within ``dead_zone`` (fraction of the path's size) of it:
-    that much is noise, not overshoot).
+    that much is noise, not overshoot).  ``allowed`` (m,) limits the
+    crossings to the samples where the match may begin or end.
     """
     m = X.shape[0]
     nt = float(np.hypot(*tangent)) if len(tangent) == 2 else float(np.linalg.norm(tangent))
@@ -525,6 +526,8 @@ def _refine_end(X: np.ndarray, p: np.ndarray, tangent: np.ndarray, j0: float, wi
         frac = g[jj] / (g[jj] - g[jj + 1])
         cand = jj + frac
         near = np.linalg.norm(X[jj] - p, axis=1) <= 0.1 * size
+        if allowed is not None:
+            near &= allowed[jj] | allowed[np.minimum(jj + 1, m - 1)]
         if np.any(near):
             cand = cand[near]
             c = float(cand[np.argmin(np.abs(cand - j0))])
@@ -657,8 +660,10 @@ def robust_match(
         jm = np.bincount(i, weights=j.astype(float), minlength=n) / cnt
         # the ends: where the path's first / last cell lies (a closed end is the sketch's own end, not the
         # mean of the row's cells), or, open, where the sketch crosses the path's normal there
-        jm[0] = _refine_end(X, M[0], M[min(n - 1, 4)] - M[0], float(j[0]), m // 10, size) if o_start else j[0]
-        jm[-1] = _refine_end(X, M[-1], M[-1] - M[max(0, n - 5)], float(j[-1]), m // 10, size) if o_end else j[-1]
+        jm[0] = (_refine_end(X, M[0], M[min(n - 1, 4)] - M[0], float(j[0]), m // 10, size, allowed=start_ok)
+                 if o_start else j[0])
+        jm[-1] = (_refine_end(X, M[-1], M[-1] - M[max(0, n - 5)], float(j[-1]), m // 10, size, allowed=end_ok)
+                  if o_end else j[-1])
         jm[1:-1] = _project_local(M[1:-1], X, jm[1:-1])
         jm = np.maximum.accumulate(np.clip(jm, jm[0], jm[-1]))
         s_t = np.interp(jm, np.arange(m), so)
