@@ -433,9 +433,13 @@ def onset_by_speed(
     v_peak = float(v[jp])
     if not v_peak > 5.0 * v_rest + 1e-12 or abs(g[jp] - g[0]) < max(0.01 * reach, 2.0 * noise):
         return None
-    # the pen must really rest at first: no fast motion in the rest stretch
+    # the pen must really rest at first: no fast motion in the rest stretch, and no steady progress along the
+    # way out (a slow start that eases out of the first key is motion, not a rest)
     if float(np.max(np.abs(v[:rest_n]))) > 0.25 * v_peak:
         return None
+    if abs(float(g[rest_n] - g[0])) > max(3.0 * noise, 1.0):
+        return None
+
     rise = v[: jp + 1] - v_rest
     lo, hi = 0.05 * (v_peak - v_rest), 0.4 * (v_peak - v_rest)
     above = np.nonzero(rise >= hi)[0]
@@ -453,6 +457,10 @@ def onset_by_speed(
     if best is None:
         return None
     t0 = float(best[1])
+    # a pen easing out of the first sample (no rest at all) extrapolates, on its own speed, to that sample
+    raw = _power_onset(x, np.maximum(v[sel], 1e-12), (1.0, 1.5, 2.0), step)
+    if raw is not None and step * (raw[1] - float(tt[0])) < 2.5 * dt:
+        return None
     lim_a, lim_b = float(tt[0]), float(tt[jb])
     return float(np.clip(t0, min(lim_a, lim_b), max(lim_a, lim_b)))
 

@@ -95,3 +95,30 @@ def test_a_30_hz_take_still_finds_where_the_pen_leaves_the_start():
     err = (np.asarray(res.warp(case.knots)) - res.offset - case.truth) * FPS
     assert abs(err[0]) <= 1.0
     assert np.median(np.abs(err)) <= 0.25
+
+
+@pytest.mark.parametrize("rate", [60.0, 200.0, 1000.0])
+def test_an_ease_out_of_the_first_key_is_not_a_rest(rate):
+    # the exact path traced at a new timing, easing out of its first key (zero tangent): the pen moves from
+    # the first sample on, so the start stays there and no key shifts (the Blender bone sweep came out 1.1
+    # frames early when this slow start was read as a reaction lag)
+    from dataclasses import replace as _replace
+
+    from retime.camera import make_view
+    from retime.curves import Curve, Interp, TangentMode
+    from retime.scene import Animation, Channel, Node, Scene, Target
+
+    P = np.array([[0, 0, 0], [0.6, 0.4, 0], [4, 0, 0], [5, 1, 0]], float)
+    old = np.array([0.0, 1.0, 2.0, 3.0])
+    curve = Curve.from_keys(old, P, Interp.BEZIER, mode=np.array([1, 0, 0, 1]))
+    scene = Scene(nodes=[Node("T")], animations=[Animation("a", [Channel(0, "translation", curve)])])
+    anim = scene.animations[0]
+    new = np.array([0.0, 2.0, 3.1, 3.9])
+    perf = Animation("p", [_replace(anim.channels[0], curve=curve.retimed(new)[0])])
+    t = np.append(np.arange(0.0, new[-1], 1.0 / rate), new[-1])
+    view = make_view(scene, "front", scene.world_points(Target(0), np.linspace(0, 3, 400), anim), 1280, 720)
+    xy = view.project(scene.world_points(Target(0), t, perf))
+    res = retime_animation(scene, anim, Target(0), lambda w: view, t, xy, RetimeOptions(), measure=False)
+    got = np.asarray(res.warp(old)) - res.offset
+    assert res.anchors[0].T0 == pytest.approx(0.0, abs=1e-9)
+    assert np.max(np.abs(got - new)) * FPS <= 0.25
