@@ -1,6 +1,6 @@
 """Benchmark: the whole retime step (min-max correspondence unless --method says otherwise).
 
-    python benchmarks/bench_retime.py [--repeat N] [--method minmax|auto|...] [--ease]
+    python benchmarks/bench_retime.py [--repeat N] [--method minmax|auto|...] [--ease] [--large]
 
 A ball keyed 50 times (25 bounces), a 5,000-sample motion path and a
 5,000-sample performance (the path traced at another timing, with jitter).
@@ -47,12 +47,36 @@ def make_case(n_keys: int = 50, n_perf: int = 5000, seed: int = 0):
     return scene, anim, vf, T, xy, n_uniform
 
 
+def large(method: str, repeat: int) -> None:
+    """The dense case: 400 keys, 40,000 path samples and take samples; ``method`` against min-max."""
+    scene, anim, vf, T, xy, n_uniform = make_case(n_keys=400, n_perf=40000)
+    n_uniform = 40000 - 400
+    out = {}
+    for m in dict.fromkeys([method, "minmax"]):
+        opts = RetimeOptions(samples=n_uniform, method=m)
+        retime_animation(scene, anim, Target(0), vf, T, xy, opts, measure=False)  # warm up
+        ts = []
+        for _ in range(repeat):
+            a = time.perf_counter()
+            retime_animation(scene, anim, Target(0), vf, T, xy, opts, measure=False)
+            ts.append(time.perf_counter() - a)
+        out[m] = float(np.median(ts)) * 1e3
+        print(f"400 keys, 40,000 samples, {m}: median {out[m]:.1f} ms over {repeat} runs")
+    if method != "minmax":
+        print(f"ratio {method} / minmax: {out[method] / out['minmax']:.1f}x (target: under 100 ms and within 10x)")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeat", type=int, default=40)
     ap.add_argument("--method", default="minmax", help="correspondence method (default minmax, the paper's)")
     ap.add_argument("--ease", action="store_true", help="also time --ease (retime.ease) on the retimed result")
+    ap.add_argument("--large", action="store_true",
+                    help="also the 400-key case (40,000-sample path and take), the method against min-max in the "
+                         "same run (targets: under 100 ms and within 10x min-max)")
     args = ap.parse_args()
+    if args.large:
+        large(args.method, max(3, args.repeat // 8))
     scene, anim, vf, T, xy, n_uniform = make_case()
     opts = RetimeOptions(samples=n_uniform, method=args.method)
     res = retime_animation(scene, anim, Target(0), vf, T, xy, opts)  # warm up
