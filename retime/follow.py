@@ -334,7 +334,7 @@ def follow_keys(
             else:  # no crossing in the window: the nearest point
                 dd = np.linalg.norm(X - P, axis=1)
                 T[q] = tt[int(np.argmin(dd))]
-        xi = np.column_stack([np.interp(T[q], T_all, aligned[:, c]) for c in range(aligned.shape[1])])[0]
+        xi = np.array([np.interp(T[q], tt, X[:, c]) for c in range(X.shape[1])])  # (the window holds T)
         dist[q] = float(np.linalg.norm(xi - P))
     T = np.maximum.accumulate(T)
     conf = 1.0 / (1.0 + (dist / (0.05 * size)) ** 2)
