@@ -624,6 +624,13 @@ def build_anchors(
         if i1 == len(t_m) - 1:
             if best is not None and best[2] >= last.timing - 1:
                 holds.append(Anchor(ta, tb, min(best[3], ends[1].T0 - gap), ends[1].T0, "hold", "dwell at end"))
+                continue
+            # a hand that creeps while it rests stays within no radius: when it came to rest, from its motion
+            Tb = neighbour_T(ta, True)
+            j_move = int(np.searchsorted(T_p, Tb)) if Tb is not None else (first.timing + last.timing) // 2
+            e = _edge(motion, timing, X, noise, i0, last.timing, j_move, True, reach_to(i0, i_prev))
+            if e is not None and (Tb is None or e > Tb + gap) and e < ends[1].T0 - gap:
+                holds.append(Anchor(ta, tb, e, ends[1].T0, "hold", "rest at end"))
             else:
                 holds.append(Anchor(ta, tb, ends[1].T0 - gap, ends[1].T0, "hold", "no dwell at end"))
                 notes.append(f"hold {ta:.3f}-{tb:.3f} s at the end: the performance does not wait there; it now lasts {gap:.3f} s")
