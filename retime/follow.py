@@ -110,10 +110,46 @@ def _vertex(t: np.ndarray, g: np.ndarray) -> float:
     return float(t[1] + np.clip(-b / (2 * a), x0, x2))
 
 
-def _peak_time(tt: np.ndarray, g: np.ndarray, level: float, size: float) -> float:
+def _tip_fit(x: np.ndarray, y: np.ndarray, jm: int) -> tuple[float, float]:
+    """Best tip of ``y(x)`` near sample ``jm``: ``c − a (x0 − x)^p`` before it, ``c − b (x − x0)^p`` after.
+
+    ``p`` is 1 (a corner, passed at speed) or 2 (a smooth reversal), the
+    two sides' slopes free (a turn sharper on one side than the other);
+    ``x0`` is searched on a fine grid between the samples either side of
+    ``jm``.
+
+    Returns
+    -------
+    x0 : float
+    rms : float
+        Root-mean-square residual of that fit.
+    """
+    lo = x[max(jm - 1, 0)]
+    hi = x[min(jm + 1, x.shape[0] - 1)]
+    x0 = np.linspace(lo, hi, 41)
+    best = (float(x[jm]), np.inf)
+    ul = np.maximum(x0[:, None] - x[None, :], 0.0)  # (41, n)
+    ur = np.maximum(x[None, :] - x0[:, None], 0.0)
+    for p in (1.0, 2.0):
+        A = np.stack([np.ones_like(ul), -(ul**p), -(ur**p)], axis=2)  # (41, n, 3)
+        AtA = np.einsum("kni,knj->kij", A, A) + 1e-18 * np.eye(3)
+        Aty = np.einsum("kni,n->ki", A, y)
+        coef = np.linalg.solve(AtA, Aty[..., None])[..., 0]  # (41, 3)
+        res = np.einsum("kni,ki->kn", A, coef) - y
+        rms = np.sqrt(np.mean(res**2, axis=1))
+        rms = np.where((coef[:, 1] >= 0) & (coef[:, 2] >= 0), rms, np.inf)
+        k = int(np.argmin(rms))
+        if rms[k] < best[1]:
+            best = (float(x0[k]), float(rms[k]))
+    return best
+
+
+def _peak_time(tt: np.ndarray, g: np.ndarray, level: float, size: float, brief: float = 0.025) -> float:
     """Time of the peak of ``g`` (samples at ``tt``): its vertex if sharp, else the middle of its plateau.
 
-    The plateau is the run of samples within the local shake of the peak
+    A peak that the tip model of :func:`_tip_fit` fits to within 5 % of
+    ``level`` over its top 2 px, and that the pen passes within ``brief``
+    seconds (no dwell), is read at that model's tip.  The plateau is the run of samples within the local shake of the peak
     (3 sigmas of a parabola's residual over the run within ``level`` of it,
     and as much either side; at most ``level``): a clean take's peak is read
     at the vertex of the parabola through its three highest samples, a
@@ -124,6 +160,15 @@ def _peak_time(tt: np.ndarray, g: np.ndarray, level: float, size: float) -> floa
     w = max(right - left, 2)
     a0, a1 = max(0, left - w), min(g.shape[0] - 1, right + w)
     lev = g[jm] - level
+    # a clean tip (a corner or a reversal, faster on one side than the other): its own model fits the top of
+    # it to a small fraction of the level, and the middle of the run would lean to the slow side
+    t0_, t1_ = _run_above(g, jm, g[jm] - min(level, 2.0))
+    b0, b1 = max(0, t0_ - 2), min(g.shape[0] - 1, t1_ + 2)
+    if b1 - b0 >= 8 and 0 < jm < g.shape[0] - 1:  # (fewer samples than that: a fit of the noise)
+        x_tip, rms_tip = _tip_fit(tt[b0 : b1 + 1] - tt[jm], g[b0 : b1 + 1], jm - b0)
+        # and only where the pen did not linger: a dwell is timed by its middle, however smooth
+        if rms_tip <= 0.05 * level and tt[t1_] - tt[t0_] <= brief:
+            return float(tt[jm] + x_tip)
     if a1 - a0 >= 4:
         x = tt[a0 : a1 + 1] - tt[jm]
         y = g[a0 : a1 + 1]
@@ -301,16 +346,28 @@ def follow_keys(
         if moving_in and moving_out and float(ti @ to) < cos_turn:
             kinds.append(TURN)
             d = _unit(ti - to)
-            g = (Xr - P) @ d
+            # only half the way to the neighbouring keys, around the pen's closest approach (the wider window
+            # that allows for the coarse map's error would reach the next turn, further along the same way)
+            dd = np.linalg.norm(Xr - P, axis=1)
+            sa = arc_t[a : b + 1]
+            s_near = sa[int(np.argmin(dd))]
+            keep = ((sa >= s_near - 0.5 * (sig[q] - sig_ext[q]) - 1e-9)
+                    & (sa <= s_near + 0.5 * (sig_ext[q + 2] - sig[q]) + 1e-9))
+            ks = np.nonzero(keep)[0]
+            h0, h1 = int(ks[0]), int(ks[-1]) + 1
+            if h1 - h0 < 5:
+                h0, h1 = max(0, h0 - 2), min(len(tt), h1 + 2)
+            th, Xh = tt[h0:h1], Xr[h0:h1]
+            g = (Xh - P) @ d
             # is the key the tip of the path there?  (a corner the path runs on past, in that direction, is
             # not: the pen's closest approach to the key's point times it instead)
             i_lo = int(np.searchsorted(motion.arc, s_key[q] - 0.5 * (s_key[q] - s_ext[q]), side="left"))
             i_hi = int(np.searchsorted(motion.arc, s_key[q] + 0.5 * (s_ext[q + 2] - s_key[q]), side="right"))
             past = float(np.max((motion.screen[i_lo : max(i_hi, i_lo + 1)] - P) @ d))
             if past > max(turn_near_rel * size, 0.5):
-                T[q] = _peak_time(tt, -np.linalg.norm(Xr - P, axis=1), level, size)
+                T[q] = _peak_time(th, -dd[h0:h1], level, size)
             else:
-                T[q] = _peak_time(tt, g, level, size)
+                T[q] = _peak_time(th, g, level, size)
         else:
             kinds.append(PASS)
             d = _unit(ti + to) if (moving_in or moving_out) else np.zeros(2)
@@ -474,6 +531,7 @@ def rest_edge(
     reach: float,
     noise: float,
     min_rest: float = 0.12,
+    strict: bool = False,
 ) -> float | None:
     """When the pen leaves (or reaches) a point where it rests: the onset of its motion, extrapolated.
 
@@ -506,6 +564,10 @@ def rest_edge(
     min_rest : float
         Seconds the pen must stay within the shake from ``j_rest`` on for
         a rest (else it is already moving and there is no onset to find).
+    strict : bool
+        Also ask that the rest moves less than a pixel and is slow next to
+        the movement (an end of the path, where a slowly moving target is
+        easily taken for a resting pen).
 
     Returns
     -------
@@ -525,8 +587,15 @@ def rest_edge(
     g = (X[js] - base) @ direction
     lo = max(2.0 * noise, 0.5)  # pixels: sub-pixel motion is a rest for any pointing device
     hi = max(0.05 * reach, 3.0 * lo)
-    if float(np.ptp(g[:rest_n])) > lo:
-        return None  # the pen does not rest there: it is moving from the first sample on
+    if float(np.ptp(g[:rest_n])) > (min(lo, 1.0) if strict else lo):
+        # the pen does not rest there: it is moving from the first sample on (strict: a hand that creeps
+        # is left to onset_by_speed)
+        return None
+    # a rest is slow next to the movement out of it (a pen tracing on at speed, however little it covers in the
+    # window, is no rest)
+    sp = np.linalg.norm(np.diff(X[js], axis=0), axis=1) / np.maximum(np.abs(np.diff(t[js])), 1e-12)
+    if strict and sp.size > rest_n and float(np.median(sp[:rest_n])) > 0.1 * float(np.percentile(sp, 90)):
+        return None
     above = np.nonzero(g > hi)[0]
     if above.size == 0:
         return None

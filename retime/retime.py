@@ -459,7 +459,7 @@ def _pen_frame(timing: TimingPath, corr: Correspondence) -> np.ndarray | None:
 
 
 def _edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: float, i: int, j_rest: int,
-          j_move: int, arrive: bool, reach: float, by_speed: bool = False) -> float | None:
+          j_move: int, arrive: bool, reach: float, by_speed: bool = False, strict: bool = False) -> float | None:
     """When the pen leaves (``arrive=False``) or reaches motion sample ``i``'s point, resting at ``j_rest``.
 
     ``by_speed``: read on the pen's speed (:func:`retime.follow.onset_by_speed`), else on its distance
@@ -490,9 +490,11 @@ def _edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: f
                 return float(tt[k] + (-g[k]) / (g[k + 1] - g[k]) * (tt[k + 1] - tt[k]))
     if by_speed:
         return onset_by_speed(timing.t, X, d, j_rest, j_move, reach, noise)
-    e = rest_edge(timing.t, X, d, j_rest, j_move, reach, noise)
+    e = rest_edge(timing.t, X, d, j_rest, j_move, reach, noise, strict=strict)
     # a hand that creeps while it rests shows no still stretch; its speed still shows the onset
-    return e if e is not None else onset_by_speed(timing.t, X, d, j_rest, j_move, reach, noise)
+    if e is not None or strict:  # (strict: an end, where a slow target traced exactly looks like a creeping pen)
+        return e
+    return onset_by_speed(timing.t, X, d, j_rest, j_move, reach, noise)
 
 
 def _pairs_on_keys(motion: MotionPath, timing: TimingPath, corr: Correspondence, keys: list[Anchor]) -> None:
@@ -666,7 +668,7 @@ def build_anchors(
             if e is not None and e < (inner_T[0] if inner_T else ends[1].T0) - gap:
                 ends[0] = Anchor(ends[0].t0, ends[0].t1, e, e, "start", "where the pen leaves the start")
         if not any(h.t1 == t_m[-1] for h in holds):
-            e = _edge(motion, timing, X, noise, n_m - 1, rest1, j_b, True, reach_to(n_m - 1, i_b))
+            e = _edge(motion, timing, X, noise, n_m - 1, rest1, j_b, True, reach_to(n_m - 1, i_b), strict=True)
             if e is not None and e > (inner_T[-1] if inner_T else ends[0].T0) + gap:
                 ends[1] = Anchor(ends[1].t0, ends[1].t1, e, e, "end", "where the pen comes to rest at the end")
 
