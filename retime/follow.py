@@ -587,14 +587,20 @@ def rest_edge(
     g = (X[js] - base) @ direction
     lo = max(2.0 * noise, 0.5)  # pixels: sub-pixel motion is a rest for any pointing device
     hi = max(0.05 * reach, 3.0 * lo)
-    if float(np.ptp(g[:rest_n])) > (min(lo, 1.0) if strict else lo):
+    # a resting hand shivers: its velocity turns back and forth on each axis; a slowly moving target traced
+    # exactly turns a time or two at most
+    dv = np.diff(X[js[: rest_n + 1]], axis=0)
+    turns = int(np.sum(np.abs(np.diff(np.sign(dv), axis=0)) > 1))
+    shivers = turns >= 6
+    if float(np.ptp(g[:rest_n])) > (min(lo, 1.0) if strict and not shivers else lo):
         # the pen does not rest there: it is moving from the first sample on (strict: a hand that creeps
         # is left to onset_by_speed)
         return None
     # a rest is slow next to the movement out of it (a pen tracing on at speed, however little it covers in the
     # window, is no rest)
     sp = np.linalg.norm(np.diff(X[js], axis=0), axis=1) / np.maximum(np.abs(np.diff(t[js])), 1e-12)
-    if strict and sp.size > rest_n and float(np.median(sp[:rest_n])) > 0.1 * float(np.percentile(sp, 90)):
+    if (strict and not shivers and sp.size > rest_n
+            and float(np.median(sp[:rest_n])) > 0.1 * float(np.percentile(sp, 90))):
         return None
     above = np.nonzero(g > hi)[0]
     if above.size == 0:
