@@ -36,6 +36,7 @@ from typing import Callable
 import numpy as np
 
 from perftime.blender.fcurves import FCurveData, FCurveError, retimed_fcurve, to_curve
+from retime.scene import quat_to_matrix
 
 TRANSFORM_PROPS = ("location", "rotation_euler", "rotation_quaternion", "rotation_axis_angle", "scale")
 EULER_ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
@@ -167,18 +168,7 @@ def quaternion_matrices(q: np.ndarray) -> np.ndarray:
     q = np.asarray(q, dtype=np.float64).reshape(-1, 4)
     n = np.linalg.norm(q, axis=1, keepdims=True)
     q = np.where(n > 0, q / np.where(n > 0, n, 1.0), np.array([1.0, 0, 0, 0]))
-    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    R = np.empty((q.shape[0], 3, 3))
-    R[:, 0, 0] = 1 - 2 * (y * y + z * z)
-    R[:, 0, 1] = 2 * (x * y - z * w)
-    R[:, 0, 2] = 2 * (x * z + y * w)
-    R[:, 1, 0] = 2 * (x * y + z * w)
-    R[:, 1, 1] = 1 - 2 * (x * x + z * z)
-    R[:, 1, 2] = 2 * (y * z - x * w)
-    R[:, 2, 0] = 2 * (x * z - y * w)
-    R[:, 2, 1] = 2 * (y * z + x * w)
-    R[:, 2, 2] = 1 - 2 * (x * x + y * y)
-    return R
+    return quat_to_matrix(q[:, [1, 2, 3, 0]])  # the core's (x, y, z, w) order
 
 
 def axis_angle_matrices(aa: np.ndarray) -> np.ndarray:
