@@ -188,12 +188,6 @@ def pair_features(
 
 
 # --------------------------------------------------------------------------- helpers
-def _hold_mask(motion: MotionPath) -> np.ndarray:
-    """True at motion samples inside or at the edge of a hold (the retimer anchors those itself)."""
-    mask = np.zeros(len(motion.t), dtype=bool)
-    for i0, i1 in motion.holds():
-        mask[i0 : i1 + 1] = True
-    return mask
 
 
 def _assemble(
@@ -295,7 +289,7 @@ def dense_pairs(
         q = np.concatenate([q] + fill)
     mi = np.unique(index_at_arc(motion.arc, q)) if q.size else np.zeros(0, dtype=int)
     mi = mi[(mi > 0) & (mi < len(motion.t) - 1)]
-    mi = mi[~_hold_mask(motion)[mi]]
+    mi = mi[~motion.hold_mask()[mi]]
     qa = motion.arc[mi]
     st = np.interp(qa, s_motion, s_timing)
     cf = np.interp(qa, s_motion, confidence)
@@ -407,7 +401,7 @@ def hybrid_correspondence(motion: MotionPath, timing: TimingPath, u: float | Non
     conf_dp = _residual_confidence(res)
     paired = {i for i, _, _ in matches}
     inner = [Pair(int(fm.index[i]), int(fp.index[j]), int(fm.kind[i]), float(c)) for i, j, c in matches]
-    hold = _hold_mask(motion)
+    hold = motion.hold_mask()
     for i in range(len(fm)):
         if i in paired or hold[fm.index[i]]:
             continue
@@ -487,9 +481,10 @@ def auto_correspondence(
     mm = minmax_features(motion.screen, motion.arc, u)
     cv = curvature_features(motion.screen, motion.arc)
     feats = merge_features(mm, cv)
+    radii = end_radii(motion, feats)
     try:
         dm = robust_match(motion.screen, motion.arc, timing.smooth, timing.arc, n=n, open_start=open_start,
-                          open_end=open_end, transform=transform, end_radius=end_radii(motion, feats))
+                          open_end=open_end, transform=transform, end_radius=radii)
     except CorrespondenceError as exc:
         corr = contour_correspondence(motion, timing, u)
         corr.method = "auto"
@@ -501,8 +496,7 @@ def auto_correspondence(
     n_detail = int(max(n, min(detail_limit, samples_per_feature * (len(feats) + 1))))
     if transform is None:
         dm = refine_match(dm, motion.screen, motion.arc, timing.smooth, timing.arc, n=n_detail,
-                          open_start=open_start, open_end=open_end, end_radius=end_radii(motion, feats),
-                          raw=timing.screen)
+                          open_start=open_start, open_end=open_end, end_radius=radii, raw=timing.screen)
     conf = _residual_confidence(dm.residual)
     inner, start, end = dense_pairs(motion, timing, dm.s_motion, dm.s_timing, conf, n_pairs, feats.index,
                                      max_gap)

@@ -149,11 +149,12 @@ def _peak_time(tt: np.ndarray, g: np.ndarray, level: float, size: float, brief: 
 
     A peak that the tip model of :func:`_tip_fit` fits to within 5 % of
     ``level`` over its top 2 px, and that the pen passes within ``brief``
-    seconds (no dwell), is read at that model's tip.  The plateau is the run of samples within the local shake of the peak
-    (3 sigmas of a parabola's residual over the run within ``level`` of it,
-    and as much either side; at most ``level``): a clean take's peak is read
-    at the vertex of the parabola through its three highest samples, a
-    shaky dwell's at the middle of the run.
+    seconds (no dwell), is read at that model's tip.  Otherwise the plateau
+    is the run of samples within the local shake of the peak (3 sigmas of a
+    parabola's residual over the run within ``level`` of it, and as much
+    either side; at most ``level``): a short plateau is read at the vertex
+    of the parabola through its three highest samples, a shaky dwell's at
+    the middle of the run.
     """
     jm = int(np.argmax(g))
     left, right = _run_above(g, jm, g[jm] - level)
@@ -190,7 +191,6 @@ def _peak_time(tt: np.ndarray, g: np.ndarray, level: float, size: float, brief: 
 def _run_above(g: np.ndarray, j: int, lev: float) -> tuple[int, int]:
     """The contiguous run of samples around ``j`` where ``g >= lev`` (inclusive bounds)."""
     above = g >= lev
-    left = j
     below_l = np.nonzero(~above[:j])[0]
     left = int(below_l[-1]) + 1 if below_l.size else 0
     below_r = np.nonzero(~above[j + 1 :])[0]
@@ -198,8 +198,24 @@ def _run_above(g: np.ndarray, j: int, lev: float) -> tuple[int, int]:
     return left, right
 
 
-def _crossings(g: np.ndarray, t: np.ndarray, level: float, up: bool) -> np.ndarray:
-    """Times (interpolated) at which ``g`` crosses ``level`` upwards (or downwards)."""
+def crossings(g: np.ndarray, t: np.ndarray, level: float, up: bool) -> np.ndarray:
+    """Times (interpolated) at which ``g`` crosses ``level`` upwards (or downwards).
+
+    Parameters
+    ----------
+    g : ndarray, shape (n,)
+        Samples of a signal.
+    t : ndarray, shape (n,)
+        Their times, seconds, increasing.
+    level : float
+    up : bool
+        Upward crossings (below, then at or above ``level``), else downward.
+
+    Returns
+    -------
+    ndarray, shape (c,)
+        Seconds, in order.
+    """
     a, b = g[:-1] - level, g[1:] - level
     m = (a < 0) & (b >= 0) if up else (a >= 0) & (b < 0)
     k = np.nonzero(m)[0]
@@ -371,7 +387,7 @@ def follow_keys(
         else:
             kinds.append(PASS)
             d = _unit(ti + to) if (moving_in or moving_out) else np.zeros(2)
-            cr = _crossings((X - P) @ d, tt, 0.0, True) if np.any(d) else np.zeros(0)
+            cr = crossings((X - P) @ d, tt, 0.0, True) if np.any(d) else np.zeros(0)
             if cr.size:
                 if cr.size > 1:
                     # several crossings: the pen dwelt or shivered at the key, or the window reaches another

@@ -80,6 +80,13 @@ class MotionPath:
         still = step <= rtol * max(self.size, 1e-300)
         return _runs(still)
 
+    def hold_mask(self) -> np.ndarray:
+        """True at samples inside or at the edge of a hold (:meth:`holds`), shape (n,)."""
+        mask = np.zeros(len(self.t), dtype=bool)
+        for i0, i1 in self.holds():
+            mask[i0 : i1 + 1] = True
+        return mask
+
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     """Runs of True in a per-interval mask (n-1,) as sample ranges (i0, i1)."""

@@ -225,7 +225,6 @@ class RetimeResult:
 #: below this whole-match confidence (median over the path: 0.5 is a median distance of 5 % of the path's
 #: size between the path and the aligned take) a retiming is reported as doubtful
 LOW_CONFIDENCE = 0.5
-HOLD_BY_SPEED = False
 #: the take's normalisation beyond these (scale factor either way, rotation in degrees) is doubtful
 DOUBTFUL_SCALE = 2.0
 DOUBTFUL_ROTATION = 45.0
@@ -390,6 +389,7 @@ def follow_anchors(
     corr: Correspondence,
     knot_times: np.ndarray,
     min_confidence: float = 0.2,
+    pen: tuple[np.ndarray, float] | None = None,
 ) -> list[Anchor]:
     """Point anchors at the keys, timed when the pen passed each key's point (:mod:`retime.follow`).
 
@@ -404,6 +404,10 @@ def follow_anchors(
     knot_times : ndarray, shape (k,)
         Old key times that are free knots of the warp, seconds; those that
         are not samples of ``motion`` are ignored.
+    pen : (ndarray, float), optional
+        The take's raw positions on the motion path's screen, shape (n, 2),
+        pixels, and their shake, pixels (:func:`pen_frame`), when the caller
+        has them.
 
     Returns
     -------
@@ -423,10 +427,7 @@ def follow_anchors(
     exact = np.abs(t_m[idx] - kt) <= 1e-9 * max(float(t_m[-1] - t_m[0]), 1e-300)
     idx = idx[exact & (idx > 0) & (idx < n - 1)]
     if idx.size:
-        held = np.zeros(n, dtype=bool)
-        for i0, i1 in motion.holds():
-            held[i0 : i1 + 1] = True
-        idx = idx[~held[idx]]
+        idx = idx[~motion.hold_mask()[idx]]
     if idx.size == 0:
         return []
     if corr.dense is not None:
@@ -438,8 +439,9 @@ def follow_anchors(
     first, last = corr.pairs[0].timing, corr.pairs[-1].timing
     # keep the search inside the matched part of the take
     s_t = np.clip(s_t, timing.arc[first], timing.arc[last])
+    raw, level = pen if pen is not None else pen_frame(motion, timing, corr)
     kts = follow_keys(motion, timing, tr(timing.smooth), idx, np.asarray(s_m, dtype=np.float64), s_t,
-                      raw=tr(timing.screen))
+                      raw=raw, level=level)
     T0, T1 = float(timing.t[first]), float(timing.t[last])
     out = []
     for i, T, c in zip(idx, kts.T, kts.confidence):
@@ -448,14 +450,25 @@ def follow_anchors(
     return out
 
 
-def _pen_frame(timing: TimingPath, corr: Correspondence) -> np.ndarray | None:
-    """The take's raw positions on the motion path's screen (None for a 3-D take)."""
+def pen_frame(motion: MotionPath, timing: TimingPath, corr: Correspondence) -> tuple[np.ndarray | None, float]:
+    """The take's raw positions on the motion path's screen and how much the pen shakes there.
+
+    Returns
+    -------
+    X : ndarray, shape (n, 2), or None
+        ``timing.screen`` under the correspondence's normalisation, pixels
+        (None for a 3-D take).
+    noise : float
+        :func:`retime.follow.jitter_level` of ``X``, pixels (0 without ``X``).
+    """
     from retime.contour import Similarity
+    from retime.follow import jitter_level
 
     if timing.world is not None:
-        return None
+        return None, 0.0
     tr = corr.transform
-    return tr(timing.screen) if isinstance(tr, Similarity) else timing.screen
+    X = tr(timing.screen) if isinstance(tr, Similarity) else timing.screen
+    return X, jitter_level(timing.t, X, max(motion.size, 1e-300))
 
 
 def _edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: float, i: int, j_rest: int,
@@ -465,7 +478,7 @@ def _edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: f
     ``by_speed``: read on the pen's speed (:func:`retime.follow.onset_by_speed`), else on its distance
     from the rest (:func:`retime.follow.rest_edge`).
     """
-    from retime.follow import key_directions, onset_by_speed, rest_edge
+    from retime.follow import crossings, key_directions, onset_by_speed, rest_edge
 
     if X is None:
         return None
@@ -479,15 +492,11 @@ def _edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: f
     if arrive and j_move < j_rest:
         # a pen that runs on past the point before settling back reached it where it first crossed the
         # line through the point across the path (its rest is then no sign of when it arrived)
-        P = motion.screen[i]
-        g = (X[j_move : j_rest + 1] - P) @ t_in[0]
-        up = np.nonzero((g[:-1] < 0) & (g[1:] >= 0))[0]
-        if up.size:
-            k = int(up[0])
-            past = float(g[k + 1 :].max())
-            if past > max(3.0 * noise, 0.003 * motion.size):
-                tt = timing.t[j_move : j_rest + 1]
-                return float(tt[k] + (-g[k]) / (g[k + 1] - g[k]) * (tt[k + 1] - tt[k]))
+        g = (X[j_move : j_rest + 1] - motion.screen[i]) @ t_in[0]
+        tt = timing.t[j_move : j_rest + 1]
+        up = crossings(g, tt, 0.0, True)
+        if up.size and float(g[tt >= up[0]].max()) > max(3.0 * noise, 0.003 * motion.size):
+            return float(up[0])
     if by_speed:
         return onset_by_speed(timing.t, X, d, j_rest, j_move, reach, noise)
     e = rest_edge(timing.t, X, d, j_rest, j_move, reach, noise, strict=strict)
@@ -523,10 +532,12 @@ def build_anchors(
     opts: RetimeOptions,
     notes: list[str],
     keys: list[Anchor] | None = None,
+    pen: tuple[np.ndarray | None, float] | None = None,
 ) -> list[Anchor]:
     """Anchors from the ends, pins, holds matched to dwells, keys and correspondences (in that priority).
 
-    ``keys`` are point anchors at key times (:func:`follow_anchors`).
+    ``keys`` are point anchors at key times (:func:`follow_anchors`);
+    ``pen`` is :func:`pen_frame` of the take when the caller has it.
     """
     gap = opts.min_key_gap
     t_m, T_p = motion.t, timing.t
@@ -558,21 +569,14 @@ def build_anchors(
 
     radius = opts.dwell_radius if opts.dwell_radius is not None else max(3.0, 0.015 * motion.size)
     motion_holds = motion.holds()
-    X = _pen_frame(timing, corr)
-    if X is not None:
-        from retime.follow import jitter_level
-
-        noise = jitter_level(T_p, X, motion.size)
-    else:
-        noise = 0.0
+    X, noise = pen if pen is not None else pen_frame(motion, timing, corr)
     L_m = float(motion.arc[-1])
 
     def reach_to(i: int, j: int) -> float:
         return max(abs(float(motion.arc[j] - motion.arc[i])), 1e-3 * L_m)
 
-    def refine(T_old: float, i: int, j_rest: int, j_move: int, arrive: bool, i_other: int,
-               by_speed: bool = False) -> float:
-        e = _edge(motion, timing, X, noise, i, j_rest, j_move, arrive, reach_to(i, i_other), by_speed)
+    def refine(T_old: float, i: int, j_rest: int, j_move: int, arrive: bool, i_other: int) -> float:
+        e = _edge(motion, timing, X, noise, i, j_rest, j_move, arrive, reach_to(i, i_other))
         return T_old if e is None else e
 
     def neighbour_T(t_old: float, before: bool) -> float | None:
@@ -605,13 +609,13 @@ def build_anchors(
             j0, j1 = best[1], best[2]
             jm = (j0 + j1) // 2
             span_j = max(j1 - j0, 4)
-            # when the pen actually came to rest and left, from its motion, not from a radius
-            # on the pen's speed over the whole move into (out of) the hold, from the neighbouring anchor
+            # when the pen actually came to rest and left, from its motion over the whole move into (out
+            # of) the hold, from the neighbouring anchor on, not from a radius
             Tb, Ta = neighbour_T(ta, True), neighbour_T(tb, False)
             jb_move = int(np.searchsorted(T_p, Tb)) if Tb is not None else max(j0 - span_j, 0)
             ja_move = int(np.searchsorted(T_p, Ta)) if Ta is not None else min(j1 + span_j, len(T_p) - 1)
-            T_leave = refine(float(T_p[j1]), i1, jm, ja_move, False, i_next, HOLD_BY_SPEED)
-            T_arrive = refine(float(T_p[j0]), i0, jm, jb_move, True, i_prev, HOLD_BY_SPEED)
+            T_leave = refine(float(T_p[j1]), i1, jm, ja_move, False, i_next)
+            T_arrive = refine(float(T_p[j0]), i0, jm, jb_move, True, i_prev)
             if not T_arrive < T_leave:
                 T_arrive, T_leave = float(T_p[j0]), float(T_p[j1])
             best = (best[0], j0, j1, T_arrive, T_leave)
@@ -804,10 +808,11 @@ def _match(
     else:
         corr = correspondence or correspond(opts.method, motion, timing, u)
     corr.validate(len(motion.t), len(timing.t))
-    keys = follow_anchors(anchor_motion, timing, corr, knot_times) if knot_times is not None else None
+    pen = pen_frame(anchor_motion, timing, corr)  # once, for the keys and for the holds and ends
+    keys = follow_anchors(anchor_motion, timing, corr, knot_times, pen=pen) if knot_times is not None else None
     if keys:
         _pairs_on_keys(anchor_motion, timing, corr, keys)
-    anchors = build_anchors(anchor_motion, timing, corr, o, notes, keys)
+    anchors = build_anchors(anchor_motion, timing, corr, o, notes, keys, pen)
     return timing, anchor_motion, corr, anchors
 
 

@@ -782,7 +782,7 @@ def refine_match(dm: DenseMatch, motion_screen: np.ndarray, motion_arc: np.ndarr
     corners stretches unevenly; fitted to the matched points themselves
     (iterated closest points along the alignment), a take drawn over the
     path comes out in place to a fraction of a pixel.  A round is kept only
-    while it lowers the residual (its median and 95th percentile).
+    while it clearly lowers the residual (``improve``).
 
     Parameters
     ----------
@@ -857,11 +857,10 @@ def refine_match(dm: DenseMatch, motion_screen: np.ndarray, motion_arc: np.ndarr
         best = cand
     # a take drawn over the path stays where it was drawn when that fits as well: along a straight or
     # gently curved path a shift along it costs the fit nothing, but it moves every key in time
-    if dm.transform.__class__ is Similarity:
+    if isinstance(dm.transform, Similarity):
         try:
             ident = robust_match(motion_screen, motion_arc, sketch, sketch_arc, n=n, open_start=open_start,
-                                 open_end=open_end, transform=Similarity(1.0, 0.0, np.zeros(2)),
-                                 end_radius=end_radius)
+                                 open_end=open_end, transform=Similarity.identity(), end_radius=end_radius)
         except CorrespondenceError:
             ident = None
         if ident is not None:
