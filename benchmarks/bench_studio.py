@@ -47,7 +47,7 @@ def run(rate: float, seconds: float, size: tuple[int, int], method: str, folder:
     from perftime.studio.app import Studio
     from perftime.studio.session import Session
     from perftime.studio.tour import Driver, ManualClock
-    from retime.native import save_native
+    from scenefiles.native import save_native
 
     scene = make_case()[0]
     path = folder / "ball50.json"

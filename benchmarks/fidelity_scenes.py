@@ -103,7 +103,7 @@ def _xyz(p2: np.ndarray) -> np.ndarray:
 
 def bundled_scenes() -> list[FidelityScene]:
     """The scenes shipped in recordings/, loaded as ``perftime retime`` loads them."""
-    from retime.formats import load_scene
+    from scenefiles import load_scene
 
     out = []
     for rel, name in (("recordings/bounce/bounce.gltf", "bounce.gltf"),

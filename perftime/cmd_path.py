@@ -141,7 +141,7 @@ def run(args: argparse.Namespace) -> int:
     from replay.csvfile import write_performance_csv
     from replay.native import make_header
     from retime.camera import parse_viewport
-    from retime.formats import load_scene
+    from scenefiles import load_scene
     from retime.retime import choose_target, parse_target
 
     scene_path = Path(args.scene)

@@ -204,7 +204,7 @@ def do_retime(args: argparse.Namespace, scene_path: Path, perf_path: Path, out: 
     """Run the retiming described by ``args``; returns (scene file, result, written path)."""
     from replay.load import load_performance
     from retime.camera import make_view, parse_viewport
-    from retime.formats import load_scene, save_scene
+    from scenefiles import load_scene, save_scene
     from retime.retime import RetimeOptions, choose_target, parse_target, retime_animation
 
     check_retime_options(args)
@@ -333,7 +333,7 @@ def run(args: argparse.Namespace) -> int:
 
         return run_taps(args)
     from perftime.outputs import Outputs
-    from retime.formats import render_scene
+    from scenefiles import render_scene
 
     scene_path = Path(args.scene)
     perf_path = Path(args.performance)

@@ -98,7 +98,7 @@ class StudyScene:
     path : Path
         The glTF file.
     scene, animation, target
-        As :func:`retime.formats.load_scene` and :func:`retime.retime.parse_target` give them.
+        As :func:`scenefiles.load_scene` and :func:`retime.retime.parse_target` give them.
     target_spec : str
         ``NODE`` or ``NODE@x,y,z``.
     view : str
@@ -161,7 +161,7 @@ def load_study_scene(name: str, root: Path | None = None) -> StudyScene:
     StudyError
         Unknown scene; a JSON whose key count does not match the scene's.
     """
-    from retime.formats import load_scene
+    from scenefiles import load_scene
     from retime.retime import parse_target, warp_knots
 
     root = Path(root) if root is not None else _study_dir()

@@ -124,7 +124,7 @@ def run_taps(args: argparse.Namespace) -> int:
     from perftime.cmd_retime import print_key_table
     from perftime.outputs import Outputs
     from retime.camera import make_view, parse_viewport
-    from retime.formats import load_scene, render_scene
+    from scenefiles import load_scene, render_scene
     from retime.paths import motion_path
     from retime.retime import RetimeOptions, apply_warp, choose_target, parse_target
     from retime.taps import tap_timing
@@ -215,7 +215,7 @@ def ease_result(result, target, window: float | None = None, output: str | None 
     w = WINDOW if window is None else float(window)
     if not (np.isfinite(w) and w > 0):
         raise UserError(f"--ease-window {window}: expected a positive number of seconds")
-    from retime.formats import NATIVE_SUFFIXES
+    from scenefiles.registry import NATIVE_SUFFIXES
 
     native = output is not None and Path(output).suffix.lower() in NATIVE_SUFFIXES
     e = ease_animation(result.scene, result.animation, target, result.motion.view, result.timing, result.offset,

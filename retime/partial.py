@@ -36,18 +36,18 @@ from retime.camera import View
 from retime.correspondence import Correspondence, sub_motion
 from retime.errors import RetimeError
 from retime.paths import MotionPath, motion_path
+from retime.anchors import desired_times
 from retime.retime import (
     RetimeOptions,
     RetimeResult,
     SpanInfo,
-    _check_moves,
-    _check_target,
-    _effective_gap,
-    _match,
-    _snap_knots,
-    _strictly_increasing,
     apply_warp,
-    desired_times,
+    check_moves,
+    check_target,
+    effective_gap,
+    match_take,
+    snap_knots,
+    strictly_increasing,
     warp_knots,
 )
 from retime.scene import Animation, Scene, Target
@@ -278,7 +278,7 @@ def splice_warps(
     new[after] = base_k[after] + shift_R
     if not np.all(np.diff(new) > 0):
         # only rounding can bring two knots together (both slopes are positive)
-        new = _strictly_increasing(new, 1e-12 * max(abs(new).max(), t_hi - t_lo, 1e-300))
+        new = strictly_increasing(new, 1e-12 * max(abs(new).max(), t_hi - t_lo, 1e-300))
     return TimeWarp(knots, new)
 
 
@@ -363,8 +363,8 @@ def retime_span(
     """
     opts = opts or RetimeOptions()
     notes: list[str] = []
-    _chans, _driving, tname = _check_target(scene, animation, target)
-    gap = _effective_gap(opts)
+    _chans, _driving, tname = check_target(scene, animation, target)
+    gap = effective_gap(opts)
     o = replace(opts, min_key_gap=gap)
     key_times, knot_ok = warp_knots(scene, animation, target)
     knots = key_times[knot_ok]
@@ -376,7 +376,7 @@ def retime_span(
 
     if motion is None:
         motion = motion_path(scene, animation, target, view_factory, opts.samples)
-    _check_moves(motion, tname)
+    check_moves(motion, tname)
     if base_warp is None:
         base_warp = TimeWarp(knots, knots.copy())
     sub, i0 = span_motion(motion, L, R)
@@ -387,7 +387,7 @@ def retime_span(
         )
     tol = _TOL * (t_hi - t_lo)
     inside = knots[(knots >= L - tol) & (knots <= R + tol)]
-    timing, anchor_motion, corr, anchors = _match(
+    timing, anchor_motion, corr, anchors = match_take(
         sub, perf_t, perf_xy, perf_z, opts, o, correspondence, performance_name, notes, inside
     )
 
@@ -400,7 +400,7 @@ def retime_span(
     is_knot[0] = not lo_extra
     is_knot[-1] = not hi_extra
     if np.any(is_knot):
-        vals[is_knot] = _strictly_increasing(vals[is_knot], gap)
+        vals[is_knot] = strictly_increasing(vals[is_knot], gap)
     eps = 1e-9 * max(float(np.ptp(vals)), gap)
     if lo_extra and q.shape[0] > 1 and vals[0] >= vals[1]:
         vals[0] = vals[1] - eps
@@ -412,7 +412,7 @@ def retime_span(
     if opts.start is not None:
         base = TimeWarp(base.old, base.new + (float(opts.start) - float(base(t_lo)[0])))
     spliced = splice_warps(base, take, (a, b), overlap, knots)
-    warp = TimeWarp(knots, _snap_knots(spliced.new, opts))
+    warp = TimeWarp(knots, snap_knots(spliced.new, opts))
     offset = float(spliced(a)[0] - take(a)[0])
 
     applied = apply_warp(scene, animation, target, warp, opts, motion=motion, measure=measure)

@@ -1,6 +1,6 @@
 """Builders of small glTF files for the tests, written from raw JSON.
 
-Nothing here uses :mod:`retime.gltf`; the files are made from the glTF 2.0
+Nothing here uses :mod:`scenefiles.gltf`; the files are made from the glTF 2.0
 specification directly, so the reader is checked against an independent
 writer (besides the pygltflib-built files in the tests).
 """
@@ -27,7 +27,7 @@ def quantize(x: np.ndarray, ctype: int) -> np.ndarray:
 
 
 def dequantize(c: np.ndarray, ctype: int) -> np.ndarray:
-    """The spec's decoding formulas, written independently of retime.gltf."""
+    """The spec's decoding formulas, written independently of scenefiles.gltf."""
     c = np.asarray(c, dtype=np.float64)
     if ctype == BYTE:
         return np.maximum(c / 127.0, -1.0)
@@ -188,7 +188,7 @@ def unit_quats(n: int, seed: int = 0) -> np.ndarray:
 
 
 def rich_scene(interp_rot: str = "CUBICSPLINE", *, strided: bool = True) -> tuple[RawGltf, dict[str, Any]]:
-    """A scene using every accessor form retime.gltf must read.
+    """A scene using every accessor form scenefiles.gltf must read.
 
     Node 0 ``Root`` (translation LINEAR, accessors with byteOffset), node 1
     unnamed (rotation, normalized SHORT), node 2 ``Cam`` (matrix, camera 0),

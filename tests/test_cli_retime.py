@@ -58,7 +58,7 @@ def test_retime_prints_every_key_and_writes_report(work, capsys):
     assert {k["channel"] for k in rep["keys"]} == {"Ball.translation", "Ball.rotation"}
     assert rep["deviation"]["max_pixels"] < 1e-6
     # the retimed glb reads back with the new key times
-    from retime.formats import load_scene
+    from scenefiles import load_scene
 
     back = load_scene(out_path).scene
     got = back.animations[0].channels[0].curve.times
@@ -132,7 +132,7 @@ def test_invalid_gltf_and_missing_files(work, capsys):
 
 def test_target_with_one_key(work, capsys):
     from retime.curves import Curve, Interp
-    from retime.native import save_native
+    from scenefiles.native import save_native
     from retime.scene import Animation, Channel, Node, Scene
 
     scene = Scene([Node("Solo")], [Animation("a", [Channel(0, "translation",

@@ -17,7 +17,7 @@ import pytest
 from retime.camera import make_view
 from retime.correspondence import METHODS, correspond
 from retime.paths import TimingPath, motion_path
-from retime.retime import RetimeOptions, _knot_mask, retime_animation
+from retime.retime import RetimeOptions, knot_mask, retime_animation
 from retime.robust import robust_match
 from retime.scene import Animation
 from retime.warp import TimeWarp
@@ -55,7 +55,7 @@ def clean_take(seed: int, style: str, hierarchy: bool, shared: bool):
     scene, target = random_scene(rng, style, hierarchy=hierarchy, off_centre=True, shared_times=shared)
     anim = scene.animations[0]
     keys = np.unique(np.concatenate([c.curve.times for c in scene.target_channels(target, anim)]))
-    knots = keys[_knot_mask(keys, scene.driving_channels(target, anim))]
+    knots = keys[knot_mask(keys, scene.driving_channels(target, anim))]
     new = np.concatenate([[0.0], np.cumsum(rng.uniform(0.3, 3.0, knots.shape[0] - 1))])
     new = new / new[-1] * rng.uniform(1.0, 4.0)
     true = TimeWarp(knots, new + knots[0])

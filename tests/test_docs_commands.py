@@ -111,8 +111,8 @@ def _make_take_perf(dst: Path) -> None:
 
 
 def _make_native(dst: Path) -> None:
-    from retime.formats import load_scene
-    from retime.native import save_native
+    from scenefiles import load_scene
+    from scenefiles.native import save_native
 
     save_native(load_scene(recordings.path("bounce", "bounce.gltf")).scene, dst)
 

@@ -17,7 +17,7 @@ from retime.camera import make_view
 from retime.curves import Curve, Interp, TangentMode
 from retime.ease import MAX_SPAN, MIN_HANDLE, ease_animation
 from retime.errors import RetimeError
-from retime.native import save_native
+from scenefiles.native import save_native
 from retime.paths import TimingPath, motion_path
 from retime.retime import retime_animation
 from retime.scene import Animation, Channel, Node, Scene, Target
@@ -193,7 +193,7 @@ def test_cli_ease_writes_eased_handles_and_reports_speeds(tmp_path, capsys):
     assert rep["deviation"]["max_pixels"] < 1e-9
     k2 = rep["ease"]["keys"][2]
     assert k2["after_in"] < 0.5 * k2["before_in"]
-    from retime.native import load_native
+    from scenefiles.native import load_native
 
     got = load_native(tmp_path / "out.perftime.json").animations[0].channels[0].curve
     h = got.times[2] - got.times[1]
@@ -215,7 +215,7 @@ def test_cli_ease_of_cubicspline_keys_into_a_perftime_scene(bounce, capsys):
     rep = json.loads((bounce / "r.json").read_text())
     assert rep["deviation"]["max_pixels"] < 1e-9
     assert any(s["status"] == "ok" and s["handles_after"] != s["handles_before"] for s in rep["ease"]["segments"])
-    from retime.native import load_native
+    from scenefiles.native import load_native
 
     chans = load_native(bounce / "out.perftime.json").animations[0].channels
     assert chans[0].curve.meta["hermite"] is False  # the file says it no longer fits CUBICSPLINE

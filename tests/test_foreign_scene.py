@@ -15,7 +15,7 @@ import pytest
 
 from perftime.cli import main
 from retime.camera import make_view
-from retime.formats import load_scene
+from scenefiles import load_scene
 from retime.paths import motion_path
 from retime.scene import Animation, Target
 from retime.warp import TimeWarp

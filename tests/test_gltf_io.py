@@ -1,4 +1,4 @@
-"""glTF 2.0 reading and writing (retime.gltf).
+"""glTF 2.0 reading and writing (scenefiles.gltf).
 
 Files are built in each test: with pygltflib (recordings/foreign/make_pendulum.py)
 and from raw JSON (tests/gltf_helpers.py).  The Khronos validator test runs
@@ -24,7 +24,7 @@ from hypothesis import strategies as st
 from gltf_helpers import BYTE, FLOAT, SHORT, UBYTE, USHORT, RawGltf, dequantize, hermite_output, quantize, rich_scene, unit_quats
 from retime.curves import Curve, Interp
 from retime.errors import SceneError
-from retime.gltf import GltfDocument, load_gltf, save_gltf
+from scenefiles.gltf import GltfDocument, load_gltf, save_gltf
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 FORMS = ("external", "data", "glb")

@@ -1,4 +1,4 @@
-"""Tests of the native perftime scene format (retime.native)."""
+"""Tests of the native perftime scene format (scenefiles.native)."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 
 from retime.curves import Curve, Interp, TangentMode
 from retime.errors import SceneError
-from retime.native import (
+from scenefiles.native import (
     FORMAT,
     VERSION,
     dumps_native,

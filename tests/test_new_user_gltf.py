@@ -53,7 +53,7 @@ def read_glb(path: Path) -> tuple[dict, bytes]:
 
 def accessor_values(path: Path) -> list[np.ndarray]:
     """Every accessor's values, through perftime's own reader (independent of how buffers are laid out)."""
-    from retime.gltf import _Ctx, _read_document
+    from scenefiles.gltf import _Ctx, _read_document
 
     doc, missing = _read_document(path)
     ctx = _Ctx(path.name, doc.json, doc.buffers, missing)
@@ -99,7 +99,7 @@ def test_glb_from_several_data_uri_buffers_packs_them_all(tmp_path: Path) -> Non
     # and the same keys as retiming the original two-file scene
     ref = perftime("retime", BOUNCE, "take.csv", "-o", "ref.glb", "-q", cwd=tmp_path)
     assert ref.returncode == 0
-    from retime.formats import load_scene
+    from scenefiles import load_scene
 
     def key_times(p: Path) -> list[np.ndarray]:
         sc = load_scene(p).scene
@@ -200,7 +200,7 @@ def shifted_scene(src: Path, dst_dir: Path, by: float) -> Path:
 
 
 def test_keys_before_zero_refused_for_writing_unless_shift_to_zero(tmp_path: Path) -> None:
-    from retime.formats import load_scene
+    from scenefiles import load_scene
 
     src = BOUNCE
     neg = shifted_scene(src, tmp_path, -1.25)

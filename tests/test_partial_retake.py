@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from retime.camera import make_view
 from retime.errors import RetimeError
-from retime.formats import load_scene
+from scenefiles import load_scene
 from retime.partial import identity_warp, retime_span, span_motion, splice_warps
 from retime.paths import motion_path
 from retime.retime import RetimeOptions, apply_warp, retime_animation

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from scipy.spatial.distance import directed_hausdorff
 
 from retime.camera import make_view
-from retime.retime import RetimeOptions, _knot_mask, retime_animation
+from retime.retime import RetimeOptions, knot_mask, retime_animation
 from retime.warp import TimeWarp
 from tests.scenes import STYLES, bouncing_ball, random_scene
 
@@ -75,7 +75,7 @@ def test_performed_timing_is_recovered(seed, style, hierarchy, shared):
     chans = scene.target_channels(target, anim)
     keys = np.unique(np.concatenate([c.curve.times for c in chans]))
     driving = scene.driving_channels(target, anim)
-    knots = keys[_knot_mask(keys, driving)]
+    knots = keys[knot_mask(keys, driving)]
     # the chosen timing: a random monotone warp with knots where the channels allow
     new = np.concatenate([[0.0], np.cumsum(rng.uniform(0.3, 3.0, knots.shape[0] - 1))])
     new = new / new[-1] * rng.uniform(1.0, 4.0)

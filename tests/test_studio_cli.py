@@ -17,7 +17,7 @@ import pytest
 from perftime.cli import main
 from perftime.studio.tour import bundled_scene_copy
 from replay.load import load_performance
-from retime.formats import load_scene
+from scenefiles import load_scene
 from retime.scene import Target
 
 

@@ -22,7 +22,7 @@ from perftime.studio.session import PLAYBACK_SPEEDS, Session, StudioError
 from perftime.studio.tour import bundled_scene_copy
 from replay.load import load_performance
 from retime.errors import RetimeError
-from retime.formats import load_scene
+from scenefiles import load_scene
 from retime.scene import Target
 
 RATE = 200.0  # synthetic samples per second

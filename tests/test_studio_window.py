@@ -24,7 +24,7 @@ from perftime.studio.app import ARMED, EDIT, LOOK, ORBIT, RECORDING, SPAN, Studi
 from perftime.studio.session import Session
 from perftime.studio.tour import Driver, ManualClock, bundled_scene_copy
 from replay.load import load_performance
-from retime.formats import load_scene
+from scenefiles import load_scene
 from retime.scene import Target
 
 SIM = "sim:path?period=2&profile=ease&rate=200&seed=1"

@@ -235,7 +235,7 @@ def _write_csv(path, tau, cam):
 
 
 def test_cli_retimes_a_3d_csv(tmp_path, capsys):
-    from retime.native import save_native
+    from scenefiles.native import save_native
 
     scene, target, keys = helix("y")
     save_native(scene, tmp_path / "helix.json")

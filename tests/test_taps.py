@@ -130,7 +130,7 @@ TAPS = [10.0, 10.4, 11.0, 11.3, 12.0, 12.5, 12.9, 13.6, 14.0, 14.2, 14.9]
 
 
 def written_key_times(work):
-    from retime.formats import load_scene
+    from scenefiles import load_scene
 
     sc = load_scene(work / "out.gltf").scene
     return [c.curve.times for c in sc.animations[0].channels]

@@ -231,7 +231,7 @@ class PerformSession:
         self.scene_file, self.scene_note = None, None
         if export_scene:
             from perftime.blender.model import RigError, rig_to_scene
-            from retime.native import save_native
+            from scenefiles.native import save_native
 
             try:
                 scene, _name = rig_to_scene(self.rig, self.target, self.view)

@@ -36,7 +36,7 @@ from retime.camera import PRESETS, make_view
 from retime.correspondence import DEFAULT_METHOD, METHODS, Correspondence, correspond, feature_gap, sub_motion
 from retime.editing import CorrespondenceEditor
 from retime.errors import RetimeError
-from retime.formats import SceneFile, load_scene, save_scene
+from scenefiles import SceneFile, load_scene, save_scene
 from retime.paths import MotionPath, TimingPath, motion_path
 from retime.retime import RetimeOptions, RetimeResult, choose_target, parse_target, retime_animation
 from retime.scene import Target

@@ -137,7 +137,7 @@ def scene_copy(scene: Path, folder: Path, *, overwrite: bool = True) -> Path:
 
     With ``overwrite=False`` files already in ``folder`` are left as they are.
     """
-    from retime.formats import load_scene
+    from scenefiles import load_scene
 
     scene = Path(scene)
     base = scene.parent.resolve()
