@@ -60,12 +60,12 @@ def load_scene(path: str | os.PathLike) -> SceneFile:
         raise SceneError(f"{p}: is a folder; expected a scene file (.gltf, .glb or a perftime .json)")
     suf = p.suffix.lower()
     if suf in GLTF_SUFFIXES:
-        from retime.gltf import load_gltf
+        from scenefiles.gltf import load_gltf
 
         scene, doc = load_gltf(p)
         return SceneFile(p, "gltf", scene, doc)
     if suf in NATIVE_SUFFIXES:
-        from retime.native import load_native
+        from scenefiles.native import load_native
 
         return SceneFile(p, "native", load_native(p))
     raise SceneError(
@@ -93,7 +93,7 @@ def render_scene(
         raise SceneError(f"-o {o}: that is an input file; refusing to overwrite it (pass --force to allow)")
     suf = o.suffix.lower()
     if suf in NATIVE_SUFFIXES:
-        from retime.native import render_native
+        from scenefiles.native import render_native
 
         return [(o, render_native(scene, o).encode("utf-8"))]
     if suf in GLTF_SUFFIXES:
@@ -101,7 +101,7 @@ def render_scene(
             raise SceneError(
                 f"-o {o}: a perftime .json scene can only be written as .json (glTF output needs a glTF input)"
             )
-        from retime.gltf import render_gltf
+        from scenefiles.gltf import render_gltf
 
         return render_gltf(src.doc, scene, o, channels=channels, force=force)
     raise SceneError(f"-o {o}: unknown output format {suf!r}; expected .gltf, .glb or .json")
@@ -126,7 +126,7 @@ def save_scene(
         raise SceneError(f"-o {o}: that is an input file; refusing to overwrite it (pass --force to allow)")
     suf = o.suffix.lower()
     if suf in NATIVE_SUFFIXES:
-        from retime.native import save_native
+        from scenefiles.native import save_native
 
         save_native(scene, o, overwrite=True)
         return o
@@ -135,7 +135,7 @@ def save_scene(
             raise SceneError(
                 f"-o {o}: a perftime .json scene can only be written as .json (glTF output needs a glTF input)"
             )
-        from retime.gltf import save_gltf
+        from scenefiles.gltf import save_gltf
 
         save_gltf(src.doc, scene, o, channels=channels, force=force)
         return o

@@ -646,7 +646,7 @@ def test_numpy_meta_is_written_as_lists() -> None:
     assert back.animations[0].channels[0].meta == {"a": [0, 1, 2], "b": 0.5}
 
 
-def test_retime_package_stays_pure() -> None:
-    src = (ROOT / "retime" / "native.py").read_text(encoding="utf-8")
+def test_scene_file_package_stays_pure() -> None:
+    src = (ROOT / "scenefiles" / "native.py").read_text(encoding="utf-8")
     for mod in ("pygame", "cv2", "capture", "replay", "pygltflib"):
         assert f"import {mod}" not in src and f"from {mod}" not in src
