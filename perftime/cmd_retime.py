@@ -59,15 +59,11 @@ def add_retime_arguments(p: argparse.ArgumentParser, scene_required: bool = True
                         "(default: the recording's own, else front)")
     p.add_argument("--viewport", metavar="WxH", default=None,
                    help="viewport size in pixels (default: the recording's own, else 1280x720)")
-    from retime.correspondence import DEFAULT_METHOD, METHODS
+    from retime.correspondence import DEFAULT_METHOD, METHODS, methods_help
 
     p.add_argument("--method", choices=list(METHODS), default=DEFAULT_METHOD,
-                   help="how the performance is matched to the motion path: "
-                        "auto (robust to a rotated, scaled, wobbly sketch that starts early or "
-                        "runs long; cuts the overshoot off), minmax (x/y turning points, Terra & Metoyer "
-                        "§3.3.1), curvature (sharp bends, §3.3.2), contour (sample-to-sample dynamic "
-                        "program with the ends aligned, §3.3.3), hybrid (min-max and curvature features "
-                        "paired through the contour match); default: " + DEFAULT_METHOD)
+                   help="how the performance is matched to the motion path: " + methods_help()
+                        + "; default: " + DEFAULT_METHOD)
     p.add_argument("--take3d", choices=["auto", "project", "match3d", "ignore"], default="auto",
                    help="how a 3-D take (x, y, z in metres in the camera's frame, e.g. the webcam wand in mode=3d) "
                         "is used: project (flatten it onto its best-fitting plane, seen from the performer's side "

@@ -15,7 +15,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from retime.correspondence import Correspondence
+from retime.correspondence import Correspondence, follows_keys
 from retime.errors import RetimeError
 from retime.options import RetimeOptions
 from retime.paths import MotionPath, TimingPath
@@ -119,8 +119,8 @@ def follow_anchors(
 ) -> list[Anchor]:
     """Point anchors at the keys, timed when the pen passed each key's point (:mod:`retime.follow`).
 
-    Used for a 2-D take matched by a method that normalises the sketch onto
-    the path (``auto``); the paper's methods keep their arc-length mapping
+    Used for a 2-D take matched by a method with
+    :attr:`retime.correspondence.Method.follows_keys` (``auto``); the paper's methods keep their arc-length mapping
     between features.  Keys at either end of the path or on a hold are
     left to the end and hold anchors; a key the pen passed far from (less
     than ``min_confidence``) is left to the arc-length mapping.
@@ -144,7 +144,7 @@ def follow_anchors(
     from retime.follow import follow_keys
 
     tr = corr.transform
-    if corr.method != "auto" or not isinstance(tr, Similarity) or timing.world is not None:
+    if not follows_keys(corr.method) or not isinstance(tr, Similarity) or timing.world is not None:
         return []
     t_m = motion.t
     n = t_m.shape[0]
@@ -376,7 +376,7 @@ def build_anchors(
                 "(pause the pointer where the object should wait)"
             )
 
-    if corr.method == "auto" and X is not None:
+    if follows_keys(corr.method) and X is not None:
         # the ends where the pen leaves the start and comes to rest at the end (a reaction lag and the rest
         # after the stroke are not part of the timing)
         n_m = len(t_m)

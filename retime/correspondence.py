@@ -38,80 +38,10 @@ import numpy as np
 from retime.contour import Similarity, align_endpoints, contour_dp, index_at_arc, mean_match, resample_by_arc
 from retime.errors import CorrespondenceError
 from retime.features import FeatureKind, Features, curvature_features, merge_features, minmax_features
+from retime.pairs import Correspondence, Pair, assemble_pairs, dense_pairs, pair_features, residual_confidence
 from retime.paths import MotionPath, TimingPath
 
-METHODS = ("minmax", "curvature", "contour", "hybrid", "auto")
 DEFAULT_METHOD = "auto"
-
-
-@dataclass
-class Pair:
-    """One matched point.
-
-    Attributes
-    ----------
-    motion : int
-        Sample index on the motion path.
-    timing : int
-        Sample index on the timing path.
-    kind : int
-        :class:`FeatureKind` of the feature.
-    confidence : float
-        0..1, how sure the method is.
-    pinned : bool
-        Set by the user; kept by any recomputation.
-    """
-
-    motion: int
-    timing: int
-    kind: int
-    confidence: float = 1.0
-    pinned: bool = False
-
-
-@dataclass
-class Correspondence:
-    """Matched points, ends included, sorted along both paths.
-
-    Attributes
-    ----------
-    pairs : list of Pair
-        Numbered from 0 in order; the same number names the point on both paths.
-    method : str
-    motion_features, timing_features : Features or None
-        Features the method found (for pictures and reports).
-    notes : list of str
-        Things the user should know (unpaired features, fallbacks).
-    transform : Similarity or None
-        The sketch-to-screen normalisation the method used, if any.
-    confidence : float
-        0..1 for the whole correspondence.
-    dense : tuple of two ndarrays, shape (m,) each, or None
-        A dense map behind the pairs, where the method computed one:
-        motion arc positions (pixels, increasing) and the matched timing
-        arc positions (pixels, non-decreasing).  Key times are read off
-        the take near it (:mod:`retime.follow`).
-    """
-
-    pairs: list[Pair]
-    method: str
-    motion_features: Features | None = None
-    timing_features: Features | None = None
-    notes: list[str] = field(default_factory=list)
-    transform: Similarity | None = None
-    confidence: float = 1.0
-    dense: tuple[np.ndarray, np.ndarray] | None = None
-
-    def validate(self, n_motion: int, n_timing: int) -> None:
-        """Check order and range; raise :class:`CorrespondenceError` if broken."""
-        if len(self.pairs) < 2:
-            raise CorrespondenceError("a correspondence needs at least the two end points")
-        m = np.array([p.motion for p in self.pairs])
-        t = np.array([p.timing for p in self.pairs])
-        if m.min() < 0 or m.max() >= n_motion or t.min() < 0 or t.max() >= n_timing:
-            raise CorrespondenceError("a correspondence refers to a sample outside its path")
-        if np.any(np.diff(m) <= 0) or np.any(np.diff(t) <= 0):
-            raise CorrespondenceError("correspondences must follow both paths in the same order without repeats")
 
 
 def feature_gap(motion: MotionPath, fraction: float = 0.03, minimum_px: float = 4.0) -> float:
@@ -122,98 +52,6 @@ def feature_gap(motion: MotionPath, fraction: float = 0.03, minimum_px: float = 
     return max(minimum_px, fraction * motion.size)
 
 
-def pair_features(
-    fm: Features,
-    fp: Features,
-    rel_m: np.ndarray,
-    rel_p: np.ndarray,
-    max_shift: float = 0.25,
-) -> list[tuple[int, int, float]]:
-    """Pair features in sequence, one to one.
-
-    When both paths have the same feature kinds in the same order, they are
-    paired in order.  Otherwise an order-preserving alignment pairs features
-    of equal kind whose relative arc positions are closest (a feature may
-    stay unpaired).
-
-    Parameters
-    ----------
-    fm, fp : Features
-        Features on the motion and timing path.
-    rel_m, rel_p : ndarray, shapes (len(fm),), (len(fp),)
-        Relative arc positions (0..1) of the features.
-    max_shift : float
-        Largest relative arc distance for an out-of-order-count pairing.
-
-    Returns
-    -------
-    list of (i, j, confidence)
-        Indices into ``fm`` and ``fp``.
-    """
-    m, n = len(fm), len(fp)
-    if m == 0 or n == 0:
-        return []
-    if m == n and np.array_equal(fm.kind, fp.kind):
-        conf = np.clip(1.0 - np.abs(rel_m - rel_p) / max_shift, 0.0, 1.0)
-        return [(i, i, float(conf[i])) for i in range(m)]
-    # order-preserving alignment maximising the summed match score
-    score = np.where(
-        fm.kind[:, None] == fp.kind[None, :],
-        1.0 - np.abs(rel_m[:, None] - rel_p[None, :]) / max_shift,
-        -np.inf,
-    )
-    S = np.zeros((m + 1, n + 1))
-    back = np.zeros((m + 1, n + 1), dtype=np.int8)  # 0 diag, 1 up (skip motion), 2 left (skip timing)
-    for i in range(1, m + 1):
-        for j in range(1, n + 1):
-            best, arg = S[i - 1, j], 1
-            if S[i, j - 1] > best:
-                best, arg = S[i, j - 1], 2
-            sc = score[i - 1, j - 1]
-            if sc > 0 and S[i - 1, j - 1] + sc > best:
-                best, arg = S[i - 1, j - 1] + sc, 0
-            S[i, j], back[i, j] = best, arg
-    out = []
-    i, j = m, n
-    while i > 0 and j > 0:
-        a = back[i, j]
-        if a == 0:
-            out.append((i - 1, j - 1, float(score[i - 1, j - 1])))
-            i, j = i - 1, j - 1
-        elif a == 1:
-            i -= 1
-        else:
-            j -= 1
-    return out[::-1]
-
-
-# --------------------------------------------------------------------------- helpers
-
-
-def _assemble(
-    motion: MotionPath,
-    timing: TimingPath,
-    inner: list[Pair],
-    start: Pair,
-    end: Pair,
-) -> list[Pair]:
-    """Ends plus interior pairs, dropping those out of order or on an end."""
-    n_m, n_t = len(motion.t), len(timing.t)
-    out = [start]
-    for p in sorted(inner, key=lambda q: (q.motion, q.timing)):
-        if p.motion <= out[-1].motion or p.timing <= out[-1].timing:
-            continue
-        if p.motion >= n_m - 1 or p.timing >= end.timing:
-            continue
-        out.append(p)
-    while len(out) > 1 and (out[-1].timing >= end.timing or out[-1].motion >= n_m - 1):
-        out.pop()
-    out.append(end)
-    if out[-1].timing >= n_t or out[0].timing < 0:
-        raise CorrespondenceError("a correspondence refers to a sample outside the performance")
-    return out
-
-
 def _feature_correspondence(
     motion: MotionPath, timing: TimingPath, fm: Features, fp: Features, method: str, max_shift: float = 0.25
 ) -> Correspondence:
@@ -221,7 +59,7 @@ def _feature_correspondence(
     rel_p = timing.arc[fp.index] / timing.arc[-1] if len(fp) else np.zeros(0)
     matches = pair_features(fm, fp, rel_m, rel_p, max_shift)
     inner = [Pair(int(fm.index[i]), int(fp.index[j]), int(fm.kind[i]), conf) for i, j, conf in matches]
-    pairs = _assemble(
+    pairs = assemble_pairs(
         motion, timing, inner, Pair(0, 0, FeatureKind.START), Pair(len(motion.t) - 1, len(timing.t) - 1, FeatureKind.END)
     )
     notes = []
@@ -234,72 +72,6 @@ def _feature_correspondence(
     corr = Correspondence(pairs, method, fm, fp, notes, confidence=conf)
     corr.validate(len(motion.t), len(timing.t))
     return corr
-
-
-def dense_pairs(
-    motion: MotionPath,
-    timing: TimingPath,
-    s_motion: np.ndarray,
-    s_timing: np.ndarray,
-    confidence: np.ndarray,
-    n_pairs: int | None = 48,
-    extra_motion: np.ndarray | None = None,
-    max_gap: float | None = None,
-) -> tuple[list[Pair], Pair, Pair]:
-    """Pairs from a dense arc-to-arc match.
-
-    Parameters
-    ----------
-    motion, timing : MotionPath, TimingPath
-    s_motion : ndarray, shape (k,)
-        Motion arc positions, pixels, increasing from 0 to the path's length.
-    s_timing : ndarray, shape (k,)
-        Matched timing arc positions, pixels, non-decreasing.
-    confidence : ndarray, shape (k,)
-        0..1 at each matched position.
-    n_pairs : int or None
-        Interior pairs spread evenly along the motion path's arc (None: none).
-    extra_motion : ndarray of int, optional
-        Further motion samples to pair (e.g. features).
-    max_gap : float, optional
-        Fill in evenly spaced pairs wherever two successive pairs lie
-        further apart than this fraction of the motion path's arc length.
-
-    Returns
-    -------
-    inner : list of Pair
-        Interior pairs (kind ``MATCH``), not on a motion hold.
-    start, end : Pair
-        The ends of the match (the take's start/end sample where the match begins/ends).
-    """
-    L = float(motion.arc[-1])
-    q = np.linspace(0.0, L, n_pairs + 2)[1:-1] if n_pairs else np.zeros(0)
-    if extra_motion is not None and len(extra_motion):
-        q = np.concatenate([q, motion.arc[np.asarray(extra_motion, dtype=int)]])
-    if q.size:  # positions closer than 1 % of the arc are one point (a min-max and a curvature feature at a corner)
-        q = np.sort(q)
-        q = q[np.concatenate([[True], np.diff(q) > 0.01 * L])]
-    if max_gap:
-        pos = np.unique(np.concatenate([[0.0], q, [L]]))
-        fill = []
-        for a, b in zip(pos[:-1], pos[1:]):
-            k = int(np.ceil((b - a) / (max_gap * L) - 1e-9))
-            if k > 1:
-                fill.append(a + (b - a) * np.arange(1, k) / k)
-        q = np.concatenate([q] + fill)
-    mi = np.unique(index_at_arc(motion.arc, q)) if q.size else np.zeros(0, dtype=int)
-    mi = mi[(mi > 0) & (mi < len(motion.t) - 1)]
-    mi = mi[~motion.hold_mask()[mi]]
-    qa = motion.arc[mi]
-    st = np.interp(qa, s_motion, s_timing)
-    cf = np.interp(qa, s_motion, confidence)
-    ti = index_at_arc(timing.arc, st)
-    inner = [Pair(int(a), int(b), int(FeatureKind.MATCH), float(c)) for a, b, c in zip(mi, ti, cf)]
-    t0 = int(index_at_arc(timing.arc, s_timing[:1], "first")[0])
-    t1 = int(index_at_arc(timing.arc, s_timing[-1:], "last")[0])
-    start = Pair(0, t0, int(FeatureKind.START), float(confidence[0]))
-    end = Pair(len(motion.t) - 1, t1, int(FeatureKind.END), float(confidence[-1]))
-    return inner, start, end
 
 
 def _resample_count(motion: MotionPath, limit: int = 600) -> int:
@@ -359,19 +131,15 @@ def _contour_dense(motion: MotionPath, timing: TimingPath, n: int | None = None)
     return sM, s_t, res, tr
 
 
-def _residual_confidence(res: np.ndarray, scale: float = 0.05) -> np.ndarray:
-    return 1.0 / (1.0 + (np.asarray(res) / scale) ** 2)
-
-
 def contour_correspondence(motion: MotionPath, timing: TimingPath, u: float | None = None, *,
                            n_pairs: int = 48, **_: object) -> Correspondence:
     """The paper's contour matching (§3.3.3): endpoints aligned, arc-length resampled, dynamic program."""
     sM, s_t, res, tr = _contour_dense(motion, timing)
-    conf = _residual_confidence(res)
+    conf = residual_confidence(res)
     inner, _, _ = dense_pairs(motion, timing, sM, s_t, conf, n_pairs)
     start = Pair(0, 0, FeatureKind.START, float(conf[0]))
     end = Pair(len(motion.t) - 1, len(timing.t) - 1, FeatureKind.END, float(conf[-1]))
-    pairs = _assemble(motion, timing, inner, start, end)
+    pairs = assemble_pairs(motion, timing, inner, start, end)
     corr = Correspondence(pairs, "contour", transform=tr, confidence=float(np.median(conf)))
     corr.validate(len(motion.t), len(timing.t))
     return corr
@@ -398,7 +166,7 @@ def hybrid_correspondence(motion: MotionPath, timing: TimingPath, u: float | Non
     pred = np.interp(motion.arc[fm.index], sM, s_t) / Lt if len(fm) else np.zeros(0)
     rel_p = timing.arc[fp.index] / Lt if len(fp) else np.zeros(0)
     matches = pair_features(fm, fp, pred, rel_p, window)
-    conf_dp = _residual_confidence(res)
+    conf_dp = residual_confidence(res)
     paired = {i for i, _, _ in matches}
     inner = [Pair(int(fm.index[i]), int(fp.index[j]), int(fm.kind[i]), float(c)) for i, j, c in matches]
     hold = motion.hold_mask()
@@ -412,7 +180,7 @@ def hybrid_correspondence(motion: MotionPath, timing: TimingPath, u: float | Non
         inner, _, _ = dense_pairs(motion, timing, sM, s_t, conf_dp, 8)
     start = Pair(0, 0, FeatureKind.START)
     end = Pair(len(motion.t) - 1, len(timing.t) - 1, FeatureKind.END)
-    pairs = _assemble(motion, timing, inner, start, end)
+    pairs = assemble_pairs(motion, timing, inner, start, end)
     notes = []
     if len(matches) < len(fm):
         notes.append(f"hybrid: {len(fm) - len(matches)} of {len(fm)} motion features had no partner on the "
@@ -497,7 +265,7 @@ def auto_correspondence(
     if transform is None:
         dm = refine_match(dm, motion.screen, motion.arc, timing.smooth, timing.arc, n=n_detail,
                           open_start=open_start, open_end=open_end, end_radius=radii, raw=timing.screen)
-    conf = _residual_confidence(dm.residual)
+    conf = residual_confidence(dm.residual)
     inner, start, end = dense_pairs(motion, timing, dm.s_motion, dm.s_timing, conf, n_pairs, feats.index,
                                      max_gap)
     if snap_window > 0:
@@ -510,7 +278,7 @@ def auto_correspondence(
     cut0, cut1 = timing.t[start.timing], timing.duration - timing.t[end.timing]
     if cut0 > 0 or cut1 > 0:
         notes.append(f"auto: {cut0:.3f} s cut off the start of the take and {cut1:.3f} s off its end (overshoot)")
-    pairs = _assemble(motion, timing, inner, start, end)
+    pairs = assemble_pairs(motion, timing, inner, start, end)
     tr = dm.transform
     rot = np.degrees(tr.angle)
     c = float(np.median(conf))
@@ -592,13 +360,87 @@ def _snap_to_features(motion, timing, dm, feats: Features, inner: list[Pair], u:
     return out
 
 
-_METHOD_FUNCS: dict[str, Callable[..., Correspondence]] = {
-    "minmax": minmax_correspondence,
-    "curvature": curvature_correspondence,
-    "contour": contour_correspondence,
-    "hybrid": hybrid_correspondence,
-    "auto": auto_correspondence,
-}
+def _auto_piece_options(motion: MotionPath, piece: MotionPath, whole: Correspondence) -> dict:
+    """How ``auto`` matches a piece between pins: ends closed, the whole take's normalisation, gaps as on the whole."""
+    return dict(open_start=False, open_end=False, transform=whole.transform,
+                max_gap=min(1.0, 0.08 * motion.arc[-1] / max(piece.arc[-1], 1e-300)))
+
+
+@dataclass(frozen=True)
+class Method:
+    """One correspondence method: everything the CLI, the studio and the docs say about it.
+
+    Adding a method is one entry of :data:`METHOD_TABLE`; ``perftime retime
+    --method``, ``perftime studio --method``, the studio's method cycle and
+    the help texts are made from it.
+
+    Attributes
+    ----------
+    name : str
+        What ``--method`` takes.
+    match : callable
+        ``(motion, timing, u, **options) -> Correspondence``; ``u`` is the
+        minimum feature separation in pixels (None: :func:`feature_gap`).
+    help : str
+        One line for help texts (what it matches, where in the paper).
+    piece_options : callable or None
+        When set, the method normalises the sketch onto the path: around
+        pins the whole take is matched first and each piece between pins is
+        matched with ``piece_options(motion, piece, whole)`` as options
+        (the whole take's transform).  None: each piece is matched on its own.
+    follows_keys : bool
+        The keys' times are read where the pen passed each key's point
+        (:func:`retime.anchors.follow_anchors`) and the ends where the pen
+        leaves and comes to rest, under the method's normalisation; False:
+        the arc-length mapping between features times them (the paper's way).
+    """
+
+    name: str
+    match: Callable[..., Correspondence]
+    help: str
+    piece_options: Callable[[MotionPath, MotionPath, Correspondence], dict] | None = None
+    follows_keys: bool = False
+
+
+#: every correspondence method, in the order they are offered
+METHOD_TABLE: dict[str, Method] = {m.name: m for m in (
+    Method("minmax", minmax_correspondence, "x/y turning points, Terra & Metoyer §3.3.1"),
+    Method("curvature", curvature_correspondence, "sharp bends, §3.3.2"),
+    Method("contour", contour_correspondence, "sample-to-sample dynamic program with the ends aligned, §3.3.3"),
+    Method("hybrid", hybrid_correspondence, "min-max and curvature features paired through the contour match"),
+    Method("auto", auto_correspondence, "robust to a rotated, scaled, wobbly sketch that starts early or runs long; "
+           "cuts the overshoot off", piece_options=_auto_piece_options, follows_keys=True),
+)}
+#: the method names, as ``--method`` takes them
+METHODS: tuple[str, ...] = tuple(METHOD_TABLE)
+
+
+def method_info(name: str) -> Method:
+    """The registry entry of method ``name``.
+
+    Raises
+    ------
+    CorrespondenceError
+        ``name`` is not a method of :data:`METHOD_TABLE`.
+    """
+    try:
+        return METHOD_TABLE[name]
+    except KeyError:
+        raise CorrespondenceError(
+            f"unknown correspondence method {name!r}; expected one of {', '.join(METHODS)}"
+        ) from None
+
+
+def follows_keys(name: str) -> bool:
+    """:attr:`Method.follows_keys` of method ``name`` (False for a name outside the table, e.g. ``match3d``)."""
+    m = METHOD_TABLE.get(name)
+    return m is not None and m.follows_keys
+
+
+def methods_help() -> str:
+    """``name (help line)`` of every method, the default first, comma separated (for ``--method`` help texts)."""
+    order = [DEFAULT_METHOD] + [n for n in METHODS if n != DEFAULT_METHOD]
+    return ", ".join(f"{n} ({METHOD_TABLE[n].help})" for n in order)
 
 
 # --------------------------------------------------------------------------- pieces between pins
@@ -656,7 +498,8 @@ def correspond_pinned(
     Correspondence
         Pinned pairs flagged ``pinned``; pairs between them recomputed.
     """
-    fn = _method(method)
+    info = method_info(method)
+    fn = info.match
     n_m, n_t = len(motion.t), len(timing.t)
     pins = _check_pins(pins, n_m, n_t)
     for i0, i1 in motion.holds():
@@ -671,7 +514,7 @@ def correspond_pinned(
         return fn(motion, timing, u)
     if u is None:
         u = feature_gap(motion)
-    whole = fn(motion, timing, u) if method == "auto" else None
+    whole = fn(motion, timing, u) if info.piece_options is not None else None
     tr = whole.transform if whole is not None else None
     start_pin = pins[0] if pins[0][0] == 0 else None
     end_pin = pins[-1] if pins[-1][0] == n_m - 1 else None
@@ -700,10 +543,7 @@ def correspond_pinned(
         sm, stp = sub_motion(motion, a0, a1), sub_timing(timing, b0, b1)
         if not (sm.arc[-1] > 1e-9 * max(motion.size, 1e-300) and stp.arc[-1] > 0):
             continue
-        kw: dict = {}
-        if method == "auto":
-            kw = dict(open_start=False, open_end=False, transform=tr,
-                      max_gap=min(1.0, 0.08 * motion.arc[-1] / max(sm.arc[-1], 1e-300)))
+        kw: dict = info.piece_options(motion, sm, whole) if whole is not None else {}
         try:
             seg = fn(sm, stp, u, **kw)
         except CorrespondenceError as exc:
@@ -728,15 +568,6 @@ def correspond_pinned(
                           confidence=whole.confidence if whole else 1.0)
     corr.validate(n_m, n_t)
     return corr
-
-
-def _method(method: str) -> Callable[..., Correspondence]:
-    try:
-        return _METHOD_FUNCS[method]
-    except KeyError:
-        raise CorrespondenceError(
-            f"unknown correspondence method {method!r}; expected one of {', '.join(METHODS)}"
-        ) from None
 
 
 def correspond(
@@ -767,7 +598,7 @@ def correspond(
     CorrespondenceError
         Unknown method, or pins out of order.
     """
-    fn = _method(method)
+    fn = method_info(method).match
     if pins:
         return correspond_pinned(method, motion, timing, list(pins), u)
     return fn(motion, timing, u)

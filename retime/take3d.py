@@ -362,7 +362,7 @@ def match3d_correspondence(
     CorrespondenceError
         The take cannot be aligned with the path.
     """
-    from retime.correspondence import Correspondence, Pair, _assemble, _residual_confidence, dense_pairs
+    from retime.pairs import Correspondence, Pair, assemble_pairs, dense_pairs, residual_confidence
     from retime.features import FeatureKind
     from retime.robust import robust_match
 
@@ -379,7 +379,7 @@ def match3d_correspondence(
     # the matcher's arcs (world units, take metres) into the paths' own arc units, which are proportional
     sm = dm.s_motion * (motion.arc[-1] / warc[-1])
     st = dm.s_timing * (timing.arc[-1] / parc[-1]) if parc[-1] > 0 else dm.s_timing
-    conf = _residual_confidence(dm.residual)
+    conf = residual_confidence(dm.residual)
     inner, start, end = dense_pairs(motion, timing, sm, st, conf, n_pairs, None, max_gap)
     notes: list[str] = []
     n_t = len(timing.t)
@@ -390,7 +390,7 @@ def match3d_correspondence(
     cut0, cut1 = timing.t[start.timing], timing.duration - timing.t[end.timing]
     if cut0 > 0 or cut1 > 0:
         notes.append(f"match3d: {cut0:.3f} s cut off the start of the take and {cut1:.3f} s off its end (overshoot)")
-    pairs = _assemble(motion, timing, inner, start, end)
+    pairs = assemble_pairs(motion, timing, inner, start, end)
     tr: SimilarityND = dm.transform
     c = float(np.median(conf))
     if c < 0.5:
