@@ -10,10 +10,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from retime.errors import RetimeError, SceneError
-from retime.scene import Animation, Scene
+from retime.scene import Animation, Scene, Target
 
 PRESETS = ("front", "side", "top")
-"""Orthographic preset views; :func:`make_view` also takes ``fit`` and ``orbit:AZ,EL``."""
+"""Orthographic preset views; :func:`make_view` also takes ``fit``, ``orbit:AZ,EL`` and ``values``."""
+
+VALUES = "values"
+"""The view of a channel target's values (:func:`values_view`), the default for a non-spatial target."""
 
 # camera-from-world rotations of the presets (rows: camera x, y, z axes in world coordinates)
 _PRESET_AXES = {
@@ -406,9 +409,65 @@ VIEW_SPECS_HELP = (
     "fit: orthographic, looking straight at the plane that best fits the path; "
     "orbit:AZ,EL: the front view turned AZ degrees about +Y, then raised EL degrees "
     "(e.g. orbit:30,15; orbit:90,0 is side, orbit:0,90 is top); "
+    "values: a channel's values (weights, a colour) filling the viewport, the default for such a target; "
     "or the name of a camera in the scene"
 )
 """What :func:`make_view` accepts, for a command line's help."""
+
+
+def values_view(values: np.ndarray, width: int, height: int, margin: float = 0.1) -> View:
+    """The view of a channel's values (up to three components), each screen axis filling the viewport.
+
+    One component is drawn along screen x (the path a horizontal line at
+    mid-height); two are x and y (up); three are first brought to a
+    common scale (each divided by its range, a range under a thousandth
+    of the largest counting as that) and then seen square-on to the plane
+    that fits them best (:func:`fit_view`), so a change in any of them
+    shows.  Screen x and y are scaled separately to fill the viewport
+    inside ``margin``: the components of a channel share no geometry.
+
+    Parameters
+    ----------
+    values : ndarray, shape (m, 3)
+        The components as coordinates, zero-padded (what
+        :meth:`retime.scene.Scene.world_points` gives for a channel target),
+        in the channel's units.
+    width, height : int
+        Viewport, pixels.
+    margin : float
+        Fraction of the viewport left empty on each side.
+
+    Returns
+    -------
+    View
+        Orthographic, named ``"values"``; its ``world_to_camera`` holds the
+        per-component scaling, so ``fx`` and ``fy`` are pixels per unit of
+        the scaled values.
+    """
+    p = _path_points(values, "values_view")
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    ext = hi - lo
+    big = float(ext.max())
+    used = int(np.max(np.nonzero(ext > 0)[0])) + 1 if big > 0 else 1
+    if used <= 2:
+        R = _PRESET_AXES["front"]
+    else:
+        norm = 1.0 / np.maximum(ext, 1e-3 * big)
+        R = fit_view(p * norm, width, height, margin).world_to_camera[:3, :3] @ np.diag(norm)
+    cam = p @ R.T
+    clo, chi = cam.min(axis=0), cam.max(axis=0)
+    centre = (clo + chi) / 2
+    cext = chi - clo
+    usable_w = width * (1 - 2 * margin)
+    usable_h = height * (1 - 2 * margin)
+    fx = usable_w / cext[0] if cext[0] > 1e-12 * max(big, 1e-300) else 1.0
+    fy = usable_h / cext[1] if cext[1] > 1e-12 * max(big, 1e-300) else fx
+    if cext[0] <= 1e-12 * max(big, 1e-300):
+        fx = fy
+    M = np.eye(4)
+    M[:3, :3] = R
+    M[:3, 3] = -centre
+    return View(VALUES, "orthographic", M, width, height, float(fx), float(fy), width / 2, height / 2)
 
 
 def camera_view(scene: Scene, name: str, width: int, height: int, animation: Animation | None = None) -> View:
@@ -463,8 +522,9 @@ def make_view(
     """A view spec to a :class:`View` (see :data:`VIEW_SPECS_HELP`).
 
     ``front``, ``side``, ``top`` (presets), ``fit`` (:func:`fit_view`),
-    ``orbit:AZ,EL`` (:func:`orbit_view`, degrees), else the name of a scene
-    camera.  The built-in names win over a camera of the same name.
+    ``orbit:AZ,EL`` (:func:`orbit_view`, degrees), ``values``
+    (:func:`values_view`), else the name of a scene camera.  The built-in
+    names win over a camera of the same name.
 
     Raises
     ------
@@ -478,4 +538,26 @@ def make_view(
     if spec.startswith("orbit:"):
         az, el = parse_orbit(spec)
         return orbit_view(world_path, az, el, width, height)
+    if spec == VALUES:
+        return values_view(world_path, width, height)
     return camera_view(scene, spec, width, height, animation)
+
+
+def view_spec_for(target: Target, spec: str | None, scene: Scene | None = None) -> str:
+    """The view spec to use for ``target``: ``spec``, or the default (``values`` for a channel target, else ``front``).
+
+    Raises
+    ------
+    RetimeError
+        A channel target given a scene camera: a camera shows positions,
+        and a channel's values are not positions.
+    """
+    if spec is None:
+        return VALUES if not target.spatial else "front"
+    if not target.spatial and not (spec in PRESETS or spec in ("fit", VALUES) or spec.startswith("orbit:")):
+        what = target.label(scene) if scene is not None else "the target"
+        raise RetimeError(
+            f"--view {spec!r}: {what} is a channel's values, not a position a camera could see; use values (the "
+            f"default), fit, orbit:AZ,EL or {', '.join(PRESETS)}"
+        )
+    return spec
