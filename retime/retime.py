@@ -27,7 +27,7 @@ same; such keys are listed as ``follows`` in the key table.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Callable
+from typing import Callable, Iterable
 
 import numpy as np
 
@@ -37,7 +37,7 @@ from retime.correspondence import DEFAULT_METHOD, Correspondence, correspond, fe
 from retime.errors import RetimeError
 from retime.options import RetimeOptions
 from retime.paths import MotionPath, TimingPath, motion_path
-from retime.scene import Animation, Channel, Scene, Target
+from retime.scene import Animation, Channel, Scene, Target, parse_target_spec
 from retime.warp import TimeWarp
 
 
@@ -207,19 +207,9 @@ def fit_warnings(result: "RetimeResult") -> list[str]:
 
 
 # --------------------------------------------------------------------------- target
-def parse_target(scene: Scene, spec: str) -> Target:
-    """``NODE`` or ``NODE@x,y,z`` (a point in the node's frame, scene units)."""
-    name, _, off = spec.partition("@")
-    node = scene.node_index(name)
-    if not off:
-        return Target(node)
-    try:
-        vals = [float(v) for v in off.split(",")]
-    except ValueError:
-        vals = []
-    if len(vals) != 3 or not np.all(np.isfinite(vals)):
-        raise RetimeError(f"--target {spec!r}: expected NODE or NODE@x,y,z with three numbers for the point")
-    return Target(node, np.array(vals))
+def parse_target(scene: Scene, spec: str, follow: Iterable[str] = ()) -> Target:
+    """``NODE``, ``NODE@x,y,z``, ``NODE:weights`` or a pointer, with ``--with`` channels (:func:`retime.scene.parse_target_spec`)."""
+    return parse_target_spec(scene, spec, follow)
 
 
 def choose_target(scene: Scene, animation: Animation) -> Target:
@@ -288,7 +278,7 @@ def check_target(scene: Scene, animation: Animation, target: Target) -> tuple[li
     """The channels of ``target`` and those that drive it; raise if there is no timing to change."""
     chans = scene.target_channels(target, animation)
     driving = scene.driving_channels(target, animation)
-    tname = scene.nodes[target.node].name
+    tname = target.label(scene)
     if not driving:
         raise RetimeError(
             f"target {tname!r} is not animated in {animation.name!r}: no channel of it or its parents moves it"
