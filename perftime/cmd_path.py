@@ -35,13 +35,16 @@ def register(sub: argparse._SubParsersAction) -> None:
         ),
     )
     p.add_argument("scene", metavar="SCENE", help="the animated scene: glTF 2.0 (.gltf/.glb) or perftime .json")
-    p.add_argument("--target", metavar="NODE[@x,y,z]", default=None,
-                   help="the node (or a point fixed in its frame) whose path to write (default: the node that "
-                        "moves the most)")
+    p.add_argument("--target", metavar="TARGET", default=None,
+                   help="whose path to write: NODE, NODE@x,y,z (a point in its frame), NODE:weights (morph target "
+                        "weights) or a KHR_animation_pointer such as /materials/0/pbrMetallicRoughness/"
+                        "baseColorFactor, a channel optionally with [i,j,k] (up to three components; default the "
+                        "first three that change) (default: the node that moves the most)")
     p.add_argument("--animation", metavar="NAME", default=None, help="which animation (default: the first)")
-    p.add_argument("--view", metavar="SPEC", default="front",
-                   help="the view: a scene camera's name, front, side, top, fit or orbit:AZ,EL, framed as "
-                        "'perftime retime' frames it (default: front)")
+    p.add_argument("--view", metavar="SPEC", default=None,
+                   help="the view: a scene camera's name, front, side, top, fit, orbit:AZ,EL or values (a channel's "
+                        "values filling the viewport), framed as 'perftime retime' frames it (default: front, or "
+                        "values for a channel target)")
     p.add_argument("--viewport", metavar="WxH", default="1280x720", help="viewport size in pixels (default: 1280x720)")
     p.add_argument("--rate", type=float, metavar="HZ", default=500.0,
                    help="samples per second of animation time (default: 500, so a feature is found within 2 ms); the last key's time is always a sample")
@@ -142,7 +145,8 @@ def run(args: argparse.Namespace) -> int:
     from replay.native import make_header
     from retime.camera import parse_viewport
     from scenefiles import load_scene
-    from retime.retime import choose_target, parse_target
+    from retime.camera import view_spec_for
+    from perftime.taps_ease import resolve_target
 
     scene_path = Path(args.scene)
     out = Path(args.output)
@@ -160,20 +164,23 @@ def run(args: argparse.Namespace) -> int:
     animation = scene.animation(args.animation)
     if not animation.channels:
         raise UserError(f"{scene_path}: animation {animation.name!r} has no channels")
-    target = parse_target(scene, args.target) if args.target else choose_target(scene, animation)
-    tname = scene.nodes[target.node].name
-    t, pos, view = sample_path(scene, animation, target, args.view, width, height, args.rate, args.three_d)
+    target = resolve_target(scene, animation, args)
+    tname = target.label(scene)
+    view_spec = view_spec_for(target, args.view, scene)
+    if args.three_d and not target.spatial:
+        raise UserError(f"--3d: {tname} is a channel's values, not a point in space; leave out --3d")
+    t, pos, view = sample_path(scene, animation, target, view_spec, width, height, args.rate, args.three_d)
     samples = make_samples(t, pos[:, 0], pos[:, 1], z=pos[:, 2] if args.three_d else None)
     header = make_header(
         {"name": "perftime path", "scheme": "path", "units": "camera frame, scene units" if args.three_d else "pixels"},
-        scene=str(scene_path), target=args.target or tname,
+        scene=str(scene_path), target=args.target or target.spec(scene),
         # a 3-D file's x, y are not pixels of the view: a retime of it must not take the view from here
-        view=None if args.three_d else args.view, viewport=None if args.three_d else [width, height],
+        view=None if args.three_d else view_spec, viewport=None if args.three_d else [width, height],
         extra={"path": {"rate": float(args.rate), "animation": animation.name, "view": view,
                         "frame": "opencv-camera" if args.three_d else "viewport-pixels"}},
     )
     write_performance_csv(out, samples, overwrite=args.force, header=header)
     print(f"target {tname}: {t.shape[0]} samples, {t[0]:g} s to {t[-1]:g} s at {args.rate:g} Hz, "
-          f"view {args.view} {width}x{height}{' (3-D, camera frame)' if args.three_d else ''}")
+          f"view {view_spec} {width}x{height}{' (3-D, camera frame)' if args.three_d else ''}")
     print(f"wrote {out}")
     return 0

@@ -1,8 +1,10 @@
-"""``perftime retime --taps`` and ``--ease``: the command-line side of :mod:`retime.taps` and :mod:`retime.ease`.
+"""``perftime retime --taps``, ``--ease`` and ``--with``: the command-line side of :mod:`retime.taps`,
+:mod:`retime.ease` and the channel targets of :mod:`retime.scene`.
 
 Kept apart from :mod:`perftime.cmd_retime` so that command only gains a
 few hook lines: :func:`add_arguments` in its ``register``, :func:`run_taps`
-at the top of its ``run`` and :func:`ease_result` after its retiming.
+at the top of its ``run``, :func:`resolve_target` where it picks the target
+and :func:`ease_result` after its retiming.
 """
 
 from __future__ import annotations
@@ -22,8 +24,40 @@ from retime.ease import EaseResult
 from retime.retime import RetimeResult
 
 
+def add_with_argument(p: argparse.ArgumentParser) -> None:
+    """``--with CHANNEL`` (repeatable): channels retimed with the target."""
+    p.add_argument("--with", dest="with_channels", action="append", default=[], metavar="CHANNEL",
+                   help="also retime this channel with the target: NODE:PATH (translation, rotation, scale, weights) "
+                        "or a KHR_animation_pointer such as /materials/0/pbrMetallicRoughness/baseColorFactor; it "
+                        "must be keyed only at the target's key times (e.g. a colour keyed with the motion); "
+                        "repeatable")
+
+
+def resolve_target(scene, animation, args: argparse.Namespace):
+    """The :class:`retime.scene.Target` that ``--target`` and ``--with`` name.
+
+    Without ``--target``: the node that moves the most, or, when the
+    animation moves no node (morph weights or a material only), its first
+    channel's values.
+    """
+    from retime.retime import choose_target, parse_target
+    from retime.scene import ChannelRef, Target, parse_channel_spec
+
+    follow = list(getattr(args, "with_channels", None) or [])
+    if getattr(args, "target", None):
+        return parse_target(scene, args.target, follow)
+    refs = tuple(parse_channel_spec(scene, f, "--with") for f in follow)
+    if not any(c.spatial for c in animation.channels):
+        c = animation.channels[0]
+        ref = ChannelRef(c.node, c.path)
+        return Target(ref.node, channel=ref, follow=refs)
+    t = choose_target(scene, animation)
+    return Target(t.node, t.offset, follow=refs)
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    """``--taps [keys|features]``, ``--tap-buttons MASK``, ``--ease``, ``--ease-window S``."""
+    """``--taps [keys|features]``, ``--tap-buttons MASK``, ``--ease``, ``--ease-window S``, ``--with CHANNEL``."""
+    add_with_argument(p)
     p.add_argument("--taps", nargs="?", const="keys", default=None, choices=["keys", "features"],
                    help="PERFORMANCE holds taps, not a stroke: a CSV with a column t (one tap per line, seconds), "
                         "or a recording whose button presses are the taps; one tap per key time of the target "
@@ -126,7 +160,8 @@ def run_taps(args: argparse.Namespace) -> int:
     from retime.camera import make_view, parse_viewport
     from scenefiles import load_scene, render_scene
     from retime.paths import motion_path
-    from retime.retime import RetimeOptions, apply_warp, choose_target, parse_target
+    from retime.camera import view_spec_for
+    from retime.retime import RetimeOptions, apply_warp
     from retime.taps import tap_timing
 
     scene_path, taps_path, out = Path(args.scene), Path(args.performance), Path(args.output)
@@ -152,8 +187,8 @@ def run_taps(args: argparse.Namespace) -> int:
     animation = scene.animation(args.animation)
     if not animation.channels:
         raise UserError(f"{scene_path}: animation {animation.name!r} has no channels")
-    target = parse_target(scene, args.target) if args.target else choose_target(scene, animation)
-    tname = scene.nodes[target.node].name
+    target = resolve_target(scene, animation, args)
+    tname = target.label(scene)
     taps, source = read_taps(taps_path, args.tap_buttons)
     # the view matters for --taps features: a recording made in the studio says which it was
     header = _header(taps_path)
@@ -162,7 +197,8 @@ def run_taps(args: argparse.Namespace) -> int:
     if vp is None and isinstance(hv, (list, tuple)) and len(hv) == 2:
         vp = f"{int(hv[0])}x{int(hv[1])}"
     width, height = parse_viewport(vp or "1280x720")
-    view_spec = args.view or (header.get("view") if isinstance(header.get("view"), str) else None) or "front"
+    view_spec = view_spec_for(target, args.view or (header.get("view") if isinstance(header.get("view"), str) else None),
+                              scene)
     opts = RetimeOptions(start=args.start, fps=args.fps, snap=args.snap)
 
     def view_factory(world: np.ndarray):
