@@ -48,8 +48,10 @@ def add_retime_arguments(p: argparse.ArgumentParser, scene_required: bool = True
         p.add_argument("performance", metavar="PERFORMANCE",
                        help="the timing path: a CSV with a header t,x,y[,z][,pressure] (seconds, viewport pixels), "
                             "or a recording made by 'perftime record' (.perf)")
-    p.add_argument("--target", metavar="NODE[@x,y,z]", default=None,
-                   help="the node whose timing was performed, or a point fixed in its frame "
+    p.add_argument("--target", metavar="TARGET", default=None,
+                   help="the node whose timing was performed, a point fixed in its frame (NODE@x,y,z), or a "
+                        "non-spatial channel whose values were performed: NODE:weights or a KHR_animation_pointer "
+                        "such as /materials/0/pbrMetallicRoughness/baseColorFactor, optionally with [i,j,k] "
                         "(default: the node that moves the most)")
     p.add_argument("--animation", metavar="NAME", default=None, help="which animation (default: the first)")
     p.add_argument("--view", metavar="SPEC", default=None,
@@ -201,7 +203,7 @@ def do_retime(args: argparse.Namespace, scene_path: Path, perf_path: Path, out: 
     from replay.load import load_performance
     from retime.camera import make_view, parse_viewport
     from scenefiles import load_scene, save_scene
-    from retime.retime import RetimeOptions, choose_target, parse_target, retime_animation
+    from retime.retime import RetimeOptions, retime_animation
 
     check_retime_options(args)
     if out is not None and not force:
@@ -215,7 +217,9 @@ def do_retime(args: argparse.Namespace, scene_path: Path, perf_path: Path, out: 
     animation = scene.animation(args.animation)
     if not animation.channels:
         raise UserError(f"{scene_path}: {no_channels_message(scene, animation)}")
-    target = parse_target(scene, args.target) if args.target else choose_target(scene, animation)
+    from perftime.taps_ease import resolve_target  # --target, --with (a channel target's values are its path)
+
+    target = resolve_target(scene, animation, args)
     samples, meta = load_performance(perf_path)
     if meta.get("truncated"):
         print(f"warning: {perf_path} was cut off ({meta.get('problem') or 'no end record'}); "
@@ -235,7 +239,9 @@ def do_retime(args: argparse.Namespace, scene_path: Path, perf_path: Path, out: 
             "studio had then); it cannot time the whole animation by itself: open the scene in 'perftime studio', "
             "or use a take of the whole path"
         )
-    view_spec = args.view or against.view or "front"
+    from retime.camera import view_spec_for
+
+    view_spec = view_spec_for(target, args.view or against.view, scene)  # default front, values for a channel
     vp = args.viewport
     if vp is None and against.viewport is not None:
         vp = f"{against.viewport[0]}x{against.viewport[1]}"
@@ -347,7 +353,7 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     sf, result, _, target = do_retime(args, scene_path, perf_path, None, force=args.force)
     outputs.add_inputs(sf.input_files())
-    tname = sf.scene.nodes[target.node].name
+    tname = target.label(sf.scene)
     from retime.retime import fit_warnings
 
     doubts = fit_warnings(result)
