@@ -647,6 +647,9 @@ def test_numpy_meta_is_written_as_lists() -> None:
 
 
 def test_scene_file_package_stays_pure() -> None:
-    src = (ROOT / "scenefiles" / "native.py").read_text(encoding="utf-8")
-    for mod in ("pygame", "cv2", "capture", "replay", "pygltflib"):
-        assert f"import {mod}" not in src and f"from {mod}" not in src
+    files = sorted((ROOT / "scenefiles").rglob("*.py"))
+    assert len(files) >= 8
+    for f in files:
+        src = f.read_text(encoding="utf-8")
+        for mod in ("pygame", "cv2", "capture", "replay", "perftime", "pygltflib"):
+            assert f"import {mod}" not in src and f"from {mod}" not in src, (f, mod)
