@@ -361,6 +361,36 @@ def test_build_writes_an_installable_extension_zip(tmp_path):
         assert not any("__pycache__" in n for n in wf.namelist())
 
 
+#: what the extension's modules may import besides the standard library and the source tree: Blender's own
+#: modules, numpy (bundled with Blender), scipy (bundled by the build), numba (optional: the core falls back to
+#: numpy without it) and matplotlib (only perftime.blender.draw.render_overlay_png, the screenshot tool's)
+BLENDER_SIDE_EXTERNALS = {"bpy", "bpy_extras", "gpu", "gpu_extras", "blf", "mathutils", "numpy", "scipy", "numba",
+                          "matplotlib"}
+
+
+def test_extension_wheel_holds_every_module_the_extension_imports(tmp_path):
+    """The bundled wheel holds every module of the tree that the Blender side imports, at the top or in a function.
+
+    (A package added to the tree or moved -- ``scenefiles``, ``atomicio`` -- would otherwise be missing inside
+    Blender only, where nothing else provides it.)
+    """
+    from pathlib import Path
+
+    from perftime.blender.build import bundled_packages, import_closure, write_core_wheel
+
+    root = Path(__file__).resolve().parents[1]
+    mods, external = import_closure(root)
+    assert {"perftime.blender.operators", "perftime.blender.perform", "retime.retime", "replay.load"} <= mods
+    assert "recordings" not in {m.split(".")[0] for m in mods} and "recordings" not in bundled_packages(root)
+    assert external - set(sys.stdlib_module_names) <= BLENDER_SIDE_EXTERNALS, sorted(external)
+    wheel = write_core_wheel(tmp_path)
+    with zipfile.ZipFile(wheel) as zf:
+        names = set(zf.namelist())
+    missing = [m for m in sorted(mods)
+               if m.replace(".", "/") + ".py" not in names and m.replace(".", "/") + "/__init__.py" not in names]
+    assert not missing, missing
+
+
 def test_retime_runs_without_numba():
     """Blender bundles numpy but not numba: the extension uses the core's numpy path."""
     code = (

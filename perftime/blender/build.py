@@ -7,7 +7,10 @@ The zip holds what ``blender --command extension build`` would put in one:
 - ``__init__.py``, a shim whose ``register()`` / ``unregister()`` call
   :mod:`perftime.blender`'s;
 - ``wheels/perftime-VERSION-py3-none-any.whl``: perftime's pure-Python
-  packages (``perftime``, ``retime``, ``replay``, ``capture``), written
+  packages that the extension's modules import, eagerly or inside a
+  function, found by reading their imports (:func:`bundled_packages`:
+  today ``perftime``, ``retime``, ``replay``, ``capture``, ``scenefiles``
+  and ``atomicio``; not the demo ``recordings``), written
   directly (no build step, nothing written into the source tree), with no
   declared dependencies: Blender installs bundled wheels without resolving
   any, and perftime inside Blender needs only numpy (bundled with Blender)
@@ -19,15 +22,27 @@ The zip holds what ``blender --command extension build`` would put in one:
 from __future__ import annotations
 
 import argparse
+import ast
 import base64
 import hashlib
+import os
 import re
 import sys
 import tomllib
 import zipfile
 from pathlib import Path
 
-PACKAGES = ("perftime", "retime", "replay", "capture")
+#: The modules Blender loads: the extension's own, not its build and screenshot tools (they run outside Blender).
+BLENDER_MODULES = (
+    "perftime.blender",
+    "perftime.blender.operators",
+    "perftime.blender.perform",
+    "perftime.blender.run",
+    "perftime.blender.bridge",
+    "perftime.blender.model",
+    "perftime.blender.fcurves",
+    "perftime.blender.draw",
+)
 
 SHIM = '''"""perftime as a Blender extension: the code lives in the bundled perftime wheel (perftime.blender)."""
 
@@ -55,12 +70,84 @@ def _version() -> str:
 
 
 def _source_root() -> Path:
-    """The folder holding the ``perftime``, ``retime``, ``replay`` and ``capture`` packages."""
+    """The folder holding the ``perftime`` package (and the other packages of the source tree)."""
     root = Path(__file__).resolve().parents[2]
-    missing = [p for p in PACKAGES if not (root / p / "__init__.py").exists()]
-    if missing:
-        raise SystemExit(f"build: cannot find the package(s) {', '.join(missing)} under {root}")
+    if not (root / "perftime" / "__init__.py").exists():
+        raise SystemExit(f"build: cannot find the perftime package under {root}")
     return root
+
+
+def _module_file(root: Path, name: str) -> Path | None:
+    """The source file of module ``name`` under ``root`` (a package's ``__init__.py``), or None."""
+    p = root.joinpath(*name.split("."))
+    if (p / "__init__.py").is_file():
+        return p / "__init__.py"
+    if p.with_suffix(".py").is_file():
+        return p.with_suffix(".py")
+    return None
+
+
+def import_closure(root: Path, start: tuple[str, ...] = BLENDER_MODULES) -> tuple[set[str], set[str]]:
+    """The source tree's modules that ``start`` needs, and the other top-level modules they import.
+
+    Every ``import`` statement counts, at the top of a module or inside a
+    function, under ``try`` or not (read with :mod:`ast`; nothing is
+    imported), followed transitively through the tree's own modules.
+
+    Parameters
+    ----------
+    root : Path
+        The source tree (the folder holding ``perftime/``).
+    start : tuple of str
+        Dotted module names to start from.
+
+    Returns
+    -------
+    modules : set of str
+        Dotted names of the tree's modules (and their parent packages).
+    external : set of str
+        Top-level names imported that are not the tree's (the standard
+        library, numpy, scipy, bpy, ...).
+    """
+    seen: set[str] = set()
+    external: set[str] = set()
+    todo = list(start)
+    while todo:
+        name = todo.pop()
+        if name in seen:
+            continue
+        f = _module_file(root, name)
+        if f is None:
+            continue
+        seen.add(name)
+        parts = name.split(".")
+        todo.extend(".".join(parts[:i]) for i in range(1, len(parts)))  # parent packages run first
+        pkg = parts if f.name == "__init__.py" else parts[:-1]
+        for node in ast.walk(ast.parse(f.read_text(encoding="utf-8"), filename=str(f))):
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                base = node.module or ""
+                if node.level:
+                    base = ".".join(pkg[: len(pkg) - node.level + 1] + ([base] if base else []))
+                names = [base] + [f"{base}.{a.name}" for a in node.names]
+            else:
+                continue
+            for n in names:
+                if not n:
+                    continue
+                if _module_file(root, n.split(".")[0]) is None:
+                    external.add(n.split(".")[0])
+                elif _module_file(root, n) is not None:
+                    todo.append(n)
+    return seen, external
+
+
+def bundled_packages(root: Path) -> tuple[str, ...]:
+    """Top-level packages of the tree the extension needs (:func:`import_closure`), ``perftime`` first."""
+    mods, _ext = import_closure(root)
+    tops = {m.split(".")[0] for m in mods}
+    return ("perftime",) + tuple(sorted(tops - {"perftime"}))
 
 
 def _record_line(name: str, data: bytes) -> str:
@@ -82,7 +169,7 @@ def write_core_wheel(out_dir: Path, version: str | None = None) -> Path:
     path = out_dir / name
     records = []
     with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
-        for pkg in PACKAGES:
+        for pkg in bundled_packages(root):
             for f in sorted((root / pkg).rglob("*")):
                 if f.is_dir() or "__pycache__" in f.parts or f.suffix in (".pyc", ".pyo"):
                     continue
@@ -157,11 +244,16 @@ def build(out_dir: Path, extra_wheels: Path | None = None) -> Path:
     text = manifest_text([w.name for w in wheels], plats)
     suffix = "" if len(plats) != 1 else f"-{plats[0]}"
     zpath = out_dir / f"perftime-{version}{suffix}.zip"
-    with zipfile.ZipFile(zpath, "w", zipfile.ZIP_DEFLATED) as z:
-        z.writestr("blender_manifest.toml", text)
-        z.writestr("__init__.py", SHIM)
-        for w in wheels:
-            z.write(w, f"wheels/{w.name}")
+    part = zpath.with_name(f".{zpath.name}.{os.getpid()}.part")  # written whole, then renamed into place
+    try:
+        with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as z:
+            z.writestr("blender_manifest.toml", text)
+            z.writestr("__init__.py", SHIM)
+            for w in wheels:
+                z.write(w, f"wheels/{w.name}")
+        os.replace(part, zpath)
+    finally:
+        part.unlink(missing_ok=True)
     core.unlink()
     try:
         staging.rmdir()
