@@ -334,19 +334,18 @@ def run(args: argparse.Namespace) -> int:
         from perftime.taps_ease import run_taps
 
         return run_taps(args)
-    from perftime.outputs import Outputs
+    from perftime.outputs import Outputs, scene_format
     from scenefiles import render_scene
 
     scene_path = Path(args.scene)
     perf_path = Path(args.performance)
     out = Path(args.output)
-    if args.start is not None and args.start < 0 and out.suffix.lower() in (".gltf", ".glb"):
-        raise UserError(f"--start {args.start:g}: glTF key times cannot be negative; give --start 0 or later")
+    fmt = scene_format("-o", out)  # the registry's format: an unknown suffix is refused before any work
+    if args.start is not None and args.start < 0 and not fmt.negative_times:
+        raise UserError(f"--start {args.start:g}: {fmt.noun} key times cannot be negative; give --start 0 or later")
     # every output is checked before any work, and all are written together at the end
     outputs = Outputs([scene_path, perf_path], force=args.force)
-    outputs.claim("-o", out, may_replace_input=True)
-    if out.suffix.lower() == ".gltf":
-        outputs.claim("-o", out.with_suffix(".bin"), check_exists=False, sidecar=True)
+    outputs.claim_scene("-o", out)  # and the files its format writes beside it
     for opt, p in (("--report", args.report), ("--plot", args.plot)):
         if p is not None:
             outputs.claim(opt, p)

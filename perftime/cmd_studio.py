@@ -109,8 +109,10 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"{scene}: no such scene file")
     out = Path(args.output) if args.output else None
     if out is not None:
-        if out.suffix.lower() not in (".gltf", ".glb", ".json"):
-            raise UserError(f"--output {out}: expected a .gltf, .glb or .json file name")
+        from scenefiles.registry import find_format, suffix_list
+
+        if find_format(out) is None:
+            raise UserError(f"--output {out}: expected a {suffix_list()} file name")
         if out.resolve() == scene.resolve() and not args.force:
             raise UserError(f"--output {out}: that is the input scene; refusing to overwrite it (pass --force to allow)")
     if args.takes is not None and Path(args.takes).exists() and not Path(args.takes).is_dir():

@@ -9,7 +9,8 @@ One rule for every command that writes files:
   ``--force`` (an input only by ``-o`` with ``--force``);
 - nothing is written until every output has been produced in memory; then
   all are written to temporary files beside their targets and renamed into
-  place, so a failure leaves no partial result behind.
+  place (:func:`atomicio.write_atomic_all`), so a failure leaves no partial
+  result behind.
 
 A problem is a :class:`perftime.cli.UserError`: one line naming the option
 and the file, exit status 2.
@@ -18,12 +19,14 @@ and the file, exit status 2.
 from __future__ import annotations
 
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable
 
+from atomicio import AtomicWriteError, write_atomic_all
 from perftime.cli import UserError
+from retime.errors import SceneError
+from scenefiles.registry import SceneFormat, format_for_output
 
 
 def _same(a: Path, b: Path) -> bool:
@@ -34,6 +37,21 @@ def _same(a: Path, b: Path) -> bool:
     except OSError:
         pass
     return os.path.realpath(a) == os.path.realpath(b)
+
+
+def scene_format(option: str, path: str | os.PathLike) -> SceneFormat:
+    """The registry's format for a scene output, or a UserError listing the formats it knows.
+
+    Parameters
+    ----------
+    option : str
+        How the user named the output (``"-o"``, ``"--output"``), for the message.
+    path : str or path-like
+    """
+    try:
+        return format_for_output(path, option)
+    except SceneError as exc:
+        raise UserError(str(exc)) from None
 
 
 @dataclass
@@ -128,6 +146,25 @@ class Outputs:
         self.claims.append(_Claim(option, p, sidecar))
         return p
 
+    def claim_scene(self, option: str, path: str | os.PathLike, *, may_replace_input: bool = True) -> SceneFormat:
+        """Claim a scene output and the files its format may write beside it (a ``.gltf``'s ``.bin``).
+
+        Returns
+        -------
+        SceneFormat
+            The registry's format for ``path``.
+
+        Raises
+        ------
+        UserError
+            An unknown suffix (the message lists the known ones), or as :meth:`claim`.
+        """
+        fmt = scene_format(option, path)
+        p = self.claim(option, path, may_replace_input=may_replace_input)
+        for side in fmt.sidecars(p):
+            self.claim(option, side, check_exists=False, sidecar=True)
+        return fmt
+
     def write_all(self, files: list[tuple[str, Path, bytes]]) -> None:
         """Write every output at once: temporary files first, then renames.
 
@@ -149,26 +186,8 @@ class Outputs:
                 if side:
                     self.claims.remove(side[0])
                 self.claim(option, path, may_replace_input=option == "-o")
-        temps: list[tuple[str, Path, Path]] = []
         try:
-            for option, path, data in files:
-                fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-                temps.append((option, path, Path(tmp)))
-                with os.fdopen(fd, "wb") as fh:
-                    fh.write(data)
-                    fh.flush()
-                    os.fsync(fh.fileno())
-                try:
-                    mode = os.stat(path).st_mode & 0o7777
-                except OSError:
-                    um = os.umask(0)
-                    os.umask(um)
-                    mode = 0o666 & ~um
-                os.chmod(tmp, mode)
-        except OSError as exc:
-            for _, _, tmp in temps:
-                tmp.unlink(missing_ok=True)
-            opt, path = (temps[-1][0], temps[-1][1]) if temps else (files[0][0], files[0][1])
-            raise UserError(f"{opt} {path}: cannot write it ({exc.strerror or exc}); nothing was written") from None
-        for _, path, tmp in temps:
-            os.replace(tmp, path)
+            write_atomic_all([(path, data) for _, path, data in files])
+        except AtomicWriteError as exc:
+            opt = next((o for o, path, _ in files if _same(path, exc.path)), files[0][0])
+            raise UserError(f"{opt} {exc.path}: cannot write it ({exc.strerror or exc}); nothing was written") from None

@@ -175,9 +175,7 @@ def run_taps(args: argparse.Namespace) -> int:
     if args.fps is not None and not args.fps > 0:
         raise UserError(f"--fps {args.fps}: expected a positive frame rate")
     outputs = Outputs([scene_path, taps_path], force=args.force)
-    outputs.claim("-o", out, may_replace_input=True)
-    if out.suffix.lower() == ".gltf":
-        outputs.claim("-o", out.with_suffix(".bin"), check_exists=False, sidecar=True)
+    outputs.claim_scene("-o", out)  # and the files its format writes beside it
     if args.report:
         outputs.claim("--report", args.report)
     t0 = time.perf_counter()
@@ -251,11 +249,12 @@ def ease_result(result, target, window: float | None = None, output: str | None 
     w = WINDOW if window is None else float(window)
     if not (np.isfinite(w) and w > 0):
         raise UserError(f"--ease-window {window}: expected a positive number of seconds")
-    from scenefiles.registry import NATIVE_SUFFIXES
+    from scenefiles.registry import find_format
 
-    native = output is not None and Path(output).suffix.lower() in NATIVE_SUFFIXES
+    fmt = find_format(output) if output is not None else None
+    handles_2d = fmt is not None and fmt.handles_2d  # a format that keeps free handles may reshape any curve
     e = ease_animation(result.scene, result.animation, target, result.motion.view, result.timing, result.offset,
-                       window=w, keep_hermite=not native)
+                       window=w, keep_hermite=not handles_2d)
     dev = dict(result.deviation)
     if dev.get("measured"):
         # the ease re-parametrises the retimed curves exactly: the two deviations add up at most
