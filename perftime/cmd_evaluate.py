@@ -411,7 +411,7 @@ def chart_png(results: list[Result], methods: list[str], default: str, title: st
 
 
 def run(args: argparse.Namespace) -> int:
-    from replay.csvfile import atomic_write_bytes, atomic_write_text
+    from atomicio import write_atomic_all
     from retime.retime import RetimeOptions
 
     methods = _methods(args.methods)
@@ -437,9 +437,8 @@ def run(args: argparse.Namespace) -> int:
     title = (f"perftime evaluate: {len(info['subjects'])} simulated subjects, device {args.device}, seed {args.seed}")
     png = chart_png(results, methods, default, title)
     out.mkdir(exist_ok=True)
-    atomic_write_text(out / "results.csv", results_csv(results, methods))
-    atomic_write_text(out / "summary.csv", summary_csv(rows))
-    atomic_write_bytes(out / "study.png", png)
+    write_atomic_all([(out / "results.csv", results_csv(results, methods).encode("utf-8")),
+                      (out / "summary.csv", summary_csv(rows).encode("utf-8")), (out / "study.png", png)])
     print(text)
     print(f"\n{len(results)} rows in {info['seconds']:.1f} s; wrote {out / 'results.csv'}, {out / 'summary.csv'}, "
           f"{out / 'study.png'}")

@@ -324,9 +324,9 @@ def report_text(result, extra: dict) -> str:
 
 
 def write_report(path: Path, result, extra: dict) -> None:
-    from replay.csvfile import atomic_write_text
+    from atomicio import write_atomic
 
-    atomic_write_text(path, report_text(result, extra))
+    write_atomic(path, report_text(result, extra))
 
 
 def run(args: argparse.Namespace) -> int:

@@ -10,9 +10,9 @@ import numpy as np
 
 def plot_result(result, path: Path, title: str = "") -> Path:
     """Draw a retiming result to a PNG file, atomically (see :func:`render_plot`)."""
-    from replay.csvfile import atomic_write_bytes
+    from atomicio import write_atomic
 
-    atomic_write_bytes(Path(path), render_plot(result, title))
+    write_atomic(Path(path), render_plot(result, title))
     return Path(path)
 
 

@@ -1,6 +1,6 @@
 """Recording and replaying performances.
 
-- :mod:`replay.csvfile`: CSV performances (read, write, atomic writes)
+- :mod:`replay.csvfile`: CSV performances (read, write; written by :func:`atomicio.write_atomic`)
 - :mod:`replay.native`: the native, versioned, append-only recording format
 - :mod:`replay.recorder`: :class:`Recorder`, which appends a stream as it arrives
 - :mod:`replay.convert`: native <-> CSV

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from atomicio import write_atomic
 from capture.samples import FLAG_CONTACT, FLAG_IN_RANGE, FLAG_VALID, SAMPLE_DTYPE, empty_samples
 from replay.errors import ReplayError
 
@@ -214,24 +215,7 @@ def write_performance_csv(
             cols.append(["" if v != v else repr(v) for v in col.astype(np.float64).tolist()])
     for row in zip(*cols):
         buf.write(",".join(row) + "\n")
-    atomic_write_text(p, buf.getvalue())
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and a rename."""
-    atomic_write_bytes(path, text.encode("utf-8"))
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file in the same folder and a rename."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     try:
-        with open(tmp, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+        write_atomic(p, buf.getvalue(), overwrite=overwrite)
+    except FileExistsError:  # appeared while the rows were being formatted
+        raise ReplayError(f"{p}: exists; refusing to overwrite (choose another name or pass --force)") from None

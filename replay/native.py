@@ -376,7 +376,7 @@ def write_recording(
     end : dict, optional
         Summary for the end record (sample count added).
     """
-    from replay.csvfile import atomic_write_bytes
+    from atomicio import write_atomic
 
     p = Path(path)
     if p.exists() and not overwrite:
@@ -389,7 +389,10 @@ def write_recording(
     for i in range(0, s.shape[0], step):
         data += encode_samples(s[i : i + step])
     data += encode_json_chunk(TAG_END, summary)
-    atomic_write_bytes(p, data)
+    try:
+        write_atomic(p, data, overwrite=overwrite)
+    except FileExistsError:  # appeared while the samples were being encoded
+        raise ReplayError(f"{p}: exists; refusing to overwrite (choose another name or pass --force)") from None
 
 
 class RecordingWriter:

@@ -327,11 +327,15 @@ class Studio:
 
     def screenshot(self, path: str | Path) -> Path:
         """Write the window as a PNG (atomically)."""
+        import io
+
+        from atomicio import write_atomic
+
         p = Path(path)
         p.parent.mkdir(parents=True, exist_ok=True)
-        tmp = p.with_name(f".{p.stem}.tmp-{os.getpid()}.png")
-        self.pg.image.save(self.surface, str(tmp))
-        os.replace(tmp, p)
+        png = io.BytesIO()
+        self.pg.image.save(self.surface, png, "png")
+        write_atomic(p, png.getvalue())
         return p
 
     # ------------------------------------------------------------------ input: keys and mouse
