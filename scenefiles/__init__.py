@@ -2,14 +2,17 @@
 
 Reading and writing the animated scenes that :mod:`retime` retimes:
 glTF 2.0 (:mod:`scenefiles.gltf`, ``.gltf`` and ``.glb``) and the native
-perftime JSON format (:mod:`scenefiles.native`, ``.perftime.json``), chosen
-by suffix in :mod:`scenefiles.registry`.
+perftime JSON format (:mod:`scenefiles.native`, ``.perftime.json``).  Every
+choice of format by file name goes through one table,
+:data:`scenefiles.registry.FORMATS`: its suffixes, reader, renderer and what
+it can keep.  A new format (USD, FBX, ...) is one more entry there.
 
-This package imports :mod:`retime` (the scene model and its errors) and the
+Every file is written through :mod:`atomicio`.  This package imports
+:mod:`retime` (the scene model and its errors), :mod:`atomicio` and the
 standard library; like the core it never imports a device, replay, pygame,
 OpenCV or the front end.
 """
 
-from scenefiles.registry import GLTF_SUFFIXES, NATIVE_SUFFIXES, SceneFile, load_scene, render_scene, save_scene
+from scenefiles.registry import FORMATS, SceneFile, SceneFormat, load_scene, render_scene, save_scene
 
-__all__ = ["GLTF_SUFFIXES", "NATIVE_SUFFIXES", "SceneFile", "load_scene", "render_scene", "save_scene"]
+__all__ = ["FORMATS", "SceneFile", "SceneFormat", "load_scene", "render_scene", "save_scene"]

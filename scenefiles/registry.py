@@ -317,6 +317,3 @@ NATIVE = register(SceneFormat(
           "modes, broken handles, curve kinds, targets and extras (docs/scene-format.md)",
     load=_load_native, render=_render_native,
 ))
-
-GLTF_SUFFIXES = GLTF.suffixes
-NATIVE_SUFFIXES = NATIVE.suffixes

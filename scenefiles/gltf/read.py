@@ -47,14 +47,18 @@ def load_gltf(path: str | os.PathLike) -> tuple[Scene, GltfDocument]:
     doc, missing = _read_document(path)
     ctx = _Ctx(path.name, doc.json, doc.buffers, missing)
     js = doc.json
-    notes: list[str] = []
+    cameras = [_camera(ctx, ci, cam) for ci, cam in enumerate(js.get("cameras", []))]
+    nodes, unnamed = _nodes(ctx, js, len(cameras))
+    animations, unread, notes = _animations(ctx, js, nodes)
+    _one_channel_per_target(ctx, animations, nodes)
+    meta: dict[str, Any] = {"source": str(path), "format": "glb" if doc.is_glb else "gltf",
+                            "notes": notes + ctx.notes, "unnamed_nodes": unnamed,
+                            "unread_channels": {animations[ai].name: v for ai, v in unread.items()}}
+    return Scene(nodes=nodes, animations=animations, cameras=cameras, meta=meta), doc
 
-    # cameras
-    cameras: list[Camera] = []
-    for ci, cam in enumerate(js.get("cameras", [])):
-        cameras.append(_camera(ctx, ci, cam))
 
-    # nodes
+def _nodes(ctx: _Ctx, js: dict, n_cameras: int) -> tuple[list[Node], list[int]]:
+    """The node hierarchy (parents from ``children``, checked for cycles); also the indices of unnamed nodes."""
     jnodes = js.get("nodes", [])
     nodes: list[Node] = []
     unnamed: list[int] = []
@@ -86,8 +90,8 @@ def load_gltf(path: str | os.PathLike) -> tuple[Scene, GltfDocument]:
         except ValueError:
             raise ctx.err(f"node {ni} has a malformed transform") from None
         cam = jn.get("camera")
-        if cam is not None and (not isinstance(cam, int) or not 0 <= cam < len(cameras)):
-            raise ctx.err(f"node {ni} has camera {cam!r}; the file has {len(cameras)} cameras")
+        if cam is not None and (not isinstance(cam, int) or not 0 <= cam < n_cameras):
+            raise ctx.err(f"node {ni} has camera {cam!r}; the file has {n_cameras} cameras")
         nodes.append(Node(name=nm, parent=parents.get(ni), camera=cam, **kw))
     for ni in range(len(nodes)):  # cycle check
         seen = set()
@@ -97,8 +101,22 @@ def load_gltf(path: str | os.PathLike) -> tuple[Scene, GltfDocument]:
                 raise ctx.err(f"the node hierarchy has a cycle through node {ni}")
             seen.add(i)
             i = parents.get(i)
+    return nodes, unnamed
 
-    # animations
+
+def _animations(ctx: _Ctx, js: dict, nodes: list[Node],
+                ) -> tuple[list[Animation], dict[int, list[tuple[int, str]]], list[str]]:
+    """One :class:`Animation` per glTF animation, with a channel per node translation/rotation/scale/weights.
+
+    Returns
+    -------
+    animations : list of Animation
+    unread : dict
+        Animation index -> (channel index, what it targets) of channels kept in the file but not retimed.
+    notes : list of str
+        One line per unread channel.
+    """
+    notes: list[str] = []
     animations: list[Animation] = []
     unread: dict[int, list[tuple[int, str]]] = {}  # animation -> (channel, what it targets) not read
     for ai, ja in enumerate(js.get("animations", [])):
@@ -151,6 +169,11 @@ def load_gltf(path: str | os.PathLike) -> tuple[Scene, GltfDocument]:
                 cmeta["gltf_pointer"] = f"/nodes/{node}/{p}"
             anim.channels.append(Channel(node=node, path=p, curve=curve, meta=cmeta))
         animations.append(anim)
+    return animations, unread, notes
+
+
+def _one_channel_per_target(ctx: _Ctx, animations: list[Animation], nodes: list[Node]) -> None:
+    """glTF allows one channel per (node, path) in an animation."""
     for ai, anim in enumerate(animations):
         seen_t: dict[tuple[int, str], int] = {}
         for c in anim.channels:
@@ -161,11 +184,6 @@ def load_gltf(path: str | os.PathLike) -> tuple[Scene, GltfDocument]:
                     f"{nodes[c.node].name}.{c.path}; glTF allows one channel per target"
                 )
             seen_t[key] = c.meta["gltf_channel"]
-
-    meta: dict[str, Any] = {"source": str(path), "format": "glb" if doc.is_glb else "gltf",
-                            "notes": notes + ctx.notes, "unnamed_nodes": unnamed,
-                            "unread_channels": {animations[ai].name: v for ai, v in unread.items()}}
-    return Scene(nodes=nodes, animations=animations, cameras=cameras, meta=meta), doc
 
 
 _NODE_POINTER = re.compile(r"^/nodes/(\d+)/(translation|rotation|scale|weights)$")
