@@ -112,8 +112,14 @@ def render_overlay_png(ov: dict, width: int, height: int, path: str | Path, titl
     ax.text(12, 14, ov["status"], color="white", fontsize=7)
     if title:
         ax.text(20, height - 30, title, color="white", fontsize=11)
+    import io
+
+    from atomicio import write_atomic
+
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=dpi, facecolor=fig.get_facecolor())
+    png = io.BytesIO()
+    fig.savefig(png, format="png", dpi=dpi, facecolor=fig.get_facecolor())
     plt.close(fig)
+    write_atomic(out, png.getvalue())
     return out
