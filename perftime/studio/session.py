@@ -706,5 +706,76 @@ class Session:
             "saved": str(self.last_saved) if self.last_saved else None,
         }
 
+    # ------------------------------------------------------------------ studio helpers: undo depth, taps, ease
+    def undo_depth(self) -> int:
+        """How many steps :meth:`undo` can go back."""
+        return len(self._undo)
+
+    def redo_depth(self) -> int:
+        """How many steps :meth:`redo` can go forward."""
+        return len(self._redo)
+
+    def expected_taps(self) -> np.ndarray:
+        """The original key times of the target one tap each is expected for, seconds, shape (k,)
+        (:func:`retime.taps.expected_taps`, mode ``keys``)."""
+        from retime.taps import expected_taps
+
+        return expected_taps(self.scene, self.animation, self.target, "keys")
+
+    def apply_taps(self, taps: np.ndarray, *, name: str = "taps") -> Any:
+        """Move the target's keys onto ``taps`` (undoable), as ``perftime retime SCENE TAPS --taps`` does.
+
+        Parameters
+        ----------
+        taps : ndarray, shape (k,)
+            Tap times, seconds, any origin (the first lands on the first key's time),
+            one per :meth:`expected_taps`, strictly increasing.
+        name : str
+            What the taps are called in messages.
+
+        Returns
+        -------
+        perftime.studio.results.TappedResult
+
+        Raises
+        ------
+        StudioError
+            Too few or too many taps (saying how many were expected), taps going backwards.
+        """
+        from perftime.studio.results import TappedResult
+        from retime.retime import RetimeOptions, apply_warp
+        from retime.taps import tap_timing
+
+        try:
+            tt = tap_timing(self.scene, self.animation, self.target, np.asarray(taps, dtype=np.float64), "keys",
+                            motion=self.motion, name=name)
+            a = apply_warp(self.scene, self.animation, self.target, tt.warp, RetimeOptions(), motion=self.motion)
+        except RetimeError as exc:
+            raise StudioError(str(exc)) from None
+        r = TappedResult(a.scene, a.animation, a.channels, tt.warp, a.keys, a.deviation, a.notes, tt)
+        self._push(State(None, None, result=r, label=f"taps ({tt.taps.shape[0]})"))
+        return r
+
+    def ease_prepared(self, prep: "Prepared", output: str | Path | None = None) -> "Prepared":
+        """``prep`` with its keys eased from the take's speed (``perftime retime --ease``).
+
+        ``output`` (default :meth:`default_output`) is where the result will be
+        saved: glTF CUBICSPLINE keys ease only into a perftime ``.json`` scene.
+
+        Raises
+        ------
+        StudioError
+            No key of the target can ease (LINEAR, STEP, CUBICSPLINE into glTF).
+        """
+        from perftime.cli import UserError
+        from perftime.taps_ease import ease_result
+
+        out = Path(output) if output is not None else self.default_output()
+        try:
+            eased = ease_result(prep.result, self.target, None, str(out))
+        except (RetimeError, UserError) as exc:
+            raise StudioError(str(exc)) from None
+        return replace(prep, result=eased)
+
 
 __all__ = ["Session", "Take", "State", "LiveMatch", "Prepared", "StudioError", "PLAYBACK_SPEEDS"]
