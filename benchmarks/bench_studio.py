@@ -76,7 +76,7 @@ def run(rate: float, seconds: float, size: tuple[int, int], method: str, folder:
             dt = (time.perf_counter() - t0) * 1e3
             if st.mode == "recording":
                 rec.append(dt)
-                n_take = len(st._samples_so_far())
+                n_take = len(st.samples_so_far())
             elif st.mode == "matching":
                 matching.append(dt)
                 t_up = t_up or t0

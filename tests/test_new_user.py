@@ -371,8 +371,8 @@ def test_studio_takes_say_how_they_ended(tmp_path: Path) -> None:
     scene = bundled_scene_copy(tmp_path / "scene")
     st = Studio(Session(scene), device="sim:path?period=1&rate=200&seed=1", size=(800, 500), clock=ManualClock())
     try:
-        st._start_take(by_contact=False)
-        path = st._stop_recorder("take ended")
+        st.start_take(by_contact=False)
+        path = st.stop_recorder("take ended")
     finally:
         st.close()
     assert path is not None and path.exists()

@@ -137,9 +137,9 @@ def test_a_whole_session_with_a_simulated_pen(scene: Path, open_studio) -> None:
     assert st.mode == EDIT
     n, k = pair_at_key(s, 1)
     m, t, _c, _p = pairs[n]
-    ts = st._timing_screen()
+    ts = st.timing_screen()
     j = t + 12
-    d.drag_view(st._match_labels()[n][1], ts[j])  # where its number is drawn
+    d.drag_view(st.match_labels()[n][1], ts[j])  # where its number is drawn
     assert len(s.state.pins) == 1
     pm, pt = s.state.pins[0]
     assert pm == m and abs(pt - j) <= 2
@@ -471,8 +471,8 @@ def test_resizing_the_window_redraws_and_relayouts(scene: Path, open_studio, tmp
     d.key("e")
     n, _k = pair_at_key(s, 1)
     m, t, _c, _p = s.pairs()[n]
-    ts = st._timing_screen()
-    d.drag_view(st._match_labels()[n][1], ts[t + 10])  # where its number is drawn
+    ts = st.timing_screen()
+    d.drag_view(st.match_labels()[n][1], ts[t + 10])  # where its number is drawn
     assert len(s.state.pins) == 1 and s.state.pins[0][0] == m and abs(s.state.pins[0][1] - (t + 10)) <= 3
 
 
@@ -559,7 +559,7 @@ def test_clicking_a_number_only_selects_it(scene: Path, open_studio) -> None:
     m, t, _c, _p = s.pairs()[n]
     depth = len(s._undo)
     keys = s.current_key_times().copy()
-    d.click_view(st._match_labels()[n][1])
+    d.click_view(st.match_labels()[n][1])
     assert st.selected == n
     assert len(s._undo) == depth and s.state.pins == ()
     np.testing.assert_array_equal(s.current_key_times(), keys)
@@ -588,7 +588,7 @@ def test_timeline_scrubbing_and_frame_steps(scene: Path, open_studio) -> None:
     perform(st, d)
     lo, hi = s.time_range()
     x, y, w, h = st.layout.timeline
-    tl0, tl1 = st._timeline_range()  # the original's keys and the retimed ones
+    tl0, tl1 = st.timeline_range()  # the original's keys and the retimed ones
     mgn = 60 * st.layout.ui
 
     def at(t: float) -> tuple[int, int]:

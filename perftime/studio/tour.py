@@ -230,11 +230,11 @@ def run_tour(out: Path, *, scene: Path | None = None, size: tuple[int, int] = (1
         if len(pairs) > 3:
             n = len(pairs) // 2
             m, t, _c, _p = pairs[n]
-            ts = studio._timing_screen()
+            ts = studio.timing_screen()
             j = min(t + max(3, len(ts) // 40), len(ts) - 2)
-            d.drag_view(studio._match_labels()[n][1], ts[j])
+            d.drag_view(studio.match_labels()[n][1], ts[j])
             shot("fix-moved")
-            d.click_view(studio._match_labels()[1][0])
+            d.click_view(studio.match_labels()[1][0])
             d.key("delete")
             shot("fix-deleted")
             d.ctrl("z")
