@@ -169,9 +169,11 @@ def make_case(shape: str, condition: str, seed: int, rate: float = 200.0) -> Cas
 def key_errors(case: Case, method: str, samples: int = 2000) -> np.ndarray:
     """Per-key |error| as % of the take's duration after retiming ``case`` with ``method``."""
     from retime.retime import RetimeOptions, retime_animation
+    from retime.performance import Performance
 
-    res = retime_animation(case.scene, case.scene.animations[0], case.target, lambda w: case.view,
-                           case.t, case.xy, RetimeOptions(method=method, samples=samples), measure=False)
+    res = retime_animation(case.scene, case.scene.animations[0], case.target, Performance(case.t, case.xy),
+                           RetimeOptions(method=method, samples=samples), view_factory=lambda w: case.view,
+                           measure=False)
     new = np.array([k.new for k in res.keys]) - res.offset
     return np.abs(new - case.key_true) / case.duration * 100.0
 

@@ -247,10 +247,11 @@ def run_method(case: Case, method: str) -> Outcome:
             perf = dtw_key_times(case)
         else:
             from retime.retime import RetimeOptions, retime_animation
+            from retime.performance import Performance
 
             fs, take = case.fs, case.take
-            res = retime_animation(fs.scene, fs.animation, fs.target, fs.view_factory(), take.t, take.xy[:, :2],
-                                   RetimeOptions(method=method), measure=False)
+            res = retime_animation(fs.scene, fs.animation, fs.target, Performance(take.t, take.xy[:, :2]),
+                                   RetimeOptions(method=method), view_factory=fs.view_factory(), measure=False)
             perf = np.asarray(res.warp(case.knots), dtype=np.float64) - res.offset
         err = (perf - truth) * FPS
         if not np.all(np.isfinite(err)):

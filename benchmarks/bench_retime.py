@@ -26,6 +26,7 @@ from retime.camera import make_view  # noqa: E402
 from retime.curves import Curve, Interp  # noqa: E402
 from retime.paths import motion_path  # noqa: E402
 from retime.retime import RetimeOptions, retime_animation  # noqa: E402
+from retime.performance import Performance  # noqa: E402
 from retime.scene import Animation, Channel, Node, Scene, Target  # noqa: E402
 
 
@@ -54,11 +55,11 @@ def large(method: str, repeat: int) -> None:
     out = {}
     for m in dict.fromkeys([method, "minmax"]):
         opts = RetimeOptions(samples=n_uniform, method=m)
-        retime_animation(scene, anim, Target(0), vf, T, xy, opts, measure=False)  # warm up
+        retime_animation(scene, anim, Target(0), Performance(T, xy), opts, view_factory=vf, measure=False)  # warm up
         ts = []
         for _ in range(repeat):
             a = time.perf_counter()
-            retime_animation(scene, anim, Target(0), vf, T, xy, opts, measure=False)
+            retime_animation(scene, anim, Target(0), Performance(T, xy), opts, view_factory=vf, measure=False)
             ts.append(time.perf_counter() - a)
         out[m] = float(np.median(ts)) * 1e3
         print(f"400 keys, 40,000 samples, {m}: median {out[m]:.1f} ms over {repeat} runs")
@@ -79,13 +80,13 @@ def main() -> int:
         large(args.method, max(3, args.repeat // 8))
     scene, anim, vf, T, xy, n_uniform = make_case()
     opts = RetimeOptions(samples=n_uniform, method=args.method)
-    res = retime_animation(scene, anim, Target(0), vf, T, xy, opts)  # warm up
+    res = retime_animation(scene, anim, Target(0), Performance(T, xy), opts, view_factory=vf)  # warm up
     times, refs = [], []
     curve = anim.channels[0].curve
     q = np.linspace(curve.start, curve.end, 5000)
     for _ in range(args.repeat):
         a = time.perf_counter()
-        res = retime_animation(scene, anim, Target(0), vf, T, xy, opts)
+        res = retime_animation(scene, anim, Target(0), Performance(T, xy), opts, view_factory=vf)
         b = time.perf_counter()
         curve.evaluate(q)
         c = time.perf_counter()
@@ -98,7 +99,7 @@ def main() -> int:
     live = []
     for _ in range(args.repeat):
         a = time.perf_counter()
-        retime_animation(scene, anim, Target(0), vf, T, xy, opts, motion=mp, measure=False)
+        retime_animation(scene, anim, Target(0), Performance(T, xy), opts, view_factory=vf, motion=mp, measure=False)
         live.append(time.perf_counter() - a)
     live_ms = np.array(live) * 1e3
     times_ms = np.array(times) * 1e3

@@ -87,21 +87,24 @@ def _safe(fn) -> object:
 def accuracy_cases(out: dict) -> None:
     import bench_correspondence_accuracy as bca
     from retime.retime import RetimeOptions, retime_animation
+    from retime.performance import Performance
 
     for shape, cond, seed in bca.suite(3):
         case = bca.make_case(shape, cond, seed)
         out[f"acc/{shape}/{cond}/{seed}"] = _safe(lambda case=case: _result(retime_animation(
-            case.scene, case.scene.animations[0], case.target, lambda w: case.view, case.t, case.xy,
-            RetimeOptions(method="auto", samples=2000), measure=False)))
+            case.scene, case.scene.animations[0], case.target, Performance(case.t, case.xy),
+            RetimeOptions(method="auto", samples=2000), view_factory=lambda w: case.view, measure=False)))
 
 
 def bench_retime_case(out: dict) -> None:
     import bench_retime as br
     from retime.retime import RetimeOptions, retime_animation
+    from retime.performance import Performance
     from retime.scene import Target
 
     scene, anim, vf, T, xy, n_uniform = br.make_case()
-    res = retime_animation(scene, anim, Target(0), vf, T, xy, RetimeOptions(samples=n_uniform, method="auto"))
+    res = retime_animation(scene, anim, Target(0), Performance(T, xy),
+                           RetimeOptions(samples=n_uniform, method="auto"), view_factory=vf)
     out["bench_retime"] = _result(res)
 
 
@@ -124,6 +127,7 @@ def random_cases(out: dict, count: int = 50) -> None:
     from retime.correspondence import correspond
     from retime.paths import TimingPath, motion_path
     from retime.retime import RetimeOptions, retime_animation
+    from retime.performance import Performance
     from tests.scenes import STYLES
     from tests.test_correspondence_clean import clean_take
 
@@ -150,8 +154,8 @@ def random_cases(out: dict, count: int = 50) -> None:
                 pre = xy[0] + d0 * (0.05 * size) * np.linspace(1, 0, 40, endpoint=False)[:, None]
                 t = np.concatenate([t[0] - 1e-3 * np.arange(40, 0, -1), t])
                 xy = np.vstack([pre, xy])
-            res = retime_animation(scene, anim, target, lambda w: view, t, xy,
-                                   RetimeOptions(samples=1500, method="auto"))
+            res = retime_animation(scene, anim, target, Performance(t, xy),
+                                   RetimeOptions(samples=1500, method="auto"), view_factory=lambda w: view)
             r = _result(res)
             mp, tp = res.motion, res.timing
             if len(mp.t) > 20 and len(tp.t) > 20:
@@ -199,6 +203,7 @@ def random_cases(out: dict, count: int = 50) -> None:
 def take3d_cases(out: dict) -> None:
     from retime.camera import preset_view
     from retime.retime import RetimeOptions, retime_animation
+    from retime.performance import Performance
     from tests.test_take3d import bounce3d, helix, make_take
 
     for k, (maker, facing) in enumerate([(lambda: helix("z"), False), (lambda: helix("y"), True),
@@ -207,9 +212,9 @@ def take3d_cases(out: dict) -> None:
         tau, cam, _ = make_take(scene, target, keys, np.random.default_rng(40 + k), facing=facing)
         for mode in ("match3d", "project"):
             out[f"take3d/{k}/{mode}"] = _safe(lambda scene=scene, target=target, tau=tau, cam=cam, mode=mode: _result(
-                retime_animation(scene, scene.animations[0], target,
-                                 lambda w, scene=scene: preset_view("front", w, W, H), tau, cam[:, :2],
-                                 RetimeOptions(take3d=mode), perf_z=cam[:, 2]), direct=False))
+                retime_animation(scene, scene.animations[0], target, Performance(tau, cam[:, :2], z=cam[:, 2]),
+                                 RetimeOptions(take3d=mode),
+                                 view_factory=lambda w, scene=scene: preset_view("front", w, W, H)), direct=False))
 
 
 def collect() -> dict:

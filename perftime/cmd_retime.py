@@ -6,6 +6,7 @@ import argparse
 import json
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -141,23 +142,22 @@ def check_retime_options(args: argparse.Namespace) -> None:
         raise UserError(f"--start {args.start}: expected a time in seconds")
 
 
-def _pinned_correspondence(scene, animation, target, view_factory, perf_t, xy, opts, pins, name):
+def _pinned_correspondence(motion, performance, opts, pins):
     """Route ``--pin`` through the editing API: the match is recomputed around the pins.
 
-    Returns (motion path, correspondence) for :func:`retime.retime.retime_animation`.
+    Returns the correspondence for :func:`retime.retime.retime_animation` (on ``motion``).
     """
     from retime.editing import CorrespondenceEditor
-    from retime.paths import TimingPath, motion_path
+    from retime.errors import RetimeError
 
-    motion = motion_path(scene, animation, target, view_factory, opts.samples)
-    timing = TimingPath.from_arrays(perf_t, xy, opts.smoothing, name)
-    ed = CorrespondenceEditor(motion, timing, opts.method, opts.feature_gap)
+    ed = CorrespondenceEditor.of_performance(motion, performance, opts.method, opts.feature_gap,
+                                             take3d=opts.take3d, smoothing=opts.smoothing)
     for old, new in pins:
         try:
             ed.add_times(old, new)
-        except Exception as exc:
+        except RetimeError as exc:
             raise UserError(f"--pin {old:g}:{new:g}: {exc}") from None
-    return motion, ed.correspondence
+    return ed.correspondence
 
 
 def shift_to_zero(scene) -> float:
@@ -201,9 +201,9 @@ def no_channels_message(scene, animation) -> str:
 def do_retime(args: argparse.Namespace, scene_path: Path, perf_path: Path, out: Path | None, force: bool = False):
     """Run the retiming described by ``args``; returns (scene file, result, written path)."""
     from replay.load import load_performance
-    from retime.camera import make_view, parse_viewport
+    from retime.camera import parse_viewport
     from scenefiles import load_scene, save_scene
-    from retime.retime import RetimeOptions, retime_animation
+    from retime.retime import RetimeOptions, check_moves, check_target, retime_animation
 
     check_retime_options(args)
     if out is not None and not force:
@@ -229,7 +229,8 @@ def do_retime(args: argparse.Namespace, scene_path: Path, perf_path: Path, out: 
     if meta.get("playback_speed", 1.0) != 1.0:
         print(f"note: performed at {meta['playback_speed']:g}x playback speed; times scaled back to full speed",
               file=sys.stderr)
-    from replay.context import PerformedAgainst
+    from retime.paths import motion_path
+    from retime.performance import Performance, PerformedAgainst, timing_path
 
     against = PerformedAgainst.from_header(meta.get("header"), str(perf_path))
     if against.partial:
@@ -241,39 +242,32 @@ def do_retime(args: argparse.Namespace, scene_path: Path, perf_path: Path, out: 
         )
     from retime.camera import view_spec_for
 
-    view_spec = view_spec_for(target, args.view or against.view, scene)  # default front, values for a channel
+    # the view and viewport: the options', else the recording's own, else front (values for a channel), 1280x720
+    view_spec = view_spec_for(target, args.view or against.view, scene)
     vp = args.viewport
     if vp is None and against.viewport is not None:
         vp = f"{against.viewport[0]}x{against.viewport[1]}"
-    width, height = parse_viewport(vp or "1280x720")
+    against = replace(against, view=view_spec, viewport=parse_viewport(vp or "1280x720"))
     from capture.samples import performance_span
 
-    samples = performance_span(samples)
+    performance = Performance.from_samples(performance_span(samples), against, name=str(perf_path))
     opts = RetimeOptions(
         method=args.method, start=args.start, fps=args.fps, snap=args.snap,
         feature_gap=args.feature_gap, take3d=getattr(args, "take3d", "auto"),
     )
     pins = _parse_pins(args.pin)
-    z = np.asarray(samples["z"], dtype=np.float64)
-    from retime.take3d import resolve_mode
-
-    mode3 = resolve_mode(opts.take3d, z)
-    if mode3 != "ignore":
-        print(f"note: 3-D take, used as take3d={mode3}", file=sys.stderr)
+    _chans, _driving, tname = check_target(scene, animation, target)  # its message before the path's
+    motion = motion_path(scene, animation, target, performance.view_factory(scene, animation), opts.samples)
+    check_moves(motion, tname)
+    take = timing_path(performance, motion, opts.take3d, opts.smoothing)  # 2-D or 3-D, decided here once
+    if take.three_d:
+        print(f"note: 3-D take, used as take3d={take.mode}", file=sys.stderr)
         if pins:  # a 3-D take: the pins become anchors of the 3-D match (not routed through the 2-D editor)
             opts.pins = list(pins)
             pins = []
-
-    def view_factory(world: np.ndarray):
-        return make_view(scene, view_spec, world, width, height, animation)
-
-    xy = np.column_stack([samples["x"], samples["y"]])
-    motion = corr = None
-    if pins:  # through the editing API, so the rest of the match is recomputed around them
-        motion, corr = _pinned_correspondence(scene, animation, target, view_factory, samples["t"], xy, opts,
-                                              pins, str(perf_path))
-    result = retime_animation(scene, animation, target, view_factory, samples["t"], xy, opts,
-                              perf_z=z, performance_name=str(perf_path), correspondence=corr, motion=motion)
+    # pins go through the editing API, so the rest of the match is recomputed around them
+    corr = _pinned_correspondence(motion, performance, opts, pins) if pins else None
+    result = retime_animation(scene, animation, target, performance, opts, correspondence=corr, motion=motion)
     if getattr(args, "ease", False):  # handle time offsets from the take's speed (perftime/taps_ease.py)
         from perftime.taps_ease import ease_result
 

@@ -494,7 +494,8 @@ def retime_take(sc: StudyScene, t: np.ndarray, xy: np.ndarray, method: str) -> n
         The method could not retime the take.
     """
     from retime.retime import RetimeOptions, retime_animation
+    from retime.performance import Performance
 
-    res = retime_animation(sc.scene, sc.animation, sc.target, sc.view_factory(), np.asarray(t), np.asarray(xy),
-                           RetimeOptions(method=method), measure=False, motion=sc.motion())
+    res = retime_animation(sc.scene, sc.animation, sc.target, Performance(np.asarray(t), np.asarray(xy)),
+                           RetimeOptions(method=method), view_factory=sc.view_factory(), measure=False, motion=sc.motion())
     return np.asarray(res.warp(sc.initial), dtype=np.float64) - res.offset

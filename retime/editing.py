@@ -10,11 +10,11 @@ it, so the recomputed match leaves a gap there.
 
 Example
 -------
->>> ed = CorrespondenceEditor(motion, timing)              # doctest: +SKIP
+>>> ed = CorrespondenceEditor.of_performance(motion, performance)  # doctest: +SKIP
 >>> n = ed.add_times(1.25, 2.10)  # animation 1.25 s happens at 2.10 s of the take
 >>> ed.move(n, timing=ed.correspondence.pairs[n].timing + 5)
 >>> ed.remove(3)
->>> retime_animation(..., correspondence=ed.correspondence, motion=motion)
+>>> retime_animation(scene, animation, target, performance, correspondence=ed.correspondence, motion=motion)
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ import numpy as np
 from retime.correspondence import DEFAULT_METHOD, Correspondence, Pair, correspond, feature_gap
 from retime.errors import CorrespondenceError
 from retime.paths import MotionPath, TimingPath
+from retime.performance import SMOOTHING, Performance, timing_path
 
 
 class CorrespondenceEditor:
@@ -52,6 +53,24 @@ class CorrespondenceEditor:
         self.pins: list[tuple[int, int]] = []
         self._suppressed: list[float] = []  # motion arc positions of removed automatic pairs
         self._corr: Correspondence | None = None
+
+    @classmethod
+    def of_performance(cls, motion: MotionPath, performance: Performance, method: str = DEFAULT_METHOD,
+                       u: float | None = None, *, take3d: str = "auto",
+                       smoothing: float = SMOOTHING) -> "CorrespondenceEditor":
+        """An editor of a take's match, its timing path made as retiming makes it (:func:`retime.performance.timing_path`).
+
+        Parameters
+        ----------
+        motion : MotionPath
+            The path (or sub-path) the take performs.
+        performance : Performance
+        method, u
+            As for the constructor.
+        take3d, smoothing
+            :class:`retime.options.RetimeOptions` ``take3d`` and ``smoothing``.
+        """
+        return cls(motion, timing_path(performance, motion, take3d, smoothing).timing, method, u)
 
     # ------------------------------------------------------------------ reading
     @property

@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from retime.correspondence import DEFAULT_METHOD
+from retime.performance import SMOOTHING
 
 @dataclass
 class RetimeOptions:
@@ -59,7 +60,7 @@ class RetimeOptions:
     dwell_radius: float | None = None
     dwell_min: float = 0.15
     min_key_gap: float = 1e-3
-    smoothing: float = 1.5
+    smoothing: float = SMOOTHING
     samples: int = 4000
     pins: list[tuple[float, float]] = field(default_factory=list)
     take3d: str = "auto"

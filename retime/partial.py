@@ -36,6 +36,7 @@ from retime.camera import View
 from retime.correspondence import Correspondence, sub_motion
 from retime.errors import RetimeError
 from retime.paths import MotionPath, motion_path
+from retime.performance import Performance
 from retime.anchors import desired_times
 from retime.retime import (
     RetimeOptions,
@@ -286,18 +287,13 @@ def retime_span(
     scene: Scene,
     animation: Animation,
     target: Target,
-    view_factory: Callable[[np.ndarray], View],
-    perf_t: np.ndarray,
-    perf_xy: np.ndarray,
-    base_warp: TimeWarp | None,
-    span: tuple[float, float],
-    overlap: float,
+    performance: Performance,
+    base_warp: TimeWarp | None = None,
     opts: RetimeOptions | None = None,
     *,
+    view_factory: Callable[[np.ndarray], View] | None = None,
     motion: MotionPath | None = None,
     correspondence: Correspondence | None = None,
-    perf_z: np.ndarray | None = None,
-    performance_name: str = "performance",
     measure: bool = True,
 ) -> RetimeResult:
     """Retime one span of the animation to a take of it, keeping the rest of the current timing.
@@ -306,31 +302,29 @@ def retime_span(
     ----------
     scene, animation, target
         The *original* scene, animation and target (never modified).
-    view_factory : callable
-        ``world path (m, 3) -> View`` the take was drawn in; called with the
-        full path (the sub-path is shown in the same view).
-    perf_t : ndarray, shape (n,)
-        Take sample times, seconds, any origin.
-    perf_xy : ndarray, shape (n, 2)
-        Pointer positions, viewport pixels (a 3-D take: see
-        :func:`retime.retime.retime_animation`).
+    performance : Performance
+        The take of the span (:class:`retime.performance.Performance`, as for
+        :func:`retime.retime.retime_animation`).  ``performance.span``
+        (``against.span``) is ``(a, b)``: the performed span, original
+        animation times, seconds, usually key times, inside the animation's
+        keys; ``performance.overlap`` the seconds of original time on each
+        side over which the new timing blends into the current one (clipped
+        to the animation; the take performs ``[a - overlap, b + overlap]``).
+        :meth:`Performance.retake` makes one.
     base_warp : TimeWarp or None
         The current retiming, original time to current time (the ``warp``
         of the last result); None for an unretimed scene
         (:func:`identity_warp`).
-    span : (float, float)
-        ``(a, b)``: the performed span, original animation times, seconds,
-        usually key times, inside the animation's keys.
-    overlap : float
-        Seconds of original time on each side over which the new timing
-        blends into the current one (clipped to the animation); the take
-        performs ``[a - overlap, b + overlap]``.
     opts : RetimeOptions
         As for a whole retiming.  ``start``: when given, every new time is
         shifted so the first key lands on it; when None the first key keeps
         its current time (``base_warp`` at the first key), as every key
         before ``a - overlap`` does.  ``pins`` are (original time, take time)
         pairs within the performed sub-range.
+    view_factory : callable, optional
+        ``world path (m, 3) -> View`` the take was drawn in, called with the
+        full path (the sub-path is shown in the same view); default
+        :meth:`Performance.view_factory`.
     motion : MotionPath, optional
         The full motion path of the original animation in the view, sampled
         before (the studio keeps one).
@@ -338,10 +332,6 @@ def retime_span(
         A correspondence of the performed sub-path (:func:`span_motion` of
         ``[a - overlap, b + overlap]``) and the take's timing path, e.g.
         edited by hand; computed with ``opts.method`` when None.
-    perf_z : ndarray, shape (n,), optional
-        Depth of a 3-D take.
-    performance_name : str
-        Used in error messages.
     measure : bool
         Measure the spatial deviation over the whole path.
 
@@ -363,6 +353,10 @@ def retime_span(
     """
     opts = opts or RetimeOptions()
     notes: list[str] = []
+    if performance.span is None:
+        raise RetimeError(f"{performance.name}: a partial retake needs the span it performs "
+                          "(Performance.retake(span, overlap))")
+    span, overlap = performance.span, performance.overlap
     _chans, _driving, tname = check_target(scene, animation, target)
     gap = effective_gap(opts)
     o = replace(opts, min_key_gap=gap)
@@ -375,7 +369,8 @@ def retime_span(
     L, R = a - ov_l, b + ov_r
 
     if motion is None:
-        motion = motion_path(scene, animation, target, view_factory, opts.samples)
+        vf = view_factory or performance.view_factory(scene, animation)
+        motion = motion_path(scene, animation, target, vf, opts.samples)
     check_moves(motion, tname)
     if base_warp is None:
         base_warp = TimeWarp(knots, knots.copy())
@@ -387,9 +382,7 @@ def retime_span(
         )
     tol = _TOL * (t_hi - t_lo)
     inside = knots[(knots >= L - tol) & (knots <= R + tol)]
-    timing, anchor_motion, corr, anchors = match_take(
-        sub, perf_t, perf_xy, perf_z, opts, o, correspondence, performance_name, notes, inside
-    )
+    timing, anchor_motion, corr, anchors = match_take(sub, performance, opts, o, correspondence, notes, inside)
 
     # the take warp: performed times at the knots of the sub-range and at its ends
     lo_extra = inside.size == 0 or inside[0] > L + tol

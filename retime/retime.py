@@ -37,7 +37,9 @@ from retime.correspondence import DEFAULT_METHOD, Correspondence, correspond, fe
 from retime.errors import RetimeError
 from retime.options import RetimeOptions
 from retime.paths import MotionPath, TimingPath, motion_path
+from retime.performance import Performance, timing_path
 from retime.scene import Animation, Channel, Scene, Target, parse_target_spec
+from retime.take3d import match3d_correspondence
 from retime.warp import TimeWarp
 
 
@@ -300,36 +302,36 @@ def check_moves(motion: MotionPath, tname: str) -> None:
 
 def match_take(
     motion: MotionPath,
-    perf_t: np.ndarray,
-    perf_xy: np.ndarray,
-    perf_z: np.ndarray | None,
+    performance: Performance,
     opts: RetimeOptions,
     o: RetimeOptions,
     correspondence: Correspondence | None,
-    performance_name: str,
     notes: list[str],
     knot_times: np.ndarray | None = None,
 ) -> tuple[TimingPath, MotionPath, Correspondence, list[Anchor]]:
-    """Timing path, the motion path anchors follow, correspondence and anchors of a take of ``motion``."""
-    from retime import take3d as _t3
+    """Timing path, the motion path anchors follow, correspondence and anchors of a take of ``motion``.
 
-    mode3 = _t3.resolve_mode(opts.take3d, perf_z)
-    anchor_motion = motion
-    if mode3 == "ignore":
-        timing = TimingPath.from_arrays(perf_t, perf_xy, opts.smoothing, performance_name)
-        if perf_z is not None and _t3.depth_fraction(perf_z) > 0:
-            notes.append("take3d: ignore — the take's depth left out; x, y used as a sketch in pixels")
-    else:
-        xyz = np.column_stack([np.asarray(perf_xy, dtype=np.float64).reshape(-1, 2),
-                               np.asarray(perf_z, dtype=np.float64).reshape(-1)])
-        timing, _proj, tnotes = _t3.timing_path_3d(perf_t, xyz, motion, mode3, opts.smoothing, performance_name)
-        notes.extend(tnotes)
-        if mode3 == "match3d":
-            # anchors follow the path in space on both sides (the take's arc is its 3-D arc)
-            anchor_motion = _t3.with_world_arc(motion)
+    Parameters
+    ----------
+    motion : MotionPath
+        The path (or sub-path) the take performs.
+    performance : Performance
+        The take; :func:`retime.performance.timing_path` makes its timing path.
+    opts : RetimeOptions
+        As given; ``o`` is ``opts`` with the effective least key gap (:func:`effective_gap`).
+    correspondence : Correspondence or None
+        Use this one (e.g. edited by hand) instead of matching with ``opts.method``.
+    notes : list of str
+        Appended to.
+    knot_times : ndarray, shape (k,), optional
+        Free knots of the warp, seconds, for keys followed on the pen.
+    """
+    take = timing_path(performance, motion, opts.take3d, opts.smoothing)
+    notes.extend(take.notes)
+    timing, anchor_motion = take.timing, take.motion
     u = opts.feature_gap if opts.feature_gap is not None else feature_gap(motion)
-    if correspondence is None and mode3 == "match3d":
-        corr = _t3.match3d_correspondence(anchor_motion, timing)
+    if correspondence is None and take.mode == "match3d":
+        corr = match3d_correspondence(anchor_motion, timing)
         if opts.method != DEFAULT_METHOD:
             notes.append(f"take3d: method {opts.method!r} is for 2-D sketches; the 3-D take was matched by match3d "
                          "(--take3d project uses the method)")
@@ -519,13 +521,10 @@ def retime_animation(
     scene: Scene,
     animation: Animation,
     target: Target,
-    view_factory: Callable[[np.ndarray], View],
-    perf_t: np.ndarray,
-    perf_xy: np.ndarray,
+    performance: Performance,
     opts: RetimeOptions | None = None,
     *,
-    perf_z: np.ndarray | None = None,
-    performance_name: str = "performance",
+    view_factory: Callable[[np.ndarray], View] | None = None,
     correspondence: Correspondence | None = None,
     motion: MotionPath | None = None,
     measure: bool = True,
@@ -536,20 +535,17 @@ def retime_animation(
     ----------
     scene, animation, target
         What to retime.
-    view_factory : callable
-        ``world path (m, 3) -> View`` the performance was drawn in.
-    perf_t : ndarray, shape (n,)
-        Performance sample times, seconds (any origin; already scaled back
-        for a slowed-down playback).
-    perf_xy : ndarray, shape (n, 2)
-        Pointer positions, viewport pixels (for a 3-D take: its x, y in the
-        device's frame, metres).
+    performance : Performance
+        The take (:class:`retime.performance.Performance`): times in seconds
+        (any origin, already scaled back for a slowed-down playback),
+        positions in viewport pixels, or x, y, z in metres for a 3-D take
+        (used as ``opts.take3d`` says; the mode used is recorded in the
+        result's notes).
     opts : RetimeOptions
-    perf_z : ndarray, shape (n,), optional
-        Depth of a 3-D take (x, y, z in metres in the camera frame, OpenCV
-        convention: x right, y down, z forward), NaN where a sample has
-        none; used as ``opts.take3d`` says.  The mode used is recorded in
-        the result's notes.
+    view_factory : callable, optional
+        ``world path (m, 3) -> View`` the performance was drawn in; default
+        :meth:`Performance.view_factory` (its own view and viewport, else the
+        front view at 1280 x 720).
     correspondence : Correspondence, optional
         Use this instead of computing one (e.g. edited by hand).
     motion : MotionPath, optional
@@ -571,14 +567,13 @@ def retime_animation(
     o = replace(opts, min_key_gap=gap)
 
     if motion is None:
-        motion = motion_path(scene, animation, target, view_factory, opts.samples)
+        vf = view_factory or performance.view_factory(scene, animation)
+        motion = motion_path(scene, animation, target, vf, opts.samples)
     check_moves(motion, tname)
     key_times = np.unique(np.concatenate([c.curve.times for c in chans]))
     knot_ok = knot_mask(key_times, driving)
     knots = key_times[knot_ok]
-    timing, anchor_motion, corr, anchors = match_take(
-        motion, perf_t, perf_xy, perf_z, opts, o, correspondence, performance_name, notes, knots
-    )
+    timing, anchor_motion, corr, anchors = match_take(motion, performance, opts, o, correspondence, notes, knots)
 
     new_knots = desired_times(knots, anchors, anchor_motion, timing)
     new_knots = strictly_increasing(new_knots, gap)

@@ -33,15 +33,15 @@ def test_an_exact_correspondence_puts_every_key_at_the_performers_truth():
     from benchmarks.fidelity_scenes import FPS, letter_scenes, make_take, pendulum_scenes, turnaround_scenes
     from retime.correspondence import Correspondence, Pair
     from retime.retime import RetimeOptions, retime_animation
+    from retime.performance import Performance
 
     for fs in (turnaround_scenes()[1], pendulum_scenes()[0], letter_scenes()[1]):
         case = make_take(fs, "sloppy", 1)
         t = case.take.t - case.take.t[0]
         nearest = np.clip(np.round(np.interp(case.truth, t, np.arange(t.shape[0]))).astype(int), 0, t.shape[0] - 1)
         pairs = [Pair(int(m), int(j), 0) for m, j in zip(np.searchsorted(case.motion.t, case.knots), nearest)]
-        res = retime_animation(fs.scene, fs.animation, fs.target, fs.view_factory(), case.take.t, case.take.xy,
-                               RetimeOptions(), correspondence=Correspondence(pairs, "exact"), motion=case.motion,
-                               measure=False)
+        res = retime_animation(fs.scene, fs.animation, fs.target, Performance(case.take.t, case.take.xy),
+                               RetimeOptions(), view_factory=fs.view_factory(), correspondence=Correspondence(pairs, "exact"), motion=case.motion, measure=False)
         err = (res.warp(case.knots) - res.offset - case.truth) * FPS
         assert np.abs(err).max() <= 0.6 * FPS / case.take.rate + 1e-9, fs.name  # the nearest sample: half an interval
 

@@ -18,6 +18,7 @@ from retime.camera import make_view
 from retime.correspondence import METHODS, correspond
 from retime.paths import TimingPath, motion_path
 from retime.retime import RetimeOptions, knot_mask, retime_animation
+from retime.performance import Performance
 from retime.robust import robust_match
 from retime.scene import Animation
 from retime.warp import TimeWarp
@@ -76,8 +77,8 @@ def take(request):
 def test_clean_take_recovered(take, method):
     """Keys land within 0.5 % of the take's duration (median over keys), whatever the method."""
     scene, anim, target, view, t, xy, true = take
-    res = retime_animation(scene, anim, target, lambda w: view, t, xy,
-                           RetimeOptions(samples=4000, smoothing=0, method=method))
+    res = retime_animation(scene, anim, target, Performance(t, xy),
+                           RetimeOptions(samples=4000, smoothing=0, method=method), view_factory=lambda w: view)
     dur = true.new[-1] - true.new[0]
     errs = np.array([abs(k.new - float(true(np.array([k.old]))[0])) for k in res.keys])
     assert np.median(errs) <= 0.005 * dur, (method, errs / dur)

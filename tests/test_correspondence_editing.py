@@ -15,6 +15,7 @@ from retime.editing import CorrespondenceEditor
 from retime.errors import CorrespondenceError
 from retime.paths import TimingPath, motion_path
 from retime.retime import RetimeOptions, retime_animation
+from retime.performance import Performance
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -27,8 +28,8 @@ def wave():
 
 
 def _key_times(case, mp, corr):
-    res = retime_animation(case.scene, case.scene.animations[0], case.target, lambda w: case.view, case.t,
-                           case.xy, RetimeOptions(samples=1500), correspondence=corr, motion=mp, measure=False)
+    res = retime_animation(case.scene, case.scene.animations[0], case.target, Performance(case.t, case.xy),
+                           RetimeOptions(samples=1500), view_factory=lambda w: case.view, correspondence=corr, motion=mp, measure=False)
     return res, np.array([k.new for k in res.keys]) - res.offset
 
 

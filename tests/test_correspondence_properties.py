@@ -11,6 +11,7 @@ from retime.correspondence import METHODS, correspond
 from retime.errors import CorrespondenceError, RetimeError
 from retime.paths import TimingPath, motion_path
 from retime.retime import RetimeOptions, retime_animation
+from retime.performance import Performance
 from tests.scenes import STYLES, random_scene
 
 W, H = 1280, 720
@@ -65,8 +66,8 @@ def test_keys_strictly_increasing_whatever_the_match(seed, style, method, kind, 
     if pins:
         assert [(p.motion, p.timing) for p in corr.pairs if p.pinned] == pins
     try:
-        res = retime_animation(scene, anim, target, vf, t, xy, RetimeOptions(samples=600), correspondence=corr,
-                               motion=mp, measure=False)
+        res = retime_animation(scene, anim, target, Performance(t, xy),
+                               RetimeOptions(samples=600), view_factory=vf, correspondence=corr, motion=mp, measure=False)
     except RetimeError as exc:
         assert "shorter than the least key spacing" in str(exc) or "too short" in str(exc), exc
         return

@@ -20,6 +20,7 @@ from retime.errors import RetimeError
 from scenefiles.native import save_native
 from retime.paths import TimingPath, motion_path
 from retime.retime import retime_animation
+from retime.performance import Performance
 from retime.scene import Animation, Channel, Node, Scene, Target
 from scenes import random_scene
 
@@ -125,7 +126,7 @@ def test_a_take_that_stops_into_a_key_gives_an_ease_in():
     scene, target = _stop_scene()
     anim = scene.animations[0]
     T, xy = _stopping_take(scene, target)
-    res = retime_animation(scene, anim, target, _factory(scene, anim), T, xy)
+    res = retime_animation(scene, anim, target, Performance(T, xy), view_factory=_factory(scene, anim))
     e = ease_animation(res.scene, res.animation, target, res.motion.view, res.timing, res.offset)
     k = e.keys[2].time
     view = res.motion.view

@@ -17,13 +17,14 @@ import pytest
 
 from benchmarks.fidelity_scenes import FPS, all_scenes, make_take
 from retime.retime import RetimeOptions, retime_animation
+from retime.performance import Performance
 
 
 def _errors(fs, preset: str, seed: int = 0, method: str = "auto") -> tuple[np.ndarray, object]:
     case = make_take(fs, preset, seed)
     take = case.take
-    res = retime_animation(fs.scene, fs.animation, fs.target, fs.view_factory(), take.t, take.xy[:, :2],
-                           RetimeOptions(method=method), measure=False)
+    res = retime_animation(fs.scene, fs.animation, fs.target, Performance(take.t, take.xy[:, :2]),
+                           RetimeOptions(method=method), view_factory=fs.view_factory(), measure=False)
     perf = np.asarray(res.warp(case.knots), dtype=np.float64) - res.offset
     return (perf - case.truth) * FPS, case
 
@@ -80,8 +81,8 @@ def test_the_paper_minmax_is_unchanged_by_following():
     fs = _scenes("turnaround")[0]
     case = make_take(fs, "careful", 0)
     take = case.take
-    res = retime_animation(fs.scene, fs.animation, fs.target, fs.view_factory(), take.t, take.xy[:, :2],
-                           RetimeOptions(method="minmax"), measure=False)
+    res = retime_animation(fs.scene, fs.animation, fs.target, Performance(take.t, take.xy[:, :2]),
+                           RetimeOptions(method="minmax"), view_factory=fs.view_factory(), measure=False)
     assert not any(a.kind == "key" for a in res.anchors)
 
 
@@ -90,8 +91,8 @@ def test_a_30_hz_take_still_finds_where_the_pen_leaves_the_start():
     fs = _scenes("letters")[0]
     case = make_take(fs, "careful", 0, rate=30.0)
     take = case.take
-    res = retime_animation(fs.scene, fs.animation, fs.target, fs.view_factory(), take.t, take.xy[:, :2],
-                           RetimeOptions(), measure=False)
+    res = retime_animation(fs.scene, fs.animation, fs.target, Performance(take.t, take.xy[:, :2]),
+                           RetimeOptions(), view_factory=fs.view_factory(), measure=False)
     err = (np.asarray(res.warp(case.knots)) - res.offset - case.truth) * FPS
     assert abs(err[0]) <= 1.0
     assert np.median(np.abs(err)) <= 0.25
@@ -118,7 +119,8 @@ def test_an_ease_out_of_the_first_key_is_not_a_rest(rate):
     t = np.append(np.arange(0.0, new[-1], 1.0 / rate), new[-1])
     view = make_view(scene, "front", scene.world_points(Target(0), np.linspace(0, 3, 400), anim), 1280, 720)
     xy = view.project(scene.world_points(Target(0), t, perf))
-    res = retime_animation(scene, anim, Target(0), lambda w: view, t, xy, RetimeOptions(), measure=False)
+    res = retime_animation(scene, anim, Target(0), Performance(t, xy),
+                           RetimeOptions(), view_factory=lambda w: view, measure=False)
     got = np.asarray(res.warp(old)) - res.offset
     assert res.anchors[0].T0 == pytest.approx(0.0, abs=1e-9)
     assert np.max(np.abs(got - new)) * FPS <= 0.25

@@ -13,6 +13,7 @@ from retime.camera import make_view
 from retime.errors import RetimeError
 from scenefiles import load_scene
 from retime.partial import identity_warp, retime_span, span_motion, splice_warps
+from retime.performance import Performance
 from retime.paths import motion_path
 from retime.retime import RetimeOptions, apply_warp, retime_animation
 from retime.scene import Target
@@ -156,23 +157,25 @@ def synthetic_take(scene, anim, target, view, knots, L, R, slope_of, rate=500.0)
                          ids=["auto", "minmax", "snap"])
 def test_whole_span_is_a_whole_retiming(bounce, opts):
     scene, anim, target, vf, motion, t, xy = bounce
-    whole = retime_animation(scene, anim, target, vf, t, xy, opts, motion=motion)
-    part = retime_span(scene, anim, target, vf, t, xy, None, (anim.start, anim.end), 0.0, opts, motion=motion)
+    whole = retime_animation(scene, anim, target, Performance(t, xy), opts, view_factory=vf, motion=motion)
+    part = retime_span(scene, anim, target, Performance(t, xy).retake((anim.start, anim.end), 0.0),
+                       None, opts, view_factory=vf, motion=motion)
     assert [k.new for k in part.keys] == [k.new for k in whole.keys]
     assert np.array_equal(part.warp.new, whole.warp.new)
     assert part.span.i0 == 0 and part.span.i1 == len(motion.t) - 1
     assert part.offset == pytest.approx(whole.offset, abs=1e-12)
     # an identity base given explicitly, and a start time
-    part2 = retime_span(scene, anim, target, vf, t, xy, identity_warp(scene, anim, target), (0.0, 5.0), 0.7, opts,
-                        motion=motion)
+    part2 = retime_span(scene, anim, target, Performance(t, xy).retake((0.0, 5.0), 0.7),
+                        identity_warp(scene, anim, target), opts, view_factory=vf, motion=motion)
     assert [k.new for k in part2.keys] == [k.new for k in whole.keys]
 
 
 def test_whole_span_with_a_start_time(bounce):
     scene, anim, target, vf, motion, t, xy = bounce
     opts = RetimeOptions(start=2.0)
-    whole = retime_animation(scene, anim, target, vf, t, xy, opts, motion=motion)
-    part = retime_span(scene, anim, target, vf, t, xy, None, (0.0, 5.0), 0.0, opts, motion=motion)
+    whole = retime_animation(scene, anim, target, Performance(t, xy), opts, view_factory=vf, motion=motion)
+    part = retime_span(scene, anim, target, Performance(t, xy).retake((0.0, 5.0), 0.0),
+                       None, opts, view_factory=vf, motion=motion)
     np.testing.assert_allclose([k.new for k in part.keys], [k.new for k in whole.keys], atol=1e-12)
     assert part.keys[0].new == pytest.approx(2.0, abs=1e-12)
 
@@ -181,7 +184,7 @@ def test_whole_span_with_a_start_time(bounce):
 def current(bounce):
     """The scene retimed once to the bundled performance: the state a retake starts from."""
     scene, anim, target, vf, motion, t, xy = bounce
-    return retime_animation(scene, anim, target, vf, t, xy, motion=motion)
+    return retime_animation(scene, anim, target, Performance(t, xy), view_factory=vf, motion=motion)
 
 
 @pytest.mark.parametrize("span, overlap", [((1.5, 3.0), 0.5), ((1.0, 2.5), 0.0), ((0.0, 2.0), 0.5), ((3.5, 5.0), 1.0),
@@ -194,7 +197,8 @@ def test_retake_twice_as_slow(bounce, current, span, overlap):
     L, R = max(a - overlap, 0.0), min(b + overlap, 5.0)
     T, xy, _true = synthetic_take(scene, anim, target, motion.view, knots, L, R,
                                   lambda k0, k1: 2.0 if a <= k0 and k1 <= b else 1.2)
-    res = retime_span(scene, anim, target, vf, T, xy, base, span, overlap, motion=motion)
+    res = retime_span(scene, anim, target, Performance(T, xy).retake(span, overlap),
+                      base, view_factory=vf, motion=motion)
     new = res.warp.new
     np.testing.assert_array_equal(res.warp.old, knots)
     assert np.all(np.diff(new) > 0)
@@ -257,8 +261,8 @@ def test_retake_properties(bounce, current, i, length, overlap, seed):
     pairs = [Pair(int(np.argmin(np.abs(sub.t - q))), int(np.argmin(np.abs(T - T[0] - true(q)))), int(FeatureKind.USER))
              for q in true.old]
     corr = Correspondence(pairs, "exact")
-    res = retime_span(scene, anim, target, vf, T, xy, current.warp, (a, b), overlap, motion=motion,
-                      correspondence=corr)
+    res = retime_span(scene, anim, target, Performance(T, xy).retake((a, b), overlap),
+                      current.warp, view_factory=vf, motion=motion, correspondence=corr)
     new, base = res.warp.new, current.warp.new
     assert np.all(np.diff(new) > 0)
     assert np.array_equal(new[knots < L], base[knots < L])
@@ -275,7 +279,8 @@ def test_retake_blends_the_slopes_in_the_overlap(bounce):
     scene, anim, target, vf, motion, _t, _xy = bounce
     base = identity_warp(scene, anim, target)
     T, xy, _ = synthetic_take(scene, anim, target, motion.view, base.old, 1.0, 4.0, lambda k0, k1: 3.0)
-    res = retime_span(scene, anim, target, vf, T, xy, base, (2.0, 3.0), 1.0, motion=motion)
+    res = retime_span(scene, anim, target, Performance(T, xy).retake((2.0, 3.0), 1.0),
+                      base, view_factory=vf, motion=motion)
     s = res.warp.slopes()  # knot intervals of 0.5 s
     np.testing.assert_allclose(s[:2], 1.0)
     assert 1.0 < s[2] < s[3] < 3.0 and 1.0 < s[7] < s[6] < 3.0
@@ -289,9 +294,11 @@ def test_retakes_chain(bounce, current):
     scene, anim, target, vf, motion, _t, _xy = bounce
     knots = current.warp.old
     T1, xy1, _ = synthetic_take(scene, anim, target, motion.view, knots, 0.5, 2.0, lambda k0, k1: 0.5)
-    r1 = retime_span(scene, anim, target, vf, T1, xy1, current.warp, (0.5, 2.0), 0.0, motion=motion)
+    r1 = retime_span(scene, anim, target, Performance(T1, xy1).retake((0.5, 2.0), 0.0),
+                     current.warp, view_factory=vf, motion=motion)
     T2, xy2, _ = synthetic_take(scene, anim, target, motion.view, knots, 3.0, 4.5, lambda k0, k1: 1.5)
-    r2 = retime_span(scene, anim, target, vf, T2, xy2, r1.warp, (3.0, 4.5), 0.0, motion=motion)
+    r2 = retime_span(scene, anim, target, Performance(T2, xy2).retake((3.0, 4.5), 0.0),
+                     r1.warp, view_factory=vf, motion=motion)
     n1, n2 = r1.warp.new, r2.warp.new
     assert np.array_equal(n2[knots < 3.0], n1[knots < 3.0])
     np.testing.assert_allclose(np.diff(n2[(knots >= 0.5) & (knots <= 2.0)]), 0.5 * 0.5, rtol=0.03)
@@ -305,7 +312,8 @@ def test_span_between_keys(bounce, current):
     scene, anim, target, vf, motion, _t, _xy = bounce
     knots = current.warp.old
     T, xy, _ = synthetic_take(scene, anim, target, motion.view, knots, 1.1, 3.9, lambda k0, k1: 1.0)
-    res = retime_span(scene, anim, target, vf, T, xy, current.warp, (1.3, 3.7), 0.2, motion=motion)
+    res = retime_span(scene, anim, target, Performance(T, xy).retake((1.3, 3.7), 0.2),
+                      current.warp, view_factory=vf, motion=motion)
     assert np.array_equal(res.warp.new[knots <= 1.1], current.warp.new[knots <= 1.1])
     np.testing.assert_allclose(np.diff(res.warp.new[(knots >= 1.5) & (knots <= 3.5)]), 0.5, rtol=0.02)
     assert res.deviation["relative"] <= 1e-9
@@ -331,7 +339,8 @@ def test_retime_span_errors(bounce):
     for span, ov, msg in [((3.0, 1.0), 0.0, "a < b"), ((-1.0, 2.0), 0.0, r"inside the animation's keys, \[0, 5\]"),
                           ((1.0, 2.0), -1.0, "overlap"), ((1.0, 2.0), np.inf, "overlap"), ((1.0,), 0.0, "span")]:
         with pytest.raises(RetimeError, match=msg):
-            retime_span(scene, anim, target, vf, t, xy, None, span, ov, motion=motion)
+            retime_span(scene, anim, target, Performance(t, xy).retake(span, ov),
+                        None, view_factory=vf, motion=motion)
 
 
 def test_apply_warp_refuses_knots_off_the_keys(bounce):

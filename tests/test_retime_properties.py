@@ -10,6 +10,7 @@ from scipy.spatial.distance import directed_hausdorff
 
 from retime.camera import make_view
 from retime.retime import RetimeOptions, knot_mask, retime_animation
+from retime.performance import Performance
 from retime.warp import TimeWarp
 from tests.scenes import STYLES, bouncing_ball, random_scene
 
@@ -47,7 +48,8 @@ def test_path_unchanged_and_keys_increasing(seed, style, hierarchy, off_centre, 
     anim = scene.animations[0]
     t, xy = random_performance(rng)
     try:
-        res = retime_animation(scene, anim, target, view_factory(scene, view), t, xy, RetimeOptions(samples=800))
+        res = retime_animation(scene, anim, target, Performance(t, xy),
+                               RetimeOptions(samples=800), view_factory=view_factory(scene, view))
     except Exception as exc:  # a path that does not move on screen is refused, nothing else
         assert "does not move" in str(exc), exc
         return
@@ -97,7 +99,8 @@ def test_performed_timing_is_recovered(seed, style, hierarchy, shared):
     if np.ptp(xy, axis=0).max() < 1.0:
         return
     try:
-        res = retime_animation(scene, anim, target, lambda w: view, T, xy, RetimeOptions(samples=4000, smoothing=0))
+        res = retime_animation(scene, anim, target, Performance(T, xy),
+                               RetimeOptions(samples=4000, smoothing=0), view_factory=lambda w: view)
     except Exception as exc:
         assert "does not move" in str(exc)
         return
@@ -129,11 +132,12 @@ def test_bouncing_ball_exact_recovery():
     T = np.linspace(0, truth[-1], 2000)
     view = motion_path(scene, anim, target, view_factory(scene), 4000).view
     xy = view.project(scene.world_points(target, T, perf))
-    res = retime_animation(scene, anim, target, lambda w: view, T + 100.0, xy)
+    res = retime_animation(scene, anim, target, Performance(T + 100.0, xy), view_factory=lambda w: view)
     new = np.array([k.new for k in res.keys])
     np.testing.assert_allclose(new, truth, atol=3 * (T[1] - T[0]))
     # min-max features: every contact and apex matched (the default method pairs densely instead)
-    res_mm = retime_animation(scene, anim, target, lambda w: view, T + 100.0, xy, RetimeOptions(method="minmax"))
+    res_mm = retime_animation(scene, anim, target, Performance(T + 100.0, xy),
+                              RetimeOptions(method="minmax"), view_factory=lambda w: view)
     np.testing.assert_allclose([k.new for k in res_mm.keys], truth, atol=3 * (T[1] - T[0]))
     assert len(res_mm.correspondence.pairs) == c.n_keys
 
@@ -161,7 +165,7 @@ def test_hold_lasts_as_long_as_the_dwell():
         p1 + (p2 - p1) * ((seg2 - 1.7) / 0.6)[:, None],
     ])
     T = np.concatenate([seg1, wait, seg2])
-    res = retime_animation(scene, anim, Target(0), lambda w: view, T, xy)
+    res = retime_animation(scene, anim, Target(0), Performance(T, xy), view_factory=lambda w: view)
     new = np.array([k.new for k in res.keys])
     assert np.all(np.diff(new) > 0)
     assert new[2] - new[1] == pytest.approx(1.3, abs=0.08)
@@ -182,7 +186,7 @@ def test_hold_without_dwell_keeps_keys_apart():
 
     view = motion_path(scene, anim, Target(0), view_factory(scene), 2000).view
     pts = scene.world_points(Target(0), np.concatenate([np.linspace(0, 1, 150), np.linspace(2, 3, 150)]), anim)
-    res = retime_animation(scene, anim, Target(0), lambda w: view, T, view.project(pts))
+    res = retime_animation(scene, anim, Target(0), Performance(T, view.project(pts)), view_factory=lambda w: view)
     new = np.array([k.new for k in res.keys])
     assert np.all(np.diff(new) > 0)
     assert any("did not pause" in n for n in res.notes)
@@ -193,7 +197,8 @@ def test_snap_to_frames_keeps_order():
     anim = scene.animations[0]
     rng = np.random.default_rng(3)
     t, xy = random_performance(rng, 300)
-    res = retime_animation(scene, anim, target, view_factory(scene), t, xy, RetimeOptions(fps=24, snap=True))
+    res = retime_animation(scene, anim, target, Performance(t, xy),
+                           RetimeOptions(fps=24, snap=True), view_factory=view_factory(scene))
     new = np.array([k.new for k in res.keys])
     np.testing.assert_allclose(new * 24, np.round(new * 24), atol=1e-9)
     assert np.all(np.diff(new) >= 1 / 24 - 1e-12)
@@ -203,5 +208,6 @@ def test_start_option_moves_the_first_key():
     scene, target = bouncing_ball()
     rng = np.random.default_rng(4)
     t, xy = random_performance(rng, 300)
-    res = retime_animation(scene, scene.animations[0], target, view_factory(scene), t, xy, RetimeOptions(start=2.5))
+    res = retime_animation(scene, scene.animations[0], target, Performance(t, xy),
+                           RetimeOptions(start=2.5), view_factory=view_factory(scene))
     assert res.keys[0].new == pytest.approx(2.5)

@@ -143,12 +143,13 @@ def test_a_perfect_performers_timing_is_recovered(name):
     """
     from retime.correspondence import METHODS
     from retime.retime import RetimeOptions, retime_animation
+    from retime.performance import Performance
 
     sc = load_study_scene(name)
     T, xy = _perfect_take(sc)
     for method in METHODS:
-        res = retime_animation(sc.scene, sc.animation, sc.target, sc.view_factory(), T, xy,
-                               RetimeOptions(method=method, smoothing=0.0), measure=False, motion=sc.motion())
+        res = retime_animation(sc.scene, sc.animation, sc.target, Performance(T, xy),
+                               RetimeOptions(method=method, smoothing=0.0), view_factory=sc.view_factory(), measure=False, motion=sc.motion())
         keys = np.asarray(res.warp(sc.initial)) - res.offset
         err = np.abs(key_errors(keys, sc.desired))
         bound = 1.0 if method == "auto" else 2.5 * 24 / 1000.0

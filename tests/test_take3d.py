@@ -14,6 +14,7 @@ from retime.contour import procrustes_nd
 from retime.curves import Curve, Interp
 from retime.errors import PerformanceError
 from retime.retime import RetimeOptions, retime_animation
+from retime.performance import Performance
 from retime.scene import Animation, Channel, Node, Scene, Target
 from retime.take3d import plane_projection, resolve_mode
 
@@ -93,8 +94,8 @@ def make_take(scene: Scene, target: Target, keys: np.ndarray, rng: np.random.Gen
 
 def retime3d(scene, target, tau, cam, mode: str):
     vf = lambda w: preset_view("front", w, 1280, 720)  # noqa: E731
-    return retime_animation(scene, scene.animations[0], target, vf, tau, cam[:, :2], RetimeOptions(take3d=mode),
-                            perf_z=cam[:, 2])
+    return retime_animation(scene, scene.animations[0], target, Performance(tau, cam[:, :2], z=cam[:, 2]),
+                            RetimeOptions(take3d=mode), view_factory=vf)
 
 
 def key_errors(res, expected: np.ndarray) -> np.ndarray:
@@ -220,9 +221,11 @@ def test_ignore_and_a_take_without_depth_keep_the_2d_result():
     xy = cam[:, :2] * 300 + 600  # some pixels
     vf = lambda w: preset_view("front", w, 1280, 720)  # noqa: E731
     anim = scene.animations[0]
-    plain = retime_animation(scene, anim, target, vf, tau, xy, RetimeOptions())
-    nan_z = retime_animation(scene, anim, target, vf, tau, xy, RetimeOptions(), perf_z=np.full(len(tau), np.nan))
-    ign = retime_animation(scene, anim, target, vf, tau, xy, RetimeOptions(take3d="ignore"), perf_z=cam[:, 2])
+    plain = retime_animation(scene, anim, target, Performance(tau, xy), RetimeOptions(), view_factory=vf)
+    nan_z = retime_animation(scene, anim, target, Performance(tau, xy, z=np.full(len(tau), np.nan)),
+                             RetimeOptions(), view_factory=vf)
+    ign = retime_animation(scene, anim, target, Performance(tau, xy, z=cam[:, 2]),
+                           RetimeOptions(take3d="ignore"), view_factory=vf)
     for r in (nan_z, ign):
         assert [k.new for k in r.keys] == [k.new for k in plain.keys]
     assert any("take3d: ignore" in n for n in ign.notes)

@@ -566,6 +566,7 @@ def retime_rig(
         ``result.deviation``.
     """
     from retime.retime import RetimeOptions, retime_animation
+    from retime.performance import Performance
     from retime.scene import Target
 
     opts = opts or RetimeOptions()
@@ -575,9 +576,8 @@ def retime_rig(
     tgt = Target(target, np.zeros(3) if offset is None else offset)
     if motion is None:
         motion = rig_motion_path(rig, target, view, values, opts.samples, offset)
-    res = retime_animation(scene, anim, tgt, lambda _w: view, perf_t, perf_xy, opts,
-                           performance_name=performance_name, motion=motion, correspondence=correspondence,
-                           measure=False)
+    res = retime_animation(scene, anim, tgt, Performance(perf_t, perf_xy, name=performance_name),
+                           opts, view_factory=lambda _w: view, motion=motion, correspondence=correspondence, measure=False)
     by_chan = {id(c): k for k, c in enumerate(anim.channels)}
     new_curves = {}
     for old_ch, new_ch in zip(scene.target_channels(tgt, anim), res.channels):

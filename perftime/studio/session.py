@@ -36,11 +36,12 @@ from retime.camera import PRESETS, make_view
 from retime.correspondence import DEFAULT_METHOD, METHODS, Correspondence, correspond, feature_gap, sub_motion
 from retime.editing import CorrespondenceEditor
 from retime.errors import RetimeError
-from scenefiles import SceneFile, load_scene, save_scene
 from retime.paths import MotionPath, TimingPath, motion_path
+from retime.performance import Performance, PerformedAgainst, timing_path
 from retime.retime import RetimeOptions, RetimeResult, choose_target, parse_target, retime_animation
 from retime.scene import Target
-from retime.warp import TimeWarp
+from retime.warp import TimeRange, TimeWarp
+from scenefiles import SceneFile, load_scene, save_scene
 
 #: playback speeds offered while performing
 PLAYBACK_SPEEDS = (0.25, 0.5, 0.75, 1.0)
@@ -64,21 +65,29 @@ class Take:
         Depth of a 3-D take, metres; None for a 2-D take.
     speed : float
         Playback speed the performer watched (1 = real time).
-    span : (float, float) or None
+    span : TimeRange or None
         Original-time span of keys the take performs; None for the whole animation.
     overlap : float
         Seconds of original time blended on each side of ``span``.
     path : Path or None
         Where the take was recorded.
+
+    The core sees a take as :meth:`performance` (:class:`retime.performance.Performance`).
     """
 
     t: np.ndarray
     xy: np.ndarray
     z: np.ndarray | None = None
     speed: float = 1.0
-    span: tuple[float, float] | None = None
+    span: TimeRange | None = None
     overlap: float = 0.0
     path: Path | None = None
+
+    def performance(self, against: PerformedAgainst | None = None) -> Performance:
+        """The take as the core takes it: its samples, span, overlap and playback speed (with ``against``'s view...)."""
+        a = against or PerformedAgainst()
+        a = replace(a, span=self.span, overlap=self.overlap if self.span is not None else None, speed=self.speed)
+        return Performance(self.t, self.xy, self.z, against=a, name="take")
 
 
 _SERIAL = itertools.count(1)
@@ -208,7 +217,7 @@ class Session:
             tg = Target(i)
             try:
                 drv = self.scene.driving_channels(tg, self.animation)
-            except Exception:  # pragma: no cover - defensive: a node the scene model cannot evaluate
+            except RetimeError:  # pragma: no cover - defensive: a node the scene model cannot evaluate
                 continue
             if any(c.curve.n_keys >= 2 for c in drv) and nd.camera is None:
                 out.append(nd.name)
@@ -291,7 +300,7 @@ class Session:
             try:
                 w = self.scene.world_points(Target(self.scene.node_index(name)), t, self.animation)
                 out[name] = self.motion.view.project(w)
-            except Exception:
+            except RetimeError:  # a node the scene model cannot evaluate is not offered
                 continue
         return out
 
@@ -346,10 +355,10 @@ class Session:
         w = scene.world_points(self.target, np.array([float(t)]), anim)
         return self.motion.view.project(w)[0]
 
-    def time_range(self, retimed: bool = True) -> tuple[float, float]:
+    def time_range(self, retimed: bool = True) -> TimeRange:
         """First and last key time of the target, seconds."""
         k = self.current_key_times() if retimed else self.key_times
-        return float(k[0]), float(k[-1])
+        return TimeRange(float(k[0]), float(k[-1]))
 
     # ------------------------------------------------------------------ takes
     def span_limits(self, span: tuple[float, float] | None, overlap: float) -> tuple[int, int]:
@@ -375,15 +384,14 @@ class Session:
         i0, i1 = self.span_limits(take.span, take.overlap)
         return sub_motion(self.motion, i0, i1), i0
 
-    def take_timing(self, take: Take) -> TimingPath:
-        """The timing path ``take`` gives (as retiming builds it)."""
-        if take.z is not None:
-            from retime.take3d import timing_path_3d
+    def take_performance(self, take: Take) -> Performance:
+        """``take`` as the core takes it, with what it was performed against (this session's view, viewport...)."""
+        return take.performance(self.performed_against(take.span, take.overlap))
 
-            xyz = np.column_stack([take.xy, take.z])
-            tp, _proj, _notes = timing_path_3d(take.t, xyz, self.take_motion(take)[0], "project", 1.5, "take")
-            return tp
-        return TimingPath.from_arrays(take.t, take.xy, 1.5, "take")
+    def take_timing(self, take: Take) -> TimingPath:
+        """The timing path ``take`` gives (as retiming builds it: :func:`retime.performance.timing_path`)."""
+        opts = self._options(take)
+        return timing_path(self.take_performance(take), self.take_motion(take)[0], opts.take3d, opts.smoothing).timing
 
     def make_take(self, samples: np.ndarray, *, speed: float = 1.0, span: tuple[float, float] | None = None,
                   overlap: float = 0.0, path: Path | None = None, three_d: bool = False) -> Take:
@@ -393,37 +401,29 @@ class Session:
             raise StudioError(f"the take has {s.shape[0]} usable sample(s); draw along the path")
         if not (0 < speed <= 4):
             raise StudioError(f"playback speed {speed}: expected 0 < speed <= 4")
-        t = (np.asarray(s["t"], dtype=np.float64) - float(s["t"][0])) * speed
-        xy = np.column_stack([s["x"], s["y"]]).astype(np.float64)
-        z = None
-        if three_d:
-            z = np.asarray(s["z"], dtype=np.float64)
-            if not np.any(np.isfinite(z)):
-                z = None
+        p = Performance.from_samples(s, name="take", speed=float(speed), three_d=three_d)
         if span is not None:
             a, b = float(span[0]), float(span[1])
             if not b > a:
                 raise StudioError(f"span {a:g}..{b:g} s: the end must come after the start")
-            span = (a, b)
-        return Take(t, xy, z, float(speed), span, float(max(overlap, 0.0)), path)
+            span = TimeRange(a, b)
+        return Take(p.t, p.xy, p.z, float(speed), span, float(max(overlap, 0.0)), path)
 
     def _options(self, take: Take) -> RetimeOptions:
+        """How the studio retimes ``take``: its method; a take with depth flattened onto its plane, so it is edited
+        like a sketch (``take3d=project``)."""
         return RetimeOptions(method=self.method, take3d="project" if take.z is not None else "ignore")
 
     def _retime(self, take: Take, corr: Correspondence | None, base: TimeWarp | None) -> RetimeResult:
+        perf = self.take_performance(take)
         if take.span is None:
-            return retime_animation(
-                self.scene, self.animation, self.target, self.view_factory, take.t, take.xy, self._options(take),
-                perf_z=take.z, performance_name="take", correspondence=corr, motion=self.motion,
-            )
+            return retime_animation(self.scene, self.animation, self.target, perf, self._options(take),
+                                    view_factory=self.view_factory, correspondence=corr, motion=self.motion)
         from retime.partial import retime_span
 
         b = base if base is not None else self._identity
-        r = retime_span(
-            self.scene, self.animation, self.target, self.view_factory, take.t, take.xy, b, take.span,
-            take.overlap, self._options(take), motion=self.motion, correspondence=corr, perf_z=take.z,
-            performance_name="take",
-        )
+        r = retime_span(self.scene, self.animation, self.target, perf, b, self._options(take),
+                        view_factory=self.view_factory, motion=self.motion, correspondence=corr)
         if r.span is not None and r.span.i0 != self.take_motion(take)[1]:  # pragma: no cover - a bug
             raise StudioError("internal: the retake's sub-path and the retiming's differ; please report this")
         return r
@@ -483,10 +483,11 @@ class Session:
         live = LiveMatch(progress, xy=xy)
         if xy.shape[0] < 4 or progress - i0 < 3:
             return live
+        sub = sub_motion(self.motion, i0, progress)
         try:
-            tp = TimingPath.from_arrays(t, xy, 1.5, "take")
-            corr = correspond(self.live_method, sub_motion(self.motion, i0, progress), tp, self.u)
-        except Exception:  # a few samples in: nothing to match yet
+            tp = timing_path(Performance(t, xy, name="take"), sub, "ignore").timing
+            corr = correspond(self.live_method, sub, tp, self.u)
+        except RetimeError:  # a few samples in: nothing to match yet
             return live
         live.pairs = [(i0 + q.motion, q.timing, float(q.confidence)) for q in corr.pairs]
         return live
@@ -526,7 +527,7 @@ class Session:
         try:
             out = fn(ed)
             self._edited(label)
-        except Exception as exc:
+        except (RetimeError, StudioError) as exc:
             ed.restore(*saved)
             raise StudioError(str(exc)) from None
         return out
@@ -658,14 +659,12 @@ class Session:
         return self.performed_against(take_span, overlap).to_header()
 
     def performed_against(self, take_span: tuple[float, float] | None = None,
-                          overlap: float = 0.0) -> "PerformedAgainst":
+                          overlap: float = 0.0) -> PerformedAgainst:
         """The scene, target, view, viewport (and span) a take is performed against, as one value."""
-        from replay.context import PerformedAgainst
-
         return PerformedAgainst(
             scene=str(self.scene_path.resolve()), target=self.target_spec, view=self.view_spec,
             viewport=(int(self.viewport[0]), int(self.viewport[1])), animation=self.animation.name,
-            span=(float(take_span[0]), float(take_span[1])) if take_span else None,
+            span=TimeRange.of(take_span) if take_span else None,
             overlap=float(overlap) if take_span else None, method=self.method,
         )
 
