@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from retime.errors import CorrespondenceError
+from retime.jit import compiled, njit_cached
 
 # traceback codes of the paper's program
 _DIAG, _UP, _LEFT = 0, 1, 2
@@ -310,29 +311,13 @@ def index_at_arc(arc: np.ndarray, s: np.ndarray, side: str = "nearest") -> np.nd
 
 
 # --------------------------------------------------------------------------- the paper's dynamic program
-_NUMBA_KERNELS = None
-
-
-def njit_cached(fn):
-    """``numba.njit`` with an on-disk cache where one can be written (else compiled per process)."""
-    import numba
-
-    try:
-        return numba.njit(cache=True, nogil=True)(fn)
-    except Exception:  # pragma: no cover - a read-only install without a user cache directory
-        return numba.njit(nogil=True)(fn)
-
-
 def _numba_kernels():
-    """Compile (or load from cache) the numba kernels; None when numba is missing."""
-    global _NUMBA_KERNELS
-    if _NUMBA_KERNELS is not None:
-        return _NUMBA_KERNELS or None
-    try:
-        import numba  # noqa: F401
-    except ImportError:  # pragma: no cover - numba is a dependency; this is the fallback
-        _NUMBA_KERNELS = False
-        return None
+    """The numba kernels ``(fill, trace)`` of the paper's program (:func:`retime.jit.compiled`); None without numba."""
+    return compiled(_build_kernels)
+
+
+def _build_kernels():
+    """Compile (or load from cache) the kernels; called once, by :func:`retime.jit.compiled`."""
 
     @njit_cached
     def fill(M, T, back):  # pragma: no cover - compiled
@@ -402,8 +387,7 @@ def _numba_kernels():
                 j -= 1
         return out[:k][::-1].copy()
 
-    _NUMBA_KERNELS = (fill, trace)
-    return _NUMBA_KERNELS
+    return fill, trace
 
 
 def _fill_numpy(M: np.ndarray, T: np.ndarray, back: np.ndarray) -> float:

@@ -37,6 +37,7 @@ from scipy.ndimage import gaussian_filter1d
 
 from retime.contour import Similarity, SimilarityND, procrustes, procrustes_nd, resample_by_arc
 from retime.errors import CorrespondenceError
+from retime.jit import compiled, njit_cached
 from retime.paths import arc_length
 
 _INF = np.inf
@@ -151,22 +152,12 @@ def _rotation_change(a: Similarity | SimilarityND, b: Similarity | SimilarityND)
     return float(np.arccos(np.clip(c, -1.0, 1.0)))
 
 
-_SLOPE_KERNEL = None
-_COST_KERNELS: dict[bool, Callable | bool] = {}  # two_d -> compiled kernel, or False without numba
+def _cost_kernel(two_d: bool) -> Callable | None:
+    """The compiled cost kernel for 2-D points (unrolled) or points of any dimension; None without numba."""
+    return compiled(_build_cost_kernel, two_d)
 
 
-def _cost_kernel(two_d: bool) -> Callable | bool:
-    """The compiled cost kernel for 2-D points (unrolled) or points of any dimension; False without numba."""
-    kern = _COST_KERNELS.get(two_d)
-    if kern is not None:
-        return kern
-    try:
-        import numba  # noqa: F401
-
-        from retime.contour import njit_cached
-    except ImportError:  # pragma: no cover
-        _COST_KERNELS[two_d] = False
-        return False
+def _build_cost_kernel(two_d: bool) -> Callable:
     if two_d:
 
         @njit_cached
@@ -198,7 +189,6 @@ def _cost_kernel(two_d: bool) -> Callable | bool:
                     C[i, j] = d2 * a + w * (1.0 - dot)
             return C
 
-    _COST_KERNELS[two_d] = kern
     return kern
 
 
@@ -248,18 +238,13 @@ def _slope_kernel() -> tuple[Callable, Callable, Callable] | None:
     K, back)`` is ``fill`` over :func:`cost_matrix`'s cost of 2-D points,
     computed on the band only, a few rows at a time, never as a whole table.
     """
-    global _SLOPE_KERNEL
-    if _SLOPE_KERNEL is not None:
-        return _SLOPE_KERNEL or None
-    try:
-        import numba  # noqa: F401
-    except ImportError:  # pragma: no cover
-        _SLOPE_KERNEL = False
-        return None
-    from retime import _slope_numba as k
+    return compiled(_build_slope_kernel)
 
-    _SLOPE_KERNEL = (k.fill, k.trace, k.fill_points)
-    return _SLOPE_KERNEL
+
+def _build_slope_kernel() -> tuple[Callable, Callable, Callable]:
+    from retime import slope_kernels as k
+
+    return k.fill, k.trace, k.fill_points
 
 
 def slope_dp(C: np.ndarray, start_ok: np.ndarray, end_ok: np.ndarray, max_slope: int = 3) -> tuple[np.ndarray, float]:
@@ -452,21 +437,12 @@ def _project_local_numpy(P: np.ndarray, X: np.ndarray, j: np.ndarray, reach: int
     return best_j
 
 
-_PROJECT_KERNEL = None
-
-
 def _project_kernel():
     """The numba kernel of :func:`_project_local` (None without numba): the same arithmetic, point by point."""
-    global _PROJECT_KERNEL
-    if _PROJECT_KERNEL is not None:
-        return _PROJECT_KERNEL or None
-    try:
-        import numba  # noqa: F401
-    except ImportError:  # pragma: no cover
-        _PROJECT_KERNEL = False
-        return None
-    from retime.contour import njit_cached
+    return compiled(_build_project_kernel)
 
+
+def _build_project_kernel() -> Callable:
     @njit_cached
     def project(P, X, jf, reach):  # pragma: no cover - compiled
         k, d = P.shape
@@ -495,7 +471,6 @@ def _project_kernel():
                     out[p] = a_i + t
         return out
 
-    _PROJECT_KERNEL = project
     return project
 
 

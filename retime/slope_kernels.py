@@ -3,14 +3,15 @@
 Module-level functions so that numba's on-disk cache holds them: kernels
 defined inside a function and calling one another were compiled again in
 every process (about 4 s before the first match).  Imported only when
-numba is available; :mod:`retime.robust` documents what each one computes.
+numba is available (:func:`retime.jit.compiled`); :mod:`retime.robust`
+documents what each one computes and holds the numpy fallback.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from retime.contour import njit_cached
+from retime.jit import njit_cached
 
 
 @njit_cached

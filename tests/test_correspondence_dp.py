@@ -115,14 +115,13 @@ def test_slope_dp_engines_agree_and_respect_the_slope(seed, n, m, k):
         p1, c1 = slope_dp(C, start_ok, end_ok, k)
     except CorrespondenceError:
         p1 = None
-    saved = rb._SLOPE_KERNEL
-    rb._SLOPE_KERNEL = False  # the numpy rows
-    try:
-        p2, c2 = slope_dp(C, start_ok, end_ok, k)
-    except CorrespondenceError:
-        p2 = None
-    finally:
-        rb._SLOPE_KERNEL = saved
+    from retime.jit import without_numba
+
+    with without_numba():  # the numpy rows
+        try:
+            p2, c2 = slope_dp(C, start_ok, end_ok, k)
+        except CorrespondenceError:
+            p2 = None
     assert (p1 is None) == (p2 is None)
     if p1 is None:  # no path within the slope limit: both engines say so
         return
@@ -176,11 +175,8 @@ def test_cost_matrix_engines_agree():
     M, X = rng.normal(size=(30, 2)) * 100, rng.normal(size=(45, 2)) * 100
     tM, tX = rng.normal(size=(30, 2)), rng.normal(size=(45, 2))
     a = rb.cost_matrix(M, X, tM, tX, 1e-4, 0.02)
-    saved = dict(rb._COST_KERNELS)
-    rb._COST_KERNELS[True] = False  # the numpy fallback
-    try:
+    from retime.jit import without_numba
+
+    with without_numba():  # the numpy fallback
         b = rb.cost_matrix(M, X, tM, tX, 1e-4, 0.02)
-    finally:
-        rb._COST_KERNELS.clear()
-        rb._COST_KERNELS.update(saved)
     np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12)

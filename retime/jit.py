@@ -1,0 +1,82 @@
+"""numba, optional: the one place that knows whether it is installed, and compiles kernels with a cache.
+
+The core runs without numba (numpy 1.26 or later is enough): every
+compiled kernel has a numpy fallback beside it that gives the same result.
+A module asks for its kernels with :func:`compiled`, which builds them
+once per process when numba is installed and answers None otherwise; the
+caller then takes its numpy path.  :func:`without_numba` makes every
+:func:`compiled` answer None for a while (tests compare the two paths).
+"""
+
+from __future__ import annotations
+
+from contextlib import contextmanager
+from typing import Any, Callable, Iterator, TypeVar
+
+T = TypeVar("T")
+
+_AVAILABLE: bool | None = None
+_BUILT: dict[tuple[Callable[..., Any], tuple], Any] = {}
+_OFF = 0
+
+
+def numba_available() -> bool:
+    """Whether numba can be imported (asked once per process)."""
+    global _AVAILABLE
+    if _AVAILABLE is None:
+        try:
+            import numba  # noqa: F401
+        except ImportError:  # pragma: no cover - numba is a dependency; this is the fallback
+            _AVAILABLE = False
+        else:
+            _AVAILABLE = True
+    return _AVAILABLE
+
+
+def njit_cached(fn: Callable[..., Any]) -> Callable[..., Any]:
+    """``numba.njit`` with an on-disk cache where one can be written (else compiled per process).
+
+    Only to be called when :func:`numba_available` (inside a ``build`` given to :func:`compiled`).
+    """
+    import numba
+
+    try:
+        return numba.njit(cache=True, nogil=True)(fn)
+    except (OSError, RuntimeError):  # pragma: no cover - a read-only install without a user cache directory
+        return numba.njit(nogil=True)(fn)
+
+
+def compiled(build: Callable[..., T], *args: Any) -> T | None:
+    """``build(*args)``, once per process, when numba is installed; None without numba.
+
+    Parameters
+    ----------
+    build : callable
+        Makes the kernel(s) with :func:`njit_cached`; called at most once per ``args``.
+    *args
+        Hashable variants (e.g. the points' dimension).
+
+    Returns
+    -------
+    The kernel(s), or None: take the numpy path.
+    """
+    if _OFF or not numba_available():
+        return None
+    key = (build, args)
+    if key not in _BUILT:
+        _BUILT[key] = build(*args)
+    return _BUILT[key]
+
+
+@contextmanager
+def without_numba() -> Iterator[None]:
+    """Within the block :func:`compiled` answers None, so every kernel takes its numpy path."""
+    global _OFF
+    _OFF += 1
+    try:
+        yield
+    finally:
+        _OFF -= 1
+
+
+__all__ = ["numba_available", "njit_cached", "compiled", "without_numba"]
