@@ -15,7 +15,7 @@ something on a noisy shared host):
    (what the transport could hand over in bulk);
 3. ``PenDecoder.decode``: a list of ``bytes`` as the read thread collects
    them, mixed with reports of another id (ignored), i.e. what
-   :meth:`capture.devices.hid.HidTabletDevice.read` does per batch;
+   :meth:`capture.hid.device.HidTabletDevice.read` does per batch;
 4. the same with a batch of 8 reports per call (one 1 ms poll of a
    high-rate tablet), the per-call overhead included;
 5. a per-report pure-Python loop (``Field.extract`` for X, Y, pressure),
@@ -39,7 +39,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from capture.hid.descriptor import DIG_TIP_PRESSURE, GD_X, GD_Y, parse_descriptor  # noqa: E402
 from capture.hid.pen import PenDecoder  # noqa: E402
-from capture.hid.simulated import BUILTIN_DESCRIPTORS, builtin_tablet, demo_trajectory, encode_trajectory  # noqa: E402
+from capture.hid.sim import BUILTIN_DESCRIPTORS, builtin_tablet, demo_trajectory, encode_trajectory  # noqa: E402
 from capture.samples import SAMPLE_DTYPE  # noqa: E402
 from timing import best_of  # noqa: E402  (benchmarks/timing.py)
 

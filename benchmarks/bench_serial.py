@@ -30,8 +30,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from capture.clock import HostClock  # noqa: E402
 from capture.registry import open_device  # noqa: E402
-from capture.serialdev import isdv4, lines, wacom4  # noqa: E402
-from capture.serialdev.emulators import ISDV4Emulator, LineEmulator, Wacom4Emulator  # noqa: E402
+from capture.serial import isdv4, lines, wacom4  # noqa: E402
+from capture.serial.sim import ISDV4Emulator, LineEmulator, Wacom4Emulator  # noqa: E402
 
 
 def stream(proto: str, n: int, rng: np.random.Generator) -> bytes:

@@ -12,7 +12,7 @@ textured background, mild noise, lens distortion), then measures:
 * tracker: :meth:`track` alone on the decoded frames (frames per second,
   milliseconds per frame);
 * device: the whole ``wand:`` driver on the same frames served by a
-  :class:`~capture.wand.simulator.SimulatedCapture` (transport, stamping,
+  :class:`~capture.wand.sim.SimulatedCapture` (transport, stamping,
   sample building, stream statistics), with the tracker's share of its time;
 * lost fps: the tracker on frames without the marker (every frame a
   full-frame search: the slow case);
@@ -35,8 +35,8 @@ import cv2
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from capture.devices.wand import WandDevice  # noqa: E402
-from capture.wand.simulator import SimulatedCapture, Trajectory, WandScene, default_camera, write_video  # noqa: E402
+from capture.wand.device import WandDevice  # noqa: E402
+from capture.wand.sim import SimulatedCapture, Trajectory, WandScene, default_camera, write_video  # noqa: E402
 from capture.wand.tracking import ArucoTracker, BlobTracker  # noqa: E402
 
 CASES = {

@@ -1,6 +1,7 @@
 """Open any device by URL, in the manner of pyserial's ``serial_for_url``.
 
-Built-in schemes live one per module in :mod:`capture.devices` and are
+Built-in schemes live one per package, each device in ``capture/<scheme>/device.py``
+(:mod:`capture.hid.device`, :mod:`capture.serial.device`...), and are
 imported only when used (so ``sim:`` never imports pygame).  Third-party
 packages add schemes through the entry-point group ``perftime.schemes``::
 
@@ -9,6 +10,13 @@ packages add schemes through the entry-point group ``perftime.schemes``::
 
 The entry-point name is the scheme; the object is a :class:`~capture.device.Device`
 subclass.  :func:`register_scheme` registers one at run time.
+
+perftime's own ``replay:`` scheme comes through that group too (its
+``pyproject.toml`` registers ``replay = "replay.device:ReplayDevice"``): the
+``replay`` package sits above ``capture`` and ``capture`` names nothing above
+itself.  So an uninstalled source tree has no ``replay:``; the unknown-scheme
+error then says that perftime's entry points are missing and how to install
+them.
 """
 
 from __future__ import annotations
@@ -23,14 +31,16 @@ from capture.errors import CaptureError, DeviceURLError
 
 ENTRY_POINT_GROUP = "perftime.schemes"
 
+#: the distribution whose own schemes (``replay:``) come through :data:`ENTRY_POINT_GROUP`
+DISTRIBUTION = "perftime"
+
 #: built-in schemes: name -> "module:Class"
 BUILTIN_SCHEMES: dict[str, str] = {
-    "mouse": "capture.devices.mouse:MouseDevice",
-    "sim": "capture.devices.sim:SimDevice",
-    "hid": "capture.devices.hid:HidTabletDevice",
-    "replay": "replay.device:ReplayDevice",
-    "wand": "capture.devices.wand:WandDevice",
-    "serial": "capture.devices.serial:SerialDevice",
+    "mouse": "capture.mouse.device:MouseDevice",
+    "sim": "capture.sim.device:SimDevice",
+    "hid": "capture.hid.device:HidTabletDevice",
+    "wand": "capture.wand.device:WandDevice",
+    "serial": "capture.serial.device:SerialDevice",
 }
 
 _runtime: dict[str, str | type[Device]] = {}
@@ -63,6 +73,20 @@ def _entry_points() -> dict[str, metadata.EntryPoint]:
     except Exception:  # a broken installed distribution must not break capture
         return {}
     return {ep.name.lower(): ep for ep in eps}
+
+
+def _missing_group_hint() -> str:
+    """``""``, or why perftime's own schemes (``replay:``) are unknown: its entry points are not installed."""
+    try:
+        dist = metadata.distribution(DISTRIBUTION)
+        if any(ep.group == ENTRY_POINT_GROUP for ep in dist.entry_points):
+            return ""
+    except metadata.PackageNotFoundError:
+        pass
+    return (
+        f"; the entry-point group {ENTRY_POINT_GROUP!r} lacks perftime's own schemes (replay: among them): "
+        "perftime is not installed, run 'python -m pip install -e .' in its source tree"
+    )
 
 
 def known_schemes() -> dict[str, str]:
@@ -114,7 +138,7 @@ def scheme_class(name: str) -> type[Device]:
     eps = _entry_points()
     if key in eps:
         return _load(key, eps[key], f"entry point group {ENTRY_POINT_GROUP}")
-    raise DeviceURLError(f"unknown device scheme {name!r}")
+    raise DeviceURLError(f"unknown device scheme {name!r}{_missing_group_hint()}")
 
 
 def describe_schemes() -> str:
@@ -168,7 +192,7 @@ def open_device(url: str, *, clock: HostClock | None = None, do_open: bool = Tru
         raise DeviceURLError(
             f"{url!r}: unknown device scheme {parsed.scheme!r}; known schemes: "
             f"{', '.join(s + ':' for s in known_schemes())} (a device URL reads {URL_GRAMMAR}; "
-            "see 'perftime devices' for every scheme's options)"
+            f"see 'perftime devices' for every scheme's options){_missing_group_hint()}"
         ) from None
     dev = cls.from_url(parsed, clock=clock)
     if do_open:

@@ -20,21 +20,21 @@ This module replaces the subjects with the human performer model
 Devices (each starts from the performer's exact take, ``PerformedTake``):
 
 ``sim``
-    :class:`capture.devices.sim.SimDevice` streams the take (``performer``
+    :class:`capture.sim.device.SimDevice` streams the take (``performer``
     mode) with a simulated device clock (``devclock=1``: 50 ppm drift, late
     arrival, mapped back by a :class:`~capture.clock.ClockMapping`) and
     0.3 px position noise; the samples read are the take.
 ``mouse-sim``
     The take, performed at a mouse's 125 Hz, becomes pygame ``MOUSEMOTION``
     events (whole pixels, left button held, SDL millisecond timestamps) that
-    a 60 Hz application loop hands to :meth:`capture.devices.mouse.MouseDevice.feed`
+    a 60 Hz application loop hands to :meth:`capture.mouse.device.MouseDevice.feed`
     on a simulated host clock; the device maps the millisecond ticks onto the
     host clock (:class:`~capture.clock.ClockMapping`) as it does for a real
     mouse.  It opens a pygame window (``SDL_VIDEODRIVER=dummy`` when no
     driver is set).
 ``hid-sim``
     The take is mapped onto the active area of a simulated XP-Pen Deco L
-    (a real report descriptor, :func:`capture.hid.simulated.builtin_tablet`),
+    (a real report descriptor, :func:`capture.hid.sim.builtin_tablet`),
     encoded into HID report bytes at 200 Hz and decoded by the pen parser
     (:class:`capture.hid.pen.PenDecoder`), report times kept as a
     hid-recorder capture keeps them; millimetres are mapped back to the
@@ -42,7 +42,7 @@ Devices (each starts from the performer's exact take, ``PerformedTake``):
     not run: it paces reports in real time, a take's length per take.
 ``wand-sim``
     The take is placed on a plane 0.6 m in front of a simulated webcam
-    (:mod:`capture.wand.simulator`, 320x240, lens distortion), a bright ball
+    (:mod:`capture.wand.sim`, 320x240, lens distortion), a bright ball
     rendered on it at 30 frames/s and found by the blob tracker
     (:class:`capture.wand.tracking.BlobTracker`); its image position, undone
     through the camera model onto that plane, is mapped back to pixels.
@@ -354,7 +354,7 @@ def perform_scene(subject: Subject, sc: StudyScene, device: str = "sim", rate: f
 
 def _through_sim(take: PerformedTake, path: np.ndarray, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """Stream ``take`` through the simulated device (device clock, late arrival, noise) and read it back."""
-    from capture.devices.sim import SimDevice
+    from capture.sim.device import SimDevice
 
     dev = SimDevice.from_path(path, name="study", performer="careful", realtime=False, duration=0.0,
                               rate=take.rate, seed=seed % 2**31, devclock=True, drift=50.0, latency=0.002,
@@ -405,7 +405,7 @@ def _through_mouse(take: PerformedTake, viewport: tuple[int, int], poll: float =
     os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
     import pygame as pg
 
-    from capture.devices.mouse import MouseDevice
+    from capture.mouse.device import MouseDevice
 
     clock = _SimulatedHostClock()
     W, H = viewport
@@ -431,7 +431,7 @@ def _through_mouse(take: PerformedTake, viewport: tuple[int, int], poll: float =
 def _through_hid(take: PerformedTake, viewport: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
     """Encode ``take`` as report bytes of a simulated tablet and decode them with the pen parser."""
     from capture.hid.pen import PenDecoder
-    from capture.hid.simulated import PenTrajectory, builtin_tablet, encode_trajectory
+    from capture.hid.sim import PenTrajectory, builtin_tablet, encode_trajectory
 
     _, _, lay = builtin_tablet("xppen-deco-l", realtime=False)
     wmm, hmm = float(lay.width or 254.0), float(lay.height or 152.4)
@@ -453,7 +453,7 @@ def _through_hid(take: PerformedTake, viewport: tuple[int, int]) -> tuple[np.nda
 
 def _through_wand(take: PerformedTake, viewport: tuple[int, int], seed: int) -> tuple[np.ndarray, np.ndarray]:
     """Render a ball following ``take`` to a simulated webcam at 30 frames/s and track it."""
-    from capture.wand.simulator import Trajectory, WandScene, default_camera
+    from capture.wand.sim import Trajectory, WandScene, default_camera
     from capture.wand.tracking import BlobTracker
 
     cam = default_camera((320, 240))  # a small webcam image: a quarter of the pixels to render and search

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from capture import open_device
-from capture.devices.sim import SHAPES, SimDevice
+from capture.sim.device import SHAPES, SimDevice
 from capture.samples import FLAG_CONTACT, FLAG_IN_RANGE, FLAG_VALID, SAMPLE_DTYPE
 
 

@@ -174,6 +174,58 @@ def test_third_party_scheme_through_entry_points(tmp_path, monkeypatch):
     sys.modules.pop("perftime_fakeplugin", None)
 
 
+def test_replay_comes_through_the_entry_point_group():
+    from capture import registry
+    from replay.device import ReplayDevice
+
+    assert "replay" not in registry.BUILTIN_SCHEMES
+    assert known_schemes()["replay"] == "entry point replay.device:ReplayDevice"
+    assert scheme_class("replay") is ReplayDevice
+
+
+def test_capture_names_nothing_above_itself():
+    import ast
+    import pathlib
+
+    from capture import registry
+
+    higher = {"replay", "perftime", "retime"}
+    root = pathlib.Path(capture.__file__).parent
+    for path in sorted(root.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                names = [node.module or ""]
+            else:
+                continue
+            assert not {n.split(".")[0] for n in names} & higher, (path, names)
+    assert all(target.startswith("capture.") for target in registry.BUILTIN_SCHEMES.values())
+
+
+def test_missing_entry_point_group_is_a_clear_error(monkeypatch):
+    from importlib import metadata
+
+    from capture import registry
+
+    def no_dist(name):
+        raise metadata.PackageNotFoundError(name)
+
+    monkeypatch.setattr(registry, "_entry_points", lambda: {})
+    monkeypatch.setattr(registry.metadata, "distribution", no_dist)
+    with pytest.raises(DeviceURLError) as ei:
+        open_device("replay://take.perf")
+    msg = str(ei.value)
+    assert "unknown device scheme 'replay'" in msg and "'perftime.schemes'" in msg
+    assert "pip install -e ." in msg and "\n" not in msg
+    with pytest.raises(DeviceURLError, match="pip install -e"):
+        scheme_class("replay")
+    monkeypatch.undo()
+    with pytest.raises(DeviceURLError) as ei:  # installed: an unknown scheme is just unknown
+        open_device("nosuch:")
+    assert "pip install" not in str(ei.value)
+
+
 def test_device_state_errors():
     dev = open_device("sim://line?realtime=0", do_open=False)
     with pytest.raises(CaptureError, match="open"):
@@ -188,7 +240,7 @@ def test_device_state_errors():
 
 
 def test_keyword_options_are_checked_too():
-    from capture.devices.sim import SimDevice
+    from capture.sim.device import SimDevice
 
     with pytest.raises(DeviceURLError, match="unknown option"):
         SimDevice(colour="red")

@@ -18,13 +18,13 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from capture.devices.hid import HidTabletDevice
+from capture.hid.device import HidTabletDevice
 from capture.hid.descriptor import parse_descriptor
 from capture.hid.errors import CaptureFileError, ProfileError, ReportError
 from capture.hid.pen import PenDecoder, PenLayout, layouts_from_descriptor
 from capture.hid.quirks import QUIRKS_PATH, apply_quirks, layout_from_spec, load_quirks, resolve_layouts, validate_quirks
 from capture.hid.recording import decode_capture, write_capture
-from capture.hid.simulated import FakeHidBackend, FakeHidDevice, PenTrajectory, demo_trajectory, encode_trajectory
+from capture.hid.sim import FakeHidBackend, FakeHidDevice, PenTrajectory, demo_trajectory, encode_trajectory
 from capture.samples import FLAG_CONTACT, FLAG_IN_RANGE
 from test_hid_helpers import DESCRIPTORS, FIXTURES
 from _devices import read_until

@@ -8,7 +8,7 @@ import pytest
 from capture.hid.descriptor import parse_descriptor
 from capture.hid.errors import HidError
 from capture.hid.pen import PenDecoder, layouts_from_descriptor, strokes
-from capture.hid.simulated import FakeHidBackend, builtin_tablet, demo_trajectory, simulated_tablet
+from capture.hid.sim import FakeHidBackend, builtin_tablet, demo_trajectory, simulated_tablet
 from capture.samples import FLAG_CONTACT, FLAG_ERASER, FLAG_IN_RANGE
 from test_hid_helpers import descriptor_files, ids_of, rel
 

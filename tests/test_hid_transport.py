@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 
 from capture import open_device
-from capture.devices.hid import UDEV_RULE, HidTabletDevice, load_hidapi
+from capture.hid.device import UDEV_RULE, HidTabletDevice, load_hidapi
 from capture.errors import CaptureError, DeviceDisconnectedError, DeviceNotFoundError, DeviceURLError
 from capture.hid.errors import HidAccessError
 from capture.hid.pen import PenDecoder, strokes
 from capture.hid.recording import read_capture
-from capture.hid.simulated import FakeHidBackend, FakeHidDevice, builtin_tablet, simulated_tablet
+from capture.hid.sim import FakeHidBackend, FakeHidDevice, builtin_tablet, simulated_tablet
 from capture.registry import scheme_class
 from capture.samples import FLAG_CONTACT, FLAG_IN_RANGE
 from test_hid_helpers import CAPTURES, descriptor_files, rel
@@ -138,7 +138,7 @@ def test_init_report_is_sent_for_a_vendor_layout_profile(monkeypatch) -> None:
     cap = read_capture(PENPARTNER)
     pp = profiles.find_profile(0x56A, 0x61)
     with_init = dataclasses.replace(pp, init_report=("feature", b"\x02\x02"))
-    monkeypatch.setattr("capture.devices.hid.find_profile", lambda *a, **k: with_init)
+    monkeypatch.setattr("capture.hid.device.find_profile", lambda *a, **k: with_init)
     fake = FakeHidDevice(cap.descriptor, cap.reports[:50], None, vendor_id=0x56A, product_id=0x61)
     dev = HidTabletDevice("hid://056a:0061", target=("ids", 0x56A, 0x61), backend=FakeHidBackend([fake])).open()
     try:
@@ -262,7 +262,7 @@ def test_enumerate_lists_sim_and_does_not_fail() -> None:
 def test_enumerate_describes_known_tablets(monkeypatch) -> None:
     fake, backend = _tablet()
     fake.vendor_id, fake.product_id = 0x056A, 0x0061
-    monkeypatch.setattr("capture.devices.hid.load_hidapi", lambda: backend)
+    monkeypatch.setattr("capture.hid.device.load_hidapi", lambda: backend)
     found = HidTabletDevice.enumerate()
     assert any(line.startswith("hid://056a:0061") and "wacom-056a-0061" in line for line in found)
 

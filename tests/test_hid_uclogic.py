@@ -9,12 +9,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from capture.devices.hid import HidTabletDevice
+from capture.hid.device import HidTabletDevice
 from capture.errors import DeviceNotFoundError
 from capture.hid.descriptor import parse_descriptor
 from capture.hid.errors import ReportError
 from capture.hid.pen import layouts_from_descriptor
-from capture.hid.simulated import FakeHidBackend, simulated_uclogic_tablet
+from capture.hid.sim import FakeHidBackend, simulated_uclogic_tablet
 from capture.hid.uclogic import (
     descriptor_text,
     encode_params,

@@ -11,11 +11,11 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from capture.devices.hid import HidTabletDevice
+from capture.hid.device import HidTabletDevice
 from capture.errors import DeviceNotFoundError
 from capture.hid.errors import ReportError
 from capture.hid.profiles import find_profile, load_profiles, validate_profiles, PROFILES_PATH
-from capture.hid.simulated import FakeHidBackend, demo_trajectory, simulated_vendor_tablet
+from capture.hid.sim import FakeHidBackend, demo_trajectory, simulated_vendor_tablet
 from capture.hid.vendor import VENDOR_LAYOUTS, UCLogicV2, VendorPenDecoder, VendorScale, XPPenV1
 from capture.samples import FLAG_CONTACT, FLAG_ERASER, FLAG_IN_RANGE
 from test_hid_helpers import DESCRIPTORS, FIXTURES
@@ -301,7 +301,7 @@ def test_init_report_resent_after_unplug_and_replug() -> None:
 def test_descriptor_pen_interface_never_gets_an_init_report() -> None:
     # a Huion 256c:0066 interface whose descriptor describes the pen (HID compatibility report) is read as
     # described, without switching the tablet (which would change the report format under us)
-    from capture.hid.simulated import simulated_tablet
+    from capture.hid.sim import simulated_tablet
 
     prof = find_profile(0x256C, 0x0066)
     fake, _, _ = simulated_tablet(_descriptor("0003_256C_0066.0017.hid.bin"), vendor_id=0x256C, product_id=0x0066, duration=0.2)

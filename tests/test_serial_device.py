@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 
 from capture.device import split_url
-from capture.devices.serial import SerialDevice
+from capture.serial.device import SerialDevice
 from capture.errors import CaptureError, DeviceNotFoundError, DeviceURLError
 from capture.registry import known_schemes, open_device
-from capture.serialdev import lines
-from capture.serialdev.emulators import Wacom4Emulator
+from capture.serial import lines
+from capture.serial.sim import Wacom4Emulator
 
 
 def build(url: str) -> SerialDevice:
@@ -26,7 +26,7 @@ def build(url: str) -> SerialDevice:
 def test_registered_and_listed() -> None:
     assert "serial" in known_schemes()
     found = SerialDevice.enumerate()
-    assert isinstance(found, list) and any("emulators" in f for f in found)
+    assert isinstance(found, list) and any("capture.serial.sim" in f for f in found)
 
 
 @pytest.mark.parametrize(

@@ -10,9 +10,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from capture.samples import FLAG_CONTACT, FLAG_ERASER, FLAG_IN_RANGE, FLAG_VALID, SAMPLE_DTYPE
-from capture.serialdev import isdv4, lines, wacom4
-from capture.serialdev.emulators import uart_resample
-from capture.serialdev.framing import PacketParser
+from capture.serial import isdv4, lines, wacom4
+from capture.serial.sim import uart_resample
+from capture.serial.framing import PacketParser
 
 FIXTURES = Path(__file__).parent / "fixtures" / "serial"
 FUZZ = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])

@@ -15,8 +15,8 @@ from capture.clock import HostClock
 from capture.errors import CaptureError
 from capture.registry import open_device
 from capture.samples import FLAG_CONTACT
-from capture.serialdev import isdv4
-from capture.serialdev.emulators import ISDV4Emulator, LineEmulator, PtyEmulator, Wacom4Emulator, figure8
+from capture.serial import isdv4
+from capture.serial.sim import ISDV4Emulator, LineEmulator, PtyEmulator, Wacom4Emulator, figure8
 
 DEADLINE = 60.0
 EMULATORS = {"isdv4": ISDV4Emulator, "wacom4": Wacom4Emulator, "lines": LineEmulator}
@@ -177,7 +177,7 @@ def test_wacom4_model_sets_pressure_bits() -> None:
 
 
 def test_lines_without_header_fall_back_to_defaults() -> None:
-    from capture.serialdev import lines
+    from capture.serial import lines
 
     cfg = lines.LineConfig(fields=("t", "x", "y", "p", "b"))
     n = 100

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from capture import open_device
-from capture.devices.sim import SimDevice
+from capture.sim.device import SimDevice
 from capture.errors import DeviceURLError
 from capture.samples import SAMPLE_DTYPE
 

@@ -11,13 +11,13 @@ import pytest
 cv2 = pytest.importorskip("cv2")
 
 from capture import open_device  # noqa: E402
-from capture.devices.wand import FLAG_WAND_FOUND, FLAG_WAND_LOST, WandDevice  # noqa: E402
+from capture.wand.device import FLAG_WAND_FOUND, FLAG_WAND_LOST, WandDevice  # noqa: E402
 from capture.errors import CaptureError  # noqa: E402
 from capture.samples import FLAG_VALID  # noqa: E402
 from capture.wand.calibration import Board, BoardDetector, calibrate  # noqa: E402
 from capture.wand.camera import CameraModel, load_calibration, save_calibration  # noqa: E402
 from capture.wand.errors import CalibrationFileError, MarkerNeverSeenError, VideoSourceError  # noqa: E402
-from capture.wand.simulator import SimulatedCapture, Trajectory, WandScene, default_camera, render_board_views, write_video  # noqa: E402
+from capture.wand.sim import SimulatedCapture, Trajectory, WandScene, default_camera, render_board_views, write_video  # noqa: E402
 from perftime.cli import main  # noqa: E402
 
 CAM = default_camera()

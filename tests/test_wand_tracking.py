@@ -7,7 +7,7 @@ import pytest
 
 cv2 = pytest.importorskip("cv2")
 
-from capture.wand.simulator import Trajectory, WandScene, default_camera  # noqa: E402
+from capture.wand.sim import Trajectory, WandScene, default_camera  # noqa: E402
 from capture.wand.tracking import ArucoTracker, BlobTracker, WindowSmoother, ball_from_blob, square_centre  # noqa: E402
 
 CAM = default_camera()

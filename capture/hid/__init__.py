@@ -1,5 +1,6 @@
-"""Pen tablets over HID: pure parsing and decoding, profiles, captures, simulated devices.
+"""``hid:`` — pen tablets over HID: the transport, pure parsing and decoding, profiles, captures, the simulator.
 
+- :mod:`capture.hid.device` — the ``hid:`` device (hidapi I/O, threads, reconnects);
 - :mod:`capture.hid.descriptor` — HID report descriptor parser (bytes → fields);
 - :mod:`capture.hid.pen` — pen layouts and the report decoder (bytes → samples in mm);
 - :mod:`capture.hid.vendor` — vendor-mode report layouts (Huion v2, XP-Pen) the descriptor does not describe;
@@ -7,11 +8,10 @@
 - :mod:`capture.hid.quirks` — ways real tablets depart from their descriptors, as data (``quirks.json``);
 - :mod:`capture.hid.uclogic` — the UC-Logic / Huion protocol: pen parameters from USB string descriptors;
 - :mod:`capture.hid.recording` — hid-recorder captures (read, write, decode);
-- :mod:`capture.hid.simulated` — a fake hidapi device from a real descriptor;
+- :mod:`capture.hid.sim` — the simulator: a fake hidapi device from a real descriptor;
 - :mod:`capture.hid.errors` — the exception family (all :class:`~capture.errors.CaptureError`).
 
-The transport (hidapi, threads, reconnects) is :mod:`capture.devices.hid`; nothing here
-opens a device.
+Only :mod:`capture.hid.device` opens a device; every other module is pure.
 """
 
 from capture.hid.descriptor import Field, Report, ReportDescriptor, parse_descriptor

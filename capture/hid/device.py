@@ -55,7 +55,7 @@ from capture.hid.pen import PenDecoder, PenLayout
 from capture.hid.profiles import Profile, find_profile, load_profiles
 from capture.hid.quirks import resolve_layouts
 from capture.hid.recording import read_capture, write_capture
-from capture.hid.simulated import BUILTIN_DESCRIPTORS, BUILTIN_UCLOGIC, FakeHidBackend, FakeHidDevice, builtin_tablet, simulated_tablet
+from capture.hid.sim import BUILTIN_DESCRIPTORS, BUILTIN_UCLOGIC, FakeHidBackend, FakeHidDevice, builtin_tablet, simulated_tablet
 from capture.hid.uclogic import STRING_V1, STRING_V2, UCLOGIC_VENDOR_IDS, UCLogicParams, descriptor_text, read_params, v1_pen_layout
 from capture.hid.vendor import UCLogicV2, VendorPenDecoder, VendorScale
 from capture.info import DeviceInfo
@@ -153,7 +153,7 @@ class HidTabletDevice(Device):
         ``("ids", vid, pid)``, ``("path", path)``, ``("sim", None)`` or ``("capture", path)``.
     backend : module-like, optional
         Something with ``enumerate()`` and ``device()`` like the ``hid``
-        module (tests pass a :class:`~capture.hid.simulated.FakeHidBackend`);
+        module (tests pass a :class:`~capture.hid.sim.FakeHidBackend`);
         hidapi by default.
     clock : HostClock, optional
     **options

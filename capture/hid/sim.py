@@ -6,7 +6,7 @@ package (``open``, ``open_path``, ``read``, ``get_report_descriptor``,
 ``close``): it hands out a *real* report descriptor and report bytes in the
 format that descriptor declares, encoding a pen trajectory (hover, touch,
 pressure, tilt, buttons, out of range).  The transport
-(:mod:`capture.devices.hid`) and the decoder (:mod:`capture.hid.pen`) then
+(:mod:`capture.hid.device`) and the decoder (:mod:`capture.hid.pen`) then
 run exactly the code they run for a real tablet.
 
 :class:`FakeHidBackend` stands in for the ``hid`` module (``enumerate`` and

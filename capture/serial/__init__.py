@@ -1,26 +1,28 @@
-"""Serial-line input devices: pure wire-format parsers and pty emulators.
+"""``serial:`` — serial-line input devices: the transport, pure wire-format parsers and pty emulators.
 
 Modules
 -------
+device
+    The ``serial:`` device: pyserial transport, host-clock stamping, reconnects.
 framing
-    What every parser shares: :class:`~capture.serialdev.framing.ParseCounts`
+    What every parser shares: :class:`~capture.serial.framing.ParseCounts`
     (garbage, truncated and bad packets) and the
-    :class:`~capture.serialdev.framing.Parsed` result of one ``feed``.
+    :class:`~capture.serial.framing.Parsed` result of one ``feed``.
 isdv4
     Wacom ISDV4 (TabletPC, W8001): query reply, pen and touch packets.
 wacom4
     Wacom Protocol IV (ArtPad, ArtZ, UltraPad...): 7-byte packets, ASCII replies.
 lines
     The perftime line protocol for home-made devices (``docs/line-protocol.md``).
-emulators
-    Devices simulated at the wire: they write real protocol bytes into a
+sim
+    The simulator: devices simulated at the wire: they write real protocol bytes into a
     pseudo-terminal that the driver opens through pyserial.
 
 The parsers are pure (``bytes -> samples``, no I/O, no clock): the transport
-in :mod:`capture.devices.serial` reads the port, stamps the bytes with the
+in :mod:`capture.serial.device` reads the port, stamps the bytes with the
 host clock and turns packet offsets into times.
 """
 
-from capture.serialdev.framing import Parsed, ParseCounts, PacketParser
+from capture.serial.framing import Parsed, ParseCounts, PacketParser
 
 __all__ = ["Parsed", "ParseCounts", "PacketParser"]

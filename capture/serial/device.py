@@ -12,7 +12,7 @@ URLs::
 The transport is split from the parsing, as everywhere in :mod:`capture`: a
 reader thread reads the port and stamps every piece of bytes with the host
 clock the moment the read returns; the pure parsers of
-:mod:`capture.serialdev` turn bytes into samples and report, for each
+:mod:`capture.serial` turn bytes into samples and report, for each
 packet, the stream offset of its first byte.  A packet's time is the time
 its first byte arrived: the arrival of the piece holding that byte, less
 the wire time (10 bits per byte at the port's rate) of the bytes after it
@@ -28,7 +28,7 @@ the arrival times), restarted when the device clock runs backwards.
 Bad input never stops a take: garbage between packets, truncated packets,
 impossible values and lines that do not parse are dropped and counted
 (:attr:`SerialDevice.counts`, logged at the end of a take on the
-``capture.devices.serial`` logger, as a warning when anything went wrong).
+``capture.serial.device`` logger, as a warning when anything went wrong).
 A disconnect (pyserial's "device reports readiness to read but returned no
 data", or any read error) closes the port and retries it with backoff for
 ``reconnect`` seconds, redoing the protocol's handshake; the samples read
@@ -52,8 +52,8 @@ from capture.device import Device, Option, ParsedURL
 from capture.errors import CaptureError, DeviceNotFoundError, DeviceURLError
 from capture.info import DeviceInfo
 from capture.samples import SAMPLE_DTYPE, empty_samples
-from capture.serialdev import isdv4, lines, wacom4
-from capture.serialdev.framing import PacketParser, Parsed
+from capture.serial import isdv4, lines, wacom4
+from capture.serial.framing import PacketParser, Parsed
 
 log = logging.getLogger(__name__)
 
@@ -181,7 +181,7 @@ class SerialDevice(Device):
         for p in sorted(list_ports.comports(), key=lambda p: p.device):
             desc = ", ".join(x for x in (p.description, p.hwid) if x and x != "n/a")
             out.append(f"serial://{p.device}?protocol=isdv4|wacom4|lines" + (f"  ({desc})" if desc else ""))
-        out.append("(simulated: python -m capture.serialdev.emulators isdv4|wacom4|lines prints a port to open)")
+        out.append("(simulated: python -m capture.serial.sim isdv4|wacom4|lines prints a port to open)")
         return out
 
     # -- counts ------------------------------------------------------------------------

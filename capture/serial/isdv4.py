@@ -38,7 +38,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from capture.samples import FLAG_CONTACT, FLAG_ERASER, FLAG_IN_RANGE, FLAG_VALID
-from capture.serialdev.framing import NAN, HeaderFramedParser
+from capture.serial.framing import NAN, HeaderFramedParser
 
 CMD_STOP = b"0"
 CMD_START = b"1"

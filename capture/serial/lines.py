@@ -38,7 +38,7 @@ from typing import Any
 
 from capture.info import UNITS
 from capture.samples import FLAG_CONTACT, FLAG_IN_RANGE, FLAG_VALID
-from capture.serialdev.framing import NAN, PacketParser, Parsed
+from capture.serial.framing import NAN, PacketParser, Parsed
 
 MAGIC = "#perftime-lines"
 VERSION = 1

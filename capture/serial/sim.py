@@ -37,7 +37,7 @@ Every packet sent is recorded in :attr:`PtyEmulator.sent` (values, whether
 it left intact, the host time it was written), which is what the tests
 compare the driver's samples with.
 
-Run ``python -m capture.serialdev.emulators isdv4`` (or ``wacom4``,
+Run ``python -m capture.serial.sim isdv4`` (or ``wacom4``,
 ``lines``) to get a simulated tablet to record from.
 """
 
@@ -60,7 +60,7 @@ from typing import Any
 import numpy as np
 
 from capture.clock import HostClock
-from capture.serialdev import isdv4, lines, wacom4
+from capture.serial import isdv4, lines, wacom4
 
 _SPEEDS = {getattr(termios, f"B{b}"): b for b in (1200, 2400, 4800, 9600, 19200, 38400, 57600, 115200, 230400) if hasattr(termios, f"B{b}")}
 
@@ -759,8 +759,8 @@ EMULATORS: dict[str, type[PtyEmulator]] = {"isdv4": ISDV4Emulator, "wacom4": Wac
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m capture.serialdev.emulators PROTOCOL``: run an emulator until interrupted."""
-    ap = argparse.ArgumentParser(prog="python -m capture.serialdev.emulators", description=__doc__.split("\n\n")[0])
+    """``python -m capture.serial.sim PROTOCOL``: run an emulator until interrupted."""
+    ap = argparse.ArgumentParser(prog="python -m capture.serial.sim", description=__doc__.split("\n\n")[0])
     ap.add_argument("protocol", choices=sorted(EMULATORS))
     ap.add_argument("--rate", type=float, default=200.0, help="packets per second")
     ap.add_argument("--garbage", type=float, default=0.0, help="probability of a garbage burst before a packet")

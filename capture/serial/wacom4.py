@@ -32,7 +32,7 @@ import re
 from dataclasses import dataclass
 
 from capture.samples import FLAG_CONTACT, FLAG_ERASER, FLAG_IN_RANGE, FLAG_VALID
-from capture.serialdev.framing import NAN, HeaderFramedParser
+from capture.serial.framing import NAN, HeaderFramedParser
 
 PACKET_LENGTH = 7
 BAUD = 9600

@@ -1,12 +1,11 @@
-"""The webcam wand: trackers, camera models, calibration and a rendering simulator.
+"""``wand:`` — the webcam wand: the device, trackers, camera models, calibration and a rendering simulator.
 
+* :mod:`capture.wand.device` — the ``wand:`` device (video source, capture thread, stamping).
 * :mod:`capture.wand.tracking` — pure ``frame -> Observation`` trackers
   (ArUco, colour/bright blob), smoothing.
 * :mod:`capture.wand.camera` — intrinsics and OpenCV YAML calibration files.
 * :mod:`capture.wand.calibration` — chessboard / ChArUco calibration.
-* :mod:`capture.wand.simulator` — a virtual camera that renders the wand.
-
-The device itself is :class:`capture.devices.wand.WandDevice` (``wand:`` URLs).
+* :mod:`capture.wand.sim` — the simulator: a virtual camera that renders the wand.
 """
 
 from capture.wand.camera import CameraModel, load_calibration, save_calibration

@@ -10,7 +10,7 @@ URLs::
     wand://sim?marker=aruco&frames=300          the built-in rendering simulator
 
 The driver is a transport (a :class:`cv2.VideoCapture`, or anything with
-its interface such as :class:`~capture.wand.simulator.SimulatedCapture`)
+its interface such as :class:`~capture.wand.sim.SimulatedCapture`)
 and a pure tracker from :mod:`capture.wand.tracking` (``frame ->
 Observation``).  Each frame gives one sample: the marker centre, flagged
 ``FLAG_VALID | FLAG_IN_RANGE`` when found, flags 0 and NaN positions when
@@ -162,7 +162,7 @@ class WandDevice(Device):
         if self._given_capture is not None:
             return self._given_capture
         if self.source == "sim":
-            from capture.wand.simulator import SimulatedCapture, Trajectory, WandScene, default_camera
+            from capture.wand.sim import SimulatedCapture, Trajectory, WandScene, default_camera
 
             cam = default_camera()
             size = o["size"] or (0.08 if o["marker"] == "aruco" else 0.07)

@@ -69,7 +69,7 @@ class MouseInput(StudioInput):
 
     def __init__(self, viewport: tuple[int, int], clock: HostClock, to_view: Callable[[float, float], tuple[float, float]]):
         super().__init__(viewport, clock)
-        from capture.devices.mouse import MouseDevice
+        from capture.mouse.device import MouseDevice
 
         self.to_view = to_view
         self.dev = MouseDevice("mouse:", clock=clock)
@@ -177,13 +177,13 @@ class DeviceInput(StudioInput):
 class SimPathInput(StudioInput):
     """A simulated pen tracing the path being performed (``sim:path?period=3&profile=ease&...``).
 
-    Any :class:`capture.devices.sim.SimDevice` option is accepted; by default
+    Any :class:`capture.sim.device.SimDevice` option is accepted; by default
     one traversal of ``period`` seconds in real time, with the pen down.
     """
 
     def __init__(self, url: str, viewport: tuple[int, int], clock: HostClock) -> None:
         super().__init__(viewport, clock)
-        from capture.devices.sim import SimDevice
+        from capture.sim.device import SimDevice
         from capture.errors import DeviceURLError
 
         from capture.device import split_url
