@@ -437,10 +437,14 @@ def follows_keys(name: str) -> bool:
     return m is not None and m.follows_keys
 
 
+def method_names() -> tuple[str, ...]:
+    """The method names as help texts list them: the default first, then the table's order."""
+    return (DEFAULT_METHOD,) + tuple(n for n in METHODS if n != DEFAULT_METHOD)
+
+
 def methods_help() -> str:
     """``name (help line)`` of every method, the default first, comma separated (for ``--method`` help texts)."""
-    order = [DEFAULT_METHOD] + [n for n in METHODS if n != DEFAULT_METHOD]
-    return ", ".join(f"{n} ({METHOD_TABLE[n].help})" for n in order)
+    return ", ".join(f"{n} ({METHOD_TABLE[n].help})" for n in method_names())
 
 
 # --------------------------------------------------------------------------- pieces between pins

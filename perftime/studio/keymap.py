@@ -19,6 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from perftime.studio.modes import ALL, ARMED, EDIT, IDLE, MATCHING, ORBIT, RECORDING, TAP
+from retime.correspondence import method_names
 
 ANY_KEY = "*"
 
@@ -104,7 +105,7 @@ KEYMAP: tuple[Binding, ...] = (
     _b("i", "toggle_ease", label="I",
        help="ease from the performer's speed when the next take is matched (on/off): Bezier handles' time "
             "offsets only, the path unchanged"),
-    _b("m", "next_method", label="M", help="next matching method (auto, minmax, curvature, contour, hybrid)"),
+    _b("m", "next_method", label="M", help=f"next matching method ({', '.join(method_names())})"),
     _b("t", "next_target", label="T / click a grey path", help="next target / choose that node as the target"),
     _b("v", "next_view", label="V",
        help="next view: front, side, top, fit (the plane of the path), orbit, the scene's cameras"),
