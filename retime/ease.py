@@ -50,7 +50,8 @@ in step with the motion; otherwise they are left as they are.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import copy
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -253,6 +254,49 @@ def _segment_of(c: Curve, mid: float) -> int:
     return int(np.searchsorted(c.times, mid, side="right") - 1)
 
 
+def _span_facts(c: Curve, mids: np.ndarray, t0: np.ndarray, t1: np.ndarray, tol: float,
+                keep_hermite: bool) -> dict:
+    """What a curve allows in each span ``[t0[j], t1[j]]`` between the driving channels' key times.
+
+    Parameters
+    ----------
+    c : Curve
+    mids, t0, t1 : ndarray, shape (J,)
+        Middles and ends of the spans, seconds.
+    tol : float
+        Seconds within which a key time counts as a span's end.
+    keep_hermite : bool
+        Curves read from glTF ``CUBICSPLINE`` samplers stay as they are.
+
+    Returns
+    -------
+    dict
+        ``k``: the curve's segment containing each middle (:func:`_segment_of`, -1
+        outside its keys); ``bez``: that segment is Bézier; ``herm``: the curve must stay
+        Hermite; ``aligned``: the segment's keys are the span's ends; ``a``, ``c``: its
+        normalised handle time offsets (:func:`_normalised`).  Lists of length J.
+    """
+    J = mids.shape[0]
+    if c.n_keys < 2:
+        k = np.full(J, -1)
+    else:
+        inside = (c.times[0] < mids) & (mids < c.times[-1])
+        k = np.where(inside, np.searchsorted(c.times, mids, side="right") - 1, -1)
+    kk = np.clip(k, 0, max(c.n_keys - 2, 0))
+    if c.n_keys < 2:
+        bez = np.zeros(J, dtype=bool)
+        aligned = bez
+        a = cc = np.full(J, np.nan)
+    else:
+        bez = c.interp[kk] == Interp.BEZIER
+        aligned = (np.abs(c.times[kk] - t0) <= tol) & (np.abs(c.times[kk + 1] - t1) <= tol)
+        h = c.times[kk + 1] - c.times[kk]
+        a = c.out_dt[kk] / h
+        cc = -c.in_dt[kk + 1] / h
+    return {"k": k.tolist(), "bez": bez.tolist(), "aligned": aligned.tolist(), "a": a.tolist(), "c": cc.tolist(),
+            "herm": bool(keep_hermite and "hermite" in c.meta)}
+
+
 def _normalised(c: Curve, k: int) -> tuple[float, float]:
     h = c.times[k + 1] - c.times[k]
     return float(c.out_dt[k] / h), float(-c.in_dt[k + 1] / h)
@@ -267,21 +311,26 @@ def _rows_interp(x: np.ndarray, xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
 
     Parameters
     ----------
-    x : ndarray, shape (k,)
+    x : ndarray, shape (k,) or (k, q)
+        One query per row, or ``q`` of them (answered in one search).
     xp, fp : ndarray, shape (k, m)
         Rows of ``xp`` increasing.
 
     Returns
     -------
-    ndarray, shape (k,)
+    ndarray, shape of ``x``
     """
     k, m = xp.shape
     x = np.asarray(x, dtype=np.float64)
     r = np.arange(k)
+    if x.ndim == 2:
+        r = r[:, None]
     # one searchsorted for all rows: row i mapped into [2i, 2i + 1]
     lo, hi = xp[:, 0], xp[:, -1]
     width = np.where(hi > lo, hi - lo, 1.0)
-    flat = ((xp - lo[:, None]) / width[:, None] + 2 * r[:, None]).reshape(-1)
+    flat = ((xp - lo[:, None]) / width[:, None] + 2 * np.arange(k)[:, None]).reshape(-1)
+    if x.ndim == 2:
+        lo, width = lo[:, None], width[:, None]
     zq = np.clip((x - lo) / width, 0.0, 1.0) + 2 * r
     j = np.searchsorted(flat, zq) - r * m
     j = np.clip(j, 1, m - 1)
@@ -347,20 +396,47 @@ def _solve_handles(s_out: np.ndarray, s_in: np.ndarray, f: np.ndarray) -> tuple[
     return a, c, bad
 
 
-def _with_handles(animation: Animation, ok: list[Segment], a: np.ndarray, c: np.ndarray) -> Animation:
+_CURVE_ARRAYS = ("times", "values", "interp", "in_dt", "in_dv", "out_dt", "out_dv", "mode", "joined")
+
+
+def _deep_copy(cv: Curve) -> Curve:
+    """:meth:`Curve.copy` without checking the copy of a valid curve again (it is checked once eased)."""
+    new = copy.copy(cv)
+    for name in _CURVE_ARRAYS:
+        setattr(new, name, getattr(cv, name).copy())
+    new.meta = dict(cv.meta)
+    return new
+
+
+def _time_handles_copy(cv: Curve) -> Curve:
+    """A copy of ``cv`` sharing everything but its time offsets, for evaluation only (not validated again)."""
+    new = copy.copy(cv)
+    new.out_dt = cv.out_dt.copy()
+    new.in_dt = cv.in_dt.copy()
+    return new
+
+
+def _with_handles(animation: Animation, ok: list[Segment], a: np.ndarray, c: np.ndarray,
+                  table_only: bool = False) -> Animation:
     """A copy of ``animation`` whose eased segments' member curves have handle fractions ``a``, ``c``.
 
-    Handles broken where the in and out slopes at a key are no longer the same.
+    Handles broken where the in and out slopes at a key are no longer the same.  With
+    ``table_only`` the copy is for evaluating the path only: its curves share all
+    but their time offsets with the originals, and joins and checks are skipped.
     """
     new_curves: dict[int, Curve] = {}
     for i, sg in enumerate(ok):
         for ci, k in sg.members:
             cv = new_curves.get(ci)
             if cv is None:
-                cv = new_curves[ci] = animation.channels[ci].curve.copy()
+                src = animation.channels[ci].curve
+                cv = new_curves[ci] = _time_handles_copy(src) if table_only else _deep_copy(src)
             hk = cv.times[k + 1] - cv.times[k]
             cv.out_dt[k] = a[i] * hk
             cv.in_dt[k + 1] = -c[i] * hk
+    if table_only:
+        return Animation(animation.name, [replace(ch, curve=new_curves[i]) if i in new_curves else ch
+                                          for i, ch in enumerate(animation.channels)])
     for cv in new_curves.values():
         inner = np.arange(1, cv.n_keys - 1)
         if inner.size:
@@ -371,8 +447,6 @@ def _with_handles(animation: Animation, ok: list[Segment], a: np.ndarray, c: np.
         if "hermite" in cv.meta:
             cv.meta["hermite"] = cv.is_hermite()
         cv.validate()
-    from dataclasses import replace
-
     return Animation(animation.name, [replace(ch, curve=new_curves[i]) if i in new_curves else ch
                                       for i, ch in enumerate(animation.channels)])
 
@@ -438,32 +512,37 @@ def ease_animation(
     followers = [c for c in chans if all(c is not d for d in driving)]
     moving = {id(c): c.curve.active_segments() for c in driving}
 
+    # per channel, for every span between key times at once: its segment there and what it allows
+    mids = 0.5 * (K[:-1] + K[1:])
+    lo_t, hi_t = K[:-1], K[1:]
+    drv = [_span_facts(c.curve, mids, lo_t, hi_t, tol, keep_hermite) for c in driving]
+    fol = [_span_facts(c.curve, mids, lo_t, hi_t, tol, keep_hermite) for c in followers]
+    for p, c in enumerate(driving):
+        mv = moving[id(c)]
+        k = drv[p]["k"]
+        drv[p]["act"] = [kk >= 0 and bool(mv[kk]) for kk in k]
+
     segments: list[Segment] = []
     for j in range(K.shape[0] - 1):
         t0, t1 = float(K[j]), float(K[j + 1])
-        mid = 0.5 * (t0 + t1)
         sg = Segment(t0, t1, "still")
         segments.append(sg)
-        active = []
-        for c in driving:
-            k = _segment_of(c.curve, mid)
-            if k >= 0 and moving[id(c)][k]:
-                active.append((c, k))
+        active = [p for p in range(len(driving)) if drv[p]["act"][j]]
         if not active:
             continue
         hand = None
-        for c, k in active:
-            cv = c.curve
-            if cv.interp[k] != Interp.BEZIER:
+        for p in active:
+            fx = drv[p]
+            if not fx["bez"][j]:
                 sg.status = "linear"
                 break
-            if keep_hermite and "hermite" in cv.meta:
+            if fx["herm"]:
                 sg.status = "hermite"
                 break
-            if abs(cv.times[k] - t0) > tol or abs(cv.times[k + 1] - t1) > tol:
+            if not fx["aligned"][j]:
                 sg.status = "out of step"
                 break
-            ac = _normalised(cv, k)
+            ac = (fx["a"][j], fx["c"][j])
             if hand is None:
                 hand = ac
             elif abs(ac[0] - hand[0]) > 1e-9 or abs(ac[1] - hand[1]) > 1e-9:
@@ -473,15 +552,12 @@ def ease_animation(
             sg.status = "ok"
             sg.a, sg.c = hand
             sg.a_new, sg.c_new = hand
-            sg.members = [(index[id(c)], k) for c, k in active]
-            for c in followers:
-                k = _segment_of(c.curve, mid)
-                cv = c.curve
-                if (k >= 0 and cv.interp[k] == Interp.BEZIER and not (keep_hermite and "hermite" in cv.meta)
-                        and abs(cv.times[k] - t0) <= tol and abs(cv.times[k + 1] - t1) <= tol):
-                    ac = _normalised(cv, k)
-                    if abs(ac[0] - hand[0]) <= 1e-9 and abs(ac[1] - hand[1]) <= 1e-9:
-                        sg.members.append((index[id(c)], k))
+            sg.members = [(index[id(driving[p])], drv[p]["k"][j]) for p in active]
+            for q, c in enumerate(followers):
+                fx = fol[q]
+                if fx["k"][j] >= 0 and fx["bez"][j] and not fx["herm"] and fx["aligned"][j]:
+                    if abs(fx["a"][j] - hand[0]) <= 1e-9 and abs(fx["c"][j] - hand[1]) <= 1e-9:
+                        sg.members.append((index[id(c)], fx["k"][j]))
     ok = [s for s in segments if s.status == "ok"]
     if not ok:
         why = sorted({s.status for s in segments if s.status != "still"})
@@ -502,7 +578,7 @@ def ease_animation(
     a0 = np.array([sg.a for sg in ok])
     c0 = np.array([sg.c for sg in ok])
     # (evaluated on a copy whose eased segments have handles a third long: there time is the parameter)
-    thirds = _with_handles(animation, ok, np.full(n_ok, 1 / 3), np.full(n_ok, 1 / 3))
+    thirds = _with_handles(animation, ok, np.full(n_ok, 1 / 3), np.full(n_ok, 1 / 3), table_only=True)
     q = t0s[:, None] + h[:, None] * _TABLE[None, :]
     world_tab = scene.world_points(target, q.reshape(-1), thirds)
     scr = view.project(world_tab).reshape(n_ok, _TABLE.shape[0], 2)
@@ -520,20 +596,21 @@ def ease_animation(
     f = W / h
     X0 = _bezier_time(a0[:, None], c0[:, None], _TABLE[None, :])  # (k, m), increasing along rows
     tab = np.broadcast_to(_TABLE, X0.shape)
-    s_w = np.column_stack([_rows_interp(f, X0, tab), _rows_interp(1 - f, X0, tab)])
+    s_w = _rows_interp(np.column_stack([f, 1 - f]), X0, tab)
 
     def arc_at(s_: np.ndarray) -> np.ndarray:
-        return _rows_interp(s_, np.broadcast_to(_TABLE, arc.shape), arc)
+        return _rows_interp(s_, tab, arc)
 
-    before = np.column_stack([arc_at(s_w[:, 0]), L - arc_at(s_w[:, 1])]) / W[:, None]
+    arc_w = arc_at(s_w)  # the arc from the segment's start to where each window ends now
+    before = np.column_stack([arc_w[:, 0], L - arc_w[:, 1]]) / W[:, None]
     valid = np.isfinite(want) & (L[:, None] > 0)
     # the parameters the windows should reach: where the path has come the wanted arc from (to) the key
     eps = 1e-6
-    go = np.where(valid[:, 0], np.clip(want[:, 0] * W, eps * L, (1 - eps) * L), arc_at(s_w[:, 0]))
-    come = np.where(valid[:, 1], np.clip(L - want[:, 1] * W, eps * L, (1 - eps) * L), arc_at(s_w[:, 1]))
+    go = np.where(valid[:, 0], np.clip(want[:, 0] * W, eps * L, (1 - eps) * L), arc_w[:, 0])
+    come = np.where(valid[:, 1], np.clip(L - want[:, 1] * W, eps * L, (1 - eps) * L), arc_w[:, 1])
     arc_n = arc + 1e-9 * L[:, None] * _TABLE[None, :]  # strictly increasing where a value handle is flat
-    s_out = _rows_interp(go, arc_n, np.broadcast_to(_TABLE, arc.shape))
-    s_in = _rows_interp(come, arc_n, np.broadcast_to(_TABLE, arc.shape))
+    s_oi = _rows_interp(np.column_stack([go, come]), arc_n, tab)
+    s_out, s_in = s_oi[:, 0], s_oi[:, 1]
     a, c, _ = _solve_handles(s_out, s_in, f)
     keys = {float(t): KeyEase(float(t)) for t in K}
     for i, sg in enumerate(ok):
@@ -547,7 +624,6 @@ def ease_animation(
 
     # the new curves
     new_anim = _with_handles(animation, ok, np.array([sg.a_new for sg in ok]), np.array([sg.c_new for sg in ok]))
-    from dataclasses import replace
 
     new_channels_all = new_anim.channels
     new_scene = replace(scene, animations=[new_anim if a is animation else a for a in scene.animations],
@@ -570,7 +646,8 @@ def ease_animation(
     else:
         # predicted from the table: the parameter the new handles reach after (before) W seconds
         X1 = _bezier_time(a1, c1, _TABLE[None, :])
-        after = np.column_stack([arc_at(_rows_interp(f, X1, tab)), L - arc_at(_rows_interp(1 - f, X1, tab))]) / W[:, None]
+        arc1 = arc_at(_rows_interp(np.column_stack([f, 1 - f]), X1, tab))
+        after = np.column_stack([arc1[:, 0], L - arc1[:, 1]]) / W[:, None]
     for i, sg in enumerate(ok):
         for j, (side, t) in enumerate((("out", sg.t0), ("in", sg.t1))):
             kk = keys[float(t)]
