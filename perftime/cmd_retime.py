@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from dataclasses import replace
@@ -12,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from perftime.cli import UserError
+from perftime.retime_report import print_key_table, print_summary, report_text, write_report  # noqa: F401 (cmd_demo)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -276,51 +276,6 @@ def do_retime(args: argparse.Namespace, scene_path: Path, perf_path: Path, out: 
     if out is not None:
         written = save_scene(sf, result.scene, out, result.channels, force=force)
     return sf, result, written, target
-
-
-def print_key_table(result, file=None) -> None:
-    file = file or sys.stdout
-    rows = result.keys
-    w = max([len(k.channel) for k in rows] + [7])
-    print(f"{'channel':<{w}}  {'key':>4}  {'old (s)':>9}  {'new (s)':>9}  {'change':>8}", file=file)
-    for k in rows:
-        mark = "  follows" if k.follows else ""
-        print(f"{k.channel:<{w}}  {k.index:>4}  {k.old:>9.4f}  {k.new:>9.4f}  {k.new - k.old:>+8.4f}{mark}", file=file)
-
-
-def print_summary(result, target_name: str, file=None) -> None:
-    file = file or sys.stdout
-    d = result.deviation
-    n_corr = len(result.correspondence.pairs)
-    print(
-        f"target {target_name}: {len(result.keys)} keys moved, {n_corr} correspondences "
-        f"({result.correspondence.method}), performance {result.timing.duration:.3f} s, "
-        f"path deviation {d['max_pixels']:.2e} px ({d['relative']:.1e} of the path's size)",
-        file=file,
-    )
-    for n in result.notes + result.correspondence.notes:
-        print(f"note: {n}", file=file)
-
-
-def report_text(result, extra: dict) -> str:
-    """The JSON report of a retiming (docs/report-format.md), with ``extra`` fields added."""
-    from retime.features import FeatureKind
-
-    rep = result.report()
-    for c in rep.get("correspondences", []):  # names, as anchors[].kind has, not FeatureKind codes
-        if isinstance(c.get("kind"), int):
-            c["kind"] = FeatureKind(c["kind"]).name.lower()
-    extra = dict(extra)
-    if isinstance(rep.get("performance"), dict) and "performance" in extra:  # the file joins the take's facts
-        rep["performance"] = {"file": extra.pop("performance"), **rep["performance"]}
-    rep.update(extra)
-    return json.dumps(rep, indent=2) + "\n"
-
-
-def write_report(path: Path, result, extra: dict) -> None:
-    from atomicio import write_atomic
-
-    write_atomic(path, report_text(result, extra))
 
 
 def run(args: argparse.Namespace) -> int:

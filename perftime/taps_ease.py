@@ -155,7 +155,7 @@ def _header(path: Path) -> dict:
 
 def run_taps(args: argparse.Namespace) -> int:
     """``perftime retime SCENE TAPS --taps [keys|features]``."""
-    from perftime.cmd_retime import print_key_table
+    from perftime.retime_report import print_key_table
     from perftime.outputs import Outputs
     from retime.camera import make_view, parse_viewport
     from scenefiles import load_scene, render_scene
