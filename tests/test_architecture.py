@@ -185,6 +185,18 @@ def test_numba_is_asked_for_in_one_place() -> None:
     assert not bad, "numba imported outside retime/jit.py: " + ", ".join(bad)
 
 
+def test_pygltflib_is_not_a_runtime_dependency() -> None:
+    """Only the scripts that write the bundled scenes and the tests use pygltflib; the program reads glTF itself."""
+    import tomllib
+
+    users = [f"{p.relative_to(ROOT)}:{line}" for m, p in _modules().items()
+             for mod, _n, line in _imports(p, m) if mod.split(".")[0] == "pygltflib"]
+    assert not users, "pygltflib imported by the program: " + ", ".join(users)
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]
+    assert not any(d.startswith("pygltflib") for d in project["dependencies"])
+    assert any(d.startswith("pygltflib") for d in project["optional-dependencies"]["test"])
+
+
 def test_no_source_file_outside_tests_over_800_lines() -> None:
     long = []
     for p in sorted(ROOT.rglob("*.py")):
