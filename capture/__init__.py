@@ -15,7 +15,7 @@ from capture.samples import (
     make_samples,
 )
 from capture.errors import CaptureError, DeviceURLError, DeviceNotFoundError, DeviceDisconnectedError, DeviceStateError
-from capture.info import DeviceInfo, UNITS
+from capture.info import Capabilities, DeviceInfo, UNITS
 from capture.clock import HostClock, ClockMapping, ClockFit, StreamMonitor, StreamStats, fit_lower_envelope
 from capture.device import Device, Option, URL_GRAMMAR, split_url
 from capture.registry import open_device, register_scheme, unregister_scheme, known_schemes, scheme_class
@@ -33,6 +33,7 @@ __all__ = [
     "DeviceNotFoundError",
     "DeviceDisconnectedError",
     "DeviceStateError",
+    "Capabilities",
     "DeviceInfo",
     "UNITS",
     "HostClock",

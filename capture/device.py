@@ -4,23 +4,26 @@ A device URL reads ``SCHEME:[//LOCATION][/PATH][?OPTION=VALUE[&OPTION=VALUE...]]
 (see :data:`URL_GRAMMAR`).  A backend subclasses :class:`Device`, declares
 its ``scheme``, its :class:`Option` s and a one-line ``summary``, and
 implements the I/O hooks :meth:`Device._open`, :meth:`Device._read` and
-:meth:`Device._close`.  The base class does the rest: option parsing and
+:meth:`Device._close`; it says what its samples carry in
+:meth:`Device._capabilities` and how to open it without hardware in
+:meth:`Device.simulated`.  The base class does the rest: option parsing and
 checking, open/close state, the context manager, stream statistics (rate,
 jitter, dropped samples) and the shared host clock.
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
 from dataclasses import dataclass
-from typing import Any, ClassVar, Sequence
+from typing import Any, ClassVar, Iterator, Sequence
 from urllib.parse import parse_qsl, unquote, urlsplit
 
 import numpy as np
 
 from capture.clock import HostClock, StreamMonitor, StreamStats
 from capture.errors import CaptureError, DeviceStateError, DeviceURLError
-from capture.info import DeviceInfo
+from capture.info import Capabilities, DeviceInfo
 from capture.samples import SAMPLE_DTYPE, empty_samples
 
 URL_GRAMMAR = "SCHEME:[//LOCATION][/PATH][?OPTION=VALUE[&OPTION=VALUE...]]"
@@ -258,6 +261,17 @@ class Device:
         """What this scheme can open right now, as URLs or notes (for ``perftime devices``)."""
         return []
 
+    @classmethod
+    @contextlib.contextmanager
+    def simulated(cls) -> Iterator[str | None]:
+        """A URL that opens this scheme without hardware, valid inside the ``with`` block.
+
+        Yields None when the scheme has no simulation (the default).  Schemes
+        whose simulation needs something running (a pseudo-terminal
+        emulator) start it on entry and stop it on exit.
+        """
+        yield None
+
     # -- life cycle ------------------------------------------------------------------
     @property
     def is_open(self) -> bool:
@@ -270,6 +284,11 @@ class Device:
         if self._info is None:
             raise DeviceStateError(f"{self.url}: info is known once the device is open; call open() first")
         return self._info
+
+    @property
+    def capabilities(self) -> Capabilities:
+        """What this stream's samples carry: contact, hover, pressure, tilt, buttons, 3-D (valid once open)."""
+        return self._capabilities(self.info)
 
     def open(self) -> "Device":
         """Open the device; returns ``self``.  Opening an open device is an error."""
@@ -355,5 +374,13 @@ class Device:
 
     def _close(self) -> None:
         """Release the transport."""
+
+    def _capabilities(self, info: DeviceInfo) -> Capabilities:
+        """What the open stream's samples carry; drivers override it with what they know.
+
+        The default trusts :class:`DeviceInfo` alone: pressure, tilt and depth
+        as it declares them, and no contact, hover or buttons.
+        """
+        return Capabilities(pressure=info.has_pressure, tilt=info.has_tilt, three_d=info.dims == 3)
 
 

@@ -17,6 +17,45 @@ UNITS = ("pixels", "mm", "metres", "counts")
 
 
 @dataclass(frozen=True)
+class Capabilities:
+    """What a device's samples can say, for a front end to ask instead of switching on scheme names.
+
+    Parameters
+    ----------
+    contact : bool
+        ``FLAG_CONTACT`` marks the pen on the surface (or the button held) and the
+        performer controls it: a take can be the span of one contact.
+    hover : bool
+        Positions also arrive while not in contact (``FLAG_IN_RANGE`` without
+        ``FLAG_CONTACT``): a cursor can follow the pen before it touches.
+    pressure : bool
+        ``pressure`` carries a measurement (0..1).
+    tilt : bool
+        ``tilt_x``, ``tilt_y`` carry a measurement (degrees).
+    buttons : bool
+        ``buttons`` carries barrel, mouse or device buttons.
+    three_d : bool
+        ``z`` carries a depth (the stream's :attr:`DeviceInfo.dims` is 3).
+    scene_pixels : bool
+        ``x``, ``y`` are already in the pixels of the path being performed (a
+        simulated pen on a given path, a replayed take): a front end uses them as
+        given instead of fitting the device's range onto its view.
+    """
+
+    contact: bool = False
+    hover: bool = False
+    pressure: bool = False
+    tilt: bool = False
+    buttons: bool = False
+    three_d: bool = False
+    scene_pixels: bool = False
+
+    def names(self) -> list[str]:
+        """The capabilities present, in field order (e.g. ``["contact", "hover", "pressure"]``)."""
+        return [k for k, v in asdict(self).items() if v]
+
+
+@dataclass(frozen=True)
 class DeviceInfo:
     """What produced a sample stream.
 

@@ -18,16 +18,18 @@ reproduces the recording exactly).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
 import numpy as np
 
 from capture.clock import HostClock
 from capture.device import Device, Option, ParsedURL
 from capture.errors import CaptureError, DeviceNotFoundError, DeviceURLError
-from capture.info import DeviceInfo
+from capture.info import Capabilities, DeviceInfo
+from capture.samples import FLAG_CONTACT, FLAG_IN_RANGE, FLAG_VALID
 from replay.errors import ReplayError
 
 
@@ -136,6 +138,30 @@ class ReplayDevice(Device):
             nominal_rate=rate,
             timestamp_source="schedule",
             extra=extra,
+        )
+
+    @classmethod
+    @contextlib.contextmanager
+    def simulated(cls) -> Iterator[str | None]:
+        """A bundled performance (``recordings/bounce/bounce-performance.csv``), as fast as it is read."""
+        import recordings
+
+        path = Path(recordings.__file__).resolve().parent / "bounce" / "bounce-performance.csv"
+        yield f"replay://{path}?realtime=0"
+
+    def _capabilities(self, info: DeviceInfo) -> Capabilities:
+        """What the recorded samples show (contact, hover, buttons) and declare (pressure, tilt, depth).
+
+        A replayed take is taken to be in the pixels of the view it was performed against.
+        """
+        flags, valid = self._samples["flags"], (self._samples["flags"] & FLAG_VALID) != 0
+        contact = (flags & FLAG_CONTACT) != 0
+        return Capabilities(
+            contact=bool(np.any(contact)),
+            hover=bool(np.any(valid & ((flags & FLAG_IN_RANGE) != 0) & ~contact)),
+            pressure=info.has_pressure, tilt=info.has_tilt,
+            buttons=bool(np.any(self._samples["buttons"] != 0)),
+            three_d=info.dims == 3, scene_pixels=True,
         )
 
     @property

@@ -35,6 +35,7 @@ attached to a bug report.
 from __future__ import annotations
 
 import collections
+import contextlib
 import glob
 import logging
 import os
@@ -42,7 +43,7 @@ import sys
 import threading
 import time
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, Iterator
 
 import numpy as np
 
@@ -58,7 +59,7 @@ from capture.hid.recording import read_capture, write_capture
 from capture.hid.sim import BUILTIN_DESCRIPTORS, BUILTIN_UCLOGIC, FakeHidBackend, FakeHidDevice, builtin_tablet, simulated_tablet
 from capture.hid.uclogic import STRING_V1, STRING_V2, UCLOGIC_VENDOR_IDS, UCLogicParams, descriptor_text, read_params, v1_pen_layout
 from capture.hid.vendor import UCLogicV2, VendorPenDecoder, VendorScale
-from capture.info import DeviceInfo
+from capture.info import Capabilities, DeviceInfo
 from capture.samples import empty_samples
 
 log = logging.getLogger(__name__)
@@ -213,6 +214,7 @@ class HidTabletDevice(Device):
         super().__init__(url, clock=clock, **options)
         self.target = target
         self._backend = backend
+        self._pen: PenLayout | None = None  # the layout the open stream is decoded with
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self._queue: collections.deque[tuple[float, bytes]] = collections.deque()
@@ -490,6 +492,7 @@ class HidTabletDevice(Device):
         self._read_len = summary.report_length + 64
         self._thread = threading.Thread(target=self._run, name=f"hid-reader {self.url}", daemon=True)
         self._thread.start()
+        self._pen = summary
         return self._make_info(summary, entry, prof)
 
     def _make_fake(self) -> FakeHidDevice:
@@ -699,6 +702,23 @@ class HidTabletDevice(Device):
         return False
 
     # -- reading ------------------------------------------------------------------------
+    @classmethod
+    @contextlib.contextmanager
+    def simulated(cls) -> Iterator[str | None]:
+        """``hid://sim``: the built-in simulated tablet (a real descriptor, real-format reports)."""
+        yield "hid://sim"
+
+    def _capabilities(self, info: DeviceInfo) -> Capabilities:
+        """Contact from the pen's tip switch or pressure; tablets report while hovering; barrel buttons if any.
+
+        Every vendor layout (:mod:`capture.hid.vendor`) decodes the barrel buttons from its status byte.
+        """
+        lay = self._pen
+        assert lay is not None  # set by _open before the info exists
+        pen_down = lay.tip is not None or lay.pressure is not None
+        barrel = lay.barrel is not None or lay.secondary_barrel is not None or isinstance(self.decoder, VendorPenDecoder)
+        return Capabilities(contact=pen_down, hover=pen_down, pressure=info.has_pressure, tilt=info.has_tilt, buttons=barrel)
+
     def _read(self) -> np.ndarray:
         items = []
         q = self._queue

@@ -34,15 +34,16 @@ events posted with ``pygame.event.post``.
 
 from __future__ import annotations
 
+import contextlib
 import os
-from typing import Any
+from typing import Any, Iterator
 
 import numpy as np
 
 from capture.clock import ClockMapping, HostClock
 from capture.device import Device, Option
 from capture.errors import CaptureError, DeviceNotFoundError
-from capture.info import DeviceInfo
+from capture.info import Capabilities, DeviceInfo
 from capture.samples import FLAG_CONTACT, FLAG_IN_RANGE, FLAG_VALID, empty_samples
 
 
@@ -225,6 +226,16 @@ class MouseDevice(Device):
             out["t"][have] = np.minimum(self._mapping.map(ticks[have]), now)
             out["t"] = np.maximum.accumulate(out["t"])
         return out
+
+    @classmethod
+    @contextlib.contextmanager
+    def simulated(cls) -> Iterator[str | None]:
+        """``mouse:`` itself: under ``SDL_VIDEODRIVER=dummy`` its window opens without a screen."""
+        yield "mouse:"
+
+    def _capabilities(self, info: DeviceInfo) -> Capabilities:
+        """Contact is the left button held; the pointer moves without it; every button is reported."""
+        return Capabilities(contact=True, hover=True, buttons=True)
 
     def _read(self) -> np.ndarray:
         pg = self._pg

@@ -39,18 +39,19 @@ so far stay.  If the port does not come back the stream ends
 from __future__ import annotations
 
 import bisect
+import contextlib
 import logging
 import threading
 import time
 from collections import deque
-from typing import Any, Callable
+from typing import Any, Callable, Iterator
 
 import numpy as np
 
 from capture.clock import ClockMapping, HostClock
 from capture.device import Device, Option, ParsedURL
 from capture.errors import CaptureError, DeviceNotFoundError, DeviceURLError
-from capture.info import DeviceInfo
+from capture.info import Capabilities, DeviceInfo
 from capture.samples import SAMPLE_DTYPE, empty_samples
 from capture.serial import isdv4, lines, wacom4
 from capture.serial.framing import PacketParser, Parsed
@@ -418,6 +419,29 @@ class SerialDevice(Device):
             nominal_rate=cfg.rate, timestamp_resolution=cfg.tick, timestamp_source="device",
             has_pressure="p" in cfg.fields, has_device_clock=True, extra=extra,
         )
+
+    @classmethod
+    @contextlib.contextmanager
+    def simulated(cls) -> Iterator[str | None]:
+        """An ISDV4 tablet emulated on a pseudo-terminal (:mod:`capture.serial.sim`), running inside the block."""
+        from capture.serial.sim import ISDV4Emulator
+
+        with ISDV4Emulator(repeat=True) as emu:
+            yield emu.url()
+
+    def _capabilities(self, info: DeviceInfo) -> Capabilities:
+        """Tablets: tip contact, proximity (hover) and side switches; the line protocol: what its header declares.
+
+        A line-protocol device has contact when it sends buttons (bit 0) or pressure, and then
+        its other samples are hover; buttons only with a ``b`` field.
+        """
+        parser = self._parser
+        if isinstance(parser, lines.LineParser) and parser.config is not None:
+            fields = parser.config.fields
+            pen_down = "b" in fields or "p" in fields
+            return Capabilities(contact=pen_down, hover=pen_down, pressure=info.has_pressure, buttons="b" in fields,
+                                three_d=info.dims == 3)
+        return Capabilities(contact=True, hover=True, pressure=info.has_pressure, tilt=info.has_tilt, buttons=True)
 
     def _read(self) -> np.ndarray:
         with self._lock:

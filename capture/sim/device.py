@@ -45,19 +45,20 @@ as :meth:`read` is called, ``batch`` at a time, with times from 0.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import math
 import os
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
 import numpy as np
 
 from capture.clock import ClockMapping, HostClock
 from capture.device import Device, Option, ParsedURL
 from capture.errors import CaptureError, DeviceNotFoundError, DeviceURLError
-from capture.info import UNITS, DeviceInfo
+from capture.info import UNITS, Capabilities, DeviceInfo
 from capture.samples import FLAG_CONTACT, FLAG_IN_RANGE, FLAG_VALID, SAMPLE_DTYPE
 
 CHUNK = 4096  #: samples drawn per generator step (fixed: part of the determinism)
@@ -292,6 +293,18 @@ class SimDevice(Device):
     @classmethod
     def enumerate(cls) -> list[str]:
         return [f"sim://{s}" for s in SHAPES] + ["sim:///path/to/path.csv"]
+
+    @classmethod
+    @contextlib.contextmanager
+    def simulated(cls) -> Iterator[str | None]:
+        """A built-in shape, as fast as it is read (the whole scheme is a simulation)."""
+        yield "sim://figure8?realtime=0"
+
+    def _capabilities(self, info: DeviceInfo) -> Capabilities:
+        """Contact unless ``pen=hover`` (lifted in part of each traversal with ``updown``); its points are the path's pixels."""
+        pen = self.options["pen"]
+        return Capabilities(contact=pen != "hover", hover=pen != "down", pressure=info.has_pressure,
+                            three_d=info.dims == 3, scene_pixels=True)
 
     # -- stream -------------------------------------------------------------------
     def _open(self) -> DeviceInfo:

@@ -33,12 +33,13 @@ a short warm-up where the driver allows, so motion blur stays short.
 from __future__ import annotations
 
 import collections
+import contextlib
 import glob
 import math
 import threading
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
 import cv2
 import numpy as np
@@ -46,7 +47,7 @@ import numpy as np
 from capture.clock import HostClock
 from capture.device import Device, Option, ParsedURL
 from capture.errors import DeviceDisconnectedError, DeviceURLError
-from capture.info import DeviceInfo
+from capture.info import Capabilities, DeviceInfo
 from capture.samples import FLAG_FOUND, FLAG_IN_RANGE, FLAG_LOST, FLAG_VALID, empty_samples
 from capture.wand.camera import CameraModel, load_calibration
 from capture.wand.errors import MarkerNeverSeenError, VideoSourceError, WandError
@@ -435,6 +436,16 @@ class WandDevice(Device):
                 + ("dict= and id=" if self.options["marker"] == "aruco" else "color= or threshold=")
                 + ", the lighting, and that the marker is in view"
             )
+
+    @classmethod
+    @contextlib.contextmanager
+    def simulated(cls) -> Iterator[str | None]:
+        """``wand://sim``: the rendering simulator (:mod:`capture.wand.sim`), a short take."""
+        yield "wand://sim?marker=aruco&frames=30"
+
+    def _capabilities(self, info: DeviceInfo) -> Capabilities:
+        """Positions only: no contact (a take is started and stopped by the user), depth when tracked in 3-D."""
+        return Capabilities(three_d=info.dims == 3)
 
     def _read(self) -> np.ndarray:
         if self.live:

@@ -3,7 +3,9 @@
 Every input hands out samples (``SAMPLE_DTYPE``) in the session's logical
 viewport pixels (2-D) — a tablet's millimetres or a webcam's image pixels
 are fitted onto the viewport, keeping their aspect — or, for a 3-D wand,
-metres with x, y also shown as a cursor.
+metres with x, y also shown as a cursor.  What an input can do (contact,
+depth, pixels to use as given) is what its device says in
+:attr:`capture.device.Device.capabilities`; nothing here asks for a scheme's name.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from typing import Any, Callable
 import numpy as np
 
 from capture.clock import HostClock
-from capture.info import DeviceInfo
+from capture.info import Capabilities, DeviceInfo
 from capture.samples import FLAG_VALID, empty_samples
 
 #: the studio's own simulated pen that traces the motion path being performed
@@ -32,11 +34,14 @@ class StudioInput:
         The source reports pen contact (a take is a contact span); else Space starts and stops it.
     three_d : bool
         Samples carry a depth (z, metres).
+    capabilities : Capabilities or None
+        What the open device says its samples carry (None before a device is open).
     """
 
     name = "input"
     has_contact = True
     three_d = False
+    capabilities: Capabilities | None = None
 
     def __init__(self, viewport: tuple[int, int], clock: HostClock) -> None:
         self.viewport = viewport
@@ -74,6 +79,8 @@ class MouseInput(StudioInput):
         self.to_view = to_view
         self.dev = MouseDevice("mouse:", clock=clock)
         self.dev.open()
+        self.capabilities = self.dev.capabilities
+        self.has_contact = self.capabilities.contact
 
     def poll(self, events: list[Any]) -> np.ndarray:
         s = self.dev.feed(events)
@@ -110,22 +117,23 @@ class DeviceInput(StudioInput):
         self.url = url
         self.dev = open_device(url, clock=clock)
         inf = self.dev.info
+        self.capabilities = self.dev.capabilities
         self.name = inf.name or url
-        self.three_d = inf.dims == 3
-        self.has_contact = inf.has_pressure or inf.scheme in ("hid", "serial", "mouse")
-        self._fit(inf)
+        self.three_d = self.capabilities.three_d
+        self.has_contact = self.capabilities.contact
+        self._fit(inf, self.capabilities)
 
-    def _fit(self, inf: DeviceInfo) -> None:
+    def _fit(self, inf: DeviceInfo, caps: Capabilities) -> None:
         """A scale and offset putting the device's x, y in the viewport.
 
-        Pixels of a simulated or replayed take are taken as viewport pixels;
-        a device with an x, y range (a tablet in mm, a webcam image) has it
+        Pixels the device says are the path's own (``caps.scene_pixels``: a
+        simulated or replayed take) are taken as viewport pixels; a device with an x, y range (a tablet in mm, a webcam image) has it
         fitted onto the viewport with a 10% margin, aspect kept; 3-D metres
         without a range get 1 m = 0.8 viewport heights, centred.
         """
         w, h = self.viewport
         rx, ry = inf.ranges.get("x"), inf.ranges.get("y")
-        if inf.units == "pixels" and (inf.scheme in ("sim", "replay") or rx is None or ry is None):
+        if inf.units == "pixels" and (caps.scene_pixels or rx is None or ry is None):
             self.scale, self.offset, how = 1.0, np.zeros(2), "as given (viewport pixels)"
         elif rx is None or ry is None:
             self.scale, self.offset, how = 0.8 * h, np.array([w / 2, h / 2]), "1 m = 0.8 viewport heights, centred"
@@ -210,6 +218,7 @@ class SimPathInput(StudioInput):
         self.dev = self._cls.from_path(np.asarray(path_screen, dtype=np.float64), clock=self.clock,
                                        name="studio path", **self.opts)
         self.dev.open()
+        self.capabilities = self.dev.capabilities
         self.ended = False
 
     def poll(self, events: list[Any]) -> np.ndarray:
