@@ -191,9 +191,9 @@ def no_channels_message(scene, animation) -> str:
     pointers = [what.split(" ", 1)[1] for _, what in unread if what.startswith("KHR_animation_pointer")]
     if pointers:
         shown = ", ".join(pointers[:3]) + (", ..." if len(pointers) > 3 else "")
-        return (f"animation {animation.name!r} uses KHR_animation_pointer, which perftime does not read yet: its "
-                f"{len(pointers)} channel(s) point at {shown} (only /nodes/N/translation, rotation, scale and "
-                "weights are read)")
+        return (f"animation {animation.name!r} uses KHR_animation_pointer in a way perftime does not read: its "
+                f"{len(pointers)} channel(s) point at {shown} (pointers are read with FLOAT SCALAR/VEC2/VEC3/VEC4 "
+                "outputs)")
     return (f"animation {animation.name!r} has {len(unread)} channel(s), none of them on a node's translation, "
             f"rotation, scale or weights (e.g. {unread[0][1]})")
 

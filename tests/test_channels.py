@@ -238,3 +238,106 @@ def test_a_camera_view_of_a_channel_is_refused(tmp_path, capsys, cube):
     code, out, err = run(["path", cube, "--target", "AnimatedMorphCube:weights", "--view", "Cam",
                           "-o", tmp_path / "w.csv"], capsys)
     assert code == 2 and "not a position a camera could see" in err and len(err.strip().splitlines()) == 1
+
+
+# ----------------------------------------------------------------------------- KHR_animation_pointer
+POINTER = "/materials/0/pbrMetallicRoughness/baseColorFactor"
+
+
+def colours(t: np.ndarray, span: float) -> np.ndarray:
+    """Our base colours (r, g, b, 1) at times t: around a loop of hues, shape (n, 4)."""
+    u = 0.8 * 2 * np.pi * t / span
+    rgb = np.column_stack([0.5 + 0.4 * np.cos(u), 0.5 + 0.4 * np.cos(u - 2.1), 0.5 + 0.3 * np.cos(u + 2.1)])
+    return np.column_stack([rgb, np.ones(len(t))])
+
+
+def colors_cube(path, colour_keys: str = "own"):
+    """AnimatedColorsCube's structure (see the module docstring): the motion keyed at 60 Hz over 3 s, the colour
+    at 60 Hz over 2.5 s (``"own"``: its keys a subset of the motion's); ``"motion"``: the colour on the motion's own
+    input accessor; ``"elsewhere"``: at 40 Hz, between the motion's keys (our variants)."""
+    g = RawGltf()
+    pos = g.accessor(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], dtype=float), minmax=True)
+    g.add("materials", {"name": "AnimatedColorMaterial",
+                        "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.02, 0.02, 1.0]}})
+    g.add("meshes", {"name": "Cube", "primitives": [{"attributes": {"POSITION": pos}, "material": 0}]})
+    g.add("nodes", {"name": "TestCube", "mesh": 0, "translation": [-3.0, 3.0, 0.0]})
+    g.add("scenes", {"nodes": [0]})
+    g.js["scene"] = 0
+    g.js["extensionsUsed"] = ["KHR_animation_pointer"]
+    tm = np.linspace(0.0, 3.0, 181)
+    u = 2 * np.pi * tm / 3.0 * 0.9
+    tr = np.column_stack([-3 + 2.0 * np.sin(u), 3 + 1.2 * np.sin(2 * u), 0 * u])
+    ang = 0.5 * u
+    rot = np.column_stack([0 * ang, 0 * ang, np.sin(ang / 2), np.cos(ang / 2)])
+    tin = g.accessor(tm, minmax=True)
+    g.channel(0, g.sampler(0, tin, g.accessor(tr), "LINEAR"), 0, "translation")
+    g.channel(0, g.sampler(0, tin, g.accessor(rot), "LINEAR"), 0, "rotation")
+    if colour_keys == "motion":
+        tc, cin = tm, tin
+    else:
+        tc = np.linspace(0.0, 2.5, 151 if colour_keys == "own" else 101)
+        cin = g.accessor(tc, minmax=True)
+    g.channel(0, g.sampler(0, cin, g.accessor(colours(tc, tc[-1])), "LINEAR"), None, "pointer",
+              extensions={"KHR_animation_pointer": {"pointer": POINTER}})
+    g.js["animations"][0]["name"] = "Cube Animation"
+    return g.write_gltf(path)
+
+
+def test_a_material_colour_is_a_target_of_its_own(tmp_path, capsys):
+    cube = colors_cube(tmp_path / "AnimatedColorsCube.gltf")
+    code, out, err = run(["path", cube, "--target", POINTER, "-o", tmp_path / "c.csv"], capsys)
+    assert code == 0, err
+    assert f"target {POINTER}" in out and "view values" in out
+    s, meta = load_performance(tmp_path / "c.csv")
+    assert meta["header"]["target"] == POINTER and s["t"][-1] == pytest.approx(2.5)
+    keys, out = retimed(tmp_path, capsys, cube, tmp_path / "c.csv", "--target", POINTER)
+    assert len(keys) == 151 and {k["channel"] for k in keys} == {POINTER}
+    assert max(abs(k["new"] - k["old"]) for k in keys) <= KEEP_TOL
+    # the written file: the pointer target as it was, the motion untouched
+    js = json.loads(out.read_text())
+    assert js["animations"][0]["channels"][2]["target"]["extensions"]["KHR_animation_pointer"]["pointer"] == POINTER
+
+
+def test_with_a_colour_keyed_elsewhere_is_one_line_exit_2(tmp_path, capsys):
+    cube = colors_cube(tmp_path / "AnimatedColorsCube.gltf", colour_keys="elsewhere")
+    code, out, err = run(["path", cube, "--target", "TestCube", "-o", tmp_path / "m.csv"], capsys)
+    assert code == 0, err
+    code, out, err = run(["retime", cube, tmp_path / "m.csv", "--target", "TestCube", "--with", POINTER,
+                          "-o", tmp_path / "o.gltf"], capsys)
+    assert code == 2 and len(err.strip().splitlines()) == 1
+    assert f"--with {POINTER}: its key 1 at 0.025 s is not a key time of the target TestCube" in err
+    assert not (tmp_path / "o.gltf").exists()
+
+
+@pytest.mark.parametrize("colour_keys", ["own", "motion"])
+def test_a_colour_keyed_with_the_motion_follows_it(tmp_path, capsys, colour_keys):
+    cube = colors_cube(tmp_path / "Colours.gltf", colour_keys=colour_keys)
+    code, out, err = run(["path", cube, "--target", "TestCube", "-o", tmp_path / "m.csv"], capsys)
+    assert code == 0, err
+    s, _ = load_performance(tmp_path / "m.csv")
+    warp = lambda t: t + 0.25 * math.sin(math.pi * t / 3.0) ** 2
+    lines = ["t,x,y"] + [f"{warp(t)!r},{x!r},{y!r}" for t, x, y in zip(s["t"].tolist(), s["x"].tolist(),
+                                                                       s["y"].tolist())]
+    (tmp_path / "w.csv").write_text("\n".join(lines) + "\n")
+    keys, out = retimed(tmp_path, capsys, cube, tmp_path / "w.csv", "--target", "TestCube", "--with", POINTER)
+    by = {}
+    for k in keys:
+        by.setdefault(k["channel"], []).append(k["new"])
+    assert set(by) == {"TestCube.translation", "TestCube.rotation", POINTER}  # the node's channels, and the colour
+    n_c = len(by[POINTER])
+    assert by[POINTER] == by["TestCube.translation"][:n_c]  # the colour's keys land with the motion's
+    from scenefiles import load_scene
+
+    new = load_scene(out).scene.animations[0]
+    old = load_scene(cube).scene.animations[0]
+    np.testing.assert_array_equal(new.channels[2].curve.values, old.channels[2].curve.values)
+    np.testing.assert_allclose(new.channels[2].curve.times, new.channels[0].curve.times[:n_c], atol=1e-6)
+    assert max(abs(n - warp(o)) for n, o in zip(new.channels[2].curve.times, old.channels[2].curve.times)) <= WARP_TOL
+
+
+def test_a_pointer_channel_cannot_go_into_a_perftime_scene(tmp_path, capsys):
+    cube = colors_cube(tmp_path / "AnimatedColorsCube.gltf")
+    code, out, err = run(["path", cube, "--target", POINTER, "-o", tmp_path / "c.csv"], capsys)
+    code, out, err = run(["retime", cube, tmp_path / "c.csv", "--target", POINTER, "-o", tmp_path / "o.perftime.json"],
+                         capsys)
+    assert code == 2 and "does not hold" in err and len(err.strip().splitlines()) == 1

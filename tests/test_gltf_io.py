@@ -214,24 +214,40 @@ def test_single_key_sampler(tmp_path, interp):
         assert c2.meta["gltf_first_in_tangent"] == [7.0] * 3 and c2.meta["gltf_last_out_tangent"] == [-7.0] * 3
 
 
-def test_pointer_channels_kept_with_a_note(tmp_path):
+def test_pointer_channels_read_retimed_and_written_back(tmp_path):
+    """A FLOAT KHR_animation_pointer channel is a channel of no node; others are kept untouched with a note."""
     g, _ = rich_scene()
+    ptr = "/materials/0/pbrMetallicRoughness/baseColorFactor"
     acc_t = g.accessor(np.array([0.0, 1.0], np.float32), minmax=True)
     acc_v = g.accessor(np.array([[1, 0, 0, 1], [0, 1, 0, 1]], np.float32))
     si = g.sampler(0, acc_t, acc_v, "LINEAR")
-    g.channel(0, si, None, "pointer",
-              extensions={"KHR_animation_pointer": {"pointer": "/materials/0/pbrMetallicRoughness/baseColorFactor"}})
+    g.channel(0, si, None, "pointer", extensions={"KHR_animation_pointer": {"pointer": ptr}})
+    acc_u = g.accessor(np.array([[255, 0, 0, 255], [0, 255, 0, 255]], np.uint8), UBYTE, normalized=True)
+    su = g.sampler(0, acc_t, acc_u, "LINEAR")  # not FLOAT: not read
+    g.channel(0, su, None, "pointer", extensions={"KHR_animation_pointer": {"pointer": "/materials/0/emissiveFactor"}})
     g.js["extensionsUsed"] = ["KHR_animation_pointer"]
     path = write(g, tmp_path, "external")
     scene, doc = load_gltf(path)
-    assert len(scene.animations[0].channels) == 5
-    assert any("channel 5" in n and "KHR_animation_pointer" in n for n in scene.meta["notes"])
-    chans = retime_all(scene)
-    save_gltf(doc, scene, tmp_path / "out.gltf", channels=chans)
-    js = json.loads((tmp_path / "out.gltf").read_text())
-    assert js["animations"][0]["channels"][5] == doc.json["animations"][0]["channels"][5]
+    chans = scene.animations[0].channels
+    assert len(chans) == 6
+    pc = chans[5]
+    assert pc.node is None and pc.path == ptr and pc.label(scene) == ptr and pc.meta["gltf_pointer"] == ptr
+    assert np.allclose(pc.curve.values, [[1, 0, 0, 1], [0, 1, 0, 1]])
+    assert any("channel 6" in n and "KHR_animation_pointer" in n for n in scene.meta["notes"])
+    # untouched when not retimed
+    save_gltf(doc, scene, tmp_path / "same.gltf", channels=retime_all(scene)[:5])
+    js = json.loads((tmp_path / "same.gltf").read_text())
+    assert js["animations"][0]["channels"][5:] == doc.json["animations"][0]["channels"][5:]
     assert js["animations"][0]["samplers"][si] == doc.json["animations"][0]["samplers"][si]
     assert js["accessors"][acc_t] == doc.json["accessors"][acc_t]
+    # retimed: the pointer target written back as it was, its keys at the new times, its values kept
+    pc.curve = pc.curve.retimed(np.array([0.5, 2.0]))[0]
+    save_gltf(doc, scene, tmp_path / "out.gltf", channels=[pc])
+    s2, _ = load_gltf(tmp_path / "out.gltf")
+    js = json.loads((tmp_path / "out.gltf").read_text())
+    assert js["animations"][0]["channels"][5]["target"] == doc.json["animations"][0]["channels"][5]["target"]
+    c2 = s2.animations[0].channels[5].curve
+    assert c2.times.tolist() == [0.5, 2.0] and np.allclose(c2.values, [[1, 0, 0, 1], [0, 1, 0, 1]])
 
 
 # ---------------------------------------------------------------- errors

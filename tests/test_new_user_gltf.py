@@ -164,16 +164,20 @@ def test_node_trs_pointers_are_read_as_ordinary_channels(tmp_path: Path) -> None
         == ["/nodes/0/translation", "/nodes/0/rotation"]  # the targets are written back as they were
 
 
-def test_an_animation_of_other_pointers_says_so(tmp_path: Path) -> None:
+def test_an_animation_of_material_pointers_is_timed_through_its_values(tmp_path: Path) -> None:
+    """Issue 17: KHR_animation_pointer channels of materials are read; the first is the default target, its values
+    the path (the values view), and a retime with its own path keeps every key."""
     with_pointers(tmp_path / "mat.gltf", ["/materials/0/pbrMetallicRoughness/baseColorFactor",
                                           "/materials/0/emissiveFactor"])
-    shutil.copy(PERF, tmp_path / "take.csv")
     before = snapshot(tmp_path)
-    r = perftime("retime", "mat.gltf", "take.csv", "-o", "out.gltf", cwd=tmp_path)
-    line = one_line_error(r, "mat.gltf", "uses KHR_animation_pointer, which perftime does not read yet",
-                          "2 channel(s)", "/materials/0/emissiveFactor")
-    assert "has no channels" not in line
-    assert snapshot(tmp_path) == before
+    r = perftime("path", "mat.gltf", "-o", "p.csv", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "target /materials/0/pbrMetallicRoughness/baseColorFactor" in r.stdout and "view values" in r.stdout
+    r = perftime("retime", "mat.gltf", "p.csv", "-o", "out.gltf", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    rows = [ln.split() for ln in r.stdout.splitlines() if ln.startswith("/materials/0/pbrMetallicRoughness")]
+    assert len(rows) == 11 and max(abs(float(row[-1])) for row in rows) <= 5e-3
+    assert {k: v for k, v in snapshot(tmp_path).items() if k in before} == before  # the inputs untouched
 
 
 # ---------------------------------------------------------------- keys before 0 s

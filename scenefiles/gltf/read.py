@@ -143,11 +143,17 @@ def _animations(ctx: _Ctx, js: dict, nodes: list[Node],
                 ptr = _animation_pointer(tgt)
                 if ptr is not None and isinstance(ptr[0], int):
                     node, p, via_pointer = ptr[0], ptr[1], True  # /nodes/N/translation: an ordinary channel
+                elif ptr is not None and _pointer_readable(ctx, samplers[si]):
+                    # a material's, a light's, a camera's property: a channel of no node (retimed as a values target)
+                    curve = _sampler_curve(ctx, ai, si, samplers[si], ptr[1], -1)
+                    anim.channels.append(Channel(node=None, path=ptr[1], curve=curve, meta={
+                        "gltf_animation": ai, "gltf_channel": ci, "gltf_sampler": si, "gltf_pointer": ptr[1]}))
+                    continue
                 else:
                     unread.setdefault(ai, []).append(
                         (ci, f"KHR_animation_pointer {ptr[1] if ptr else None!r}"))
-                    notes.append(f"{cw}: KHR_animation_pointer target {ptr[1] if ptr else None!r} is not retimed; "
-                                 "it is kept in the file untouched")
+                    notes.append(f"{cw}: KHR_animation_pointer target {ptr[1] if ptr else None!r} is not retimed "
+                                 "(only FLOAT SCALAR/VEC2/VEC3/VEC4 outputs are read); it is kept in the file untouched")
                     continue
             if p not in _PATH_TYPE or node is None:
                 ext = ", ".join(sorted((tgt.get("extensions") or {}).keys())) or "no extension"
@@ -175,13 +181,14 @@ def _animations(ctx: _Ctx, js: dict, nodes: list[Node],
 def _one_channel_per_target(ctx: _Ctx, animations: list[Animation], nodes: list[Node]) -> None:
     """glTF allows one channel per (node, path) in an animation."""
     for ai, anim in enumerate(animations):
-        seen_t: dict[tuple[int, str], int] = {}
+        seen_t: dict[tuple[int | None, str], int] = {}
         for c in anim.channels:
             key = (c.node, c.path)
             if key in seen_t:
+                what = c.path if c.node is None else f"{nodes[c.node].name}.{c.path}"
                 raise ctx.err(
                     f"animation {ai} channels {seen_t[key]} and {c.meta['gltf_channel']} both animate "
-                    f"{nodes[c.node].name}.{c.path}; glTF allows one channel per target"
+                    f"{what}; glTF allows one channel per target"
                 )
             seen_t[key] = c.meta["gltf_channel"]
 
@@ -279,11 +286,31 @@ def _read_input(ctx: _Ctx, ai: int, si: int, idx: Any) -> tuple[np.ndarray, dict
     return t, acc
 
 
+#: output types of KHR_animation_pointer channels read (float, vec2, vec3 and vec4 properties)
+_POINTER_TYPES = ("SCALAR", "VEC2", "VEC3", "VEC4")
+
+
+def _pointer_readable(ctx: _Ctx, sampler: Any) -> bool:
+    """Whether a KHR_animation_pointer sampler's output is FLOAT SCALAR/VEC2/VEC3/VEC4 (read as a channel)."""
+    accs = ctx.js.get("accessors", [])
+    idx = sampler.get("output") if isinstance(sampler, dict) else None
+    if not isinstance(idx, int) or isinstance(idx, bool) or not 0 <= idx < len(accs) or not isinstance(accs[idx], dict):
+        return False
+    return accs[idx].get("componentType") == FLOAT and accs[idx].get("type") in _POINTER_TYPES
+
+
 def _read_output(ctx: _Ctx, ai: int, si: int, idx: Any, path: str) -> tuple[np.ndarray, dict]:
     what = f"animation {ai} sampler {si} output"
     raw, val, acc = ctx.accessor(idx, what)
     aw = f"accessor {idx} ({what})"
     ctype = acc["componentType"]
+    if path.startswith("/"):  # a KHR_animation_pointer property (checked by _pointer_readable)
+        if ctype != FLOAT or acc["type"] not in _POINTER_TYPES:
+            raise ctx.err(f"{aw} is {acc['type']} of componentType {ctype}; {path} is read from FLOAT "
+                          f"{'/'.join(_POINTER_TYPES)} outputs")
+        if not np.all(np.isfinite(val)):
+            raise ctx.err(f"{aw} holds NaN or infinite values")
+        return val, acc
     if acc["type"] != _PATH_TYPE[path]:
         raise ctx.err(f"{aw} has type {acc['type']}; {path} outputs must be {_PATH_TYPE[path]}")
     if ctype != FLOAT:

@@ -76,7 +76,7 @@ def _close(a: np.ndarray, b: np.ndarray) -> bool:
 
 def _request(ctx: _Ctx, doc: GltfDocument, scene: Scene, ch: Channel) -> _Req | None:
     """The new sampler data of a channel, or None when nothing changed."""
-    label = ch.label(scene) if 0 <= ch.node < len(scene.nodes) else f"node {ch.node}.{ch.path}"
+    label = ch.label(scene) if ch.node is None or 0 <= ch.node < len(scene.nodes) else f"node {ch.node}.{ch.path}"
     try:
         ai, ci, si = (int(ch.meta[k]) for k in ("gltf_animation", "gltf_channel", "gltf_sampler"))
     except (KeyError, TypeError, ValueError):

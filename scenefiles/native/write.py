@@ -120,6 +120,9 @@ def scene_to_dict(scene: Scene) -> dict:
         chans = []
         for ci, ch in enumerate(a.channels):
             loc = f"animations[{ai}].channels[{ci}]"
+            if ch.node is None:
+                raise SceneError(f"scene: {loc} animates {ch.path}, a KHR_animation_pointer property of no node, "
+                                 "which the perftime scene format does not hold; write the result as glTF (.gltf/.glb)")
             if not 0 <= ch.node < len(scene.nodes):
                 raise SceneError(f"scene: {loc}.node: index {ch.node} out of range ({len(scene.nodes)} nodes)")
             chans.append(_channel_to_dict(ch, node_refs[ch.node], loc))
