@@ -251,6 +251,42 @@ def pairs_on_keys(motion: MotionPath, timing: TimingPath, corr: Correspondence, 
             pairs[k] = replace(p, timing=j)
 
 
+@dataclass
+class _PenOnPath:
+    """The take seen on the motion path's screen, for reading when the pen came to rest or left a point.
+
+    ``X``, ``noise``: :func:`pen_frame`; ``prov``: the provisional anchors (ends, pins, correspondences).
+    """
+
+    motion: MotionPath
+    timing: TimingPath
+    X: np.ndarray | None
+    noise: float
+    prov: list[Anchor]
+
+    def reach_to(self, i: int, j: int) -> float:
+        """Arc length between motion samples ``i`` and ``j`` (at least 0.1 % of the path), pixels."""
+        return max(abs(float(self.motion.arc[j] - self.motion.arc[i])), 1e-3 * float(self.motion.arc[-1]))
+
+    def edge(self, i: int, j_rest: int, j_move: int, arrive: bool, i_other: int, **kw: bool) -> float | None:
+        """:func:`_edge` at motion sample ``i``, the movement's scale the way to ``i_other``."""
+        return _edge(self.motion, self.timing, self.X, self.noise, i, j_rest, j_move, arrive,
+                     self.reach_to(i, i_other), **kw)
+
+    def refine(self, T_old: float, i: int, j_rest: int, j_move: int, arrive: bool, i_other: int) -> float:
+        """:meth:`edge`, or ``T_old`` where the pen shows none."""
+        e = self.edge(i, j_rest, j_move, arrive, i_other)
+        return T_old if e is None else e
+
+    def neighbour_T(self, t_old: float, before: bool) -> float | None:
+        """The performance time of the nearest provisional anchor before (after) old time ``t_old``."""
+        prov = self.prov
+        cands = [a.T1 for a in prov if a.t1 < t_old] if before else [a.T0 for a in prov if a.t0 > t_old]
+        if not cands:
+            return None
+        return max(cands) if before else min(cands)
+
+
 def build_anchors(
     motion: MotionPath,
     timing: TimingPath,
@@ -262,10 +298,33 @@ def build_anchors(
 ) -> list[Anchor]:
     """Anchors from the ends, pins, holds matched to dwells, keys and correspondences (in that priority).
 
+    Four steps: the anchors the correspondence gives (:func:`_match_anchors`),
+    the target's holds matched to the performer's dwells (:func:`_hold_anchors`),
+    for a method that follows keys on the pen the ends moved to where the
+    pen leaves the start and comes to rest (:func:`_ends_on_pen`), and all of
+    them put in order, the higher priority first (:func:`_in_order`).
+
     ``keys`` are point anchors at key times (:func:`follow_anchors`);
     ``pen`` is :func:`pen_frame` of the take when the caller has it.
     """
     gap = opts.min_key_gap
+    ends, pins, feats = _match_anchors(motion, timing, corr, opts, gap)
+    # provisional anchors (without holds) to know where each hold should fall in the performance
+    prov = list(ends)
+    for a in pins + feats:
+        _insert(prov, a, gap)
+    X, noise = pen if pen is not None else pen_frame(motion, timing, corr)
+    take = _PenOnPath(motion, timing, X, noise, prov)
+    j_first, j_last = corr.pairs[0].timing, corr.pairs[-1].timing
+    holds = _hold_anchors(take, opts, ends, j_first, j_last, gap, notes)
+    if follows_keys(corr.method) and X is not None:
+        _ends_on_pen(take, ends, holds, (keys or []) + feats, j_first, j_last, gap)
+    return _in_order(ends, holds, pins, keys or [], feats, gap, notes)
+
+
+def _match_anchors(motion: MotionPath, timing: TimingPath, corr: Correspondence, opts: RetimeOptions,
+                   gap: float) -> tuple[list[Anchor], list[Anchor], list[Anchor]]:
+    """The ends of the match, the pins (the correspondence's and ``opts.pins``) and the other correspondences."""
     t_m, T_p = motion.t, timing.t
     # the ends of the match: the motion path's ends, and wherever the method put them on the take
     # (a method may cut overshoot off the take's ends)
@@ -287,37 +346,28 @@ def build_anchors(
     feats = [a for a in points if a.kind != "pin"]
     for t_old, t_new in opts.pins:
         pins.append(Anchor(float(t_old), float(t_old), float(t_new), float(t_new), "pin"))
+    return ends, pins, feats
 
-    # provisional anchors (without holds) to know where each hold should fall in the performance
-    prov = list(ends)
-    for a in pins + feats:
-        _insert(prov, a, gap)
 
+def _hold_anchors(take: _PenOnPath, opts: RetimeOptions, ends: list[Anchor], j_first: int, j_last: int,
+                  gap: float, notes: list[str]) -> list[Anchor]:
+    """Each hold of the target (it stands still) matched to the performer's dwell nearest where it is expected.
+
+    A hold spans the dwell from when the pen came to rest to when it left
+    (read on the pen's motion where it can be, else the dwell's radius); a
+    hold without a dwell gets the least key gap, with a note.
+    """
+    motion, timing = take.motion, take.timing
+    t_m, T_p = motion.t, timing.t
     radius = opts.dwell_radius if opts.dwell_radius is not None else max(3.0, 0.015 * motion.size)
     motion_holds = motion.holds()
-    X, noise = pen if pen is not None else pen_frame(motion, timing, corr)
-    L_m = float(motion.arc[-1])
-
-    def reach_to(i: int, j: int) -> float:
-        return max(abs(float(motion.arc[j] - motion.arc[i])), 1e-3 * L_m)
-
-    def refine(T_old: float, i: int, j_rest: int, j_move: int, arrive: bool, i_other: int) -> float:
-        e = _edge(motion, timing, X, noise, i, j_rest, j_move, arrive, reach_to(i, i_other))
-        return T_old if e is None else e
-
-    def neighbour_T(t_old: float, before: bool) -> float | None:
-        # the performance time of the nearest provisional anchor before (after) old time t_old
-        cands = [a.T1 for a in prov if a.t1 < t_old] if before else [a.T0 for a in prov if a.t0 > t_old]
-        if not cands:
-            return None
-        return max(cands) if before else min(cands)
     dwells = timing.dwells(radius, opts.dwell_min) if motion_holds else []
     holds = []
     for i0, i1 in motion_holds:
         ta, tb = float(t_m[i0]), float(t_m[i1])
         if tb - ta <= 0:
             continue
-        Tex = float(desired_times(np.array([ta]), prov, motion, timing)[0])
+        Tex = float(desired_times(np.array([ta]), take.prov, motion, timing)[0])
         sig = float(_interp(Tex, T_p, timing.arc)[0])
         # the dwell nearest the expected point of the performance
         best = None
@@ -337,35 +387,37 @@ def build_anchors(
             span_j = max(j1 - j0, 4)
             # when the pen actually came to rest and left, from its motion over the whole move into (out
             # of) the hold, from the neighbouring anchor on, not from a radius
-            Tb, Ta = neighbour_T(ta, True), neighbour_T(tb, False)
+            Tb, Ta = take.neighbour_T(ta, True), take.neighbour_T(tb, False)
             jb_move = int(np.searchsorted(T_p, Tb)) if Tb is not None else max(j0 - span_j, 0)
             ja_move = int(np.searchsorted(T_p, Ta)) if Ta is not None else min(j1 + span_j, len(T_p) - 1)
-            T_leave = refine(float(T_p[j1]), i1, jm, ja_move, False, i_next)
-            T_arrive = refine(float(T_p[j0]), i0, jm, jb_move, True, i_prev)
+            T_leave = take.refine(float(T_p[j1]), i1, jm, ja_move, False, i_next)
+            T_arrive = take.refine(float(T_p[j0]), i0, jm, jb_move, True, i_prev)
             if not T_arrive < T_leave:
                 T_arrive, T_leave = float(T_p[j0]), float(T_p[j1])
             best = (best[0], j0, j1, T_arrive, T_leave)
         if i0 == 0:
             # a hold at the very start lasts until the performer first leaves the start
-            if best is not None and best[1] <= first.timing + 1:
+            if best is not None and best[1] <= j_first + 1:
                 holds.append(Anchor(ta, tb, ends[0].T0, max(best[4], ends[0].T0 + gap), "hold", "dwell at start"))
             else:
                 holds.append(Anchor(ta, tb, ends[0].T0, ends[0].T0 + gap, "hold", "no dwell at start"))
-                notes.append(f"hold {ta:.3f}-{tb:.3f} s at the start: the performance does not wait there; it now lasts {gap:.3f} s")
+                notes.append(f"hold {ta:.3f}-{tb:.3f} s at the start: the performance does not wait there; "
+                             f"it now lasts {gap:.3f} s")
             continue
         if i1 == len(t_m) - 1:
-            if best is not None and best[2] >= last.timing - 1:
+            if best is not None and best[2] >= j_last - 1:
                 holds.append(Anchor(ta, tb, min(best[3], ends[1].T0 - gap), ends[1].T0, "hold", "dwell at end"))
                 continue
             # a hand that creeps while it rests stays within no radius: when it came to rest, from its motion
-            Tb = neighbour_T(ta, True)
-            j_move = int(np.searchsorted(T_p, Tb)) if Tb is not None else (first.timing + last.timing) // 2
-            e = _edge(motion, timing, X, noise, i0, last.timing, j_move, True, reach_to(i0, i_prev))
+            Tb = take.neighbour_T(ta, True)
+            j_move = int(np.searchsorted(T_p, Tb)) if Tb is not None else (j_first + j_last) // 2
+            e = take.edge(i0, j_last, j_move, True, i_prev)
             if e is not None and (Tb is None or e > Tb + gap) and e < ends[1].T0 - gap:
                 holds.append(Anchor(ta, tb, e, ends[1].T0, "hold", "rest at end"))
             else:
                 holds.append(Anchor(ta, tb, ends[1].T0 - gap, ends[1].T0, "hold", "no dwell at end"))
-                notes.append(f"hold {ta:.3f}-{tb:.3f} s at the end: the performance does not wait there; it now lasts {gap:.3f} s")
+                notes.append(f"hold {ta:.3f}-{tb:.3f} s at the end: the performance does not wait there; "
+                             f"it now lasts {gap:.3f} s")
             continue
         if best is not None:
             holds.append(Anchor(ta, tb, best[3], best[4], "hold", "dwell"))
@@ -375,33 +427,45 @@ def build_anchors(
                 f"hold {ta:.3f}-{tb:.3f} s: the performer did not pause there; it now lasts {gap:.3f} s "
                 "(pause the pointer where the object should wait)"
             )
+    return holds
 
-    if follows_keys(corr.method) and X is not None:
-        # the ends where the pen leaves the start and comes to rest at the end (a reaction lag and the rest
-        # after the stroke are not part of the timing)
-        n_m = len(t_m)
-        inner_T = sorted(a.T0 for a in (keys or []) + feats)
-        inner_t = sorted(a.t0 for a in (keys or []) + feats)
-        j_first, j_last = first.timing, last.timing
-        # the pen resting at an end of the path before (after) the matched part: an onset there is the end
-        tol_end = max(0.02 * motion.size, 4.0 * noise)
-        n_t = len(T_p)
-        # (the part of the take cut off before the match is a rest, not overshoot, when the pen hardly moves)
-        rest0 = 0 if float(np.ptp(X[: j_first + 1], axis=0).max()) <= tol_end else j_first
-        rest1 = n_t - 1 if float(np.ptp(X[j_last:], axis=0).max()) <= tol_end else j_last
-        j_a = int(np.searchsorted(T_p, inner_T[0])) if inner_T else j_first + (j_last - j_first) // 4
-        i_a = int(np.searchsorted(t_m, inner_t[0])) if inner_t else n_m // 4
-        j_b = int(np.searchsorted(T_p, inner_T[-1])) if inner_T else j_last - (j_last - j_first) // 4
-        i_b = int(np.searchsorted(t_m, inner_t[-1])) if inner_t else 3 * n_m // 4
-        if not any(h.t0 == t_m[0] for h in holds):
-            e = _edge(motion, timing, X, noise, 0, rest0, j_a, False, reach_to(0, i_a), by_speed=True)
-            if e is not None and e < (inner_T[0] if inner_T else ends[1].T0) - gap:
-                ends[0] = Anchor(ends[0].t0, ends[0].t1, e, e, "start", "where the pen leaves the start")
-        if not any(h.t1 == t_m[-1] for h in holds):
-            e = _edge(motion, timing, X, noise, n_m - 1, rest1, j_b, True, reach_to(n_m - 1, i_b), strict=True)
-            if e is not None and e > (inner_T[-1] if inner_T else ends[0].T0) + gap:
-                ends[1] = Anchor(ends[1].t0, ends[1].t1, e, e, "end", "where the pen comes to rest at the end")
 
+def _ends_on_pen(take: _PenOnPath, ends: list[Anchor], holds: list[Anchor], inner: list[Anchor], j_first: int,
+                 j_last: int, gap: float) -> None:
+    """Move the ends (in place) to where the pen leaves the start and comes to rest at the end.
+
+    A reaction lag and the rest after the stroke are not part of the
+    timing; an end that a hold already holds stays.  ``inner`` are the
+    anchors between the ends (keys and correspondences).
+    """
+    motion, timing, X = take.motion, take.timing, take.X
+    t_m, T_p = motion.t, timing.t
+    n_m = len(t_m)
+    inner_T = sorted(a.T0 for a in inner)
+    inner_t = sorted(a.t0 for a in inner)
+    # the pen resting at an end of the path before (after) the matched part: an onset there is the end
+    tol_end = max(0.02 * motion.size, 4.0 * take.noise)
+    n_t = len(T_p)
+    # (the part of the take cut off before the match is a rest, not overshoot, when the pen hardly moves)
+    rest0 = 0 if float(np.ptp(X[: j_first + 1], axis=0).max()) <= tol_end else j_first
+    rest1 = n_t - 1 if float(np.ptp(X[j_last:], axis=0).max()) <= tol_end else j_last
+    j_a = int(np.searchsorted(T_p, inner_T[0])) if inner_T else j_first + (j_last - j_first) // 4
+    i_a = int(np.searchsorted(t_m, inner_t[0])) if inner_t else n_m // 4
+    j_b = int(np.searchsorted(T_p, inner_T[-1])) if inner_T else j_last - (j_last - j_first) // 4
+    i_b = int(np.searchsorted(t_m, inner_t[-1])) if inner_t else 3 * n_m // 4
+    if not any(h.t0 == t_m[0] for h in holds):
+        e = take.edge(0, rest0, j_a, False, i_a, by_speed=True)
+        if e is not None and e < (inner_T[0] if inner_T else ends[1].T0) - gap:
+            ends[0] = Anchor(ends[0].t0, ends[0].t1, e, e, "start", "where the pen leaves the start")
+    if not any(h.t1 == t_m[-1] for h in holds):
+        e = take.edge(n_m - 1, rest1, j_b, True, i_b, strict=True)
+        if e is not None and e > (inner_T[-1] if inner_T else ends[0].T0) + gap:
+            ends[1] = Anchor(ends[1].t0, ends[1].t1, e, e, "end", "where the pen comes to rest at the end")
+
+
+def _in_order(ends: list[Anchor], holds: list[Anchor], pins: list[Anchor], keys: list[Anchor],
+              feats: list[Anchor], gap: float, notes: list[str]) -> list[Anchor]:
+    """Ends (or holds touching them), pins, holds, keys, correspondences inserted in that priority, in order."""
     anchors: list[Anchor] = []
     # ends first; a hold touching an end replaces that end
     start_hold = next((h for h in holds if h.t0 == ends[0].t0), None)
@@ -421,7 +485,7 @@ def build_anchors(
             continue
         if not _insert(anchors, h, gap):
             notes.append(f"hold {h.t0:.3f}-{h.t1:.3f} s could not be placed in order; it follows the arc mapping")
-    for a in keys or []:
+    for a in keys:
         _insert(anchors, a, gap)
     dropped = 0
     for a in feats:
