@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from perftime.cli import UserError
+from scenefiles.registry import suffix_list
 from perftime.retime_report import print_key_table, print_summary, report_text, write_report  # noqa: F401 (cmd_demo)
 
 
@@ -29,7 +30,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     add_taps_ease_arguments(p)
     p.add_argument("-o", "--output", required=True, metavar="OUT",
-                   help="retimed scene to write (.gltf, .glb, or .json for a perftime scene); never an input unless --force")
+                   help=f"retimed scene to write ({suffix_list()}, a format of scenefiles.FORMATS); never an input "
+                        "unless --force")
     p.add_argument("--force", action="store_true",
                    help="replace outputs that exist already (and let OUT be an input file)")
     p.add_argument("--shift-to-zero", action="store_true",
@@ -45,7 +47,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def add_retime_arguments(p: argparse.ArgumentParser, scene_required: bool = True) -> None:
     """Arguments shared by ``retime`` and ``demo``."""
     if scene_required:
-        p.add_argument("scene", metavar="SCENE", help="the animated scene: glTF 2.0 (.gltf/.glb) or perftime .json")
+        p.add_argument("scene", metavar="SCENE", help=f"the animated scene ({suffix_list()})")
         p.add_argument("performance", metavar="PERFORMANCE",
                        help="the timing path: a CSV with a header t,x,y[,z][,pressure] (seconds, viewport pixels), "
                             "or a recording made by 'perftime record' (.perf)")

@@ -318,6 +318,19 @@ def test_schemes_from_their_registry() -> None:
         assert (ROOT / Path(*mod.split("."))).with_suffix(".py").exists(), where
 
 
+def test_scene_formats_from_their_registry() -> None:
+    """A scene format is one SceneFormat in scenefiles.FORMATS; perftime retime's help lists its suffixes."""
+    from scenefiles.registry import FORMATS
+
+    retime_help = "".join(_help("retime").split())
+    arch = (ROOT / "docs" / "architecture.md").read_text(encoding="utf-8")
+    assert "SceneFormat" in arch and FORMATS
+    for name, fmt in FORMATS.items():
+        assert fmt.name == name and fmt.suffixes
+        for suffix in fmt.suffixes:
+            assert suffix in retime_help, f"{name}: {suffix} is not in perftime retime --help"
+
+
 def test_key_bindings_from_the_keymap() -> None:
     """A studio key is one KEYMAP entry; the help overlay and docs/studio.md come from it."""
     from perftime.studio.keymap import HELP, KEYMAP, markdown_table
