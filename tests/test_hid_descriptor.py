@@ -14,7 +14,7 @@ from capture.hid.descriptor import (
     usage_name,
 )
 from capture.hid.errors import DescriptorError, HidError
-from capture.hid.pen import layouts_from_descriptor
+from capture.hid.layout import layouts_from_descriptor
 from test_hid_helpers import descriptor_files, listed_mains, listings, rel
 
 FILES = descriptor_files()

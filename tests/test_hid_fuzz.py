@@ -8,7 +8,8 @@ from hypothesis import strategies as st
 
 from capture.hid.descriptor import parse_descriptor
 from capture.hid.errors import CaptureFileError, DescriptorError, ReportError
-from capture.hid.pen import PenDecoder, layouts_from_descriptor
+from capture.hid.layout import layouts_from_descriptor
+from capture.hid.pen import PenDecoder
 from capture.hid.recording import parse_capture
 from capture.samples import SAMPLE_DTYPE
 from test_hid_helpers import CAPTURES, descriptor_files
@@ -98,7 +99,7 @@ def _reference_count(row: bytes, bit: int, size: int, signed: bool, big_endian: 
 @given(st.integers(0, 60), st.integers(1, 32), st.booleans(), st.booleans(), st.lists(st.binary(min_size=12, max_size=12), min_size=1, max_size=5))
 def test_bitfield_counts_match_a_pure_python_reading(bit: int, size: int, signed: bool, big_endian: bool, rows: list[bytes]) -> None:
     """The vectorised reader (views of 1, 2, 4 or 8 bytes) agrees with int.from_bytes for every offset, size and byte order."""
-    from capture.hid.pen import BitField
+    from capture.hid.layout import BitField
 
     if big_endian:
         bit, size = 8 * (bit // 8), max(8, 8 * (size // 8))

@@ -7,14 +7,13 @@ import pytest
 
 from capture.hid.descriptor import parse_descriptor
 from capture.hid.errors import CaptureFileError, ReportError
+from capture.hid.layout import equivalent_usage, layouts_from_descriptor
 from capture.hid.pen import (
     STATE_CONTACT,
     STATE_ERASER_HOVER,
     STATE_HOVER,
     STATE_OUT,
     PenDecoder,
-    equivalent_usage,
-    layouts_from_descriptor,
     pen_states,
     strokes,
     transitions,

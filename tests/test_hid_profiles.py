@@ -11,7 +11,7 @@ import pytest
 
 from capture.hid.descriptor import parse_descriptor
 from capture.hid.errors import ProfileError
-from capture.hid.pen import layouts_from_descriptor
+from capture.hid.layout import layouts_from_descriptor
 from capture.hid.profiles import PROFILES_PATH, find_profile, load_profiles, validate_profiles
 from test_hid_helpers import DESCRIPTORS, FIXTURES, OTD, descriptor_files, ids_of
 

@@ -21,7 +21,8 @@ from hypothesis import strategies as st
 from capture.hid.device import HidTabletDevice
 from capture.hid.descriptor import parse_descriptor
 from capture.hid.errors import CaptureFileError, ProfileError, ReportError
-from capture.hid.pen import PenDecoder, PenLayout, layouts_from_descriptor
+from capture.hid.layout import PenLayout, layouts_from_descriptor
+from capture.hid.pen import PenDecoder
 from capture.hid.quirks import QUIRKS_PATH, apply_quirks, layout_from_spec, load_quirks, resolve_layouts, validate_quirks
 from capture.hid.recording import decode_capture, write_capture
 from capture.hid.sim import FakeHidBackend, FakeHidDevice, PenTrajectory, demo_trajectory, encode_trajectory

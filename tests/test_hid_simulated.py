@@ -7,7 +7,8 @@ import pytest
 
 from capture.hid.descriptor import parse_descriptor
 from capture.hid.errors import HidError
-from capture.hid.pen import PenDecoder, layouts_from_descriptor, strokes
+from capture.hid.layout import layouts_from_descriptor
+from capture.hid.pen import PenDecoder, strokes
 from capture.hid.sim import FakeHidBackend, builtin_tablet, demo_trajectory, simulated_tablet
 from capture.samples import FLAG_CONTACT, FLAG_ERASER, FLAG_IN_RANGE
 from test_hid_helpers import descriptor_files, ids_of, rel

@@ -13,7 +13,7 @@ from capture.hid.device import HidTabletDevice
 from capture.errors import DeviceNotFoundError
 from capture.hid.descriptor import parse_descriptor
 from capture.hid.errors import ReportError
-from capture.hid.pen import layouts_from_descriptor
+from capture.hid.layout import layouts_from_descriptor
 from capture.hid.sim import FakeHidBackend, simulated_uclogic_tablet
 from capture.hid.uclogic import (
     descriptor_text,

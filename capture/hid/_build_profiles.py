@@ -21,7 +21,7 @@ from collections import defaultdict
 from pathlib import Path
 
 from capture.hid.descriptor import parse_descriptor
-from capture.hid.pen import layouts_from_descriptor
+from capture.hid.layout import layouts_from_descriptor
 from capture.hid.vendor import VENDOR_LAYOUTS
 
 OTD_COMMIT = "ada667ba1527869834b143aa0bf4c32ba6dee836"

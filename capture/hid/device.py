@@ -10,7 +10,7 @@ URLs::
     hid:///path/take.hidrec.txt         replay a hid-recorder capture (hid-tools text format)
 
 The transport splits as the design asks: hidapi I/O here, pure parsing in
-:mod:`capture.hid` (descriptor → :class:`~capture.hid.pen.PenLayout`,
+:mod:`capture.hid` (descriptor → :class:`~capture.hid.layout.PenLayout`,
 corrected by the vendor quirks of :mod:`capture.hid.quirks` and sized from
 a profile of :mod:`capture.hid.profiles` where the descriptor gives no
 units; a profile's vendor layout where the descriptor does not describe the
@@ -52,7 +52,8 @@ from capture.device import Device, Option, ParsedURL
 from capture.errors import CaptureError, DeviceDisconnectedError, DeviceNotFoundError, DeviceURLError
 from capture.hid.descriptor import parse_descriptor
 from capture.hid.errors import DescriptorError, HidAccessError, HidError
-from capture.hid.pen import PenDecoder, PenLayout
+from capture.hid.layout import PenLayout
+from capture.hid.pen import PenDecoder
 from capture.hid.profiles import Profile, find_profile, load_profiles
 from capture.hid.quirks import resolve_layouts
 from capture.hid.recording import read_capture, write_capture

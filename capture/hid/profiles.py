@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from capture.hid.errors import ProfileError
-from capture.hid.pen import BitField, PenLayout
+from capture.hid.layout import BitField, PenLayout
 from capture.hid.vendor import VENDOR_LAYOUTS, VendorPenDecoder, VendorScale
 
 PROFILES_PATH = Path(__file__).with_name("profiles.json")

@@ -26,7 +26,7 @@ from typing import Any, Sequence
 
 from capture.hid.descriptor import DIG_IN_RANGE, GD_X, GD_Y, PAGE_BUTTON, ReportDescriptor
 from capture.hid.errors import ProfileError, ReportError
-from capture.hid.pen import BitField, PenLayout, _usage_map, layout_from_report, layouts_from_descriptor
+from capture.hid.layout import BitField, PenLayout, layout_from_report, layouts_from_descriptor, usage_map
 
 QUIRKS_PATH = Path(__file__).with_name("quirks.json")
 CLASSES = ("in_range_bit", "physical_placeholder", "byte_order", "logical_max", "extra_report", "absolute_report", "size")
@@ -256,7 +256,7 @@ def _absolute_layout(desc: ReportDescriptor, rid: int, buttons: dict[str, int], 
     rep = desc.input_reports.get(rid)
     if rep is None:
         return None
-    um = _usage_map(rep)
+    um = usage_map(rep)
     if GD_X not in um or GD_Y not in um or um[GD_X][0].is_relative:
         return None
     try:
@@ -305,7 +305,7 @@ def apply_quirks(
     desc : ReportDescriptor
         The interface's parsed descriptor.
     layouts : sequence of PenLayout
-        What :func:`~capture.hid.pen.layouts_from_descriptor` found (may be empty).
+        What :func:`~capture.hid.layout.layouts_from_descriptor` found (may be empty).
     vendor_id, product_id : int
         The device's ids.
     quirks : sequence of Quirk, optional
@@ -382,7 +382,7 @@ def apply_quirks(
                 lay = mark(lay, q)
             elif q.cls == "physical_placeholder" and lay.units == "mm":
                 rep = desc.input_reports.get(lay.report_id)
-                um = _usage_map(rep) if rep is not None else {}
+                um = usage_map(rep) if rep is not None else {}
                 if GD_X not in um or GD_Y not in um:
                     continue
                 fx, fy = um[GD_X][0], um[GD_Y][0]

@@ -29,7 +29,7 @@ import numpy as np
 
 from capture.hid.descriptor import parse_descriptor
 from capture.hid.errors import HidError
-from capture.hid.pen import PenLayout, layouts_from_descriptor
+from capture.hid.layout import PenLayout, layouts_from_descriptor
 
 #: real descriptors: name -> (vendor id, product id, product string, hex).  Source:
 #: github.com/linuxwacom/wacom-hid-descriptors @ 3dd4a3d4 (ODbL 1.0), files named in the comment.

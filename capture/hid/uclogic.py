@@ -36,7 +36,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 from capture.hid.errors import ReportError
-from capture.hid.pen import BitField, PenLayout
+from capture.hid.layout import BitField, PenLayout
 
 #: vendor ids whose tablets may speak the protocol (Huion/Gaomon, UC-Logic/Ugee/Yiynova, XP-Pen)
 UCLOGIC_VENDOR_IDS = {0x256C: "Huion / Gaomon", 0x5543: "UC-Logic / Ugee / Yiynova", 0x28BD: "XP-Pen / Ugee"}

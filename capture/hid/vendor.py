@@ -5,7 +5,7 @@ Many tablets start in a compatibility mode (an "absolute mouse" scaled to
 after an *init report* (see :mod:`capture.hid.profiles`).  Those native
 reports are not described by the interface's report descriptor, and some
 split a value over non-adjacent bytes, so they get a small decoder each here
-instead of a :class:`~capture.hid.pen.PenLayout`.
+instead of a :class:`~capture.hid.layout.PenLayout`.
 
 Each layout is named in ``profiles.json`` (``"layouts": {NAME: {"decoder":
 NAME, ...}}``) and records how far it is verified against real report bytes
@@ -47,7 +47,8 @@ from typing import ClassVar, Iterable, Sequence
 import numpy as np
 
 from capture.hid.errors import ReportError
-from capture.hid.pen import BitField, PenLayout, empty_take_message
+from capture.hid.layout import BitField, PenLayout
+from capture.hid.pen import empty_take_message
 from capture.samples import FLAG_CONTACT, FLAG_ERASER, FLAG_IN_RANGE, FLAG_VALID, SAMPLE_DTYPE, empty_samples
 
 #: what the decoders return per report (arrays of shape (n,))
