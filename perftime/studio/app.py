@@ -510,16 +510,18 @@ class Studio(PerformRoom, PointerRoom, TapRoom):
             self._cand_cache = (m, {k: v for k, v in s.candidate_paths().items() if k != s.target_name})
         base = (s.path_version, s.state.serial, mode, self.span, self.span_first, self.overlap)
         edit = (self.selected, self.hover, self.pending, self.drag) if mode == EDIT else None
-        tl_range = self.timeline_range()
+        cur = s.current_key_times()  # once per frame: the lanes, the panel and the time range read it
+        tl_range = self.timeline_range(cur)
+        taps = self.tap_marks()
         p = Picture(
             layout=L, mode=mode, title=s.scene_path.name + ("  ·  ease on" if self.ease else ""),
             message=self.message, message_level=self.message_level, help_rows=HELP if self.help else None,
             viewport=s.viewport, path=m.screen, path_t=m.t, path_key=(s.path_version, s.target_spec),
             others=self._cand_cache[1], keys=m.screen[s.key_index], performed=self.take_target_path()[1],
             span=self.span, span_first=self.span_first, canvas_key=base + (edit,),
-            timeline_key=base + (tl_range, tuple(self.tap_marks())), tl_range=tl_range,
-            old_keys=s.key_times.tolist(), new_keys=s.current_key_times().tolist(), retimed=s.result is not None,
-            taps=self.tap_marks(), panel_rows=self.panel_rows(),
+            timeline_key=base + (tl_range, tuple(taps)), tl_range=tl_range,
+            old_keys=s.key_times.tolist(), new_keys=cur.tolist(), retimed=s.result is not None,
+            taps=taps, panel_rows=self.panel_rows(cur),
         )
         has_take = s.state.take is not None
         if mode not in (RECORDING, MATCHING) and has_take:
@@ -559,10 +561,11 @@ class Studio(PerformRoom, PointerRoom, TapRoom):
                     + ("  loop" if self.loop else "") + ("  compare" if self.compare else ""))
         return p
 
-    def panel_rows(self) -> list[tuple]:
+    def panel_rows(self, current_keys: np.ndarray | None = None) -> list[tuple]:
         """The panel's rows (:func:`perftime.studio.draw.panel_row`); a click on a row with an action does it:
-        ``("target", name)``, ``("view",)``, ``("method",)``."""
+        ``("target", name)``, ``("view",)``, ``("method",)``.  ``current_keys``: the current key times, if known."""
         s = self.s
+        keys_now = s.current_key_times() if current_keys is None else current_keys
         out = [panel_row("target (click one, or T)", DIM, 13)]
         for name in s.candidates[:8]:
             cur = name == s.target_name
@@ -594,6 +597,6 @@ class Studio(PerformRoom, PointerRoom, TapRoom):
                                  WARN if s.unsaved else GOOD, 14))
         out += [panel_row(f"undo {s.undo_depth()}  redo {s.redo_depth()}  (Ctrl+Z, Ctrl+Y)", DIM, 13),
                 panel_row("", DIM, 8), panel_row("key   old s    new s", DIM, 13)]
-        for k, (o, n) in enumerate(zip(s.key_times.tolist(), s.current_key_times().tolist())):
+        for k, (o, n) in enumerate(zip(s.key_times.tolist(), keys_now.tolist())):
             out.append(panel_row(f"k{k:<3d} {o:7.3f}  {n:7.3f}", TEXT if abs(n - o) > 1e-6 else DIM, 14))
         return out

@@ -45,10 +45,13 @@ class PointerRoom:
         self._labels_cache: tuple[tuple, list] | None = None
 
     # ------------------------------------------------------------------ the timeline's time axis
-    def timeline_range(self) -> tuple[float, float]:
-        """The timeline's time range, seconds: the original and the current key times, padded 3 %."""
+    def timeline_range(self, current_keys: np.ndarray | None = None) -> tuple[float, float]:
+        """The timeline's time range, seconds: the original and the current key times (if known), padded 3 %."""
         lo0, hi0 = self.s.time_range(False)
-        lo1, hi1 = self.s.time_range(True)
+        if current_keys is None:
+            lo1, hi1 = self.s.time_range(True)
+        else:
+            lo1, hi1 = float(current_keys[0]), float(current_keys[-1])
         lo, hi = min(lo0, lo1), max(hi0, hi1)
         pad = 0.03 * max(hi - lo, 1e-6)
         return lo - pad, hi + pad
