@@ -40,7 +40,7 @@ from retime.paths import MotionPath, TimingPath, motion_path
 from retime.performance import Performance, timing_path
 from retime.scene import Animation, Channel, Scene, Target, parse_target_spec
 from retime.take3d import match3d_correspondence
-from retime.warp import TimeWarp
+from retime.warp import TimeRange, TimeWarp
 
 
 @dataclass
@@ -81,9 +81,9 @@ class SpanInfo:
     i1: int
 
     @property
-    def performed(self) -> tuple[float, float]:
+    def performed(self) -> TimeRange:
         """(first, last) original time of the performed sub-path, seconds: the span and its overlaps."""
-        return self.a - self.overlap_before, self.b + self.overlap_after
+        return TimeRange(self.a - self.overlap_before, self.b + self.overlap_after)
 
 
 @dataclass
