@@ -169,7 +169,8 @@ def run_tour(out: Path, *, scene: Path | None = None, size: tuple[int, int] = (1
     A copy of the scene (default: the bundled bouncing ball) in
     ``out/scene`` is opened (so its takes and the saved result land there), performed with a simulated pen that eases along the path,
     one correspondence is moved and one deleted, a span of keys is
-    retaken, the result is previewed against the original and saved.
+    retaken, the result is previewed against the original and saved; then
+    a few keys are tapped in tap mode (and the taps cancelled).
 
     Returns
     -------
@@ -261,6 +262,14 @@ def run_tour(out: Path, *, scene: Path | None = None, size: tuple[int, int] = (1
         d.ctrl("s")
         _check(session.last_saved is not None, studio)
         shot("saved")
+        say("tapping the keys ...")
+        d.key("a")
+        for _ in range(min(4, studio.taps_expected - 1)):
+            d.frames(25)
+            d.key("space")
+        _check(studio.mode == "tap" and len(studio.taps) >= 2, studio)
+        shot("taps")
+        d.key("escape")
     finally:
         studio.close()
     return shots, session.summary()
