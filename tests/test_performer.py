@@ -7,12 +7,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from capture.performer.path import hermite5
 from capture.performer import (
     CAREFUL,
     SLOPPY,
     PerformerError,
     PerformerParams,
-    _hermite5,
     find_stops,
     natural_times,
     noiseless,
@@ -100,7 +100,7 @@ def test_the_quintic_pieces_are_monotone_for_every_allowed_slope():
     tau = np.linspace(0, 1, 401)
     for m0 in np.linspace(0, 2, 9):
         for m1 in np.linspace(0, 2, 9):
-            q = _hermite5(tau, m0, m1)
+            q = hermite5(tau, m0, m1)
             assert np.all(np.diff(q) >= -1e-12), (m0, m1)
             assert q[0] == pytest.approx(0) and q[-1] == pytest.approx(1)
 
