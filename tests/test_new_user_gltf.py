@@ -53,10 +53,10 @@ def read_glb(path: Path) -> tuple[dict, bytes]:
 
 def accessor_values(path: Path) -> list[np.ndarray]:
     """Every accessor's values, through perftime's own reader (independent of how buffers are laid out)."""
-    from scenefiles.gltf.document import _Ctx, _read_document
+    from scenefiles.gltf.document import Context, read_document
 
-    doc, missing = _read_document(path)
-    ctx = _Ctx(path.name, doc.json, doc.buffers, missing)
+    doc, missing = read_document(path)
+    ctx = Context(path.name, doc.json, doc.buffers, missing)
     return [ctx.accessor(i, f"accessor {i}")[0] for i in range(len(doc.json["accessors"]))]
 
 

@@ -13,9 +13,9 @@ from typing import Any
 
 import numpy as np
 
-from scenefiles.gltf.document import _COMPONENTS, _NCOMP, FLOAT, GltfDocument, _Ctx
+from scenefiles.gltf.document import COMPONENTS, NCOMP, FLOAT, GltfDocument, Context
 
-def _accessor_refs(js: dict) -> dict[int, list[tuple]]:
+def accessor_refs(js: dict) -> dict[int, list[tuple]]:
     """Every known reference to each accessor index."""
     refs: dict[int, list[tuple]] = {}
 
@@ -52,8 +52,8 @@ def _byte_spans(js: dict, idx: int, ends_only: bool = False) -> list[tuple[int, 
     acc = js["accessors"][idx]
     out = []
     ctype = acc.get("componentType")
-    ncomp = _NCOMP.get(acc.get("type"), 1)
-    size = _COMPONENTS.get(ctype, ("", 4))[1]
+    ncomp = NCOMP.get(acc.get("type"), 1)
+    size = COMPONENTS.get(ctype, ("", 4))[1]
     elem = size * ncomp
     count = int(acc.get("count", 0))
     views = js.get("bufferViews", [])
@@ -68,7 +68,7 @@ def _byte_spans(js: dict, idx: int, ends_only: bool = False) -> list[tuple[int, 
             out.append((bv.get("buffer", 0), st, st + elem))
     sp = acc.get("sparse")
     if isinstance(sp, dict):
-        for part, nbytes in (("indices", _COMPONENTS.get((sp.get("indices") or {}).get("componentType"), ("", 4))[1]),
+        for part, nbytes in (("indices", COMPONENTS.get((sp.get("indices") or {}).get("componentType"), ("", 4))[1]),
                              ("values", elem)):
             o = sp.get(part) or {}
             if isinstance(o.get("bufferView"), int) and o["bufferView"] < len(views):
@@ -101,10 +101,10 @@ def _overlaps(spans_a: list, spans_b: list) -> bool:
     return False
 
 
-class _Writer:
+class DocumentWriter:
     """Accumulates changes to a deep copy of a document."""
 
-    def __init__(self, ctx: _Ctx, doc: GltfDocument, out_glb: bool) -> None:
+    def __init__(self, ctx: Context, doc: GltfDocument, out_glb: bool) -> None:
         self.ctx = ctx
         self.doc = doc
         self.js = copy.deepcopy(doc.json)
@@ -192,7 +192,7 @@ class _Writer:
             acc["max"] = [float(x) for x in data.max(axis=0)]
 
 
-def _pack_buffers(w: _Writer, buffers: list[bytes], files: list[pathlib.Path | None], missing: set[int],
+def pack_buffers(w: DocumentWriter, buffers: list[bytes], files: list[pathlib.Path | None], missing: set[int],
                   ) -> tuple[list[bytes], list[pathlib.Path | None], set[int]]:
     """Move every buffer with data into buffer 0, the BIN chunk of a ``.glb`` being written.
 
@@ -203,7 +203,7 @@ def _pack_buffers(w: _Writer, buffers: list[bytes], files: list[pathlib.Path | N
 
     Parameters
     ----------
-    w : _Writer
+    w : DocumentWriter
         Its ``js`` and ``bufs`` are changed in place.
     buffers, files : list
         The source bytes and file of each buffer, by index.

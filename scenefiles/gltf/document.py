@@ -32,12 +32,12 @@ import numpy as np
 from retime.curves import Interp
 from retime.errors import SceneError
 
-_GLB_MAGIC = 0x46546C67  # b"glTF"
-_CHUNK_JSON = 0x4E4F534A  # b"JSON"
-_CHUNK_BIN = 0x004E4942  # b"BIN\0"
+GLB_MAGIC = 0x46546C67  # b"glTF"
+CHUNK_JSON = 0x4E4F534A  # b"JSON"
+CHUNK_BIN = 0x004E4942  # b"BIN\0"
 
 FLOAT = 5126
-_COMPONENTS: dict[int, tuple[str, int]] = {
+COMPONENTS: dict[int, tuple[str, int]] = {
     5120: ("<i1", 1),  # BYTE
     5121: ("<u1", 1),  # UNSIGNED_BYTE
     5122: ("<i2", 2),  # SHORT
@@ -45,11 +45,11 @@ _COMPONENTS: dict[int, tuple[str, int]] = {
     5125: ("<u4", 4),  # UNSIGNED_INT
     5126: ("<f4", 4),  # FLOAT
 }
-_NCOMP = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
+NCOMP = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
 #: normalized integer component types the spec allows for rotation / weights outputs
-_NORMALIZED_OK = (5120, 5121, 5122, 5123)
-_PATH_TYPE = {"translation": "VEC3", "rotation": "VEC4", "scale": "VEC3", "weights": "SCALAR"}
-_INTERP = {"LINEAR": Interp.LINEAR, "STEP": Interp.STEP, "CUBICSPLINE": Interp.BEZIER}
+NORMALIZED_OK = (5120, 5121, 5122, 5123)
+PATH_TYPE = {"translation": "VEC3", "rotation": "VEC4", "scale": "VEC3", "weights": "SCALAR"}
+INTERP = {"LINEAR": Interp.LINEAR, "STEP": Interp.STEP, "CUBICSPLINE": Interp.BEZIER}
 
 
 @dataclass
@@ -89,7 +89,7 @@ class GltfDocument:
 # reading
 
 
-class _Ctx:
+class Context:
     """Error formatting and accessor decoding for one document."""
 
     def __init__(self, name: str, js: dict, buffers: list[bytes], missing: set[int] | None = None) -> None:
@@ -155,18 +155,18 @@ class _Ctx:
         acc = self.item("accessors", idx, what)
         aw = f"accessor {idx} ({what})"
         ctype = acc.get("componentType")
-        if ctype not in _COMPONENTS:
-            raise self.err(f"{aw} has componentType {ctype!r}; expected one of {sorted(_COMPONENTS)}")
+        if ctype not in COMPONENTS:
+            raise self.err(f"{aw} has componentType {ctype!r}; expected one of {sorted(COMPONENTS)}")
         atype = acc.get("type")
-        if atype not in _NCOMP:
-            raise self.err(f"{aw} has type {atype!r}; expected one of {', '.join(_NCOMP)}")
+        if atype not in NCOMP:
+            raise self.err(f"{aw} has type {atype!r}; expected one of {', '.join(NCOMP)}")
         if atype.startswith("MAT"):
             raise self.err(f"{aw} has type {atype}; animation data must be SCALAR or VEC2..VEC4")
         count = acc.get("count")
         if not isinstance(count, int) or isinstance(count, bool) or count < 1:
             raise self.err(f"{aw} has count {count!r}; expected a positive integer")
-        dt, size = _COMPONENTS[ctype]
-        ncomp = _NCOMP[atype]
+        dt, size = COMPONENTS[ctype]
+        ncomp = NCOMP[atype]
         elem = size * ncomp
         if "bufferView" in acc:
             data, off, length, stride, _ = self.view_bytes(acc["bufferView"], aw)
@@ -201,7 +201,7 @@ class _Ctx:
                 raise self.err(
                     f"{aw}: sparse.indices componentType is {ict!r}; expected 5121, 5123 or 5125"
                 )
-            idt, isize = _COMPONENTS[ict]
+            idt, isize = COMPONENTS[ict]
             idata, ioff, ilen, _, _ = self.view_bytes(si.get("bufferView"), f"{aw} sparse indices")
             io = self._int(si, "byteOffset", f"{aw} sparse.indices", 0)
             if io + isize * scount > ilen:
@@ -239,11 +239,11 @@ def _decode_normalized(raw: np.ndarray, ctype: int) -> np.ndarray:
     return c / 4294967295.0
 
 
-def _is_data_uri(uri: str) -> bool:
+def is_data_uri(uri: str) -> bool:
     return uri.startswith("data:")
 
 
-def _has_scheme(uri: str) -> bool:
+def has_scheme(uri: str) -> bool:
     return re.match(r"^[A-Za-z][A-Za-z0-9+.\-]*:", uri) is not None and not re.match(r"^[A-Za-z]:[\\/]", uri)
 
 
@@ -256,7 +256,7 @@ def _decode_data_uri(uri: str) -> bytes:
     return urllib.parse.unquote_to_bytes(payload)
 
 
-def _uri_path(base_dir: pathlib.Path, uri: str) -> pathlib.Path:
+def uri_path(base_dir: pathlib.Path, uri: str) -> pathlib.Path:
     """The file a relative URI names, resolved against ``base_dir``."""
     p = pathlib.Path(urllib.parse.unquote(uri))
     return p if p.is_absolute() else base_dir / p
@@ -267,7 +267,7 @@ def _parse_glb(name: str, data: bytes) -> tuple[bytes, bytes | None, list[tuple[
     if len(data) < 20:
         raise SceneError(f"{name}: GLB file of {len(data)} bytes is too short; expected a 12-byte header and a JSON chunk")
     magic, version, length = struct.unpack_from("<III", data, 0)
-    if magic != _GLB_MAGIC:
+    if magic != GLB_MAGIC:
         raise SceneError(f"{name}: not a GLB file (magic {data[:4]!r}, expected b'glTF')")
     if version != 2:
         raise SceneError(f"{name}: GLB container version {version}; expected 2")
@@ -283,20 +283,20 @@ def _parse_glb(name: str, data: bytes) -> tuple[bytes, bytes | None, list[tuple[
             raise SceneError(f"{name}: GLB chunk at byte {pos} claims {clen} bytes, past the end of the file")
         chunks.append((ctype, data[pos + 8: pos + 8 + clen]))
         pos += 8 + clen
-    if not chunks or chunks[0][0] != _CHUNK_JSON:
+    if not chunks or chunks[0][0] != CHUNK_JSON:
         raise SceneError(f"{name}: the first GLB chunk must be JSON (type 0x4E4F534A)")
     bin_chunk = None
     rest = chunks[1:]
-    if rest and rest[0][0] == _CHUNK_BIN:
+    if rest and rest[0][0] == CHUNK_BIN:
         bin_chunk = rest[0][1]
         rest = rest[1:]
     for ct, _ in rest:
-        if ct in (_CHUNK_JSON, _CHUNK_BIN):
-            raise SceneError(f"{name}: GLB has a second {'JSON' if ct == _CHUNK_JSON else 'BIN'} chunk")
+        if ct in (CHUNK_JSON, CHUNK_BIN):
+            raise SceneError(f"{name}: GLB has a second {'JSON' if ct == CHUNK_JSON else 'BIN'} chunk")
     return chunks[0][1], bin_chunk, rest
 
 
-def _read_document(path: pathlib.Path) -> tuple[GltfDocument, set[int]]:
+def read_document(path: pathlib.Path) -> tuple[GltfDocument, set[int]]:
     name = path.name
     try:
         data = path.read_bytes()
@@ -354,15 +354,15 @@ def _read_document(path: pathlib.Path) -> tuple[GltfDocument, set[int]]:
                 )
         elif not isinstance(uri, str):
             raise SceneError(f"{name}: buffer {i} uri is {uri!r}; expected a string")
-        elif _is_data_uri(uri):
+        elif is_data_uri(uri):
             try:
                 bdata = _decode_data_uri(uri)
             except (ValueError, binascii.Error) as e:
                 raise SceneError(f"{name}: buffer {i} has a bad data: URI ({e})") from None
-        elif _has_scheme(uri):
+        elif has_scheme(uri):
             raise SceneError(f"{name}: buffer {i} uri {uri!r} is not a relative file name or a data: URI; only those can be read")
         else:
-            fpath = _uri_path(path.parent, uri)
+            fpath = uri_path(path.parent, uri)
             try:
                 bdata = fpath.read_bytes()
             except OSError as e:

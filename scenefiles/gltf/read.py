@@ -17,7 +17,7 @@ import numpy as np
 from retime.curves import Curve, TangentMode
 from retime.errors import CurveError
 from retime.scene import Animation, Camera, Channel, Node, Scene
-from scenefiles.gltf.document import _INTERP, _NORMALIZED_OK, _PATH_TYPE, FLOAT, GltfDocument, _Ctx, _read_document
+from scenefiles.gltf.document import INTERP, NORMALIZED_OK, PATH_TYPE, FLOAT, GltfDocument, Context, read_document
 
 def load_gltf(path: str | os.PathLike) -> tuple[Scene, GltfDocument]:
     """Read a glTF 2.0 file (``.gltf`` with its buffers, or ``.glb``).
@@ -44,8 +44,8 @@ def load_gltf(path: str | os.PathLike) -> tuple[Scene, GltfDocument]:
         One line naming the file and what was expected.
     """
     path = pathlib.Path(path)
-    doc, missing = _read_document(path)
-    ctx = _Ctx(path.name, doc.json, doc.buffers, missing)
+    doc, missing = read_document(path)
+    ctx = Context(path.name, doc.json, doc.buffers, missing)
     js = doc.json
     cameras = [_camera(ctx, ci, cam) for ci, cam in enumerate(js.get("cameras", []))]
     nodes, unnamed = _nodes(ctx, js, len(cameras))
@@ -57,7 +57,7 @@ def load_gltf(path: str | os.PathLike) -> tuple[Scene, GltfDocument]:
     return Scene(nodes=nodes, animations=animations, cameras=cameras, meta=meta), doc
 
 
-def _nodes(ctx: _Ctx, js: dict, n_cameras: int) -> tuple[list[Node], list[int]]:
+def _nodes(ctx: Context, js: dict, n_cameras: int) -> tuple[list[Node], list[int]]:
     """The node hierarchy (parents from ``children``, checked for cycles); also the indices of unnamed nodes."""
     jnodes = js.get("nodes", [])
     nodes: list[Node] = []
@@ -104,7 +104,7 @@ def _nodes(ctx: _Ctx, js: dict, n_cameras: int) -> tuple[list[Node], list[int]]:
     return nodes, unnamed
 
 
-def _animations(ctx: _Ctx, js: dict, nodes: list[Node],
+def _animations(ctx: Context, js: dict, nodes: list[Node],
                 ) -> tuple[list[Animation], dict[int, list[tuple[int, str]]], list[str]]:
     """One :class:`Animation` per glTF animation, with a channel per node translation/rotation/scale/weights.
 
@@ -140,7 +140,7 @@ def _animations(ctx: _Ctx, js: dict, nodes: list[Node],
             node = tgt.get("node")
             via_pointer = False
             if p == "pointer":
-                ptr = _animation_pointer(tgt)
+                ptr = animation_pointer(tgt)
                 if ptr is not None and isinstance(ptr[0], int):
                     node, p, via_pointer = ptr[0], ptr[1], True  # /nodes/N/translation: an ordinary channel
                 elif ptr is not None and _pointer_readable(ctx, samplers[si]):
@@ -155,7 +155,7 @@ def _animations(ctx: _Ctx, js: dict, nodes: list[Node],
                     notes.append(f"{cw}: KHR_animation_pointer target {ptr[1] if ptr else None!r} is not retimed "
                                  "(only FLOAT SCALAR/VEC2/VEC3/VEC4 outputs are read); it is kept in the file untouched")
                     continue
-            if p not in _PATH_TYPE or node is None:
+            if p not in PATH_TYPE or node is None:
                 ext = ", ".join(sorted((tgt.get("extensions") or {}).keys())) or "no extension"
                 unread.setdefault(ai, []).append((ci, f"target path {p!r} ({ext})"))
                 notes.append(
@@ -178,7 +178,7 @@ def _animations(ctx: _Ctx, js: dict, nodes: list[Node],
     return animations, unread, notes
 
 
-def _one_channel_per_target(ctx: _Ctx, animations: list[Animation], nodes: list[Node]) -> None:
+def _one_channel_per_target(ctx: Context, animations: list[Animation], nodes: list[Node]) -> None:
     """glTF allows one channel per (node, path) in an animation."""
     for ai, anim in enumerate(animations):
         seen_t: dict[tuple[int | None, str], int] = {}
@@ -196,7 +196,7 @@ def _one_channel_per_target(ctx: _Ctx, animations: list[Animation], nodes: list[
 _NODE_POINTER = re.compile(r"^/nodes/(\d+)/(translation|rotation|scale|weights)$")
 
 
-def _animation_pointer(target: dict) -> tuple[int | None, str] | None:
+def animation_pointer(target: dict) -> tuple[int | None, str] | None:
     """A ``KHR_animation_pointer`` target as ``(node, path)`` for ``/nodes/N/PATH``, ``(None, pointer)`` else.
 
     None when the target has no pointer string at all.
@@ -211,13 +211,13 @@ def _animation_pointer(target: dict) -> tuple[int | None, str] | None:
     return int(m.group(1)), m.group(2)
 
 
-def _floats(ctx: _Ctx, v: Any, n: int, what: str) -> np.ndarray:
+def _floats(ctx: Context, v: Any, n: int, what: str) -> np.ndarray:
     if not isinstance(v, list) or len(v) != n or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
         raise ctx.err(f"{what} must be an array of {n} numbers")
     return np.asarray(v, dtype=np.float64)
 
 
-def _num(ctx: _Ctx, obj: dict, key: str, what: str, default: float | None = None, required: bool = False) -> float | None:
+def _num(ctx: Context, obj: dict, key: str, what: str, default: float | None = None, required: bool = False) -> float | None:
     v = obj.get(key, default)
     if v is None:
         if required:
@@ -228,7 +228,7 @@ def _num(ctx: _Ctx, obj: dict, key: str, what: str, default: float | None = None
     return float(v)
 
 
-def _camera(ctx: _Ctx, ci: int, cam: Any) -> Camera:
+def _camera(ctx: Context, ci: int, cam: Any) -> Camera:
     cw = f"camera {ci}"
     if not isinstance(cam, dict):
         raise ctx.err(f"{cw} is not a JSON object")
@@ -267,7 +267,7 @@ def _morph_target_count(js: dict, node: int) -> int | None:
     return len(t) if isinstance(t, list) else None
 
 
-def _read_input(ctx: _Ctx, ai: int, si: int, idx: Any) -> tuple[np.ndarray, dict]:
+def read_input(ctx: Context, ai: int, si: int, idx: Any) -> tuple[np.ndarray, dict]:
     what = f"animation {ai} sampler {si} input"
     raw, val, acc = ctx.accessor(idx, what)
     aw = f"accessor {idx} ({what})"
@@ -290,7 +290,7 @@ def _read_input(ctx: _Ctx, ai: int, si: int, idx: Any) -> tuple[np.ndarray, dict
 _POINTER_TYPES = ("SCALAR", "VEC2", "VEC3", "VEC4")
 
 
-def _pointer_readable(ctx: _Ctx, sampler: Any) -> bool:
+def _pointer_readable(ctx: Context, sampler: Any) -> bool:
     """Whether a KHR_animation_pointer sampler's output is FLOAT SCALAR/VEC2/VEC3/VEC4 (read as a channel)."""
     accs = ctx.js.get("accessors", [])
     idx = sampler.get("output") if isinstance(sampler, dict) else None
@@ -299,7 +299,7 @@ def _pointer_readable(ctx: _Ctx, sampler: Any) -> bool:
     return accs[idx].get("componentType") == FLOAT and accs[idx].get("type") in _POINTER_TYPES
 
 
-def _read_output(ctx: _Ctx, ai: int, si: int, idx: Any, path: str) -> tuple[np.ndarray, dict]:
+def read_output(ctx: Context, ai: int, si: int, idx: Any, path: str) -> tuple[np.ndarray, dict]:
     what = f"animation {ai} sampler {si} output"
     raw, val, acc = ctx.accessor(idx, what)
     aw = f"accessor {idx} ({what})"
@@ -311,12 +311,12 @@ def _read_output(ctx: _Ctx, ai: int, si: int, idx: Any, path: str) -> tuple[np.n
         if not np.all(np.isfinite(val)):
             raise ctx.err(f"{aw} holds NaN or infinite values")
         return val, acc
-    if acc["type"] != _PATH_TYPE[path]:
-        raise ctx.err(f"{aw} has type {acc['type']}; {path} outputs must be {_PATH_TYPE[path]}")
+    if acc["type"] != PATH_TYPE[path]:
+        raise ctx.err(f"{aw} has type {acc['type']}; {path} outputs must be {PATH_TYPE[path]}")
     if ctype != FLOAT:
         if path in ("translation", "scale"):
             raise ctx.err(f"{aw} has componentType {ctype}; {path} outputs must be FLOAT (5126)")
-        if ctype not in _NORMALIZED_OK or not acc.get("normalized", False):
+        if ctype not in NORMALIZED_OK or not acc.get("normalized", False):
             raise ctx.err(
                 f"{aw} has componentType {ctype}{'' if acc.get('normalized') else ' (not normalized)'}; "
                 f"{path} outputs must be FLOAT or normalized BYTE/UNSIGNED_BYTE/SHORT/UNSIGNED_SHORT"
@@ -326,17 +326,17 @@ def _read_output(ctx: _Ctx, ai: int, si: int, idx: Any, path: str) -> tuple[np.n
     return val, acc
 
 
-def _sampler_curve(ctx: _Ctx, ai: int, si: int, sampler: Any, path: str, node: int) -> Curve:
+def _sampler_curve(ctx: Context, ai: int, si: int, sampler: Any, path: str, node: int) -> Curve:
     sw = f"animation {ai} sampler {si}"
     if not isinstance(sampler, dict):
         raise ctx.err(f"{sw} is not a JSON object")
     interp = sampler.get("interpolation", "LINEAR")
-    if interp not in _INTERP:
+    if interp not in INTERP:
         raise ctx.err(f"{sw} has interpolation {interp!r}; expected LINEAR, STEP or CUBICSPLINE")
-    t, _ = _read_input(ctx, ai, si, sampler.get("input"))
+    t, _ = read_input(ctx, ai, si, sampler.get("input"))
     if t[0] < 0:
         ctx.notes.append(f"{sw}: first key at {t[0]} s; glTF requires times >= 0")
-    out, oacc = _read_output(ctx, ai, si, sampler.get("output"), path)
+    out, oacc = read_output(ctx, ai, si, sampler.get("output"), path)
     n = t.shape[0]
     per_key = 3 if interp == "CUBICSPLINE" else 1
     m = out.shape[0]
@@ -371,7 +371,7 @@ def _sampler_curve(ctx: _Ctx, ai: int, si: int, sampler: Any, path: str, node: i
                 "gltf_last_out_tangent": b[-1].tolist(),
             })
         else:
-            curve = Curve.from_keys(t, vals, _INTERP[interp], kind=kind, mode=TangentMode.FIXED)
+            curve = Curve.from_keys(t, vals, INTERP[interp], kind=kind, mode=TangentMode.FIXED)
             curve.meta["gltf_interpolation"] = interp
     except CurveError as e:
         raise ctx.err(f"{sw}: {e}") from None

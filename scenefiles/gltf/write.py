@@ -36,18 +36,18 @@ from atomicio import write_atomic_all
 from retime.curves import Interp
 from retime.errors import SceneError
 from retime.scene import Channel, Scene
-from scenefiles.gltf.buffers import _accessor_refs, _pack_buffers, _Writer
+from scenefiles.gltf.buffers import accessor_refs, pack_buffers, DocumentWriter
 from scenefiles.gltf.document import (
-    _CHUNK_BIN,
-    _CHUNK_JSON,
-    _GLB_MAGIC,
+    CHUNK_BIN,
+    CHUNK_JSON,
+    GLB_MAGIC,
     GltfDocument,
-    _Ctx,
-    _has_scheme,
-    _is_data_uri,
-    _uri_path,
+    Context,
+    has_scheme,
+    is_data_uri,
+    uri_path,
 )
-from scenefiles.gltf.read import _animation_pointer, _read_input, _read_output
+from scenefiles.gltf.read import animation_pointer, read_input, read_output
 
 # role of a sampler accessor: (animation, sampler, "input" | "output")
 _Role = tuple[int, int, str]
@@ -74,7 +74,7 @@ def _close(a: np.ndarray, b: np.ndarray) -> bool:
     return a.shape == b.shape and bool(np.all(np.abs(a - b) <= 1e-9 * np.maximum(1.0, np.abs(b))))
 
 
-def _request(ctx: _Ctx, doc: GltfDocument, scene: Scene, ch: Channel) -> _Req | None:
+def _request(ctx: Context, doc: GltfDocument, scene: Scene, ch: Channel) -> _Req | None:
     """The new sampler data of a channel, or None when nothing changed."""
     label = ch.label(scene) if ch.node is None or 0 <= ch.node < len(scene.nodes) else f"node {ch.node}.{ch.path}"
     try:
@@ -88,15 +88,15 @@ def _request(ctx: _Ctx, doc: GltfDocument, scene: Scene, ch: Channel) -> _Req | 
     tgt = jc.get("target", {}) if isinstance(jc.get("target"), dict) else {}
     node_path = (tgt.get("node"), tgt.get("path"))
     if tgt.get("path") == "pointer":
-        node_path = _animation_pointer(tgt) or (None, None)
+        node_path = animation_pointer(tgt) or (None, None)
     if jc.get("sampler") != si or node_path != (ch.node, ch.path):
         raise ctx.err(f"channel {label} does not match animation {ai} channel {ci} of this document (wrong document?)")
     if ch.component is not None:
         raise ctx.err(f"channel {label} is a single-component curve; glTF samplers hold whole vectors")
     sampler = anims[ai]["samplers"][si]
     interp = sampler.get("interpolation", "LINEAR")
-    old_t, _ = _read_input(ctx, ai, si, sampler["input"])
-    old_out, oacc = _read_output(ctx, ai, si, sampler["output"], ch.path)
+    old_t, _ = read_input(ctx, ai, si, sampler["input"])
+    old_out, oacc = read_output(ctx, ai, si, sampler["output"], ch.path)
     c = ch.curve
     n = old_t.shape[0]
     cw = f"channel {label} (animation {ai} sampler {si}, {interp})"
@@ -161,8 +161,8 @@ def _image_files(doc: GltfDocument) -> list[pathlib.Path]:
     out = []
     for im in doc.json.get("images", []) or []:
         uri = im.get("uri") if isinstance(im, dict) else None
-        if isinstance(uri, str) and not _is_data_uri(uri) and not _has_scheme(uri):
-            out.append(_uri_path(doc.path.parent, uri))
+        if isinstance(uri, str) and not is_data_uri(uri) and not has_scheme(uri):
+            out.append(uri_path(doc.path.parent, uri))
     return out
 
 
@@ -179,15 +179,15 @@ def _dump_json(js: dict, pretty: bool) -> bytes:
 
 def _glb_bytes(json_bytes: bytes, bin_data: bytes | None, extra: Iterable[tuple[int, bytes]]) -> bytes:
     jb = json_bytes + b" " * ((-len(json_bytes)) % 4)
-    parts = [struct.pack("<II", len(jb), _CHUNK_JSON), jb]
+    parts = [struct.pack("<II", len(jb), CHUNK_JSON), jb]
     if bin_data is not None:
         bb = bytes(bin_data) + b"\0" * ((-len(bin_data)) % 4)
-        parts += [struct.pack("<II", len(bb), _CHUNK_BIN), bb]
+        parts += [struct.pack("<II", len(bb), CHUNK_BIN), bb]
     for ct, cd in extra:
         cd = bytes(cd) + b"\0" * ((-len(cd)) % 4)
         parts += [struct.pack("<II", len(cd), ct), cd]
     body = b"".join(parts)
-    return struct.pack("<III", _GLB_MAGIC, 2, 12 + len(body)) + body
+    return struct.pack("<III", GLB_MAGIC, 2, 12 + len(body)) + body
 
 
 def save_gltf(doc: GltfDocument, scene: Scene, out_path: str | os.PathLike, *,
@@ -246,8 +246,8 @@ def render_gltf(doc: GltfDocument, scene: Scene, out_path: str | os.PathLike, *,
     inputs = [doc.path] + [f for f in doc.buffer_files if f is not None]
     out_glb = _check_output(doc, out, inputs, force)
     missing = {i for i, b in enumerate(doc.json.get("buffers", [])) if "uri" not in b and not (doc.is_glb and i == 0)}
-    ctx = _Ctx(doc.path.name, doc.json, doc.buffers, missing)
-    w = _Writer(ctx, doc, out_glb)
+    ctx = Context(doc.path.name, doc.json, doc.buffers, missing)
+    w = DocumentWriter(ctx, doc, out_glb)
     reqs = _gather(ctx, doc, scene, channels)
     role_data, new_sampler_roles, copied_refs = _assign_samplers(ctx, doc, w, reqs)
     _place_accessors(ctx, doc, w, role_data, new_sampler_roles, copied_refs)
@@ -269,7 +269,7 @@ def _check_output(doc: GltfDocument, out: pathlib.Path, inputs: list[pathlib.Pat
     return out_glb
 
 
-def _gather(ctx: _Ctx, doc: GltfDocument, scene: Scene, channels: list[Channel]) -> dict[tuple[int, int], _Req]:
+def _gather(ctx: Context, doc: GltfDocument, scene: Scene, channels: list[Channel]) -> dict[tuple[int, int], _Req]:
     """What each changed channel asks its sampler to hold, by (animation, channel)."""
     reqs: dict[tuple[int, int], _Req] = {}
     seen: dict[tuple[int, int], tuple | None] = {}
@@ -285,7 +285,7 @@ def _gather(ctx: _Ctx, doc: GltfDocument, scene: Scene, channels: list[Channel])
     return reqs
 
 
-def _assign_samplers(ctx: _Ctx, doc: GltfDocument, w: _Writer, reqs: dict[tuple[int, int], _Req],
+def _assign_samplers(ctx: Context, doc: GltfDocument, w: DocumentWriter, reqs: dict[tuple[int, int], _Req],
                      ) -> tuple[dict[_Role, tuple[np.ndarray, str, dict, int]], list[_Role], set[int]]:
     """Give every distinct request a sampler of its own, copying samplers that other channels still use.
 
@@ -316,7 +316,7 @@ def _assign_samplers(ctx: _Ctx, doc: GltfDocument, w: _Writer, reqs: dict[tuple[
         persist = len(rs) < len(users.get((ai, si), []))
         samplers = js["animations"][ai]["samplers"]
         orig = doc.json["animations"][ai]["samplers"][si]
-        old_t, _ = _read_input(ctx, ai, si, orig["input"])
+        old_t, _ = read_input(ctx, ai, si, orig["input"])
         for vi, (_, group) in enumerate(variants.items()):
             r0 = group[0]
             if vi == 0 and not persist:
@@ -343,11 +343,11 @@ def _assign_samplers(ctx: _Ctx, doc: GltfDocument, w: _Writer, reqs: dict[tuple[
     return role_data, new_sampler_roles, copied_refs
 
 
-def _place_accessors(ctx: _Ctx, doc: GltfDocument, w: _Writer, role_data: dict, new_sampler_roles: list[_Role],
+def _place_accessors(ctx: Context, doc: GltfDocument, w: DocumentWriter, role_data: dict, new_sampler_roles: list[_Role],
                      copied_refs: set[int]) -> None:
     """Encode the new data: overwrite an accessor in place when that is safe, else append a new one."""
     js = w.js
-    refs = _accessor_refs(doc.json)
+    refs = accessor_refs(doc.json)
     new_acc: dict[tuple, int] = {}  # (bytes, type) -> new accessor index
 
     def home(acc: dict) -> int:
@@ -389,7 +389,7 @@ def _place_accessors(ctx: _Ctx, doc: GltfDocument, w: _Writer, role_data: dict, 
             js["animations"][r[0]]["samplers"][r[1]][r[2]] = new_acc[key]
 
 
-def _lay_out_buffers(doc: GltfDocument, w: _Writer, out: pathlib.Path, out_glb: bool, missing: set[int],
+def _lay_out_buffers(doc: GltfDocument, w: DocumentWriter, out: pathlib.Path, out_glb: bool, missing: set[int],
                      inputs: list[pathlib.Path], force: bool) -> tuple[bytes | None, list[tuple[pathlib.Path, bytes]]]:
     """Decide where each buffer's bytes go and rewrite URIs for the output's folder.
 
@@ -404,7 +404,7 @@ def _lay_out_buffers(doc: GltfDocument, w: _Writer, out: pathlib.Path, out_glb: 
     js = w.js
     src_buffers, src_files = list(doc.buffers), list(doc.buffer_files)
     if out_glb:  # a .glb carries every buffer in its one BIN chunk
-        src_buffers, src_files, missing = _pack_buffers(w, src_buffers, src_files, missing)
+        src_buffers, src_files, missing = pack_buffers(w, src_buffers, src_files, missing)
     out_dir = out.parent.resolve()
     in_dir = doc.path.parent.resolve()
     moved = out_dir != in_dir
@@ -422,19 +422,19 @@ def _lay_out_buffers(doc: GltfDocument, w: _Writer, out: pathlib.Path, out_glb: 
             continue
         if uri is None:  # from a GLB's BIN chunk, going to a .gltf
             files_to_write.append(i)
-        elif _is_data_uri(uri):
+        elif is_data_uri(uri):
             if changed:
                 head = uri.partition(",")[0]
                 mime = head[5:].removesuffix(";base64") or "application/octet-stream"
                 jb["uri"] = f"data:{mime};base64," + base64.b64encode(data[: jb["byteLength"]]).decode("ascii")
         elif changed:
             files_to_write.append(i)
-        elif moved and not _has_scheme(uri) and not pathlib.Path(urllib.parse.unquote(uri)).is_absolute():
+        elif moved and not has_scheme(uri) and not pathlib.Path(urllib.parse.unquote(uri)).is_absolute():
             jb["uri"] = _rel_uri(src_files[i], out_dir)
     if moved:
         for im in js.get("images", []) or []:
             uri = im.get("uri") if isinstance(im, dict) else None
-            if isinstance(uri, str) and not _is_data_uri(uri) and not _has_scheme(uri) \
+            if isinstance(uri, str) and not is_data_uri(uri) and not has_scheme(uri) \
                     and not pathlib.Path(urllib.parse.unquote(uri)).is_absolute():
                 im["uri"] = _rel_uri(in_dir / urllib.parse.unquote(uri), out_dir)
 

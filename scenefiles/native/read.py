@@ -16,23 +16,23 @@ from retime.curves import Curve, Interp
 from retime.errors import CurveError, SceneError
 from retime.scene import PATHS, Animation, Camera, Channel, Node, Scene, Target
 from scenefiles.native.schema import (
-    _ANIM_FIELDS,
-    _CAMERA_FIELDS,
-    _CAMERA_TYPES,
-    _CHANNEL_FIELDS,
-    _DIM,
-    _INDEX_REF,
-    _INTERP_CODES,
-    _KEY_FIELDS,
-    _MODE_CODES,
-    _NODE_FIELDS,
-    _QUAT_TOL,
-    _TARGET_FIELDS,
-    _TOP_FIELDS,
+    ANIM_FIELDS,
+    CAMERA_FIELDS,
+    CAMERA_TYPES,
+    CHANNEL_FIELDS,
+    DIM,
+    INDEX_REF,
+    INTERP_CODES,
+    KEY_FIELDS,
+    MODE_CODES,
+    NODE_FIELDS,
+    QUAT_TOL,
+    TARGET_FIELDS,
+    TOP_FIELDS,
     FORMAT,
     VERSION,
-    _at,
-    _idx,
+    loc_field,
+    loc_index,
     default_handles,
 )
 
@@ -108,14 +108,14 @@ class _Reader:
             raise self.error(loc, f"expected {what} (a JSON object), got {_type_name(x)} {_show(x)}")
         dups = getattr(x, "dups", ())
         if dups:
-            raise self.error(_at(loc, dups[0]), "given twice; each field may appear once")
+            raise self.error(loc_field(loc, dups[0]), "given twice; each field may appear once")
         for k in x:
             if not isinstance(k, str):
                 raise self.error(loc, f"field name {k!r} is not a string")
             if k not in fields and not k.startswith("_"):
                 allowed = ", ".join(repr(f) for f in fields)
                 raise self.error(
-                    _at(loc, k),
+                    loc_field(loc, k),
                     f"unknown field in {what}; expected one of {allowed} (fields starting with '_' are comments)",
                 )
         for k in required:
@@ -145,7 +145,7 @@ class _Reader:
         a = self.array(x, loc, what)
         if n is not None and len(a) != n:
             raise self.error(loc, f"expected {what}, got {len(a)} number(s) {_show(a)}")
-        return [self.num(v, _idx(loc, i)) for i, v in enumerate(a)]
+        return [self.num(v, loc_index(loc, i)) for i, v in enumerate(a)]
 
     def string(self, x: Any, loc: str, what: str = "a string") -> str:
         if not isinstance(x, str):
@@ -169,7 +169,7 @@ class _Reader:
         """Resolve a reference by name, or ``"#N"`` for the N-th (0-based) entry."""
         if not isinstance(x, str):
             raise self.error(loc, f"expected the name of a {what} (a string, or '#N' for the N-th), got {_show(x)}")
-        m = _INDEX_REF.match(x)
+        m = INDEX_REF.match(x)
         if m:
             i = int(m.group(1))
             if i >= len(names):
@@ -186,7 +186,7 @@ class _Reader:
 
     def quat(self, q: list[float], loc: str) -> None:
         norm = float(np.linalg.norm(q))
-        if abs(norm - 1.0) > _QUAT_TOL:
+        if abs(norm - 1.0) > QUAT_TOL:
             raise self.error(loc, f"rotation {_show(q)} has length {norm:.6g}; rotations are unit quaternions [x, y, z, w]")
 
     # --------------------------------------------------------------- scene
@@ -211,35 +211,35 @@ class _Reader:
                 f"this file is perftime scene format version {v}, written by a newer perftime; "
                 f"this perftime reads version {VERSION} only. Upgrade perftime to read it.",
             )
-        self.obj(d, "", "a perftime scene", _TOP_FIELDS, required=("nodes",))
+        self.obj(d, "", "a perftime scene", TOP_FIELDS, required=("nodes",))
 
         cam_list = self.array(d.get("cameras", []), "cameras", "a list of cameras")
-        cameras = [self.camera(c, _idx("cameras", i)) for i, c in enumerate(cam_list)]
+        cameras = [self.camera(c, loc_index("cameras", i)) for i, c in enumerate(cam_list)]
         cam_names = [c.name for c in cameras]
 
         node_list = self.array(d["nodes"], "nodes", "a list of nodes")
         raw_nodes = []
         for i, nd in enumerate(node_list):
-            loc = _idx("nodes", i)
-            self.obj(nd, loc, "a node", _NODE_FIELDS, required=("name",))
+            loc = loc_index("nodes", i)
+            self.obj(nd, loc, "a node", NODE_FIELDS, required=("name",))
             raw_nodes.append(nd)
-        names = [self.string(nd["name"], _at(_idx("nodes", i), "name")) for i, nd in enumerate(raw_nodes)]
-        nodes = [self.node(nd, _idx("nodes", i), names, cam_names) for i, nd in enumerate(raw_nodes)]
+        names = [self.string(nd["name"], loc_field(loc_index("nodes", i), "name")) for i, nd in enumerate(raw_nodes)]
+        nodes = [self.node(nd, loc_index("nodes", i), names, cam_names) for i, nd in enumerate(raw_nodes)]
         for i, nd in enumerate(nodes):
             if nd.parent == i:
-                raise self.error(_at(_idx("nodes", i), "parent"), f"node {nd.name!r} is its own parent")
+                raise self.error(loc_field(loc_index("nodes", i), "parent"), f"node {nd.name!r} is its own parent")
         for i in range(len(nodes)):
             seen = []
             j: int | None = i
             while j is not None:
                 if j in seen:
                     cyc = " -> ".join(repr(nodes[k].name) for k in seen[seen.index(j):] + [j])
-                    raise self.error(_at(_idx("nodes", i), "parent"), f"the node hierarchy has a cycle: {cyc}")
+                    raise self.error(loc_field(loc_index("nodes", i), "parent"), f"the node hierarchy has a cycle: {cyc}")
                 seen.append(j)
                 j = nodes[j].parent
 
         anim_list = self.array(d.get("animations", []), "animations", "a list of animations")
-        animations = [self.animation(a, _idx("animations", i), names, nodes) for i, a in enumerate(anim_list)]
+        animations = [self.animation(a, loc_index("animations", i), names, nodes) for i, a in enumerate(anim_list)]
 
         meta: dict = {"source": self.source}
         if "targets" in d:
@@ -251,39 +251,39 @@ class _Reader:
         return Scene(nodes=nodes, animations=animations, cameras=cameras, meta=meta)
 
     def camera(self, c: Any, loc: str) -> Camera:
-        self.obj(c, loc, "a camera", _CAMERA_FIELDS, required=("name",))
+        self.obj(c, loc, "a camera", CAMERA_FIELDS, required=("name",))
         dflt = Camera(name="")
-        kw: dict[str, Any] = {"name": self.string(c["name"], _at(loc, "name"))}
-        kw["type"] = self.choice(c.get("type", dflt.type), _at(loc, "type"), _CAMERA_TYPES)
+        kw: dict[str, Any] = {"name": self.string(c["name"], loc_field(loc, "name"))}
+        kw["type"] = self.choice(c.get("type", dflt.type), loc_field(loc, "type"), CAMERA_TYPES)
         for f in ("yfov", "znear", "xmag", "ymag"):
-            kw[f] = self.num(c.get(f, getattr(dflt, f)), _at(loc, f))
+            kw[f] = self.num(c.get(f, getattr(dflt, f)), loc_field(loc, f))
         for f in ("aspect", "zfar"):
             x = c.get(f, getattr(dflt, f))
-            kw[f] = None if x is None else self.num(x, _at(loc, f))
+            kw[f] = None if x is None else self.num(x, loc_field(loc, f))
         if not 0 < kw["yfov"] < np.pi:
-            raise self.error(_at(loc, "yfov"), f"{kw['yfov']!r} is not a vertical field of view; expected radians between 0 and pi")
+            raise self.error(loc_field(loc, "yfov"), f"{kw['yfov']!r} is not a vertical field of view; expected radians between 0 and pi")
         if kw["aspect"] is not None and kw["aspect"] <= 0:
-            raise self.error(_at(loc, "aspect"), f"{kw['aspect']!r}: the aspect ratio (width / height) must be positive")
+            raise self.error(loc_field(loc, "aspect"), f"{kw['aspect']!r}: the aspect ratio (width / height) must be positive")
         if kw["znear"] < 0 or (kw["type"] == "perspective" and kw["znear"] == 0):
             need = "positive" if kw["type"] == "perspective" else "zero or positive"
-            raise self.error(_at(loc, "znear"), f"{kw['znear']!r}: the near plane distance (metres) must be {need}")
+            raise self.error(loc_field(loc, "znear"), f"{kw['znear']!r}: the near plane distance (metres) must be {need}")
         if kw["zfar"] is not None and kw["zfar"] <= kw["znear"]:
-            raise self.error(_at(loc, "zfar"), f"{kw['zfar']!r} is not beyond znear {kw['znear']!r}")
+            raise self.error(loc_field(loc, "zfar"), f"{kw['zfar']!r} is not beyond znear {kw['znear']!r}")
         for f in ("xmag", "ymag"):
             if kw[f] == 0:
-                raise self.error(_at(loc, f), "must not be zero")
+                raise self.error(loc_field(loc, f), "must not be zero")
         return Camera(**kw)
 
     def node(self, nd: dict, loc: str, names: list[str], cam_names: list[str]) -> Node:
         parent = nd.get("parent")
-        p = None if parent is None else self.ref(parent, _at(loc, "parent"), names, "node")
-        t = self.vec(nd.get("translation", [0.0, 0.0, 0.0]), _at(loc, "translation"), 3, "[x, y, z] in metres")
-        r = self.vec(nd.get("rotation", [0.0, 0.0, 0.0, 1.0]), _at(loc, "rotation"), 4, "a quaternion [x, y, z, w]")
-        self.quat(r, _at(loc, "rotation"))
-        s = self.vec(nd.get("scale", [1.0, 1.0, 1.0]), _at(loc, "scale"), 3, "[x, y, z] scale factors")
+        p = None if parent is None else self.ref(parent, loc_field(loc, "parent"), names, "node")
+        t = self.vec(nd.get("translation", [0.0, 0.0, 0.0]), loc_field(loc, "translation"), 3, "[x, y, z] in metres")
+        r = self.vec(nd.get("rotation", [0.0, 0.0, 0.0, 1.0]), loc_field(loc, "rotation"), 4, "a quaternion [x, y, z, w]")
+        self.quat(r, loc_field(loc, "rotation"))
+        s = self.vec(nd.get("scale", [1.0, 1.0, 1.0]), loc_field(loc, "scale"), 3, "[x, y, z] scale factors")
         matrix = None
         if nd.get("matrix") is not None:
-            mloc = _at(loc, "matrix")
+            mloc = loc_field(loc, "matrix")
             rows = self.array(nd["matrix"], mloc, "a 4x4 matrix as 4 rows of 4 numbers")
             if len(rows) != 4:
                 raise self.error(
@@ -291,9 +291,9 @@ class _Reader:
                     f"expected 4 rows of 4 numbers, got {len(rows)} entries "
                     "(perftime writes matrices by rows, not glTF's flat column-major list)",
                 )
-            matrix = [self.vec(row, _idx(mloc, i), 4, "a row of 4 numbers") for i, row in enumerate(rows)]
+            matrix = [self.vec(row, loc_index(mloc, i), 4, "a row of 4 numbers") for i, row in enumerate(rows)]
         cam = nd.get("camera")
-        c = None if cam is None else self.ref(cam, _at(loc, "camera"), cam_names, "camera")
+        c = None if cam is None else self.ref(cam, loc_field(loc, "camera"), cam_names, "camera")
         return Node(name=nd["name"], parent=p, translation=t, rotation=r, scale=s, matrix=matrix, camera=c)
 
     def targets(self, x: Any, loc: str, names: list[str]) -> dict[str, Target]:
@@ -303,20 +303,20 @@ class _Reader:
             if name.startswith("_"):  # a comment
                 continue
             tloc = f"{loc}[{json.dumps(name, ensure_ascii=False)}]"
-            self.obj(t, tloc, "a target", _TARGET_FIELDS, required=("node",))
-            node = self.ref(t["node"], _at(tloc, "node"), names, "node")
-            off = self.vec(t.get("offset", [0.0, 0.0, 0.0]), _at(tloc, "offset"), 3, "[x, y, z] in the node's frame, metres")
+            self.obj(t, tloc, "a target", TARGET_FIELDS, required=("node",))
+            node = self.ref(t["node"], loc_field(tloc, "node"), names, "node")
+            off = self.vec(t.get("offset", [0.0, 0.0, 0.0]), loc_field(tloc, "offset"), 3, "[x, y, z] in the node's frame, metres")
             out[name] = Target(node=node, offset=off)
         return out
 
     def animation(self, a: Any, loc: str, names: list[str], nodes: list[Node]) -> Animation:
-        self.obj(a, loc, "an animation", _ANIM_FIELDS, required=("name",))
-        name = self.string(a["name"], _at(loc, "name"))
-        chans_in = self.array(a.get("channels", []), _at(loc, "channels"), "a list of channels")
+        self.obj(a, loc, "an animation", ANIM_FIELDS, required=("name",))
+        name = self.string(a["name"], loc_field(loc, "name"))
+        chans_in = self.array(a.get("channels", []), loc_field(loc, "channels"), "a list of channels")
         channels = []
         seen: dict[tuple[int, str, int | None], int] = {}
         for i, c in enumerate(chans_in):
-            cloc = _idx(_at(loc, "channels"), i)
+            cloc = loc_index(loc_field(loc, "channels"), i)
             ch = self.channel(c, cloc, names, nodes)
             key = (ch.node, ch.path, ch.component)
             if key in seen:
@@ -341,37 +341,37 @@ class _Reader:
         return Animation(name=name, channels=channels)
 
     def channel(self, c: Any, loc: str, names: list[str], nodes: list[Node]) -> Channel:
-        self.obj(c, loc, "a channel", _CHANNEL_FIELDS, required=("node", "path", "keys"))
-        node = self.ref(c["node"], _at(loc, "node"), names, "node")
-        path = self.choice(c["path"], _at(loc, "path"), PATHS)
+        self.obj(c, loc, "a channel", CHANNEL_FIELDS, required=("node", "path", "keys"))
+        node = self.ref(c["node"], loc_field(loc, "node"), names, "node")
+        path = self.choice(c["path"], loc_field(loc, "path"), PATHS)
         if nodes[node].matrix is not None and path != "weights":
             raise self.error(
-                _at(loc, "node"),
+                loc_field(loc, "node"),
                 f"node {nodes[node].name!r} has a matrix, so its {path} cannot be animated (glTF's rule); "
                 "give it translation/rotation/scale instead",
             )
         comp = c.get("component")
         if comp is not None:
-            comp = self.integer(comp, _at(loc, "component"), "a component index (a whole number) or null")
-            hi = _DIM.get(path)
+            comp = self.integer(comp, loc_field(loc, "component"), "a component index (a whole number) or null")
+            hi = DIM.get(path)
             if comp < 0 or (hi is not None and comp >= hi):
                 rng = f"0 to {hi - 1}" if hi is not None else "0 or more"
-                raise self.error(_at(loc, "component"), f"{comp} is not a component of {path}; expected {rng}")
+                raise self.error(loc_field(loc, "component"), f"{comp} is not a component of {path}; expected {rng}")
         dflt_kind = "quaternion" if (path == "rotation" and comp is None) else "vector"
-        kind = self.choice(c.get("kind", dflt_kind), _at(loc, "kind"), ("vector", "quaternion"))
+        kind = self.choice(c.get("kind", dflt_kind), loc_field(loc, "kind"), ("vector", "quaternion"))
         if kind == "quaternion" and (path != "rotation" or comp is not None):
             what = f"{path}[{comp}]" if comp is not None else path
-            raise self.error(_at(loc, "kind"), f"'quaternion' is only for whole rotation channels, not {what}")
-        dflt_interp = self.choice(c.get("interp", "linear"), _at(loc, "interp"), tuple(_INTERP_CODES))
+            raise self.error(loc_field(loc, "kind"), f"'quaternion' is only for whole rotation channels, not {what}")
+        dflt_interp = self.choice(c.get("interp", "linear"), loc_field(loc, "interp"), tuple(INTERP_CODES))
         meta = {}
         if "meta" in c:
-            meta = _plain(self.obj(c["meta"], _at(loc, "meta"), "free-form data", tuple(c["meta"]) if isinstance(c["meta"], dict) else ()))
+            meta = _plain(self.obj(c["meta"], loc_field(loc, "meta"), "free-form data", tuple(c["meta"]) if isinstance(c["meta"], dict) else ()))
         curve_meta = {}
         if "curve_meta" in c:
             cm = c["curve_meta"]
-            curve_meta = _plain(self.obj(cm, _at(loc, "curve_meta"), "free-form data", tuple(cm) if isinstance(cm, dict) else ()))
-        dim = 1 if comp is not None else _DIM.get(path)
-        curve = self.curve(c["keys"], _at(loc, "keys"), dim, kind, dflt_interp, path, curve_meta, comp is not None)
+            curve_meta = _plain(self.obj(cm, loc_field(loc, "curve_meta"), "free-form data", tuple(cm) if isinstance(cm, dict) else ()))
+        dim = 1 if comp is not None else DIM.get(path)
+        curve = self.curve(c["keys"], loc_field(loc, "keys"), dim, kind, dflt_interp, path, curve_meta, comp is not None)
         return Channel(node=node, path=path, curve=curve, component=comp, meta=meta)
 
     def curve(
@@ -390,14 +390,14 @@ class _Reader:
         given_in: list[list[float] | None] = []
         given_out: list[list[float] | None] = []
         for i, k in enumerate(keys):
-            kloc = _idx(loc, i)
-            self.obj(k, kloc, "a key", _KEY_FIELDS, required=("t", "v"))
-            t = self.num(k["t"], _at(kloc, "t"), "a time in seconds")
+            kloc = loc_index(loc, i)
+            self.obj(k, kloc, "a key", KEY_FIELDS, required=("t", "v"))
+            t = self.num(k["t"], loc_field(kloc, "t"), "a time in seconds")
             if i and not t > times[i - 1]:
-                raise self.error(_at(kloc, "t"), f"{t!r} is not after the previous key's {float(times[i - 1])!r}; key times must increase")
+                raise self.error(loc_field(kloc, "t"), f"{t!r} is not after the previous key's {float(times[i - 1])!r}; key times must increase")
             times[i] = t
             v = k["v"]
-            vloc = _at(kloc, "v")
+            vloc = loc_field(kloc, "v")
             is_num = isinstance(v, (int, float, np.floating, np.integer)) and not isinstance(v, bool)
             if dim is None:  # weights: as many components as the first key has
                 dim = 1 if is_num else len(self.array(v, vloc, "a list of weights"))
@@ -413,14 +413,14 @@ class _Reader:
             if path == "rotation" and not one_component:
                 self.quat(row, vloc)
             rows.append(row)
-            interp[i] = _INTERP_CODES[self.choice(k.get("interp", dflt_interp), _at(kloc, "interp"), tuple(_INTERP_CODES))]
-            hin = None if k.get("in") is None else self.handle(k["in"], _at(kloc, "in"), dim, -1)
-            hout = None if k.get("out") is None else self.handle(k["out"], _at(kloc, "out"), dim, +1)
+            interp[i] = INTERP_CODES[self.choice(k.get("interp", dflt_interp), loc_field(kloc, "interp"), tuple(INTERP_CODES))]
+            hin = None if k.get("in") is None else self.handle(k["in"], loc_field(kloc, "in"), dim, -1)
+            hout = None if k.get("out") is None else self.handle(k["out"], loc_field(kloc, "out"), dim, +1)
             given_in.append(hin)
             given_out.append(hout)
             dflt_mode = "fixed" if (hin is not None or hout is not None) else "auto"
-            mode[i] = _MODE_CODES[self.choice(k.get("mode", dflt_mode), _at(kloc, "mode"), tuple(_MODE_CODES))]
-            joined[i] = self.choice(k.get("handles", "joined"), _at(kloc, "handles"), ("joined", "broken")) == "joined"
+            mode[i] = MODE_CODES[self.choice(k.get("mode", dflt_mode), loc_field(kloc, "mode"), tuple(MODE_CODES))]
+            joined[i] = self.choice(k.get("handles", "joined"), loc_field(kloc, "handles"), ("joined", "broken")) == "joined"
         assert dim is not None
         values = np.array(rows, dtype=np.float64).reshape(n, dim)
         in_dt, in_dv, out_dt, out_dv = default_handles(times, values, mode)
@@ -438,7 +438,7 @@ class _Reader:
             span = float(out_dt[i] - in_dt[i + 1])
             if span > h * (1 + 1e-9):
                 raise self.error(
-                    _idx(loc, i),
+                    loc_index(loc, i),
                     f"its out handle ({float(out_dt[i])!r} s) and keys[{i + 1}]'s in handle ({-float(in_dt[i + 1])!r} s back) "
                     f"overlap in time: together {span!r} s on a segment {h!r} s long, so the curve would go back in time; shorten them",
                 )
@@ -454,9 +454,9 @@ class _Reader:
         what = f"[dt, dv] (seconds, value offset)" if dim == 1 else f"[dt, {dim} value offsets] ({dim + 1} numbers)"
         h = self.vec(x, loc, dim + 1, what)
         if side < 0 and h[0] > 0:
-            raise self.error(_idx(loc, 0), f"{h[0]!r}: an in handle points back in time; its dt must be <= 0 seconds")
+            raise self.error(loc_index(loc, 0), f"{h[0]!r}: an in handle points back in time; its dt must be <= 0 seconds")
         if side > 0 and h[0] < 0:
-            raise self.error(_idx(loc, 0), f"{h[0]!r}: an out handle points forward in time; its dt must be >= 0 seconds")
+            raise self.error(loc_index(loc, 0), f"{h[0]!r}: an out handle points forward in time; its dt must be >= 0 seconds")
         return h
 
 

@@ -17,29 +17,29 @@ VERSION = 1
 SUFFIX = ".perftime.json"
 """Conventional file name ending."""
 
-_INTERP_NAMES = {Interp.STEP: "step", Interp.LINEAR: "linear", Interp.BEZIER: "bezier"}
-_INTERP_CODES = {v: k for k, v in _INTERP_NAMES.items()}
-_MODE_NAMES = {TangentMode.AUTO: "auto", TangentMode.FIXED: "fixed"}
-_MODE_CODES = {v: k for k, v in _MODE_NAMES.items()}
-_DIM = {"translation": 3, "rotation": 4, "scale": 3}
-_CAMERA_TYPES = ("perspective", "orthographic")
-_INDEX_REF = re.compile(r"#(\d+)\Z")
-_QUAT_TOL = 1e-3  # allowed deviation of a quaternion's length from 1
+INTERP_NAMES = {Interp.STEP: "step", Interp.LINEAR: "linear", Interp.BEZIER: "bezier"}
+INTERP_CODES = {v: k for k, v in INTERP_NAMES.items()}
+MODE_NAMES = {TangentMode.AUTO: "auto", TangentMode.FIXED: "fixed"}
+MODE_CODES = {v: k for k, v in MODE_NAMES.items()}
+DIM = {"translation": 3, "rotation": 4, "scale": 3}
+CAMERA_TYPES = ("perspective", "orthographic")
+INDEX_REF = re.compile(r"#(\d+)\Z")
+QUAT_TOL = 1e-3  # allowed deviation of a quaternion's length from 1
 
-_TOP_FIELDS = ("format", "version", "nodes", "cameras", "animations", "targets", "extras")
-_NODE_FIELDS = ("name", "parent", "translation", "rotation", "scale", "matrix", "camera")
-_CAMERA_FIELDS = ("name", "type", "yfov", "aspect", "znear", "zfar", "xmag", "ymag")
-_ANIM_FIELDS = ("name", "channels")
-_CHANNEL_FIELDS = ("node", "path", "component", "kind", "interp", "keys", "meta", "curve_meta")
-_KEY_FIELDS = ("t", "v", "interp", "mode", "in", "out", "handles")
-_TARGET_FIELDS = ("node", "offset")
+TOP_FIELDS = ("format", "version", "nodes", "cameras", "animations", "targets", "extras")
+NODE_FIELDS = ("name", "parent", "translation", "rotation", "scale", "matrix", "camera")
+CAMERA_FIELDS = ("name", "type", "yfov", "aspect", "znear", "zfar", "xmag", "ymag")
+ANIM_FIELDS = ("name", "channels")
+CHANNEL_FIELDS = ("node", "path", "component", "kind", "interp", "keys", "meta", "curve_meta")
+KEY_FIELDS = ("t", "v", "interp", "mode", "in", "out", "handles")
+TARGET_FIELDS = ("node", "offset")
 
 
-def _at(loc: str, field: str) -> str:
+def loc_field(loc: str, field: str) -> str:
     return field if not loc else f"{loc}.{field}"
 
 
-def _idx(loc: str, i: int) -> str:
+def loc_index(loc: str, i: int) -> str:
     return f"{loc}[{i}]"
 
 

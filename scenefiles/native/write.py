@@ -16,7 +16,7 @@ from retime.curves import Interp, TangentMode
 from retime.errors import SceneError
 from retime.scene import Camera, Channel, Scene
 from scenefiles.native.read import scene_from_dict
-from scenefiles.native.schema import _INDEX_REF, _INTERP_NAMES, _MODE_NAMES, FORMAT, SUFFIX, VERSION, _at, _idx, default_handles
+from scenefiles.native.schema import INDEX_REF, INTERP_NAMES, MODE_NAMES, FORMAT, SUFFIX, VERSION, loc_field, loc_index, default_handles
 
 
 def _jsonable(x: Any, loc: str) -> Any:
@@ -36,17 +36,17 @@ def _jsonable(x: Any, loc: str) -> Any:
         for k, v in x.items():
             if not isinstance(k, str):
                 raise SceneError(f"scene: {loc}: key {k!r} is not a string, so it cannot be written as JSON")
-            out[k] = _jsonable(v, _at(loc, k))
+            out[k] = _jsonable(v, loc_field(loc, k))
         return out
     if isinstance(x, (list, tuple)):
-        return [_jsonable(v, _idx(loc, i)) for i, v in enumerate(x)]
+        return [_jsonable(v, loc_index(loc, i)) for i, v in enumerate(x)]
     raise SceneError(f"scene: {loc}: a {type(x).__name__} cannot be written as JSON")
 
 
 def _refs(names: list[str]) -> list[str]:
     """How to refer to each entry: its name if unique and not '#N'-like, else '#i'."""
     count = Counter(names)
-    return [n if count[n] == 1 and not _INDEX_REF.match(n) else f"#{i}" for i, n in enumerate(names)]
+    return [n if count[n] == 1 and not INDEX_REF.match(n) else f"#{i}" for i, n in enumerate(names)]
 
 
 def _floats(a: np.ndarray) -> list[float]:
@@ -97,7 +97,7 @@ def scene_to_dict(scene: Scene) -> dict:
 
     nodes = []
     for i, n in enumerate(scene.nodes):
-        loc = _idx("nodes", i)
+        loc = loc_index("nodes", i)
         nd: dict[str, Any] = {"name": n.name}
         if n.parent is not None:
             if not 0 <= n.parent < len(scene.nodes):
@@ -168,11 +168,11 @@ def _channel_to_dict(ch: Channel, node_ref: str, loc: str) -> dict:
     counts = Counter(int(x) for x in c.interp)
     common = max(sorted(counts), key=lambda k: counts[k])
     if common != Interp.LINEAR:
-        cd["interp"] = _INTERP_NAMES[Interp(common)]
+        cd["interp"] = INTERP_NAMES[Interp(common)]
     if ch.meta:
-        cd["meta"] = _jsonable(ch.meta, _at(loc, "meta"))
+        cd["meta"] = _jsonable(ch.meta, loc_field(loc, "meta"))
     if c.meta:
-        cd["curve_meta"] = _jsonable(c.meta, _at(loc, "curve_meta"))
+        cd["curve_meta"] = _jsonable(c.meta, loc_field(loc, "curve_meta"))
     in_dt, in_dv, out_dt, out_dv = default_handles(c.times, c.values, c.mode)
     scalar = ch.component is not None
     keys = []
@@ -180,12 +180,12 @@ def _channel_to_dict(ch: Channel, node_ref: str, loc: str) -> dict:
         k: dict[str, Any] = {"t": float(c.times[i])}
         k["v"] = float(c.values[i, 0]) if scalar else _floats(c.values[i])
         if int(c.interp[i]) != common:
-            k["interp"] = _INTERP_NAMES[Interp(int(c.interp[i]))]
+            k["interp"] = INTERP_NAMES[Interp(int(c.interp[i]))]
         w_in = not (_same(c.in_dt[i], in_dt[i]) and _same(c.in_dv[i], in_dv[i]))
         w_out = not (_same(c.out_dt[i], out_dt[i]) and _same(c.out_dv[i], out_dv[i]))
         inferred = TangentMode.FIXED if (w_in or w_out) else TangentMode.AUTO
         if int(c.mode[i]) != inferred:
-            k["mode"] = _MODE_NAMES[TangentMode(int(c.mode[i]))]
+            k["mode"] = MODE_NAMES[TangentMode(int(c.mode[i]))]
         if w_in:
             k["in"] = [float(c.in_dt[i])] + _floats(c.in_dv[i])
         if w_out:
