@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from capture import open_device
-from capture.hid.device import UDEV_RULE, HidTabletDevice, load_hidapi
+from capture.hid.access import UDEV_RULE, load_hidapi
+from capture.hid.device import HidTabletDevice
 from capture.errors import CaptureError, DeviceDisconnectedError, DeviceNotFoundError, DeviceURLError
 from capture.hid.errors import HidAccessError
 from capture.hid.pen import PenDecoder, strokes

@@ -1,6 +1,7 @@
 """``hid:`` — pen tablets over HID: the transport, pure parsing and decoding, profiles, captures, the simulator.
 
 - :mod:`capture.hid.device` — the ``hid:`` device (hidapi I/O, threads, reconnects);
+- :mod:`capture.hid.access` — loading the right ``hid`` module, udev rules and advice when a tablet cannot be opened;
 - :mod:`capture.hid.descriptor` — HID report descriptor parser (bytes → fields);
 - :mod:`capture.hid.layout` — pen layouts: where each value sits in a report, from a descriptor or a profile;
 - :mod:`capture.hid.pen` — the report decoder (bytes → samples in mm), pen states and strokes;

@@ -36,7 +36,6 @@ from __future__ import annotations
 
 import collections
 import contextlib
-import glob
 import logging
 import os
 import sys
@@ -50,6 +49,7 @@ import numpy as np
 from capture.clock import HostClock
 from capture.device import Device, Option, ParsedURL
 from capture.errors import CaptureError, DeviceDisconnectedError, DeviceNotFoundError, DeviceURLError
+from capture.hid.access import access_advice, load_hidapi, unreadable_hidraw
 from capture.hid.descriptor import parse_descriptor
 from capture.hid.errors import DescriptorError, HidAccessError, HidError
 from capture.hid.layout import PenLayout
@@ -64,40 +64,6 @@ from capture.info import Capabilities, DeviceInfo
 from capture.samples import empty_samples
 
 log = logging.getLogger(__name__)
-
-UDEV_RULE = (
-    "# /etc/udev/rules.d/70-perftime-tablets.rules\n"
-    '# let the logged-in user read pen tablets through hidraw (add a line per vendor id)\n'
-    'KERNEL=="hidraw*", ATTRS{idVendor}=="056a", TAG+="uaccess"   # Wacom\n'
-    'KERNEL=="hidraw*", ATTRS{idVendor}=="256c", TAG+="uaccess"   # Huion, Gaomon\n'
-    'KERNEL=="hidraw*", ATTRS{idVendor}=="28bd", TAG+="uaccess"   # XP-Pen\n'
-    'KERNEL=="hidraw*", ATTRS{idVendor}=="2feb", TAG+="uaccess"   # Veikk\n'
-    "then: sudo udevadm control --reload-rules && sudo udevadm trigger, and unplug/replug the tablet"
-)
-
-WRONG_HID_PACKAGE = (
-    "the Python module 'hid' at {path} is the PyPI package 'hid' (a ctypes wrapper), not 'hidapi', "
-    "which perftime needs; both install a module named 'hid'. Fix: pip uninstall hid && pip install 'hidapi>=0.14'"
-)
-
-
-def load_hidapi() -> Any:
-    """Import the ``hidapi`` package's ``hid`` module, or explain what is wrong.
-
-    Raises
-    ------
-    HidAccessError
-        hidapi is not installed, or the other PyPI package named ``hid`` is.
-    """
-    try:
-        import hid  # type: ignore[import-not-found]
-    except ImportError as exc:
-        if "Unable to load" in str(exc):  # the ctypes 'hid' package fails this way without libhidapi
-            raise HidAccessError(WRONG_HID_PACKAGE.format(path="(site-packages)") + f" ({exc})") from None
-        raise HidAccessError(f"hidapi is not importable ({exc}); install it: pip install 'hidapi>=0.14'") from None
-    if not hasattr(hid, "device") or not hasattr(hid, "enumerate"):
-        raise HidAccessError(WRONG_HID_PACKAGE.format(path=getattr(hid, "__file__", "?")))
-    return hid
 
 
 def _parse_ids(text: str, url: str) -> tuple[int, int]:
@@ -126,22 +92,6 @@ def _is_capture_file(path: str) -> bool:
     except OSError:
         return False
     return head[:2] in (b"D:", b"R:", b"N:", b"I:", b"E:") or head[:1] == b"#"
-
-
-def unreadable_hidraw() -> list[str]:
-    """``/dev/hidraw*`` nodes this process may not open read-write (Linux)."""
-    return [p for p in sorted(glob.glob("/dev/hidraw*")) if not os.access(p, os.R_OK | os.W_OK)]
-
-
-def access_advice() -> str:
-    """What to do when a tablet cannot be opened."""
-    if sys.platform.startswith("linux"):
-        bad = unreadable_hidraw()
-        what = f"{', '.join(bad)} {'is' if len(bad) == 1 else 'are'} not readable by this user" if bad else "check /dev/hidraw* permissions"
-        return f"{what}. Install a udev rule:\n{UDEV_RULE}"
-    if sys.platform == "darwin":
-        return "allow Input Monitoring for your terminal in System Settings > Privacy & Security"
-    return "close the vendor's tablet driver or any program that holds the tablet exclusively"
 
 
 class HidTabletDevice(Device):
@@ -809,4 +759,4 @@ class HidTabletDevice(Device):
         return self._fake
 
 
-__all__ = ["HidTabletDevice", "load_hidapi", "UDEV_RULE", "access_advice"]
+__all__ = ["HidTabletDevice"]
