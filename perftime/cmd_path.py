@@ -34,7 +34,9 @@ def register(sub: argparse._SubParsersAction) -> None:
             "keys as they are; a copy of the file with other times is a test take of the scene."
         ),
     )
-    p.add_argument("scene", metavar="SCENE", help="the animated scene: glTF 2.0 (.gltf/.glb) or perftime .json")
+    from scenefiles.registry import suffix_list
+
+    p.add_argument("scene", metavar="SCENE", help=f"the animated scene ({suffix_list()})")
     p.add_argument("--target", metavar="TARGET", default=None,
                    help="whose path to write: NODE, NODE@x,y,z (a point in its frame), NODE:weights (morph target "
                         "weights) or a KHR_animation_pointer such as /materials/0/pbrMetallicRoughness/"

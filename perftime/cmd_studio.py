@@ -9,6 +9,7 @@ import textwrap
 from pathlib import Path
 
 from perftime.cli import UserError
+from scenefiles.registry import find_format, suffix_list
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -34,7 +35,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("scene", metavar="SCENE", nargs="?", default=None,
-                   help="glTF 2.0 (.gltf/.glb) or perftime .json scene (with --screenshot: copied into DIR/scene first; "
+                   help=f"the scene ({suffix_list()}; with --screenshot: copied into DIR/scene first; "
                         "default there: the bundled bouncing ball)")
     p.add_argument("--target", metavar="NODE[@x,y,z]", default=None, help="node to perform (default: the one that moves most)")
     p.add_argument("--animation", metavar="NAME", default=None, help="which animation (default: the first)")
@@ -51,7 +52,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--method", choices=list(METHODS), default=DEFAULT_METHOD,
                    help=f"matching method after each take (default: {DEFAULT_METHOD}); M cycles in the window")
     p.add_argument("-o", "--output", metavar="OUT", default=None,
-                   help="where Ctrl+S saves the retimed scene (.gltf, .glb or .json; default: SCENE-retimed.EXT beside "
+                   help=f"where Ctrl+S saves the retimed scene ({suffix_list()}; default: SCENE-retimed.EXT beside "
                         "the scene); never the input unless --force")
     p.add_argument("--force", action="store_true", help="allow --output to be the input scene")
     p.add_argument("--takes", metavar="DIR", default=None, help="where takes are recorded (default: SCENE.takes/ beside the scene)")
@@ -109,8 +110,6 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"{scene}: no such scene file")
     out = Path(args.output) if args.output else None
     if out is not None:
-        from scenefiles.registry import find_format, suffix_list
-
         if find_format(out) is None:
             raise UserError(f"--output {out}: expected a {suffix_list()} file name")
         if out.resolve() == scene.resolve() and not args.force:
