@@ -159,3 +159,22 @@ def test_ease_that_cannot_apply_says_why_and_keeps_the_plain_match(scene):
         assert st.message_level == "warn" and "not eased" in st.message and "ease" in st.message, st.message
     finally:
         st.close()
+
+
+def test_a_partial_retake_is_not_eased(scene, tmp_path):
+    st = Studio(Session(scene), device="sim:path?period=2&profile=ease&rate=200&seed=4", size=(1000, 640),
+                clock=ManualClock(), record=False, output=tmp_path / "o.perftime.json")
+    d = Driver(st)
+    try:
+        s = st.s
+        d.key("i")
+        d.key("k")
+        d.click_view(s.motion.screen[s.key_index[1]])
+        d.click_view(s.motion.screen[s.key_index[3]])
+        assert st.span is not None
+        d.key("p")
+        d.wait_until(lambda: st.mode == LOOK, 600)
+        assert s.state.take.span is not None and getattr(s.result, "ease", None) is None
+        assert st.message_level == "warn" and "partial retake is not eased" in st.message, st.message
+    finally:
+        st.close()

@@ -178,7 +178,10 @@ class PerformRoom:
         """Match and retime ``take`` (on the worker when matching in the background), eased when the toggle is on."""
         prep = self.s.prepare(take)
         self._ease_note = None
-        if self.ease:
+        if self.ease and take.span is not None:
+            # the take covers only its span: keys outside it have no performed speed to ease from
+            self._ease_note = "a partial retake is not eased (the ease reads the take's speed at every key)"
+        elif self.ease:
             try:
                 return self.s.ease_prepared(prep, self.output)
             except StudioError as exc:  # no key can ease: the plain match, and the reason in the top bar
