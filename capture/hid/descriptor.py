@@ -541,197 +541,231 @@ def parse_descriptor(data: bytes | bytearray | memoryview) -> ReportDescriptor:
     if not buf:
         raise DescriptorError("empty report descriptor: expected at least one item", 0)
     items = tuple(iter_items(buf))
-    g = _Globals()
-    stack: list[_Globals] = []
-    local_usages: list[int] = []
-    usage_min: int | None = None
-    usage_min_at = 0
-    usage_ranges: list[tuple[int, int]] = []
-    collections: list[tuple[str, int]] = []
-    collection_at: list[int] = []
-    warnings: list[str] = []
-    bits: dict[tuple[str, int], int] = {}
-    pending: list[tuple[str, int, int, dict]] = []  # (kind, report id, relative bit offset, field kwargs)
-    uses_ids = False
-    delimiter_depth = 0
+    parser = _DescriptorParser()
+    for it in items:
+        parser.item(it)
+    return parser.descriptor(buf, items)
 
-    def reset_local() -> None:
-        nonlocal usage_min
-        local_usages.clear()
-        usage_ranges.clear()
-        usage_min = None
 
-    def extend(item: Item) -> int:
+class _DescriptorParser:
+    """The parser's state while it reads a descriptor's items in order.
+
+    Global items set :attr:`g` (a :class:`_Globals`, pushed and popped on
+    :attr:`stack`), local items collect the usages of the next main item,
+    and main items open and close collections or lay down fields (their
+    bit offsets counted per report in :attr:`bits`).
+    """
+
+    def __init__(self) -> None:
+        self.g = _Globals()
+        self.stack: list[_Globals] = []
+        self.local_usages: list[int] = []
+        self.usage_min: int | None = None
+        self.usage_min_at = 0
+        self.usage_ranges: list[tuple[int, int]] = []
+        self.collections: list[tuple[str, int]] = []
+        self.collection_at: list[int] = []
+        self.warnings: list[str] = []
+        self.bits: dict[tuple[str, int], int] = {}
+        self.pending: list[tuple[str, int, int, dict]] = []  # (kind, report id, relative bit offset, field kwargs)
+        self.uses_ids = False
+        self.delimiter_depth = 0
+
+    def reset_local(self) -> None:
+        self.local_usages.clear()
+        self.usage_ranges.clear()
+        self.usage_min = None
+
+    def extend(self, item: Item) -> int:
         if item.size == 4:
             return item.value  # extended usage: page in the high 16 bits
-        return (g.usage_page << 16) | item.value
+        return (self.g.usage_page << 16) | item.value
 
-    for it in items:
+    def item(self, it: Item) -> None:
+        """Apply one item."""
         if it.kind == GLOBAL:
-            t = it.tag
-            if t == 0x0:
-                g.usage_page = it.value & 0xFFFF
-            elif t == 0x1:
-                g.logical_min = it.signed_value
-            elif t == 0x2:
-                g.logical_max_raw = it.data
-            elif t == 0x3:
-                g.physical_min = it.signed_value
-            elif t == 0x4:
-                g.physical_max_raw = it.data
-            elif t == 0x5:
-                g.unit_exponent = _unit_exponent(it)
-            elif t == 0x6:
-                g.unit = it.value
-            elif t == 0x7:
-                g.report_size = it.value
-                if g.report_size > 8 * MAX_REPORT_BYTES:
-                    raise DescriptorError(f"Report Size {g.report_size} bits: expected at most {8 * MAX_REPORT_BYTES}", it.offset)
-            elif t == 0x8:
-                if it.value == 0 or it.value > 255:
-                    raise DescriptorError(f"Report ID {it.value}: expected 1..255", it.offset)
-                g.report_id = it.value
-                uses_ids = True
-            elif t == 0x9:
-                g.report_count = it.value
-            elif t == 0xA:
-                stack.append(g.copy())
-                if len(stack) > 256:
-                    raise DescriptorError("more than 256 nested Push items", it.offset)
-            elif t == 0xB:
-                if not stack:
-                    raise DescriptorError("Pop without a matching Push", it.offset)
-                g = stack.pop()
-            else:
-                warnings.append(f"byte {it.offset}: reserved global item tag {t:X}h ignored")
+            self.global_item(it)
         elif it.kind == LOCAL:
-            t = it.tag
-            if t == 0x0:
-                local_usages.append(extend(it))
-            elif t == 0x1:
-                usage_min = extend(it)
-                usage_min_at = it.offset
-            elif t == 0x2:
-                if usage_min is None:
-                    raise DescriptorError("Usage Maximum without a preceding Usage Minimum", it.offset)
-                umax = extend(it)
-                if it.size != 4 and (usage_min >> 16) != (umax >> 16):
-                    umax = (usage_min & 0xFFFF0000) | (umax & 0xFFFF)
-                if umax < usage_min:
-                    raise DescriptorError(
-                        f"Usage Maximum 0x{umax & 0xFFFF:x} below Usage Minimum 0x{usage_min & 0xFFFF:x} (byte {usage_min_at})", it.offset
-                    )
-                usage_ranges.append((usage_min, umax))
-                usage_min = None
-            elif t == 0xA:
-                if it.value == 1:
-                    delimiter_depth += 1
-                elif it.value == 0:
-                    if delimiter_depth == 0:
-                        raise DescriptorError("Delimiter close without an open", it.offset)
-                    delimiter_depth -= 1
-            # designators and strings carry nothing we decode
+            self.local_item(it)
         elif it.kind == MAIN:
-            t = it.tag
-            if t == 0xA:  # Collection
-                ctype = COLLECTION_TYPES.get(it.value & 0xFF, f"Vendor {it.value:02X}h")
-                cu = local_usages[0] if local_usages else (usage_ranges[0][0] if usage_ranges else 0)
-                collections.append((ctype, cu))
-                collection_at.append(it.offset)
-                reset_local()
-            elif t == 0xC:  # End Collection
-                if not collections:
-                    raise DescriptorError("End Collection without an open Collection", it.offset)
-                collections.pop()
-                collection_at.pop()
-                reset_local()
-            elif t in (0x8, 0x9, 0xB):
-                kind = {0x8: "input", 0x9: "output", 0xB: "feature"}[t]
-                size, count = g.report_size, g.report_count
-                key = (kind, g.report_id)
-                start = bits.get(key, 0)
-                if size * count > 8 * MAX_REPORT_BYTES or start + size * count > 8 * MAX_REPORT_BYTES:
-                    raise DescriptorError(
-                        f"{kind} report {g.report_id} would be longer than {MAX_REPORT_BYTES} bytes "
-                        f"(Report Size {size} x Report Count {count})",
-                        it.offset,
-                    )
-                bits[key] = start + size * count
-                if usage_min is not None:
-                    warnings.append(f"byte {usage_min_at}: Usage Minimum without Usage Maximum ignored")
-                flags = it.value
-                lmin = g.logical_min
-                lmax = _maximum(g.logical_max_raw, lmin)
-                pmin = g.physical_min
-                pmax = _maximum(g.physical_max_raw, pmin)
-                if pmin == 0 and pmax == 0:
-                    pmin, pmax = lmin, lmax
-                if size and count:
-                    if flags & FLAG_VARIABLE:
-                        us: list[int] = []
-                        for u in local_usages:
-                            if len(us) >= count:
-                                break
-                            us.append(u)
-                        for lo, hi in usage_ranges:
-                            if len(us) >= count:
-                                break
-                            us.extend(range(lo, min(hi, lo + count - len(us) - 1) + 1))
-                        if us and len(us) < count:
-                            us.extend([us[-1]] * (count - len(us)))
-                        elif not us:
-                            us = [0] * count
-                        usages = tuple(us[:count])
-                    else:
-                        arr = list(local_usages)
-                        for lo, hi in usage_ranges:
-                            if hi - lo > 0xFFFF:
-                                raise DescriptorError(f"usage range of {hi - lo + 1} usages: expected at most 65536", it.offset)
-                            arr.extend(range(lo, hi + 1))
-                        usages = tuple(arr)
-                    pending.append(
-                        (
-                            kind,
-                            g.report_id,
-                            start,
-                            dict(
-                                bit_size=size,
-                                count=count,
-                                flags=flags,
-                                logical_min=lmin,
-                                logical_max=lmax,
-                                physical_min=pmin,
-                                physical_max=pmax,
-                                unit=g.unit,
-                                unit_exponent=g.unit_exponent,
-                                usages=usages,
-                                collections=tuple(collections),
-                                item_offset=it.offset,
-                            ),
-                        )
-                    )
-                reset_local()
-            else:
-                warnings.append(f"byte {it.offset}: reserved main item tag {t:X}h ignored")
-                reset_local()
+            self.main_item(it)
         elif it.kind == RESERVED:
-            warnings.append(f"byte {it.offset}: reserved item type ignored")
+            self.warnings.append(f"byte {it.offset}: reserved item type ignored")
         else:
-            warnings.append(f"byte {it.offset}: long item (tag {it.tag:02X}h, {it.size} bytes) ignored")
-    for at in collection_at:
-        warnings.append(f"byte {at}: Collection never closed")
-    if stack:
-        warnings.append(f"{len(stack)} Push item(s) never popped")
-    base = 8 if uses_ids else 0
-    fields = tuple(Field(kind=k, report_id=rid, bit_offset=base + off, **kw) for k, rid, off, kw in pending)
-    reports: dict[tuple[str, int], Report] = {}
-    for key, nbits in bits.items():
-        fs = tuple(f for f in fields if (f.kind, f.report_id) == key)
-        if nbits == 0 and not fs:
-            continue
-        reports[key] = Report(key[0], key[1], fs, (base + nbits + 7) // 8)
-    return ReportDescriptor(buf, items, fields, reports, uses_ids, tuple(warnings))
+            self.warnings.append(f"byte {it.offset}: long item (tag {it.tag:02X}h, {it.size} bytes) ignored")
 
+    def global_item(self, it: Item) -> None:
+        """Usage page, logical and physical ranges, units, report size, id and count; Push and Pop."""
+        g = self.g
+        t = it.tag
+        if t == 0x0:
+            g.usage_page = it.value & 0xFFFF
+        elif t == 0x1:
+            g.logical_min = it.signed_value
+        elif t == 0x2:
+            g.logical_max_raw = it.data
+        elif t == 0x3:
+            g.physical_min = it.signed_value
+        elif t == 0x4:
+            g.physical_max_raw = it.data
+        elif t == 0x5:
+            g.unit_exponent = _unit_exponent(it)
+        elif t == 0x6:
+            g.unit = it.value
+        elif t == 0x7:
+            g.report_size = it.value
+            if g.report_size > 8 * MAX_REPORT_BYTES:
+                raise DescriptorError(f"Report Size {g.report_size} bits: expected at most {8 * MAX_REPORT_BYTES}", it.offset)
+        elif t == 0x8:
+            if it.value == 0 or it.value > 255:
+                raise DescriptorError(f"Report ID {it.value}: expected 1..255", it.offset)
+            g.report_id = it.value
+            self.uses_ids = True
+        elif t == 0x9:
+            g.report_count = it.value
+        elif t == 0xA:
+            self.stack.append(g.copy())
+            if len(self.stack) > 256:
+                raise DescriptorError("more than 256 nested Push items", it.offset)
+        elif t == 0xB:
+            if not self.stack:
+                raise DescriptorError("Pop without a matching Push", it.offset)
+            self.g = self.stack.pop()
+        else:
+            self.warnings.append(f"byte {it.offset}: reserved global item tag {t:X}h ignored")
+
+    def local_item(self, it: Item) -> None:
+        """Usages and usage ranges for the next main item; delimiters."""
+        t = it.tag
+        if t == 0x0:
+            self.local_usages.append(self.extend(it))
+        elif t == 0x1:
+            self.usage_min = self.extend(it)
+            self.usage_min_at = it.offset
+        elif t == 0x2:
+            usage_min = self.usage_min
+            if usage_min is None:
+                raise DescriptorError("Usage Maximum without a preceding Usage Minimum", it.offset)
+            umax = self.extend(it)
+            if it.size != 4 and (usage_min >> 16) != (umax >> 16):
+                umax = (usage_min & 0xFFFF0000) | (umax & 0xFFFF)
+            if umax < usage_min:
+                raise DescriptorError(
+                    f"Usage Maximum 0x{umax & 0xFFFF:x} below Usage Minimum 0x{usage_min & 0xFFFF:x} (byte {self.usage_min_at})", it.offset
+                )
+            self.usage_ranges.append((usage_min, umax))
+            self.usage_min = None
+        elif t == 0xA:
+            if it.value == 1:
+                self.delimiter_depth += 1
+            elif it.value == 0:
+                if self.delimiter_depth == 0:
+                    raise DescriptorError("Delimiter close without an open", it.offset)
+                self.delimiter_depth -= 1
+        # designators and strings carry nothing we decode
+
+    def main_item(self, it: Item) -> None:
+        """Collection, End Collection, and the Input, Output and Feature items that make fields."""
+        t = it.tag
+        if t == 0xA:  # Collection
+            ctype = COLLECTION_TYPES.get(it.value & 0xFF, f"Vendor {it.value:02X}h")
+            cu = self.local_usages[0] if self.local_usages else (self.usage_ranges[0][0] if self.usage_ranges else 0)
+            self.collections.append((ctype, cu))
+            self.collection_at.append(it.offset)
+            self.reset_local()
+        elif t == 0xC:  # End Collection
+            if not self.collections:
+                raise DescriptorError("End Collection without an open Collection", it.offset)
+            self.collections.pop()
+            self.collection_at.pop()
+            self.reset_local()
+        elif t in (0x8, 0x9, 0xB):
+            self.data_item(it, {0x8: "input", 0x9: "output", 0xB: "feature"}[t])
+            self.reset_local()
+        else:
+            self.warnings.append(f"byte {it.offset}: reserved main item tag {t:X}h ignored")
+            self.reset_local()
+
+    def data_item(self, it: Item, kind: str) -> None:
+        """Lay down ``Report Count`` fields of ``Report Size`` bits in report ``(kind, id)``."""
+        g = self.g
+        size, count = g.report_size, g.report_count
+        key = (kind, g.report_id)
+        start = self.bits.get(key, 0)
+        if size * count > 8 * MAX_REPORT_BYTES or start + size * count > 8 * MAX_REPORT_BYTES:
+            raise DescriptorError(
+                f"{kind} report {g.report_id} would be longer than {MAX_REPORT_BYTES} bytes "
+                f"(Report Size {size} x Report Count {count})",
+                it.offset,
+            )
+        self.bits[key] = start + size * count
+        if self.usage_min is not None:
+            self.warnings.append(f"byte {self.usage_min_at}: Usage Minimum without Usage Maximum ignored")
+        flags = it.value
+        lmin = g.logical_min
+        lmax = _maximum(g.logical_max_raw, lmin)
+        pmin = g.physical_min
+        pmax = _maximum(g.physical_max_raw, pmin)
+        if pmin == 0 and pmax == 0:
+            pmin, pmax = lmin, lmax
+        if not (size and count):
+            return
+        kw = dict(
+            bit_size=size,
+            count=count,
+            flags=flags,
+            logical_min=lmin,
+            logical_max=lmax,
+            physical_min=pmin,
+            physical_max=pmax,
+            unit=g.unit,
+            unit_exponent=g.unit_exponent,
+            usages=self.field_usages(it, flags, count),
+            collections=tuple(self.collections),
+            item_offset=it.offset,
+        )
+        self.pending.append((kind, g.report_id, start, kw))
+
+    def field_usages(self, it: Item, flags: int, count: int) -> tuple[int, ...]:
+        """The usages of a main item: one per value for a variable item (the last repeated), else the array's list."""
+        if flags & FLAG_VARIABLE:
+            us: list[int] = []
+            for u in self.local_usages:
+                if len(us) >= count:
+                    break
+                us.append(u)
+            for lo, hi in self.usage_ranges:
+                if len(us) >= count:
+                    break
+                us.extend(range(lo, min(hi, lo + count - len(us) - 1) + 1))
+            if us and len(us) < count:
+                us.extend([us[-1]] * (count - len(us)))
+            elif not us:
+                us = [0] * count
+            return tuple(us[:count])
+        arr = list(self.local_usages)
+        for lo, hi in self.usage_ranges:
+            if hi - lo > 0xFFFF:
+                raise DescriptorError(f"usage range of {hi - lo + 1} usages: expected at most 65536", it.offset)
+            arr.extend(range(lo, hi + 1))
+        return tuple(arr)
+
+    def descriptor(self, buf: bytes, items: tuple[Item, ...]) -> ReportDescriptor:
+        """The fields and reports laid down, with the warnings of what was left open."""
+        warnings = self.warnings
+        for at in self.collection_at:
+            warnings.append(f"byte {at}: Collection never closed")
+        if self.stack:
+            warnings.append(f"{len(self.stack)} Push item(s) never popped")
+        base = 8 if self.uses_ids else 0
+        fields = tuple(Field(kind=k, report_id=rid, bit_offset=base + off, **kw) for k, rid, off, kw in self.pending)
+        reports: dict[tuple[str, int], Report] = {}
+        for key, nbits in self.bits.items():
+            fs = tuple(f for f in fields if (f.kind, f.report_id) == key)
+            if nbits == 0 and not fs:
+                continue
+            reports[key] = Report(key[0], key[1], fs, (base + nbits + 7) // 8)
+        return ReportDescriptor(buf, items, fields, reports, self.uses_ids, tuple(warnings))
 
 __all__ = [
     "Item",
