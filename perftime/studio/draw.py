@@ -17,7 +17,7 @@ import numpy as np
 
 from perftime.studio import theme as T
 from perftime.studio.layout import Layout
-from perftime.studio.modes import ARMED, EDIT, MATCHING, MODE_TITLES, RECORDING, SPAN
+from perftime.studio.modes import EDIT, MODE_TITLES, SPAN
 
 Pair = tuple[int, int, float, bool]  # (motion sample, take sample, confidence, pinned)
 
@@ -554,4 +554,4 @@ def wrap_to_width(text: str, font, width: float) -> list[str]:
 
 
 __all__ = ["Picture", "Renderer", "panel_row", "label_positions", "match_label_positions", "nice_step",
-           "wrap_to_width", "ARMED", "MATCHING", "RECORDING"]
+           "wrap_to_width"]
