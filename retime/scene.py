@@ -173,8 +173,12 @@ class ChannelRef:
         return c.node == self.node and c.path == self.path
 
     def label(self, scene: "Scene") -> str:
-        """``Cube.weights``, ``Ball.translation``, or the pointer."""
+        """``Cube.weights``, ``Ball.translation``, or the pointer (as the key table names channels)."""
         return self.path if self.node is None else f"{scene.nodes[self.node].name}.{self.path}"
+
+    def spec(self, scene: "Scene") -> str:
+        """``Cube:weights`` or the pointer: what ``--target`` and ``--with`` take (:func:`parse_channel_spec`)."""
+        return self.path if self.node is None else f"{scene.nodes[self.node].name}:{self.path}"
 
 
 @dataclass(eq=False)
@@ -234,6 +238,16 @@ class Target:
             return self.channel.label(scene)
         assert self.node is not None
         return scene.nodes[self.node].name
+
+    def spec(self, scene: "Scene") -> str:
+        """What ``--target`` takes to name this target again (:func:`parse_target_spec`), without ``--with``."""
+        if self.channel is not None:
+            comps = "" if self.components is None else "[" + ",".join(map(str, self.components)) + "]"
+            return self.channel.spec(scene) + comps
+        name = self.label(scene)
+        if np.any(self.offset != 0):
+            name += "@" + ",".join(f"{v:.17g}" for v in self.offset)
+        return name
 
 
 @dataclass(eq=False)
