@@ -68,8 +68,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "or pen tip)")
     p.add_argument("--ease", action="store_true",
                    help="after retiming, set each key's Bezier handle time offsets so the speed entering and "
-                        "leaving it follows the performance's speed there (path unchanged); LINEAR, STEP and glTF "
-                        "CUBICSPLINE keys (unless OUT is a perftime .json scene) cannot ease and are left as they are")
+                        "leaving it follows the performance's speed there (path unchanged); glTF CUBICSPLINE keys "
+                        "written to glTF ease by exact segment splits (a key inserted where the take's speed asks, "
+                        "in every channel keyed with them); LINEAR and STEP keys cannot ease and stay as they are")
     p.add_argument("--ease-window", type=float, default=None, metavar="SECONDS",
                    help="with --ease: how long a stretch of the take on each side of a key gives its speed "
                         "(default 0.03)")
@@ -284,6 +285,8 @@ class EasedResult(RetimeResult):
                 "keys": [{k: (None if isinstance(v, float) and not np.isfinite(v) else v)
                           for k, v in key.__dict__.items()} for key in self.ease.keys],
                 "segments": [{"t0": s.t0, "t1": s.t1, "status": s.status, "handles_before": [s.a, s.c],
-                              "handles_after": [s.a_new, s.c_new]} for s in self.ease.segments],
+                              "handles_after": [s.a_new, s.c_new],
+                              "cuts": [{"parameter": c[0], "old": c[1], "new": c[2]} for c in s.cuts]}
+                             for s in self.ease.segments],
             }
         return out

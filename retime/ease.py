@@ -36,9 +36,12 @@ reported as ``limited``.
 **What cannot ease.**
 
 * ``LINEAR`` and ``STEP`` segments: no handles (``linear``).
-* glTF ``CUBICSPLINE`` curves (``hermite``): Hermite in uniform time, so
-  the time offsets must stay a third of the segment for the file to hold
-  them; easing would need an exact split of the segment, which is not done.
+* glTF ``CUBICSPLINE`` curves are Hermite in uniform time: the time
+  offsets must stay a third of the segment for the file to hold them, so
+  their existing keys cannot ease.  Their spans are eased instead by exact
+  subdivision (``split``, :mod:`retime.subdivide`): a key inserted where the
+  take's speed asks for it, in every channel keyed with the span, the
+  path the same to rounding.
 * A segment in which several driving channels move but do not share its
   key times and normalised handles (``out of step``): changing one
   channel's timing inside the segment would move the path.
@@ -80,15 +83,19 @@ class Segment:
     t0, t1 : float
         Its new (retimed) key times, seconds.
     status : str
-        ``ok`` (eased), ``still`` (no driving channel moves in it),
-        ``linear``, ``hermite``, ``out of step``.
+        ``ok`` (eased by its handles), ``split`` (glTF ``CUBICSPLINE``:
+        eased by exact subdivision, see :mod:`retime.subdivide`), ``still``
+        (no driving channel moves in it), ``linear``, ``out of step``.
     a, c : float
         Normalised time offsets ``out_dt / h`` and ``-in_dt / h`` before.
     a_new, c_new : float
         After (equal to ``a``, ``c`` unless eased).
     members : list of (int, int)
         (channel index in the animation, segment index in its curve) of
-        every curve whose handles were set.
+        every curve whose handles were set (or, for ``split``, that was split).
+    cuts : list of (float, float, float)
+        For ``split``: (curve parameter, old time, new time) of each key
+        inserted, seconds; empty where the speed already met the take's.
     """
 
     t0: float
@@ -99,6 +106,7 @@ class Segment:
     a_new: float = 1 / 3
     c_new: float = 1 / 3
     members: list[tuple[int, int]] = field(default_factory=list)
+    cuts: list[tuple[float, float, float]] = field(default_factory=list)
 
 
 @dataclass
@@ -109,7 +117,7 @@ class KeyEase:
     window beside the key before and after easing, ``wanted`` the take's
     (scaled to the path); NaN on a side that was not eased.  ``status`` per side: ``eased``, ``limited``
     (the handle could not reach the wanted speed), ``no take`` (the take
-    does not move over the segment), or the segment's status (``linear``, ``hermite``, ...).
+    does not move over the segment), or the segment's status (``linear``, ``out of step``, ...).
     """
 
     time: float
@@ -173,7 +181,8 @@ def ease_time_map(segments: list[Segment], t: np.ndarray) -> np.ndarray:
 
     In an eased segment a time ``t`` is reached at Bézier parameter ``s``
     with ``X_{a, 1-c}(s) = (t - t0) / h``; after easing the same ``s`` is
-    reached at ``t0 + h X_{a', 1-c'}(s)``.
+    reached at ``t0 + h X_{a', 1-c'}(s)``.  In a split segment (Hermite:
+    time is the parameter) the map is piecewise linear through its cuts.
 
     Parameters
     ----------
@@ -188,6 +197,11 @@ def ease_time_map(segments: list[Segment], t: np.ndarray) -> np.ndarray:
     """
     tt = np.atleast_1d(np.asarray(t, dtype=np.float64))
     out = tt.copy()
+    for sg in segments:  # split segments: piecewise linear through the moved cuts
+        if sg.status == "split" and sg.cuts:
+            m = (tt > sg.t0) & (tt < sg.t1)
+            out[m] = np.interp(tt[m], [sg.t0] + [c[1] for c in sg.cuts] + [sg.t1],
+                               [sg.t0] + [c[2] for c in sg.cuts] + [sg.t1])
     ok = [sg for sg in segments if sg.status == "ok"]
     if not ok:
         return out
@@ -483,10 +497,11 @@ def ease_animation(
     measure : bool
         Measure the deviation of the eased path from the un-eased one.
     keep_hermite : bool
-        Leave curves read from glTF ``CUBICSPLINE`` samplers as they are
-        (a glTF file could not hold their eased handles).  False when the
-        result is saved as a perftime scene, which holds 2-D handles: such
-        curves then ease like any Bézier curve (and are no longer Hermite).
+        Keep curves read from glTF ``CUBICSPLINE`` samplers Hermite (a glTF
+        file could not hold eased handles): their spans ease by exact splits
+        instead (:mod:`retime.subdivide`).  False when the result is saved as
+        a perftime scene, which holds 2-D handles: such curves then ease like
+        any Bézier curve (and are no longer Hermite).
 
     Returns
     -------
@@ -496,8 +511,7 @@ def ease_animation(
     ------
     RetimeError
         No segment of the target's motion can ease (all ``LINEAR`` /
-        ``STEP``, glTF ``CUBICSPLINE``, or out of step): the message says
-        why.
+        ``STEP``, or out of step): the message says why.
     """
     if not window > 0:
         raise RetimeError(f"ease window {window!r}: expected a positive number of seconds")
@@ -531,13 +545,19 @@ def ease_animation(
         if not active:
             continue
         hand = None
+        # glTF CUBICSPLINE: eased by splitting the span (with every channel keyed at its ends), not by handles
+        herm = any(drv[p]["herm"] and drv[p]["bez"][j] for p in active)
+        if herm:
+            sg.status = "split" if all(drv[p]["aligned"][j] for p in active) else "out of step"
+            if sg.status == "split":
+                sg.members = [(index[id(driving[p])], drv[p]["k"][j]) for p in active]
+                sg.members += [(index[id(c)], fol[q]["k"][j]) for q, c in enumerate(followers)
+                               if fol[q]["k"][j] >= 0 and fol[q]["aligned"][j]]
+            continue
         for p in active:
             fx = drv[p]
             if not fx["bez"][j]:
                 sg.status = "linear"
-                break
-            if fx["herm"]:
-                sg.status = "hermite"
                 break
             if not fx["aligned"][j]:
                 sg.status = "out of step"
@@ -559,19 +579,118 @@ def ease_animation(
                     if abs(fx["a"][j] - hand[0]) <= 1e-9 and abs(fx["c"][j] - hand[1]) <= 1e-9:
                         sg.members.append((index[id(c)], fx["k"][j]))
     ok = [s for s in segments if s.status == "ok"]
-    if not ok:
+    to_split = [s for s in segments if s.status == "split"]
+    if not ok and not to_split:
         why = sorted({s.status for s in segments if s.status != "still"})
         reasons = {
             "linear": "its keys are LINEAR or STEP, which have no handles to ease with",
-            "hermite": "its curves are glTF CUBICSPLINE, whose tangents must stay a third of each segment in a "
-                       "glTF file (easing them there would need segment splits, not done); write the result as a "
-                       "perftime scene (-o NAME.perftime.json), which holds 2-D handles, to ease them",
             "out of step": "the channels moving it do not share key times and handles",
         }
         raise RetimeError("--ease: no key of the target can ease: " + "; ".join(reasons[w] for w in why or ["linear"]))
+    keys = {float(t): KeyEase(float(t)) for t in K}
+    new_anim = animation
+    split_dev = None
+    if ok:
+        new_anim, ok_dev = _ease_by_handles(scene, animation, target, view, timing, offset, ok, keys, window,
+                                            measure)
+    notes = []
+    if to_split:
+        from retime.subdivide import ease_by_splits
 
+        new_anim, split_dev, split_notes = ease_by_splits(
+            scene, animation, new_anim, target, view, timing, offset, to_split, keys, window, measure,
+            lambda spans: _speed_table(scene, animation, target, view, timing, offset, spans, window))
+    new_channels_all = new_anim.channels
+    new_scene = replace(scene, animations=[new_anim if a is animation else a for a in scene.animations],
+                        meta=dict(scene.meta))
+    by_id = {id(c): new_channels_all[i] for i, c in enumerate(animation.channels)}
+    channels = [by_id[id(c)] for c in chans]
+    limited = sum((k.status_in == "limited") + (k.status_out == "limited") for k in keys.values())
+    for sg in segments:
+        if sg.status in ("ok", "split"):
+            continue
+        for t, side in ((sg.t0, "out"), (sg.t1, "in")):
+            kk = keys[sg.t0 if side == "out" else sg.t1]
+            setattr(kk, f"status_{side}", sg.status)
+
+    n_eased = sum((k.status_in in ("eased", "limited")) + (k.status_out in ("eased", "limited")) for k in keys.values())
+    notes.insert(0, f"ease: {n_eased} key side(s) eased toward the take's speed over {window * 1000:g} ms; only "
+                    "handle time offsets changed" + (" and CUBICSPLINE spans were split exactly" if to_split else "")
+                 + ", so the path is the same")
+    if limited:
+        notes.append(f"ease: {limited} of them limited by their handles, more than 5% off the take's speed (a key "
+                     "slows down at most until its handle spans its segment; the path's tangent there sets the rest)")
+    if to_split:
+        notes.extend(split_notes)
+    for status, what in (("linear", "LINEAR keys (no handles)"),
+                         ("out of step", "keys where the channels moving the target do not share key times and "
+                                         "handles")):
+        n = sum(s.status == status for s in segments)
+        if n:
+            notes.append(f"ease: {n} segment(s) left as they are: {what}")
+
+    deviation: dict = {"measured": measure}
+    if measure:
+        parts = ([ok_dev] if ok else []) + ([split_dev] if to_split and split_dev is not None else [])
+        new = np.concatenate([p[0] for p in parts]) if parts else np.zeros((0, 3))
+        ref = np.concatenate([p[1] for p in parts]) if parts else np.zeros((0, 3))
+        deviation.update(
+            max_world=float(np.max(np.linalg.norm(new - ref, axis=1))) if new.size else 0.0,
+            max_pixels=float(np.max(np.linalg.norm(view.project(new) - view.project(ref), axis=1))) if new.size else 0.0,
+            samples=int(new.shape[0]),
+            meaning="largest distance, over eased segments (the others are unchanged), between the path at a "
+                    "curve parameter before easing and the eased animation at the time it reaches it",
+        )
+    return EaseResult(new_scene, new_anim, channels, segments, [keys[float(t)] for t in K], notes, deviation)
+
+
+@dataclass
+class SpeedTable:
+    """The speeds of some spans now and as the take wants them (:func:`_speed_table`), one row per span.
+
+    Attributes
+    ----------
+    t0s, t1s, h, W, f : ndarray, shape (k,)
+        Span ends and length, window (seconds) and window / length.
+    world_tab : ndarray, shape (k * m, 3)
+        The path at the table's parameters (``_TABLE``, m of them) with third-length time handles.
+    arc, tab : ndarray, shape (k, m)
+        Screen arc from the span's start at each parameter, pixels; the parameters.
+    L : ndarray, shape (k,)
+        Each span's screen length, pixels.
+    want, before, valid : ndarray, shape (k, 2)
+        The take's scaled speed leaving the first key and reaching the second, px/s; the animation's now;
+        whether the take gives a speed there.
+    s_out, s_in : ndarray, shape (k,)
+        Parameters where the path has come the wanted arc from (to) the key.
+    """
+
+    t0s: np.ndarray
+    t1s: np.ndarray
+    h: np.ndarray
+    W: np.ndarray
+    f: np.ndarray
+    world_tab: np.ndarray
+    arc: np.ndarray
+    tab: np.ndarray
+    L: np.ndarray
+    want: np.ndarray
+    before: np.ndarray
+    valid: np.ndarray
+    s_out: np.ndarray
+    s_in: np.ndarray
+
+    def arc_at(self, s_: np.ndarray) -> np.ndarray:
+        """Arc at parameters ``s_`` (one or two per row), pixels."""
+        return _rows_interp(s_, self.tab, self.arc)
+
+
+def _speed_table(scene: Scene, animation: Animation, target: Target, view: View, timing: TimingPath, offset: float,
+                 spans: list[Segment], window: float) -> SpeedTable:
+    """Each span's arc against its Bézier parameter, the take's wanted speeds, and the parameters they reach."""
+    n_ok = len(spans)
+    ok = spans
     # each eased segment's arc length on screen against its Bezier parameter (fixed by its value handles)
-    n_ok = len(ok)
     t0s = np.array([sg.t0 for sg in ok])
     t1s = np.array([sg.t1 for sg in ok])
     h = t1s - t0s
@@ -597,11 +716,7 @@ def ease_animation(
     X0 = _bezier_time(a0[:, None], c0[:, None], _TABLE[None, :])  # (k, m), increasing along rows
     tab = np.broadcast_to(_TABLE, X0.shape)
     s_w = _rows_interp(np.column_stack([f, 1 - f]), X0, tab)
-
-    def arc_at(s_: np.ndarray) -> np.ndarray:
-        return _rows_interp(s_, tab, arc)
-
-    arc_w = arc_at(s_w)  # the arc from the segment's start to where each window ends now
+    arc_w = _rows_interp(s_w, tab, arc)  # the arc from the segment's start to where each window ends now
     before = np.column_stack([arc_w[:, 0], L - arc_w[:, 1]]) / W[:, None]
     valid = np.isfinite(want) & (L[:, None] > 0)
     # the parameters the windows should reach: where the path has come the wanted arc from (to) the key
@@ -610,9 +725,26 @@ def ease_animation(
     come = np.where(valid[:, 1], np.clip(L - want[:, 1] * W, eps * L, (1 - eps) * L), arc_w[:, 1])
     arc_n = arc + 1e-9 * L[:, None] * _TABLE[None, :]  # strictly increasing where a value handle is flat
     s_oi = _rows_interp(np.column_stack([go, come]), arc_n, tab)
-    s_out, s_in = s_oi[:, 0], s_oi[:, 1]
-    a, c, _ = _solve_handles(s_out, s_in, f)
-    keys = {float(t): KeyEase(float(t)) for t in K}
+    return SpeedTable(t0s, t1s, h, W, f, world_tab, arc, tab, L, want, before, valid, s_oi[:, 0], s_oi[:, 1])
+
+
+def _ease_by_handles(scene: Scene, animation: Animation, target: Target, view: View, timing: TimingPath,
+                     offset: float, ok: list[Segment], keys: dict[float, KeyEase], window: float, measure: bool,
+                     ) -> tuple[Animation, tuple[np.ndarray, np.ndarray] | None]:
+    """Ease the Bézier spans ``ok`` through their handles' time offsets; the keys' speeds filled in.
+
+    Returns
+    -------
+    new_anim : Animation
+    deviation : (new, ref) arrays of shape (p, 3), or None without ``measure``
+        The eased path where each deviation sample's parameter is reached, and the path at it before.
+    """
+    n_ok = len(ok)
+    st = _speed_table(scene, animation, target, view, timing, offset, ok, window)
+    t0s, t1s, h, W, f, tab, L = st.t0s, st.t1s, st.h, st.W, st.f, st.tab, st.L
+    want, before, valid = st.want, st.before, st.valid
+    arc_at = st.arc_at
+    a, c, _ = _solve_handles(st.s_out, st.s_in, f)
     for i, sg in enumerate(ok):
         if valid[i].any():
             sg.a_new, sg.c_new = float(a[i]), float(c[i])
@@ -624,12 +756,8 @@ def ease_animation(
 
     # the new curves
     new_anim = _with_handles(animation, ok, np.array([sg.a_new for sg in ok]), np.array([sg.c_new for sg in ok]))
-
-    new_channels_all = new_anim.channels
     new_scene = replace(scene, animations=[new_anim if a is animation else a for a in scene.animations],
                         meta=dict(scene.meta))
-    by_id = {id(c): new_channels_all[i] for i, c in enumerate(animation.channels)}
-    channels = [by_id[id(c)] for c in chans]
 
     # the speeds after, and whether each reached what was wanted
     a1 = np.array([sg.a_new for sg in ok])[:, None]
@@ -655,39 +783,7 @@ def ease_animation(
             if valid[i, j]:  # met (to 5 %) or not, as measured on the eased animation
                 met = abs(after[i, j] - want[i, j]) <= 0.05 * want[i, j] + 1e-9 * before[i, j]
                 setattr(kk, f"status_{side}", "eased" if met else "limited")
-    limited = sum((k.status_in == "limited") + (k.status_out == "limited") for k in keys.values())
-    for sg in segments:
-        if sg.status == "ok":
-            continue
-        for t, side in ((sg.t0, "out"), (sg.t1, "in")):
-            kk = keys[sg.t0 if side == "out" else sg.t1]
-            setattr(kk, f"status_{side}", sg.status)
-
-    notes = []
-    n_eased = sum((k.status_in in ("eased", "limited")) + (k.status_out in ("eased", "limited")) for k in keys.values())
-    notes.append(f"ease: {n_eased} key side(s) eased toward the take's speed over {window * 1000:g} ms; only "
-                 "handle time offsets changed, so the path is the same")
-    if limited:
-        notes.append(f"ease: {limited} of them limited by their handles, more than 5% off the take's speed (a key "
-                     "slows down at most until its handle spans its segment; the path's tangent there sets the rest)")
-    for status, what in (("linear", "LINEAR keys (no handles)"),
-                         ("hermite", "glTF CUBICSPLINE keys (tangents fixed at a third of the segment; easing "
-                                     "would need a segment split, not done)"),
-                         ("out of step", "keys where the channels moving the target do not share key times and "
-                                         "handles")):
-        n = sum(s.status == status for s in segments)
-        if n:
-            notes.append(f"ease: {n} segment(s) left as they are: {what}")
-
-    deviation: dict = {"measured": measure}
-    if measure:
-        new = w_new[qq.size:]
-        ref = world_tab.reshape(n_ok, _TABLE.shape[0], 3)[:, ::6].reshape(-1, 3)
-        deviation.update(
-            max_world=float(np.max(np.linalg.norm(new - ref, axis=1))),
-            max_pixels=float(np.max(np.linalg.norm(view.project(new) - view.project(ref), axis=1))),
-            samples=int(new.shape[0]),
-            meaning="largest distance, over eased segments (the others are unchanged), between the path at a "
-                    "curve parameter before easing and the eased animation at the time it reaches it",
-        )
-    return EaseResult(new_scene, new_anim, channels, segments, [keys[float(t)] for t in K], notes, deviation)
+    if not measure:
+        return new_anim, None
+    ref = st.world_tab.reshape(n_ok, _TABLE.shape[0], 3)[:, ::6].reshape(-1, 3)
+    return new_anim, (w_new[qq.size:], ref)

@@ -22,6 +22,7 @@ from retime.paths import TimingPath, motion_path
 from retime.retime import retime_animation
 from retime.performance import Performance
 from retime.scene import Animation, Channel, Node, Scene, Target
+from retime.subdivide import INSERTED
 from scenes import random_scene
 
 W, H = 1280, 720
@@ -58,9 +59,17 @@ def test_ease_keeps_the_path_and_the_keys(seed, style, hierarchy, shared, follow
     except RetimeError as exc:
         assert str(exc).startswith("--ease: no key of the target can ease")
         return
-    # keys, values and value handles untouched; only handle time offsets change
+    # keys, values and value handles untouched; only handle time offsets change -- or, for glTF CUBICSPLINE
+    # spans, keys inserted by exact subdivision (the original keys kept, the curve still Hermite)
     for old, new in zip(anim.channels, e.animation.channels):
         a, b = old.curve, new.curve
+        ins = b.meta.get(INSERTED, [])
+        if ins:
+            keep = np.setdiff1d(np.arange(b.n_keys), ins)
+            assert np.array_equal(a.times, b.times[keep]) and np.array_equal(a.values, b.values[keep])
+            assert b.is_hermite(rtol=1e-7) or not a.meta.get("hermite")
+            b.validate()
+            continue
         for name in ("times", "values", "in_dv", "out_dv", "interp"):
             assert np.array_equal(getattr(a, name), getattr(b, name)), name
         b.validate()
@@ -225,11 +234,40 @@ def test_cli_ease_of_cubicspline_keys_into_a_perftime_scene(bounce, capsys):
     assert np.array_equal(chans[0].curve.times, chans[1].curve.times)
 
 
-def test_cli_ease_on_cubicspline_and_linear_is_one_line_exit_2(bounce, tmp_path, capsys):
-    code, out, err = run(["retime", bounce / "bounce.gltf", bounce / "bounce-performance.csv", "--ease", "-o",
-                          bounce / "out.gltf"], capsys)
-    assert code == 2 and len(err.strip().splitlines()) == 1
-    assert "CUBICSPLINE" in err and not (bounce / "out.gltf").exists()
+def test_cli_ease_of_cubicspline_keys_into_gltf_splits_them_exactly(bounce, capsys):
+    """glTF CUBICSPLINE is Hermite in uniform time: --ease into a glTF file inserts keys at exact subdivision
+    points, in every channel keyed with the span (the ball's LINEAR rotation too); the path stays the same."""
+    from scenefiles import load_scene
+
+    base = ["retime", bounce / "bounce.gltf", bounce / "bounce-performance.csv", "-q", "--force"]
+    code, out, err = run(base + ["-o", bounce / "plain.gltf"], capsys)
+    assert code == 0, err
+    code, out, err = run(base + ["--ease", "-o", bounce / "out.gltf", "--report", bounce / "r.json"], capsys)
+    assert code == 0, err
+    assert "exact split(s)" in out and "CUBICSPLINE" in out
+    rep = json.loads((bounce / "r.json").read_text())
+    segs = rep["ease"]["segments"]
+    cuts = [c for s in segs for c in s["cuts"]]
+    assert cuts and all(s["status"] == "split" for s in segs if s["status"] != "still")
+    plain = load_scene(bounce / "plain.gltf").scene
+    eased = load_scene(bounce / "out.gltf").scene
+    p_ch, e_ch = plain.animations[0].channels, eased.animations[0].channels
+    assert [c.curve.n_keys for c in e_ch] == [c.curve.n_keys + len(cuts) for c in p_ch]
+    js = json.loads((bounce / "out.gltf").read_text())
+    assert js["animations"][0]["samplers"][0]["interpolation"] == "CUBICSPLINE"
+    assert e_ch[0].curve.is_hermite(rtol=1e-6)
+    # the same path: the eased file at the time each point is reached again, against the plain retiming (32-bit)
+    xs = [rep_t for s in segs for rep_t in [s["t0"]] + [c["old"] for c in s["cuts"]]] + [segs[-1]["t1"]]
+    ys = [rep_t for s in segs for rep_t in [s["t0"]] + [c["new"] for c in s["cuts"]]] + [segs[-1]["t1"]]
+    t = np.linspace(xs[0], xs[-1], 20001)
+    for pc, ec in zip(p_ch, e_ch):
+        np.testing.assert_allclose(ec.curve.evaluate(np.interp(t, xs, ys)), pc.curve.evaluate(t), atol=2e-5)
+    # the original keys keep their values and new times; the inserted ones sit between them
+    new_keys = e_ch[0].curve.times
+    assert np.all(np.isin(np.float32(p_ch[0].curve.times), np.float32(new_keys)))
+
+
+def test_cli_ease_on_linear_is_one_line_exit_2(tmp_path, capsys):
     t = np.array([0.0, 1.0, 2.0])
     c = Curve.from_keys(t, np.array([[0, 0, 0], [1, 1, 0], [2, 0, 0.0]]), Interp.LINEAR)
     save_native(Scene(nodes=[Node("Box")], animations=[Animation("a", [Channel(0, "translation", c)])]),
@@ -243,3 +281,51 @@ def test_cli_ease_on_cubicspline_and_linear_is_one_line_exit_2(bounce, tmp_path,
     code, out, err = run(["retime", tmp_path / "lin.perftime.json", tmp_path / "lin.csv", "--ease",
                           "--ease-window", "0", "-o", tmp_path / "out.perftime.json"], capsys)
     assert code == 2 and "--ease-window" in err
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), style=st.sampled_from(["hermite", "bezier2d", "linear", "step", "slerp"]))
+def test_an_exact_split_leaves_the_curve_as_it_was(seed, style):
+    """retime.subdivide: de Casteljau for Bezier (Hermite pieces stay Hermite), the value at the cut for LINEAR
+    (slerp for quaternions) and STEP; moving the new keys re-parametrises each piece linearly, nothing else."""
+    from retime.subdivide import moved_split, split_curve
+
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(2, 7))
+    t = np.cumsum(np.concatenate([[rng.uniform(0, 1)], rng.uniform(0.1, 1.0, n - 1)]))
+    d = 4 if style == "slerp" else 3
+    v = rng.normal(size=(n, d))
+    if style == "hermite":
+        c = Curve.from_hermite(t, v, rng.normal(size=(n, d)), rng.normal(size=(n, d)))
+    elif style == "bezier2d":
+        c = Curve.from_keys(t, v, Interp.BEZIER)
+        c.out_dt[:-1] *= rng.uniform(0.1, 1.4, n - 1)
+        c.in_dt[1:] *= rng.uniform(0.1, 1.4, n - 1)
+        c.out_dv *= rng.uniform(0.5, 2.0, (n, 1))
+    elif style == "slerp":
+        c = Curve.from_keys(t, v / np.linalg.norm(v, axis=1, keepdims=True), Interp.LINEAR, kind="quaternion")
+    else:
+        c = Curve.from_keys(t, v, Interp.LINEAR if style == "linear" else Interp.STEP)
+    k = rng.integers(0, n - 1, 3)
+    at = np.unique(t[k] + rng.uniform(0.05, 0.95, 3) * (t[k + 1] - t[k]))
+    sp = split_curve(c, at)
+    q = np.linspace(t[0] - 0.1, t[-1] + 0.1, 4001)
+    np.testing.assert_allclose(sp.evaluate(q), c.evaluate(q), rtol=0, atol=1e-12 * (1 + np.abs(v).max()))
+    assert sp.n_keys == n + at.size and len(sp.meta["inserted_keys"]) == at.size
+    keep = np.setdiff1d(np.arange(sp.n_keys), sp.meta["inserted_keys"])
+    assert np.array_equal(sp.times[keep], c.times) and np.array_equal(sp.values[keep], c.values)
+    if style == "hermite":
+        assert sp.is_hermite(rtol=1e-9)
+    # moved: each new key to a time between its neighbours; the curve at the mapped time is the old one
+    lo = np.array([t[t < a].max() for a in at])
+    hi = np.array([t[t > a].min() for a in at])
+    new = lo + rng.uniform(0.2, 0.8, at.size) * (hi - lo)
+    if np.all(np.diff(np.sort(np.concatenate([t, new]))) > 0) and len(set(np.searchsorted(t, at))) == at.size:
+        mv = moved_split(c, list(zip(at, new)))
+        xs, ys = np.concatenate([t, at]), np.concatenate([t, new])
+        o = np.argsort(xs)
+        tt = np.linspace(t[0], t[-1], 4001)
+        np.testing.assert_allclose(mv.evaluate(np.interp(tt, xs[o], ys[o])), c.evaluate(tt), rtol=0,
+                                   atol=1e-10 * (1 + np.abs(v).max()))
+        if style == "hermite":
+            assert mv.is_hermite(rtol=1e-7)

@@ -36,6 +36,7 @@ from atomicio import write_atomic_all
 from retime.curves import Interp
 from retime.errors import SceneError
 from retime.scene import Channel, Scene
+from retime.subdivide import INSERTED
 from scenefiles.gltf.buffers import accessor_refs, pack_buffers, DocumentWriter
 from scenefiles.gltf.document import (
     CHUNK_BIN,
@@ -100,8 +101,12 @@ def _request(ctx: Context, doc: GltfDocument, scene: Scene, ch: Channel) -> _Req
     c = ch.curve
     n = old_t.shape[0]
     cw = f"channel {label} (animation {ai} sampler {si}, {interp})"
-    if c.n_keys != n:
-        raise ctx.err(f"{cw}: the curve has {c.n_keys} keys, the sampler {n}; retiming must keep the keys")
+    # keys inserted by an exact split (retime.subdivide, --ease of CUBICSPLINE): the others are the file's keys
+    inserted = sorted(int(i) for i in c.meta.get(INSERTED, []))
+    if c.n_keys != n + len(inserted):
+        raise ctx.err(f"{cw}: the curve has {c.n_keys} keys, the sampler {n}; retiming must keep the keys"
+                      + (f" (and {len(inserted)} were inserted)" if inserted else ""))
+    orig = np.setdiff1d(np.arange(c.n_keys), inserted)
     t32 = c.times.astype(np.float32)
     if np.any(t32 < 0):
         raise ctx.err(f"{cw}: key time {float(c.times.min()):.6g} s is negative; glTF needs times >= 0 "
@@ -114,7 +119,7 @@ def _request(ctx: Context, doc: GltfDocument, scene: Scene, ch: Channel) -> _Req
     if c.dim != d:
         raise ctx.err(f"{cw}: the curve has {c.dim} components, the sampler {d}")
     old_vals = old_out.reshape(n * per_key, d)[per_key // 2::per_key]
-    if not _close(c.values, old_vals):
+    if not _close(c.values[orig], old_vals):
         raise ctx.err(f"{cw}: key values differ from the file's; save_gltf writes only key times and tangents")
     want = {"LINEAR": Interp.LINEAR, "STEP": Interp.STEP, "CUBICSPLINE": Interp.BEZIER}[interp]
     if n > 1 and np.any(c.interp[:-1] != want):
@@ -125,20 +130,27 @@ def _request(ctx: Context, doc: GltfDocument, scene: Scene, ch: Channel) -> _Req
             raise ctx.err(f"{cw}: the curve's handles are not a third of their segments, so CUBICSPLINE cannot hold it")
         # slope = handle dv / handle dt, with the segment lengths the file will hold
         # (float32 times), so each stored segment has exactly the curve's handle values
+        m = c.n_keys  # n, or more with inserted keys
         h32 = np.diff(t32.astype(np.float64))
-        a = np.zeros((n, d))
-        b = np.zeros((n, d))
+        a = np.zeros((m, d))
+        b = np.zeros((m, d))
         a[1:] = c.in_dv[1:] / (-h32 / 3.0)[:, None]
         b[:-1] = c.out_dv[:-1] / (h32 / 3.0)[:, None]
         old = old_out.reshape(n, 3, d)
         a[0] = np.asarray(c.meta.get("gltf_first_in_tangent", old[0, 0]), dtype=np.float64).reshape(d)
         b[-1] = np.asarray(c.meta.get("gltf_last_out_tangent", old[-1, 2]), dtype=np.float64).reshape(d)
-        new = np.stack([a, old[:, 1], b], axis=1)  # values exactly as stored
-        if not _close(new, old):
-            out = new.reshape(n * 3, -1).reshape(old_out.shape).astype(np.float32)
+        vals = c.values.copy()
+        vals[orig] = old[:, 1]  # the file's keys exactly as stored
+        new = np.stack([a, vals, b], axis=1)
+        if inserted or not _close(new, old):
+            out = new.reshape(m * 3 * d // old_out.shape[1], old_out.shape[1]).astype(np.float32)
             if not np.all(np.isfinite(out)):
                 raise ctx.err(f"{cw}: a tangent overflows a 32-bit float")
-    if np.array_equal(t32, old_t.astype(np.float32)) and out is None:
+    elif inserted:  # LINEAR / STEP: every key's value, the file's as stored
+        vals = c.values.copy()
+        vals[orig] = old_vals
+        out = vals.reshape(c.n_keys * d // old_out.shape[1], old_out.shape[1]).astype(np.float32)
+    if out is None and np.array_equal(t32, old_t.astype(np.float32)):
         return None
     return _Req(ai, ci, si, interp, t32.reshape(-1), out, oacc["type"], label)
 
@@ -372,6 +384,7 @@ def _place_accessors(ctx: Context, doc: GltfDocument, w: DocumentWriter, role_da
         in_place = (
             acc_idx >= 0
             and acc_idx not in copied_refs
+            and all(role_data[r][0].shape[0] == int(role_data[r][2].get("count", -1)) for r in roles)
             and len(datas) == 1
             and all(("anim",) + r in all_refs for r in roles)
             and len(all_refs) == len(roles)
