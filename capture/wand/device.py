@@ -204,11 +204,22 @@ class WandDevice(Device):
         return cap
 
     def _open(self) -> DeviceInfo:
-        o = self.options
         cap = self._open_capture()
         self._cap = cap
         self._exposure = self._set_exposure(cap) if self.live else "not a camera"
         self._first: tuple[np.ndarray, float, float] | None = None
+        frame = self._first_frame(cap)
+        h, w = frame.shape[:2]
+        self._make_tracker(w, h)
+        self.fps = self._frame_rate(cap)
+        self._reset_counts()
+        if self.live:
+            self._thread = threading.Thread(target=self._run, name=f"wand-{self.source}", daemon=True)
+            self._thread.start()
+        return self._make_info(cap, w, h)
+
+    def _first_frame(self, cap: Any) -> np.ndarray:
+        """Read the first frame (kept for :meth:`_next_frame`); :class:`VideoSourceError` when there is none."""
         with quiet_opencv():
             ok = cap.grab()
             t_host = self.clock.now()
@@ -218,8 +229,11 @@ class WandDevice(Device):
             what = f"camera {self.source}" if self.live else f"video {self.source}"
             raise VideoSourceError(f"{what}: no frame could be read or decoded")
         self._first = (frame, t_host, float(cap.get(cv2.CAP_PROP_POS_MSEC)))
-        h, w = frame.shape[:2]
-        # intrinsics
+        return frame
+
+    def _make_tracker(self, w: int, h: int) -> None:
+        """The camera model for a ``w`` x ``h`` image (from ``calib``), the marker or blob tracker and the smoother."""
+        o = self.options
         model = self._given_model
         if o["calib"]:
             model = load_calibration(o["calib"])
@@ -234,11 +248,18 @@ class WandDevice(Device):
         else:
             self.tracker = BlobTracker(o["color"], o["threshold"], camera=model, size=size3)
         self.smoother = WindowSmoother(o["smooth"])
+
+    def _frame_rate(self, cap: Any) -> float:
+        """Frames per second: the source's own, else the ``fps`` option, else 30."""
+        o = self.options
         fps = float(cap.get(cv2.CAP_PROP_FPS) or 0.0)
         if not (math.isfinite(fps) and 0 < fps < 10000):
             fps = o["fps"] or 30.0
-        self.fps = fps
-        # state
+        return fps
+
+    def _reset_counts(self) -> None:
+        """Zero the per-take counters and timing state, and make the frame queue of the capture thread."""
+        o = self.options
         self._was_found = False
         self._n_frames = 0
         self._n_valid = 0
@@ -261,9 +282,11 @@ class WandDevice(Device):
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._src_ended = False
-        if self.live:
-            self._thread = threading.Thread(target=self._run, name=f"wand-{self.source}", daemon=True)
-            self._thread.start()
+
+    def _make_info(self, cap: Any, w: int, h: int) -> DeviceInfo:
+        """The stream's :class:`DeviceInfo`: units, image range, rate, and the tracking set-up in ``extra``."""
+        o = self.options
+        model, fps = self.camera_model, self.fps
         dims = 3 if o["mode"] == "3d" else 2
         ranges = {} if dims == 3 else {"x": (0.0, float(w - 1)), "y": (0.0, float(h - 1))}
         kind = "camera" if self.live else ("simulator" if self.source == "sim" else "file")
