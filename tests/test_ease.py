@@ -329,3 +329,35 @@ def test_an_exact_split_leaves_the_curve_as_it_was(seed, style):
                                    atol=1e-10 * (1 + np.abs(v).max()))
         if style == "hermite":
             assert mv.is_hermite(rtol=1e-7)
+
+
+def test_a_take_that_stops_into_a_cubicspline_key_gives_an_ease_in_by_a_split():
+    """The same stop, the curves as glTF CUBICSPLINE reads them (Hermite, kept Hermite): a key inserted 40 ms before
+    the stop, so those 40 ms are covered at the take's mean speed there (scaled to the path: path arc / take arc
+    between the two keys), measured here on the eased animation; the rest of the segment keeps uniform time."""
+    scene, target = _stop_scene(short=1 / 3)
+    anim = scene.animations[0]
+    for ch in anim.channels:  # Hermite: every handle a third of its segment in time
+        c = ch.curve
+        h = np.diff(c.times)
+        c.out_dt[:-1], c.in_dt[1:] = h / 3, -h / 3
+        c.meta["hermite"] = True
+    T, xy = _stopping_take(scene, target)
+    res = retime_animation(scene, anim, target, Performance(T, xy), view_factory=_factory(scene, anim))
+    e = ease_animation(res.scene, res.animation, target, res.motion.view, res.timing, res.offset)
+    k = e.keys[2].time
+    into = [sg for sg in e.segments if sg.t1 == k][0]
+    assert into.status == "split" and any(abs(c[2] - (k - 0.04)) < 1e-12 for c in into.cuts)
+    view = res.motion.view
+    q, before = _speeds(view, res.scene, res.animation, target, into.t0, into.t1)
+    q, after = _speeds(view, e.scene, e.animation, target, into.t0, into.t1)
+    arc_path = np.sum(before * np.diff(np.linspace(into.t0, into.t1, 30001)))
+    tk = np.interp([into.t0 - res.offset, k - res.offset - 0.04, k - res.offset], res.timing.t, res.timing.arc)
+    wanted = (tk[2] - tk[1]) / 0.04 * arc_path / (tk[2] - tk[0])
+    last = (q > k - 0.04) & (q <= k)
+    assert after[last].mean() == pytest.approx(wanted, rel=0.02)
+    assert after[last].mean() < 0.5 * before[last].mean()  # an ease-in where there was none
+    # both channels split at the same times, still Hermite, the path unchanged
+    c0, c1 = e.animation.channels[0].curve, e.animation.channels[1].curve
+    assert np.array_equal(c0.times, c1.times) and c0.is_hermite(rtol=1e-7) and c1.is_hermite(rtol=1e-7)
+    assert e.deviation["max_pixels"] < 1e-9
