@@ -169,11 +169,9 @@ def _replay_input(url: str) -> Path | None:
     return Path(parsed.location + parsed.path if parsed.location else parsed.path)
 
 
-def cmd_record(args: argparse.Namespace) -> int:
-    from capture.errors import CaptureError
-    from capture.registry import open_device
+def _record_target(args: argparse.Namespace) -> Path:
+    """The recording's file name, after checking the arguments and that nothing is overwritten unasked."""
     from perftime.cli import UserError
-    from replay.recorder import Recorder
 
     if args.file is not None and args.output is not None and args.file != args.output:
         raise UserError(f"two output files given ({args.file} and -o {args.output}); give one")
@@ -194,6 +192,69 @@ def cmd_record(args: argparse.Namespace) -> int:
             raise UserError(f"{out}: is a directory; expected a file name for the recording")
     if not out.parent.is_dir():
         raise UserError(f"{out}: the folder {out.parent} does not exist")
+    return out
+
+
+def _record_loop(dev: Any, rec: Any, duration: float | None, stop: list[int], status: _Status) -> tuple[str, str | None]:
+    """Read the device into the recorder until it ends, ``duration`` seconds pass or a signal comes: ``(reason, failure)``."""
+    from capture.errors import CaptureError
+
+    start = dev.clock.now()
+    first_t: float | None = None
+    try:
+        while True:
+            batch = dev.read()
+            if batch.shape[0]:
+                if first_t is None:
+                    first_t = float(batch["t"][0])
+                if duration is not None and batch["t"][-1] - first_t > duration:
+                    batch = batch[batch["t"] - first_t <= duration]
+                    rec.write(batch)
+                    return "duration", None
+                rec.write(batch)
+            elif not dev.ended:
+                time.sleep(0.001)
+            status.show(dev.stats.status_line())
+            if dev.ended:
+                return "device stream ended", None
+            if duration is not None and dev.clock.now() - start >= duration:
+                return "duration", None
+            if stop:
+                return "interrupted", None
+    except CaptureError as exc:
+        failure = str(exc)
+        rec.note("device error", message=failure, t=dev.clock.now())
+        return "device error", failure
+
+
+def _finish_take(dev: Any, rec: Any, status: _Status, reason: str, failure: str | None) -> tuple[str, str | None]:
+    """Print the device's take report and close the recording with the stream's statistics: ``(reason, failure)``."""
+    st = dev.stats
+    status.show(st.status_line(), force=True)
+    status.done()
+    device_report = dev.take_report()
+    if device_report:
+        print("device: " + ", ".join(f"{k.replace('_', ' ')} {v}" for k, v in device_report.items()
+                                     if v not in (0, None, "") and k != "error"), file=sys.stderr)
+    if device_report.get("error") and failure is None:  # e.g. a tablet whose every report was ignored
+        failure = str(device_report["error"])
+        reason = "device error"
+    rec.close(
+        device_report=device_report or None,
+        reason=reason,
+        dropped=st.dropped,
+        gaps=st.gaps,
+        rate=st.rate if math.isfinite(st.rate) else None,
+        jitter=st.jitter if math.isfinite(st.jitter) else None,
+    )
+    return reason, failure
+
+
+def cmd_record(args: argparse.Namespace) -> int:
+    from capture.registry import open_device
+    from replay.recorder import Recorder
+
+    out = _record_target(args)
     dev = open_device(args.url)
     status = _Status(args.quiet)
     # Ctrl-C and SIGTERM set a flag the loop checks, so a signal never lands inside a write
@@ -205,62 +266,14 @@ def cmd_record(args: argparse.Namespace) -> int:
 
     for sig in previous:
         signal.signal(sig, _stop)
-    reason = "ended"
-    failure: str | None = None
     rec = None
     try:
         speed = args.playback_speed
         if speed is None:
             speed = float(dev.info.extra.get("playback_speed", 1.0)) if dev.info.scheme == "replay" else 1.0
         rec = Recorder(out, dev.info, clock=dev.clock, playback_speed=speed, overwrite=args.force)
-        start = dev.clock.now()
-        first_t: float | None = None
-        try:
-            while True:
-                batch = dev.read()
-                if batch.shape[0]:
-                    if first_t is None:
-                        first_t = float(batch["t"][0])
-                    if args.duration is not None and batch["t"][-1] - first_t > args.duration:
-                        batch = batch[batch["t"] - first_t <= args.duration]
-                        rec.write(batch)
-                        reason = "duration"
-                        break
-                    rec.write(batch)
-                elif not dev.ended:
-                    time.sleep(0.001)
-                status.show(dev.stats.status_line())
-                if dev.ended:
-                    reason = "device stream ended"
-                    break
-                if args.duration is not None and dev.clock.now() - start >= args.duration:
-                    reason = "duration"
-                    break
-                if stop:
-                    reason = "interrupted"
-                    break
-        except CaptureError as exc:
-            reason = "device error"
-            failure = str(exc)
-            rec.note("device error", message=failure, t=dev.clock.now())
-        st = dev.stats
-        status.show(st.status_line(), force=True)
-        status.done()
-        device_report = dev.take_report()
-        if device_report:
-            print("device: " + ", ".join(f"{k.replace('_', ' ')} {v}" for k, v in device_report.items()
-                                         if v not in (0, None, "") and k != "error"), file=sys.stderr)
-        if device_report.get("error") and failure is None:  # e.g. a tablet whose every report was ignored
-            failure = str(device_report["error"])
-            reason = "device error"
-        rec.close(
-            device_report=device_report or None,
-            reason=reason,
-            dropped=st.dropped,
-            gaps=st.gaps,
-            rate=st.rate if math.isfinite(st.rate) else None,
-            jitter=st.jitter if math.isfinite(st.jitter) else None,
-        )
+        reason, failure = _record_loop(dev, rec, args.duration, stop, status)
+        reason, failure = _finish_take(dev, rec, status, reason, failure)
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
