@@ -6,6 +6,8 @@ import time
 
 import numpy as np
 
+from capture.samples import SAMPLE_DTYPE
+
 
 def read_until(dev, n: int, timeout: float = 5.0) -> np.ndarray:
     """Read ``dev`` until ``n`` samples arrived or ``timeout`` seconds passed (a hardware-like device never ends by itself)."""
@@ -18,3 +20,13 @@ def read_until(dev, n: int, timeout: float = 5.0) -> np.ndarray:
         if not b.shape[0]:
             time.sleep(0.002)
     return np.concatenate(parts)
+
+
+def drain(dev, limit: int = 10**7) -> np.ndarray:
+    """Read a device that ends by itself (simulated, replayed) to its end; fail past ``limit`` samples."""
+    parts, n = [], 0
+    while not dev.ended:
+        parts.append(dev.read())
+        n += parts[-1].shape[0]
+        assert n < limit
+    return np.concatenate(parts) if parts else np.empty(0, SAMPLE_DTYPE)

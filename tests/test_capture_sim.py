@@ -9,17 +9,8 @@ import pytest
 
 from capture import open_device
 from capture.sim.device import SHAPES, SimDevice
-from capture.samples import FLAG_CONTACT, FLAG_IN_RANGE, FLAG_VALID, SAMPLE_DTYPE
-
-
-def drain(dev, limit=10**7):
-    parts = []
-    n = 0
-    while not dev.ended:
-        parts.append(dev.read())
-        n += parts[-1].shape[0]
-        assert n < limit
-    return np.concatenate(parts) if parts else np.empty(0, SAMPLE_DTYPE)
+from capture.samples import FLAG_CONTACT, FLAG_IN_RANGE, FLAG_VALID
+from _devices import drain
 
 
 def take(url):

@@ -8,17 +8,7 @@ import pytest
 from capture import open_device
 from capture.sim.device import SimDevice
 from capture.errors import DeviceURLError
-from capture.samples import SAMPLE_DTYPE
-
-
-def drain(dev, limit=10**6):
-    parts = []
-    n = 0
-    while not dev.ended:
-        parts.append(dev.read())
-        n += parts[-1].shape[0]
-        assert n < limit
-    return np.concatenate(parts) if parts else np.empty(0, SAMPLE_DTYPE)
+from _devices import drain
 
 
 def path() -> np.ndarray:
