@@ -200,12 +200,51 @@ def no_channels_message(scene, animation) -> str:
             f"rotation, scale or weights (e.g. {unread[0][1]})")
 
 
+def read_take(perf_path: Path, args: argparse.Namespace, scene, target):
+    """The take in ``perf_path`` as the core takes it (:class:`retime.performance.Performance`).
+
+    Its view and viewport: ``--view``/``--viewport``, else the recording's own
+    (:class:`retime.performance.PerformedAgainst`), else the front view (the
+    values view for a channel target) at 1280 x 720.  Prints what was cut off
+    or left out; refuses a studio partial retake, which cannot time the whole
+    animation by itself.
+    """
+    from capture.samples import performance_span
+    from replay.load import load_performance
+    from retime.camera import parse_viewport, view_spec_for
+    from retime.performance import Performance, PerformedAgainst
+
+    samples, meta = load_performance(perf_path)
+    if meta.get("truncated"):
+        print(f"warning: {perf_path} was cut off ({meta.get('problem') or 'no end record'}); "
+              f"using the {len(samples)} samples before the cut", file=sys.stderr)
+    if meta.get("dropped_invalid"):
+        print(f"note: {meta['dropped_invalid']} sample(s) without a position (out of range) left out", file=sys.stderr)
+    if meta.get("playback_speed", 1.0) != 1.0:
+        print(f"note: performed at {meta['playback_speed']:g}x playback speed; times scaled back to full speed",
+              file=sys.stderr)
+    against = PerformedAgainst.from_header(meta.get("header"), str(perf_path))
+    if against.partial:
+        a, b = against.span
+        raise UserError(
+            f"{perf_path}: a partial retake made in the studio (keys {a:g}-{b:g} s only, on top of the timing the "
+            "studio had then); it cannot time the whole animation by itself: open the scene in 'perftime studio', "
+            "or use a take of the whole path"
+        )
+    view_spec = view_spec_for(target, args.view or against.view, scene)
+    vp = args.viewport
+    if vp is None and against.viewport is not None:
+        vp = f"{against.viewport[0]}x{against.viewport[1]}"
+    against = replace(against, view=view_spec, viewport=parse_viewport(vp or "1280x720"))
+    return Performance.from_samples(performance_span(samples), against, name=str(perf_path))
+
+
 def do_retime(args: argparse.Namespace, scene_path: Path, perf_path: Path, out: Path | None, force: bool = False):
     """Run the retiming described by ``args``; returns (scene file, result, written path)."""
-    from replay.load import load_performance
-    from retime.camera import parse_viewport
-    from scenefiles import load_scene, save_scene
+    from retime.paths import motion_path
+    from retime.performance import timing_path
     from retime.retime import RetimeOptions, check_moves, check_target, retime_animation
+    from scenefiles import load_scene, save_scene
 
     check_retime_options(args)
     if out is not None and not force:
@@ -222,37 +261,7 @@ def do_retime(args: argparse.Namespace, scene_path: Path, perf_path: Path, out: 
     from perftime.taps_ease import resolve_target  # --target, --with (a channel target's values are its path)
 
     target = resolve_target(scene, animation, args)
-    samples, meta = load_performance(perf_path)
-    if meta.get("truncated"):
-        print(f"warning: {perf_path} was cut off ({meta.get('problem') or 'no end record'}); "
-              f"using the {len(samples)} samples before the cut", file=sys.stderr)
-    if meta.get("dropped_invalid"):
-        print(f"note: {meta['dropped_invalid']} sample(s) without a position (out of range) left out", file=sys.stderr)
-    if meta.get("playback_speed", 1.0) != 1.0:
-        print(f"note: performed at {meta['playback_speed']:g}x playback speed; times scaled back to full speed",
-              file=sys.stderr)
-    from retime.paths import motion_path
-    from retime.performance import Performance, PerformedAgainst, timing_path
-
-    against = PerformedAgainst.from_header(meta.get("header"), str(perf_path))
-    if against.partial:
-        a, b = against.span
-        raise UserError(
-            f"{perf_path}: a partial retake made in the studio (keys {a:g}-{b:g} s only, on top of the timing the "
-            "studio had then); it cannot time the whole animation by itself: open the scene in 'perftime studio', "
-            "or use a take of the whole path"
-        )
-    from retime.camera import view_spec_for
-
-    # the view and viewport: the options', else the recording's own, else front (values for a channel), 1280x720
-    view_spec = view_spec_for(target, args.view or against.view, scene)
-    vp = args.viewport
-    if vp is None and against.viewport is not None:
-        vp = f"{against.viewport[0]}x{against.viewport[1]}"
-    against = replace(against, view=view_spec, viewport=parse_viewport(vp or "1280x720"))
-    from capture.samples import performance_span
-
-    performance = Performance.from_samples(performance_span(samples), against, name=str(perf_path))
+    performance = read_take(perf_path, args, scene, target)
     opts = RetimeOptions(
         method=args.method, start=args.start, fps=args.fps, snap=args.snap,
         feature_gap=args.feature_gap, take3d=getattr(args, "take3d", "auto"),

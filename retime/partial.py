@@ -35,9 +35,9 @@ import numpy as np
 from retime.camera import View
 from retime.correspondence import Correspondence, sub_motion
 from retime.errors import RetimeError
-from retime.paths import MotionPath, motion_path
+from retime.paths import MotionPath, TimingPath, motion_path
 from retime.performance import Performance
-from retime.anchors import desired_times
+from retime.anchors import Anchor, desired_times
 from retime.retime import (
     RetimeOptions,
     RetimeResult,
@@ -283,6 +283,31 @@ def splice_warps(
     return TimeWarp(knots, new)
 
 
+def _take_warp(inside: np.ndarray, L: float, R: float, tol: float, anchors: list[Anchor], motion: MotionPath,
+               timing: TimingPath, gap: float) -> TimeWarp:
+    """The take's own warp over the performed sub-range ``[L, R]``: performed times at its knots and at its ends.
+
+    ``inside`` are the free knots within ``[L, R]`` (seconds); an end of the
+    sub-range that is not a knot is added, a hair beyond its neighbour if
+    need be, so the warp stays strictly increasing.
+    """
+    lo_extra = inside.size == 0 or inside[0] > L + tol
+    hi_extra = inside.size == 0 or inside[-1] < R - tol
+    q = np.concatenate([[L] if lo_extra else [], inside, [R] if hi_extra else []])
+    vals = desired_times(q, anchors, motion, timing)
+    is_knot = np.ones(q.shape, dtype=bool)
+    is_knot[0] = not lo_extra
+    is_knot[-1] = not hi_extra
+    if np.any(is_knot):
+        vals[is_knot] = strictly_increasing(vals[is_knot], gap)
+    eps = 1e-9 * max(float(np.ptp(vals)), gap)
+    if lo_extra and q.shape[0] > 1 and vals[0] >= vals[1]:
+        vals[0] = vals[1] - eps
+    if hi_extra and q.shape[0] > 1 and vals[-1] <= vals[-2]:
+        vals[-1] = vals[-2] + eps
+    return TimeWarp(q, vals)
+
+
 def retime_span(
     scene: Scene,
     animation: Animation,
@@ -384,22 +409,7 @@ def retime_span(
     inside = knots[(knots >= L - tol) & (knots <= R + tol)]
     timing, anchor_motion, corr, anchors = match_take(sub, performance, opts, o, correspondence, notes, inside)
 
-    # the take warp: performed times at the knots of the sub-range and at its ends
-    lo_extra = inside.size == 0 or inside[0] > L + tol
-    hi_extra = inside.size == 0 or inside[-1] < R - tol
-    q = np.concatenate([[L] if lo_extra else [], inside, [R] if hi_extra else []])
-    vals = desired_times(q, anchors, anchor_motion, timing)
-    is_knot = np.ones(q.shape, dtype=bool)
-    is_knot[0] = not lo_extra
-    is_knot[-1] = not hi_extra
-    if np.any(is_knot):
-        vals[is_knot] = strictly_increasing(vals[is_knot], gap)
-    eps = 1e-9 * max(float(np.ptp(vals)), gap)
-    if lo_extra and q.shape[0] > 1 and vals[0] >= vals[1]:
-        vals[0] = vals[1] - eps
-    if hi_extra and q.shape[0] > 1 and vals[-1] <= vals[-2]:
-        vals[-1] = vals[-2] + eps
-    take = TimeWarp(q, vals)
+    take = _take_warp(inside, L, R, tol, anchors, anchor_motion, timing, gap)
 
     base = base_warp
     if opts.start is not None:

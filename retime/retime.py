@@ -406,6 +406,61 @@ class AppliedWarp:
     notes: list[str]
 
 
+def _check_free_knots(warp: TimeWarp, key_times: np.ndarray, knots: np.ndarray) -> None:
+    """Raise unless every knot of ``warp`` inside the key range is a free key time (``knots``, seconds)."""
+    inner = warp.old[(warp.old > key_times[0]) & (warp.old < key_times[-1])]
+    if inner.size:
+        tol = 1e-9 * max(float(key_times[-1] - key_times[0]), 1e-300)
+        k = np.searchsorted(knots, inner)
+        hi = np.minimum(k, knots.shape[0] - 1)
+        lo = np.maximum(k - 1, 0)
+        near = np.minimum(np.abs(knots[hi] - inner), np.abs(knots[lo] - inner))
+        bad = inner[near > tol]
+        if bad.size:
+            raise RetimeError(
+                f"apply_warp: warp has knot(s) at {', '.join(f'{b:.6g}' for b in bad[:5])} s, which are not free key "
+                "times of the target's channels; build warps on warp_knots(...) so the path stays the same"
+            )
+
+
+def path_deviation(new_scene: Scene, new_anim: Animation, target: Target, warp: TimeWarp, motion: MotionPath,
+                   measure: bool = True) -> dict:
+    """The measured spatial deviation: the new animation at ``warp(t)`` against the old path at ``t``.
+
+    Parameters
+    ----------
+    new_scene, new_anim
+        The retimed scene and animation.
+    target : Target
+    warp : TimeWarp
+        Old time to new time, seconds.
+    motion : MotionPath
+        The old path (its samples, world points and screen points).
+    measure : bool
+        False: only the path's size and sample count (no evaluation).
+
+    Returns
+    -------
+    dict
+        ``measured``, ``path_size_world``, ``samples``; when measured also ``max_world`` (scene units),
+        ``max_pixels``, ``relative`` (of the path's size) and ``meaning``.
+    """
+    size = motion.world_size
+    deviation: dict = {"measured": measure, "path_size_world": size, "samples": int(motion.t.shape[0])}
+    if measure:
+        new_world = new_scene.world_points(target, warp(motion.t), new_anim)
+        dev_world = np.linalg.norm(new_world - motion.world, axis=1)
+        dev_px = np.linalg.norm(motion.view.project(new_world) - motion.screen, axis=1)
+        deviation.update(
+            max_world=float(dev_world.max()),
+            max_pixels=float(dev_px.max()),
+            relative=float(dev_world.max() / size) if size > 0 else 0.0,
+            meaning="largest distance between the old path at t and the new path at warp(t); "
+            "bounds the Hausdorff distance between the two paths",
+        )
+    return deviation
+
+
 def apply_warp(
     scene: Scene,
     animation: Animation,
@@ -454,19 +509,7 @@ def apply_warp(
     gap = effective_gap(opts)
     key_times, knot_ok = warp_knots(scene, animation, target)
     knots = key_times[knot_ok]
-    inner = warp.old[(warp.old > key_times[0]) & (warp.old < key_times[-1])]
-    if inner.size:
-        tol = 1e-9 * max(float(key_times[-1] - key_times[0]), 1e-300)
-        k = np.searchsorted(knots, inner)
-        hi = np.minimum(k, knots.shape[0] - 1)
-        lo = np.maximum(k - 1, 0)
-        near = np.minimum(np.abs(knots[hi] - inner), np.abs(knots[lo] - inner))
-        bad = inner[near > tol]
-        if bad.size:
-            raise RetimeError(
-                f"apply_warp: warp has knot(s) at {', '.join(f'{b:.6g}' for b in bad[:5])} s, which are not free key "
-                "times of the target's channels; build warps on warp_knots(...) so the path stays the same"
-            )
+    _check_free_knots(warp, key_times, knots)
     notes: list[str] = []
     chans = scene.target_channels(target, animation)
     new_channels: list[Channel] = []
@@ -495,20 +538,7 @@ def apply_warp(
         scene, animations=[new_anim if a is animation else a for a in scene.animations], meta=dict(scene.meta)
     )
 
-    # measured spatial deviation: the new animation at W(t) against the old one at t
-    size = motion.world_size
-    deviation: dict = {"measured": measure, "path_size_world": size, "samples": int(motion.t.shape[0])}
-    if measure:
-        new_world = new_scene.world_points(target, warp(motion.t), new_anim)
-        dev_world = np.linalg.norm(new_world - motion.world, axis=1)
-        dev_px = np.linalg.norm(motion.view.project(new_world) - motion.screen, axis=1)
-        deviation.update(
-            max_world=float(dev_world.max()),
-            max_pixels=float(dev_px.max()),
-            relative=float(dev_world.max() / size) if size > 0 else 0.0,
-            meaning="largest distance between the old path at t and the new path at warp(t); "
-            "bounds the Hausdorff distance between the two paths",
-        )
+    deviation = path_deviation(new_scene, new_anim, target, warp, motion, measure)
     if np.sum(~knot_ok):
         notes.append(
             f"{int(np.sum(~knot_ok))} key time(s) lie inside another driving channel's moving segment; "
