@@ -365,3 +365,34 @@ def test_a_take_reaches_the_core_as_one_value() -> None:
     xyz = np.column_stack([xy / 1000.0, 1.0 + 0.01 * np.sin(t)])
     deep = Performance(t, xyz[:, :2], z=xyz[:, 2])
     assert timing_path(deep, motion).mode == "match3d" and timing_path(deep, motion, "project").mode == "project"
+
+
+def test_the_core_runs_without_numba() -> None:
+    """Every kernel's numpy path (retime.jit.without_numba) retimes a take to the same keys."""
+    from retime.camera import make_view
+    from retime.jit import without_numba
+    from retime.performance import Performance
+    from retime.retime import RetimeOptions, retime_animation
+    from tests.scenes import bouncing_ball
+
+    scene, target = bouncing_ball(3)
+    anim = scene.animations[0]
+    t = np.linspace(anim.start, anim.end, 400)
+
+    def vf(world: np.ndarray):
+        return make_view(scene, "front", world, 1280, 720)
+
+    from retime.paths import motion_path
+
+    rng = np.random.default_rng(7)
+
+    motion = motion_path(scene, anim, target, vf, 800)
+    tau = t ** 1.2  # performed slower towards the end
+    xy = motion.view.project(scene.world_points(target, t, anim)) + rng.normal(0, 0.5, (t.size, 2))
+    perf = Performance(tau, xy)
+    for method in ("auto", "contour"):
+        opts = RetimeOptions(method=method, samples=800)
+        a = retime_animation(scene, anim, target, perf, opts, view_factory=vf, measure=False)
+        with without_numba():
+            b = retime_animation(scene, anim, target, perf, opts, view_factory=vf, measure=False)
+        np.testing.assert_allclose([k.new for k in b.keys], [k.new for k in a.keys], atol=1e-9, err_msg=method)
