@@ -296,7 +296,7 @@ def test_methods_from_one_table() -> None:
         assert "".join(f"{name} ({m.help})".split()) in retime_help, name
         assert name in m_help and name in studio_md and f"`{name}`" in readme, name
     # the studio's method cycle walks the table (no method named in the window's code)
-    app = (ROOT / "perftime" / "studio" / "app.py").read_text(encoding="utf-8")
+    app = (ROOT / "perftime" / "studio" / "commands.py").read_text(encoding="utf-8")  # the M key's action
     assert "METHODS" in app and not any(f'"{n}"' in app for n in METHODS if n != "auto")
     # an unknown method is refused with the table's names
     from retime.errors import CorrespondenceError
