@@ -225,7 +225,7 @@ class Session:
 
     @property
     def target_name(self) -> str:
-        return self.scene.nodes[self.target.node].name
+        return self.target.label(self.scene)  # a node's name, Cube.weights, or a pointer
 
     def view_specs(self) -> list[str]:
         """Views to offer: presets, the suggested (best-fit plane) view, an orbit view, the scene's cameras."""
