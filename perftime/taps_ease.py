@@ -190,14 +190,14 @@ def run_taps(args: argparse.Namespace) -> int:
     tname = target.label(scene)
     taps, source = read_taps(taps_path, args.tap_buttons)
     # the view matters for --taps features: a recording made in the studio says which it was
-    header = _header(taps_path)
+    from retime.performance import PerformedAgainst
+
+    against = PerformedAgainst.from_header(_header(taps_path), str(taps_path))  # the one reader of the header
     vp = args.viewport
-    hv = header.get("viewport")
-    if vp is None and isinstance(hv, (list, tuple)) and len(hv) == 2:
-        vp = f"{int(hv[0])}x{int(hv[1])}"
+    if vp is None and against.viewport is not None:
+        vp = f"{against.viewport[0]}x{against.viewport[1]}"
     width, height = parse_viewport(vp or "1280x720")
-    view_spec = view_spec_for(target, args.view or (header.get("view") if isinstance(header.get("view"), str) else None),
-                              scene)
+    view_spec = view_spec_for(target, args.view or against.view, scene)
     opts = RetimeOptions(start=args.start, fps=args.fps, snap=args.snap)
 
     def view_factory(world: np.ndarray):

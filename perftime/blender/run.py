@@ -53,10 +53,11 @@ def load_take(path: str | Path) -> Take:
 
     samples, meta = load_performance(path)
     samples = performance_span(samples)
+    from retime.performance import PerformedAgainst
+
     header = meta.get("header") or {}
-    vp = header.get("viewport")
-    viewport = (int(vp[0]), int(vp[1])) if isinstance(vp, (list, tuple)) and len(vp) == 2 else None
-    view = header.get("view") if isinstance(header.get("view"), str) else None
+    against = PerformedAgainst.from_header(header, str(path))  # the one reader of what a take was drawn in
+    viewport, view = against.viewport, against.view
     xy = np.column_stack([samples["x"], samples["y"]]).astype(np.float64)
     return Take(np.asarray(samples["t"], dtype=np.float64), xy, viewport, view, header, str(path))
 
