@@ -45,7 +45,7 @@ class RetimeOptions:
         User correspondences: (old animation time, performance time from its
         first sample), seconds.
     take3d : {"auto", "project", "match3d", "ignore"}
-        How a take with depth (``perf_z``) is used (:mod:`retime.take3d`):
+        How a take with depth (``Performance.z``) is used (:mod:`retime.take3d`):
         flattened onto its plane into a sketch (``project``), matched
         against the world path in 3-D (``match3d``), or x, y only as a 2-D
         sketch in pixels (``ignore``); ``auto`` is ``match3d`` when (nearly)
