@@ -18,7 +18,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("atomicio", "capture", "replay", "retime", "scenefiles", "perftime")
 #: what the core never imports (docs/architecture.md, "The layers")
-CORE_FORBIDDEN = ("capture", "replay", "scenefiles", "perftime", "pygame", "cv2", "hid", "hidapi", "serial", "bpy")
+CORE_FORBIDDEN = ("capture", "replay", "scenefiles", "atomicio", "perftime", "pygame", "cv2", "hid", "hidapi", "serial",
+                  "bpy")
 MAX_LINES = 800
 
 
