@@ -146,17 +146,25 @@ def test_ease_toggle_changes_only_handle_time_offsets(scene, tmp_path):
         st.close()
 
 
-def test_ease_that_cannot_apply_says_why_and_keeps_the_plain_match(scene):
-    """Into a glTF, CUBICSPLINE keys cannot ease: the take is matched without it and the top bar says so."""
-    st = Studio(Session(scene), device="sim:path?period=2&profile=ease&rate=200&seed=4", size=(1000, 640),
-                clock=ManualClock(), record=False)
+def test_ease_that_cannot_apply_says_why_and_keeps_the_plain_match(tmp_path):
+    """LINEAR keys cannot ease: the take is matched without it and the top bar says so."""
+    from retime.curves import Curve, Interp
+    from retime.scene import Animation, Channel, Node, Scene
+    from scenefiles.native import save_native
+
+    t = np.array([0.0, 1.0, 2.0, 3.0])
+    c = Curve.from_keys(t, np.array([[0, 0, 0], [1, 1, 0], [2, 0, 0], [3, 1, 0.0]]), Interp.LINEAR)
+    save_native(Scene(nodes=[Node("Box")], animations=[Animation("a", [Channel(0, "translation", c)])]),
+                tmp_path / "lin.perftime.json")
+    st = Studio(Session(tmp_path / "lin.perftime.json"), device="sim:path?period=2&profile=ease&rate=200&seed=4",
+                size=(1000, 640), clock=ManualClock(), record=False)
     d = Driver(st)
     try:
         d.key("i")
         d.key("p")
         d.wait_until(lambda: st.mode == LOOK, 600)
         assert st.s.result is not None and getattr(st.s.result, "ease", None) is None
-        assert st.message_level == "warn" and "not eased" in st.message and "ease" in st.message, st.message
+        assert st.message_level == "warn" and "not eased" in st.message and "LINEAR" in st.message, st.message
     finally:
         st.close()
 

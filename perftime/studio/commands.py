@@ -132,7 +132,8 @@ class CommandRoom:
     def toggle_ease(self) -> None:
         self.ease = not self.ease
         self.say(f"ease from the performer's speed: {'on' if self.ease else 'off'} for the next take's match"
-                 + (" (Bezier handles' time offsets only; the path does not move)" if self.ease else ""))
+                 + (" (handles' time offsets, CUBICSPLINE into glTF split exactly; the path does not move)"
+                    if self.ease else ""))
 
     def step_speed(self, d: int) -> None:
         sp = list(PLAYBACK_SPEEDS)

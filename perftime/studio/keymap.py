@@ -103,8 +103,8 @@ KEYMAP: tuple[Binding, ...] = (
     _b(("backspace", "delete"), "untap", modes=frozenset({TAP})),
     _b(("return", "enter"), "apply_taps", modes=frozenset({TAP})),
     _b("i", "toggle_ease", label="I",
-       help="ease from the performer's speed when the next take is matched (on/off): Bezier handles' time "
-            "offsets only, the path unchanged"),
+       help="ease from the performer's speed when the next take is matched (on/off): handles' time offsets "
+            "(glTF CUBICSPLINE: split exactly), the path unchanged"),
     _b("m", "next_method", label="M", help=f"next matching method ({', '.join(method_names())})"),
     _b("t", "next_target", label="T / click a grey path", help="next target / choose that node as the target"),
     _b("v", "next_view", label="V",
