@@ -534,6 +534,12 @@ def solve_bezier_time(a: np.ndarray, b: np.ndarray, u: np.ndarray) -> np.ndarray
     if not np.any(todo):
         return s
     aa, bb, uu = a[todo], b[todo], u[todo]
+    from retime.jit import compiled
+
+    kernel = compiled(_build_solve_kernel)
+    if kernel is not None:  # the same iteration, compiled: bit for bit the numpy loop's result
+        s[todo] = kernel(np.ascontiguousarray(aa), np.ascontiguousarray(bb), np.ascontiguousarray(uu))
+        return s
     lo = np.zeros_like(uu)
     hi = np.ones_like(uu)
     x = uu.copy()
@@ -553,6 +559,55 @@ def solve_bezier_time(a: np.ndarray, b: np.ndarray, u: np.ndarray) -> np.ndarray
         x = np.where(bad, 0.5 * (lo + hi), xn)
     s[todo] = x
     return s
+
+
+def _build_solve_kernel():
+    """:func:`solve_bezier_time`'s loop compiled with numba (:func:`retime.jit.compiled`).
+
+    Every point takes the numpy loop's steps with the same arithmetic in the
+    same order (a Newton step, or bisection where it would leave the
+    bracket), and all stop together when every point meets the tolerance or
+    after 60 steps, as there; only the per-step overhead of numpy goes.
+    """
+    import math
+
+    from retime.jit import njit_cached
+
+    def kernel(aa, bb, uu):
+        m = uu.shape[0]
+        x = uu.copy()
+        lo = np.zeros(m)
+        hi = np.ones(m)
+        f = np.empty(m)
+        for _ in range(60):
+            done = True
+            for i in range(m):
+                xi = x[i]
+                w = 1 - xi
+                X = 3 * aa[i] * xi * w * w + 3 * bb[i] * xi * xi * w + xi * xi * xi
+                fi = X - uu[i]
+                f[i] = fi
+                if fi < 0:
+                    lo[i] = xi
+                if fi > 0:
+                    hi[i] = xi
+                if not abs(fi) <= 1e-14:
+                    done = False
+            if done:
+                break
+            for i in range(m):
+                xi = x[i]
+                w = 1 - xi
+                dX = 3 * aa[i] * w * w + 6 * (bb[i] - aa[i]) * xi * w + 3 * (1 - bb[i]) * xi * xi
+                bad = dX == 0.0  # numpy's x - f / 0 is inf or nan: not finite, so bisected
+                xn = 0.0
+                if not bad:
+                    xn = xi - f[i] / dX
+                    bad = not math.isfinite(xn) or xn <= lo[i] or xn >= hi[i]
+                x[i] = 0.5 * (lo[i] + hi[i]) if bad else xn
+        return x
+
+    return njit_cached(kernel)
 
 
 def slerp(q0: np.ndarray, q1: np.ndarray, u: np.ndarray) -> np.ndarray:

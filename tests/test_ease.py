@@ -361,3 +361,28 @@ def test_a_take_that_stops_into_a_cubicspline_key_gives_an_ease_in_by_a_split():
     c0, c1 = e.animation.channels[0].curve, e.animation.channels[1].curve
     assert np.array_equal(c0.times, c1.times) and c0.is_hermite(rtol=1e-7) and c1.is_hermite(rtol=1e-7)
     assert e.deviation["max_pixels"] < 1e-9
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_compiled_bezier_time_solve_is_the_numpy_loop_bit_for_bit(seed):
+    """retime.curves.solve_bezier_time runs compiled when numba is there (the ease's path check evaluates eased
+    curves through it); its result must be the numpy loop's, bit for bit, including the points that only converge
+    by bisection (a parameter at a key, a root on a bisection midpoint, times rounded at a large offset)."""
+    from retime.curves import solve_bezier_time
+    from retime.jit import numba_available, without_numba
+
+    if not numba_available():
+        pytest.skip("numba is not installed: only the numpy loop runs")
+    rng = np.random.default_rng(seed)
+    m = 2500
+    a, b = rng.uniform(0, 1, m), rng.uniform(0, 1, m)
+    a[:300], b[:300] = 1 / 3, 2 / 3
+    u = rng.uniform(0, 1, m)
+    u[rng.integers(0, m, 400)] = rng.choice([0.0, 1.0, 0.5, 0.125], 400)
+    s16 = rng.integers(0, 17, 500) / 16
+    t0, h = rng.uniform(0, 50, 500), rng.uniform(0.01, 1, 500)
+    w = 1 - s16
+    u[-500:] = ((t0 + h * (3 * a[-500:] * s16 * w * w + 3 * b[-500:] * s16 * s16 * w + s16 ** 3)) - t0) / h
+    with without_numba():
+        want = solve_bezier_time(a, b, u)
+    assert np.array_equal(solve_bezier_time(a, b, u), want)
