@@ -223,8 +223,8 @@ def _edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: f
         up = crossings(g, tt, 0.0, True)
         if up.size and float(g[tt >= up[0]].max()) > max(3.0 * noise, 0.003 * motion.size):
             return float(up[0])
-    if by_speed:
-        return onset_by_speed(timing.t, X, d, j_rest, j_move, reach, noise)
+    if by_speed:  # (the start: a pen may land beside the point and glide onto it before it rests)
+        return onset_by_speed(timing.t, X, d, j_rest, j_move, reach, noise, slide=0.3)
     e = rest_edge(timing.t, X, d, j_rest, j_move, reach, noise, strict=strict)
     # a hand that creeps while it rests shows no still stretch; its speed still shows the onset
     if e is not None or strict:  # (strict: an end, where a slow target traced exactly looks like a creeping pen)
@@ -390,8 +390,13 @@ def _hold_anchors(take: _PenOnPath, opts: RetimeOptions, ends: list[Anchor], j_f
             Tb, Ta = take.neighbour_T(ta, True), take.neighbour_T(tb, False)
             jb_move = int(np.searchsorted(T_p, Tb)) if Tb is not None else max(j0 - span_j, 0)
             ja_move = int(np.searchsorted(T_p, Ta)) if Ta is not None else min(j1 + span_j, len(T_p) - 1)
-            T_leave = take.refine(float(T_p[j1]), i1, jm, ja_move, False, i_next)
-            T_arrive = take.refine(float(T_p[j0]), i0, jm, jb_move, True, i_prev)
+            # the pen rests at the dwell's middle, except where the dwell runs to an end of the take: a hold
+            # that ends (starts) the animation is rested in to the take's last (from its first) sample, and
+            # the middle of its radius can still be the slow approach
+            j_rest_leave = j0 if i0 == 0 else jm
+            j_rest_arrive = j1 if i1 == len(t_m) - 1 else jm
+            T_leave = take.refine(float(T_p[j1]), i1, j_rest_leave, ja_move, False, i_next)
+            T_arrive = take.refine(float(T_p[j0]), i0, j_rest_arrive, jb_move, True, i_prev)
             if not T_arrive < T_leave:
                 T_arrive, T_leave = float(T_p[j0]), float(T_p[j1])
             best = (best[0], j0, j1, T_arrive, T_leave)
@@ -449,10 +454,19 @@ def _ends_on_pen(take: _PenOnPath, ends: list[Anchor], holds: list[Anchor], inne
     # (the part of the take cut off before the match is a rest, not overshoot, when the pen hardly moves)
     rest0 = 0 if float(np.ptp(X[: j_first + 1], axis=0).max()) <= tol_end else j_first
     rest1 = n_t - 1 if float(np.ptp(X[j_last:], axis=0).max()) <= tol_end else j_last
-    j_a = int(np.searchsorted(T_p, inner_T[0])) if inner_T else j_first + (j_last - j_first) // 4
-    i_a = int(np.searchsorted(t_m, inner_t[0])) if inner_t else n_m // 4
-    j_b = int(np.searchsorted(T_p, inner_T[-1])) if inner_T else j_last - (j_last - j_first) // 4
-    i_b = int(np.searchsorted(t_m, inner_t[-1])) if inner_t else 3 * n_m // 4
+    # the pen's way out of (into) an end is read up to the first (last) inner anchor at least ``far``
+    # along the path from it: densely keyed (baked) animation has its next key a few pixels away, where
+    # the pen has not yet clearly left the rest
+    far = max(8.0 * max(2.0 * take.noise, 0.5), 0.02 * motion.size)
+    k_a = next((k for k, t in enumerate(inner_t)
+                if motion.arc[int(np.searchsorted(t_m, t))] - motion.arc[0] >= far), 0)
+    k_b = next((k for k in range(len(inner_t) - 1, -1, -1)
+                if motion.arc[-1] - motion.arc[min(int(np.searchsorted(t_m, inner_t[k])), n_m - 1)] >= far),
+               len(inner_t) - 1)
+    j_a = int(np.searchsorted(T_p, inner_T[k_a])) if inner_T else j_first + (j_last - j_first) // 4
+    i_a = int(np.searchsorted(t_m, inner_t[k_a])) if inner_t else n_m // 4
+    j_b = int(np.searchsorted(T_p, inner_T[k_b])) if inner_T else j_last - (j_last - j_first) // 4
+    i_b = int(np.searchsorted(t_m, inner_t[k_b])) if inner_t else 3 * n_m // 4
     if not any(h.t0 == t_m[0] for h in holds):
         e = take.edge(0, rest0, j_a, False, i_a, by_speed=True)
         if e is not None and e < (inner_T[0] if inner_T else ends[1].T0) - gap:

@@ -116,7 +116,11 @@ def _tip_fit(x: np.ndarray, y: np.ndarray, jm: int) -> tuple[float, float]:
     ``p`` is 1 (a corner, passed at speed) or 2 (a smooth reversal), the
     two sides' slopes free (a turn sharper on one side than the other);
     ``x0`` is searched on a fine grid between the samples either side of
-    ``jm``.
+    ``jm``.  The least-squares fit of each candidate is solved in closed
+    form (the two sides' terms never overlap, so given ``c`` they
+    decouple); of candidates that fit equally well (a corner between two
+    samples fits the same anywhere between them) the one nearest the
+    sample ``jm`` is taken.
 
     Returns
     -------
@@ -128,17 +132,29 @@ def _tip_fit(x: np.ndarray, y: np.ndarray, jm: int) -> tuple[float, float]:
     hi = x[min(jm + 1, x.shape[0] - 1)]
     x0 = np.linspace(lo, hi, 41)
     best = (float(x[jm]), np.inf)
+    n = x.shape[0]
     ul = np.maximum(x0[:, None] - x[None, :], 0.0)  # (41, n)
     ur = np.maximum(x[None, :] - x0[:, None], 0.0)
-    for p in (1.0, 2.0):
-        A = np.stack([np.ones_like(ul), -(ul**p), -(ur**p)], axis=2)  # (41, n, 3)
-        AtA = np.einsum("kni,knj->kij", A, A) + 1e-18 * np.eye(3)
-        Aty = np.einsum("kni,n->ki", A, y)
-        coef = np.linalg.solve(AtA, Aty[..., None])[..., 0]  # (41, 3)
-        res = np.einsum("kni,ki->kn", A, coef) - y
-        rms = np.sqrt(np.mean(res**2, axis=1))
-        rms = np.where((coef[:, 1] >= 0) & (coef[:, 2] >= 0), rms, np.inf)
-        k = int(np.argmin(rms))
+    yc = y - float(np.mean(y))  # (the fit is the same about any level; centred, its sums do not cancel)
+    for p in (1, 2):
+        L = ul if p == 1 else ul * ul
+        R = ur if p == 1 else ur * ur
+        Sl, Sr = L.sum(axis=1), R.sum(axis=1)
+        Sll, Srr = np.einsum("kn,kn->k", L, L), np.einsum("kn,kn->k", R, R)
+        Sly, Sry = L @ yc, R @ yc
+        wl = np.divide(Sl, Sll, out=np.zeros_like(Sl), where=Sll > 0)
+        wr = np.divide(Sr, Srr, out=np.zeros_like(Sr), where=Srr > 0)
+        c = (-wl * Sly - wr * Sry) / np.maximum(n - wl * Sl - wr * Sr, 1e-300)
+        a = np.divide(c * Sl - Sly, Sll, out=np.zeros_like(Sl), where=Sll > 0)
+        b = np.divide(c * Sr - Sry, Srr, out=np.zeros_like(Sr), where=Srr > 0)
+        res = c[:, None] - a[:, None] * L - b[:, None] * R - yc
+        rms = np.sqrt(np.einsum("kn,kn->k", res, res) / n)
+        rms = np.where((a >= 0) & (b >= 0), rms, np.inf)
+        r_min = float(rms.min())
+        if not np.isfinite(r_min):
+            continue
+        tied = np.nonzero(rms <= r_min * (1.0 + 1e-9) + 1e-300)[0]
+        k = int(tied[np.argmin(np.abs(x0[tied] - x[jm]))])
         if rms[k] < best[1]:
             best = (float(x0[k]), float(rms[k]))
     return best
@@ -154,7 +170,11 @@ def _peak_time(tt: np.ndarray, g: np.ndarray, level: float, size: float, brief: 
     parabola's residual over the run within ``level`` of it, and as much
     either side; at most ``level``): a short plateau is read at the vertex
     of the parabola through its three highest samples, a shaky dwell's at
-    the middle of the run.
+    the middle of the run.  A dwell seen without noise (seven or more top
+    samples within four sigmas of the sampling noise, from second
+    differences, far below ``level``) is read at the middle of those top
+    samples: there the pen is still, and the run within ``level`` leans to
+    the side it approached or left more slowly.
     """
     jm = int(np.argmax(g))
     left, right = _run_above(g, jm, g[jm] - level)
@@ -185,6 +205,19 @@ def _peak_time(tt: np.ndarray, g: np.ndarray, level: float, size: float, brief: 
         tt[left] - tt[left - 1])
     t1 = tt[right] if right == g.shape[0] - 1 else tt[right] + (g[right] - lev) / (
         g[right] - g[right + 1]) * (tt[right + 1] - tt[right])
+    # a dwell seen without noise (its top samples differ by less than a few sigmas of the take's own sampling
+    # noise, from second differences): the samples at the very top are the pen at rest, wherever its
+    # shallower approach lingered within the shake
+    if right - left >= 6:
+        d2 = np.diff(g[left : right + 1], 2)
+        eps = max(4.0 * float(np.median(np.abs(d2))) / (0.6745 * np.sqrt(6.0)), 1e-12 * size)
+        if eps < 0.1 * (g[jm] - lev):
+            l2, r2 = _run_above(g, jm, g[jm] - eps)
+            if r2 - l2 >= 6 and l2 > 0 and r2 < g.shape[0] - 1:
+                lev2 = g[jm] - eps
+                a2 = tt[l2 - 1] + (lev2 - g[l2 - 1]) / (g[l2] - g[l2 - 1]) * (tt[l2] - tt[l2 - 1])
+                b2 = tt[r2] + (g[r2] - lev2) / (g[r2] - g[r2 + 1]) * (tt[r2 + 1] - tt[r2])
+                return 0.5 * float(a2 + b2)
     return 0.5 * (t0 + t1)
 
 
@@ -414,6 +447,32 @@ def follow_keys(
     return KeyTimes(T, conf, kinds, dist)
 
 
+def _still_until(t: np.ndarray, X: np.ndarray, js: np.ndarray, rest_n: int, floor: float, reach: float,
+                 least: int = 7) -> float | None:
+    """Where a pen seen without noise first moves from its rest at ``js[0]`` (samples ``js`` in search order).
+
+    The rest's samples (the first ``rest_n``) must agree to within four
+    sigmas of the sampling noise (from their second differences), and
+    that must lie far below the shake ``floor`` (pixels): a real hand's
+    tremor never passes.  Returns the time, seconds, at which the
+    distance from the rest crosses that tolerance after at least
+    ``least`` still samples, or None.
+    """
+    d2 = np.abs(np.diff(X[js[:rest_n]], 2, axis=0))
+    if d2.size == 0:
+        return None
+    eps = max(4.0 * float(np.median(d2)) / (0.6745 * np.sqrt(6.0)), 1e-9 * max(reach, 1.0))
+    if not eps < 0.1 * floor:
+        return None
+    dist = np.linalg.norm(X[js] - X[js[0]], axis=1)
+    moved = np.nonzero(dist > eps)[0]
+    m = int(moved[0]) if moved.size else js.size
+    if not least <= m < js.size:
+        return None
+    f = (eps - dist[m - 1]) / (dist[m] - dist[m - 1])
+    return float(t[js[m - 1]] + f * (t[js[m]] - t[js[m - 1]]))
+
+
 def _power_onset(x: np.ndarray, y: np.ndarray, powers: tuple[float, ...], step: int) -> tuple[float, float] | None:
     """Where ``y = a (x − x0)^p`` (``p`` among ``powers``, the best straight fit of ``y^(1/p)``) starts.
 
@@ -443,6 +502,7 @@ def onset_by_speed(
     noise: float,
     min_rest: float = 0.1,
     smooth: float = 0.015,
+    slide: float = 0.0,
 ) -> float | None:
     """When the pen leaves (or reaches) a point where it rests: the onset of its motion, extrapolated.
 
@@ -479,12 +539,40 @@ def onset_by_speed(
         to find: the pen is already moving).
     smooth : float
         Gaussian smoothing of the positions before the speed, seconds.
+    slide : float
+        Seconds after ``j_rest`` (towards ``j_move``) within which the rest
+        may begin instead: a pen that lands beside the point and glides
+        onto it rests only after that (tried in steps of half
+        ``min_rest``, while the pen has covered under a tenth of
+        ``reach`` along ``direction``).
 
     Returns
     -------
     float or None
         Seconds; None when the samples do not show a rest and an onset.
     """
+    out = _onset_from(t, X, direction, j_rest, j_move, reach, noise, min_rest, smooth)
+    if out is not None or not slide > 0:
+        return out
+    step = 1 if j_move >= j_rest else -1
+    t_rest, g0 = float(t[j_rest]), float(X[j_rest] @ direction)
+    k = 1
+    while True:
+        j = int(np.searchsorted(step * (t - t_rest), k * 0.5 * min_rest)) if step > 0 else \
+            int(j_rest - np.searchsorted(t_rest - t[j_rest::-1], k * 0.5 * min_rest))
+        k += 1
+        if not (min(j_rest, j_move) <= j <= max(j_rest, j_move)) or step * (float(t[j]) - t_rest) > slide:
+            return None
+        if step * (float(X[j] @ direction) - g0) > 0.1 * reach:
+            return None
+        out = _onset_from(t, X, direction, j, j_move, reach, noise, min_rest, smooth)
+        if out is not None:
+            return out
+
+
+def _onset_from(t: np.ndarray, X: np.ndarray, direction: np.ndarray, j_rest: int, j_move: int, reach: float,
+                noise: float, min_rest: float, smooth: float) -> float | None:
+    """:func:`onset_by_speed` with the rest beginning at ``j_rest``."""
     from scipy.ndimage import gaussian_filter1d
 
     step = 1 if j_move >= j_rest else -1
@@ -512,6 +600,10 @@ def onset_by_speed(
         return None
     if abs(float(g[rest_n] - g[0])) > max(3.0 * noise, 1.0):
         return None
+    # a rest seen without noise: read directly where the pen first moves (as in :func:`rest_edge`)
+    still = _still_until(t, X, js, rest_n, max(2.0 * noise, 0.5), reach)
+    if still is not None:
+        return still
 
     rise = v[: jp + 1] - v_rest
     lo, hi = 0.05 * (v_peak - v_rest), 0.4 * (v_peak - v_rest)
@@ -585,6 +677,11 @@ def rest_edge(
         the movement (an end of the path, where a slowly moving target is
         easily taken for a resting pen).
 
+    A rest seen without noise (seven or more samples from ``j_rest`` on
+    that agree to within four sigmas of the sampling noise, far below the
+    shake floor) ends where the pen first moves beyond that: no model of
+    the approach is needed.
+
     Returns
     -------
     float or None
@@ -607,7 +704,7 @@ def rest_edge(
     # exactly turns a time or two at most
     dv = np.diff(X[js[: rest_n + 1]], axis=0)
     turns = int(np.sum(np.abs(np.diff(np.sign(dv), axis=0)) > 1))
-    shivers = turns >= 6
+    shivers = turns >= 3
     if float(np.ptp(g[:rest_n])) > (min(lo, 1.0) if strict and not shivers else lo):
         # the pen does not rest there: it is moving from the first sample on (strict: a hand that creeps
         # is left to onset_by_speed)
@@ -618,6 +715,12 @@ def rest_edge(
     if (strict and not shivers and sp.size > rest_n
             and float(np.median(sp[:rest_n])) > 0.1 * float(np.percentile(sp, 90))):
         return None
+    # a rest seen without noise (its samples agree to a few sigmas of the sampling noise, from second
+    # differences, far below the shake floor): the pen is still from the rest to where it stopped, and that
+    # is read directly, at seven still samples or more
+    still = _still_until(t, X, js, rest_n, lo, reach)
+    if still is not None:
+        return still
     above = np.nonzero(g > hi)[0]
     if above.size == 0:
         return None

@@ -1,4 +1,4 @@
-"""numba kernels of the slope-constrained dynamic program (:func:`retime.robust.slope_dp`).
+"""numba kernels of the slope-constrained dynamic program (:func:`retime.alignment.slope_dp`).
 
 Module-level functions so that numba's on-disk cache holds them: kernels
 defined inside a function and calling one another were compiled again in

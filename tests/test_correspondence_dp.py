@@ -18,7 +18,7 @@ from retime.contour import (
 )
 from retime.errors import CorrespondenceError
 from retime.paths import arc_length
-from retime.robust import slope_dp
+from retime.alignment import slope_dp
 
 
 def brute_contour(M, T):
@@ -104,7 +104,7 @@ def test_contour_dp_errors():
 @settings(max_examples=30, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), n=st.integers(3, 30), m=st.integers(3, 45), k=st.integers(2, 3))
 def test_slope_dp_engines_agree_and_respect_the_slope(seed, n, m, k):
-    import retime.robust as rb
+    import retime.alignment as rb
 
     rng = np.random.default_rng(seed)
     C = rng.random((n, m))
@@ -169,7 +169,7 @@ def test_align_endpoints_and_resampling():
 
 
 def test_cost_matrix_engines_agree():
-    import retime.robust as rb
+    import retime.alignment as rb
 
     rng = np.random.default_rng(3)
     M, X = rng.normal(size=(30, 2)) * 100, rng.normal(size=(45, 2)) * 100

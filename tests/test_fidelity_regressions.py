@@ -124,3 +124,62 @@ def test_an_ease_out_of_the_first_key_is_not_a_rest(rate):
     got = np.asarray(res.warp(old)) - res.offset
     assert res.anchors[0].T0 == pytest.approx(0.0, abs=1e-9)
     assert np.max(np.abs(got - new)) * FPS <= 0.25
+
+
+def _by_name(name: str):
+    return next(fs for fs in all_scenes() if fs.name == name)
+
+
+@pytest.mark.parametrize("name", ["loops", "spiral"])
+def test_a_loose_hand_comes_to_rest_at_the_end(name):
+    # a sloppy performer's tremor turns its velocity 3-5 times in the 0.12 s it rests at the end: a rest,
+    # though it creeps (was: not recognised, the end key at the take's last sample, 9.6 frames late)
+    err, case = _errors(_by_name(name), "sloppy", 0)
+    assert case.take.key_kind[-1] == "end"
+    assert abs(err[-1]) <= 1.5, err[-1]
+
+
+def test_a_final_hold_is_reached_when_the_pen_stops():
+    # a head easing into its last pose: the pen rests from its arrival to the take's last sample; the
+    # middle of the dwell radius is still the approach (was: 3.9 frames early, jitter-free)
+    err, case = _errors(_by_name("head-fcurves-final-hold"), "careful-jitterfree", 0)
+    q = list(case.take.key_kind).index("arrive")
+    assert abs(err[q]) <= 0.5, err[q]
+
+
+def test_baked_keys_start_and_end_where_the_pen_leaves_and_rests():
+    # a key on every frame: the next key is a few pixels from the end, so the way into the rest is read
+    # from a key further back (was: the end 9.6 frames late); a pen landing beside the start glides onto
+    # it before it rests (was: no rest found, the start at the take's first sample, 8.4 frames early)
+    err, _ = _errors(_by_name("baked-1000keys"), "sloppy", 1)
+    assert abs(err[0]) <= 1.0, err[0]
+    assert abs(err[-1]) <= 1.5, err[-1]
+
+
+def test_a_still_dwell_at_a_turn_is_read_at_its_middle():
+    # jitter-free takes dwelling at zero-tangent reversals: the pen is still at the very top, and the
+    # run within the shake floor leaned to the side it left more slowly (was: 18 ms late)
+    for fs in _scenes("turnaround"):
+        err, case = _errors(fs, "careful-jitterfree")
+        q = np.nonzero(np.asarray(case.take.key_kind) == "turn")[0]
+        assert np.max(np.abs(err[q])) / FPS <= 0.008, (fs.name, err[q])
+
+
+def test_a_take_drawn_in_place_is_not_rescaled_to_hide_its_looseness():
+    # a sloppy corner take: a copy scaled 13.6 % up with 0.45 s and 0.8 s cut off fitted the path better
+    # than the take as drawn, by less than the take's own wobble (was: start 4.8 and end 9.8 frames off)
+    err, _ = _errors(_by_name("turn-corner"), "sloppy", 0)
+    assert abs(err[0]) <= 1.0, err[0]
+    assert np.max(np.abs(err)) <= 4.0, err
+
+
+def test_a_still_pen_is_timed_where_it_first_moves_and_stops():
+    # jitter-free takes: the pen is still during the lag and after arriving at a final hold, so where it
+    # first moves and where it stops are read directly (was: 10-20 ms early at the start through the
+    # speed's smoothing, and 17.6 ms early into the head's final hold through the approach's power fit)
+    for name in ("head-fcurves-final-hold", "letter-m", "pendulum.gltf"):
+        err, case = _errors(_by_name(name), "careful-jitterfree")
+        assert abs(err[0]) / FPS <= 0.006, (name, err[0])
+        kinds = list(case.take.key_kind)
+        if "arrive" in kinds:
+            assert abs(err[kinds.index("arrive")]) / FPS <= 0.006, (name, err)

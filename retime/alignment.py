@@ -1,0 +1,344 @@
+"""The slope-constrained alignment of two sampled curves: the cost table, its dynamic program and the
+projection that refines a matched index onto a polyline.
+
+:func:`retime.robust.robust_match` aligns the motion path with the take
+through these: :func:`cost_matrix` (squared distance plus a tangent term),
+:func:`slope_dp` over a table and :func:`slope_dp_points` (the same path
+and cost, the table never built where numba computes the cost on the
+cells a path can reach), and :func:`project_local`.  Each has a compiled
+kernel (:mod:`retime.slope_kernels`, through :mod:`retime.jit`) and a
+numpy fallback that gives the same result.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+from retime.errors import CorrespondenceError
+from retime.jit import compiled, njit_cached
+
+_INF = np.inf
+
+
+def _cost_kernel(two_d: bool) -> Callable | None:
+    """The compiled cost kernel for 2-D points (unrolled) or points of any dimension; None without numba."""
+    return compiled(_build_cost_kernel, two_d)
+
+
+def _build_cost_kernel(two_d: bool) -> Callable:
+    if two_d:
+
+        @njit_cached
+        def kern(M, X, tM, tX, a, w):  # pragma: no cover - compiled
+            n, m = M.shape[0], X.shape[0]
+            C = np.empty((n, m))
+            for i in range(n):
+                mx, my, tx, ty = M[i, 0], M[i, 1], tM[i, 0], tM[i, 1]
+                for j in range(m):
+                    dx = mx - X[j, 0]
+                    dy = my - X[j, 1]
+                    C[i, j] = (dx * dx + dy * dy) * a + w * (1.0 - tx * tX[j, 0] - ty * tX[j, 1])
+            return C
+
+    else:
+
+        @njit_cached
+        def kern(M, X, tM, tX, a, w):  # pragma: no cover - compiled
+            n, m, d = M.shape[0], X.shape[0], M.shape[1]
+            C = np.empty((n, m))
+            for i in range(n):
+                for j in range(m):
+                    d2 = 0.0
+                    dot = 0.0
+                    for k in range(d):
+                        e = M[i, k] - X[j, k]
+                        d2 += e * e
+                        dot += tM[i, k] * tX[j, k]
+                    C[i, j] = d2 * a + w * (1.0 - dot)
+            return C
+
+    return kern
+
+
+def cost_matrix(M: np.ndarray, X: np.ndarray, tM: np.ndarray, tX: np.ndarray, inv_size2: float,
+                tangent_weight: float) -> np.ndarray:
+    """Alignment cost of every (motion, sketch) sample pair.
+
+    ``C[i, j] = ‖M_i − X_j‖² · inv_size2 + tangent_weight · (1 − tM_i · tX_j)``.
+
+    Parameters
+    ----------
+    M, X : ndarray, shapes (n, 2), (m, 2)
+        Motion samples and aligned sketch samples, pixels.
+    tM, tX : ndarray, shapes (n, 2), (m, 2)
+        Their unit tangents.
+    inv_size2 : float
+        ``1 / size²`` with ``size`` the motion path's size, 1/pixels².
+    tangent_weight : float
+
+    Returns
+    -------
+    ndarray, shape (n, m)
+
+    Notes
+    -----
+    Points of another dimension than 2 (a 3-D take against the world path)
+    go to a kernel over any dimension; the 2-D kernel is unchanged.
+    """
+    kern = _cost_kernel(M.shape[1] == 2)
+    if kern:
+        return kern(np.ascontiguousarray(M), np.ascontiguousarray(X), np.ascontiguousarray(tM),
+                    np.ascontiguousarray(tX), float(inv_size2), float(tangent_weight))
+    d2 = ((M[:, None, :] - X[None, :, :]) ** 2).sum(axis=2) * inv_size2
+    return d2 + tangent_weight * (1.0 - tM @ tX.T)
+
+
+def _slope_kernel() -> tuple[Callable, Callable, Callable] | None:
+    """The numba kernels of :func:`slope_dp`: ``(fill, trace, fill_points)`` (None without numba: numpy rows).
+
+    ``fill(C, start_ok, end_ok, K, back)`` fills the table and returns its
+    last row; it visits only the band of cells that a path from a start
+    column to an end column can pass through at that slope limit (every
+    other cell is either unreachable from the start or cannot reach the
+    end, so the result is the same as over the whole table, at a fraction
+    of the cost).  ``trace(back, j)`` walks the back pointers from the last
+    row's column ``j``.  ``fill_points(M, X, tM, tX, a, w, start_ok, end_ok,
+    K, back)`` is ``fill`` over :func:`cost_matrix`'s cost of 2-D points,
+    computed on the band only, a few rows at a time, never as a whole table.
+    """
+    return compiled(_build_slope_kernel)
+
+
+def _build_slope_kernel() -> tuple[Callable, Callable, Callable]:
+    from retime import slope_kernels as k
+
+    return k.fill, k.trace, k.fill_points
+
+
+def slope_dp(C: np.ndarray, start_ok: np.ndarray, end_ok: np.ndarray, max_slope: int = 3) -> tuple[np.ndarray, float]:
+    """Slope-constrained alignment with an open start and end on the columns.
+
+    Every step advances both indices: (1, k) or (k, 1) for ``1 <= k <= max_slope``,
+    paying the cost of every cell it passes through, so a path's local slope
+    stays within ``[1/max_slope, max_slope]``.
+
+    Parameters
+    ----------
+    C : ndarray, shape (n, m)
+        Non-negative cell costs; rows are the motion path, columns the sketch.
+    start_ok, end_ok : ndarray of bool, shape (m,)
+        Columns where the match may begin (row 0) and end (row n − 1).
+    max_slope : int
+
+    Returns
+    -------
+    path : ndarray of int, shape (k, 2)
+        Every cell visited, in order, from row 0 to row n − 1.
+    cost : float
+        Total cost of the path.
+
+    Raises
+    ------
+    CorrespondenceError
+        No path satisfies the constraints (the sketch is too short or too
+        long for the motion path at that slope).
+    """
+    n, m = C.shape
+    K = int(max_slope)
+    kern = _slope_kernel()
+    if kern is not None:
+        fill, trace = kern[0], kern[1]
+        back = np.zeros((n, m), dtype=np.uint8)
+        end_ok = np.asarray(end_ok, dtype=np.bool_)
+        last_row = fill(np.ascontiguousarray(C, dtype=np.float64), np.asarray(start_ok, dtype=np.bool_), end_ok, K,
+                        back)
+        last = np.where(end_ok, last_row, _INF)
+        j = int(np.argmin(last))
+        if not np.isfinite(last[j]):
+            return _slope_trace(back, last)  # raises
+        return trace(back, j), float(last[j])
+    D = np.full((n, m), _INF)
+    back = np.zeros((n, m), dtype=np.uint8)  # 0: (1,1); 2k-3: (1,k); 2k-2: (k,1)
+    D[0] = np.where(start_ok, C[0], _INF)
+    rowcum = np.concatenate([np.zeros((n, 1)), np.cumsum(C, axis=1)], axis=1)  # rowcum[i, j] = sum C[i, :j]
+    colcum = np.concatenate([np.zeros((1, m)), np.cumsum(C, axis=0)], axis=0)  # colcum[i, j] = sum C[:i, j]
+    for i in range(1, n):
+        best = np.full(m, _INF)
+        arg = np.zeros(m, dtype=np.uint8)
+        best[1:] = D[i - 1, :-1]
+        for k in range(2, K + 1):
+            if k < m:
+                # (1, k): from (i-1, j-k) through (i, j-k+1 .. j-1)
+                cand = D[i - 1, : m - k] + (rowcum[i, k - 1 + 1 : m] - rowcum[i, 1 : m - k + 1])
+                sl = slice(k, m)
+                better = cand < best[sl]
+                best[sl] = np.where(better, cand, best[sl])
+                arg[sl] = np.where(better, 2 * k - 3, arg[sl])
+            if k <= i:
+                # (k, 1): from (i-k, j-1) through (i-k+1 .. i-1, j)
+                cand = D[i - k, :-1] + (colcum[i, 1:] - colcum[i - k + 1, 1:])
+                better = cand < best[1:]
+                best[1:] = np.where(better, cand, best[1:])
+                arg[1:] = np.where(better, 2 * k - 2, arg[1:])
+        D[i] = best + C[i]
+        back[i] = arg
+    return _slope_trace(back, np.where(end_ok, D[n - 1], _INF))
+
+
+def slope_dp_points(M: np.ndarray, X: np.ndarray, tM: np.ndarray, tX: np.ndarray, inv_size2: float,
+                     tangent_weight: float, start_ok: np.ndarray, end_ok: np.ndarray,
+                     max_slope: int = 3) -> tuple[np.ndarray, float]:
+    """:func:`slope_dp` over :func:`cost_matrix` ``(M, X, tM, tX, inv_size2, tangent_weight)``.
+
+    The same path and cost; with numba and 2-D points the cost is computed
+    inside the dynamic program, on the cells a path can reach only, and no
+    ``n × m`` cost table is built.
+
+    Parameters
+    ----------
+    M, X, tM, tX, inv_size2, tangent_weight
+        As for :func:`cost_matrix`.
+    start_ok, end_ok, max_slope
+        As for :func:`slope_dp`.
+
+    Returns
+    -------
+    path : ndarray of int, shape (k, 2)
+    cost : float
+
+    Raises
+    ------
+    CorrespondenceError
+        No path satisfies the constraints.
+    """
+    kern = _slope_kernel() if M.shape[1] == 2 else None
+    if kern is None:
+        return slope_dp(cost_matrix(M, X, tM, tX, inv_size2, tangent_weight), start_ok, end_ok, max_slope)
+    _, trace, fill_points = kern
+    n, m = M.shape[0], X.shape[0]
+    back = np.zeros((n, m), dtype=np.uint8)
+    end_ok = np.asarray(end_ok, dtype=np.bool_)
+    last_row = fill_points(np.ascontiguousarray(M, dtype=np.float64), np.ascontiguousarray(X, dtype=np.float64),
+                           np.ascontiguousarray(tM, dtype=np.float64), np.ascontiguousarray(tX, dtype=np.float64),
+                           float(inv_size2), float(tangent_weight), np.asarray(start_ok, dtype=np.bool_), end_ok,
+                           int(max_slope), back)
+    last = np.where(end_ok, last_row, _INF)
+    j = int(np.argmin(last))
+    if not np.isfinite(last[j]):
+        return _slope_trace(back, last)  # raises
+    return trace(back, j), float(last[j])
+
+
+def _slope_trace(back: np.ndarray, last: np.ndarray) -> tuple[np.ndarray, float]:
+    n = back.shape[0]
+    j = int(np.argmin(last))
+    if not np.isfinite(last[j]):
+        raise CorrespondenceError(
+            "the sketch cannot be aligned with the motion path within the slope limit; "
+            "trace the whole path once, at a roughly even pace"
+        )
+    cost = float(last[j])
+    i = n - 1
+    cells = [(i, j)]
+    while i > 0:
+        a = int(back[i, j])
+        if a == 0:
+            i, j = i - 1, j - 1
+            cells.append((i, j))
+            continue
+        k = (a + 3) // 2 if a % 2 == 1 else (a + 2) // 2
+        if a % 2 == 1:  # (1, k)
+            for q in range(1, k):
+                cells.append((i, j - q))
+            i, j = i - 1, j - k
+        else:  # (k, 1)
+            for q in range(1, k):
+                cells.append((i - q, j))
+            i, j = i - k, j - 1
+        cells.append((i, j))
+    return np.array(cells[::-1], dtype=np.int64), cost
+
+
+def project_local(P: np.ndarray, X: np.ndarray, j: np.ndarray, reach: int = 2) -> np.ndarray:
+    """Refine matched sample positions by projecting each point onto the nearby segments of a polyline.
+
+    Parameters
+    ----------
+    P : ndarray, shape (k, 2)
+        Points (motion samples).
+    X : ndarray, shape (m, 2)
+        Polyline (aligned sketch).
+    j : ndarray, shape (k,)
+        Fractional indices into ``X`` from the alignment.
+    reach : int
+        Segments searched either side of ``j``.
+
+    Returns
+    -------
+    ndarray, shape (k,)
+        Fractional indices of the nearest point of ``X`` within reach.
+    """
+    kern = _project_kernel() if P.shape[1] == 2 else None  # other dimensions: numpy's summation order, as before
+    if kern is not None:
+        return kern(np.ascontiguousarray(P, dtype=np.float64), np.ascontiguousarray(X, dtype=np.float64),
+                    np.ascontiguousarray(j, dtype=np.float64), int(reach))
+    return project_local_numpy(P, X, j, reach)
+
+
+def project_local_numpy(P: np.ndarray, X: np.ndarray, j: np.ndarray, reach: int = 2) -> np.ndarray:
+    """:func:`project_local` with numpy (the fallback without numba)."""
+    m = X.shape[0]
+    base = np.floor(j).astype(int)
+    best_d = np.full(j.shape, np.inf)
+    best_j = j.copy()
+    for off in range(-reach, reach):
+        a_i = np.clip(base + off, 0, m - 2)
+        a, b = X[a_i], X[a_i + 1]
+        ab = b - a
+        den = np.einsum("ij,ij->i", ab, ab)
+        t = np.where(den > 0, np.einsum("ij,ij->i", P - a, ab) / np.where(den > 0, den, 1.0), 0.0)
+        t = np.clip(t, 0.0, 1.0)
+        d = np.linalg.norm(a + t[:, None] * ab - P, axis=1)
+        better = d < best_d
+        best_d = np.where(better, d, best_d)
+        best_j = np.where(better, a_i + t, best_j)
+    return best_j
+
+
+def _project_kernel():
+    """The numba kernel of :func:`project_local` (None without numba): the same arithmetic, point by point."""
+    return compiled(_build_project_kernel)
+
+
+def _build_project_kernel() -> Callable:
+    @njit_cached
+    def project(P, X, jf, reach):  # pragma: no cover - compiled
+        k, d = P.shape
+        m = X.shape[0]
+        out = jf.copy()
+        for p in range(k):
+            base = int(np.floor(jf[p]))
+            best_d = np.inf
+            for off in range(-reach, reach):
+                a_i = min(max(base + off, 0), m - 2)
+                den = 0.0
+                num = 0.0
+                for c in range(d):
+                    ab = X[a_i + 1, c] - X[a_i, c]
+                    den += ab * ab
+                    num += (P[p, c] - X[a_i, c]) * ab
+                t = num / den if den > 0 else 0.0
+                t = min(max(t, 0.0), 1.0)
+                s = 0.0
+                for c in range(d):
+                    e = (X[a_i, c] + t * (X[a_i + 1, c] - X[a_i, c])) - P[p, c]
+                    s += e * e
+                dist = np.sqrt(s)
+                if dist < best_d:
+                    best_d = dist
+                    out[p] = a_i + t
+        return out
+
+    return project
