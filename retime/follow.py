@@ -170,11 +170,13 @@ def _peak_time(tt: np.ndarray, g: np.ndarray, level: float, size: float, brief: 
     parabola's residual over the run within ``level`` of it, and as much
     either side; at most ``level``): a short plateau is read at the vertex
     of the parabola through its three highest samples, a shaky dwell's at
-    the middle of the run.  A dwell seen without noise (seven or more top
-    samples within four sigmas of the sampling noise, from second
-    differences, far below ``level``) is read at the middle of those top
-    samples: there the pen is still, and the run within ``level`` leans to
-    the side it approached or left more slowly.
+    the middle of the run.  On a take seen without noise (the top's
+    sampling noise, from third differences, far below ``level``: see
+    :func:`_quiet_level`) a dwell is seven or more top samples that agree
+    to within that noise, read at their middle (there the pen stands
+    still; the run within ``level`` leans to the side it approached or
+    left more slowly), and a turn that does not stand still is read at
+    its fitted tip however long it lingers near it.
     """
     jm = int(np.argmax(g))
     left, right = _run_above(g, jm, g[jm] - level)
@@ -185,10 +187,25 @@ def _peak_time(tt: np.ndarray, g: np.ndarray, level: float, size: float, brief: 
     # it to a small fraction of the level, and the middle of the run would lean to the slow side
     t0_, t1_ = _run_above(g, jm, g[jm] - min(level, 2.0))
     b0, b1 = max(0, t0_ - 2), min(g.shape[0] - 1, t1_ + 2)
+    # a take seen without noise (the top's third differences, which a smooth stroke leaves near zero, far
+    # below the level): a dwell there is the pen standing still, read at the middle of its still samples
+    # (the run within the level leans to the side it left or approached more slowly); a slow turn that
+    # does not stand still is read at its tip, however long it lingers near it
+    quiet = _quiet_level(g[t0_ : t1_ + 1], level, size)
+    if quiet is not None:
+        l2, r2 = _run_above(g, jm, g[jm] - quiet)
+        if r2 - l2 >= 6 and l2 > 0 and r2 < g.shape[0] - 1:
+            lev2 = g[jm] - quiet
+            a2 = tt[l2 - 1] + (lev2 - g[l2 - 1]) / (g[l2] - g[l2 - 1]) * (tt[l2] - tt[l2 - 1])
+            b2 = tt[r2] + (g[r2] - lev2) / (g[r2] - g[r2 + 1]) * (tt[r2 + 1] - tt[r2])
+            return 0.5 * float(a2 + b2)
     if b1 - b0 >= 8 and 0 < jm < g.shape[0] - 1:  # (fewer samples than that: a fit of the noise)
         x_tip, rms_tip = _tip_fit(tt[b0 : b1 + 1] - tt[jm], g[b0 : b1 + 1], jm - b0)
         # and only where the pen did not linger: a dwell is timed by its middle, however smooth
-        if rms_tip <= 0.05 * level and tt[t1_] - tt[t0_] <= brief:
+        # (a slow turn of a noiseless take: its model must fit it to a hundredth of the level, which a
+        # tremor's wobble about the top never does)
+        if (rms_tip <= 0.05 * level and tt[t1_] - tt[t0_] <= brief) or (quiet is not None
+                                                                        and rms_tip <= 0.01 * level):
             return float(tt[jm] + x_tip)
     if a1 - a0 >= 4:
         x = tt[a0 : a1 + 1] - tt[jm]
@@ -205,20 +222,22 @@ def _peak_time(tt: np.ndarray, g: np.ndarray, level: float, size: float, brief: 
         tt[left] - tt[left - 1])
     t1 = tt[right] if right == g.shape[0] - 1 else tt[right] + (g[right] - lev) / (
         g[right] - g[right + 1]) * (tt[right + 1] - tt[right])
-    # a dwell seen without noise (its top samples differ by less than a few sigmas of the take's own sampling
-    # noise, from second differences): the samples at the very top are the pen at rest, wherever its
-    # shallower approach lingered within the shake
-    if right - left >= 6:
-        d2 = np.diff(g[left : right + 1], 2)
-        eps = max(4.0 * float(np.median(np.abs(d2))) / (0.6745 * np.sqrt(6.0)), 1e-12 * size)
-        if eps < 0.1 * (g[jm] - lev):
-            l2, r2 = _run_above(g, jm, g[jm] - eps)
-            if r2 - l2 >= 6 and l2 > 0 and r2 < g.shape[0] - 1:
-                lev2 = g[jm] - eps
-                a2 = tt[l2 - 1] + (lev2 - g[l2 - 1]) / (g[l2] - g[l2 - 1]) * (tt[l2] - tt[l2 - 1])
-                b2 = tt[r2] + (g[r2] - lev2) / (g[r2] - g[r2 + 1]) * (tt[r2 + 1] - tt[r2])
-                return 0.5 * float(a2 + b2)
     return 0.5 * (t0 + t1)
+
+
+def _quiet_level(g: np.ndarray, level: float, size: float) -> float | None:
+    """Four sigmas of the sampling noise of ``g`` (from third differences), if far below ``level``; else None.
+
+    Third differences of a smooth stroke sampled a few hundred times a
+    second are nearly zero, of white noise ``sqrt(20)`` sigmas: the
+    samples then show the pen itself, and a rest is the samples that
+    agree to within this.  Needs seven samples.
+    """
+    if g.shape[0] < 7:
+        return None
+    d3 = np.diff(g, 3)
+    eps = max(4.0 * float(np.median(np.abs(d3))) / (0.6745 * np.sqrt(20.0)), 1e-12 * size)
+    return eps if eps < 0.1 * level else None
 
 
 def _run_above(g: np.ndarray, j: int, lev: float) -> tuple[int, int]:
@@ -412,11 +431,22 @@ def follow_keys(
             # not: the pen's closest approach to the key's point times it instead)
             i_lo = int(np.searchsorted(motion.arc, s_key[q] - 0.5 * (s_key[q] - s_ext[q]), side="left"))
             i_hi = int(np.searchsorted(motion.arc, s_key[q] + 0.5 * (s_ext[q + 2] - s_key[q]), side="right"))
-            past = float(np.max((motion.screen[i_lo : max(i_hi, i_lo + 1)] - P) @ d))
+            gm = (motion.screen[i_lo : max(i_hi, i_lo + 1)] - P) @ d
+            past = float(np.max(gm))
             if past > max(turn_near_rel * size, 0.5):
                 T[q] = _peak_time(th, -dd[h0:h1], level, size)
             else:
                 T[q] = _peak_time(th, g, level, size)
+                # the pen turns where the path does; a key a little beside the path's own tip (auto tangents
+                # between unequal neighbours) is passed that much arc from it
+                i_tip = i_lo + int(np.argmax(gm))
+                ds = float(motion.arc[key_idx[q]] - motion.arc[i_tip])
+                if ds != 0.0 and h1 - h0 >= 2:
+                    sh = arc_t[a + h0 : a + h1]
+                    rate = float(np.interp(s_key[q] + 0.5 * abs(ds), s_motion, s_timing)
+                                 - np.interp(s_key[q] - 0.5 * abs(ds), s_motion, s_timing)) / abs(ds)
+                    s_tip = float(np.interp(T[q], th, sh))
+                    T[q] = float(np.interp(s_tip + rate * ds, sh, th))
         else:
             kinds.append(PASS)
             d = _unit(ti + to) if (moving_in or moving_out) else np.zeros(2)

@@ -310,12 +310,7 @@ def _arm_scene(sc, keys=SWEEP):
 
 @pytest.mark.parametrize("keys", [
     SWEEP,
-    pytest.param(SWING, marks=pytest.mark.xfail(strict=False, reason=(
-        "the core's turn timing, not Blender: the take passes within 0.000 px of key 13's point exactly at "
-        "frame 16, but the bone comes to rest at each swing's end, so retime.follow._peak_time finds the pen "
-        "within its level (0.229 px, jitter_level's 1 % cap on this 22.9 px path) for 100 ms > 'brief' 25 ms, "
-        "takes it for a dwell and times the key at the middle of that span, which leans to the slower side: "
-        "15.27 (its own tip fit says 15.99)"))),
+    SWING,
 ], ids=["sweep", "pendulum"])
 def test_bone_target(tmp_path, keys):
     sc = new_scene()

@@ -183,3 +183,35 @@ def test_a_still_pen_is_timed_where_it_first_moves_and_stops():
         kinds = list(case.take.key_kind)
         if "arrive" in kinds:
             assert abs(err[kinds.index("arrive")]) / FPS <= 0.006, (name, err)
+
+
+def test_a_noiseless_slow_turn_is_read_at_its_tip_not_as_a_dwell():
+    # a target that comes to rest at each key and turns back (a pendulum's extremes; the Blender bone of
+    # tests/test_blender_bpy.py), traced exactly at 120 Hz with keys 1 13 25 37 49 moved to 1 16 24 40 49:
+    # the pen lingers near each turn for longer than a clean tip's 25 ms without standing still (was: read
+    # as a dwell, at the middle of the lingering, 0.33 frame early and 0.31 late)
+    from retime.anchors import pen_frame
+    from retime.correspondence import correspond
+    from retime.follow import follow_keys
+    from retime.paths import MotionPath, TimingPath, arc_length
+
+    old, new = np.array([1, 13, 25, 37, 49.0]), np.array([1, 16, 24, 40, 49.0])
+    pts = 20.0 * np.array([[0.0, 0.0], [1.0, 0.3], [-0.7, 0.45], [0.5, 0.05], [0.1, 0.0]]) + [320.0, 180.0]
+
+    def at(frames, keys):  # straight segments, smoothstep in each: zero speed at every key
+        k = np.clip(np.searchsorted(keys, frames, side="right") - 1, 0, len(keys) - 2)
+        u = (frames - keys[k]) / (keys[k + 1] - keys[k])
+        return pts[k] + (pts[k + 1] - pts[k]) * (u * u * (3 - 2 * u))[:, None]
+
+    tm = np.unique(np.concatenate([np.linspace(1, 49, 4000), old])) / FPS
+    scr = at(tm * FPS, old)
+    motion = MotionPath(tm, np.column_stack([scr, np.zeros(len(tm))]), scr, arc_length(scr), None)
+    tt = np.arange(0, 48 / FPS + 1e-9, 1 / 120.0)
+    timing = TimingPath.from_arrays(tt, at(1 + tt * FPS, new), 1.5, "synthetic")
+    corr = correspond("auto", motion, timing)
+    X, level = pen_frame(motion, timing, corr)
+    s_m, s_t = corr.dense
+    keys = follow_keys(motion, timing, corr.transform(timing.smooth), np.searchsorted(motion.t, old[1:-1] / FPS),
+                       np.asarray(s_m, float), np.maximum.accumulate(np.asarray(s_t, float)), raw=X, level=level)
+    assert keys.kind == ["turn"] * 3
+    assert np.max(np.abs(1 + keys.T * FPS - new[1:-1])) <= 0.05, 1 + keys.T * FPS
