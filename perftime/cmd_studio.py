@@ -37,7 +37,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("scene", metavar="SCENE", nargs="?", default=None,
                    help=f"the scene ({suffix_list()}; with --screenshot: copied into DIR/scene first; "
                         "default there: the bundled bouncing ball)")
-    p.add_argument("--target", metavar="NODE[@x,y,z]", default=None, help="node to perform (default: the one that moves most)")
+    p.add_argument("--target", metavar="NODE[@x,y,z]", default=None,
+                   help="node to perform (default: the one that moves most), or a channel whose values are performed: "
+                        "NODE:weights or a KHR_animation_pointer (default for an animation that moves no node: its "
+                        "first channel)")
     p.add_argument("--animation", metavar="NAME", default=None, help="which animation (default: the first)")
     p.add_argument("--device", metavar="URL", default=None,
                    help="input for takes: mouse: (default), hid://VID:PID, serial:///dev/ttyUSB0?protocol=isdv4, "
@@ -45,7 +48,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "tracing the path); 'perftime devices' lists what is attached")
     p.add_argument("--view", metavar="SPEC", default=None,
                    help="front, side, top, fit (the plane that fits the path best), orbit:AZ,EL (degrees) or a "
-                        "scene camera's name (default: front)")
+                        "scene camera's name (default: front; values, each axis filling the viewport, for a channel's values)")
     p.add_argument("--viewport", metavar="WxH", default="1280x720",
                    help="logical viewport the path is projected into and takes are stored in (default: 1280x720)")
     p.add_argument("--size", metavar="WxH", default="1400x880", help="initial window size (resizable; default 1400x880)")
@@ -121,7 +124,7 @@ def run(args: argparse.Namespace) -> int:
         raise UserError("no display: the studio needs a window (set DISPLAY, or try "
                         "'perftime studio --screenshot DIR' for a headless scripted session)")
     try:
-        session = Session(scene, target=args.target, animation=args.animation, view=args.view or "front",
+        session = Session(scene, target=args.target, animation=args.animation, view=args.view,
                           viewport=viewport, method=args.method)
     except StudioError as exc:
         raise UserError(str(exc)) from None

@@ -341,3 +341,16 @@ def test_a_pointer_channel_cannot_go_into_a_perftime_scene(tmp_path, capsys):
     code, out, err = run(["retime", cube, tmp_path / "c.csv", "--target", POINTER, "-o", tmp_path / "o.perftime.json"],
                          capsys)
     assert code == 2 and "does not hold" in err and len(err.strip().splitlines()) == 1
+
+
+def test_the_studio_opens_a_weights_only_scene_in_the_values_view(cube):
+    # the studio used to refuse it ("nothing in animation 'Square' moves": it only looked for moving nodes)
+    from perftime.studio.session import Session
+
+    s = Session(cube)
+    assert s.target_spec == "AnimatedMorphCube:weights" and not s.target.spatial
+    assert s.view_spec == "values" and s.view_specs()[0] == "values"
+    lo, hi = s.motion.screen.min(axis=0), s.motion.screen.max(axis=0)
+    assert np.all(hi - lo > 0.5 * np.array(s.viewport))  # each axis fills the viewport
+    s.set_view("front")  # a preset still shows the values as coordinates
+    assert s.view_spec == "front"

@@ -32,14 +32,14 @@ from typing import Any
 import numpy as np
 
 from capture.samples import performance_span
-from retime.camera import PRESETS, make_view
+from retime.camera import PRESETS, VALUES, make_view, view_spec_for
 from retime.correspondence import DEFAULT_METHOD, METHODS, Correspondence, correspond, feature_gap, sub_motion
 from retime.editing import CorrespondenceEditor
 from retime.errors import RetimeError
 from retime.paths import MotionPath, TimingPath, motion_path
 from retime.performance import Performance, PerformedAgainst, timing_path
 from retime.retime import RetimeOptions, RetimeResult, choose_target, parse_target, retime_animation
-from retime.scene import Target
+from retime.scene import ChannelRef, Target
 from retime.warp import TimeRange, TimeWarp
 from scenefiles import SceneFile, load_scene, save_scene
 
@@ -175,7 +175,7 @@ class Session:
         *,
         target: str | None = None,
         animation: str | None = None,
-        view: str = "front",
+        view: str | None = None,
         viewport: tuple[int, int] = (1280, 720),
         method: str = DEFAULT_METHOD,
         live_method: str = "minmax",
@@ -196,10 +196,20 @@ class Session:
         self.live_method = live_method
         self.n_samples = int(samples)
         self.candidates = self._candidates()
-        if not self.candidates:
+        if target:
+            self.target: Target = parse_target(self.scene, target)
+        elif self.candidates:
+            self.target = choose_target(self.scene, self.animation)
+        elif not any(c.spatial for c in self.animation.channels):  # weights or a material only, as retime does
+            c = self.animation.channels[0]
+            self.target = Target(c.node, channel=ChannelRef(c.node, c.path))
+        else:
             raise StudioError(f"{self.scene_path}: nothing in animation {self.animation.name!r} moves")
-        self.target: Target = parse_target(self.scene, target) if target else choose_target(self.scene, self.animation)
-        self.target_spec = target or self.scene.nodes[self.target.node].name
+        self.target_spec = target or self.target.spec(self.scene)
+        try:  # the default view: values for a channel's values, front for a point
+            view = view_spec_for(self.target, view, self.scene)
+        except RetimeError as exc:
+            raise StudioError(str(exc)) from None
         self.view_spec = view
         self._undo: list[State] = []
         self._redo: list[State] = []
@@ -229,8 +239,10 @@ class Session:
 
     def view_specs(self) -> list[str]:
         """Views to offer: presets, the suggested (best-fit plane) view, an orbit view, the scene's cameras."""
-        cams = [nd.name for nd in self.scene.nodes if nd.camera is not None]
         orbit = self.view_spec if self.view_spec.startswith("orbit:") else "orbit:30,20"
+        if not self.target.spatial:  # a channel's values: no camera sees them
+            return [VALUES] + list(PRESETS) + ["fit", orbit]
+        cams = [nd.name for nd in self.scene.nodes if nd.camera is not None]
         return list(PRESETS) + ["fit", orbit] + cams
 
     def view_factory(self, world: np.ndarray):
@@ -270,13 +282,19 @@ class Session:
         """Retarget (undoable: undo brings the old target back with its timing); the new one starts from its original timing."""
         if spec == self.target_spec:
             return
-        old_t, old_spec = self.target, self.target_spec
+        old_t, old_spec, old_view = self.target, self.target_spec, self.view_spec
         try:
             self.target = parse_target(self.scene, spec)
             self.target_spec = spec
+            # a view the new target cannot be seen in gives way to its default (values, or front for a point)
+            try:
+                keep = not (self.target.spatial and self.view_spec == VALUES)
+                self.view_spec = view_spec_for(self.target, self.view_spec if keep else None, self.scene)
+            except RetimeError:
+                self.view_spec = view_spec_for(self.target, None, self.scene)
             self._recompute_path()
         except (RetimeError, StudioError) as exc:
-            self.target, self.target_spec = old_t, old_spec
+            self.target, self.target_spec, self.view_spec = old_t, old_spec, old_view
             self._recompute_path()
             raise StudioError(f"target {spec!r}: {exc}") from None
         self._push(State(None, None, label=f"target {spec}"))
