@@ -458,11 +458,11 @@ def _ends_on_pen(take: _PenOnPath, ends: list[Anchor], holds: list[Anchor], inne
     # along the path from it: densely keyed (baked) animation has its next key a few pixels away, where
     # the pen has not yet clearly left the rest
     far = max(8.0 * max(2.0 * take.noise, 0.5), 0.02 * motion.size)
-    k_a = next((k for k, t in enumerate(inner_t)
-                if motion.arc[int(np.searchsorted(t_m, t))] - motion.arc[0] >= far), 0)
-    k_b = next((k for k in range(len(inner_t) - 1, -1, -1)
-                if motion.arc[-1] - motion.arc[min(int(np.searchsorted(t_m, inner_t[k])), n_m - 1)] >= far),
-               len(inner_t) - 1)
+    s_in = motion.arc[np.minimum(np.searchsorted(t_m, np.asarray(inner_t, dtype=np.float64)), n_m - 1)]
+    away_a = np.nonzero(s_in - motion.arc[0] >= far)[0]
+    away_b = np.nonzero(motion.arc[-1] - s_in >= far)[0]
+    k_a = int(away_a[0]) if away_a.size else 0
+    k_b = int(away_b[-1]) if away_b.size else len(inner_t) - 1
     j_a = int(np.searchsorted(T_p, inner_T[k_a])) if inner_T else j_first + (j_last - j_first) // 4
     i_a = int(np.searchsorted(t_m, inner_t[k_a])) if inner_t else n_m // 4
     j_b = int(np.searchsorted(T_p, inner_T[k_b])) if inner_T else j_last - (j_last - j_first) // 4

@@ -29,6 +29,8 @@ so it may be off by almost half a key spacing without changing a result.
 
 from __future__ import annotations
 
+import itertools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -195,10 +197,7 @@ def _peak_time(tt: np.ndarray, g: np.ndarray, level: float, size: float, brief: 
     if quiet is not None:
         l2, r2 = _run_above(g, jm, g[jm] - quiet)
         if r2 - l2 >= 6 and l2 > 0 and r2 < g.shape[0] - 1:
-            lev2 = g[jm] - quiet
-            a2 = tt[l2 - 1] + (lev2 - g[l2 - 1]) / (g[l2] - g[l2 - 1]) * (tt[l2] - tt[l2 - 1])
-            b2 = tt[r2] + (g[r2] - lev2) / (g[r2] - g[r2 + 1]) * (tt[r2 + 1] - tt[r2])
-            return 0.5 * float(a2 + b2)
+            return 0.5 * sum(_run_edges(tt, g, l2, r2, g[jm] - quiet))
     if b1 - b0 >= 8 and 0 < jm < g.shape[0] - 1:  # (fewer samples than that: a fit of the noise)
         x_tip, rms_tip = _tip_fit(tt[b0 : b1 + 1] - tt[jm], g[b0 : b1 + 1], jm - b0)
         # and only where the pen did not linger: a dwell is timed by its middle, however smooth
@@ -218,25 +217,46 @@ def _peak_time(tt: np.ndarray, g: np.ndarray, level: float, size: float, brief: 
         lev = g[jm] - lev_q
     if right - left <= 4 and 0 < jm < g.shape[0] - 1:
         return _vertex(tt[jm - 1 : jm + 2], g[jm - 1 : jm + 2])
+    t0, t1 = _run_edges(tt, g, left, right, lev)
+    return 0.5 * (t0 + t1)
+
+
+def _run_edges(tt: np.ndarray, g: np.ndarray, left: int, right: int, lev: float) -> tuple[float, float]:
+    """Times, seconds, at which ``g`` rises to ``lev`` into the run ``left..right`` and falls below it after.
+
+    Interpolated between the samples either side of each edge; an edge at
+    the first (last) sample is that sample's time.
+    """
     t0 = tt[left] if left == 0 else tt[left - 1] + (lev - g[left - 1]) / (g[left] - g[left - 1]) * (
         tt[left] - tt[left - 1])
     t1 = tt[right] if right == g.shape[0] - 1 else tt[right] + (g[right] - lev) / (
         g[right] - g[right + 1]) * (tt[right + 1] - tt[right])
-    return 0.5 * (t0 + t1)
+    return float(t0), float(t1)
+
+
+def _difference_noise(x: np.ndarray, order: int) -> float:
+    """Four robust sigmas of the sampling noise of ``x`` (n,) or (n, d), from its ``order``-th differences.
+
+    A smooth stroke sampled a few hundred times a second leaves its second
+    (at rest) or third (also through a turn) differences near zero, while
+    white noise of sigma ``s`` gives them a sigma of ``sqrt(C(2 order,
+    order)) s`` (6 for the second, 20 for the third, under the root); the
+    median absolute difference, over every axis, stands for it.  Units of
+    ``x``.
+    """
+    d = np.abs(np.diff(x, order, axis=0))
+    return 4.0 * float(np.median(d)) / (0.6745 * np.sqrt(float(math.comb(2 * order, order))))
 
 
 def _quiet_level(g: np.ndarray, level: float, size: float) -> float | None:
-    """Four sigmas of the sampling noise of ``g`` (from third differences), if far below ``level``; else None.
+    """:func:`_difference_noise` of ``g`` from third differences, if far below ``level``; else None.
 
-    Third differences of a smooth stroke sampled a few hundred times a
-    second are nearly zero, of white noise ``sqrt(20)`` sigmas: the
-    samples then show the pen itself, and a rest is the samples that
+    The samples then show the pen itself, and a rest is the samples that
     agree to within this.  Needs seven samples.
     """
     if g.shape[0] < 7:
         return None
-    d3 = np.diff(g, 3)
-    eps = max(4.0 * float(np.median(np.abs(d3))) / (0.6745 * np.sqrt(20.0)), 1e-12 * size)
+    eps = max(_difference_noise(g, 3), 1e-12 * size)
     return eps if eps < 0.1 * level else None
 
 
@@ -481,17 +501,16 @@ def _still_until(t: np.ndarray, X: np.ndarray, js: np.ndarray, rest_n: int, floo
                  least: int = 7) -> float | None:
     """Where a pen seen without noise first moves from its rest at ``js[0]`` (samples ``js`` in search order).
 
-    The rest's samples (the first ``rest_n``) must agree to within four
-    sigmas of the sampling noise (from their second differences), and
+    The rest's samples (the first ``rest_n``) must agree to within
+    :func:`_difference_noise` (from their second differences), and
     that must lie far below the shake ``floor`` (pixels): a real hand's
     tremor never passes.  Returns the time, seconds, at which the
     distance from the rest crosses that tolerance after at least
     ``least`` still samples, or None.
     """
-    d2 = np.abs(np.diff(X[js[:rest_n]], 2, axis=0))
-    if d2.size == 0:
+    if rest_n < 3:
         return None
-    eps = max(4.0 * float(np.median(d2)) / (0.6745 * np.sqrt(6.0)), 1e-9 * max(reach, 1.0))
+    eps = max(_difference_noise(X[js[:rest_n]], 2), 1e-9 * max(reach, 1.0))
     if not eps < 0.1 * floor:
         return None
     dist = np.linalg.norm(X[js] - X[js[0]], axis=1)
@@ -585,14 +604,14 @@ def onset_by_speed(
     if out is not None or not slide > 0:
         return out
     step = 1 if j_move >= j_rest else -1
-    t_rest, g0 = float(t[j_rest]), float(X[j_rest] @ direction)
-    k = 1
-    while True:
-        j = int(np.searchsorted(step * (t - t_rest), k * 0.5 * min_rest)) if step > 0 else \
-            int(j_rest - np.searchsorted(t_rest - t[j_rest::-1], k * 0.5 * min_rest))
-        k += 1
-        if not (min(j_rest, j_move) <= j <= max(j_rest, j_move)) or step * (float(t[j]) - t_rest) > slide:
+    js = np.arange(j_rest, j_move + step, step)
+    since = step * (t[js] - t[j_rest])  # seconds from the first candidate, in search order
+    g0 = float(X[j_rest] @ direction)
+    for k in itertools.count(1):
+        i = int(np.searchsorted(since, k * 0.5 * min_rest))
+        if i >= js.size or since[i] > slide:
             return None
+        j = int(js[i])
         if step * (float(X[j] @ direction) - g0) > 0.1 * reach:
             return None
         out = _onset_from(t, X, direction, j, j_move, reach, noise, min_rest, smooth)

@@ -386,11 +386,10 @@ def robust_match(
             as_drawn = run(_identity(M.shape[1]), False, False)[0]
         except CorrespondenceError:
             as_drawn = None
-        if as_drawn is not None:
-            ref95, ref_max = float(np.percentile(best.residual, 95)), float(best.residual.max())
-            if (float(np.percentile(as_drawn.residual, 95)) <= ref95 + max(cut_tolerance, ref95)
-                    and float(as_drawn.residual.max()) <= ref_max + max(cut_tolerance, 2.5 * ref_max)):
-                return as_drawn
+        if as_drawn is not None and _fits_as_well(
+                as_drawn, best, max(cut_tolerance, float(np.percentile(best.residual, 95))),
+                max(cut_tolerance, 2.5 * float(best.residual.max()))):
+            return as_drawn
     return _prefer_uncut(best, fit, starts[0], sk.s_orig[-1], open_start, open_end, cut_tolerance)
 
 
@@ -553,10 +552,14 @@ def _first_visit(X: np.ndarray, p: np.ndarray, radius: float) -> np.ndarray:
     return ok
 
 
-def _fits_as_well(dm: DenseMatch, ref: DenseMatch, tolerance: float) -> bool:
-    """Whether ``dm``'s residual is within ``tolerance`` of ``ref``'s at its 95th percentile and at its worst."""
+def _fits_as_well(dm: DenseMatch, ref: DenseMatch, tolerance: float, tolerance_max: float | None = None) -> bool:
+    """Whether ``dm``'s residual is within ``tolerance`` of ``ref``'s at its 95th percentile and at its worst.
+
+    ``tolerance_max``, when given, is the margin at the worst residual instead.
+    """
+    tol_max = tolerance if tolerance_max is None else tolerance_max
     return (float(np.percentile(dm.residual, 95)) <= float(np.percentile(ref.residual, 95)) + tolerance
-            and float(dm.residual.max()) <= float(ref.residual.max()) + tolerance)
+            and float(dm.residual.max()) <= float(ref.residual.max()) + tol_max)
 
 
 def _prefer_uncut(best: DenseMatch, fit: Callable[[Similarity, bool, bool], DenseMatch | None], whole: Similarity,
