@@ -204,7 +204,7 @@ def _edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: f
     ``by_speed``: read on the pen's speed (:func:`retime.follow.onset_by_speed`), else on its distance
     from the rest (:func:`retime.follow.rest_edge`).
     """
-    from retime.follow import crossings, key_directions, onset_by_speed, rest_edge
+    from retime.follow import crossings, key_directions, onset_by_speed, refine_onset, rest_edge
 
     if X is None:
         return None
@@ -224,12 +224,18 @@ def _edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: f
         if up.size and float(g[tt >= up[0]].max()) > max(3.0 * noise, 0.003 * motion.size):
             return float(up[0])
     if by_speed:  # (the start: a pen may land beside the point and glide onto it before it rests)
-        return onset_by_speed(timing.t, X, d, j_rest, j_move, reach, noise, slide=0.3)
-    e = rest_edge(timing.t, X, d, j_rest, j_move, reach, noise, strict=strict)
-    # a hand that creeps while it rests shows no still stretch; its speed still shows the onset
-    if e is not None or strict:  # (strict: an end, where a slow target traced exactly looks like a creeping pen)
-        return e
-    return onset_by_speed(timing.t, X, d, j_rest, j_move, reach, noise)
+        e = onset_by_speed(timing.t, X, d, j_rest, j_move, reach, noise, slide=0.3)
+    else:
+        e = rest_edge(timing.t, X, d, j_rest, j_move, reach, noise, strict=strict)
+        # a hand that creeps while it rests shows no still stretch; its speed still shows the onset
+        if e is None and not strict:  # (strict: an end, where a slow target traced exactly looks like a creeping pen)
+            e = onset_by_speed(timing.t, X, d, j_rest, j_move, reach, noise)
+    # read again on the raw samples, a minimum-jerk rise out of the rest; not at the end of the path, where the
+    # pen runs on past the point and settles back, so what follows the arrival is no rest at its level
+    if e is not None and not strict:
+        r = refine_onset(timing.t, X, d, e, j_rest, j_move, noise, reach)
+        e = e if r is None else r
+    return e
 
 
 def pairs_on_keys(motion: MotionPath, timing: TimingPath, corr: Correspondence, keys: list[Anchor]) -> None:

@@ -679,6 +679,100 @@ def _onset_from(t: np.ndarray, X: np.ndarray, direction: np.ndarray, j_rest: int
     return float(np.clip(t0, min(lim_a, lim_b), max(lim_a, lim_b)))
 
 
+def refine_onset(t: np.ndarray, X: np.ndarray, direction: np.ndarray, t_est: float, j_rest: int, j_move: int,
+                 noise: float, reach: float, before: float = 0.1, search: float = 0.06, power: float = 3.0,
+                 clear: float = 6.0) -> float | None:
+    """An onset read again on the pen's raw progress: a rest, then a minimum-jerk rise, fitted by least squares.
+
+    Out of a rest, a minimum-jerk movement covers ``10 D τ³ − …`` of its
+    distance ``D`` (``τ`` its fraction of the movement's duration), so near
+    the onset the progress grows like ``a (t − t0)³``.  The estimates from
+    speed (:func:`onset_by_speed`, which smooths the positions first) and
+    from thresholds (:func:`rest_edge`, which waits for the pen to leave its
+    shake) are late or early by however long an abrupt or a slow rise takes
+    to show through the smoothing or the threshold.  Here the progress
+    ``g`` along ``direction`` of the raw samples, from ``before`` seconds
+    before ``t_est`` until the pen is ``clear`` times its shake (at least
+    1 px, at most a tenth of ``reach``) on its way, is fitted by
+    ``c + a max(t − t0, 0)^power`` for every ``t0`` within ``search``
+    seconds of ``t_est`` (steps of a tenth of a sample); the shake averages
+    out over the samples.  The search is a trust region: a correction of
+    the first estimate's bias, a few smoothing widths at most (a best fit
+    at its edge is taken there; measured on the performer model, letting
+    it range over 0.15 s gave worse stops).
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        Sample times, seconds.
+    X : ndarray, shape (n, d)
+        Pen positions, pixels.
+    direction : ndarray, shape (d,)
+        Unit direction of the motion away from the rest, in search order
+        (for an arrival, the way back from the resting point).
+    t_est : float
+        The onset as estimated before, seconds.
+    j_rest, j_move : int
+        Samples where the pen rests and where it is well on its way (an
+        arrival: ``j_move < j_rest``, and the search runs backwards in time).
+    noise : float
+        The pen's shake, pixels (:func:`jitter_level`).
+    reach : float
+        Distance of the movement's first key, pixels.
+    before, search : float
+        Seconds of rest fitted, and how far from ``t_est`` the onset may move.
+    power : float
+        Exponent of the rise (3: minimum jerk).
+    clear : float
+        Where the fit ends: this many times ``noise`` from the rest.
+
+    Returns
+    -------
+    float or None
+        Seconds; None when the samples do not allow the fit (too few of
+        them, or no noise at all: the direct reading of
+        :func:`_still_until` is exact then).
+    """
+    step = 1 if j_move >= j_rest else -1
+    js = np.arange(j_rest, j_move + step, step)
+    if js.size < 8:
+        return None
+    tt = t[js]
+    u = step * (tt - t_est)  # seconds after the estimate, in search order
+    g = X[js] @ direction
+    rest = (u <= -0.02) & (u >= -before)
+    if int(np.sum(rest)) < 3:
+        return None
+    if float(np.ptp(g[rest])) <= 1e-9 * max(1.0, float(np.max(np.abs(g[rest])))):
+        return None
+    g0 = float(np.median(g[rest]))
+    clear_px = min(max(clear * noise, 1.0), max(0.1 * reach, 1.0))
+    away = np.nonzero((u > 0) & (g - g0 > clear_px))[0]
+    if away.size == 0:
+        return None
+    sel = (u >= -before) & (np.arange(js.size) <= int(away[0]))
+    if int(np.sum(sel & (u > 0))) < 2:
+        return None
+    uu, gg = u[sel], g[sel] - g0
+    dt = float(np.median(np.abs(np.diff(tt))))
+    cand = np.arange(-search, search + 1e-12, max(dt / 10.0, 1e-4))
+    # gg = c + a B for each candidate onset, B = max(uu - t0, 0)^power: closed-form least squares per row
+    B = np.maximum(uu[None, :] - cand[:, None], 0.0) ** power  # (candidates, samples)
+    N = uu.shape[0]
+    sb, sbb = B.sum(axis=1), (B * B).sum(axis=1)
+    sg, sbg = float(gg.sum()), B @ gg
+    det = N * sbb - sb * sb
+    ok = det > 1e-300
+    a = np.where(ok, (N * sbg - sb * sg) / np.where(ok, det, 1.0), 0.0)
+    c = (sg - a * sb) / N
+    res = ((gg[None, :] - c[:, None] - a[:, None] * B) ** 2).sum(axis=1)
+    res = np.where(ok & (a > 0), res, np.inf)
+    k = int(np.argmin(res))
+    if not np.isfinite(res[k]):
+        return None
+    return float(t_est + step * cand[k])
+
+
 def rest_edge(
     t: np.ndarray,
     X: np.ndarray,

@@ -215,3 +215,42 @@ def test_a_noiseless_slow_turn_is_read_at_its_tip_not_as_a_dwell():
                        np.asarray(s_m, float), np.maximum.accumulate(np.asarray(s_t, float)), raw=X, level=level)
     assert keys.kind == ["turn"] * 3
     assert np.max(np.abs(1 + keys.T * FPS - new[1:-1])) <= 0.05, 1 + keys.T * FPS
+
+
+def test_an_abrupt_start_is_read_on_the_raw_samples_not_through_the_smoothing():
+    # a key on every frame: the pen rests with its tremor, then is at 500 px/s within 20 ms; the speed's
+    # 15 ms smoothing spreads that rise back and its power fit extrapolated the onset 30 ms early (was:
+    # -0.74 frame); the minimum-jerk rise fitted to the raw progress finds it
+    err, case = _errors(_by_name("baked-1000keys"), "careful", 0)
+    assert case.take.key_kind[0] == "start"
+    assert abs(err[0]) <= 0.3, err[0]
+    err, _ = _errors(_by_name("bounce-400keys"), "careful", 2)  # (was: +0.59 frame, late)
+    assert abs(err[0]) <= 0.3, err[0]
+
+
+def test_a_slow_ease_into_a_hold_is_read_on_the_raw_samples():
+    # the pen's last submovement into a hold is as slow as its tremor: the speed's rise over the resting
+    # speed showed late (was: 2.69 frames late, careful)
+    err, case = _errors(_by_name("ease-final-hold"), "careful", 0)
+    q = list(case.take.key_kind).index("arrive")
+    assert abs(err[q]) <= 1.5, err[q]
+
+
+def test_refine_onset_finds_a_cubic_rise_in_noise():
+    from retime.follow import refine_onset
+
+    rng = np.random.default_rng(3)
+    t = np.arange(0.0, 0.6, 0.005)
+    t0 = 0.2717
+    g = 400.0 * np.maximum(t - t0, 0.0) ** 3 * 1e3 / 40.0
+    X = np.column_stack([g + rng.normal(0, 0.15, t.shape), rng.normal(0, 0.15, t.shape)])
+    # a first estimate 25 ms early (what a smoothed speed gives on an abrupt rise)
+    got = refine_onset(t, X, np.array([1.0, 0.0]), t0 - 0.025, 0, t.shape[0] - 1, 0.15, 50.0)
+    assert got is not None and abs(got - t0) <= 0.006, got
+    # an arrival: the same rise backwards in time, searched from the rest at the end
+    Xb = X[::-1].copy()
+    tb = t[-1] - t[::-1]
+    got = refine_onset(tb, Xb, np.array([1.0, 0.0]), tb[-1] - (t0 - 0.02), t.shape[0] - 1, 0, 0.15, 50.0)
+    assert got is not None and abs(got - (tb[-1] - t0)) <= 0.006, got
+    # no noise at all: nothing to refine (the direct reading is exact)
+    assert refine_onset(t, np.column_stack([g, 0 * g]), np.array([1.0, 0.0]), t0, 0, t.shape[0] - 1, 0.0, 50.0) is None
