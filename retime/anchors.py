@@ -201,10 +201,12 @@ def _edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: f
           j_move: int, arrive: bool, reach: float, by_speed: bool = False, strict: bool = False) -> float | None:
     """When the pen leaves (``arrive=False``) or reaches motion sample ``i``'s point, resting at ``j_rest``.
 
-    ``by_speed``: read on the pen's speed (:func:`retime.follow.onset_by_speed`), else on its distance
-    from the rest (:func:`retime.follow.rest_edge`).
+    ``by_speed``: read on the pen's speed (:func:`retime.stops.onset_by_speed`), else on its distance
+    from the rest (:func:`retime.stops.rest_edge`); either read again on the raw samples
+    (:func:`retime.stops.refine_onset`) except at the path's end.
     """
-    from retime.follow import crossings, key_directions, onset_by_speed, refine_onset, rest_edge
+    from retime.follow import crossings, key_directions
+    from retime.stops import onset_by_speed, refine_onset, rest_edge
 
     if X is None:
         return None
