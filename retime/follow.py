@@ -233,7 +233,7 @@ def _run_edges(tt: np.ndarray, g: np.ndarray, left: int, right: int, lev: float)
     return float(t0), float(t1)
 
 
-def _difference_noise(x: np.ndarray, order: int) -> float:
+def difference_noise(x: np.ndarray, order: int) -> float:
     """Four robust sigmas of the sampling noise of ``x`` (n,) or (n, d), from its ``order``-th differences.
 
     A smooth stroke sampled a few hundred times a second leaves its second
@@ -248,14 +248,14 @@ def _difference_noise(x: np.ndarray, order: int) -> float:
 
 
 def _quiet_level(g: np.ndarray, level: float, size: float) -> float | None:
-    """:func:`_difference_noise` of ``g`` from third differences, if far below ``level``; else None.
+    """:func:`difference_noise` of ``g`` from third differences, if far below ``level``; else None.
 
     The samples then show the pen itself, and a rest is the samples that
     agree to within this.  Needs seven samples.
     """
     if g.shape[0] < 7:
         return None
-    eps = max(_difference_noise(g, 3), 1e-12 * size)
+    eps = max(difference_noise(g, 3), 1e-12 * size)
     return eps if eps < 0.1 * level else None
 
 

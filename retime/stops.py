@@ -28,7 +28,7 @@ import itertools
 
 import numpy as np
 
-from retime.follow import _difference_noise
+from retime.follow import difference_noise
 
 
 def _still_until(t: np.ndarray, X: np.ndarray, js: np.ndarray, rest_n: int, floor: float, reach: float,
@@ -36,7 +36,7 @@ def _still_until(t: np.ndarray, X: np.ndarray, js: np.ndarray, rest_n: int, floo
     """Where a pen seen without noise first moves from its rest at ``js[0]`` (samples ``js`` in search order).
 
     The rest's samples (the first ``rest_n``) must agree to within
-    :func:`_difference_noise` (from their second differences), and
+    :func:`difference_noise` (from their second differences), and
     that must lie far below the shake ``floor`` (pixels): a real hand's
     tremor never passes.  Returns the time, seconds, at which the
     distance from the rest crosses that tolerance after at least
@@ -44,7 +44,7 @@ def _still_until(t: np.ndarray, X: np.ndarray, js: np.ndarray, rest_n: int, floo
     """
     if rest_n < 3:
         return None
-    eps = max(_difference_noise(X[js[:rest_n]], 2), 1e-9 * max(reach, 1.0))
+    eps = max(difference_noise(X[js[:rest_n]], 2), 1e-9 * max(reach, 1.0))
     if not eps < 0.1 * floor:
         return None
     dist = np.linalg.norm(X[js] - X[js[0]], axis=1)
