@@ -96,6 +96,48 @@ def key_directions(motion: MotionPath, idx: np.ndarray, reach: np.ndarray) -> tu
     return _unit(p - at(s - reach)), _unit(at(s + reach) - p)
 
 
+def _dense_corners(motion: MotionPath, key_idx: np.ndarray, s_key: np.ndarray, reach: np.ndarray, wide: float,
+                   cos_turn: float) -> tuple[np.ndarray, np.ndarray]:
+    """Keys closer together than a hand's corner: which one the pen turns at, and which it passes.
+
+    A hand turns a corner at its own scale (``wide`` pixels of arc either
+    side), whatever the keys do: with a key on every frame a corner spreads
+    over several keys, each of which turns only a little within the short
+    reach its neighbours leave (and one of them may turn sharply on a
+    sub-pixel wiggle).  Among consecutive keys within ``wide`` of each other
+    whose directions over ``wide`` turn by more than ``cos_turn`` says (a
+    cosine), the sharpest is the corner's turn and the others are passes.
+    Keys further apart are left to their own directions.
+
+    Returns
+    -------
+    turn, passed : ndarray of bool, shape (k,)
+    """
+    k = key_idx.shape[0]
+    turn, passed = np.zeros(k, dtype=bool), np.zeros(k, dtype=bool)
+    if not np.any(reach < wide):
+        return turn, passed
+    w_in, w_out = key_directions(motion, key_idx, np.full(k, wide))
+    wc = np.sum(w_in * w_out, axis=1)
+    sharp = (wc < cos_turn) & np.any(w_in, axis=1) & np.any(w_out, axis=1)
+    q = 0
+    while q < k:
+        if not sharp[q]:
+            q += 1
+            continue
+        r = q
+        while r + 1 < k and sharp[r + 1] and s_key[r + 1] - s_key[q] <= wide:
+            r += 1
+        if r > q or reach[q] < wide:
+            best = q + int(np.argmin(wc[q : r + 1]))
+            passed[q : r + 1] = True
+            passed[best] = False
+            turn[best] = True
+        q = r + 1
+    return turn, passed
+
+
+
 def _vertex(t: np.ndarray, g: np.ndarray) -> float:
     """Time of the vertex of the parabola through three samples (the middle one when it is flat)."""
     # the parabola through (x0, g0), (0, g1), (x2, g2) in closed form
@@ -348,6 +390,7 @@ def follow_keys(
     reach_rel: float = 0.01,
     turn_near_rel: float = 0.002,
     window_rel: float = 0.06,
+    corner_angle: float = 90.0,
 ) -> KeyTimes:
     """Performance time of each key: when the pen passed (or turned at) the key's point.
 
@@ -382,6 +425,11 @@ def follow_keys(
         Least half-width of a key's search window on the take, fraction of
         the path's size (the window is otherwise half the way to each
         neighbouring key).
+    corner_angle : float
+        Degrees: keys closer together than ``reach_rel`` of the path's size
+        whose directions over that reach turn by more than this (and
+        ``turn_angle``) make one corner, turned at its sharpest key
+        (:func:`_dense_corners`); the others are passes.
     turn_near_rel : float
         A turn key whose path, within half the way to its neighbours, runs
         on past the key's point (in the direction of the turn) by more than
@@ -415,6 +463,8 @@ def follow_keys(
     reach = np.maximum(np.minimum(reach_rel * size, 0.45 * gaps), 1e-9 * size)
     t_in, t_out = key_directions(motion, key_idx, reach)
     cos_turn = float(np.cos(np.deg2rad(turn_angle)))
+    dense_turn, dense_pass = _dense_corners(motion, key_idx, s_key, reach, reach_rel * size,
+                                            min(cos_turn, float(np.cos(np.deg2rad(corner_angle)))))
     if level is None:
         level = jitter_level(timing.t, aligned if raw is None else raw, size)
     T = np.empty(k)
@@ -430,7 +480,7 @@ def follow_keys(
         tt = T_all[a : b + 1]
         ti, to = t_in[q], t_out[q]
         moving_in, moving_out = bool(np.any(ti)), bool(np.any(to))
-        if moving_in and moving_out and float(ti @ to) < cos_turn:
+        if (moving_in and moving_out and float(ti @ to) < cos_turn and not dense_pass[q]) or dense_turn[q]:
             kinds.append(TURN)
             d = _unit(ti - to)
             # only half the way to the neighbouring keys, around the pen's closest approach (the wider window
@@ -442,6 +492,16 @@ def follow_keys(
                     & (sa <= s_near + 0.5 * (sig_ext[q + 2] - sig[q]) + 1e-9))
             ks = np.nonzero(keep)[0]
             h0, h1 = int(ks[0]), int(ks[-1]) + 1
+            if dense_turn[q]:
+                # the corner of keys closer together than the pen's dwell: the dwell and its hook around the
+                # turn, every sample within a few shakes of the key's point, count
+                jn = int(np.argmin(dd))
+                r_dw = 3.0 * level
+                if dd[jn] <= r_dw:
+                    out_lo = np.nonzero(dd[:jn] > r_dw)[0]
+                    out_hi = np.nonzero(dd[jn:] > r_dw)[0]
+                    h0 = min(h0, int(out_lo[-1]) + 1 if out_lo.size else 0)
+                    h1 = max(h1, jn + int(out_hi[0]) if out_hi.size else len(dd))
             if h1 - h0 < 5:
                 h0, h1 = max(0, h0 - 2), min(len(tt), h1 + 2)
             th, Xh = tt[h0:h1], Xr[h0:h1]

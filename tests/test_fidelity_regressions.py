@@ -254,3 +254,14 @@ def test_refine_onset_finds_a_cubic_rise_in_noise():
     assert got is not None and abs(got - (tb[-1] - t0)) <= 0.006, got
     # no noise at all: nothing to refine (the direct reading is exact)
     assert refine_onset(t, np.column_stack([g, 0 * g]), np.array([1.0, 0.0]), t0, 0, t.shape[0] - 1, 0.0, 50.0) is None
+
+
+@pytest.mark.parametrize("preset", ["careful", "sloppy"])
+def test_a_corner_spread_over_baked_keys_is_turned_once_at_its_sharpest_key(preset):
+    # a key on every frame: a corner spreads over several keys a pixel or less apart, each turning only a
+    # little within the reach its neighbours leave, while the pen dwells once, at the corner's sharpest
+    # point (was: the dwell read as passes, at its start; turn keys 0.83 frame median careful, 1.84 sloppy)
+    err, case = _errors(_by_name("baked-1000keys"), preset, 0)
+    q = np.nonzero(np.asarray(case.take.key_kind) == "turn")[0]
+    assert q.size >= 5
+    assert np.median(np.abs(err[q])) <= 0.3, err[q]
