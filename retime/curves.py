@@ -358,10 +358,50 @@ class Curve:
         """
         tt = np.atleast_1d(np.asarray(t, dtype=np.float64))
         n, d = self.values.shape
-        out = np.empty((tt.shape[0], d))
         if n == 1:
+            out = np.empty((tt.shape[0], d))
             out[:] = self.values[0]
             return out
+        from retime.jit import compiled
+
+        kernels = compiled(_build_eval_kernels)
+        if kernels is None:
+            return self._evaluate_numpy(tt)
+        locate, horner = kernels
+        times = self.times
+        # where each time falls (-1 before the keys, 1 after, 0 inside), its segment and its normalised time
+        where, k, u = locate(times, tt)
+        need_solve = self._segment_needs_solve()
+        if np.any(need_solve):
+            ns = (where == 0) & need_solve[k]
+            if np.any(ns):
+                kb = k[ns]
+                hb = times[kb + 1] - times[kb]
+                a = self.out_dt[kb] / hb
+                b = 1.0 + self.in_dt[kb + 1] / hb
+                u[ns] = solve_bezier_time(a, b, u[ns])
+        out = horner(np.ascontiguousarray(self._segment_coefficients()), self.values, where, k, u)
+        if self.kind == "quaternion":
+            idx = np.nonzero(where == 0)[0]
+            if idx.size:
+                out[idx] = self._quaternion_rows(out[idx], k[idx], u[idx])
+        return out
+
+    def _quaternion_rows(self, res: np.ndarray, k: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Inner rows of a quaternion curve: Bezier ones normalised, linear ones slerped (shape (m, 4))."""
+        kind_seg = self.interp[:-1][k]
+        m_bez = kind_seg == Interp.BEZIER
+        if np.any(m_bez):
+            res[m_bez] /= np.linalg.norm(res[m_bez], axis=1, keepdims=True)
+        m_lin = kind_seg == Interp.LINEAR
+        if np.any(m_lin):
+            res[m_lin] = slerp(self.values[k[m_lin]], self.values[k[m_lin] + 1], u[m_lin])
+        return res
+
+    def _evaluate_numpy(self, tt: np.ndarray) -> np.ndarray:
+        """:meth:`evaluate` without numba (times ``tt``, shape (m,), at least two keys): the same values."""
+        n, d = self.values.shape
+        out = np.empty((tt.shape[0], d))
         times = self.times
         seg = np.clip(np.searchsorted(times, tt, side="right") - 1, 0, n - 2)
         before = tt <= times[0]
@@ -376,14 +416,6 @@ class Curve:
         t0 = times[k]
         h = times[k + 1] - t0
         u = (tt[idx] - t0) / h
-        seg_kind = self.interp[:-1]
-        if self.kind == "quaternion" or np.any(seg_kind == Interp.LINEAR):
-            kind_seg = seg_kind[k]
-        else:
-            kind_seg = None
-        # per segment (n-1 of them): polynomial coefficients in the Bezier parameter, then one gather
-        coef = self._segment_coefficients()
-        c = coef[k]  # (m, 4, d)
         need_solve = self._segment_needs_solve()
         if np.any(need_solve):
             ns = need_solve[k]
@@ -394,16 +426,19 @@ class Curve:
                 b = 1.0 + self.in_dt[kb + 1] / hb
                 u = u.copy()
                 u[ns] = solve_bezier_time(a, b, u[ns])
+        # per segment (n-1 of them): polynomial coefficients in the Bezier parameter, then one gather of
+        # each power's coefficients (contiguous, shape (m, d)) and Horner's rule
+        coef = self._segment_coefficients()
         ss = u[:, None]
-        res = ((c[:, 3] * ss + c[:, 2]) * ss + c[:, 1]) * ss + c[:, 0]
-        if kind_seg is not None:
-            if self.kind == "quaternion":
-                m_bez = kind_seg == Interp.BEZIER
-                if np.any(m_bez):
-                    res[m_bez] /= np.linalg.norm(res[m_bez], axis=1, keepdims=True)
-                m_lin = kind_seg == Interp.LINEAR
-                if np.any(m_lin):
-                    res[m_lin] = slerp(self.values[k[m_lin]], self.values[k[m_lin] + 1], u[m_lin])
+        res = coef[:, 3][k]
+        res *= ss
+        res += coef[:, 2][k]
+        res *= ss
+        res += coef[:, 1][k]
+        res *= ss
+        res += coef[:, 0][k]
+        if self.kind == "quaternion":
+            res = self._quaternion_rows(res, k, u)
         out[idx] = res
         return out
 
@@ -608,6 +643,63 @@ def _build_solve_kernel():
         return x
 
     return njit_cached(kernel)
+
+
+def _build_eval_kernels():
+    """:meth:`Curve.evaluate`'s two passes compiled with numba (:func:`retime.jit.compiled`).
+
+    ``locate(times, tt)`` finds each time's segment as ``np.searchsorted``
+    does and its normalised time ``u = (t - t_k) / (t_{k+1} - t_k)``;
+    ``horner(coef, values, where, k, s)`` evaluates each segment's cubic
+    ``((c3 s + c2) s + c1) s + c0`` and holds the end values outside the
+    keys.  The same arithmetic in the same order as the numpy path, so the
+    same values bit for bit; only the temporaries go.
+    """
+    from retime.jit import njit_cached
+
+    def locate(times, tt):
+        m = tt.shape[0]
+        n = times.shape[0]
+        where = np.zeros(m, dtype=np.int8)
+        k = np.zeros(m, dtype=np.int64)
+        u = np.zeros(m)
+        seg = np.searchsorted(times, tt, side="right") - 1
+        t_first = times[0]
+        t_last = times[n - 1]
+        for i in range(m):
+            x = tt[i]
+            if x <= t_first:
+                where[i] = -1
+            elif x >= t_last:
+                where[i] = 1
+            else:
+                j = min(max(seg[i], 0), n - 2)
+                k[i] = j
+                t0 = times[j]
+                u[i] = (x - t0) / (times[j + 1] - t0)
+        return where, k, u
+
+    def horner(coef, values, where, k, s):
+        m = where.shape[0]
+        d = values.shape[1]
+        last = values.shape[0] - 1
+        out = np.empty((m, d))
+        for i in range(m):
+            w = where[i]
+            if w < 0:
+                for c in range(d):
+                    out[i, c] = values[0, c]
+            elif w > 0:
+                for c in range(d):
+                    out[i, c] = values[last, c]
+            else:
+                j = k[i]
+                si = s[i]
+                for c in range(d):
+                    out[i, c] = ((coef[j, 3, c] * si + coef[j, 2, c]) * si + coef[j, 1, c]) * si + coef[j, 0, c]
+        return out
+
+    return njit_cached(locate), njit_cached(horner)
 
 
 def slerp(q0: np.ndarray, q1: np.ndarray, u: np.ndarray) -> np.ndarray:
