@@ -11,6 +11,7 @@ calls it is :mod:`retime.retime`.
 
 from __future__ import annotations
 
+from bisect import bisect_left
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -44,10 +45,13 @@ def _interp(x: np.ndarray | float, xp: np.ndarray, fp: np.ndarray) -> np.ndarray
     return np.interp(np.atleast_1d(np.asarray(x, dtype=np.float64)), xp, fp)
 
 
+def _old_start(a: Anchor) -> float:
+    return a.t0
+
+
 def _insert(anchors: list[Anchor], a: Anchor, gap: float) -> bool:
     """Insert ``a`` keeping anchors ordered and apart in old and new time; False if it conflicts."""
-    olds = [x.t0 for x in anchors]
-    k = int(np.searchsorted(olds, a.t0))
+    k = bisect_left(anchors, a.t0, key=_old_start)  # anchors are kept in order of old time
     prev = anchors[k - 1] if k > 0 else None
     nxt = anchors[k] if k < len(anchors) else None
     if prev is not None and not (a.t0 > prev.t1 and a.T0 >= prev.T1 + gap):
@@ -84,17 +88,112 @@ def _arc_map(q: np.ndarray, a: Anchor, b: Anchor, motion: MotionPath, timing: Ti
 def desired_times(q: np.ndarray, anchors: list[Anchor], motion: MotionPath, timing: TimingPath) -> np.ndarray:
     """Performance times (from its first sample) of old times ``q`` under the anchors.
 
+    Inside an anchor's span old time maps linearly onto its performance
+    span; between two anchors by relative arc length (:func:`_arc_map`);
+    before the first and after the last with slope 1.
+
     Parameters
     ----------
     q : ndarray, shape (m,)
         Old animation times, seconds, within the motion path's range.
+    anchors : list of Anchor
+        In order of old time, apart (each ends before the next begins), as
+        :func:`build_anchors` makes them.
 
     Returns
     -------
     ndarray, shape (m,)
-        Seconds of performance time.
+        Seconds of performance time (NaN for a NaN ``q``).
     """
     q = np.asarray(q, dtype=np.float64)
+    t0 = np.array([a.t0 for a in anchors], dtype=np.float64)
+    t1 = np.array([a.t1 for a in anchors], dtype=np.float64)
+    if q.ndim != 1 or not (np.all(t0 <= t1) and np.all(t1[:-1] < t0[1:])):
+        return _desired_times_loop(q, anchors, motion, timing)
+    T0 = np.array([a.T0 for a in anchors], dtype=np.float64)
+    T1 = np.array([a.T1 for a in anchors], dtype=np.float64)
+    out = np.full(q.shape, np.nan)
+    # the anchor at or before each time; each time is inside it, in the gap after it, or before the first
+    j = np.searchsorted(t0, q, side="right") - 1
+    jc = np.maximum(j, 0)
+    inside = (j >= 0) & (q <= t1[jc])
+    if np.any(inside):
+        ji, qi = j[inside], q[inside]
+        span = t1[ji] - t0[ji]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lin = T0[ji] + (qi - t0[ji]) / span * (T1[ji] - T0[ji])
+        out[inside] = np.where(span == 0, T0[ji], lin)
+    last = len(anchors) - 1
+    between = (j >= 0) & (j < last) & (q > t1[jc])
+    if np.any(between):
+        out[between] = _arc_map_gaps(q[between], j[between], t0, t1, T0, T1, motion, timing)
+    before = q < t0[0]
+    out[before] = T0[0] + (q[before] - t0[0])
+    after = q > t1[last]
+    out[after] = T1[last] + (q[after] - t1[last])
+    return out
+
+
+def _arc_map_gaps(q: np.ndarray, g: np.ndarray, t0: np.ndarray, t1: np.ndarray, T0: np.ndarray, T1: np.ndarray,
+                  motion: MotionPath, timing: TimingPath) -> np.ndarray:
+    """:func:`_arc_map` for times ``q`` (shape (m,)) each in the gap after anchor ``g`` (shape (m,)), all at once.
+
+    ``t0, t1, T0, T1`` are the anchors' spans, shape (A,), seconds.  The
+    same arithmetic as :func:`_arc_map`, element by element, so the same
+    values: only the per-gap interpolation through the take stays a loop
+    (one ``np.interp`` per gap).
+    """
+    a_t1, b_t0 = t1[g], t0[g + 1]
+    a_T1, b_T0 = T1[g], T0[g + 1]
+    frac_t = (q - a_t1) / (b_t0 - a_t1)
+    # arc length of the motion path at the gaps' ends and at the times
+    gaps = np.unique(g)
+    s_end = np.interp(t1[gaps], motion.t, motion.arc)
+    s_start = np.interp(t0[gaps + 1], motion.t, motion.arc)
+    k = np.searchsorted(gaps, g)
+    sa, sb = s_end[k], s_start[k]
+    u = frac_t.copy()
+    moves = ~(sb - sa <= _EPS * max(motion.arc[-1], 1e-300))
+    if np.any(moves):
+        um = (np.interp(q[moves], motion.t, motion.arc) - sa[moves]) / (sb[moves] - sa[moves])
+        u[moves] = (1 - _EPS) * um + _EPS * frac_t[moves]
+    span_new = b_T0 - a_T1
+    sig_a_g = np.interp(T1[gaps], timing.t, timing.arc)
+    sig_b_g = np.interp(T0[gaps + 1], timing.t, timing.arc)
+    out = a_T1 + u * span_new
+    run = np.nonzero(~(sig_b_g - sig_a_g <= _EPS * max(timing.arc[-1], 1e-300)))[0]
+    if run.size == 0:
+        return out
+    # the take between each gap's ends: [its start, the samples strictly inside, its end], laid end to end
+    gr = gaps[run]
+    aT1, bT0 = T1[gr], T0[gr + 1]
+    sig_a, sig_b = sig_a_g[run], sig_b_g[run]
+    i0 = np.searchsorted(timing.t, aT1, side="right")
+    i1 = np.searchsorted(timing.t, bT0, side="left")
+    lengths = np.maximum(i1 - i0, 0) + 2
+    first = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+    last = first + lengths - 1
+    gid = np.repeat(np.arange(run.size), lengths)
+    src = np.clip(np.arange(gid.size) - first[gid] + (i0 - 1)[gid], 0, len(timing.t) - 1)
+    Ts, ss = timing.t[src], timing.arc[src]
+    Ts[first], Ts[last] = aT1, bT0
+    ss[first], ss[last] = sig_a, sig_b
+    ra, rT = sig_a[gid], aT1[gid]
+    gg = (ss - ra) / ((sig_b - sig_a)[gid])
+    gg = (1 - _EPS) * gg + _EPS * (Ts - rT) / ((bT0 - aT1)[gid])
+    # the times of each gap, grouped
+    order = np.argsort(g, kind="stable")
+    bounds = np.searchsorted(g[order], gaps, side="left").tolist() + [len(g)]
+    first_l, last_l = first.tolist(), (last + 1).tolist()
+    for n, r in enumerate(run.tolist()):
+        at = order[bounds[r] : bounds[r + 1]]
+        lo, hi = first_l[n], last_l[n]
+        out[at] = np.interp(u[at], gg[lo:hi], Ts[lo:hi])
+    return out
+
+
+def _desired_times_loop(q: np.ndarray, anchors: list[Anchor], motion: MotionPath, timing: TimingPath) -> np.ndarray:
+    """:func:`desired_times` anchor by anchor, for anchors out of order or overlapping (later ones win)."""
     out = np.full(q.shape, np.nan)
     for a in anchors:
         m = (q >= a.t0) & (q <= a.t1)

@@ -41,3 +41,41 @@ def test_compiled_curve_evaluation_is_the_numpy_path_bit_for_bit(seed):
         got = c.evaluate(q)
         assert got.shape == want.shape
         assert np.array_equal(got, want, equal_nan=True)
+
+
+def _paths(rng: np.random.Generator):
+    """A motion path and a take with still stretches (flat arc), as desired_times reads them (t and arc)."""
+    from retime.paths import MotionPath, TimingPath, arc_length
+
+    n = 400
+    t = np.sort(rng.uniform(0, 10, n))
+    t[0], t[-1] = 0.0, 10.0
+    step = rng.uniform(0, 1, n - 1) * (rng.random(n - 1) < 0.8)
+    arc = np.concatenate([[0.0], np.cumsum(step)])
+    motion = MotionPath(t, np.zeros((n, 3)), np.zeros((n, 2)), arc, None)  # type: ignore[arg-type]
+    T = np.linspace(0, 8, 900)
+    xy = np.cumsum(rng.normal(0, 1, (900, 2)) * (rng.random((900, 1)) < 0.7), axis=0)
+    timing = TimingPath(T, xy, xy, arc_length(xy))
+    return motion, timing
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_vectorised_desired_times_is_the_anchor_loop_bit_for_bit(seed):
+    """desired_times maps every gap at once; the anchor-by-anchor loop it replaced must give the same times."""
+    from retime.anchors import Anchor, _desired_times_loop, desired_times
+
+    rng = np.random.default_rng(seed)
+    motion, timing = _paths(rng)
+    for _ in range(30):
+        k = int(rng.integers(2, 25))
+        old = np.sort(rng.choice(motion.t[1:-1], 2 * k, replace=False))
+        new = np.sort(rng.uniform(0, 8, 2 * k))
+        span = rng.random(k) < 0.3  # some holds, the rest points
+        anchors = [Anchor(float(old[2 * i]), float(old[2 * i + 1] if span[i] else old[2 * i]), float(new[2 * i]),
+                          float(new[2 * i + 1] if span[i] else new[2 * i]), "hold" if span[i] else "feature")
+                   for i in range(k)]
+        ends = np.array([[a.t0, a.t1] for a in anchors]).ravel()
+        q = np.concatenate([rng.uniform(-1, 11, 200), ends, motion.t[rng.integers(0, 400, 50)], [np.nan]])
+        want = _desired_times_loop(q, anchors, motion, timing)
+        got = desired_times(q, anchors, motion, timing)
+        assert np.array_equal(got, want, equal_nan=True)
