@@ -36,7 +36,7 @@ from retime.camera import View
 from retime.correspondence import DEFAULT_METHOD, Correspondence, correspond, feature_gap
 from retime.errors import RetimeError
 from retime.options import RetimeOptions
-from retime.paths import MotionPath, TimingPath, motion_path
+from retime.paths import MotionPath, TimingPath, motion_path, row_norms
 from retime.performance import Performance, timing_path
 from retime.scene import Animation, Channel, Scene, Target, parse_target_spec
 from retime.take3d import match3d_correspondence
@@ -259,11 +259,14 @@ def knot_mask(times: np.ndarray, driving: list[Channel]) -> np.ndarray:
 
 def strictly_increasing(x: np.ndarray, gap: float) -> np.ndarray:
     """``x`` (shape (m,), seconds) with each value raised to at least ``gap`` after its predecessor."""
-    y = x.copy()
-    for i in range(1, y.shape[0]):
-        if y[i] < y[i - 1] + gap:
-            y[i] = y[i - 1] + gap
-    return y
+    y = np.array(x, dtype=np.float64)
+    if y.shape[0] < 2 or np.all(y[1:] >= y[:-1] + gap):
+        return y  # nothing to raise (the loop below would leave every value)
+    v = y.tolist()  # the same double arithmetic on Python floats, without numpy's per-element cost
+    for i in range(1, len(v)):
+        if v[i] < v[i - 1] + gap:
+            v[i] = v[i - 1] + gap
+    return np.array(v, dtype=np.float64)
 
 
 def effective_gap(opts: RetimeOptions) -> float:
@@ -449,8 +452,8 @@ def path_deviation(new_scene: Scene, new_anim: Animation, target: Target, warp: 
     deviation: dict = {"measured": measure, "path_size_world": size, "samples": int(motion.t.shape[0])}
     if measure:
         new_world = new_scene.world_points(target, warp(motion.t), new_anim)
-        dev_world = np.linalg.norm(new_world - motion.world, axis=1)
-        dev_px = np.linalg.norm(motion.view.project(new_world) - motion.screen, axis=1)
+        dev_world = row_norms(new_world - motion.world)
+        dev_px = row_norms(motion.view.project(new_world) - motion.screen)
         deviation.update(
             max_world=float(dev_world.max()),
             max_pixels=float(dev_px.max()),
@@ -530,9 +533,10 @@ def apply_warp(
         new_ch = replace(ch, curve=curve)
         new_channels.append(new_ch)
         by_id[id(ch)] = new_ch
-        follows = ~np.isin(ch.curve.times, knots)
-        for i in range(ch.curve.n_keys):
-            keys.append(KeyChange(ch.label(scene), i, float(ch.curve.times[i]), float(nt[i]), bool(follows[i])))
+        follows = (~np.isin(ch.curve.times, knots)).tolist()
+        label = ch.label(scene)
+        keys.extend(KeyChange(label, i, old, new, f)
+                    for i, (old, new, f) in enumerate(zip(ch.curve.times.tolist(), nt.tolist(), follows)))
     new_anim = Animation(animation.name, [by_id.get(id(c), c) for c in animation.channels])
     new_scene = replace(
         scene, animations=[new_anim if a is animation else a for a in scene.animations], meta=dict(scene.meta)

@@ -79,3 +79,38 @@ def test_vectorised_desired_times_is_the_anchor_loop_bit_for_bit(seed):
         want = _desired_times_loop(q, anchors, motion, timing)
         got = desired_times(q, anchors, motion, timing)
         assert np.array_equal(got, want, equal_nan=True)
+
+
+@pytest.mark.parametrize("k", [1, 2, 3, 4, 9])
+def test_row_norms_and_extent_are_numpys_bit_for_bit(k):
+    """retime.paths.row_norms sums a column at a time; np.linalg.norm(axis=1) must give the same lengths."""
+    from retime.paths import extent, row_norms
+
+    rng = np.random.default_rng(k)
+    v = rng.normal(size=(5000, k)) * rng.uniform(1e-6, 1e6, (5000, 1))
+    v[:5] = 0.0
+    assert np.array_equal(row_norms(v), np.linalg.norm(v, axis=1))
+    assert np.array_equal(row_norms(v[::3]), np.linalg.norm(v[::3], axis=1))
+    assert np.array_equal(extent(v), v.max(axis=0) - v.min(axis=0))
+
+
+def test_strictly_increasing_is_the_element_loop():
+    """strictly_increasing raises each value to a gap after its predecessor, as the plain loop does."""
+    from retime.retime import strictly_increasing
+
+    def loop(x, gap):
+        y = x.copy()
+        for i in range(1, y.shape[0]):
+            if y[i] < y[i - 1] + gap:
+                y[i] = y[i - 1] + gap
+        return y
+
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        n = int(rng.integers(0, 40))
+        x = np.cumsum(rng.uniform(-0.2, 1.0, n)) * rng.uniform(0.1, 100)
+        if n and rng.random() < 0.2:
+            x[rng.integers(0, n)] = np.nan
+        gap = float(rng.choice([0.0, 1e-9, 0.01, 1 / 24, 0.5]))
+        got, want = strictly_increasing(x, gap), loop(x, gap)
+        assert got.dtype == want.dtype and np.array_equal(got, want, equal_nan=True)
