@@ -367,11 +367,13 @@ class Curve:
         kernels = compiled(_build_eval_kernels)
         if kernels is None:
             return self._evaluate_numpy(tt)
-        locate, horner = kernels
+        locate, horner, direct = kernels
         times = self.times
+        need_solve = self._segment_needs_solve()
+        if self.kind != "quaternion" and not np.any(need_solve):
+            return direct(times, np.ascontiguousarray(self._segment_coefficients()), self.values, tt)
         # where each time falls (-1 before the keys, 1 after, 0 inside), its segment and its normalised time
         where, k, u = locate(times, tt)
-        need_solve = self._segment_needs_solve()
         if np.any(need_solve):
             ns = (where == 0) & need_solve[k]
             if np.any(ns):
@@ -646,16 +648,38 @@ def _build_solve_kernel():
 
 
 def _build_eval_kernels():
-    """:meth:`Curve.evaluate`'s two passes compiled with numba (:func:`retime.jit.compiled`).
+    """:meth:`Curve.evaluate` compiled with numba (:func:`retime.jit.compiled`): three kernels.
 
-    ``locate(times, tt)`` finds each time's segment as ``np.searchsorted``
-    does and its normalised time ``u = (t - t_k) / (t_{k+1} - t_k)``;
+    ``locate(times, tt)`` finds each time's segment ``k`` as
+    ``np.searchsorted(times, t, side="right") - 1`` does (trying the
+    previous time's segment and the next one first: times usually come in
+    order) and its normalised time ``u = (t - t_k) / (t_{k+1} - t_k)``;
     ``horner(coef, values, where, k, s)`` evaluates each segment's cubic
     ``((c3 s + c2) s + c1) s + c0`` and holds the end values outside the
-    keys.  The same arithmetic in the same order as the numpy path, so the
-    same values bit for bit; only the temporaries go.
+    keys; ``direct(times, coef, values, tt)`` is the two at once, for
+    curves whose every segment has ``s = u`` (no Bezier time solve).  The
+    same arithmetic in the same order as the numpy path, so the same values
+    bit for bit; only the temporaries go.
     """
     from retime.jit import njit_cached
+
+    def segment(times, x, j):
+        # the largest j with times[j] <= x, for times[0] < x < times[-1] (keys strictly increasing)
+        n = times.shape[0]
+        if times[j] <= x and x < times[j + 1]:
+            return j
+        if j + 2 < n and times[j + 1] <= x and x < times[j + 2]:
+            return j + 1
+        lo, hi = 0, n
+        while lo < hi:
+            mid = (lo + hi) >> 1
+            if times[mid] > x:
+                hi = mid
+            else:
+                lo = mid + 1
+        return min(max(lo - 1, 0), n - 2)
+
+    segment = njit_cached(segment)
 
     def locate(times, tt):
         m = tt.shape[0]
@@ -663,17 +687,20 @@ def _build_eval_kernels():
         where = np.zeros(m, dtype=np.int8)
         k = np.zeros(m, dtype=np.int64)
         u = np.zeros(m)
-        seg = np.searchsorted(times, tt, side="right") - 1
         t_first = times[0]
         t_last = times[n - 1]
+        j = 0
         for i in range(m):
             x = tt[i]
             if x <= t_first:
                 where[i] = -1
             elif x >= t_last:
                 where[i] = 1
+            elif x != x:  # NaN: numpy's search puts it after every key
+                k[i] = n - 2
+                u[i] = x
             else:
-                j = min(max(seg[i], 0), n - 2)
+                j = segment(times, x, j)
                 k[i] = j
                 t0 = times[j]
                 u[i] = (x - t0) / (times[j + 1] - t0)
@@ -699,7 +726,36 @@ def _build_eval_kernels():
                     out[i, c] = ((coef[j, 3, c] * si + coef[j, 2, c]) * si + coef[j, 1, c]) * si + coef[j, 0, c]
         return out
 
-    return njit_cached(locate), njit_cached(horner)
+    def direct(times, coef, values, tt):
+        m = tt.shape[0]
+        n = times.shape[0]
+        d = values.shape[1]
+        out = np.empty((m, d))
+        t_first = times[0]
+        t_last = times[n - 1]
+        j = 0
+        for i in range(m):
+            x = tt[i]
+            if x <= t_first:
+                for c in range(d):
+                    out[i, c] = values[0, c]
+            elif x >= t_last:
+                for c in range(d):
+                    out[i, c] = values[n - 1, c]
+            else:
+                if x != x:
+                    jj = n - 2
+                    si = x
+                else:
+                    j = segment(times, x, j)
+                    jj = j
+                    t0 = times[j]
+                    si = (x - t0) / (times[j + 1] - t0)
+                for c in range(d):
+                    out[i, c] = ((coef[jj, 3, c] * si + coef[jj, 2, c]) * si + coef[jj, 1, c]) * si + coef[jj, 0, c]
+        return out
+
+    return njit_cached(locate), njit_cached(horner), njit_cached(direct)
 
 
 def slerp(q0: np.ndarray, q1: np.ndarray, u: np.ndarray) -> np.ndarray:
