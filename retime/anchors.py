@@ -335,19 +335,26 @@ def pairs_on_keys(motion: MotionPath, timing: TimingPath, corr: Correspondence, 
     """Move the correspondences that sit on keys to the take sample nearest each key's followed time.
 
     So the numbers a user sees on the take are where the keys' times come
-    from (to within half a sample); pinned pairs and the ends stay.
+    from (to within half a sample); pinned pairs and the ends stay.  A pair
+    moves only where it stays strictly between its neighbours (the one
+    before as already moved).
     """
-    at = {float(a.t0): a.T0 for a in keys}
     pairs = corr.pairs
-    for k in range(1, len(pairs) - 1):
-        p = pairs[k]
-        T = at.get(float(motion.t[p.motion]))
-        if T is None or p.pinned:
-            continue
-        j = int(np.clip(np.searchsorted(timing.t, T), 1, len(timing.t) - 1))
-        j = j if abs(timing.t[j] - T) <= abs(timing.t[j - 1] - T) else j - 1
-        if pairs[k - 1].timing < j < pairs[k + 1].timing:
-            pairs[k] = replace(p, timing=j)
+    if len(pairs) < 3 or not keys:
+        return
+    at = {float(a.t0): a.T0 for a in keys}
+    t_pair = motion.t[np.array([p.motion for p in pairs[1:-1]], dtype=np.intp)].tolist()
+    cand = [k for k, tp in enumerate(t_pair, start=1) if tp in at and not pairs[k].pinned]
+    if not cand:
+        return
+    T = np.array([at[t_pair[k - 1]] for k in cand], dtype=np.float64)
+    # the take sample nearest each followed time (the later one on a tie), all at once
+    n = len(timing.t)
+    j = np.clip(np.searchsorted(timing.t, T), 1, n - 1)
+    j = np.where(np.abs(timing.t[j] - T) <= np.abs(timing.t[j - 1] - T), j, j - 1).tolist()
+    for k, jk in zip(cand, j):
+        if pairs[k - 1].timing < jk < pairs[k + 1].timing:
+            pairs[k] = replace(pairs[k], timing=jk)
 
 
 @dataclass

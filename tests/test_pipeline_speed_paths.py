@@ -114,3 +114,44 @@ def test_strictly_increasing_is_the_element_loop():
         gap = float(rng.choice([0.0, 1e-9, 0.01, 1 / 24, 0.5]))
         got, want = strictly_increasing(x, gap), loop(x, gap)
         assert got.dtype == want.dtype and np.array_equal(got, want, equal_nan=True)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_pairs_on_keys_is_the_pair_by_pair_loop(seed):
+    """pairs_on_keys finds every key's take sample at once; the moves must be the pair-by-pair loop's."""
+    from dataclasses import replace
+
+    from retime.anchors import Anchor, pairs_on_keys
+    from retime.pairs import Correspondence, Pair
+
+    def loop(motion, timing, pairs, keys):
+        at = {float(a.t0): a.T0 for a in keys}
+        for k in range(1, len(pairs) - 1):
+            p = pairs[k]
+            T = at.get(float(motion.t[p.motion]))
+            if T is None or p.pinned:
+                continue
+            j = int(np.clip(np.searchsorted(timing.t, T), 1, len(timing.t) - 1))
+            j = j if abs(timing.t[j] - T) <= abs(timing.t[j - 1] - T) else j - 1
+            if pairs[k - 1].timing < j < pairs[k + 1].timing:
+                pairs[k] = replace(p, timing=j)
+
+    rng = np.random.default_rng(seed)
+    motion, timing = _paths(rng)
+    moved = 0
+    for _ in range(40):
+        m = int(rng.integers(2, 40))
+        mi = np.sort(rng.choice(np.arange(1, 399), m, replace=False))
+        ti = np.sort(rng.choice(np.arange(1, 899), m, replace=False))
+        pairs = [Pair(0, 0, 0)] + [Pair(int(a), int(b), 1, pinned=bool(rng.random() < 0.1)) for a, b in zip(mi, ti)]
+        pairs.append(Pair(399, 899, 0))
+        on = rng.random(m) < 0.6
+        keys = [Anchor(float(motion.t[i]), float(motion.t[i]), float(T), float(T), "key")
+                for i, T in zip(mi[on], timing.t[ti[on]] + rng.normal(0, 0.05, int(on.sum())))]
+        want = list(pairs)
+        loop(motion, timing, want, keys)
+        corr = Correspondence(list(pairs), "auto")
+        pairs_on_keys(motion, timing, corr, keys)
+        assert corr.pairs == want
+        moved += sum(a != b for a, b in zip(pairs, want))
+    assert moved > 0
