@@ -246,6 +246,15 @@ class Curve:
             meta=dict(self.meta),
         )
 
+    def _clone(self) -> "Curve":
+        """:meth:`copy` without converting and checking the arrays again (they were when this curve was made)."""
+        c = object.__new__(type(self))
+        c.__dict__.update(self.__dict__)
+        for name in ("times", "values", "interp", "in_dt", "in_dv", "out_dt", "out_dv", "mode", "joined"):
+            setattr(c, name, getattr(self, name).copy())
+        c.meta = dict(self.meta)
+        return c
+
     # ------------------------------------------------------------ properties
     @property
     def n_keys(self) -> int:
@@ -509,7 +518,7 @@ class Curve:
             raise CurveError(f"retimed: new_times has shape {nt.shape}, expected {self.times.shape}")
         if self.n_keys > 1 and not np.all(np.diff(nt) > 0):
             raise CurveError("retimed: new key times must be strictly increasing")
-        c = self.copy()
+        c = self._clone()
         c.times = nt
         bez = self.interp == Interp.BEZIER
         uses_out = bez.copy()

@@ -508,13 +508,20 @@ def apply_warp(
     RetimeError
         ``warp`` has a knot where no knot may be; ``--snap`` without ``--fps``.
     """
+    key_times, knot_ok = warp_knots(scene, animation, target)
+    return _apply_warp(scene, animation, target, warp, opts, motion, measure,
+                       scene.target_channels(target, animation), key_times, knot_ok)
+
+
+def _apply_warp(scene: Scene, animation: Animation, target: Target, warp: TimeWarp, opts: RetimeOptions | None,
+                motion: MotionPath, measure: bool, chans: list[Channel], key_times: np.ndarray,
+                knot_ok: np.ndarray) -> AppliedWarp:
+    """:func:`apply_warp` given the target's channels and :func:`warp_knots` (when the caller has them)."""
     opts = opts or RetimeOptions()
     gap = effective_gap(opts)
-    key_times, knot_ok = warp_knots(scene, animation, target)
     knots = key_times[knot_ok]
     _check_free_knots(warp, key_times, knots)
     notes: list[str] = []
-    chans = scene.target_channels(target, animation)
     new_channels: list[Channel] = []
     keys: list[KeyChange] = []
     by_id = {}
@@ -619,7 +626,7 @@ def retime_animation(
         raise RetimeError("only one key time can move freely; nothing to retime")
     warp = TimeWarp(knots, new_knots)
 
-    applied = apply_warp(scene, animation, target, warp, opts, motion=motion, measure=measure)
+    applied = _apply_warp(scene, animation, target, warp, opts, motion, measure, chans, key_times, knot_ok)
     notes.extend(applied.notes)
     return RetimeResult(
         applied.scene, applied.animation, applied.channels, warp, motion, timing, corr, anchors, applied.keys,
