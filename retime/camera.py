@@ -147,8 +147,9 @@ def _framed(name: str, R: np.ndarray, world_path: np.ndarray, width: int, height
         Fraction of the viewport left empty on each side.
     """
     cam = np.asarray(world_path, dtype=np.float64) @ R.T
-    lo = cam.min(axis=0)
-    hi = cam.max(axis=0)
+    # a column at a time: the same values, many times faster than numpy's min(axis=0) over 3 columns
+    lo = np.array([cam[:, i].min() for i in range(cam.shape[1])])
+    hi = np.array([cam[:, i].max() for i in range(cam.shape[1])])
     centre = (lo + hi) / 2
     ext = np.maximum(hi - lo, 1e-12)
     usable_w = width * (1 - 2 * margin)
