@@ -236,12 +236,13 @@ class TimingPath:
             raise PerformanceError(f"{name}: {t.shape[0]} sample(s); a performance needs at least two")
         if not (np.all(np.isfinite(t)) and np.all(np.isfinite(xy))):
             raise PerformanceError(f"{name}: NaN or infinite values; every t, x, y must be a finite number")
-        if np.any(np.diff(t) < 0):
-            k = int(np.argmax(np.diff(t) < 0))
+        dt = np.diff(t)
+        if np.any(dt < 0):
+            k = int(np.argmax(dt < 0))
             raise PerformanceError(f"{name}: time goes backwards at sample {k + 1} ({t[k]} s then {t[k + 1]} s)")
-        if np.any(np.diff(t) == 0):
+        if np.any(dt == 0):
             # samples sharing a timestamp: keep the last one of each
-            keep = np.concatenate([np.diff(t) > 0, [True]])
+            keep = np.concatenate([dt > 0, [True]])
             t, xy = t[keep], xy[keep]
             if t.shape[0] < 2:
                 raise PerformanceError(f"{name}: fewer than two distinct sample times")
