@@ -29,12 +29,14 @@ so it may be off by almost half a key spacing without changing a result.
 
 from __future__ import annotations
 
+import importlib
 import itertools
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from retime.jit import compiled
 from retime.paths import MotionPath, TimingPath
 
 PASS, TURN = "pass", "turn"
@@ -418,10 +420,13 @@ def follow_keys(
     cos_turn = float(np.cos(np.deg2rad(turn_angle)))
     if level is None:
         level = jitter_level(timing.t, aligned if raw is None else raw, size)
-    T = np.empty(k)
-    dist = np.empty(k)
-    kinds: list[str] = []
-    for q in range(k):
+    T, dist, kinds, todo = np.empty(k), np.empty(k), [PASS] * k, range(k)
+    kernels = compiled(importlib.import_module, "retime.follow_kernels")  # (None without numba)
+    if kernels is not None:  # every key in one compiled call, the loop's own arithmetic; a key it leaves is read below
+        T, dist, kinds, todo = kernels.read_keys(
+            motion.screen, motion.arc, aligned, aligned if raw is None else raw, T_all, arc_t, key_idx, j_lo, j_hi,
+            t_in, t_out, sig, sig_ext, s_key, s_ext, s_motion, s_timing, cos_turn, level, size, turn_near_rel)
+    for q in todo:
         a, b = int(j_lo[q]), int(j_hi[q])
         if b - a < 2:
             a, b = max(0, a - 1), min(n - 1, b + 1)
@@ -432,7 +437,7 @@ def follow_keys(
         ti, to = t_in[q], t_out[q]
         moving_in, moving_out = bool(np.any(ti)), bool(np.any(to))
         if moving_in and moving_out and float(ti @ to) < cos_turn:
-            kinds.append(TURN)
+            kinds[q] = TURN
             d = _unit(ti - to)
             # only half the way to the neighbouring keys, around the pen's closest approach (the wider window
             # that allows for the coarse map's error would reach the next turn, further along the same way)
@@ -468,7 +473,7 @@ def follow_keys(
                     s_tip = float(np.interp(T[q], th, sh))
                     T[q] = float(np.interp(s_tip + rate * ds, sh, th))
         else:
-            kinds.append(PASS)
+            kinds[q] = PASS
             d = _unit(ti + to) if (moving_in or moving_out) else np.zeros(2)
             cr = crossings((X - P) @ d, tt, 0.0, True) if np.any(d) else np.zeros(0)
             if cr.size:

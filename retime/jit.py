@@ -46,6 +46,38 @@ def njit_cached(fn: Callable[..., Any]) -> Callable[..., Any]:
         return numba.njit(nogil=True)(fn)
 
 
+_FMA: Any = None
+
+
+def fused_multiply_add() -> Callable[[float, float, float], float]:
+    """``fma(a, b, c)``: ``a * b + c`` rounded once, callable in a compiled kernel (LLVM's ``llvm.fma``).
+
+    numba has no ``math.fma`` before Python 3.13.  BLAS kernels fuse their
+    multiply-adds, so a kernel that must give a numpy product's very bits does
+    the same.  Only to be called when :func:`numba_available` (when a kernel
+    module is imported, inside a ``build`` given to :func:`compiled`).
+    """
+    global _FMA
+    if _FMA is None:
+        from llvmlite import ir
+        from numba.core import types
+        from numba.extending import intrinsic
+
+        @intrinsic
+        def fma(typingctx, a, b, c):  # pragma: no cover - compiled
+            sig = types.float64(types.float64, types.float64, types.float64)
+
+            def codegen(context, builder, signature, args):
+                d = ir.DoubleType()
+                fn = builder.module.declare_intrinsic("llvm.fma", [d], ir.FunctionType(d, [d, d, d]))
+                return builder.call(fn, args)
+
+            return sig, codegen
+
+        _FMA = fma
+    return _FMA
+
+
 def compiled(build: Callable[..., T], *args: Any) -> T | None:
     """``build(*args)``, once per process, when numba is installed; None without numba.
 
@@ -79,4 +111,4 @@ def without_numba() -> Iterator[None]:
         _OFF -= 1
 
 
-__all__ = ["numba_available", "njit_cached", "compiled", "without_numba"]
+__all__ = ["numba_available", "njit_cached", "fused_multiply_add", "compiled", "without_numba"]

@@ -1,0 +1,742 @@
+"""numba kernels of :func:`retime.follow.follow_keys`: every key's reading in one call.
+
+Module-level functions so that numba's on-disk cache holds them (see
+:mod:`retime.slope_kernels`).  Imported only when numba is available
+(:func:`retime.jit.compiled`); :mod:`retime.follow` holds the numpy
+fallback, and documents what each step computes.
+
+The kernels give the fallback's results bit for bit (on the machine whose
+numpy they were checked against), so they reproduce numpy's arithmetic, not
+only its mathematics:
+
+- ``np.interp``: numpy's search (the last sample at or below ``x``) and its
+  formula, with its fallbacks where the slope is not finite;
+- sums (``sum``, ``mean``, ``std``) in numpy's pairwise order;
+  ``np.median`` as the mean of the middle order statistics;
+- ``(n, 2) @ (2,)``, ``(n, 3) @ (3,)``, ``A.T @ A`` and ``A.T @ y`` for a
+  ``(n, 3)`` matrix, ``(41, n) @ (n,)``, and the 1-D dot product, in the
+  order (and with the fused multiply-adds) of OpenBLAS's kernels
+  (``dgemv_t``/``dgemv_n``/``dsyrk`` of OpenBLAS 0.3.x for Haswell and later);
+- ``np.einsum("kn,kn->k")`` in the order of numpy's baseline (SSE, two lanes)
+  sum-of-products loop.
+
+Where that order is not reproduced (``A.T @ A`` over more than 384 rows,
+``(41, n) @ (n,)`` over 2,048 or more) the kernel reports the key as not
+read, and :func:`retime.follow.follow_keys` reads it with numpy.  Off that
+machine's BLAS a result may differ in the last bits; the tests compare the
+two paths to 1e-9 s.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from retime.jit import fused_multiply_add, njit_cached
+
+# a key's reading, as the kernel reports it
+OK, NUMPY = 0, 1  # read; left to the numpy path (an order of summation not reproduced here)
+
+_SYRK_MAX = 384  # rows of A.T @ A that OpenBLAS sums in one block (one chain of multiply-adds)
+_GEMV_T_MAX = 2048  # columns of a (41, n) @ (n,) product that OpenBLAS's dgemv_t sums in one block
+
+_fma = fused_multiply_add()  # a * b + c rounded once, as OpenBLAS's kernels compute it
+
+
+@njit_cached
+def _pmax(a, b):  # pragma: no cover - compiled
+    # Python's max(a, b): a unless b is greater
+    return b if b > a else a
+
+
+@njit_cached
+def _pmin(a, b):  # pragma: no cover - compiled
+    # Python's min(a, b): a unless b is smaller
+    return b if b < a else a
+
+
+@njit_cached
+def _pblock(a, lo, n):  # pragma: no cover - compiled
+    # numpy's pairwise sum (DOUBLE_pairwise_sum) of a[lo:lo + n], n <= 128: eight running sums
+    if n < 8:
+        res = 0.0
+        for i in range(lo, lo + n):
+            res += a[i]
+        return res
+    r0 = a[lo]
+    r1 = a[lo + 1]
+    r2 = a[lo + 2]
+    r3 = a[lo + 3]
+    r4 = a[lo + 4]
+    r5 = a[lo + 5]
+    r6 = a[lo + 6]
+    r7 = a[lo + 7]
+    i = 8
+    end = n - n % 8
+    while i < end:
+        r0 += a[lo + i]
+        r1 += a[lo + i + 1]
+        r2 += a[lo + i + 2]
+        r3 += a[lo + i + 3]
+        r4 += a[lo + i + 4]
+        r5 += a[lo + i + 5]
+        r6 += a[lo + i + 6]
+        r7 += a[lo + i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[lo + i]
+        i += 1
+    return res
+
+
+@njit_cached
+def _psum(a, lo, n):  # pragma: no cover - compiled
+    # numpy's pairwise sum of a[lo:lo + n]: halves (a multiple of 8 first) summed apart down to 128, then
+    # added; the recursion walked with a stack (a cached numba function may not call itself)
+    if n <= 128:
+        return _pblock(a, lo, n)
+    st_lo = np.empty(64, np.int64)
+    st_n = np.empty(64, np.int64)
+    st_ph = np.zeros(64, np.int64)
+    vals = np.empty(64)
+    top = 0
+    nv = 0
+    st_lo[0] = lo
+    st_n[0] = n
+    st_ph[0] = 0
+    while top >= 0:
+        m = st_n[top]
+        if m <= 128:
+            vals[nv] = _pblock(a, st_lo[top], m)
+            nv += 1
+            top -= 1
+            continue
+        n2 = m // 2
+        n2 -= n2 % 8
+        ph = st_ph[top]
+        if ph == 2:  # both halves summed: left + right
+            vals[nv - 2] = vals[nv - 2] + vals[nv - 1]
+            nv -= 1
+            top -= 1
+            continue
+        st_ph[top] = ph + 1
+        l0 = st_lo[top]
+        top += 1
+        st_ph[top] = 0
+        if ph == 0:
+            st_lo[top] = l0
+            st_n[top] = n2
+        else:
+            st_lo[top] = l0 + n2
+            st_n[top] = m - n2
+    return vals[0]
+
+
+@njit_cached
+def _sum(a):  # pragma: no cover - compiled
+    # np.sum of a 1-D array (the reduction starts from 0)
+    return 0.0 + _psum(a, 0, a.shape[0])
+
+
+@njit_cached
+def _interp(x, xp, fp):  # pragma: no cover - compiled
+    # np.interp(x, xp, fp) for one x, xp non-decreasing (numpy's arr_interp)
+    n = xp.shape[0]
+    if x != x:
+        return x
+    if n == 1:
+        return fp[0]
+    if x > xp[n - 1]:
+        return fp[n - 1]
+    if x < xp[0]:
+        return fp[0]
+    # the last sample at or below x (numpy's binary_search_with_guess, on sorted samples)
+    lo, hi = 0, n
+    while lo < hi:
+        mid = lo + ((hi - lo) >> 1)
+        if x >= xp[mid]:
+            lo = mid + 1
+        else:
+            hi = mid
+    j = lo - 1
+    if j == n - 1:
+        return fp[j]
+    if xp[j] == x:
+        return fp[j]
+    slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
+    r = slope * (x - xp[j]) + fp[j]
+    if r != r:
+        r = slope * (x - xp[j + 1]) + fp[j + 1]
+        if r != r and fp[j] == fp[j + 1]:
+            r = fp[j]
+    return r
+
+
+@njit_cached
+def _searchsorted_left(a, v):  # pragma: no cover - compiled
+    lo, hi = 0, a.shape[0]
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if a[mid] < v:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@njit_cached
+def _searchsorted_right(a, v):  # pragma: no cover - compiled
+    lo, hi = 0, a.shape[0]
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if v < a[mid]:
+            hi = mid
+        else:
+            lo = mid + 1
+    return lo
+
+
+@njit_cached
+def _dot2(x0, x1, y0, y1):  # pragma: no cover - compiled
+    # the 1-D dot product of two 2-vectors (OpenBLAS ddot)
+    return _fma(x1, y1, x0 * y0)
+
+
+@njit_cached
+def _project(X, P, d, out):  # pragma: no cover - compiled
+    # (X - P) @ d for X (m, 2): OpenBLAS dgemv_t with two columns (a single row: the dot product)
+    m = X.shape[0]
+    if m == 1:
+        out[0] = _dot2(X[0, 0] - P[0], X[0, 1] - P[1], d[0], d[1])
+        return
+    for i in range(m):
+        out[i] = _fma(X[i, 0] - P[0], d[0], (X[i, 1] - P[1]) * d[1])
+
+
+@njit_cached
+def _dist(X, P, out):  # pragma: no cover - compiled
+    # np.linalg.norm(X - P, axis=1)
+    for i in range(X.shape[0]):
+        u = X[i, 0] - P[0]
+        v = X[i, 1] - P[1]
+        out[i] = math.sqrt(u * u + v * v)
+
+
+@njit_cached
+def _unit2(v0, v1):  # pragma: no cover - compiled
+    # retime.follow._unit of one 2-vector
+    n = math.sqrt(v0 * v0 + v1 * v1)
+    if not n > 0:
+        n = 1.0
+    return v0 / n, v1 / n
+
+
+@njit_cached
+def _run_above(g, j, lev):  # pragma: no cover - compiled
+    left = 0
+    for i in range(j - 1, -1, -1):
+        if not g[i] >= lev:
+            left = i + 1
+            break
+    n = g.shape[0]
+    right = n - 1
+    for i in range(j + 1, n):
+        if not g[i] >= lev:
+            right = i - 1
+            break
+    return left, right
+
+
+@njit_cached
+def _run_edges(tt, g, left, right, lev):  # pragma: no cover - compiled
+    if left == 0:
+        t0 = tt[left]
+    else:
+        t0 = tt[left - 1] + (lev - g[left - 1]) / (g[left] - g[left - 1]) * (tt[left] - tt[left - 1])
+    if right == g.shape[0] - 1:
+        t1 = tt[right]
+    else:
+        t1 = tt[right] + (g[right] - lev) / (g[right] - g[right + 1]) * (tt[right + 1] - tt[right])
+    return t0, t1
+
+
+@njit_cached
+def _median(d):  # pragma: no cover - compiled
+    s = np.sort(d)
+    n = s.shape[0]
+    if n % 2 == 1:
+        return (0.0 + s[n // 2]) / 1.0
+    return ((0.0 + s[n // 2 - 1]) + s[n // 2]) / 2.0
+
+
+@njit_cached
+def _quiet_level(g, level, size):  # pragma: no cover - compiled
+    # retime.follow._quiet_level (third differences); -1.0 for None
+    n = g.shape[0]
+    if n < 7:
+        return -1.0
+    d = np.empty(n - 3)
+    for i in range(n - 3):
+        d1a = g[i + 1] - g[i]
+        d1b = g[i + 2] - g[i + 1]
+        d1c = g[i + 3] - g[i + 2]
+        d2a = d1b - d1a
+        d2b = d1c - d1b
+        d[i] = abs(d2b - d2a)
+    noise = 4.0 * _median(d) / (0.6745 * math.sqrt(20.0))
+    eps = _pmax(noise, 1e-12 * size)
+    return eps if eps < 0.1 * level else -1.0
+
+
+@njit_cached
+def _vertex(t0, t1, t2, g0, g1, g2):  # pragma: no cover - compiled
+    x0, x2 = t0 - t1, t2 - t1
+    den = x0 * x2 * (x0 - x2)
+    if den == 0:
+        return t1
+    a = (x2 * (g0 - g1) - x0 * (g2 - g1)) / den
+    b = (x0 * x0 * (g2 - g1) - x2 * x2 * (g0 - g1)) / den
+    if not a < 0:
+        return t1
+    v = -b / (2 * a)
+    return t1 + min(max(v, x0), x2)
+
+
+@njit_cached
+def _einsum_rows(L, out):  # pragma: no cover - compiled
+    # np.einsum("kn,kn->k", L, L): numpy's baseline loop, two lanes, four vectors a step, no fused adds
+    K, n = L.shape
+    for k in range(K):
+        a0 = 0.0
+        a1 = 0.0
+        i = 0
+        while n - i >= 8:
+            a0 = L[k, i] * L[k, i] + (L[k, i + 2] * L[k, i + 2] + (L[k, i + 4] * L[k, i + 4]
+                                                                 + (L[k, i + 6] * L[k, i + 6] + a0)))
+            a1 = L[k, i + 1] * L[k, i + 1] + (L[k, i + 3] * L[k, i + 3] + (L[k, i + 5] * L[k, i + 5]
+                                                                         + (L[k, i + 7] * L[k, i + 7] + a1)))
+            i += 8
+        while i < n:
+            a0 = L[k, i] * L[k, i] + a0
+            if i + 1 < n:
+                a1 = L[k, i + 1] * L[k, i + 1] + a1
+            else:
+                a1 = 0.0 * 0.0 + a1
+            i += 2
+        out[k] = (a0 + a1) + 0.0
+
+
+@njit_cached
+def _gemv_rows(L, y, out):  # pragma: no cover - compiled
+    # L @ y for L (K, n): OpenBLAS dgemv_t (rows in groups of four by its 4x4 kernel: four lanes of fused
+    # multiply-adds each; the last rows by its 4x1 kernel: two pairs of lanes, separate products; the last
+    # n % 4 columns added in C)
+    K, n = L.shape
+    NB = n & -4
+    groups = K >> 2
+    for k in range(K):
+        s = 0.0
+        if NB > 0:
+            if k < 4 * groups:
+                l0 = 0.0
+                l1 = 0.0
+                l2 = 0.0
+                l3 = 0.0
+                for i in range(0, NB, 4):
+                    l0 = _fma(L[k, i], y[i], l0)
+                    l1 = _fma(L[k, i + 1], y[i + 1], l1)
+                    l2 = _fma(L[k, i + 2], y[i + 2], l2)
+                    l3 = _fma(L[k, i + 3], y[i + 3], l3)
+                s = (l0 + l2) + (l1 + l3)
+            else:
+                p0 = 0.0
+                p1 = 0.0
+                q0 = 0.0
+                q1 = 0.0
+                i = 0
+                if NB & 2:
+                    q0 = L[k, 0] * y[0]
+                    q1 = L[k, 1] * y[1]
+                    i = 2
+                while i < NB:
+                    p0 = p0 + L[k, i] * y[i]
+                    p1 = p1 + L[k, i + 1] * y[i + 1]
+                    q0 = q0 + L[k, i + 2] * y[i + 2]
+                    q1 = q1 + L[k, i + 3] * y[i + 3]
+                    i += 4
+                s = (p0 + q0) + (p1 + q1)
+        m3 = n - NB
+        if m3 == 3:
+            s = s + _fma(L[k, NB + 2], y[NB + 2], _fma(L[k, NB], y[NB], L[k, NB + 1] * y[NB + 1]))
+        elif m3 == 2:
+            s = s + _fma(L[k, NB], y[NB], L[k, NB + 1] * y[NB + 1])
+        elif m3 == 1:
+            s = _fma(L[k, NB], y[NB], s)
+        out[k] = s
+
+
+@njit_cached
+def _tip_fit(x, y, jm):  # pragma: no cover - compiled
+    # retime.follow._tip_fit
+    n = x.shape[0]
+    lo = x[max(jm - 1, 0)]
+    hi = x[min(jm + 1, n - 1)]
+    x0 = np.empty(41)
+    delta = hi - lo
+    step = delta / 40
+    for i in range(41):
+        if step == 0:
+            x0[i] = (i / 40) * delta + lo
+        else:
+            x0[i] = i * step + lo
+    x0[40] = hi
+    best_x = x[jm]
+    best_r = np.inf
+    ul = np.empty((41, n))
+    ur = np.empty((41, n))
+    mean = _sum(y) / n
+    yc = np.empty(n)
+    for i in range(n):
+        yc[i] = y[i] - mean
+    Sl = np.empty(41)
+    Sr = np.empty(41)
+    Sll = np.empty(41)
+    Srr = np.empty(41)
+    Sly = np.empty(41)
+    Sry = np.empty(41)
+    res = np.empty((41, n))
+    rms = np.empty(41)
+    ca = np.empty(41)
+    cb = np.empty(41)
+    for p in (1, 2):
+        for k in range(41):
+            for i in range(n):
+                u = max(x0[k] - x[i], 0.0)
+                v = max(x[i] - x0[k], 0.0)
+                if p == 2:
+                    u = u * u
+                    v = v * v
+                ul[k, i] = u
+                ur[k, i] = v
+            Sl[k] = 0.0 + _psum(ul[k], 0, n)
+            Sr[k] = 0.0 + _psum(ur[k], 0, n)
+        _einsum_rows(ul, Sll)
+        _einsum_rows(ur, Srr)
+        _gemv_rows(ul, yc, Sly)
+        _gemv_rows(ur, yc, Sry)
+        for k in range(41):
+            wl = Sl[k] / Sll[k] if Sll[k] > 0 else 0.0
+            wr = Sr[k] / Srr[k] if Srr[k] > 0 else 0.0
+            c = (-wl * Sly[k] - wr * Sry[k]) / max(n - wl * Sl[k] - wr * Sr[k], 1e-300)
+            a = (c * Sl[k] - Sly[k]) / Sll[k] if Sll[k] > 0 else 0.0
+            b = (c * Sr[k] - Sry[k]) / Srr[k] if Srr[k] > 0 else 0.0
+            for i in range(n):
+                res[k, i] = c - a * ul[k, i] - b * ur[k, i] - yc[i]
+            ca[k] = a
+            cb[k] = b
+        _einsum_rows(res, Sll)
+        r_min = np.inf
+        for k in range(41):
+            r = math.sqrt(Sll[k] / n)
+            if not (ca[k] >= 0 and cb[k] >= 0):
+                r = np.inf
+            rms[k] = r
+            if r < r_min or r != r:  # (numpy's min is nan if any is)
+                r_min = r if r_min == r_min else r_min
+        if not math.isfinite(r_min):
+            continue
+        tie = r_min * (1.0 + 1e-9) + 1e-300
+        kb = -1
+        db = 0.0
+        for k in range(41):
+            if rms[k] <= tie:
+                dk = abs(x0[k] - x[jm])
+                if kb < 0 or dk < db:
+                    kb = k
+                    db = dk
+        if rms[kb] < best_r:
+            best_x = x0[kb]
+            best_r = rms[kb]
+    return best_x, best_r
+
+
+@njit_cached
+def _shake(x, y):  # pragma: no cover - compiled
+    # 3 std of the residual of the least-squares parabola through (x, y), as retime.follow._peak_time
+    # computes it: V.T @ V (OpenBLAS dsyrk: one chain of fused multiply-adds per entry), V.T @ y (dgemv_n's
+    # three-row loop), LAPACK's dgesv (numba's np.linalg.solve), V @ coef (dgemv_t, three columns)
+    m = x.shape[0]
+    A = np.zeros((3, 3))
+    rhs = np.zeros(3)
+    for i in range(3):
+        for j in range(3):
+            acc = 0.0
+            for k in range(m):
+                vi = x[k] * x[k] if i == 0 else (x[k] if i == 1 else 1.0)
+                vj = x[k] * x[k] if j == 0 else (x[k] if j == 1 else 1.0)
+                acc = _fma(vi, vj, acc)
+            A[i, j] = acc + (1e-18 if i == j else 0.0)
+        t = 0.0
+        k = 0
+        while k < (m & -4):
+            v0 = x[k] * x[k] if i == 0 else (x[k] if i == 1 else 1.0)
+            v1 = x[k + 1] * x[k + 1] if i == 0 else (x[k + 1] if i == 1 else 1.0)
+            v2 = x[k + 2] * x[k + 2] if i == 0 else (x[k + 2] if i == 1 else 1.0)
+            v3 = x[k + 3] * x[k + 3] if i == 0 else (x[k + 3] if i == 1 else 1.0)
+            t += _fma(v0, y[k], v1 * y[k + 1])
+            t += _fma(v2, y[k + 2], v3 * y[k + 3])
+            k += 4
+        while k < m:
+            v0 = x[k] * x[k] if i == 0 else (x[k] if i == 1 else 1.0)
+            t = _fma(v0, y[k], t)
+            k += 1
+        rhs[i] = t
+    coef = np.linalg.solve(A, rhs)
+    r = np.empty(m)
+    for k in range(m):
+        fit = _fma(1.0, coef[2], _fma(x[k] * x[k], coef[0], x[k] * coef[1]))
+        r[k] = y[k] - fit
+    mean = _sum(r) / m
+    for k in range(m):
+        e = r[k] - mean
+        r[k] = e * e
+    return 3.0 * math.sqrt(_sum(r) / m)
+
+
+@njit_cached
+def _peak_time(tt, g, level, size, brief):  # pragma: no cover - compiled
+    # retime.follow._peak_time; the second value is OK or NUMPY
+    n = g.shape[0]
+    jm = 0
+    for i in range(1, n):
+        if g[i] > g[jm]:
+            jm = i
+    left, right = _run_above(g, jm, g[jm] - level)
+    w = max(right - left, 2)
+    a0, a1 = max(0, left - w), min(n - 1, right + w)
+    lev = g[jm] - level
+    t0_, t1_ = _run_above(g, jm, g[jm] - _pmin(level, 2.0))
+    b0, b1 = max(0, t0_ - 2), min(n - 1, t1_ + 2)
+    quiet = _quiet_level(g[t0_:t1_ + 1], level, size)
+    if quiet >= 0.0:
+        l2, r2 = _run_above(g, jm, g[jm] - quiet)
+        if r2 - l2 >= 6 and l2 > 0 and r2 < n - 1:
+            e0, e1 = _run_edges(tt, g, l2, r2, g[jm] - quiet)
+            return 0.5 * (e0 + e1), OK
+    if b1 - b0 >= 8 and 0 < jm < n - 1:
+        if b1 + 1 - b0 >= _GEMV_T_MAX:
+            return 0.0, NUMPY
+        x = tt[b0:b1 + 1] - tt[jm]
+        x_tip, rms_tip = _tip_fit(x, g[b0:b1 + 1], jm - b0)
+        if (rms_tip <= 0.05 * level and tt[t1_] - tt[t0_] <= brief) or (quiet >= 0.0 and rms_tip <= 0.01 * level):
+            return tt[jm] + x_tip, OK
+    if a1 - a0 >= 4:
+        if a1 + 1 - a0 > _SYRK_MAX:
+            return 0.0, NUMPY
+        shake = _shake(tt[a0:a1 + 1] - tt[jm], g[a0:a1 + 1])
+        lev_q = _pmin(level, _pmax(shake, 1e-4 * size))
+        left, right = _run_above(g, jm, g[jm] - lev_q)
+        lev = g[jm] - lev_q
+    if right - left <= 4 and 0 < jm < n - 1:
+        return _vertex(tt[jm - 1], tt[jm], tt[jm + 1], g[jm - 1], g[jm], g[jm + 1]), OK
+    e0, e1 = _run_edges(tt, g, left, right, lev)
+    return 0.5 * (e0 + e1), OK
+
+
+@njit_cached
+def follow_loop(key_idx, j_lo, j_hi, t_in, t_out, screen, marc, aligned, raw, T_all, arc_t, sig, sig_ext,
+                s_key, s_ext, s_motion, s_timing, cos_turn, level, size, turn_near_rel):  # pragma: no cover
+    """Every key's time and distance, as the loop of :func:`retime.follow.follow_keys` reads them.
+
+    Arrays as that function names them (``raw`` is ``aligned`` when the take
+    has no raw positions), all float64 and C-contiguous but the int64
+    ``key_idx``, ``j_lo``, ``j_hi``.
+
+    Returns
+    -------
+    T, dist : ndarray, shape (k,)
+        Seconds (before the running maximum) and pixels.
+    turn : ndarray of bool, shape (k,)
+    status : ndarray of int8, shape (k,)
+        ``OK``, or ``NUMPY`` where the key is left to the numpy path (its
+        ``T`` and ``dist`` are then not set).
+    """
+    k = key_idx.shape[0]
+    n = T_all.shape[0]
+    T = np.zeros(k)
+    dist = np.zeros(k)
+    turn = np.zeros(k, np.bool_)
+    status = np.zeros(k, np.int8)
+    P = np.empty(2)
+    d = np.empty(2)
+    for q in range(k):
+        a, b = j_lo[q], j_hi[q]
+        if b - a < 2:
+            a, b = max(0, a - 1), min(n - 1, b + 1)
+        P[0] = screen[key_idx[q], 0]
+        P[1] = screen[key_idx[q], 1]
+        X = aligned[a:b + 1]
+        Xr = raw[a:b + 1]
+        tt = T_all[a:b + 1]
+        m = b + 1 - a
+        ti0, ti1 = t_in[q, 0], t_in[q, 1]
+        to0, to1 = t_out[q, 0], t_out[q, 1]
+        moving_in = ti0 != 0 or ti1 != 0
+        moving_out = to0 != 0 or to1 != 0
+        if moving_in and moving_out and _dot2(ti0, ti1, to0, to1) < cos_turn:
+            turn[q] = True
+            d[0], d[1] = _unit2(ti0 - to0, ti1 - to1)
+            dd = np.empty(m)
+            _dist(Xr, P, dd)
+            jn = 0
+            for i in range(1, m):
+                if dd[i] < dd[jn]:
+                    jn = i
+            s_near = arc_t[a + jn]
+            lo_k = s_near - 0.5 * (sig[q] - sig_ext[q]) - 1e-9
+            hi_k = s_near + 0.5 * (sig_ext[q + 2] - sig[q]) + 1e-9
+            h0 = -1
+            h1 = -1
+            for i in range(m):
+                s = arc_t[a + i]
+                if s >= lo_k and s <= hi_k:
+                    if h0 < 0:
+                        h0 = i
+                    h1 = i + 1
+            if h0 < 0:
+                status[q] = NUMPY
+                continue
+            if h1 - h0 < 5:
+                h0, h1 = max(0, h0 - 2), min(m, h1 + 2)
+            th = tt[h0:h1]
+            g = np.empty(h1 - h0)
+            _project(Xr[h0:h1], P, d, g)
+            i_lo = _searchsorted_left(marc, s_key[q] - 0.5 * (s_key[q] - s_ext[q]))
+            i_hi = _searchsorted_right(marc, s_key[q] + 0.5 * (s_ext[q + 2] - s_key[q]))
+            i_end = max(i_hi, i_lo + 1)
+            if i_lo >= marc.shape[0]:
+                status[q] = NUMPY
+                continue
+            gm = np.empty(min(i_end, marc.shape[0]) - i_lo)
+            _project(screen[i_lo:i_end], P, d, gm)
+            jt = 0
+            for i in range(1, gm.shape[0]):
+                if gm[i] > gm[jt]:
+                    jt = i
+            past = gm[jt]
+            if past > _pmax(turn_near_rel * size, 0.5):
+                gn = np.empty(h1 - h0)
+                for i in range(h1 - h0):
+                    gn[i] = -dd[h0 + i]
+                t_q, st = _peak_time(th, gn, level, size, 0.025)
+            else:
+                t_q, st = _peak_time(th, g, level, size, 0.025)
+                if st == OK:
+                    i_tip = i_lo + jt
+                    ds = marc[key_idx[q]] - marc[i_tip]
+                    if ds != 0.0 and h1 - h0 >= 2:
+                        sh = arc_t[a + h0:a + h1]
+                        ads = abs(ds)
+                        rate = (_interp(s_key[q] + 0.5 * ads, s_motion, s_timing)
+                                - _interp(s_key[q] - 0.5 * ads, s_motion, s_timing)) / ads
+                        s_tip = _interp(t_q, th, sh)
+                        t_q = _interp(s_tip + rate * ds, sh, th)
+            if st != OK:
+                status[q] = st
+                continue
+            T[q] = t_q
+        else:
+            if moving_in or moving_out:
+                d[0], d[1] = _unit2(ti0 + to0, ti1 + to1)
+            else:
+                d[0] = 0.0
+                d[1] = 0.0
+            nc = 0
+            cr = np.empty(m)
+            if d[0] != 0 or d[1] != 0:
+                gp = np.empty(m)
+                _project(X, P, d, gp)
+                for i in range(m - 1):
+                    ga = gp[i] - 0.0
+                    gb = gp[i + 1] - 0.0
+                    if ga < 0 and gb >= 0:
+                        f = ga / (ga - gb)
+                        cr[nc] = tt[i] + f * (tt[i + 1] - tt[i])
+                        nc += 1
+            if nc > 0:
+                c0, c1 = 0, nc - 1  # the crossings kept: cr[c0], cr[c1] (or one, at c0 == c1)
+                if nc > 1:
+                    dc = np.empty(nc)
+                    dmin = np.inf
+                    for i in range(nc):
+                        u = _interp(cr[i], tt, X[:, 0]) - P[0]
+                        v = _interp(cr[i], tt, X[:, 1]) - P[1]
+                        dc[i] = math.sqrt(u * u + v * v)
+                    dmin = dc[0]
+                    for i in range(1, nc):
+                        if dc[i] < dmin:
+                            dmin = dc[i]
+                    lim = dmin + 2.0 * level
+                    kept = 0
+                    for i in range(nc):
+                        if dc[i] <= lim:
+                            cr[kept] = cr[i]
+                            kept += 1
+                    c1 = kept - 1
+                    if kept > 1:
+                        dd = np.empty(m)
+                        _dist(X, P, dd)
+                        k_a = _searchsorted_left(tt, cr[0])
+                        k_b = _searchsorted_left(tt, cr[kept - 1])
+                        top = dd[k_a]
+                        for i in range(k_a + 1, min(k_b + 1, m)):
+                            if dd[i] > top:
+                                top = dd[i]
+                        if top > _pmax(4.0 * level, 0.005 * size):
+                            t_exp = _interp(sig[q], arc_t, T_all)
+                            best = 0
+                            for i in range(1, kept):
+                                if abs(cr[i] - t_exp) < abs(cr[best] - t_exp):
+                                    best = i
+                            c0 = best
+                            c1 = best
+                T[q] = 0.5 * (cr[c0] + cr[c1])
+            else:
+                dd = np.empty(m)
+                _dist(X, P, dd)
+                jn = 0
+                for i in range(1, m):
+                    if dd[i] < dd[jn]:
+                        jn = i
+                T[q] = tt[jn]
+        u = _interp(T[q], tt, X[:, 0]) - P[0]
+        v = _interp(T[q], tt, X[:, 1]) - P[1]
+        dist[q] = math.sqrt(_dot2(u, v, u, v))
+    return T, dist, turn, status
+
+
+def read_keys(screen, marc, aligned, raw, T_all, arc_t, key_idx, j_lo, j_hi, t_in, t_out, sig, sig_ext, s_key,
+              s_ext, s_motion, s_timing, cos_turn, level, size, turn_near_rel):
+    """:func:`follow_loop` on follow_keys' own arrays (any layout: made C-contiguous float64, indices int64).
+
+    Returns
+    -------
+    T, dist : ndarray, shape (k,)
+        As :func:`follow_loop`.
+    kinds : list of str
+        ``"pass"`` or ``"turn"`` per key.
+    todo : list of int
+        The keys left to the numpy path.
+    """
+    from retime.follow import PASS, TURN
+
+    f = lambda v: np.ascontiguousarray(v, dtype=np.float64)  # noqa: E731
+    i = lambda v: np.ascontiguousarray(v, dtype=np.int64)  # noqa: E731
+    al = f(aligned)
+    T, dist, turn, status = follow_loop(
+        i(key_idx), i(j_lo), i(j_hi), f(t_in), f(t_out), f(screen), f(marc), al, al if raw is aligned else f(raw),
+        f(T_all), f(arc_t), f(sig), f(sig_ext), f(s_key), f(s_ext), f(s_motion), f(s_timing), float(cos_turn),
+        float(level), float(size), float(turn_near_rel))
+    return T, dist, [TURN if t else PASS for t in turn], [int(q) for q in np.nonzero(status)[0]]

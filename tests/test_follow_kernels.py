@@ -1,0 +1,172 @@
+"""The compiled reading of :func:`retime.follow.follow_keys` against its numpy fallback.
+
+The kernels (:mod:`retime.follow_kernels`) reproduce numpy's arithmetic
+(its interpolation, pairwise sums, median, and the order of OpenBLAS's
+products), so on the machine they were checked against the two paths agree
+bit for bit; the tests ask for 1e-9 s (1e-9 px), which any BLAS meets.  The
+takes are the performer model's (:mod:`capture.performer`, through the
+fidelity benchmark's scenes): careful, sloppy and noiseless hands, turns,
+holds, dwells and a bounce.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("numba")
+
+import retime.follow as F  # noqa: E402
+import retime.follow_kernels as K  # noqa: E402
+from benchmarks.fidelity_scenes import all_scenes, make_take  # noqa: E402
+from retime.jit import without_numba  # noqa: E402
+from retime.performance import Performance  # noqa: E402
+from retime.retime import RetimeOptions, retime_animation  # noqa: E402
+
+
+def _calls(scene_class: str, preset: str, seed: int, limit: int = 2) -> list[tuple[tuple, dict]]:
+    """follow_keys' arguments in the retiming of the first ``limit`` scenes of a class by a performer."""
+    calls: list[tuple[tuple, dict]] = []
+    orig = F.follow_keys
+
+    def spy(*a, **k):
+        calls.append((a, k))
+        return orig(*a, **k)
+
+    F.follow_keys = spy
+    try:
+        for fs in all_scenes((scene_class,))[:limit]:
+            take = make_take(fs, preset, seed).take
+            retime_animation(fs.scene, fs.animation, fs.target, Performance(take.t, take.xy[:, :2]),
+                             RetimeOptions(method="auto"), view_factory=fs.view_factory(), measure=False)
+    finally:
+        F.follow_keys = orig
+    return calls
+
+
+def _both(a: tuple, k: dict) -> tuple[F.KeyTimes, F.KeyTimes]:
+    fast = F.follow_keys(*a, **k)
+    with without_numba():
+        slow = F.follow_keys(*a, **k)
+    return fast, slow
+
+
+CASES = [
+    ("turnaround", "careful", 0),
+    ("turnaround", "sloppy", 1),
+    ("turnaround", "careful-jitterfree", 0),
+    ("hold", "sloppy", 0),
+    ("hold", "careful-jitterfree", 2),
+    ("pendulum", "careful", 0),
+    ("letters", "sloppy", 0),
+    ("loops", "careful-jitterfree", 1),
+]
+
+
+@pytest.mark.parametrize("scene_class,preset,seed", CASES)
+def test_the_kernel_reads_every_key_as_the_numpy_path(scene_class, preset, seed):
+    calls = _calls(scene_class, preset, seed)
+    assert calls, "the retiming never followed its keys"
+    keys = 0
+    for a, k in calls:
+        fast, slow = _both(a, k)
+        assert fast.kind == slow.kind
+        np.testing.assert_allclose(fast.T, slow.T, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(fast.distance, slow.distance, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(fast.confidence, slow.confidence, rtol=0, atol=1e-9)
+        keys += len(slow.T)
+    assert keys > 0
+
+
+def _signals(rng: np.random.Generator):
+    """Tops of turns as _peak_time sees them: sharp, smooth, lopsided, shaky, still dwells, noiseless."""
+    for n in (5, 9, 14, 23, 40, 77, 150, 260):
+        t = np.sort(rng.uniform(0.0, 1.0, n)) if n < 20 else np.arange(n) / 200.0
+        t = t - t[n // 2]
+        for shape in ("corner", "parabola", "lopsided", "dwell"):
+            if shape == "corner":
+                g = -np.abs(t) * 300.0
+            elif shape == "parabola":
+                g = -(t ** 2) * 4000.0
+            elif shape == "lopsided":
+                g = np.where(t < 0, 900.0 * t, -150.0 * t)
+            else:
+                g = -np.maximum(np.abs(t) - 0.05, 0.0) * 200.0
+            for noise in (0.0, 1e-9, 0.05, 0.6):
+                yield t, g + noise * rng.normal(size=n)
+
+
+def test_peak_time_kernel_is_the_numpy_peak_time():
+    rng = np.random.default_rng(3)
+    for level in (0.4, 1.5, 3.0):
+        for t, g in _signals(rng):
+            want = F._peak_time(t, g, level, 500.0)
+            got, status = K._peak_time(t, g, level, 500.0, 0.025)
+            assert status == K.OK
+            assert abs(got - want) <= 1e-9, (len(t), level)
+
+
+def test_tip_fit_kernel_is_the_numpy_tip_fit():
+    rng = np.random.default_rng(4)
+    for t, g in _signals(rng):
+        n = t.shape[0]
+        if n < 3:
+            continue
+        jm = int(np.argmax(g))
+        jm = min(max(jm, 1), n - 2)
+        x = t - t[jm]
+        want = F._tip_fit(x, g, jm)
+        got = K._tip_fit(x, g, jm)
+        assert abs(got[0] - want[0]) <= 1e-12
+        assert got[1] == pytest.approx(want[1], rel=1e-9, abs=1e-12)
+
+
+def test_interp_is_numpys_on_repeated_and_outlying_samples():
+    xp = np.array([0.0, 1.0, 1.0, 1.0, 2.0, 3.0, 3.0, 5.0])
+    fp = np.array([0.0, 2.0, 3.0, 4.0, 4.0, 1.0, 7.0, 8.0])
+    for x in (-1.0, 0.0, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0):
+        assert K._interp(x, xp, fp) == np.interp(x, xp, fp), x
+    rng = np.random.default_rng(5)
+    for n in (2, 3, 4, 5, 9, 100):
+        xp = np.sort(rng.normal(size=n))
+        fp = rng.normal(size=n)
+        for x in rng.normal(size=20):
+            assert K._interp(x, xp, fp) == np.interp(x, xp, fp)
+
+
+def test_sums_are_numpys_pairwise_sums():
+    rng = np.random.default_rng(6)
+    for n in (1, 7, 8, 9, 127, 128, 129, 300, 1000, 4099):
+        a = rng.normal(size=n) * 10.0 ** rng.uniform(-8, 8, size=n)
+        assert K._sum(a) == a.sum()
+        assert K._median(np.abs(a)) == np.median(np.abs(a))
+
+
+def test_a_key_the_kernel_cannot_sum_as_numpy_does_is_left_to_numpy():
+    # a plateau too long for one block of OpenBLAS's A.T @ A: _peak_time says so instead of answering
+    t = np.arange(1200) / 200.0
+    t = t - t[600]
+    g = -np.maximum(np.abs(t) - 1.2, 0.0) * 50.0 + 0.1 * np.random.default_rng(7).normal(size=t.size)
+    _, status = K._peak_time(t, g, 1.0, 500.0, 0.025)
+    assert status == K.NUMPY
+
+
+def test_keys_the_kernel_leaves_are_read_by_the_numpy_path(monkeypatch):
+    (a, k), = _calls("turnaround", "sloppy", 1, limit=1)[:1]
+    with without_numba():
+        slow = F.follow_keys(*a, **k)
+    real = K.follow_loop
+
+    def leaves_every_other(*args):
+        T, dist, turn, status = real(*args)
+        status[::2] = K.NUMPY
+        T[::2] = np.nan
+        dist[::2] = np.nan
+        turn[::2] = not turn[0]
+        return T, dist, turn, status
+
+    monkeypatch.setattr(K, "follow_loop", leaves_every_other)
+    fast = F.follow_keys(*a, **k)
+    assert fast.kind == slow.kind
+    np.testing.assert_allclose(fast.T, slow.T, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(fast.distance, slow.distance, rtol=0, atol=1e-9)
