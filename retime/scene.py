@@ -406,12 +406,13 @@ class Scene:
             p[:, : len(comps)] = vals[:, list(comps)]
             return p
         assert target.node is not None
-        p = np.broadcast_to(target.offset, (t.shape[0], 3)).astype(np.float64)
+        # a read-only view until the first step makes a new array (every step below does; none writes in place)
+        p = np.broadcast_to(target.offset.astype(np.float64), (t.shape[0], 3))
         for i in self.ancestors(target.node):
             trs = self.local_trs(i, t, animation)
             if trs is None:
                 M = self.nodes[i].matrix
-                p = p @ M[:3, :3].T + M[:3, 3]
+                p = np.ascontiguousarray(p) @ M[:3, :3].T + M[:3, 3]
                 continue
             tr, q, sc = trs
             if np.any(sc != 1.0):
