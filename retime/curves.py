@@ -672,23 +672,8 @@ def _build_eval_kernels():
     """
     from retime.jit import njit_cached
 
-    def segment(times, x, j):
-        # the largest j with times[j] <= x, for times[0] < x < times[-1] (keys strictly increasing)
-        n = times.shape[0]
-        if times[j] <= x and x < times[j + 1]:
-            return j
-        if j + 2 < n and times[j + 1] <= x and x < times[j + 2]:
-            return j + 1
-        lo, hi = 0, n
-        while lo < hi:
-            mid = (lo + hi) >> 1
-            if times[mid] > x:
-                hi = mid
-            else:
-                lo = mid + 1
-        return min(max(lo - 1, 0), n - 2)
-
-    segment = njit_cached(segment)
+    # (the segment search is written out in both kernels that need it: a kernel that calls another
+    # compiled function held in a closure is not found in numba's on-disk cache by the next process)
 
     def locate(times, tt):
         m = tt.shape[0]
@@ -709,7 +694,19 @@ def _build_eval_kernels():
                 k[i] = n - 2
                 u[i] = x
             else:
-                j = segment(times, x, j)
+                # the largest j with times[j] <= x: the previous time's segment, the next one, or a bisection
+                if not (times[j] <= x and x < times[j + 1]):
+                    if j + 2 < n and times[j + 1] <= x and x < times[j + 2]:
+                        j += 1
+                    else:
+                        lo, hi = 0, n
+                        while lo < hi:
+                            mid = (lo + hi) >> 1
+                            if times[mid] > x:
+                                hi = mid
+                            else:
+                                lo = mid + 1
+                        j = min(max(lo - 1, 0), n - 2)
                 k[i] = j
                 t0 = times[j]
                 u[i] = (x - t0) / (times[j + 1] - t0)
@@ -756,7 +753,18 @@ def _build_eval_kernels():
                     jj = n - 2
                     si = x
                 else:
-                    j = segment(times, x, j)
+                    if not (times[j] <= x and x < times[j + 1]):  # as in locate
+                        if j + 2 < n and times[j + 1] <= x and x < times[j + 2]:
+                            j += 1
+                        else:
+                            lo, hi = 0, n
+                            while lo < hi:
+                                mid = (lo + hi) >> 1
+                                if times[mid] > x:
+                                    hi = mid
+                                else:
+                                    lo = mid + 1
+                            j = min(max(lo - 1, 0), n - 2)
                     jj = j
                     t0 = times[j]
                     si = (x - t0) / (times[j + 1] - t0)
