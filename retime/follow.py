@@ -86,14 +86,14 @@ def key_directions(motion: MotionPath, idx: np.ndarray, reach: np.ndarray) -> tu
     t_in, t_out : ndarray, shape (k, 2)
         Unit vectors (zero where the path does not move on that side).
     """
-    s = motion.arc[idx]
-    L = float(motion.arc[-1])
-    au, first = np.unique(motion.arc, return_index=True)
-    pts = motion.screen[first]
+    arc = motion.arc  # non-decreasing (else np.unique): first indices where it steps (all, uncopied, if none repeats)
+    first = np.flatnonzero(np.r_[True, arc[1:] != arc[:-1]]) if np.all(arc[1:] >= arc[:-1]) else None
+    first = np.unique(arc, return_index=True)[1] if first is None else slice(None) if first.size == arc.size else first
+    s, L, au, px, py = arc[idx], float(arc[-1]), arc[first], motion.screen[first, 0], motion.screen[first, 1]
 
     def at(q: np.ndarray) -> np.ndarray:
         q = np.clip(q, 0.0, L)
-        return np.column_stack([np.interp(q, au, pts[:, 0]), np.interp(q, au, pts[:, 1])])
+        return np.column_stack([np.interp(q, au, px), np.interp(q, au, py)])
 
     p = motion.screen[idx]
     return _unit(p - at(s - reach)), _unit(at(s + reach) - p)

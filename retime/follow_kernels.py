@@ -305,81 +305,9 @@ def _vertex(t0, t1, t2, g0, g1, g2):  # pragma: no cover - compiled
 
 
 @njit_cached
-def _einsum_rows(L, out):  # pragma: no cover - compiled
-    # np.einsum("kn,kn->k", L, L): numpy's baseline loop, two lanes, four vectors a step, no fused adds
-    K, n = L.shape
-    for k in range(K):
-        a0 = 0.0
-        a1 = 0.0
-        i = 0
-        while n - i >= 8:
-            a0 = L[k, i] * L[k, i] + (L[k, i + 2] * L[k, i + 2] + (L[k, i + 4] * L[k, i + 4]
-                                                                 + (L[k, i + 6] * L[k, i + 6] + a0)))
-            a1 = L[k, i + 1] * L[k, i + 1] + (L[k, i + 3] * L[k, i + 3] + (L[k, i + 5] * L[k, i + 5]
-                                                                         + (L[k, i + 7] * L[k, i + 7] + a1)))
-            i += 8
-        while i < n:
-            a0 = L[k, i] * L[k, i] + a0
-            if i + 1 < n:
-                a1 = L[k, i + 1] * L[k, i + 1] + a1
-            else:
-                a1 = 0.0 * 0.0 + a1
-            i += 2
-        out[k] = (a0 + a1) + 0.0
-
-
-@njit_cached
-def _gemv_rows(L, y, out):  # pragma: no cover - compiled
-    # L @ y for L (K, n): OpenBLAS dgemv_t (rows in groups of four by its 4x4 kernel: four lanes of fused
-    # multiply-adds each; the last rows by its 4x1 kernel: two pairs of lanes, separate products; the last
-    # n % 4 columns added in C)
-    K, n = L.shape
-    NB = n & -4
-    groups = K >> 2
-    for k in range(K):
-        s = 0.0
-        if NB > 0:
-            if k < 4 * groups:
-                l0 = 0.0
-                l1 = 0.0
-                l2 = 0.0
-                l3 = 0.0
-                for i in range(0, NB, 4):
-                    l0 = _fma(L[k, i], y[i], l0)
-                    l1 = _fma(L[k, i + 1], y[i + 1], l1)
-                    l2 = _fma(L[k, i + 2], y[i + 2], l2)
-                    l3 = _fma(L[k, i + 3], y[i + 3], l3)
-                s = (l0 + l2) + (l1 + l3)
-            else:
-                p0 = 0.0
-                p1 = 0.0
-                q0 = 0.0
-                q1 = 0.0
-                i = 0
-                if NB & 2:
-                    q0 = L[k, 0] * y[0]
-                    q1 = L[k, 1] * y[1]
-                    i = 2
-                while i < NB:
-                    p0 = p0 + L[k, i] * y[i]
-                    p1 = p1 + L[k, i + 1] * y[i + 1]
-                    q0 = q0 + L[k, i + 2] * y[i + 2]
-                    q1 = q1 + L[k, i + 3] * y[i + 3]
-                    i += 4
-                s = (p0 + q0) + (p1 + q1)
-        m3 = n - NB
-        if m3 == 3:
-            s = s + _fma(L[k, NB + 2], y[NB + 2], _fma(L[k, NB], y[NB], L[k, NB + 1] * y[NB + 1]))
-        elif m3 == 2:
-            s = s + _fma(L[k, NB], y[NB], L[k, NB + 1] * y[NB + 1])
-        elif m3 == 1:
-            s = _fma(L[k, NB], y[NB], s)
-        out[k] = s
-
-
-@njit_cached
 def _tip_fit(x, y, jm):  # pragma: no cover - compiled
-    # retime.follow._tip_fit
+    # retime.follow._tip_fit, one candidate tip at a time (its rows of the (41, n) products computed in
+    # the order numpy's einsum and OpenBLAS's dgemv_t use, inline: a call per row cost more than the row)
     n = x.shape[0]
     lo = x[max(jm - 1, 0)]
     hi = x[min(jm + 1, n - 1)]
@@ -387,64 +315,160 @@ def _tip_fit(x, y, jm):  # pragma: no cover - compiled
     delta = hi - lo
     step = delta / 40
     for i in range(41):
-        if step == 0:
-            x0[i] = (i / 40) * delta + lo
-        else:
-            x0[i] = i * step + lo
+        x0[i] = (i / 40) * delta + lo if step == 0 else i * step + lo
     x0[40] = hi
     best_x = x[jm]
     best_r = np.inf
-    ul = np.empty((41, n))
-    ur = np.empty((41, n))
-    mean = _sum(y) / n
+    if n > 128:
+        mean = _sum(y) / n
+    else:
+        mean = (0.0 + _pblock(y, 0, n)) / n
     yc = np.empty(n)
     for i in range(n):
         yc[i] = y[i] - mean
-    Sl = np.empty(41)
-    Sr = np.empty(41)
-    Sll = np.empty(41)
-    Srr = np.empty(41)
-    Sly = np.empty(41)
-    Sry = np.empty(41)
-    res = np.empty((41, n))
+    u = np.empty(n)
+    v = np.empty(n)
+    r = np.empty(n)
     rms = np.empty(41)
-    ca = np.empty(41)
-    cb = np.empty(41)
-    for p in (1, 2):
-        for k in range(41):
-            for i in range(n):
-                u = max(x0[k] - x[i], 0.0)
-                v = max(x[i] - x0[k], 0.0)
-                if p == 2:
-                    u = u * u
-                    v = v * v
-                ul[k, i] = u
-                ur[k, i] = v
-            Sl[k] = 0.0 + _psum(ul[k], 0, n)
-            Sr[k] = 0.0 + _psum(ur[k], 0, n)
-        _einsum_rows(ul, Sll)
-        _einsum_rows(ur, Srr)
-        _gemv_rows(ul, yc, Sly)
-        _gemv_rows(ur, yc, Sry)
-        for k in range(41):
-            wl = Sl[k] / Sll[k] if Sll[k] > 0 else 0.0
-            wr = Sr[k] / Srr[k] if Srr[k] > 0 else 0.0
-            c = (-wl * Sly[k] - wr * Sry[k]) / max(n - wl * Sl[k] - wr * Sr[k], 1e-300)
-            a = (c * Sl[k] - Sly[k]) / Sll[k] if Sll[k] > 0 else 0.0
-            b = (c * Sr[k] - Sry[k]) / Srr[k] if Srr[k] > 0 else 0.0
-            for i in range(n):
-                res[k, i] = c - a * ul[k, i] - b * ur[k, i] - yc[i]
-            ca[k] = a
-            cb[k] = b
-        _einsum_rows(res, Sll)
+    NB = n & -4
+    m3 = n - NB
+    for p in range(1, 3):
         r_min = np.inf
         for k in range(41):
-            r = math.sqrt(Sll[k] / n)
-            if not (ca[k] >= 0 and cb[k] >= 0):
-                r = np.inf
-            rms[k] = r
-            if r < r_min or r != r:  # (numpy's min is nan if any is)
-                r_min = r if r_min == r_min else r_min
+            xk = x0[k]
+            for i in range(n):
+                a_ = xk - x[i]
+                b_ = x[i] - xk
+                a_ = a_ if a_ > 0.0 else 0.0
+                b_ = b_ if b_ > 0.0 else 0.0
+                if p == 2:
+                    a_ = a_ * a_
+                    b_ = b_ * b_
+                u[i] = a_
+                v[i] = b_
+            if n > 128:
+                Sl = 0.0 + _psum(u, 0, n)
+                Sr = 0.0 + _psum(v, 0, n)
+            else:
+                Sl = 0.0 + _pblock(u, 0, n)
+                Sr = 0.0 + _pblock(v, 0, n)
+            # einsum (two lanes, four pairs a step, no fused adds)
+            e0 = 0.0
+            e1 = 0.0
+            f0 = 0.0
+            f1 = 0.0
+            i = 0
+            while n - i >= 8:
+                e0 = u[i] * u[i] + (u[i + 2] * u[i + 2] + (u[i + 4] * u[i + 4] + (u[i + 6] * u[i + 6] + e0)))
+                e1 = u[i + 1] * u[i + 1] + (u[i + 3] * u[i + 3] + (u[i + 5] * u[i + 5] + (u[i + 7] * u[i + 7] + e1)))
+                f0 = v[i] * v[i] + (v[i + 2] * v[i + 2] + (v[i + 4] * v[i + 4] + (v[i + 6] * v[i + 6] + f0)))
+                f1 = v[i + 1] * v[i + 1] + (v[i + 3] * v[i + 3] + (v[i + 5] * v[i + 5] + (v[i + 7] * v[i + 7] + f1)))
+                i += 8
+            while i < n:
+                e0 = u[i] * u[i] + e0
+                f0 = v[i] * v[i] + f0
+                if i + 1 < n:
+                    e1 = u[i + 1] * u[i + 1] + e1
+                    f1 = v[i + 1] * v[i + 1] + f1
+                else:
+                    e1 = 0.0 * 0.0 + e1
+                    f1 = 0.0 * 0.0 + f1
+                i += 2
+            Sll = (e0 + e1) + 0.0
+            Srr = (f0 + f1) + 0.0
+            # L @ yc (OpenBLAS dgemv_t: rows 0..39 by its 4x4 kernel, row 40 by its 4x1 kernel)
+            if k < 40:
+                l0 = 0.0
+                l1 = 0.0
+                l2 = 0.0
+                l3 = 0.0
+                g0 = 0.0
+                g1 = 0.0
+                g2 = 0.0
+                g3 = 0.0
+                for i in range(0, NB, 4):
+                    l0 = _fma(u[i], yc[i], l0)
+                    l1 = _fma(u[i + 1], yc[i + 1], l1)
+                    l2 = _fma(u[i + 2], yc[i + 2], l2)
+                    l3 = _fma(u[i + 3], yc[i + 3], l3)
+                    g0 = _fma(v[i], yc[i], g0)
+                    g1 = _fma(v[i + 1], yc[i + 1], g1)
+                    g2 = _fma(v[i + 2], yc[i + 2], g2)
+                    g3 = _fma(v[i + 3], yc[i + 3], g3)
+                Sly = (l0 + l2) + (l1 + l3) if NB > 0 else 0.0
+                Sry = (g0 + g2) + (g1 + g3) if NB > 0 else 0.0
+            else:
+                p0 = 0.0
+                p1 = 0.0
+                q0 = 0.0
+                q1 = 0.0
+                s0 = 0.0
+                s1 = 0.0
+                t0 = 0.0
+                t1 = 0.0
+                i = 0
+                if NB & 2:
+                    q0 = u[0] * yc[0]
+                    q1 = u[1] * yc[1]
+                    t0 = v[0] * yc[0]
+                    t1 = v[1] * yc[1]
+                    i = 2
+                while i < NB:
+                    p0 = p0 + u[i] * yc[i]
+                    p1 = p1 + u[i + 1] * yc[i + 1]
+                    q0 = q0 + u[i + 2] * yc[i + 2]
+                    q1 = q1 + u[i + 3] * yc[i + 3]
+                    s0 = s0 + v[i] * yc[i]
+                    s1 = s1 + v[i + 1] * yc[i + 1]
+                    t0 = t0 + v[i + 2] * yc[i + 2]
+                    t1 = t1 + v[i + 3] * yc[i + 3]
+                    i += 4
+                Sly = (p0 + q0) + (p1 + q1) if NB > 0 else 0.0
+                Sry = (s0 + t0) + (s1 + t1) if NB > 0 else 0.0
+            if m3 == 3:
+                Sly = Sly + _fma(u[NB + 2], yc[NB + 2], _fma(u[NB], yc[NB], u[NB + 1] * yc[NB + 1]))
+                Sry = Sry + _fma(v[NB + 2], yc[NB + 2], _fma(v[NB], yc[NB], v[NB + 1] * yc[NB + 1]))
+            elif m3 == 2:
+                Sly = Sly + _fma(u[NB], yc[NB], u[NB + 1] * yc[NB + 1])
+                Sry = Sry + _fma(v[NB], yc[NB], v[NB + 1] * yc[NB + 1])
+            elif m3 == 1:
+                Sly = _fma(u[NB], yc[NB], Sly)
+                Sry = _fma(v[NB], yc[NB], Sry)
+            wl = Sl / Sll if Sll > 0 else 0.0
+            wr = Sr / Srr if Srr > 0 else 0.0
+            c = (-wl * Sly - wr * Sry) / max(n - wl * Sl - wr * Sr, 1e-300)
+            a = (c * Sl - Sly) / Sll if Sll > 0 else 0.0
+            b = (c * Sr - Sry) / Srr if Srr > 0 else 0.0
+            e0 = 0.0
+            e1 = 0.0
+            i = 0
+            while n - i >= 8:
+                r0 = c - a * u[i] - b * v[i] - yc[i]
+                r1 = c - a * u[i + 1] - b * v[i + 1] - yc[i + 1]
+                r2 = c - a * u[i + 2] - b * v[i + 2] - yc[i + 2]
+                r3 = c - a * u[i + 3] - b * v[i + 3] - yc[i + 3]
+                r4 = c - a * u[i + 4] - b * v[i + 4] - yc[i + 4]
+                r5 = c - a * u[i + 5] - b * v[i + 5] - yc[i + 5]
+                r6 = c - a * u[i + 6] - b * v[i + 6] - yc[i + 6]
+                r7 = c - a * u[i + 7] - b * v[i + 7] - yc[i + 7]
+                e0 = r0 * r0 + (r2 * r2 + (r4 * r4 + (r6 * r6 + e0)))
+                e1 = r1 * r1 + (r3 * r3 + (r5 * r5 + (r7 * r7 + e1)))
+                i += 8
+            while i < n:
+                r0 = c - a * u[i] - b * v[i] - yc[i]
+                e0 = r0 * r0 + e0
+                if i + 1 < n:
+                    r1 = c - a * u[i + 1] - b * v[i + 1] - yc[i + 1]
+                    e1 = r1 * r1 + e1
+                else:
+                    e1 = 0.0 * 0.0 + e1
+                i += 2
+            rr = math.sqrt(((e0 + e1) + 0.0) / n)
+            if not (a >= 0 and b >= 0):
+                rr = np.inf
+            rms[k] = rr
+            if rr < r_min or rr != rr:  # (numpy's min is nan if any is)
+                r_min = rr if r_min == r_min else r_min
         if not math.isfinite(r_min):
             continue
         tie = r_min * (1.0 + 1e-9) + 1e-300

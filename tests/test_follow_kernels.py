@@ -170,3 +170,32 @@ def test_keys_the_kernel_leaves_are_read_by_the_numpy_path(monkeypatch):
     assert fast.kind == slow.kind
     np.testing.assert_allclose(fast.T, slow.T, rtol=0, atol=1e-9)
     np.testing.assert_allclose(fast.distance, slow.distance, rtol=0, atol=1e-9)
+
+
+def test_key_directions_takes_the_first_of_repeated_arc_samples_as_np_unique_does():
+    from types import SimpleNamespace
+
+    rng = np.random.default_rng(8)
+    step = np.where(rng.random(400) < 0.3, 0.0, rng.random(400))  # holds: runs of equal arc
+    screen = np.cumsum(rng.normal(size=(400, 2)), axis=0)
+    arc = np.r_[0.0, np.cumsum(step[1:])]
+    screen[1:][step[1:] == 0] += 0.5  # (a sample at a repeated arc that is not the first one's point)
+    idx = np.array([20, 150, 300])
+    reach = np.array([2.0, 0.5, 7.0])
+
+    def reference(arc):
+        au, first = np.unique(arc, return_index=True)
+        pts = screen[first]
+        s, L = arc[idx], float(arc[-1])
+
+        def at(q):
+            q = np.clip(q, 0.0, L)
+            return np.column_stack([np.interp(q, au, pts[:, 0]), np.interp(q, au, pts[:, 1])])
+
+        p = screen[idx]
+        return F._unit(p - at(s - reach)), F._unit(at(s + reach) - p)
+
+    for a in (arc, np.cumsum(rng.random(400)), arc[::-1].copy()):  # repeats, all distinct, not sorted
+        got = F.key_directions(SimpleNamespace(arc=a, screen=screen), idx, reach)
+        for g, w in zip(got, reference(a)):
+            assert np.array_equal(g, w)
