@@ -492,31 +492,54 @@ def _shake(x, y):  # pragma: no cover - compiled
     # computes it: V.T @ V (OpenBLAS dsyrk: one chain of fused multiply-adds per entry), V.T @ y (dgemv_n's
     # three-row loop), LAPACK's dgesv (numba's np.linalg.solve), V @ coef (dgemv_t, three columns)
     m = x.shape[0]
-    A = np.zeros((3, 3))
-    rhs = np.zeros(3)
-    for i in range(3):
-        for j in range(3):
-            acc = 0.0
-            for k in range(m):
-                vi = x[k] * x[k] if i == 0 else (x[k] if i == 1 else 1.0)
-                vj = x[k] * x[k] if j == 0 else (x[k] if j == 1 else 1.0)
-                acc = _fma(vi, vj, acc)
-            A[i, j] = acc + (1e-18 if i == j else 0.0)
-        t = 0.0
-        k = 0
-        while k < (m & -4):
-            v0 = x[k] * x[k] if i == 0 else (x[k] if i == 1 else 1.0)
-            v1 = x[k + 1] * x[k + 1] if i == 0 else (x[k + 1] if i == 1 else 1.0)
-            v2 = x[k + 2] * x[k + 2] if i == 0 else (x[k + 2] if i == 1 else 1.0)
-            v3 = x[k + 3] * x[k + 3] if i == 0 else (x[k + 3] if i == 1 else 1.0)
-            t += _fma(v0, y[k], v1 * y[k + 1])
-            t += _fma(v2, y[k + 2], v3 * y[k + 3])
-            k += 4
-        while k < m:
-            v0 = x[k] * x[k] if i == 0 else (x[k] if i == 1 else 1.0)
-            t = _fma(v0, y[k], t)
-            k += 1
-        rhs[i] = t
+    # the six entries of A's upper triangle, each its own chain over the rows (in one pass: they do not wait on
+    # one another); V's columns are x², x and 1
+    s00 = 0.0
+    s01 = 0.0
+    s02 = 0.0
+    s11 = 0.0
+    s12 = 0.0
+    s22 = 0.0
+    for k in range(m):
+        xk = x[k]
+        x2 = xk * xk
+        s00 = _fma(x2, x2, s00)
+        s01 = _fma(x2, xk, s01)
+        s02 = _fma(x2, 1.0, s02)
+        s11 = _fma(xk, xk, s11)
+        s12 = _fma(xk, 1.0, s12)
+        s22 = _fma(1.0, 1.0, s22)
+    A = np.empty((3, 3))
+    A[0, 0] = s00 + 1e-18
+    A[1, 1] = s11 + 1e-18
+    A[2, 2] = s22 + 1e-18
+    A[0, 1] = A[1, 0] = s01 + 0.0
+    A[0, 2] = A[2, 0] = s02 + 0.0
+    A[1, 2] = A[2, 1] = s12 + 0.0
+    # V.T @ y: dgemv_n's loop for three rows, four columns a step in two fused pairs, then one at a time
+    t0 = 0.0
+    t1 = 0.0
+    t2 = 0.0
+    k = 0
+    while k < (m & -4):
+        xa, xb, xc, xd = x[k], x[k + 1], x[k + 2], x[k + 3]
+        ya, yb, yc, yd = y[k], y[k + 1], y[k + 2], y[k + 3]
+        t0 += _fma(xa * xa, ya, xb * xb * yb)
+        t1 += _fma(xa, ya, xb * yb)
+        t2 += _fma(1.0, ya, 1.0 * yb)
+        t0 += _fma(xc * xc, yc, xd * xd * yd)
+        t1 += _fma(xc, yc, xd * yd)
+        t2 += _fma(1.0, yc, 1.0 * yd)
+        k += 4
+    while k < m:
+        t0 = _fma(x[k] * x[k], y[k], t0)
+        t1 = _fma(x[k], y[k], t1)
+        t2 = _fma(1.0, y[k], t2)
+        k += 1
+    rhs = np.empty(3)
+    rhs[0] = t0
+    rhs[1] = t1
+    rhs[2] = t2
     coef = np.linalg.solve(A, rhs)
     r = np.empty(m)
     for k in range(m):
