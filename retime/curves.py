@@ -376,11 +376,9 @@ class Curve:
         kernels = compiled(_build_eval_kernels)
         if kernels is None:
             return self._evaluate_numpy(tt)
-        locate, horner, direct = kernels
+        locate, horner = kernels
         times = self.times
         need_solve = self._segment_needs_solve()
-        if self.kind != "quaternion" and not np.any(need_solve):
-            return direct(times, np.ascontiguousarray(self._segment_coefficients()), self.values, tt)
         # where each time falls (-1 before the keys, 1 after, 0 inside), its segment and its normalised time
         where, k, u = locate(times, tt)
         if np.any(need_solve):
@@ -657,7 +655,7 @@ def _build_solve_kernel():
 
 
 def _build_eval_kernels():
-    """:meth:`Curve.evaluate` compiled with numba (:func:`retime.jit.compiled`): three kernels.
+    """:meth:`Curve.evaluate` compiled with numba (:func:`retime.jit.compiled`): two kernels.
 
     ``locate(times, tt)`` finds each time's segment ``k`` as
     ``np.searchsorted(times, t, side="right") - 1`` does (trying the
@@ -665,15 +663,13 @@ def _build_eval_kernels():
     order) and its normalised time ``u = (t - t_k) / (t_{k+1} - t_k)``;
     ``horner(coef, values, where, k, s)`` evaluates each segment's cubic
     ``((c3 s + c2) s + c1) s + c0`` and holds the end values outside the
-    keys; ``direct(times, coef, values, tt)`` is the two at once, for
-    curves whose every segment has ``s = u`` (no Bezier time solve).  The
-    same arithmetic in the same order as the numpy path, so the same values
-    bit for bit; only the temporaries go.
+    keys.  The same arithmetic in the same order as the numpy path, so
+    the same values bit for bit; only the temporaries go.
     """
     from retime.jit import njit_cached
 
-    # (the segment search is written out in both kernels that need it: a kernel that calls another
-    # compiled function held in a closure is not found in numba's on-disk cache by the next process)
+    # (the segment search is written out here: a kernel that calls another compiled function held in a
+    # closure is not found in numba's on-disk cache by the next process)
 
     def locate(times, tt):
         m = tt.shape[0]
@@ -732,47 +728,7 @@ def _build_eval_kernels():
                     out[i, c] = ((coef[j, 3, c] * si + coef[j, 2, c]) * si + coef[j, 1, c]) * si + coef[j, 0, c]
         return out
 
-    def direct(times, coef, values, tt):
-        m = tt.shape[0]
-        n = times.shape[0]
-        d = values.shape[1]
-        out = np.empty((m, d))
-        t_first = times[0]
-        t_last = times[n - 1]
-        j = 0
-        for i in range(m):
-            x = tt[i]
-            if x <= t_first:
-                for c in range(d):
-                    out[i, c] = values[0, c]
-            elif x >= t_last:
-                for c in range(d):
-                    out[i, c] = values[n - 1, c]
-            else:
-                if x != x:
-                    jj = n - 2
-                    si = x
-                else:
-                    if not (times[j] <= x and x < times[j + 1]):  # as in locate
-                        if j + 2 < n and times[j + 1] <= x and x < times[j + 2]:
-                            j += 1
-                        else:
-                            lo, hi = 0, n
-                            while lo < hi:
-                                mid = (lo + hi) >> 1
-                                if times[mid] > x:
-                                    hi = mid
-                                else:
-                                    lo = mid + 1
-                            j = min(max(lo - 1, 0), n - 2)
-                    jj = j
-                    t0 = times[j]
-                    si = (x - t0) / (times[j + 1] - t0)
-                for c in range(d):
-                    out[i, c] = ((coef[jj, 3, c] * si + coef[jj, 2, c]) * si + coef[jj, 1, c]) * si + coef[jj, 0, c]
-        return out
-
-    return njit_cached(locate), njit_cached(horner), njit_cached(direct)
+    return njit_cached(locate), njit_cached(horner)
 
 
 def slerp(q0: np.ndarray, q1: np.ndarray, u: np.ndarray) -> np.ndarray:
