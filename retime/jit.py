@@ -59,9 +59,10 @@ def fused_multiply_add() -> Callable[[float, float, float], float]:
     """
     global _FMA
     if _FMA is None:
-        from llvmlite import ir
-        from numba.core import types
+        from numba.core import cgutils, types
         from numba.extending import intrinsic
+
+        ir = cgutils.ir  # llvmlite, as numba imports it (what the core imports names numba, not its own backend)
 
         @intrinsic
         def fma(typingctx, a, b, c):  # pragma: no cover - compiled
