@@ -29,11 +29,13 @@ so it may be off by almost half a key spacing without changing a result.
 
 from __future__ import annotations
 
+import importlib
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from retime.jit import compiled
 from retime.paths import MotionPath, TimingPath
 
 PASS, TURN = "pass", "turn"
@@ -83,14 +85,14 @@ def key_directions(motion: MotionPath, idx: np.ndarray, reach: np.ndarray) -> tu
     t_in, t_out : ndarray, shape (k, 2)
         Unit vectors (zero where the path does not move on that side).
     """
-    s = motion.arc[idx]
-    L = float(motion.arc[-1])
-    au, first = np.unique(motion.arc, return_index=True)
-    pts = motion.screen[first]
+    arc = motion.arc  # non-decreasing (else np.unique): first indices where it steps (all, uncopied, if none repeats)
+    first = np.flatnonzero(np.r_[True, arc[1:] != arc[:-1]]) if np.all(arc[1:] >= arc[:-1]) else None
+    first = np.unique(arc, return_index=True)[1] if first is None else slice(None) if first.size == arc.size else first
+    s, L, au, px, py = arc[idx], float(arc[-1]), arc[first], motion.screen[first, 0], motion.screen[first, 1]
 
     def at(q: np.ndarray) -> np.ndarray:
         q = np.clip(q, 0.0, L)
-        return np.column_stack([np.interp(q, au, pts[:, 0]), np.interp(q, au, pts[:, 1])])
+        return np.column_stack([np.interp(q, au, px), np.interp(q, au, py)])
 
     p = motion.screen[idx]
     return _unit(p - at(s - reach)), _unit(at(s + reach) - p)
@@ -467,10 +469,14 @@ def follow_keys(
                                             min(cos_turn, float(np.cos(np.deg2rad(corner_angle)))))
     if level is None:
         level = jitter_level(timing.t, aligned if raw is None else raw, size)
-    T = np.empty(k)
-    dist = np.empty(k)
-    kinds: list[str] = []
-    for q in range(k):
+    T, dist, kinds, todo = np.empty(k), np.empty(k), [PASS] * k, range(k)
+    kernels = compiled(importlib.import_module, "retime.follow_kernels")  # (None without numba)
+    if kernels is not None:  # every key in one compiled call, the loop's own arithmetic; a key it leaves is read below
+        T, dist, kinds, todo = kernels.read_keys(
+            motion.screen, motion.arc, aligned, aligned if raw is None else raw, T_all, arc_t, key_idx, j_lo, j_hi,
+            t_in, t_out, sig, sig_ext, s_key, s_ext, s_motion, s_timing, cos_turn, level, size, turn_near_rel,
+            dense_turn, dense_pass)
+    for q in todo:
         a, b = int(j_lo[q]), int(j_hi[q])
         if b - a < 2:
             a, b = max(0, a - 1), min(n - 1, b + 1)
@@ -481,7 +487,7 @@ def follow_keys(
         ti, to = t_in[q], t_out[q]
         moving_in, moving_out = bool(np.any(ti)), bool(np.any(to))
         if (moving_in and moving_out and float(ti @ to) < cos_turn and not dense_pass[q]) or dense_turn[q]:
-            kinds.append(TURN)
+            kinds[q] = TURN
             d = _unit(ti - to)
             # only half the way to the neighbouring keys, around the pen's closest approach (the wider window
             # that allows for the coarse map's error would reach the next turn, further along the same way)
@@ -527,7 +533,7 @@ def follow_keys(
                     s_tip = float(np.interp(T[q], th, sh))
                     T[q] = float(np.interp(s_tip + rate * ds, sh, th))
         else:
-            kinds.append(PASS)
+            kinds[q] = PASS
             d = _unit(ti + to) if (moving_in or moving_out) else np.zeros(2)
             cr = crossings((X - P) @ d, tt, 0.0, True) if np.any(d) else np.zeros(0)
             if cr.size:
