@@ -284,17 +284,64 @@ def robust_match(
     -------
     DenseMatch
     """
-    Lm = float(motion_arc[-1])
-    Ls_raw = float(sketch_arc[-1])
-    if not Lm > 0 or not Ls_raw > 0:
-        raise CorrespondenceError("both paths must have length on screen to be matched")
-    M, sM = resample_by_arc(motion_screen, motion_arc, n)
-    size = float(np.linalg.norm(np.ptp(M, axis=0))) or Lm
-    tM = _unit_tangents(M)
-    sk = _Sketch(np.asarray(sketch, dtype=np.float64), np.asarray(sketch_arc, dtype=np.float64), max(4 * n, 64), smooth_rel)
+    prep = _Prepared(motion_screen, motion_arc, sketch, sketch_arc, n, smooth_rel)
+    return _robust_match(prep, max_cut=max_cut, open_start=open_start, open_end=open_end, transform=transform,
+                         iterations=iterations, tangent_weight=tangent_weight, max_slope=max_slope, refit=refit,
+                         trim=trim, cut_tolerance=cut_tolerance, in_place_rel=in_place_rel, end_radius=end_radius)
+
+
+def _transform_key(tr: Similarity | SimilarityND) -> tuple:
+    """A hashable key of a similarity's parameters, bit for bit."""
+    if isinstance(tr, Similarity):
+        return ("s", float(tr.scale), float(tr.angle), np.asarray(tr.shift, dtype=np.float64).tobytes())
+    return ("nd", float(tr.scale), np.asarray(tr.R, dtype=np.float64).tobytes(),
+            np.asarray(tr.shift, dtype=np.float64).tobytes())
+
+
+class _Prepared:
+    """A motion path resampled at ``n`` samples and a smoothed sketch, for several alignments of the pair.
+
+    :func:`robust_match` tries a dozen similarities on one pair and
+    :func:`refine_match` a few more at its own ``n``: the resampling, the
+    smoothing and the sketch's samples per count are made once, and an
+    alignment asked for again with the same similarity, ends and options
+    (the in-place fit's first round and the identity check, say) is
+    returned from :attr:`runs` rather than computed again.
+    """
+
+    def __init__(self, motion_screen: np.ndarray, motion_arc: np.ndarray, sketch: np.ndarray, sketch_arc: np.ndarray,
+                 n: int, smooth_rel: float):
+        self.Lm = float(motion_arc[-1])
+        Ls_raw = float(sketch_arc[-1])
+        if not self.Lm > 0 or not Ls_raw > 0:
+            raise CorrespondenceError("both paths must have length on screen to be matched")
+        self.n = n
+        self.M, self.sM = resample_by_arc(motion_screen, motion_arc, n)
+        self.size = float(np.linalg.norm(np.ptp(self.M, axis=0))) or self.Lm
+        self.tM = _unit_tangents(self.M)
+        self.sk = _Sketch(np.asarray(sketch, dtype=np.float64), np.asarray(sketch_arc, dtype=np.float64),
+                          max(4 * n, 64), smooth_rel)
+        self.runs: dict[tuple, tuple[DenseMatch, np.ndarray, np.ndarray]] = {}
+
+
+def _robust_match(prep: _Prepared, *, max_cut: float = 0.25, open_start: bool = True, open_end: bool = True,
+                  transform: Similarity | None = None, iterations: int = 4, tangent_weight: float = 0.02,
+                  max_slope: int = 3, refit: str = "span", trim: float = 0.05, cut_tolerance: float = 0.002,
+                  in_place_rel: float = 0.02, end_radius: tuple[float, float] | None = None) -> DenseMatch:
+    """:func:`robust_match` on a prepared pair (its parameters but the pair's and ``n``, ``smooth_rel``)."""
+    M, sM, size, tM, sk, n, Lm = prep.M, prep.sM, prep.size, prep.tM, prep.sk, prep.n, prep.Lm
+    options = (max_cut, None if end_radius is None else tuple(float(r) for r in end_radius), tangent_weight,
+               max_slope, refit)
 
     def run(tr: Similarity, o_start: bool = open_start, o_end: bool = open_end
             ) -> tuple[DenseMatch, np.ndarray, np.ndarray]:
+        key = (_transform_key(tr), bool(o_start), bool(o_end), options)
+        hit = prep.runs.get(key)
+        if hit is None:
+            hit = prep.runs[key] = _run(tr, o_start, o_end)
+        return hit
+
+    def _run(tr: Similarity, o_start: bool, o_end: bool) -> tuple[DenseMatch, np.ndarray, np.ndarray]:
         m = int(np.clip(round(n * tr.scale * sk.length / Lm), max(8, n // max_slope + 2), max_slope * n - 2))
         S, so = sk.sample(m)
         X = tr(S)
@@ -482,12 +529,16 @@ def refine_match(dm: DenseMatch, motion_screen: np.ndarray, motion_arc: np.ndarr
     sa = np.asarray(sketch_arc, dtype=np.float64)
     au, first = np.unique(sa, return_index=True)
     skp = sk[first]
-    M, sM = resample_by_arc(motion_screen, motion_arc, n)
+    prep = _Prepared(motion_screen, motion_arc, sketch, sketch_arc, n, 0.004)
+    M, sM = prep.M, prep.sM
+
+    def align(tr: Similarity | SimilarityND) -> DenseMatch:
+        return _robust_match(prep, open_start=open_start, open_end=open_end, transform=tr, end_radius=end_radius)
+
     best = dm
     if dm.s_motion.shape[0] != n:  # the same normalisation aligned again at the finer resolution
         try:
-            best = robust_match(motion_screen, motion_arc, sketch, sketch_arc, n=n, open_start=open_start,
-                                open_end=open_end, transform=dm.transform, end_radius=end_radius)
+            best = align(dm.transform)
         except CorrespondenceError:
             best = dm
     Lm = float(motion_arc[-1])
@@ -510,8 +561,7 @@ def refine_match(dm: DenseMatch, motion_screen: np.ndarray, motion_arc: np.ndarr
         if not (np.isfinite(tr.scale) and tr.scale > 0):
             break
         try:
-            cand = robust_match(motion_screen, motion_arc, sketch, sketch_arc, n=n, open_start=open_start,
-                                open_end=open_end, transform=tr, end_radius=end_radius)
+            cand = align(tr)
         except CorrespondenceError:
             break
         a, b = score(cand), score(best)
@@ -524,8 +574,7 @@ def refine_match(dm: DenseMatch, motion_screen: np.ndarray, motion_arc: np.ndarr
     # gently curved path a shift along it costs the fit nothing, but it moves every key in time
     if isinstance(dm.transform, Similarity):
         try:
-            ident = robust_match(motion_screen, motion_arc, sketch, sketch_arc, n=n, open_start=open_start,
-                                 open_end=open_end, transform=Similarity.identity(), end_radius=end_radius)
+            ident = align(Similarity.identity())
         except CorrespondenceError:
             ident = None
         if ident is not None:
