@@ -62,13 +62,72 @@ def resample_by_arc(points: np.ndarray, arc: np.ndarray, n: int) -> tuple[np.nda
     if n < 2:
         raise CorrespondenceError(f"resample_by_arc: n must be at least 2, got {n}")
     s = np.linspace(0.0, float(a[-1]), n)
-    au, first = np.unique(a, return_index=True)
+    au, first = unique_sorted(a)
     pu = p[first]
     if au.shape[0] == 1:
         return np.repeat(pu, n, axis=0), s
     out = np.column_stack([np.interp(s, au, pu[:, k]) for k in range(p.shape[1])])
     out[-1] = p[-1]
     return out, s
+
+
+def unique_sorted(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``np.unique(a, return_index=True)`` of a non-decreasing array in one pass (the same two arrays).
+
+    Parameters
+    ----------
+    a : ndarray, shape (k,)
+        Non-decreasing values (an arc length); anything else goes to ``np.unique``.
+
+    Returns
+    -------
+    values : ndarray, shape (u,)
+        The distinct values, increasing.
+    first : ndarray of int, shape (u,)
+        Index of each one's first occurrence.
+    """
+    a = np.asarray(a)
+    if a.ndim != 1 or a.shape[0] < 2 or not bool(np.all(a[1:] >= a[:-1])):
+        return np.unique(a, return_index=True)
+    keep = np.empty(a.shape[0], dtype=bool)
+    keep[0] = True
+    np.not_equal(a[1:], a[:-1], out=keep[1:])
+    first = np.flatnonzero(keep)
+    return a[first], first
+
+
+def extent(points: np.ndarray) -> np.ndarray:
+    """``np.ptp(points, axis=0)``, column by column (a reduction along the first axis of a (k, 2) array is slow).
+
+    Parameters
+    ----------
+    points : ndarray, shape (k, d)
+
+    Returns
+    -------
+    ndarray, shape (d,)
+        Largest minus smallest value of each column.
+    """
+    p = np.asarray(points)
+    return np.array([p[:, c].max() - p[:, c].min() for c in range(p.shape[1])])
+
+
+def row_norms(v: np.ndarray) -> np.ndarray:
+    """``np.linalg.norm(v, axis=1)``, the same values; in 2-D as ``sqrt(x² + y²)`` on columns (faster).
+
+    Parameters
+    ----------
+    v : ndarray, shape (k, d)
+
+    Returns
+    -------
+    ndarray, shape (k,)
+    """
+    v = np.asarray(v)
+    if v.ndim == 2 and v.shape[1] == 2 and v.dtype == np.float64:
+        x, y = v[:, 0], v[:, 1]
+        return np.sqrt(x * x + y * y)
+    return np.linalg.norm(v, axis=1)
 
 
 @dataclass(frozen=True)
@@ -129,8 +188,8 @@ def align_endpoints(src: np.ndarray, dst: np.ndarray) -> Similarity:
     b0, b1 = dst[0], dst[-1]
     va, vb = a1 - a0, b1 - b0
     la, lb = float(np.hypot(*va)), float(np.hypot(*vb))
-    size_a = float(np.linalg.norm(np.ptp(src, axis=0))) or 1.0
-    size_b = float(np.linalg.norm(np.ptp(dst, axis=0))) or 1.0
+    size_a = float(np.linalg.norm(extent(src))) or 1.0
+    size_b = float(np.linalg.norm(extent(dst))) or 1.0
     if la < 0.02 * size_a or lb < 0.02 * size_b:
         scale = size_b / size_a
         shift = dst.mean(axis=0) - scale * src.mean(axis=0)

@@ -35,7 +35,8 @@ from typing import Callable
 
 import numpy as np
 
-from retime.contour import Similarity, align_endpoints, contour_dp, index_at_arc, mean_match, resample_by_arc
+from retime.contour import (Similarity, align_endpoints, contour_dp, index_at_arc, mean_match, resample_by_arc,
+                            row_norms)
 from retime.errors import CorrespondenceError
 from retime.features import FeatureKind, Features, curvature_features, merge_features, minmax_features
 from retime.pairs import Correspondence, Pair, assemble_pairs, dense_pairs, pair_features, residual_confidence
@@ -313,7 +314,7 @@ def end_radii(motion: MotionPath, feats: Features, lo: float = 0.01, hi: float =
         # repetition, not the feature itself (a bounce's top is far above its floor, the next bounce near)
         f = int(idx[pick])
         rest = P[f:] if pick == 0 else P[: f + 1]
-        d = 0.5 * float(np.min(np.linalg.norm(rest - P[end], axis=1)))
+        d = 0.5 * float(np.min(row_norms(rest - P[end])))
         out.append(float(np.clip(d, lo * size, hi * size)))
     return out[0], out[1]
 

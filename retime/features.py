@@ -21,6 +21,9 @@ from enum import IntEnum
 
 import numpy as np
 
+from retime.contour import extent, row_norms, unique_sorted
+from retime.jit import compiled, njit_cached
+
 
 class FeatureKind(IntEnum):
     """What kind of point a feature is."""
@@ -88,12 +91,28 @@ def turning_points(v: np.ndarray, u: float) -> tuple[np.ndarray, np.ndarray]:
     # the sequence start, candidates, end
     seq = np.concatenate([[0], cand, [n - 1]])
     vals = v[seq]
+    kern = _hysteresis_kernel()
+    if kern is not None:
+        keep_i, keep_max = kern(np.ascontiguousarray(vals), float(u))
+    else:
+        keep_i, keep_max = _hysteresis(vals, u)
+    idx = seq[keep_i]
+    ok = (idx > 0) & (idx < n - 1)
+    return idx[ok], keep_max[ok]
+
+
+def _hysteresis(vals: np.ndarray, u: float) -> tuple[np.ndarray, np.ndarray]:
+    """The turning points kept among candidate values ``vals`` (k,) with hysteresis ``u``.
+
+    Returns their positions in ``vals`` (int) and whether each is a maximum
+    (bool); :func:`_hysteresis_kernel` is the same loop compiled.
+    """
     keep_i: list[int] = []
     keep_max: list[bool] = []
     trend = 0
     ref = vals[0]
     ext_j = 0
-    for j in range(1, seq.shape[0]):
+    for j in range(1, vals.shape[0]):
         x = vals[j]
         if trend == 0:
             if x - ref >= u:
@@ -114,10 +133,54 @@ def turning_points(v: np.ndarray, u: float) -> tuple[np.ndarray, np.ndarray]:
                 keep_i.append(ext_j)
                 keep_max.append(False)
                 trend, ext_j = 1, j
-    idx = seq[np.asarray(keep_i, dtype=int)] if keep_i else np.zeros(0, dtype=int)
-    ok = (idx > 0) & (idx < n - 1)
-    is_max = np.asarray(keep_max, dtype=bool) if keep_i else np.zeros(0, dtype=bool)
-    return idx[ok], is_max[ok]
+    return np.asarray(keep_i, dtype=np.int64), np.asarray(keep_max, dtype=bool)
+
+
+def _hysteresis_kernel():
+    """:func:`_hysteresis` compiled with numba (None without numba): a noisy take has thousands of candidates."""
+    return compiled(_build_hysteresis_kernel)
+
+
+def _build_hysteresis_kernel():
+    @njit_cached
+    def hyst(vals, u):  # pragma: no cover - compiled
+        k = vals.shape[0]
+        keep_i = np.empty(k, np.int64)
+        keep_max = np.empty(k, np.bool_)
+        q = 0
+        trend = 0
+        ref = vals[0]
+        ext_j = 0
+        for j in range(1, k):
+            x = vals[j]
+            if trend == 0:
+                if x - ref >= u:
+                    trend = 1
+                    ext_j = j
+                elif ref - x >= u:
+                    trend = -1
+                    ext_j = j
+            elif trend > 0:
+                if x >= vals[ext_j]:
+                    ext_j = j
+                elif vals[ext_j] - x >= u:
+                    keep_i[q] = ext_j
+                    keep_max[q] = True
+                    q += 1
+                    trend = -1
+                    ext_j = j
+            else:
+                if x <= vals[ext_j]:
+                    ext_j = j
+                elif x - vals[ext_j] >= u:
+                    keep_i[q] = ext_j
+                    keep_max[q] = False
+                    q += 1
+                    trend = 1
+                    ext_j = j
+        return keep_i[:q].copy(), keep_max[:q].copy()
+
+    return hyst
 
 
 def minmax_features(points: np.ndarray, arc: np.ndarray, u: float) -> Features:
@@ -157,7 +220,7 @@ def path_size(points: np.ndarray) -> float:
     p = np.asarray(points, dtype=np.float64)
     if p.shape[0] == 0:
         return 0.0
-    return float(np.linalg.norm(p.max(axis=0) - p.min(axis=0)))
+    return float(np.linalg.norm(extent(p)))
 
 
 def bend_angles(points: np.ndarray, arc: np.ndarray, theta_d: float) -> np.ndarray:
@@ -193,14 +256,14 @@ def bend_angles(points: np.ndarray, arc: np.ndarray, theta_d: float) -> np.ndarr
     if n < 3 or not s[-1] > 0:
         return out
     # strictly increasing arc for interpolation (a still span collapses onto one point anyway)
-    su, first = np.unique(s, return_index=True)
+    su, first = unique_sorted(s)
     pu = p[first]
     back = np.column_stack([np.interp(s - theta_d, su, pu[:, 0]), np.interp(s - theta_d, su, pu[:, 1])])
     fwd = np.column_stack([np.interp(s + theta_d, su, pu[:, 0]), np.interp(s + theta_d, su, pu[:, 1])])
     a = back - p
     b = fwd - p
-    na = np.linalg.norm(a, axis=1)
-    nb = np.linalg.norm(b, axis=1)
+    na = row_norms(a)
+    nb = row_norms(b)
     ok = (s - theta_d >= 0) & (s + theta_d <= s[-1]) & (na > 1e-12 * theta_d) & (nb > 1e-12 * theta_d)
     cosang = np.einsum("ij,ij->i", a[ok], b[ok]) / (na[ok] * nb[ok])
     out[ok] = np.arccos(np.clip(cosang, -1.0, 1.0))

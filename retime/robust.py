@@ -35,7 +35,8 @@ from typing import Callable
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
-from retime.contour import Similarity, SimilarityND, procrustes, procrustes_nd, resample_by_arc
+from retime.contour import (Similarity, SimilarityND, extent, procrustes, procrustes_nd, resample_by_arc, row_norms,
+                            unique_sorted)
 from retime.errors import CorrespondenceError
 from retime.alignment import project_local, slope_dp_points
 from retime.paths import arc_length
@@ -73,7 +74,7 @@ class DenseMatch:
 
 def _unit_tangents(p: np.ndarray) -> np.ndarray:
     g = np.gradient(p, axis=0)
-    nrm = np.linalg.norm(g, axis=1, keepdims=True)
+    nrm = row_norms(g)[:, None]
     return g / np.where(nrm > 0, nrm, 1.0)
 
 
@@ -81,7 +82,7 @@ class _Sketch:
     """The sketch, smoothed in space and resampled by its own (smoothed) arc, with original arc kept."""
 
     def __init__(self, points: np.ndarray, arc: np.ndarray, fine: int, smooth_rel: float):
-        size = float(np.linalg.norm(np.ptp(points, axis=0))) or 1.0
+        size = float(np.linalg.norm(extent(points))) or 1.0
         P, s = resample_by_arc(points, arc, fine)
         step = s[1] - s[0] if fine > 1 else 1.0
         sigma = smooth_rel * size / max(step, 1e-300)
@@ -93,7 +94,7 @@ class _Sketch:
         self.arc = arc_length(P)
         self.length = float(self.arc[-1])
         # the distinct arc positions and the points and original arc there, once (every sampling uses them)
-        au, first = np.unique(self.arc, return_index=True)
+        au, first = unique_sorted(self.arc)
         self._au = au
         self._P_u = np.ascontiguousarray(P[first])
         self._so_u = s[first]
@@ -317,7 +318,7 @@ class _Prepared:
             raise CorrespondenceError("both paths must have length on screen to be matched")
         self.n = n
         self.M, self.sM = resample_by_arc(motion_screen, motion_arc, n)
-        self.size = float(np.linalg.norm(np.ptp(self.M, axis=0))) or self.Lm
+        self.size = float(np.linalg.norm(extent(self.M))) or self.Lm
         self.tM = _unit_tangents(self.M)
         self.sk = _Sketch(np.asarray(sketch, dtype=np.float64), np.asarray(sketch_arc, dtype=np.float64),
                           max(4 * n, 64), smooth_rel)
@@ -369,7 +370,7 @@ def _robust_match(prep: _Prepared, *, max_cut: float = 0.25, open_start: bool = 
         s_t = np.interp(jm, np.arange(m), so)
         # residual at the (fractional) matched point
         Xm = _interp_cols(jm, np.arange(m), X)
-        res = np.linalg.norm(Xm - M, axis=1) / size
+        res = row_norms(Xm - M) / size
         if refit == "match":
             Sm = _interp_cols(jm, np.arange(m), S)
         else:  # proportional arc over the matched span of the sketch: ends held, no sliding along the path
@@ -527,7 +528,7 @@ def refine_match(dm: DenseMatch, motion_screen: np.ndarray, motion_arc: np.ndarr
     """
     sk = np.asarray(sketch if raw is None else raw, dtype=np.float64)
     sa = np.asarray(sketch_arc, dtype=np.float64)
-    au, first = np.unique(sa, return_index=True)
+    au, first = unique_sorted(sa)
     skp = sk[first]
     prep = _Prepared(motion_screen, motion_arc, sketch, sketch_arc, n, 0.004)
     M, sM = prep.M, prep.sM
@@ -589,7 +590,7 @@ def _first_visit(X: np.ndarray, p: np.ndarray, radius: float) -> np.ndarray:
 
     All True when ``X`` never comes that close (nothing to go by).
     """
-    inside = np.linalg.norm(X - p, axis=1) <= radius
+    inside = row_norms(X - p) <= radius
     m = X.shape[0]
     if not np.any(inside):
         return np.ones(m, dtype=bool)

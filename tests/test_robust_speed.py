@@ -1,0 +1,103 @@
+"""The shortcuts behind a faster ``auto`` give exactly what the plain computations give.
+
+The one-pass replacements of ``np.unique``, ``np.ptp`` and ``np.linalg.norm``
+(:mod:`retime.contour`), the compiled hysteresis of the min-max features
+against its Python loop, and the alignments :func:`retime.robust.robust_match`
+keeps per similarity (a repeated alignment must return what a fresh one does).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from retime.contour import Similarity, extent, row_norms, unique_sorted
+from retime.features import _hysteresis, minmax_features, turning_points
+from retime.jit import numba_available, without_numba
+from retime.paths import arc_length
+from retime.robust import _Prepared, _robust_match, refine_match, robust_match
+
+
+def _wobbly(rng: np.random.Generator, n: int = 3000) -> np.ndarray:
+    t = np.linspace(0.0, 4 * np.pi, n)
+    p = np.column_stack([120 * t, 80 * np.sin(t) + 30 * np.sin(3.1 * t)])
+    return p + rng.normal(0.0, 1.5, size=p.shape)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_unique_sorted_is_np_unique(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    p = _wobbly(rng)
+    p[100:140] = p[100]  # a still stretch: repeated arc values
+    arc = arc_length(p)
+    for a in (arc, np.repeat(arc, 3), np.zeros(7), arc[:1], np.array([0.0, 0.0, 1.0, 1.0, 2.0])):
+        u1, f1 = np.unique(a, return_index=True)
+        u2, f2 = unique_sorted(a)
+        assert np.array_equal(u1, u2) and np.array_equal(f1, f2)
+    # not sorted: np.unique's answer all the same
+    a = rng.normal(size=50)
+    u1, f1 = np.unique(a, return_index=True)
+    u2, f2 = unique_sorted(a)
+    assert np.array_equal(u1, u2) and np.array_equal(f1, f2)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_extent_and_row_norms_are_bit_identical(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    for p in (_wobbly(rng), rng.normal(size=(500, 2)) * 1e4, rng.normal(size=(200, 3))):
+        assert np.array_equal(extent(p), np.ptp(p, axis=0))
+        assert np.array_equal(row_norms(p - p[7]), np.linalg.norm(p - p[7], axis=1))
+
+
+@pytest.mark.skipif(not numba_available(), reason="compares the compiled loop with the Python one")
+@pytest.mark.parametrize("seed", range(6))
+def test_turning_points_compiled_equals_python(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    p = _wobbly(rng, 5000)
+    for u in (0.5, 3.0, 25.0):
+        for c in range(2):
+            got = turning_points(p[:, c], u)
+            with without_numba():
+                ref = turning_points(p[:, c], u)
+            assert np.array_equal(got[0], ref[0]) and np.array_equal(got[1], ref[1])
+            assert got[0].dtype == ref[0].dtype and got[1].dtype == ref[1].dtype
+        assert len(minmax_features(p, arc_length(p), u)) > 0
+    vals = p[::37, 1]
+    ki, km = _hysteresis(vals, 3.0)
+    assert ki.dtype == np.int64 and km.dtype == bool
+
+
+def test_turning_points_finds_a_zigzag() -> None:
+    v = np.array([0.0, 5.0, 10.0, 4.0, -3.0, 2.0, 9.0, 8.9, 9.5, 1.0, 0.0])
+    idx, is_max = turning_points(v, 2.0)
+    assert idx.tolist() == [2, 4, 8] and is_max.tolist() == [True, False, True]
+
+
+def _pair(seed: int):
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0, 1, 600)
+    motion = np.column_stack([400 * t, 150 * np.sin(2 * np.pi * t) + 40 * np.sin(9 * t)])
+    tr = Similarity(1.3, 0.4, np.array([20.0, -30.0]))
+    s = np.linspace(-0.08, 1.1, 900)  # runs long at both ends
+    sketch = tr(np.column_stack([400 * s, 150 * np.sin(2 * np.pi * s) + 40 * np.sin(9 * s)]))
+    sketch = sketch + rng.normal(0, 1.0, size=sketch.shape)
+    return motion, arc_length(motion), sketch, arc_length(sketch)
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_kept_alignments_change_nothing(seed: int) -> None:
+    M, aM, S, aS = _pair(seed)
+    dm = robust_match(M, aM, S, aS, n=200)
+    prep = _Prepared(M, aM, S, aS, 200, 0.004)
+    first = _robust_match(prep, transform=dm.transform)
+    again = _robust_match(prep, transform=Similarity(dm.transform.scale, dm.transform.angle, dm.transform.shift.copy()))
+    assert again is first  # the same similarity, bit for bit: kept
+    fresh = robust_match(M, aM, S, aS, n=200, transform=dm.transform)
+    for a, b in ((first, fresh), (dm, robust_match(M, aM, S, aS, n=200))):
+        assert np.array_equal(a.s_timing, b.s_timing) and np.array_equal(a.residual, b.residual)
+        assert a.cost == b.cost
+    # another similarity is aligned anew
+    other = _robust_match(prep, transform=Similarity(dm.transform.scale * 1.01, dm.transform.angle, dm.transform.shift))
+    assert other is not first and not np.array_equal(other.s_timing, first.s_timing)
+    ref = refine_match(dm, M, aM, S, aS, n=300)
+    assert ref.s_motion.shape == (300,) and np.median(ref.residual) < 0.02
