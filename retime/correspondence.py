@@ -241,7 +241,7 @@ def auto_correspondence(
     Falls back to the contour method, with a note, if the sketch cannot be
     aligned within the slope limit.
     """
-    from retime.robust import refine_match, robust_match
+    from retime.robust import match_and_refine, robust_match
 
     notes: list[str] = []
     n = _resample_count(motion, 400)
@@ -251,21 +251,22 @@ def auto_correspondence(
     cv = curvature_features(motion.screen, motion.arc)
     feats = merge_features(mm, cv)
     radii = end_radii(motion, feats)
+    # resolution that scales with the path's detail: a dense path (hundreds of bounces or keys) is
+    # aligned once more at several samples per feature, with the normalisation found at the coarse one
+    n_detail = int(max(n, min(detail_limit, samples_per_feature * (len(feats) + 1))))
     try:
-        dm = robust_match(motion.screen, motion.arc, timing.smooth, timing.arc, n=n, open_start=open_start,
-                          open_end=open_end, transform=transform, end_radius=radii)
+        if transform is None:
+            dm = match_and_refine(motion.screen, motion.arc, timing.smooth, timing.arc, n=n, n_detail=n_detail,
+                                  open_start=open_start, open_end=open_end, end_radius=radii, raw=timing.screen)
+        else:
+            dm = robust_match(motion.screen, motion.arc, timing.smooth, timing.arc, n=n, open_start=open_start,
+                              open_end=open_end, transform=transform, end_radius=radii)
     except CorrespondenceError as exc:
         corr = contour_correspondence(motion, timing, u)
         corr.method = "auto"
         corr.notes.append(f"auto: {exc}; fell back to contour matching")
         corr.confidence = min(corr.confidence, 0.3)
         return corr
-    # resolution that scales with the path's detail: a dense path (hundreds of bounces or keys) is
-    # aligned once more at several samples per feature, with the normalisation found at the coarse one
-    n_detail = int(max(n, min(detail_limit, samples_per_feature * (len(feats) + 1))))
-    if transform is None:
-        dm = refine_match(dm, motion.screen, motion.arc, timing.smooth, timing.arc, n=n_detail,
-                          open_start=open_start, open_end=open_end, end_radius=radii, raw=timing.screen)
     conf = residual_confidence(dm.residual)
     inner, start, end = dense_pairs(motion, timing, dm.s_motion, dm.s_timing, conf, n_pairs, feats.index,
                                      max_gap)

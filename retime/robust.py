@@ -407,9 +407,7 @@ def _robust_match(prep: _Prepared, *, max_cut: float = 0.25, open_start: bool = 
         return dm
 
     # starting guesses: proportional arc over the whole sketch, and over its middle (overshoot trimmed)
-    starts = []
-    for lo, hi in ((0.0, 1.0), (0.07, 0.93)):
-        starts.append(_similarity_fit(sk.at(np.linspace(lo, hi, n) * sk.length), M))
+    starts = _starts(prep)
     best: DenseMatch | None = None
     for tr in starts:
         dm = fit(tr, open_start, open_end)
@@ -487,7 +485,8 @@ def similarity_fit_to_lines(src: np.ndarray, dst: np.ndarray, normals: np.ndarra
 def refine_match(dm: DenseMatch, motion_screen: np.ndarray, motion_arc: np.ndarray, sketch: np.ndarray,
                  sketch_arc: np.ndarray, *, n: int, open_start: bool = True, open_end: bool = True,
                  end_radius: tuple[float, float] | None = None, rounds: int = 3, trim: float = 0.02,
-                 raw: np.ndarray | None = None, in_place_tol: float = 0.002, improve: float = 0.5) -> DenseMatch:
+                 raw: np.ndarray | None = None, in_place_tol: float = 0.002, improve: float = 0.5,
+                 _prep: _Prepared | None = None) -> DenseMatch:
     """A match refitted point to point: the similarity from matched pairs, then aligned again at ``n`` samples.
 
     The fit rounds of :func:`robust_match` pair the path with the sketch by
@@ -530,7 +529,8 @@ def refine_match(dm: DenseMatch, motion_screen: np.ndarray, motion_arc: np.ndarr
     sa = np.asarray(sketch_arc, dtype=np.float64)
     au, first = unique_sorted(sa)
     skp = sk[first]
-    prep = _Prepared(motion_screen, motion_arc, sketch, sketch_arc, n, 0.004)
+    prep = _prep if _prep is not None and _prep.n == n else _Prepared(motion_screen, motion_arc, sketch, sketch_arc,
+                                                                       n, 0.004)
     M, sM = prep.M, prep.sM
 
     def align(tr: Similarity | SimilarityND) -> DenseMatch:
@@ -544,8 +544,7 @@ def refine_match(dm: DenseMatch, motion_screen: np.ndarray, motion_arc: np.ndarr
             best = dm
     Lm = float(motion_arc[-1])
 
-    def score(d: DenseMatch) -> tuple[float, float]:
-        return float(np.median(d.residual)), float(np.percentile(d.residual, 95))
+    score = _score
 
     for _ in range(max(0, rounds)):
         Mi = _interp_cols(best.s_motion, sM, M) if best.s_motion.shape[0] != n else M
@@ -583,6 +582,80 @@ def refine_match(dm: DenseMatch, motion_screen: np.ndarray, motion_arc: np.ndarr
             if a[0] <= b[0] + in_place_tol and a[1] <= b[1] + in_place_tol:
                 best = ident
     return best
+
+
+def _score(d: DenseMatch) -> tuple[float, float]:
+    """Median and 95th percentile of a match's residual (how :func:`refine_match` compares matches)."""
+    return float(np.median(d.residual)), float(np.percentile(d.residual, 95))
+
+
+def match_and_refine(motion_screen: np.ndarray, motion_arc: np.ndarray, sketch: np.ndarray, sketch_arc: np.ndarray,
+                     *, n: int, n_detail: int, open_start: bool = True, open_end: bool = True,
+                     end_radius: tuple[float, float] | None = None, raw: np.ndarray | None = None,
+                     in_place_tol: float = 0.002) -> DenseMatch:
+    """:func:`robust_match` at ``n`` samples, then :func:`refine_match` at ``n_detail``: the same result, sooner.
+
+    :func:`refine_match` ends by taking the take as drawn (the identity,
+    aligned at ``n_detail``) whenever its residual's median and 95th
+    percentile are within ``in_place_tol`` of the refined match's; a
+    residual that is within ``in_place_tol`` of zero is within it of any
+    match's.  So that alignment comes first, and when it is that close the
+    search for a normalisation is skipped: it could change nothing, except
+    fail, which one alignment from the first starting guess rules out (as
+    :func:`robust_match` would raise only if neither guess could be
+    aligned).  Otherwise both run as before, sharing the alignments at
+    ``n_detail``.
+
+    Parameters
+    ----------
+    motion_screen, motion_arc, sketch, sketch_arc, open_start, open_end, end_radius
+        As for :func:`robust_match` (2-D points: the screen).
+    n, n_detail : int
+        Motion-path samples of the search and of the refined match.
+    raw, in_place_tol
+        As for :func:`refine_match`.
+
+    Returns
+    -------
+    DenseMatch
+
+    Raises
+    ------
+    CorrespondenceError
+        As :func:`robust_match`.
+    """
+    kw = dict(open_start=open_start, open_end=open_end, end_radius=end_radius)
+    detail = _Prepared(motion_screen, motion_arc, sketch, sketch_arc, n_detail, 0.004)
+    coarse = detail if n_detail == n else _Prepared(motion_screen, motion_arc, sketch, sketch_arc, n, 0.004)
+    if np.shape(motion_screen)[1] == 2:
+        try:
+            ident = _robust_match(detail, transform=Similarity.identity(), **kw)
+        except CorrespondenceError:
+            ident = None
+        if ident is not None:
+            a = _score(ident)
+            if a[0] <= in_place_tol and a[1] <= in_place_tol and _can_start(coarse, **kw):
+                return ident
+    dm = _robust_match(coarse, **kw)
+    return refine_match(dm, motion_screen, motion_arc, sketch, sketch_arc, n=n_detail, raw=raw,
+                        in_place_tol=in_place_tol, _prep=detail, **kw)
+
+
+def _can_start(prep: _Prepared, **kw) -> bool:
+    """Whether :func:`robust_match` would find a match: one of its starting guesses can be aligned."""
+    for tr in _starts(prep):
+        try:
+            _robust_match(prep, transform=tr, **kw)
+        except CorrespondenceError:
+            continue
+        return True
+    return False
+
+
+def _starts(prep: _Prepared) -> list[Similarity | SimilarityND]:
+    """:func:`robust_match`'s starting guesses: proportional arc over the whole sketch, and over its middle."""
+    sk, n, M = prep.sk, prep.n, prep.M
+    return [_similarity_fit(sk.at(np.linspace(lo, hi, n) * sk.length), M) for lo, hi in ((0.0, 1.0), (0.07, 0.93))]
 
 
 def _first_visit(X: np.ndarray, p: np.ndarray, radius: float) -> np.ndarray:
