@@ -592,19 +592,25 @@ def _score(d: DenseMatch) -> tuple[float, float]:
 def match_and_refine(motion_screen: np.ndarray, motion_arc: np.ndarray, sketch: np.ndarray, sketch_arc: np.ndarray,
                      *, n: int, n_detail: int, open_start: bool = True, open_end: bool = True,
                      end_radius: tuple[float, float] | None = None, raw: np.ndarray | None = None,
-                     in_place_tol: float = 0.002) -> DenseMatch:
-    """:func:`robust_match` at ``n`` samples, then :func:`refine_match` at ``n_detail``: the same result, sooner.
+                     in_place_tol: float = 0.002, as_drawn_p95: float = 0.004) -> DenseMatch:
+    """:func:`robust_match` at ``n`` samples, then :func:`refine_match` at ``n_detail``; sooner for a take drawn over the path.
 
     :func:`refine_match` ends by taking the take as drawn (the identity,
     aligned at ``n_detail``) whenever its residual's median and 95th
     percentile are within ``in_place_tol`` of the refined match's; a
-    residual that is within ``in_place_tol`` of zero is within it of any
-    match's.  So that alignment comes first, and when it is that close the
-    search for a normalisation is skipped: it could change nothing, except
-    fail, which one alignment from the first starting guess rules out (as
-    :func:`robust_match` would raise only if neither guess could be
-    aligned).  Otherwise both run as before, sharing the alignments at
-    ``n_detail``.
+    residual within ``in_place_tol`` of zero is within it of any match's.
+    So that alignment comes first, and when it lies on the path (median
+    within ``in_place_tol``, 95th percentile within ``as_drawn_p95``, both
+    fractions of the path's size) it is the result, and the search for a
+    normalisation is skipped: with ``as_drawn_p95 <= in_place_tol`` the
+    search could not change the result (except fail, which one alignment
+    from a starting guess rules out, as :func:`robust_match` raises only
+    if neither guess can be aligned); above it, a normalisation that beats
+    the take as drawn by more than ``in_place_tol`` at the 95th percentile
+    of a residual that small is given up (the 105 distortion cases, the
+    fidelity takes and the other inputs of ``check_auto_identical`` come
+    out the same at 0.004).  Otherwise both run as before, sharing the
+    alignments at ``n_detail``.
 
     Parameters
     ----------
@@ -614,6 +620,9 @@ def match_and_refine(motion_screen: np.ndarray, motion_arc: np.ndarray, sketch: 
         Motion-path samples of the search and of the refined match.
     raw, in_place_tol
         As for :func:`refine_match`.
+    as_drawn_p95 : float
+        Largest 95th percentile of the take-as-drawn residual that ends the
+        search, fraction of the path's size.
 
     Returns
     -------
@@ -634,7 +643,7 @@ def match_and_refine(motion_screen: np.ndarray, motion_arc: np.ndarray, sketch: 
             ident = None
         if ident is not None:
             a = _score(ident)
-            if a[0] <= in_place_tol and a[1] <= in_place_tol and _can_start(coarse, **kw):
+            if a[0] <= in_place_tol and a[1] <= as_drawn_p95 and _can_start(coarse, **kw):
                 return ident
     dm = _robust_match(coarse, **kw)
     return refine_match(dm, motion_screen, motion_arc, sketch, sketch_arc, n=n_detail, raw=raw,

@@ -101,3 +101,28 @@ def test_kept_alignments_change_nothing(seed: int) -> None:
     assert other is not first and not np.array_equal(other.s_timing, first.s_timing)
     ref = refine_match(dm, M, aM, S, aS, n=300)
     assert ref.s_motion.shape == (300,) and np.median(ref.residual) < 0.02
+
+
+def _two_step(M, aM, S, aS, n, n_detail, raw=None):
+    dm = robust_match(M, aM, S, aS, n=n)
+    return refine_match(dm, M, aM, S, aS, n=n_detail, raw=raw)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_match_and_refine_equals_the_two_steps(seed: int) -> None:
+    from retime.robust import match_and_refine
+
+    rng = np.random.default_rng(seed)
+    M, aM, S, aS = _pair(seed)  # rotated, scaled, long: the search decides
+    # drawn over the path, a little noise: the take as drawn decides
+    t = np.linspace(0, 1, 1500) ** 1.2
+    C = np.column_stack([400 * t, 150 * np.sin(2 * np.pi * t) + 40 * np.sin(9 * t)]) + rng.normal(0, 0.05, (1500, 2))
+    for S_, aS_, drawn in ((S, aS, False), (C, arc_length(C), True)):
+        ref = _two_step(M, aM, S_, aS_, 200, 300)
+        got = match_and_refine(M, aM, S_, aS_, n=200, n_detail=300)
+        assert np.array_equal(got.s_timing, ref.s_timing) and np.array_equal(got.residual, ref.residual)
+        assert got.cost == ref.cost
+        assert got.transform.scale == ref.transform.scale and got.transform.angle == ref.transform.angle
+        assert np.array_equal(got.transform.shift, ref.transform.shift)
+        is_identity = got.transform.scale == 1.0 and got.transform.angle == 0.0 and not np.any(got.transform.shift)
+        assert is_identity == drawn
