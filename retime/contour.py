@@ -54,21 +54,46 @@ def resample_by_arc(points: np.ndarray, arc: np.ndarray, n: int) -> tuple[np.nda
         Resampled positions; the first and last are the path's ends.
     s : ndarray, shape (n,)
         Arc length of each output sample, ``linspace(0, arc[-1], n)``.
+
+    Notes
+    -----
+    :class:`ArcTable` does the same for one polyline resampled several times.
     """
-    p = np.asarray(points, dtype=np.float64)
-    a = np.asarray(arc, dtype=np.float64)
-    if p.ndim != 2 or a.shape != (p.shape[0],) or p.shape[0] < 1:
-        raise CorrespondenceError(f"resample_by_arc: points must be (k, d) and arc (k,), got {p.shape}, {a.shape}")
-    if n < 2:
-        raise CorrespondenceError(f"resample_by_arc: n must be at least 2, got {n}")
-    s = np.linspace(0.0, float(a[-1]), n)
-    au, first = unique_sorted(a)
-    pu = p[first]
-    if au.shape[0] == 1:
-        return np.repeat(pu, n, axis=0), s
-    out = np.column_stack([np.interp(s, au, pu[:, k]) for k in range(p.shape[1])])
-    out[-1] = p[-1]
-    return out, s
+    return ArcTable(points, arc).resample(n)
+
+
+class ArcTable:
+    """A polyline's distinct arc positions and its coordinates there, to resample it several times.
+
+    Parameters
+    ----------
+    points : ndarray, shape (k, d)
+    arc : ndarray, shape (k,)
+        As for :func:`resample_by_arc`.
+    """
+
+    def __init__(self, points: np.ndarray, arc: np.ndarray):
+        p = np.asarray(points, dtype=np.float64)
+        a = np.asarray(arc, dtype=np.float64)
+        if p.ndim != 2 or a.shape != (p.shape[0],) or p.shape[0] < 1:
+            raise CorrespondenceError(f"resample_by_arc: points must be (k, d) and arc (k,), got {p.shape}, {a.shape}")
+        self.points = p
+        self.length = float(a[-1])
+        self.au, first = unique_sorted(a)
+        # contiguous columns (np.interp would copy a strided one on every call); all of them when all distinct
+        every = first.shape[0] == p.shape[0]
+        self.columns = [np.ascontiguousarray(p[:, k] if every else p[first, k]) for k in range(p.shape[1])]
+
+    def resample(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """:func:`resample_by_arc` ``(points, arc, n)``."""
+        if n < 2:
+            raise CorrespondenceError(f"resample_by_arc: n must be at least 2, got {n}")
+        s = np.linspace(0.0, self.length, n)
+        if self.au.shape[0] == 1:
+            return np.repeat(np.array([[c[0] for c in self.columns]]), n, axis=0), s
+        out = np.column_stack([np.interp(s, self.au, c) for c in self.columns])
+        out[-1] = self.points[-1]
+        return out, s
 
 
 def unique_sorted(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

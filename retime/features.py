@@ -257,16 +257,24 @@ def bend_angles(points: np.ndarray, arc: np.ndarray, theta_d: float) -> np.ndarr
         return out
     # strictly increasing arc for interpolation (a still span collapses onto one point anyway)
     su, first = unique_sorted(s)
-    pu = p[first]
-    back = np.column_stack([np.interp(s - theta_d, su, pu[:, 0]), np.interp(s - theta_d, su, pu[:, 1])])
-    fwd = np.column_stack([np.interp(s + theta_d, su, pu[:, 0]), np.interp(s + theta_d, su, pu[:, 1])])
-    a = back - p
-    b = fwd - p
+    # contiguous columns of the distinct samples (np.interp copies a strided column on every call)
+    px, py = (np.ascontiguousarray(p[:, c] if first.shape[0] == n else p[first, c]) for c in range(2))
+    sb, sf = s - theta_d, s + theta_d
+    a = np.empty_like(p)
+    b = np.empty_like(p)
+    np.subtract(np.interp(sb, su, px), p[:, 0], out=a[:, 0])
+    np.subtract(np.interp(sb, su, py), p[:, 1], out=a[:, 1])
+    np.subtract(np.interp(sf, su, px), p[:, 0], out=b[:, 0])
+    np.subtract(np.interp(sf, su, py), p[:, 1], out=b[:, 1])
     na = row_norms(a)
     nb = row_norms(b)
-    ok = (s - theta_d >= 0) & (s + theta_d <= s[-1]) & (na > 1e-12 * theta_d) & (nb > 1e-12 * theta_d)
-    cosang = np.einsum("ij,ij->i", a[ok], b[ok]) / (na[ok] * nb[ok])
-    out[ok] = np.arccos(np.clip(cosang, -1.0, 1.0))
+    ok = (sb >= 0) & (sf <= s[-1]) & (na > 1e-12 * theta_d) & (nb > 1e-12 * theta_d)
+    sel: slice | np.ndarray = ok
+    k = np.flatnonzero(ok)
+    if k.size and k[-1] - k[0] + 1 == k.size:  # one run (the usual case): views, not copies
+        sel = slice(int(k[0]), int(k[-1]) + 1)
+    cosang = np.einsum("ij,ij->i", a[sel], b[sel]) / (na[sel] * nb[sel])
+    out[sel] = np.arccos(np.clip(cosang, -1.0, 1.0))
     return out
 
 

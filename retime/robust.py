@@ -35,7 +35,7 @@ from typing import Callable
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
-from retime.contour import (Similarity, SimilarityND, extent, procrustes, procrustes_nd, resample_by_arc, row_norms,
+from retime.contour import (ArcTable, Similarity, SimilarityND, extent, procrustes, procrustes_nd, row_norms,
                             unique_sorted)
 from retime.errors import CorrespondenceError
 from retime.alignment import project_local, slope_dp_points
@@ -81,9 +81,11 @@ def _unit_tangents(p: np.ndarray) -> np.ndarray:
 class _Sketch:
     """The sketch, smoothed in space and resampled by its own (smoothed) arc, with original arc kept."""
 
-    def __init__(self, points: np.ndarray, arc: np.ndarray, fine: int, smooth_rel: float):
-        size = float(np.linalg.norm(extent(points))) or 1.0
-        P, s = resample_by_arc(points, arc, fine)
+    def __init__(self, points: np.ndarray, arc: np.ndarray, fine: int, smooth_rel: float,
+                 table: ArcTable | None = None, size: float | None = None):
+        if size is None:
+            size = float(np.linalg.norm(extent(points))) or 1.0
+        P, s = (table or ArcTable(points, arc)).resample(fine)
         step = s[1] - s[0] if fine > 1 else 1.0
         sigma = smooth_rel * size / max(step, 1e-300)
         if sigma > 0.3:
@@ -311,17 +313,25 @@ class _Prepared:
     """
 
     def __init__(self, motion_screen: np.ndarray, motion_arc: np.ndarray, sketch: np.ndarray, sketch_arc: np.ndarray,
-                 n: int, smooth_rel: float):
+                 n: int, smooth_rel: float, shared: dict | None = None):
         self.Lm = float(motion_arc[-1])
         Ls_raw = float(sketch_arc[-1])
         if not self.Lm > 0 or not Ls_raw > 0:
             raise CorrespondenceError("both paths must have length on screen to be matched")
         self.n = n
-        self.M, self.sM = resample_by_arc(motion_screen, motion_arc, n)
+        # `shared`: the tables of both paths and the sketch's size, for several preparations of one pair
+        shared = {} if shared is None else shared
+        if "motion" not in shared:
+            shared["motion"] = ArcTable(motion_screen, motion_arc)
+        self.M, self.sM = shared["motion"].resample(n)
         self.size = float(np.linalg.norm(extent(self.M))) or self.Lm
         self.tM = _unit_tangents(self.M)
-        self.sk = _Sketch(np.asarray(sketch, dtype=np.float64), np.asarray(sketch_arc, dtype=np.float64),
-                          max(4 * n, 64), smooth_rel)
+        sketch = np.asarray(sketch, dtype=np.float64)
+        sketch_arc = np.asarray(sketch_arc, dtype=np.float64)
+        if "sketch" not in shared:
+            shared["sketch"] = ArcTable(sketch, sketch_arc)
+            shared["sketch_size"] = float(np.linalg.norm(extent(sketch))) or 1.0
+        self.sk = _Sketch(sketch, sketch_arc, max(4 * n, 64), smooth_rel, shared["sketch"], shared["sketch_size"])
         self.runs: dict[tuple, tuple[DenseMatch, np.ndarray, np.ndarray]] = {}
 
 
@@ -634,8 +644,9 @@ def match_and_refine(motion_screen: np.ndarray, motion_arc: np.ndarray, sketch: 
         As :func:`robust_match`.
     """
     kw = dict(open_start=open_start, open_end=open_end, end_radius=end_radius)
-    detail = _Prepared(motion_screen, motion_arc, sketch, sketch_arc, n_detail, 0.004)
-    coarse = detail if n_detail == n else _Prepared(motion_screen, motion_arc, sketch, sketch_arc, n, 0.004)
+    shared: dict = {}
+    detail = _Prepared(motion_screen, motion_arc, sketch, sketch_arc, n_detail, 0.004, shared)
+    coarse = detail if n_detail == n else _Prepared(motion_screen, motion_arc, sketch, sketch_arc, n, 0.004, shared)
     if np.shape(motion_screen)[1] == 2:
         try:
             ident = _robust_match(detail, transform=Similarity.identity(), **kw)

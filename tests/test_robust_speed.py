@@ -126,3 +126,58 @@ def test_match_and_refine_equals_the_two_steps(seed: int) -> None:
         assert np.array_equal(got.transform.shift, ref.transform.shift)
         is_identity = got.transform.scale == 1.0 and got.transform.angle == 0.0 and not np.any(got.transform.shift)
         assert is_identity == drawn
+
+
+def _resample_reference(points, arc, n):
+    # resample_by_arc as it was: np.unique, then np.interp on each (strided) column
+    p = np.asarray(points, dtype=np.float64)
+    a = np.asarray(arc, dtype=np.float64)
+    s = np.linspace(0.0, float(a[-1]), n)
+    au, first = np.unique(a, return_index=True)
+    pu = p[first]
+    if au.shape[0] == 1:
+        return np.repeat(pu, n, axis=0), s
+    out = np.column_stack([np.interp(s, au, pu[:, k]) for k in range(p.shape[1])])
+    out[-1] = p[-1]
+    return out, s
+
+
+def _bend_reference(p, s, theta_d):
+    # bend_angles as it was
+    n = p.shape[0]
+    out = np.full(n, np.pi)
+    su, first = np.unique(s, return_index=True)
+    pu = p[first]
+    back = np.column_stack([np.interp(s - theta_d, su, pu[:, 0]), np.interp(s - theta_d, su, pu[:, 1])])
+    fwd = np.column_stack([np.interp(s + theta_d, su, pu[:, 0]), np.interp(s + theta_d, su, pu[:, 1])])
+    a, b = back - p, fwd - p
+    na, nb = np.linalg.norm(a, axis=1), np.linalg.norm(b, axis=1)
+    ok = (s - theta_d >= 0) & (s + theta_d <= s[-1]) & (na > 1e-12 * theta_d) & (nb > 1e-12 * theta_d)
+    out[ok] = np.arccos(np.clip(np.einsum("ij,ij->i", a[ok], b[ok]) / (na[ok] * nb[ok]), -1.0, 1.0))
+    return out
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_arc_table_and_bend_angles_are_bit_identical(seed: int) -> None:
+    from retime.contour import ArcTable, resample_by_arc
+    from retime.features import bend_angles, path_size
+
+    rng = np.random.default_rng(seed)
+    p = _wobbly(rng)
+    p[200:260] = p[200]  # a still stretch
+    p3 = np.column_stack([p, rng.normal(size=p.shape[0])])
+    for pts in (p, p3, p[:1].repeat(5, axis=0)):
+        arc = arc_length(pts)
+        table = ArcTable(pts, arc)
+        for n in (2, 64, 777, 5000):
+            ref = _resample_reference(pts, arc, n)
+            for got in (table.resample(n), resample_by_arc(pts, arc, n)):
+                assert np.array_equal(got[0], ref[0]) and np.array_equal(got[1], ref[1])
+    arc = arc_length(p)
+    for rel in (0.005, 0.04, 0.3):
+        d = rel * path_size(p)
+        assert np.array_equal(bend_angles(p, arc, d), _bend_reference(p, arc, d))
+    # a path that doubles back on itself: the bend is excluded in two runs, not one
+    q = np.concatenate([p[:500], p[500:0:-1]])
+    aq = arc_length(q)
+    assert np.array_equal(bend_angles(q, aq, 2.0), _bend_reference(q, aq, 2.0))
