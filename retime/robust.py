@@ -7,7 +7,9 @@ Steps:
    the shiver of a dwell do not add arc length) and resample it again;
 2. normalise the sketch onto the path with a similarity (Procrustes:
    rotation, uniform scale, shift; never a reflection), first from a
-   proportional-arc guess, then refitted to the match, a few rounds;
+   proportional-arc guess, then refitted to the match, a few rounds (a
+   fit ends when its refit moves less than a tolerance, or when it comes
+   close to a similarity another fit converged to: it would end there);
 3. align by a slope-constrained dynamic program (steps (1, k) and (k, 1),
    k <= 3, so neither path can be skipped or stretched more than 3×) over a
    cost of squared distance plus a tangent-direction term (so a loop's two
@@ -42,6 +44,9 @@ from retime.alignment import project_local, slope_dp_points
 from retime.paths import arc_length
 
 _INF = np.inf
+#: a fit whose similarity comes this close (log scale plus rotation, radians; shift 10x this of the path's
+#: size) to one another fit converged to, with the same ends, is taken to converge there too
+_JOIN = 1e-3
 
 
 @dataclass
@@ -391,8 +396,20 @@ def _robust_match(prep: _Prepared, *, max_cut: float = 0.25, open_start: bool = 
     if transform is not None:
         return run(transform)[0]
 
+    # fits that converged, by their ends: (the similarity aligned with, its match)
+    fixed: dict[tuple[bool, bool], list[tuple[Similarity, DenseMatch]]] = {}
+
+    def near_fixed(tr: Similarity, ends: tuple[bool, bool]) -> DenseMatch | None:
+        # a fit that comes within a few times the convergence tolerance of one that converged goes there
+        for tf, dmf in fixed.get(ends, ()):
+            if (abs(np.log(tr.scale / tf.scale)) + _rotation_change(tf, tr) < _JOIN
+                    and float(np.linalg.norm(tr.shift - tf.shift)) < 10 * _JOIN * size):
+                return dmf
+        return None
+
     def fit(tr: Similarity, o_start: bool, o_end: bool) -> DenseMatch | None:
         dm = None
+        ends = (bool(o_start), bool(o_end))
         for _ in range(max(1, iterations)):
             try:
                 dm, Sm, res = run(tr, o_start, o_end)
@@ -406,9 +423,15 @@ def _robust_match(prep: _Prepared, *, max_cut: float = 0.25, open_start: bool = 
             if not (np.isfinite(tr_new.scale) and tr_new.scale > 0):
                 break
             moved = abs(np.log(tr_new.scale / tr.scale)) + _rotation_change(tr, tr_new)
-            tr = tr_new
             if moved < 1e-4 and float(np.linalg.norm(tr_new.shift - dm.transform.shift)) < 1e-3 * size:
-                break
+                # converged: the refitted similarity is within the tolerance of the one just aligned with,
+                # so that alignment is the fit (aligning once more would move nothing that matters)
+                fixed.setdefault(ends, []).append((dm.transform, dm))
+                return dm
+            tr = tr_new
+            hit = near_fixed(tr, ends)
+            if hit is not None:
+                return hit
         if dm is not None:
             try:
                 dm = run(tr, o_start, o_end)[0]

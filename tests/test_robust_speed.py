@@ -181,3 +181,18 @@ def test_arc_table_and_bend_angles_are_bit_identical(seed: int) -> None:
     q = np.concatenate([p[:500], p[500:0:-1]])
     aq = arc_length(q)
     assert np.array_equal(bend_angles(q, aq, 2.0), _bend_reference(q, aq, 2.0))
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_fits_that_join_a_converged_one_end_where_it_did(seed: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    import retime.robust as RB
+
+    M, aM, S, aS = _pair(seed)
+    joined = robust_match(M, aM, S, aS, n=200)
+    monkeypatch.setattr(RB, "_JOIN", 0.0)  # every fit runs to its own convergence
+    alone = robust_match(M, aM, S, aS, n=200)
+    size = float(np.linalg.norm(np.ptp(M, axis=0)))
+    assert abs(np.log(joined.transform.scale / alone.transform.scale)) < 1e-3
+    assert abs(joined.transform.angle - alone.transform.angle) < 1e-3
+    assert np.max(np.abs(joined.s_timing - alone.s_timing)) < 2e-3 * size
+    assert abs(np.median(joined.residual) - np.median(alone.residual)) < 1e-4
