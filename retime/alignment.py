@@ -5,9 +5,11 @@ projection that refines a matched index onto a polyline.
 through these: :func:`cost_matrix` (squared distance plus a tangent term),
 :func:`slope_dp` over a table and :func:`slope_dp_points` (the same path
 and cost, the table never built where numba computes the cost on the
-cells a path can reach), and :func:`project_local`.  Each has a compiled
-kernel (:mod:`retime.slope_kernels`, through :mod:`retime.jit`) and a
-numpy fallback that gives the same result.
+cells a path can reach), and :func:`project_local`; and the ends of a
+match: :func:`refine_end` (where the take crosses the normal at the
+path's end) and :func:`first_visit` (the take's first visit near an end).
+Each kernel is compiled (:mod:`retime.slope_kernels`, through
+:mod:`retime.jit`) and has a numpy fallback that gives the same result.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from typing import Callable
 
 import numpy as np
 
+from retime.contour import row_norms
 from retime.errors import CorrespondenceError
 from retime.jit import compiled, njit_cached
 
@@ -342,3 +345,95 @@ def _build_project_kernel() -> Callable:
         return out
 
     return project
+
+
+def refine_end(X: np.ndarray, p: np.ndarray, tangent: np.ndarray, j0: float, window: int, size: float,
+                dead_zone: float = 0.015, allowed: np.ndarray | None = None) -> float:
+    """Where the sketch crosses the line through the path's end ``p`` normal to the path.
+
+    The nearest point of a wobbly sketch to the end slides along the path
+    with the wobble; the crossing of the normal line does not.  Searches
+    ``window`` samples either side of the alignment's end ``j0``; returns a
+    fractional sample index (``j0`` when there is no nearby crossing, the
+    sketch's own end when it stops short of the normal line, or when the
+    crossing lies within ``dead_zone`` (fraction of the path's size) of it:
+    that much is noise, not overshoot).  ``allowed`` (m,) limits the
+    crossings to the samples where the match may begin or end.
+    """
+    m = X.shape[0]
+    nt = float(np.hypot(*tangent)) if len(tangent) == 2 else float(np.linalg.norm(tangent))
+    if not nt > 0:
+        return j0
+    tau = tangent / nt
+    g = (X - p) @ tau
+    lo, hi = max(0, int(j0) - window), min(m - 1, int(np.ceil(j0)) + window)
+    gg = g[lo : hi + 1]
+    k = np.nonzero((gg[:-1] < 0) & (gg[1:] >= 0))[0]
+    if k.size:
+        jj = lo + k
+        frac = g[jj] / (g[jj] - g[jj + 1])
+        cand = jj + frac
+        near = np.linalg.norm(X[jj] - p, axis=1) <= 0.1 * size
+        if allowed is not None:
+            near &= allowed[jj] | allowed[np.minimum(jj + 1, m - 1)]
+        if np.any(near):
+            cand = cand[near]
+            c = float(cand[np.argmin(np.abs(cand - j0))])
+            # within noise of the sketch's own end: do not cut (the performer started/stopped right there)
+            ci = int(round(c))
+            if np.linalg.norm(X[ci] - X[0]) <= dead_zone * size and ci < m // 2:
+                return 0.0
+            if np.linalg.norm(X[ci] - X[-1]) <= dead_zone * size and ci >= m // 2:
+                return float(m - 1)
+            return c
+    if hi == m - 1 and g[-1] < 0 and tau @ (X[-1] - X[max(0, m - 3)]) > 0:
+        return float(m - 1)  # stops short of the end, still heading there
+    if lo == 0 and g[0] >= 0 and tau @ (X[min(m - 1, 2)] - X[0]) > 0:
+        return 0.0  # starts past the start, already heading on
+    return j0
+
+
+def first_visit(X: np.ndarray, p: np.ndarray, radius: float) -> np.ndarray:
+    """True up to the end of the first run of samples of ``X`` (m, d) within ``radius`` of ``p``.
+
+    All True when ``X`` never comes that close (nothing to go by).
+    """
+    kern = compiled(_build_first_visit_kernel) if X.shape[1] == 2 else None
+    if kern is not None:
+        return kern(np.asarray(X, dtype=np.float64), float(p[0]), float(p[1]), float(radius))
+    inside = row_norms(X - p) <= radius
+    m = X.shape[0]
+    if not np.any(inside):
+        return np.ones(m, dtype=bool)
+    j0 = int(np.argmax(inside))
+    out_after = np.nonzero(~inside[j0:])[0]
+    j1 = m - 1 if out_after.size == 0 else j0 + int(out_after[0]) - 1
+    ok = np.zeros(m, dtype=bool)
+    ok[: j1 + 1] = True
+    return ok
+
+
+def _build_first_visit_kernel() -> Callable:
+    @njit_cached
+    def visit(X, px, py, radius):  # pragma: no cover - compiled
+        # first_visit in 2-D: the same distances (sqrt(dx * dx + dy * dy), as row_norms), one pass
+        m = X.shape[0]
+        ok = np.zeros(m, np.bool_)
+        j1 = -1
+        entered = False
+        for j in range(m):
+            dx = X[j, 0] - px
+            dy = X[j, 1] - py
+            inside = np.sqrt(dx * dx + dy * dy) <= radius
+            if inside:
+                entered = True
+                j1 = j
+            elif entered:
+                break
+        if not entered:
+            ok[:] = True
+            return ok
+        ok[: j1 + 1] = True
+        return ok
+
+    return visit

@@ -40,7 +40,7 @@ from scipy.ndimage import gaussian_filter1d
 from retime.contour import (ArcTable, Similarity, SimilarityND, extent, procrustes, procrustes_nd, row_norms,
                             unique_sorted)
 from retime.errors import CorrespondenceError
-from retime.alignment import project_local, slope_dp_points
+from retime.alignment import first_visit, refine_end, project_local, slope_dp_points
 from retime.paths import arc_length
 
 _INF = np.inf
@@ -104,6 +104,7 @@ class _Sketch:
         au, first = unique_sorted(self.arc)
         self._au = au
         self._P_u = np.ascontiguousarray(P[first])
+        self._cols = [np.ascontiguousarray(self._P_u[:, c]) for c in range(P.shape[1])]  # np.interp copies a strided one
         self._so_u = s[first]
         self._samples: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
@@ -111,7 +112,7 @@ class _Sketch:
         """Points at smoothed-arc positions ``q`` (k,); returns (k, d)."""
         if self._au.shape[0] < 2:
             return np.repeat(self.P[:1], len(q), axis=0)
-        return _interp_cols(q, self._au, self._P_u)
+        return np.column_stack([np.interp(q, self._au, c) for c in self._cols])
 
     def sample(self, m: int) -> tuple[np.ndarray, np.ndarray]:
         """``m`` points at equal smoothed-arc steps and their original arc positions.
@@ -125,7 +126,7 @@ class _Sketch:
             if self._au.shape[0] < 2:
                 pts, so = np.repeat(self.P[:1], m, axis=0), np.linspace(0, self.s_orig[-1], m)
             else:
-                pts, so = _interp_cols(q, self._au, self._P_u), np.interp(q, self._au, self._so_u)
+                pts, so = self.at(q), np.interp(q, self._au, self._so_u)
             hit = self._samples[m] = (pts, so, _unit_tangents(pts))
         return hit[0], hit[1]
 
@@ -158,52 +159,6 @@ def _rotation_change(a: Similarity | SimilarityND, b: Similarity | SimilarityND)
     d = b.R.shape[0]
     c = (float(np.trace(b.R @ a.R.T)) - (d - 2)) / 2.0
     return float(np.arccos(np.clip(c, -1.0, 1.0)))
-
-
-def _refine_end(X: np.ndarray, p: np.ndarray, tangent: np.ndarray, j0: float, window: int, size: float,
-                dead_zone: float = 0.015, allowed: np.ndarray | None = None) -> float:
-    """Where the sketch crosses the line through the path's end ``p`` normal to the path.
-
-    The nearest point of a wobbly sketch to the end slides along the path
-    with the wobble; the crossing of the normal line does not.  Searches
-    ``window`` samples either side of the alignment's end ``j0``; returns a
-    fractional sample index (``j0`` when there is no nearby crossing, the
-    sketch's own end when it stops short of the normal line, or when the
-    crossing lies within ``dead_zone`` (fraction of the path's size) of it:
-    that much is noise, not overshoot).  ``allowed`` (m,) limits the
-    crossings to the samples where the match may begin or end.
-    """
-    m = X.shape[0]
-    nt = float(np.hypot(*tangent)) if len(tangent) == 2 else float(np.linalg.norm(tangent))
-    if not nt > 0:
-        return j0
-    tau = tangent / nt
-    g = (X - p) @ tau
-    lo, hi = max(0, int(j0) - window), min(m - 1, int(np.ceil(j0)) + window)
-    gg = g[lo : hi + 1]
-    k = np.nonzero((gg[:-1] < 0) & (gg[1:] >= 0))[0]
-    if k.size:
-        jj = lo + k
-        frac = g[jj] / (g[jj] - g[jj + 1])
-        cand = jj + frac
-        near = np.linalg.norm(X[jj] - p, axis=1) <= 0.1 * size
-        if allowed is not None:
-            near &= allowed[jj] | allowed[np.minimum(jj + 1, m - 1)]
-        if np.any(near):
-            cand = cand[near]
-            c = float(cand[np.argmin(np.abs(cand - j0))])
-            # within noise of the sketch's own end: do not cut (the performer started/stopped right there)
-            ci = int(round(c))
-            if np.linalg.norm(X[ci] - X[0]) <= dead_zone * size and ci < m // 2:
-                return 0.0
-            if np.linalg.norm(X[ci] - X[-1]) <= dead_zone * size and ci >= m // 2:
-                return float(m - 1)
-            return c
-    if hi == m - 1 and g[-1] < 0 and tau @ (X[-1] - X[max(0, m - 3)]) > 0:
-        return float(m - 1)  # stops short of the end, still heading there
-    if lo == 0 and g[0] >= 0 and tau @ (X[min(m - 1, 2)] - X[0]) > 0:
-        return 0.0  # starts past the start, already heading on
-    return j0
 
 
 def robust_match(
@@ -367,18 +322,18 @@ def _robust_match(prep: _Prepared, *, max_cut: float = 0.25, open_start: bool = 
         end_ok = (frac >= 1.0 - max_cut) if o_end else (np.arange(m) == m - 1)
         if end_radius is not None:
             if o_start:
-                start_ok &= _first_visit(X, M[0], end_radius[0])
+                start_ok &= first_visit(X, M[0], end_radius[0])
             if o_end:
-                end_ok &= _first_visit(X[::-1], M[-1], end_radius[1])[::-1]
+                end_ok &= first_visit(X[::-1], M[-1], end_radius[1])[::-1]
         path, cost = slope_dp_points(M, X, tM, tX, 1.0 / (size * size), tangent_weight, start_ok, end_ok, max_slope)
         i, j = path[:, 0], path[:, 1]
         cnt = np.bincount(i, minlength=n)
         jm = np.bincount(i, weights=j.astype(float), minlength=n) / cnt
         # the ends: where the path's first / last cell lies (a closed end is the sketch's own end, not the
         # mean of the row's cells), or, open, where the sketch crosses the path's normal there
-        jm[0] = (_refine_end(X, M[0], M[min(n - 1, 4)] - M[0], float(j[0]), m // 10, size, allowed=start_ok)
+        jm[0] = (refine_end(X, M[0], M[min(n - 1, 4)] - M[0], float(j[0]), m // 10, size, allowed=start_ok)
                  if o_start else j[0])
-        jm[-1] = (_refine_end(X, M[-1], M[-1] - M[max(0, n - 5)], float(j[-1]), m // 10, size, allowed=end_ok)
+        jm[-1] = (refine_end(X, M[-1], M[-1] - M[max(0, n - 5)], float(j[-1]), m // 10, size, allowed=end_ok)
                   if o_end else j[-1])
         jm[1:-1] = project_local(M[1:-1], X, jm[1:-1])
         jm = np.maximum.accumulate(np.clip(jm, jm[0], jm[-1]))
@@ -561,7 +516,7 @@ def refine_match(dm: DenseMatch, motion_screen: np.ndarray, motion_arc: np.ndarr
     sk = np.asarray(sketch if raw is None else raw, dtype=np.float64)
     sa = np.asarray(sketch_arc, dtype=np.float64)
     au, first = unique_sorted(sa)
-    skp = sk[first]
+    sk_cols = [np.ascontiguousarray(sk[first, c]) for c in range(sk.shape[1])]
     prep = _prep if _prep is not None and _prep.n == n else _Prepared(motion_screen, motion_arc, sketch, sketch_arc,
                                                                        n, 0.004)
     M, sM = prep.M, prep.sM
@@ -581,7 +536,7 @@ def refine_match(dm: DenseMatch, motion_screen: np.ndarray, motion_arc: np.ndarr
 
     for _ in range(max(0, rounds)):
         Mi = _interp_cols(best.s_motion, sM, M) if best.s_motion.shape[0] != n else M
-        src = _interp_cols(best.s_timing, au, skp)
+        src = np.column_stack([np.interp(best.s_timing, au, c) for c in sk_cols])
         w = 1.0 / (1.0 + (best.residual / 0.05) ** 2)
         w[(best.s_motion < trim * Lm) | (best.s_motion > (1 - trim) * Lm)] = 0.0
         if not np.any(w > 0):
@@ -699,23 +654,6 @@ def _starts(prep: _Prepared) -> list[Similarity | SimilarityND]:
     """:func:`robust_match`'s starting guesses: proportional arc over the whole sketch, and over its middle."""
     sk, n, M = prep.sk, prep.n, prep.M
     return [_similarity_fit(sk.at(np.linspace(lo, hi, n) * sk.length), M) for lo, hi in ((0.0, 1.0), (0.07, 0.93))]
-
-
-def _first_visit(X: np.ndarray, p: np.ndarray, radius: float) -> np.ndarray:
-    """True up to the end of the first run of samples of ``X`` (m, d) within ``radius`` of ``p``.
-
-    All True when ``X`` never comes that close (nothing to go by).
-    """
-    inside = row_norms(X - p) <= radius
-    m = X.shape[0]
-    if not np.any(inside):
-        return np.ones(m, dtype=bool)
-    j0 = int(np.argmax(inside))
-    out_after = np.nonzero(~inside[j0:])[0]
-    j1 = m - 1 if out_after.size == 0 else j0 + int(out_after[0]) - 1
-    ok = np.zeros(m, dtype=bool)
-    ok[: j1 + 1] = True
-    return ok
 
 
 def _fits_as_well(dm: DenseMatch, ref: DenseMatch, tolerance: float, tolerance_max: float | None = None) -> bool:

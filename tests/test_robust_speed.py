@@ -196,3 +196,21 @@ def test_fits_that_join_a_converged_one_end_where_it_did(seed: int, monkeypatch:
     assert abs(joined.transform.angle - alone.transform.angle) < 1e-3
     assert np.max(np.abs(joined.s_timing - alone.s_timing)) < 2e-3 * size
     assert abs(np.median(joined.residual) - np.median(alone.residual)) < 1e-4
+
+
+@pytest.mark.skipif(not numba_available(), reason="compares the compiled kernel with numpy")
+@pytest.mark.parametrize("seed", range(4))
+def test_first_visit_compiled_equals_numpy(seed: int) -> None:
+    from retime.alignment import first_visit as _first_visit
+
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0, 6 * np.pi, 900)
+    X = np.column_stack([np.cos(t), np.sin(t)]) * (1 + 0.1 * t)[:, None] + rng.normal(0, 0.01, (900, 2))
+    for p, r in ((X[0], 0.3), (X[450], 0.05), (np.array([9.0, 9.0]), 0.1), (np.array([1.0, 0.0]), 2.0), (X[-1], 0.0)):
+        for Y in (X, X[::-1]):
+            got = _first_visit(Y, p, r)
+            with without_numba():
+                ref = _first_visit(Y, p, r)
+            assert got.dtype == ref.dtype and np.array_equal(got, ref)
+    ok = _first_visit(X, X[0], 0.3)
+    assert ok[0] and not ok[-1]  # the first of three passes near the start only
