@@ -239,7 +239,9 @@ def auto_correspondence(
     Notes
     -----
     Falls back to the contour method, with a note, if the sketch cannot be
-    aligned within the slope limit.
+    aligned within the slope limit.  Without ``transform``, the search and
+    the refined match run through :func:`retime.robust.match_and_refine`,
+    which takes a take that lies on the path as drawn without searching.
     """
     from retime.robust import match_and_refine, robust_match
 
