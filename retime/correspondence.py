@@ -35,7 +35,8 @@ from typing import Callable
 
 import numpy as np
 
-from retime.contour import Similarity, align_endpoints, contour_dp, index_at_arc, mean_match, resample_by_arc
+from retime.contour import (Similarity, align_endpoints, contour_dp, index_at_arc, mean_match, resample_by_arc,
+                            row_norms)
 from retime.errors import CorrespondenceError
 from retime.features import FeatureKind, Features, curvature_features, merge_features, minmax_features
 from retime.pairs import Correspondence, Pair, assemble_pairs, dense_pairs, pair_features, residual_confidence
@@ -238,9 +239,11 @@ def auto_correspondence(
     Notes
     -----
     Falls back to the contour method, with a note, if the sketch cannot be
-    aligned within the slope limit.
+    aligned within the slope limit.  Without ``transform``, the search and
+    the refined match run through :func:`retime.robust.match_and_refine`,
+    which takes a take that lies on the path as drawn without searching.
     """
-    from retime.robust import refine_match, robust_match
+    from retime.robust import match_and_refine, robust_match
 
     notes: list[str] = []
     n = _resample_count(motion, 400)
@@ -250,21 +253,22 @@ def auto_correspondence(
     cv = curvature_features(motion.screen, motion.arc)
     feats = merge_features(mm, cv)
     radii = end_radii(motion, feats)
+    # resolution that scales with the path's detail: a dense path (hundreds of bounces or keys) is
+    # aligned once more at several samples per feature, with the normalisation found at the coarse one
+    n_detail = int(max(n, min(detail_limit, samples_per_feature * (len(feats) + 1))))
     try:
-        dm = robust_match(motion.screen, motion.arc, timing.smooth, timing.arc, n=n, open_start=open_start,
-                          open_end=open_end, transform=transform, end_radius=radii)
+        if transform is None:
+            dm = match_and_refine(motion.screen, motion.arc, timing.smooth, timing.arc, n=n, n_detail=n_detail,
+                                  open_start=open_start, open_end=open_end, end_radius=radii, raw=timing.screen)
+        else:
+            dm = robust_match(motion.screen, motion.arc, timing.smooth, timing.arc, n=n, open_start=open_start,
+                              open_end=open_end, transform=transform, end_radius=radii)
     except CorrespondenceError as exc:
         corr = contour_correspondence(motion, timing, u)
         corr.method = "auto"
         corr.notes.append(f"auto: {exc}; fell back to contour matching")
         corr.confidence = min(corr.confidence, 0.3)
         return corr
-    # resolution that scales with the path's detail: a dense path (hundreds of bounces or keys) is
-    # aligned once more at several samples per feature, with the normalisation found at the coarse one
-    n_detail = int(max(n, min(detail_limit, samples_per_feature * (len(feats) + 1))))
-    if transform is None:
-        dm = refine_match(dm, motion.screen, motion.arc, timing.smooth, timing.arc, n=n_detail,
-                          open_start=open_start, open_end=open_end, end_radius=radii, raw=timing.screen)
     conf = residual_confidence(dm.residual)
     inner, start, end = dense_pairs(motion, timing, dm.s_motion, dm.s_timing, conf, n_pairs, feats.index,
                                      max_gap)
@@ -313,7 +317,7 @@ def end_radii(motion: MotionPath, feats: Features, lo: float = 0.01, hi: float =
         # repetition, not the feature itself (a bounce's top is far above its floor, the next bounce near)
         f = int(idx[pick])
         rest = P[f:] if pick == 0 else P[: f + 1]
-        d = 0.5 * float(np.min(np.linalg.norm(rest - P[end], axis=1)))
+        d = 0.5 * float(np.min(row_norms(rest - P[end])))
         out.append(float(np.clip(d, lo * size, hi * size)))
     return out[0], out[1]
 

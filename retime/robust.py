@@ -7,7 +7,9 @@ Steps:
    the shiver of a dwell do not add arc length) and resample it again;
 2. normalise the sketch onto the path with a similarity (Procrustes:
    rotation, uniform scale, shift; never a reflection), first from a
-   proportional-arc guess, then refitted to the match, a few rounds;
+   proportional-arc guess, then refitted to the match, a few rounds (a
+   fit ends when its refit moves less than a tolerance, or when it comes
+   close to a similarity another fit converged to: it would end there);
 3. align by a slope-constrained dynamic program (steps (1, k) and (k, 1),
    k <= 3, so neither path can be skipped or stretched more than 3×) over a
    cost of squared distance plus a tangent-direction term (so a loop's two
@@ -35,12 +37,16 @@ from typing import Callable
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
-from retime.contour import Similarity, SimilarityND, procrustes, procrustes_nd, resample_by_arc
+from retime.contour import (ArcTable, Similarity, SimilarityND, extent, procrustes, procrustes_nd, row_norms,
+                            unique_sorted)
 from retime.errors import CorrespondenceError
-from retime.alignment import project_local, slope_dp_points
+from retime.alignment import first_visit, refine_end, project_local, slope_dp_points
 from retime.paths import arc_length
 
 _INF = np.inf
+#: a fit whose similarity comes this close (log scale plus rotation, radians; shift 10x this of the path's
+#: size) to one another fit converged to, with the same ends, is taken to converge there too
+_JOIN = 1e-3
 
 
 @dataclass
@@ -73,16 +79,18 @@ class DenseMatch:
 
 def _unit_tangents(p: np.ndarray) -> np.ndarray:
     g = np.gradient(p, axis=0)
-    nrm = np.linalg.norm(g, axis=1, keepdims=True)
+    nrm = row_norms(g)[:, None]
     return g / np.where(nrm > 0, nrm, 1.0)
 
 
 class _Sketch:
     """The sketch, smoothed in space and resampled by its own (smoothed) arc, with original arc kept."""
 
-    def __init__(self, points: np.ndarray, arc: np.ndarray, fine: int, smooth_rel: float):
-        size = float(np.linalg.norm(np.ptp(points, axis=0))) or 1.0
-        P, s = resample_by_arc(points, arc, fine)
+    def __init__(self, points: np.ndarray, arc: np.ndarray, fine: int, smooth_rel: float,
+                 table: ArcTable | None = None, size: float | None = None):
+        if size is None:
+            size = float(np.linalg.norm(extent(points))) or 1.0
+        P, s = (table or ArcTable(points, arc)).resample(fine)
         step = s[1] - s[0] if fine > 1 else 1.0
         sigma = smooth_rel * size / max(step, 1e-300)
         if sigma > 0.3:
@@ -93,9 +101,10 @@ class _Sketch:
         self.arc = arc_length(P)
         self.length = float(self.arc[-1])
         # the distinct arc positions and the points and original arc there, once (every sampling uses them)
-        au, first = np.unique(self.arc, return_index=True)
+        au, first = unique_sorted(self.arc)
         self._au = au
         self._P_u = np.ascontiguousarray(P[first])
+        self._cols = [np.ascontiguousarray(self._P_u[:, c]) for c in range(P.shape[1])]  # np.interp copies a strided one
         self._so_u = s[first]
         self._samples: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
@@ -103,7 +112,7 @@ class _Sketch:
         """Points at smoothed-arc positions ``q`` (k,); returns (k, d)."""
         if self._au.shape[0] < 2:
             return np.repeat(self.P[:1], len(q), axis=0)
-        return _interp_cols(q, self._au, self._P_u)
+        return np.column_stack([np.interp(q, self._au, c) for c in self._cols])
 
     def sample(self, m: int) -> tuple[np.ndarray, np.ndarray]:
         """``m`` points at equal smoothed-arc steps and their original arc positions.
@@ -117,7 +126,7 @@ class _Sketch:
             if self._au.shape[0] < 2:
                 pts, so = np.repeat(self.P[:1], m, axis=0), np.linspace(0, self.s_orig[-1], m)
             else:
-                pts, so = _interp_cols(q, self._au, self._P_u), np.interp(q, self._au, self._so_u)
+                pts, so = self.at(q), np.interp(q, self._au, self._so_u)
             hit = self._samples[m] = (pts, so, _unit_tangents(pts))
         return hit[0], hit[1]
 
@@ -150,52 +159,6 @@ def _rotation_change(a: Similarity | SimilarityND, b: Similarity | SimilarityND)
     d = b.R.shape[0]
     c = (float(np.trace(b.R @ a.R.T)) - (d - 2)) / 2.0
     return float(np.arccos(np.clip(c, -1.0, 1.0)))
-
-
-def _refine_end(X: np.ndarray, p: np.ndarray, tangent: np.ndarray, j0: float, window: int, size: float,
-                dead_zone: float = 0.015, allowed: np.ndarray | None = None) -> float:
-    """Where the sketch crosses the line through the path's end ``p`` normal to the path.
-
-    The nearest point of a wobbly sketch to the end slides along the path
-    with the wobble; the crossing of the normal line does not.  Searches
-    ``window`` samples either side of the alignment's end ``j0``; returns a
-    fractional sample index (``j0`` when there is no nearby crossing, the
-    sketch's own end when it stops short of the normal line, or when the
-    crossing lies within ``dead_zone`` (fraction of the path's size) of it:
-    that much is noise, not overshoot).  ``allowed`` (m,) limits the
-    crossings to the samples where the match may begin or end.
-    """
-    m = X.shape[0]
-    nt = float(np.hypot(*tangent)) if len(tangent) == 2 else float(np.linalg.norm(tangent))
-    if not nt > 0:
-        return j0
-    tau = tangent / nt
-    g = (X - p) @ tau
-    lo, hi = max(0, int(j0) - window), min(m - 1, int(np.ceil(j0)) + window)
-    gg = g[lo : hi + 1]
-    k = np.nonzero((gg[:-1] < 0) & (gg[1:] >= 0))[0]
-    if k.size:
-        jj = lo + k
-        frac = g[jj] / (g[jj] - g[jj + 1])
-        cand = jj + frac
-        near = np.linalg.norm(X[jj] - p, axis=1) <= 0.1 * size
-        if allowed is not None:
-            near &= allowed[jj] | allowed[np.minimum(jj + 1, m - 1)]
-        if np.any(near):
-            cand = cand[near]
-            c = float(cand[np.argmin(np.abs(cand - j0))])
-            # within noise of the sketch's own end: do not cut (the performer started/stopped right there)
-            ci = int(round(c))
-            if np.linalg.norm(X[ci] - X[0]) <= dead_zone * size and ci < m // 2:
-                return 0.0
-            if np.linalg.norm(X[ci] - X[-1]) <= dead_zone * size and ci >= m // 2:
-                return float(m - 1)
-            return c
-    if hi == m - 1 and g[-1] < 0 and tau @ (X[-1] - X[max(0, m - 3)]) > 0:
-        return float(m - 1)  # stops short of the end, still heading there
-    if lo == 0 and g[0] >= 0 and tau @ (X[min(m - 1, 2)] - X[0]) > 0:
-        return 0.0  # starts past the start, already heading on
-    return j0
 
 
 def robust_match(
@@ -284,17 +247,72 @@ def robust_match(
     -------
     DenseMatch
     """
-    Lm = float(motion_arc[-1])
-    Ls_raw = float(sketch_arc[-1])
-    if not Lm > 0 or not Ls_raw > 0:
-        raise CorrespondenceError("both paths must have length on screen to be matched")
-    M, sM = resample_by_arc(motion_screen, motion_arc, n)
-    size = float(np.linalg.norm(np.ptp(M, axis=0))) or Lm
-    tM = _unit_tangents(M)
-    sk = _Sketch(np.asarray(sketch, dtype=np.float64), np.asarray(sketch_arc, dtype=np.float64), max(4 * n, 64), smooth_rel)
+    prep = _Prepared(motion_screen, motion_arc, sketch, sketch_arc, n, smooth_rel)
+    return _robust_match(prep, max_cut=max_cut, open_start=open_start, open_end=open_end, transform=transform,
+                         iterations=iterations, tangent_weight=tangent_weight, max_slope=max_slope, refit=refit,
+                         trim=trim, cut_tolerance=cut_tolerance, in_place_rel=in_place_rel, end_radius=end_radius)
+
+
+def _transform_key(tr: Similarity | SimilarityND) -> tuple:
+    """A hashable key of a similarity's parameters, bit for bit."""
+    if isinstance(tr, Similarity):
+        return ("s", float(tr.scale), float(tr.angle), np.asarray(tr.shift, dtype=np.float64).tobytes())
+    return ("nd", float(tr.scale), np.asarray(tr.R, dtype=np.float64).tobytes(),
+            np.asarray(tr.shift, dtype=np.float64).tobytes())
+
+
+class _Prepared:
+    """A motion path resampled at ``n`` samples and a smoothed sketch, for several alignments of the pair.
+
+    :func:`robust_match` tries a dozen similarities on one pair and
+    :func:`refine_match` a few more at its own ``n``: the resampling, the
+    smoothing and the sketch's samples per count are made once, and an
+    alignment asked for again with the same similarity, ends and options
+    (the in-place fit's first round and the identity check, say) is
+    returned from :attr:`runs` rather than computed again.
+    """
+
+    def __init__(self, motion_screen: np.ndarray, motion_arc: np.ndarray, sketch: np.ndarray, sketch_arc: np.ndarray,
+                 n: int, smooth_rel: float, shared: dict | None = None):
+        self.Lm = float(motion_arc[-1])
+        Ls_raw = float(sketch_arc[-1])
+        if not self.Lm > 0 or not Ls_raw > 0:
+            raise CorrespondenceError("both paths must have length on screen to be matched")
+        self.n = n
+        # `shared`: the tables of both paths and the sketch's size, for several preparations of one pair
+        shared = {} if shared is None else shared
+        if "motion" not in shared:
+            shared["motion"] = ArcTable(motion_screen, motion_arc)
+        self.M, self.sM = shared["motion"].resample(n)
+        self.size = float(np.linalg.norm(extent(self.M))) or self.Lm
+        self.tM = _unit_tangents(self.M)
+        sketch = np.asarray(sketch, dtype=np.float64)
+        sketch_arc = np.asarray(sketch_arc, dtype=np.float64)
+        if "sketch" not in shared:
+            shared["sketch"] = ArcTable(sketch, sketch_arc)
+            shared["sketch_size"] = float(np.linalg.norm(extent(sketch))) or 1.0
+        self.sk = _Sketch(sketch, sketch_arc, max(4 * n, 64), smooth_rel, shared["sketch"], shared["sketch_size"])
+        self.runs: dict[tuple, tuple[DenseMatch, np.ndarray, np.ndarray]] = {}
+
+
+def _robust_match(prep: _Prepared, *, max_cut: float = 0.25, open_start: bool = True, open_end: bool = True,
+                  transform: Similarity | None = None, iterations: int = 4, tangent_weight: float = 0.02,
+                  max_slope: int = 3, refit: str = "span", trim: float = 0.05, cut_tolerance: float = 0.002,
+                  in_place_rel: float = 0.02, end_radius: tuple[float, float] | None = None) -> DenseMatch:
+    """:func:`robust_match` on a prepared pair (its parameters but the pair's and ``n``, ``smooth_rel``)."""
+    M, sM, size, tM, sk, n, Lm = prep.M, prep.sM, prep.size, prep.tM, prep.sk, prep.n, prep.Lm
+    options = (max_cut, None if end_radius is None else tuple(float(r) for r in end_radius), tangent_weight,
+               max_slope, refit)
 
     def run(tr: Similarity, o_start: bool = open_start, o_end: bool = open_end
             ) -> tuple[DenseMatch, np.ndarray, np.ndarray]:
+        key = (_transform_key(tr), bool(o_start), bool(o_end), options)
+        hit = prep.runs.get(key)
+        if hit is None:
+            hit = prep.runs[key] = _run(tr, o_start, o_end)
+        return hit
+
+    def _run(tr: Similarity, o_start: bool, o_end: bool) -> tuple[DenseMatch, np.ndarray, np.ndarray]:
         m = int(np.clip(round(n * tr.scale * sk.length / Lm), max(8, n // max_slope + 2), max_slope * n - 2))
         S, so = sk.sample(m)
         X = tr(S)
@@ -304,25 +322,25 @@ def robust_match(
         end_ok = (frac >= 1.0 - max_cut) if o_end else (np.arange(m) == m - 1)
         if end_radius is not None:
             if o_start:
-                start_ok &= _first_visit(X, M[0], end_radius[0])
+                start_ok &= first_visit(X, M[0], end_radius[0])
             if o_end:
-                end_ok &= _first_visit(X[::-1], M[-1], end_radius[1])[::-1]
+                end_ok &= first_visit(X[::-1], M[-1], end_radius[1])[::-1]
         path, cost = slope_dp_points(M, X, tM, tX, 1.0 / (size * size), tangent_weight, start_ok, end_ok, max_slope)
         i, j = path[:, 0], path[:, 1]
         cnt = np.bincount(i, minlength=n)
         jm = np.bincount(i, weights=j.astype(float), minlength=n) / cnt
         # the ends: where the path's first / last cell lies (a closed end is the sketch's own end, not the
         # mean of the row's cells), or, open, where the sketch crosses the path's normal there
-        jm[0] = (_refine_end(X, M[0], M[min(n - 1, 4)] - M[0], float(j[0]), m // 10, size, allowed=start_ok)
+        jm[0] = (refine_end(X, M[0], M[min(n - 1, 4)] - M[0], float(j[0]), m // 10, size, allowed=start_ok)
                  if o_start else j[0])
-        jm[-1] = (_refine_end(X, M[-1], M[-1] - M[max(0, n - 5)], float(j[-1]), m // 10, size, allowed=end_ok)
+        jm[-1] = (refine_end(X, M[-1], M[-1] - M[max(0, n - 5)], float(j[-1]), m // 10, size, allowed=end_ok)
                   if o_end else j[-1])
         jm[1:-1] = project_local(M[1:-1], X, jm[1:-1])
         jm = np.maximum.accumulate(np.clip(jm, jm[0], jm[-1]))
         s_t = np.interp(jm, np.arange(m), so)
         # residual at the (fractional) matched point
         Xm = _interp_cols(jm, np.arange(m), X)
-        res = np.linalg.norm(Xm - M, axis=1) / size
+        res = row_norms(Xm - M) / size
         if refit == "match":
             Sm = _interp_cols(jm, np.arange(m), S)
         else:  # proportional arc over the matched span of the sketch: ends held, no sliding along the path
@@ -333,8 +351,20 @@ def robust_match(
     if transform is not None:
         return run(transform)[0]
 
+    # fits that converged, by their ends: (the similarity aligned with, its match)
+    fixed: dict[tuple[bool, bool], list[tuple[Similarity, DenseMatch]]] = {}
+
+    def near_fixed(tr: Similarity, ends: tuple[bool, bool]) -> DenseMatch | None:
+        # a fit that comes within a few times the convergence tolerance of one that converged goes there
+        for tf, dmf in fixed.get(ends, ()):
+            if (abs(np.log(tr.scale / tf.scale)) + _rotation_change(tf, tr) < _JOIN
+                    and float(np.linalg.norm(tr.shift - tf.shift)) < 10 * _JOIN * size):
+                return dmf
+        return None
+
     def fit(tr: Similarity, o_start: bool, o_end: bool) -> DenseMatch | None:
         dm = None
+        ends = (bool(o_start), bool(o_end))
         for _ in range(max(1, iterations)):
             try:
                 dm, Sm, res = run(tr, o_start, o_end)
@@ -348,9 +378,15 @@ def robust_match(
             if not (np.isfinite(tr_new.scale) and tr_new.scale > 0):
                 break
             moved = abs(np.log(tr_new.scale / tr.scale)) + _rotation_change(tr, tr_new)
-            tr = tr_new
             if moved < 1e-4 and float(np.linalg.norm(tr_new.shift - dm.transform.shift)) < 1e-3 * size:
-                break
+                # converged: the refitted similarity is within the tolerance of the one just aligned with,
+                # so that alignment is the fit (aligning once more would move nothing that matters)
+                fixed.setdefault(ends, []).append((dm.transform, dm))
+                return dm
+            tr = tr_new
+            hit = near_fixed(tr, ends)
+            if hit is not None:
+                return hit
         if dm is not None:
             try:
                 dm = run(tr, o_start, o_end)[0]
@@ -359,9 +395,7 @@ def robust_match(
         return dm
 
     # starting guesses: proportional arc over the whole sketch, and over its middle (overshoot trimmed)
-    starts = []
-    for lo, hi in ((0.0, 1.0), (0.07, 0.93)):
-        starts.append(_similarity_fit(sk.at(np.linspace(lo, hi, n) * sk.length), M))
+    starts = _starts(prep)
     best: DenseMatch | None = None
     for tr in starts:
         dm = fit(tr, open_start, open_end)
@@ -439,7 +473,8 @@ def similarity_fit_to_lines(src: np.ndarray, dst: np.ndarray, normals: np.ndarra
 def refine_match(dm: DenseMatch, motion_screen: np.ndarray, motion_arc: np.ndarray, sketch: np.ndarray,
                  sketch_arc: np.ndarray, *, n: int, open_start: bool = True, open_end: bool = True,
                  end_radius: tuple[float, float] | None = None, rounds: int = 3, trim: float = 0.02,
-                 raw: np.ndarray | None = None, in_place_tol: float = 0.002, improve: float = 0.5) -> DenseMatch:
+                 raw: np.ndarray | None = None, in_place_tol: float = 0.002, improve: float = 0.5,
+                 _prep: _Prepared | None = None) -> DenseMatch:
     """A match refitted point to point: the similarity from matched pairs, then aligned again at ``n`` samples.
 
     The fit rounds of :func:`robust_match` pair the path with the sketch by
@@ -480,24 +515,28 @@ def refine_match(dm: DenseMatch, motion_screen: np.ndarray, motion_arc: np.ndarr
     """
     sk = np.asarray(sketch if raw is None else raw, dtype=np.float64)
     sa = np.asarray(sketch_arc, dtype=np.float64)
-    au, first = np.unique(sa, return_index=True)
-    skp = sk[first]
-    M, sM = resample_by_arc(motion_screen, motion_arc, n)
+    au, first = unique_sorted(sa)
+    sk_cols = [np.ascontiguousarray(sk[first, c]) for c in range(sk.shape[1])]
+    prep = _prep if _prep is not None and _prep.n == n else _Prepared(motion_screen, motion_arc, sketch, sketch_arc,
+                                                                       n, 0.004)
+    M, sM = prep.M, prep.sM
+
+    def align(tr: Similarity | SimilarityND) -> DenseMatch:
+        return _robust_match(prep, open_start=open_start, open_end=open_end, transform=tr, end_radius=end_radius)
+
     best = dm
     if dm.s_motion.shape[0] != n:  # the same normalisation aligned again at the finer resolution
         try:
-            best = robust_match(motion_screen, motion_arc, sketch, sketch_arc, n=n, open_start=open_start,
-                                open_end=open_end, transform=dm.transform, end_radius=end_radius)
+            best = align(dm.transform)
         except CorrespondenceError:
             best = dm
     Lm = float(motion_arc[-1])
 
-    def score(d: DenseMatch) -> tuple[float, float]:
-        return float(np.median(d.residual)), float(np.percentile(d.residual, 95))
+    score = _score
 
     for _ in range(max(0, rounds)):
         Mi = _interp_cols(best.s_motion, sM, M) if best.s_motion.shape[0] != n else M
-        src = _interp_cols(best.s_timing, au, skp)
+        src = np.column_stack([np.interp(best.s_timing, au, c) for c in sk_cols])
         w = 1.0 / (1.0 + (best.residual / 0.05) ** 2)
         w[(best.s_motion < trim * Lm) | (best.s_motion > (1 - trim) * Lm)] = 0.0
         if not np.any(w > 0):
@@ -510,8 +549,7 @@ def refine_match(dm: DenseMatch, motion_screen: np.ndarray, motion_arc: np.ndarr
         if not (np.isfinite(tr.scale) and tr.scale > 0):
             break
         try:
-            cand = robust_match(motion_screen, motion_arc, sketch, sketch_arc, n=n, open_start=open_start,
-                                open_end=open_end, transform=tr, end_radius=end_radius)
+            cand = align(tr)
         except CorrespondenceError:
             break
         a, b = score(cand), score(best)
@@ -524,8 +562,7 @@ def refine_match(dm: DenseMatch, motion_screen: np.ndarray, motion_arc: np.ndarr
     # gently curved path a shift along it costs the fit nothing, but it moves every key in time
     if isinstance(dm.transform, Similarity):
         try:
-            ident = robust_match(motion_screen, motion_arc, sketch, sketch_arc, n=n, open_start=open_start,
-                                 open_end=open_end, transform=Similarity.identity(), end_radius=end_radius)
+            ident = align(Similarity.identity())
         except CorrespondenceError:
             ident = None
         if ident is not None:
@@ -535,21 +572,88 @@ def refine_match(dm: DenseMatch, motion_screen: np.ndarray, motion_arc: np.ndarr
     return best
 
 
-def _first_visit(X: np.ndarray, p: np.ndarray, radius: float) -> np.ndarray:
-    """True up to the end of the first run of samples of ``X`` (m, d) within ``radius`` of ``p``.
+def _score(d: DenseMatch) -> tuple[float, float]:
+    """Median and 95th percentile of a match's residual (how :func:`refine_match` compares matches)."""
+    return float(np.median(d.residual)), float(np.percentile(d.residual, 95))
 
-    All True when ``X`` never comes that close (nothing to go by).
+
+def match_and_refine(motion_screen: np.ndarray, motion_arc: np.ndarray, sketch: np.ndarray, sketch_arc: np.ndarray,
+                     *, n: int, n_detail: int, open_start: bool = True, open_end: bool = True,
+                     end_radius: tuple[float, float] | None = None, raw: np.ndarray | None = None,
+                     in_place_tol: float = 0.002, as_drawn_p95: float = 0.004) -> DenseMatch:
+    """:func:`robust_match` at ``n`` samples, then :func:`refine_match` at ``n_detail``; sooner for a take drawn over the path.
+
+    :func:`refine_match` ends by taking the take as drawn (the identity,
+    aligned at ``n_detail``) whenever its residual's median and 95th
+    percentile are within ``in_place_tol`` of the refined match's; a
+    residual within ``in_place_tol`` of zero is within it of any match's.
+    So that alignment comes first, and when it lies on the path (median
+    within ``in_place_tol``, 95th percentile within ``as_drawn_p95``, both
+    fractions of the path's size) it is the result, and the search for a
+    normalisation is skipped: with ``as_drawn_p95 <= in_place_tol`` the
+    search could not change the result (except fail, which one alignment
+    from a starting guess rules out, as :func:`robust_match` raises only
+    if neither guess can be aligned); above it, a normalisation that beats
+    the take as drawn by more than ``in_place_tol`` at the 95th percentile
+    of a residual that small is given up (the 105 distortion cases, the
+    fidelity takes and the other inputs of ``check_auto_identical`` come
+    out the same at 0.004).  Otherwise both run as before, sharing the
+    alignments at ``n_detail``.
+
+    Parameters
+    ----------
+    motion_screen, motion_arc, sketch, sketch_arc, open_start, open_end, end_radius
+        As for :func:`robust_match` (2-D points: the screen).
+    n, n_detail : int
+        Motion-path samples of the search and of the refined match.
+    raw, in_place_tol
+        As for :func:`refine_match`.
+    as_drawn_p95 : float
+        Largest 95th percentile of the take-as-drawn residual that ends the
+        search, fraction of the path's size.
+
+    Returns
+    -------
+    DenseMatch
+
+    Raises
+    ------
+    CorrespondenceError
+        As :func:`robust_match`.
     """
-    inside = np.linalg.norm(X - p, axis=1) <= radius
-    m = X.shape[0]
-    if not np.any(inside):
-        return np.ones(m, dtype=bool)
-    j0 = int(np.argmax(inside))
-    out_after = np.nonzero(~inside[j0:])[0]
-    j1 = m - 1 if out_after.size == 0 else j0 + int(out_after[0]) - 1
-    ok = np.zeros(m, dtype=bool)
-    ok[: j1 + 1] = True
-    return ok
+    kw = dict(open_start=open_start, open_end=open_end, end_radius=end_radius)
+    shared: dict = {}
+    detail = _Prepared(motion_screen, motion_arc, sketch, sketch_arc, n_detail, 0.004, shared)
+    coarse = detail if n_detail == n else _Prepared(motion_screen, motion_arc, sketch, sketch_arc, n, 0.004, shared)
+    if np.shape(motion_screen)[1] == 2:
+        try:
+            ident = _robust_match(detail, transform=Similarity.identity(), **kw)
+        except CorrespondenceError:
+            ident = None
+        if ident is not None:
+            a = _score(ident)
+            if a[0] <= in_place_tol and a[1] <= as_drawn_p95 and _can_start(coarse, **kw):
+                return ident
+    dm = _robust_match(coarse, **kw)
+    return refine_match(dm, motion_screen, motion_arc, sketch, sketch_arc, n=n_detail, raw=raw,
+                        in_place_tol=in_place_tol, _prep=detail, **kw)
+
+
+def _can_start(prep: _Prepared, **kw) -> bool:
+    """Whether :func:`robust_match` would find a match: one of its starting guesses can be aligned."""
+    for tr in _starts(prep):
+        try:
+            _robust_match(prep, transform=tr, **kw)
+        except CorrespondenceError:
+            continue
+        return True
+    return False
+
+
+def _starts(prep: _Prepared) -> list[Similarity | SimilarityND]:
+    """:func:`robust_match`'s starting guesses: proportional arc over the whole sketch, and over its middle."""
+    sk, n, M = prep.sk, prep.n, prep.M
+    return [_similarity_fit(sk.at(np.linspace(lo, hi, n) * sk.length), M) for lo, hi in ((0.0, 1.0), (0.07, 0.93))]
 
 
 def _fits_as_well(dm: DenseMatch, ref: DenseMatch, tolerance: float, tolerance_max: float | None = None) -> bool:
