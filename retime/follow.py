@@ -35,6 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from retime.contour import unique_sorted
 from retime.jit import compiled
 from retime.paths import MotionPath, TimingPath
 
@@ -85,10 +86,10 @@ def key_directions(motion: MotionPath, idx: np.ndarray, reach: np.ndarray) -> tu
     t_in, t_out : ndarray, shape (k, 2)
         Unit vectors (zero where the path does not move on that side).
     """
-    arc = motion.arc  # non-decreasing (else np.unique): first indices where it steps (all, uncopied, if none repeats)
-    first = np.flatnonzero(np.r_[True, arc[1:] != arc[:-1]]) if np.all(arc[1:] >= arc[:-1]) else None
-    first = np.unique(arc, return_index=True)[1] if first is None else slice(None) if first.size == arc.size else first
-    s, L, au, px, py = arc[idx], float(arc[-1]), arc[first], motion.screen[first, 0], motion.screen[first, 1]
+    arc = motion.arc
+    au, first = unique_sorted(arc)
+    first = slice(None) if first.size == arc.size else first  # (no sample repeats: nothing to gather)
+    s, L, px, py = arc[idx], float(arc[-1]), motion.screen[first, 0], motion.screen[first, 1]
 
     def at(q: np.ndarray) -> np.ndarray:
         q = np.clip(q, 0.0, L)

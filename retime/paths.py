@@ -8,6 +8,7 @@ import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
 from retime.camera import View
+from retime.contour import extent, row_norms
 from retime.errors import PerformanceError, RetimeError
 from retime.scene import Animation, Scene, Target
 
@@ -29,41 +30,6 @@ def arc_length(points: np.ndarray) -> np.ndarray:
         return np.zeros(0)
     seg = row_norms(np.diff(p, axis=0))
     return np.concatenate([[0.0], np.cumsum(seg)])
-
-
-def row_norms(v: np.ndarray) -> np.ndarray:
-    """Euclidean length of each row: ``np.linalg.norm(v, axis=1)``, the same values, summed column by column.
-
-    numpy sums a short row (up to 8 components) left to right, as this
-    does; a column at a time avoids its slow per-row loop over a handful of
-    components (about 5x faster for 40,000 rows of 2 or 3).
-
-    Parameters
-    ----------
-    v : ndarray, shape (n, k)
-
-    Returns
-    -------
-    ndarray, shape (n,)
-        Same units as ``v``.
-    """
-    v = np.asarray(v, dtype=np.float64)
-    if v.ndim != 2 or v.shape[1] == 0 or v.shape[1] > 8:
-        return np.sqrt(np.sum(v * v, axis=-1))
-    s = v[:, 0] * v[:, 0]
-    for i in range(1, v.shape[1]):
-        s += v[:, i] * v[:, i]
-    return np.sqrt(s)
-
-
-def extent(points: np.ndarray) -> np.ndarray:
-    """Size of the bounding box of ``points`` (shape (n, k)) along each axis, shape (k,), same units.
-
-    ``points.max(axis=0) - points.min(axis=0)``, a column at a time (much
-    faster for a few columns; max and min are exact, so the same values).
-    """
-    p = np.asarray(points, dtype=np.float64)
-    return np.array([float(p[:, i].max() - p[:, i].min()) for i in range(p.shape[1])])
 
 
 @dataclass

@@ -33,10 +33,11 @@ import numpy as np
 
 from retime.anchors import Anchor, build_anchors, desired_times, follow_anchors, pairs_on_keys, pen_frame
 from retime.camera import View
+from retime.contour import row_norms
 from retime.correspondence import DEFAULT_METHOD, Correspondence, correspond, feature_gap
 from retime.errors import RetimeError
 from retime.options import RetimeOptions
-from retime.paths import MotionPath, TimingPath, motion_path, row_norms
+from retime.paths import MotionPath, TimingPath, motion_path
 from retime.performance import Performance, timing_path
 from retime.scene import Animation, Channel, Scene, Target, parse_target_spec
 from retime.take3d import match3d_correspondence

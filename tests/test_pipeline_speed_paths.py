@@ -84,7 +84,7 @@ def test_vectorised_desired_times_is_the_anchor_loop_bit_for_bit(seed):
 @pytest.mark.parametrize("k", [1, 2, 3, 4, 9])
 def test_row_norms_and_extent_are_numpys_bit_for_bit(k):
     """retime.paths.row_norms sums a column at a time; np.linalg.norm(axis=1) must give the same lengths."""
-    from retime.paths import extent, row_norms
+    from retime.contour import extent, row_norms
 
     rng = np.random.default_rng(k)
     v = rng.normal(size=(5000, k)) * rng.uniform(1e-6, 1e6, (5000, 1))
