@@ -591,9 +591,11 @@ def match_and_refine(motion_screen: np.ndarray, motion_arc: np.ndarray, sketch: 
     within ``in_place_tol``, 95th percentile within ``as_drawn_p95``, both
     fractions of the path's size) it is the result, and the search for a
     normalisation is skipped: with ``as_drawn_p95 <= in_place_tol`` the
-    search could not change the result (except fail, which one alignment
-    from a starting guess rules out, as :func:`robust_match` raises only
-    if neither guess can be aligned); above it, a normalisation that beats
+    search could not change the result, except fail where neither of its
+    starting guesses can be aligned within the slope limit (and a take that
+    lies on the path as drawn is better matched as drawn than by the
+    contour method :func:`retime.correspondence.auto_correspondence` falls
+    back to then); above it, a normalisation that beats
     the take as drawn by more than ``in_place_tol`` at the 95th percentile
     of a residual that small is given up (the 105 distortion cases, the
     fidelity takes and the other inputs of ``check_auto_identical`` come
@@ -624,7 +626,6 @@ def match_and_refine(motion_screen: np.ndarray, motion_arc: np.ndarray, sketch: 
     kw = dict(open_start=open_start, open_end=open_end, end_radius=end_radius)
     shared: dict = {}
     detail = _Prepared(motion_screen, motion_arc, sketch, sketch_arc, n_detail, 0.004, shared)
-    coarse = detail if n_detail == n else _Prepared(motion_screen, motion_arc, sketch, sketch_arc, n, 0.004, shared)
     if np.shape(motion_screen)[1] == 2:
         try:
             ident = _robust_match(detail, transform=Similarity.identity(), **kw)
@@ -632,22 +633,12 @@ def match_and_refine(motion_screen: np.ndarray, motion_arc: np.ndarray, sketch: 
             ident = None
         if ident is not None:
             a = _score(ident)
-            if a[0] <= in_place_tol and a[1] <= as_drawn_p95 and _can_start(coarse, **kw):
+            if a[0] <= in_place_tol and a[1] <= as_drawn_p95:
                 return ident
+    coarse = detail if n_detail == n else _Prepared(motion_screen, motion_arc, sketch, sketch_arc, n, 0.004, shared)
     dm = _robust_match(coarse, **kw)
     return refine_match(dm, motion_screen, motion_arc, sketch, sketch_arc, n=n_detail, raw=raw,
                         in_place_tol=in_place_tol, _prep=detail, **kw)
-
-
-def _can_start(prep: _Prepared, **kw) -> bool:
-    """Whether :func:`robust_match` would find a match: one of its starting guesses can be aligned."""
-    for tr in _starts(prep):
-        try:
-            _robust_match(prep, transform=tr, **kw)
-        except CorrespondenceError:
-            continue
-        return True
-    return False
 
 
 def _starts(prep: _Prepared) -> list[Similarity | SimilarityND]:
