@@ -51,6 +51,17 @@ def _both(a: tuple, k: dict) -> tuple[F.KeyTimes, F.KeyTimes]:
     return fast, slow
 
 
+def _dense_corners_of(a: tuple, k: dict) -> tuple[np.ndarray, np.ndarray]:
+    """follow_keys' dense corners for its arguments ``a`` (default reach and angles)."""
+    motion, key_idx = a[0], np.asarray(a[3])
+    size = motion.size
+    s_key = motion.arc[key_idx]
+    s_ext = np.concatenate([[0.0], s_key, [float(motion.arc[-1])]])
+    gaps = np.minimum(s_key - s_ext[:-2], s_ext[2:] - s_key)
+    reach = np.maximum(np.minimum(0.01 * size, 0.45 * gaps), 1e-9 * size)
+    return F._dense_corners(motion, key_idx, s_key, reach, 0.01 * size, 0.0)
+
+
 CASES = [
     ("turnaround", "careful", 0),
     ("turnaround", "sloppy", 1),
@@ -60,6 +71,7 @@ CASES = [
     ("pendulum", "careful", 0),
     ("letters", "sloppy", 0),
     ("loops", "careful-jitterfree", 1),
+    ("baked1000", "careful", 0),  # corners over dense keys (follow._dense_corners): a turn read over its dwell
 ]
 
 
@@ -67,15 +79,18 @@ CASES = [
 def test_the_kernel_reads_every_key_as_the_numpy_path(scene_class, preset, seed):
     calls = _calls(scene_class, preset, seed)
     assert calls, "the retiming never followed its keys"
-    keys = 0
+    keys = dense_turns = 0
     for a, k in calls:
         fast, slow = _both(a, k)
         assert fast.kind == slow.kind
+        dense_turns += int(np.sum(_dense_corners_of(a, k)[0]))
         np.testing.assert_allclose(fast.T, slow.T, rtol=0, atol=1e-9)
         np.testing.assert_allclose(fast.distance, slow.distance, rtol=0, atol=1e-9)
         np.testing.assert_allclose(fast.confidence, slow.confidence, rtol=0, atol=1e-9)
         keys += len(slow.T)
     assert keys > 0
+    if scene_class == "baked1000":
+        assert dense_turns >= 5  # (the case tests the dense corners' window in both paths)
 
 
 def _signals(rng: np.random.Generator):
