@@ -101,6 +101,31 @@ def compiled(build: Callable[..., T], *args: Any) -> T | None:
     return _BUILT[key]
 
 
+def compile_pending(module: str = "retime.follow_kernels", function: str = "follow_loop") -> bool:
+    """Whether numba will compile kernels on their first use here: no on-disk cache of ``module.function`` found.
+
+    Looked for where numba's cache puts it: under ``NUMBA_CACHE_DIR`` when
+    that is set, else in ``__pycache__`` beside the module; a cache numba
+    keeps elsewhere (a read-only install) reads as pending, so a front end
+    then says once too often that the first run compiles.  False without
+    numba.
+    """
+    import importlib.util
+    import os
+    from pathlib import Path
+
+    if not numba_available():
+        return False
+    spec = importlib.util.find_spec(module)
+    if spec is None or spec.origin is None:
+        return False
+    src = Path(spec.origin)
+    pattern = f"{src.stem}.{function}-*.nbi"
+    root = os.environ.get("NUMBA_CACHE_DIR")
+    places = [p for p in Path(root).glob("*") if p.is_dir()] if root else [src.parent / "__pycache__"]
+    return not any(any(p.glob(pattern)) for p in places if p.is_dir())
+
+
 @contextmanager
 def without_numba() -> Iterator[None]:
     """Within the block :func:`compiled` answers None, so every kernel takes its numpy path."""
