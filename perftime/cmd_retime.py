@@ -271,11 +271,11 @@ def do_retime(args: argparse.Namespace, scene_path: Path, perf_path: Path, out: 
     motion = motion_path(scene, animation, target, performance.view_factory(scene, animation), opts.samples)
     check_moves(motion, tname)
     take = timing_path(performance, motion, opts.take3d, opts.smoothing)  # 2-D or 3-D, decided here once
-    from retime.jit import compile_pending
+    from retime.jit import first_compile_note
 
-    if compile_pending():
-        print("note: first run: compiling perftime's numeric kernels (once, kept on disk; up to a minute)",
-              file=sys.stderr, flush=True)
+    note = first_compile_note()
+    if note:
+        print(note, file=sys.stderr, flush=True)
     if take.three_d:
         print(f"note: 3-D take, used as take3d={take.mode}", file=sys.stderr)
         if pins:  # a 3-D take: the pins become anchors of the 3-D match (not routed through the 2-D editor)

@@ -140,11 +140,11 @@ def run(args: argparse.Namespace) -> int:
             raise
         raise UserError(f"cannot open the studio window: {exc}") from None
     print(f"studio: {scene} (target {session.target_name}, view {session.view_spec}); H in the window for help")
-    from retime.jit import compile_pending
+    from retime.jit import first_compile_note
 
-    if compile_pending():
-        print("note: first run: the first match compiles perftime's numeric kernels (once, kept on disk; up to a "
-              "minute, the window waits meanwhile)", flush=True)
+    note = first_compile_note(", at the first match; the window waits meanwhile")
+    if note:
+        print(note, flush=True)
     code = studio.run()
     if session.last_saved:
         print(f"saved: {session.last_saved}")

@@ -99,6 +99,23 @@ def key_directions(motion: MotionPath, idx: np.ndarray, reach: np.ndarray) -> tu
     return _unit(p - at(s - reach)), _unit(at(s + reach) - p)
 
 
+def _key_reach(motion: MotionPath, s_key: np.ndarray, reach_rel: float) -> tuple[np.ndarray, np.ndarray]:
+    """The keys' arc positions with the path's ends about them, and the reach of each key's directions.
+
+    Returns
+    -------
+    s_ext : ndarray, shape (k + 2,)
+        0, ``s_key`` (pixels of arc), the path's length.
+    reach : ndarray, shape (k,)
+        ``reach_rel`` of the path's size, at most 0.45 of the arc to the
+        nearer neighbouring key (or end), pixels.
+    """
+    size = max(motion.size, 1e-300)
+    s_ext = np.concatenate([[0.0], s_key, [float(motion.arc[-1])]])
+    gaps = np.minimum(s_key - s_ext[:-2], s_ext[2:] - s_key)
+    return s_ext, np.maximum(np.minimum(reach_rel * size, 0.45 * gaps), 1e-9 * size)
+
+
 def _dense_corners(motion: MotionPath, key_idx: np.ndarray, s_key: np.ndarray, reach: np.ndarray, wide: float,
                    cos_turn: float) -> tuple[np.ndarray, np.ndarray]:
     """Keys closer together than a hand's corner: which one the pen turns at, and which it passes.
@@ -469,9 +486,7 @@ def follow_keys(
     hi_s = sig + np.maximum(0.5 * (sig_ext[2:] - sig), step)
     j_lo = np.clip(np.searchsorted(arc_t, lo_s, side="left") - 1, 0, n - 1)
     j_hi = np.clip(np.searchsorted(arc_t, hi_s, side="right"), 0, n - 1)
-    s_ext = np.concatenate([[0.0], s_key, [float(motion.arc[-1])]])
-    gaps = np.minimum(s_key - s_ext[:-2], s_ext[2:] - s_key)
-    reach = np.maximum(np.minimum(reach_rel * size, 0.45 * gaps), 1e-9 * size)
+    s_ext, reach = _key_reach(motion, s_key, reach_rel)
     t_in, t_out = key_directions(motion, key_idx, reach)
     cos_turn = float(np.cos(np.deg2rad(turn_angle)))
     dense_turn, dense_pass = _dense_corners(motion, key_idx, s_key, reach, reach_rel * size,

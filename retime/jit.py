@@ -126,6 +126,16 @@ def compile_pending(module: str = "retime.follow_kernels", function: str = "foll
     return not any(any(p.glob(pattern)) for p in places if p.is_dir())
 
 
+def first_compile_note(detail: str = "") -> str | None:
+    """The note a front end prints before its first retiming when :func:`compile_pending`, else None.
+
+    ``detail`` is added at the end of the brackets (what waits meanwhile).
+    """
+    if not compile_pending():
+        return None
+    return f"note: first run: compiling perftime's numeric kernels (once, kept on disk; up to a minute{detail})"
+
+
 @contextmanager
 def without_numba() -> Iterator[None]:
     """Within the block :func:`compiled` answers None, so every kernel takes its numpy path."""

@@ -54,12 +54,9 @@ def _both(a: tuple, k: dict) -> tuple[F.KeyTimes, F.KeyTimes]:
 def _dense_corners_of(a: tuple, k: dict) -> tuple[np.ndarray, np.ndarray]:
     """follow_keys' dense corners for its arguments ``a`` (default reach and angles)."""
     motion, key_idx = a[0], np.asarray(a[3])
-    size = motion.size
     s_key = motion.arc[key_idx]
-    s_ext = np.concatenate([[0.0], s_key, [float(motion.arc[-1])]])
-    gaps = np.minimum(s_key - s_ext[:-2], s_ext[2:] - s_key)
-    reach = np.maximum(np.minimum(0.01 * size, 0.45 * gaps), 1e-9 * size)
-    return F._dense_corners(motion, key_idx, s_key, reach, 0.01 * size, 0.0)
+    _, reach = F._key_reach(motion, s_key, 0.01)
+    return F._dense_corners(motion, key_idx, s_key, reach, 0.01 * motion.size, 0.0)
 
 
 CASES = [

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from retime.jit import compile_pending, numba_available
+from retime.jit import compile_pending, first_compile_note, numba_available
 
 pytestmark = pytest.mark.skipif(not numba_available(), reason="numba is not installed: nothing is compiled")
 
@@ -12,11 +12,13 @@ pytestmark = pytest.mark.skipif(not numba_available(), reason="numba is not inst
 def test_an_empty_cache_directory_means_the_kernels_will_be_compiled(tmp_path, monkeypatch):
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
     assert compile_pending()
+    assert first_compile_note(", the window waits").startswith("note: first run: compiling")
     # numba's index of the kernel, in the per-tree folder it makes under NUMBA_CACHE_DIR
     tree = tmp_path / "retime_0123abcd"
     tree.mkdir()
     (tree / "follow_kernels.follow_loop-600.py311.nbi").write_bytes(b"")
     assert not compile_pending()
+    assert first_compile_note() is None
     # another kernel's index says nothing about this one
     assert compile_pending("retime.follow_kernels", "no_such_kernel")
 
