@@ -126,17 +126,22 @@ def _dense_corners(motion: MotionPath, key_idx: np.ndarray, s_key: np.ndarray, r
     reach its neighbours leave (and one of them may turn sharply on a
     sub-pixel wiggle).  Among consecutive keys within ``wide`` of each other
     whose directions over ``wide`` turn by more than ``cos_turn`` says (a
-    cosine), the sharpest is the corner's turn and the others are passes.
-    Keys further apart are left to their own directions.
+    cosine), the one nearest the path's sharpest point there (where the
+    chords over ``wide`` either side turn most: :func:`_sharpest_arc`) is
+    the corner's turn and the others are passes, on the way in before it and
+    on the way out after it.  Keys further apart are left to their own
+    directions.
 
     Returns
     -------
-    turn, passed : ndarray of bool, shape (k,)
+    turn : ndarray of bool, shape (k,)
+    side : ndarray of int8, shape (k,)
+        -1 for a pass before its corner's turn, +1 after it, 0 elsewhere.
     """
     k = key_idx.shape[0]
-    turn, passed = np.zeros(k, dtype=bool), np.zeros(k, dtype=bool)
+    turn, side = np.zeros(k, dtype=bool), np.zeros(k, dtype=np.int8)
     if not np.any(reach < wide):
-        return turn, passed
+        return turn, side
     w_in, w_out = key_directions(motion, key_idx, np.full(k, wide))
     wc = np.sum(w_in * w_out, axis=1)
     sharp = (wc < cos_turn) & np.any(w_in, axis=1) & np.any(w_out, axis=1)
@@ -149,13 +154,33 @@ def _dense_corners(motion: MotionPath, key_idx: np.ndarray, s_key: np.ndarray, r
         while r + 1 < k and sharp[r + 1] and s_key[r + 1] - s_key[q] <= wide:
             r += 1
         if r > q or reach[q] < wide:
-            best = q + int(np.argmin(wc[q : r + 1]))
-            passed[q : r + 1] = True
-            passed[best] = False
+            best = q + int(np.argmin(np.abs(s_key[q : r + 1] - _sharpest_arc(motion, s_key[q], s_key[r], wide))))
+            side[q:best] = -1
+            side[best + 1 : r + 1] = 1
             turn[best] = True
         q = r + 1
-    return turn, passed
+    return turn, side
 
+
+def _sharpest_arc(motion: MotionPath, s_a: float, s_b: float, wide: float) -> float:
+    """Arc position, pixels, in [s_a - wide/2, s_b + wide/2] where the chords ``wide`` either side turn most.
+
+    On 801 points over that span (a corner's keys can be a fraction of a pixel apart); a plateau of
+    equal turns is read at its middle.
+    """
+    s = np.linspace(s_a - 0.5 * wide, s_b + 0.5 * wide, 801)
+    au, first = unique_sorted(motion.arc)
+    pts = motion.screen[first] if first.size != motion.arc.size else motion.screen
+    L = float(motion.arc[-1])
+
+    def at(x: np.ndarray) -> np.ndarray:
+        x = np.clip(x, 0.0, L)
+        return np.column_stack([np.interp(x, au, pts[:, 0]), np.interp(x, au, pts[:, 1])])
+
+    p = at(s)
+    c = np.sum(_unit(p - at(s - wide)) * _unit(at(s + wide) - p), axis=1)
+    top = np.nonzero(c <= c.min() + 1e-12)[0]
+    return float(s[int(round(0.5 * (top[0] + top[-1])))])
 
 
 def _vertex(t: np.ndarray, g: np.ndarray) -> float:
@@ -418,7 +443,7 @@ def follow_keys(
     reach_rel: float = 0.01,
     turn_near_rel: float = 0.002,
     window_rel: float = 0.06,
-    corner_angle: float = 90.0,
+    corner_angle: float = 100.0,
 ) -> KeyTimes:
     """Performance time of each key: when the pen passed (or turned at) the key's point.
 
@@ -489,7 +514,7 @@ def follow_keys(
     s_ext, reach = _key_reach(motion, s_key, reach_rel)
     t_in, t_out = key_directions(motion, key_idx, reach)
     cos_turn = float(np.cos(np.deg2rad(turn_angle)))
-    dense_turn, dense_pass = _dense_corners(motion, key_idx, s_key, reach, reach_rel * size,
+    dense_turn, dense_side = _dense_corners(motion, key_idx, s_key, reach, reach_rel * size,
                                             min(cos_turn, float(np.cos(np.deg2rad(corner_angle)))))
     if level is None:
         level = jitter_level(timing.t, aligned if raw is None else raw, size)
@@ -499,7 +524,7 @@ def follow_keys(
         T, dist, kinds, todo = kernels.read_keys(
             motion.screen, motion.arc, aligned, aligned if raw is None else raw, T_all, arc_t, key_idx, j_lo, j_hi,
             t_in, t_out, sig, sig_ext, s_key, s_ext, s_motion, s_timing, cos_turn, level, size, turn_near_rel,
-            dense_turn, dense_pass)
+            dense_turn, dense_side)
     for q in todo:
         a, b = int(j_lo[q]), int(j_hi[q])
         if b - a < 2:
@@ -510,7 +535,7 @@ def follow_keys(
         tt = T_all[a : b + 1]
         ti, to = t_in[q], t_out[q]
         moving_in, moving_out = bool(np.any(ti)), bool(np.any(to))
-        if (moving_in and moving_out and float(ti @ to) < cos_turn and not dense_pass[q]) or dense_turn[q]:
+        if (moving_in and moving_out and float(ti @ to) < cos_turn and dense_side[q] == 0) or dense_turn[q]:
             kinds[q] = TURN
             d = _unit(ti - to)
             # only half the way to the neighbouring keys, around the pen's closest approach (the wider window
@@ -575,7 +600,8 @@ def follow_keys(
                         if float(dd[k_a : k_b + 1].max()) > max(4.0 * level, 0.005 * size):
                             t_exp = float(np.interp(sig[q], arc_t, T_all))
                             cr = cr[[int(np.argmin(np.abs(cr - t_exp)))]]
-                T[q] = 0.5 * (cr[0] + cr[-1])
+                # (a pass beside a dense corner's turn: on the way in, or out, of the dwell there)
+                T[q] = cr[0] if dense_side[q] < 0 else cr[-1] if dense_side[q] > 0 else 0.5 * (cr[0] + cr[-1])
             else:  # no crossing in the window: the nearest point
                 dd = np.linalg.norm(X - P, axis=1)
                 T[q] = tt[int(np.argmin(dd))]

@@ -595,7 +595,7 @@ def _peak_time(tt, g, level, size, brief):  # pragma: no cover - compiled
 @njit_cached
 def follow_loop(key_idx, j_lo, j_hi, t_in, t_out, screen, marc, aligned, raw, T_all, arc_t, sig, sig_ext,
                 s_key, s_ext, s_motion, s_timing, cos_turn, level, size, turn_near_rel, dense_turn,
-                dense_pass):  # pragma: no cover
+                dense_side):  # pragma: no cover
     """Every key's time and distance, as the loop of :func:`retime.follow.follow_keys` reads them.
 
     Arrays as that function names them (``raw`` is ``aligned`` when the take
@@ -633,7 +633,7 @@ def follow_loop(key_idx, j_lo, j_hi, t_in, t_out, screen, marc, aligned, raw, T_
         to0, to1 = t_out[q, 0], t_out[q, 1]
         moving_in = ti0 != 0 or ti1 != 0
         moving_out = to0 != 0 or to1 != 0
-        if (moving_in and moving_out and _dot2(ti0, ti1, to0, to1) < cos_turn and not dense_pass[q]) or dense_turn[q]:
+        if (moving_in and moving_out and _dot2(ti0, ti1, to0, to1) < cos_turn and dense_side[q] == 0) or dense_turn[q]:
             turn[q] = True
             d[0], d[1] = _unit2(ti0 - to0, ti1 - to1)
             dd = np.empty(m)
@@ -757,7 +757,7 @@ def follow_loop(key_idx, j_lo, j_hi, t_in, t_out, screen, marc, aligned, raw, T_
                                     best = i
                             c0 = best
                             c1 = best
-                T[q] = 0.5 * (cr[c0] + cr[c1])
+                T[q] = cr[c0] if dense_side[q] < 0 else cr[c1] if dense_side[q] > 0 else 0.5 * (cr[c0] + cr[c1])
             else:
                 dd = np.empty(m)
                 _dist(X, P, dd)
@@ -773,7 +773,7 @@ def follow_loop(key_idx, j_lo, j_hi, t_in, t_out, screen, marc, aligned, raw, T_
 
 
 def read_keys(screen, marc, aligned, raw, T_all, arc_t, key_idx, j_lo, j_hi, t_in, t_out, sig, sig_ext, s_key,
-              s_ext, s_motion, s_timing, cos_turn, level, size, turn_near_rel, dense_turn, dense_pass):
+              s_ext, s_motion, s_timing, cos_turn, level, size, turn_near_rel, dense_turn, dense_side):
     """:func:`follow_loop` on follow_keys' own arrays (any layout: made C-contiguous float64, indices int64).
 
     Returns
@@ -794,5 +794,5 @@ def read_keys(screen, marc, aligned, raw, T_all, arc_t, key_idx, j_lo, j_hi, t_i
         i(key_idx), i(j_lo), i(j_hi), f(t_in), f(t_out), f(screen), f(marc), al, al if raw is aligned else f(raw),
         f(T_all), f(arc_t), f(sig), f(sig_ext), f(s_key), f(s_ext), f(s_motion), f(s_timing), float(cos_turn),
         float(level), float(size), float(turn_near_rel), np.ascontiguousarray(dense_turn, dtype=np.bool_),
-        np.ascontiguousarray(dense_pass, dtype=np.bool_))
+        np.ascontiguousarray(dense_side, dtype=np.int8))
     return T, dist, [TURN if t else PASS for t in turn], [int(q) for q in np.nonzero(status)[0]]

@@ -265,3 +265,18 @@ def test_a_corner_spread_over_baked_keys_is_turned_once_at_its_sharpest_key(pres
     q = np.nonzero(np.asarray(case.take.key_kind) == "turn")[0]
     assert q.size >= 5
     assert np.median(np.abs(err[q])) <= 0.3, err[q]
+
+
+@pytest.mark.parametrize("preset", ["careful", "sloppy"])
+def test_keys_beside_a_dense_corner_are_passed_on_the_way_in_and_out(preset):
+    # baked keys a quarter of a pixel either side of a reversal: the pen dwells at the sharpest one and
+    # passes the others before or after the dwell, never in it (was: the neighbour before the turn read in
+    # the dwell, +4.8 frames sloppy; the turn given to the wrong key of two 0.25 px apart, -1.5 careful)
+    err, case = _errors(_by_name("baked-1000keys"), preset, 0)
+    kinds = np.asarray(case.take.key_kind)
+    q = np.nonzero(kinds == "turn")[0]
+    near = np.unique(np.clip(np.concatenate([q - 2, q - 1, q + 1, q + 2]), 0, kinds.shape[0] - 1))
+    near = near[kinds[near] == "pass"]
+    assert near.size >= 10
+    assert np.max(np.abs(err[near])) <= (0.5 if preset == "careful" else 1.0), err[near]
+    assert np.max(np.abs(err[q])) <= (0.5 if preset == "careful" else 1.0), err[q]

@@ -319,6 +319,24 @@ def test_cusps_are_found_at_reversals_and_sharp_corners_only():
     assert find_stops(ellipse()).shape == (0,)
 
 
+def test_a_cusp_is_located_on_the_path_not_on_its_resampling_grid():
+    # a reversal whose vertex falls half-way between two points of the model's grid (1/2000 of the path's
+    # size): the stop is at the vertex, to a small fraction of a grid step (was: the nearer grid point,
+    # h/2 off, enough to give the dwell to the wrong one of two baked keys 0.25 px apart)
+    from capture.performer.path import PathGeometry
+    from capture.performer.params import CAREFUL
+
+    out = 100.0
+    pts0 = np.array([[0.0, 0.0], [out, 0.0], [0.0, 30.0]])
+    g = PathGeometry(pts0, CAREFUL)
+    out += 0.5 * g.h - (out % g.h)  # (the grid's step hardly changes with so small a shift)
+    pts = np.array([[0.0, 0.0], [out, 0.0], [0.0, 30.0]])
+    h = PathGeometry(pts, CAREFUL).h
+    s = find_stops(pts)
+    assert s.shape == (1,)
+    assert abs(s[0] - out) <= 0.1 * h, (s[0] - out) / h
+
+
 def test_a_3d_path_is_traced_in_3d():
     w = np.linspace(0, 4 * np.pi, 3000)
     pts = np.column_stack([np.cos(w), np.sin(w), w / 10]) * 0.3

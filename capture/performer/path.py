@@ -114,8 +114,27 @@ def path_cusps(g: PathGeometry, params: PerformerParams) -> np.ndarray:
         j = a + int(np.argmax(g.turn[a:b]))
         # the sharpest point of a plateau: its middle
         top = np.nonzero(g.turn[a:b] >= g.turn[j] - 1e-9)[0] + a
-        out.append(g.s[int(round(0.5 * (top[0] + top[-1])))])
+        out.append(_sharpest_near(g, float(g.s[int(round(0.5 * (top[0] + top[-1])))])))
     return np.asarray(out)
+
+
+def _sharpest_near(g: PathGeometry, s0: float, steps: int = 50) -> float:
+    """The sharpest point within one grid step of ``s0``, on the path itself (not its resampled grid).
+
+    The grid's step (1/2000 of the path's size) can be coarser than the
+    keys: baked keys a quarter of a pixel apart at a reversal would
+    otherwise have the stop at whichever key the grid happens to fall
+    nearer.  Chords of the same window, ends interpolated on ``g.points``;
+    a plateau is read at its middle.  Arc length, path units.
+    """
+    w = g.window_steps * g.h
+    s = np.clip(np.linspace(s0 - g.h, s0 + g.h, 2 * steps + 1), w, g.length - w)
+    p = resample_path(g.points, g.arc, s)
+    a_in = unit_vectors(p - resample_path(g.points, g.arc, s - w))
+    a_out = unit_vectors(resample_path(g.points, g.arc, s + w) - p)
+    turn = np.degrees(np.arccos(np.clip(np.sum(a_in * a_out, axis=1), -1.0, 1.0)))
+    top = np.nonzero(turn >= turn.max() - 1e-9)[0]
+    return float(s[int(round(0.5 * (top[0] + top[-1])))])
 
 
 def check_points(points: np.ndarray) -> np.ndarray:
