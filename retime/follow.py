@@ -145,6 +145,10 @@ def _dense_corners(motion: MotionPath, key_idx: np.ndarray, s_key: np.ndarray, r
     w_in, w_out = key_directions(motion, key_idx, np.full(k, wide))
     wc = np.sum(w_in * w_out, axis=1)
     sharp = (wc < cos_turn) & np.any(w_in, axis=1) & np.any(w_out, axis=1)
+    if not np.any(sharp):
+        return turn, side
+    au, first = unique_sorted(motion.arc)
+    pts = motion.screen[first] if first.size != motion.arc.size else motion.screen
     q = 0
     while q < k:
         if not sharp[q]:
@@ -154,7 +158,7 @@ def _dense_corners(motion: MotionPath, key_idx: np.ndarray, s_key: np.ndarray, r
         while r + 1 < k and sharp[r + 1] and s_key[r + 1] - s_key[q] <= wide:
             r += 1
         if r > q or reach[q] < wide:
-            best = q + int(np.argmin(np.abs(s_key[q : r + 1] - _sharpest_arc(motion, s_key[q], s_key[r], wide))))
+            best = q + int(np.argmin(np.abs(s_key[q : r + 1] - _sharpest_arc(au, pts, s_key[q], s_key[r], wide))))
             side[q:best] = -1
             side[best + 1 : r + 1] = 1
             turn[best] = True
@@ -162,16 +166,15 @@ def _dense_corners(motion: MotionPath, key_idx: np.ndarray, s_key: np.ndarray, r
     return turn, side
 
 
-def _sharpest_arc(motion: MotionPath, s_a: float, s_b: float, wide: float) -> float:
+def _sharpest_arc(au: np.ndarray, pts: np.ndarray, s_a: float, s_b: float, wide: float) -> float:
     """Arc position, pixels, in [s_a - wide/2, s_b + wide/2] where the chords ``wide`` either side turn most.
 
-    On 801 points over that span (a corner's keys can be a fraction of a pixel apart); a plateau of
-    equal turns is read at its middle.
+    ``au`` (shape (m,), increasing) and ``pts`` (shape (m, 2)) are the path's distinct arc positions and
+    their screen points.  On 801 points over the span (a corner's keys can be a fraction of a pixel
+    apart); a plateau of equal turns is read at its middle.
     """
     s = np.linspace(s_a - 0.5 * wide, s_b + 0.5 * wide, 801)
-    au, first = unique_sorted(motion.arc)
-    pts = motion.screen[first] if first.size != motion.arc.size else motion.screen
-    L = float(motion.arc[-1])
+    L = float(au[-1])
 
     def at(x: np.ndarray) -> np.ndarray:
         x = np.clip(x, 0.0, L)
