@@ -326,7 +326,9 @@ def rest_edge(
     however long the distance takes to exceed the shake.  Over the samples
     between ``2 noise`` and ``0.05 reach`` from the rest, ``g^(1/p)`` is
     fitted by a straight line in time for ``p`` in 1..3 (the best fit
-    wins) and extrapolated to zero.
+    wins) and extrapolated to zero.  A way shorter than that (a path that
+    curls into its end) is fitted up to 0.9 of how far the pen gets along
+    it, if that is clear of the shake.
 
     Parameters
     ----------
@@ -400,7 +402,12 @@ def rest_edge(
         return still
     above = np.nonzero(g > hi)[0]
     if above.size == 0:
-        return None
+        # a way into (out of) the point shorter than the reach, as where a path curls into its end: up to
+        # most of how far the pen gets along it, if that is clear of the shake
+        hi = 0.9 * float(g.max())
+        above = np.nonzero(g > hi)[0] if hi >= 1.5 * lo else above
+        if above.size == 0:
+            return None
     jb = int(above[0])
     below = np.nonzero(g[:jb] <= lo)[0]
     if below.size == 0:

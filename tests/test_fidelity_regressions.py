@@ -280,3 +280,12 @@ def test_keys_beside_a_dense_corner_are_passed_on_the_way_in_and_out(preset):
     assert near.size >= 10
     assert np.max(np.abs(err[near])) <= (0.5 if preset == "careful" else 1.0), err[near]
     assert np.max(np.abs(err[q])) <= (0.5 if preset == "careful" else 1.0), err[q]
+
+
+def test_a_path_that_curls_into_its_end_still_shows_where_the_pen_arrives():
+    # the bundled two-key scene's path ends on a 10 px hook, shorter than a loose hand's fit range (six
+    # shakes, 10 px): the arrival is read up to most of how far along the hook the pen gets (was: no arrival
+    # found, the end put at the take's last sample, 9.6 frames late)
+    err, case = _errors(_by_name("two-keys.json"), "sloppy", 0)
+    assert case.take.key_kind[-1] == "end"
+    assert abs(err[-1]) <= 3.0, err
