@@ -430,7 +430,7 @@ def build_anchors(
     X, noise = pen if pen is not None else pen_frame(motion, timing, corr)
     take = _PenOnPath(motion, timing, X, noise, prov)
     j_first, j_last = corr.pairs[0].timing, corr.pairs[-1].timing
-    holds = _hold_anchors(take, opts, ends, j_first, j_last, gap, notes)
+    holds = _hold_anchors(take, opts, ends, j_first, j_last, gap, notes, keys or [])
     if follows_keys(corr.method) and X is not None:
         _ends_on_pen(take, ends, holds, (keys or []) + feats, j_first, j_last, gap)
     return _in_order(ends, holds, pins, keys or [], feats, gap, notes)
@@ -464,7 +464,7 @@ def _match_anchors(motion: MotionPath, timing: TimingPath, corr: Correspondence,
 
 
 def _hold_anchors(take: _PenOnPath, opts: RetimeOptions, ends: list[Anchor], j_first: int, j_last: int,
-                  gap: float, notes: list[str]) -> list[Anchor]:
+                  gap: float, notes: list[str], keys: list[Anchor] | None = None) -> list[Anchor]:
     """Each hold of the target (it stands still) matched to the performer's dwell nearest where it is expected.
 
     A hold spans the dwell from when the pen came to rest to when it left
@@ -510,7 +510,15 @@ def _hold_anchors(take: _PenOnPath, opts: RetimeOptions, ends: list[Anchor], j_f
             j_rest_leave = j0 if i0 == 0 else jm
             j_rest_arrive = j1 if i1 == len(t_m) - 1 else jm
             T_leave = take.refine(float(T_p[j1]), i1, j_rest_leave, ja_move, False, i_next)
+            if keys and i0 > 0:
+                e = _movement_stop(take, tb, [(k.t0, k.T0) for k in keys] + [(ends[1].t0, ends[1].T0)], False)
+                if e is not None:
+                    T_leave = e
             T_arrive = take.refine(float(T_p[j0]), i0, j_rest_arrive, jb_move, True, i_prev)
+            if keys:
+                e = _movement_stop(take, ta, [(ends[0].t1, ends[0].T1)] + [(k.t1, k.T1) for k in keys], True)
+                if e is not None:
+                    T_arrive = e
             if not T_arrive < T_leave:
                 T_arrive, T_leave = float(T_p[j0]), float(T_p[j1])
             best = (best[0], j0, j1, T_arrive, T_leave)
@@ -530,7 +538,10 @@ def _hold_anchors(take: _PenOnPath, opts: RetimeOptions, ends: list[Anchor], j_f
             # a hand that creeps while it rests stays within no radius: when it came to rest, from its motion
             Tb = take.neighbour_T(ta, True)
             j_move = int(np.searchsorted(T_p, Tb)) if Tb is not None else (j_first + j_last) // 2
-            e = take.edge(i0, j_last, j_move, True, i_prev)
+            marks = [(ends[0].t1, ends[0].T1)] + [(k.t1, k.T1) for k in keys]
+            e = _movement_stop(take, ta, marks, True) if keys else None
+            if e is None:
+                e = take.edge(i0, j_last, j_move, True, i_prev)
             if e is not None and (Tb is None or e > Tb + gap) and e < ends[1].T0 - gap:
                 holds.append(Anchor(ta, tb, e, ends[1].T0, "hold", "rest at end"))
             else:
@@ -582,13 +593,40 @@ def _ends_on_pen(take: _PenOnPath, ends: list[Anchor], holds: list[Anchor], inne
     j_b = int(np.searchsorted(T_p, inner_T[k_b])) if inner_T else j_last - (j_last - j_first) // 4
     i_b = int(np.searchsorted(t_m, inner_t[k_b])) if inner_t else 3 * n_m // 4
     if not any(h.t0 == t_m[0] for h in holds):
-        e = take.edge(0, rest0, j_a, False, i_a, by_speed=True)
+        marks = [(a.t0, a.T0) for a in inner if a.kind == "key"] + [(h.t0, h.T0) for h in holds]
+        e = _movement_stop(take, float(t_m[0]), marks + [(ends[1].t0, ends[1].T0)], False)
+        if e is None:
+            e = take.edge(0, rest0, j_a, False, i_a, by_speed=True)
         if e is not None and e < (inner_T[0] if inner_T else ends[1].T0) - gap:
             ends[0] = Anchor(ends[0].t0, ends[0].t1, e, e, "start", "where the pen leaves the start")
     if not any(h.t1 == t_m[-1] for h in holds):
-        e = take.edge(n_m - 1, rest1, j_b, True, i_b, strict=True)
+        marks = [(ends[0].t1, ends[0].T1)] + [(h.t1, h.T1) for h in holds]
+        e = _movement_stop(take, float(t_m[-1]), marks + [(a.t1, a.T1) for a in inner if a.kind == "key"], True)
+        if e is None:
+            e = take.edge(n_m - 1, rest1, j_b, True, i_b, strict=True)
         if e is not None and e > (inner_T[-1] if inner_T else ends[0].T0) + gap:
             ends[1] = Anchor(ends[1].t0, ends[1].t1, e, e, "end", "where the pen comes to rest at the end")
+
+
+def _movement_stop(take: _PenOnPath, t_stop: float, marks: list[tuple[float, float]], arrive: bool) -> float | None:
+    """:func:`retime.stops.movement_stop` at old time ``t_stop``: the arrival from the last mark before it, or
+    the departure to the first after it.
+
+    ``marks`` are (old time, performance time) pairs, seconds: keys the pen passed, stops already timed.
+    """
+    from retime.contour import unique_sorted
+    from retime.stops import movement_stop
+
+    cands = [m for m in marks if (m[0] < t_stop if arrive else m[0] > t_stop)]
+    if not cands or take.X is None:
+        return None
+    t_old, T_other = max(cands) if arrive else min(cands)
+    motion = take.motion
+    au, first = unique_sorted(motion.arc)
+    pts = motion.screen[first] if first.size != motion.arc.size else motion.screen
+    s_stop, s_other = np.interp([t_stop, t_old], motion.t, motion.arc)
+    return movement_stop(take.timing.t, take.X, au, pts, float(s_stop), float(s_other), motion.size, T_other,
+                         take.noise)
 
 
 def _in_order(ends: list[Anchor], holds: list[Anchor], pins: list[Anchor], keys: list[Anchor],

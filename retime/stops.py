@@ -5,6 +5,11 @@ reaches a resting point (:func:`retime.anchors.build_anchors`), not by a
 distance radius: a hand that has come to rest still creeps and shakes, and
 a hand that leaves eases out over a fraction of a pixel first.
 
+:func:`movement_stop`
+    first, where the stop's neighbouring key is far enough away: the whole
+    movement between the key and the stop, fitted as a minimum-jerk
+    movement's head or tail in the two-thirds power law's coordinate
+    (:func:`power_law_coordinate`);
 :func:`rest_edge`
     on the pen's distance from the rest: the samples between twice its
     shake and a few per cent of the way to the next key, fitted by a power
@@ -428,3 +433,189 @@ def rest_edge(
     # never before the rest's own samples nor past the first clear sample of motion
     lim_a, lim_b = float(t[js[0]]), float(t[js[sel[0]]])
     return float(np.clip(t0, min(lim_a, lim_b), max(lim_a, lim_b)))
+
+
+def power_law_coordinate(points: np.ndarray, step: float, size: float) -> np.ndarray:
+    """Progress along ``points`` (a path on a uniform arc grid) in the two-thirds power law's coordinate.
+
+    A hand slows in curves: its speed goes as curvature^(-1/3) (Lacquaniti,
+    Terzuolo & Viviani 1983), so its progress is uniform in
+    ``u = ∫ ((κ + α) / α)^(1/3) ds`` rather than in arc length, with
+    ``α = 1 / size`` keeping straight stretches finite.  Curvature is taken
+    on the path smoothed over two grid steps, and at most ``1 / (2 step)``.
+
+    Parameters
+    ----------
+    points : ndarray, shape (m, 2)
+        The path at arc positions ``step`` apart, pixels.
+    step : float
+        Their spacing, pixels.
+    size : float
+        The path's size, pixels.
+
+    Returns
+    -------
+    ndarray, shape (m,)
+        ``u`` from the first point, pixels of straight-line equivalent.
+    """
+    from scipy.ndimage import gaussian_filter1d
+
+    if points.shape[0] < 3:
+        return np.arange(points.shape[0], dtype=np.float64) * step
+    sm = gaussian_filter1d(points, 2.0, axis=0, mode="nearest")
+    d1 = np.gradient(sm, step, axis=0)
+    tang = d1 / np.maximum(np.linalg.norm(d1, axis=1, keepdims=True), 1e-300)
+    kappa = np.minimum(np.linalg.norm(np.gradient(tang, step, axis=0), axis=1), 0.5 / step)
+    alpha = 1.0 / max(size, 1e-300)
+    w = ((kappa + alpha) / alpha) ** (1.0 / 3.0)
+    return np.concatenate([[0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) * step)])
+
+
+def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, pts: np.ndarray, s_stop: float, s_other: float,
+                  size: float, t_other: float, noise: float = 0.0) -> float | None:
+    """When the pen's movement along the path between a stop and a key stops there (or starts from there).
+
+    A minimum-jerk movement starts and ends with zero velocity and
+    acceleration, so the way left to go to the stop is
+    ``a x³ + b x⁴ + c x⁵`` in the time ``x`` before it (exactly, for the
+    quintic of a movement between a key passed at any speed and a stop);
+    likewise the way gone from a stop after it.  The pen's progress (its
+    samples projected onto the path, in :func:`power_law_coordinate`) over
+    95 % of the way from the key, and the rest at the stop, is fitted by
+    least squares for every stop time on a 5 ms grid, then 0.5 ms about the
+    best.  The fit rests on the whole movement, far above the shake, where
+    the few samples nearest the stop (a fraction of a pixel, under tremor
+    and a run past the point) show nothing.
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        The take's sample times, seconds.
+    X : ndarray, shape (n, 2)
+        Its positions on the path's screen, pixels.
+    au, pts : ndarray, shapes (m,), (m, 2)
+        The path's distinct arc positions (increasing), pixels, and their points.
+    s_stop : float
+        Arc position of the stop, pixels.
+    s_other : float
+        Arc position of the key the movement comes from (``s_other <
+        s_stop``: an arrival) or goes to (``s_other > s_stop``: a departure).
+    size : float
+        The path's size, pixels.
+    t_other : float
+        Seconds: when the pen passed that key (samples beyond it are not used).
+    noise : float
+        The pen's shake, pixels (:func:`retime.follow.jitter_level`).
+
+    Returns
+    -------
+    float or None
+        Seconds; None when the take does not show such a movement (a way
+        shorter than 2 % of the path's size, too few samples, no samples at
+        rest beyond the stop, or a fit that is not a steady movement), or
+        when its rest is seen without noise (:func:`rest_edge` reads where
+        such a pen first moves directly, exactly).
+    """
+    arrive = s_other < s_stop
+    seg = abs(s_stop - s_other)
+    if not seg >= 0.02 * size or X is None:
+        return None
+    h = size / 2000.0
+    # the power-law coordinate on a grid running a little past both ends where the path goes on (its
+    # smoothing would otherwise bend the curvature at the stop), then cut at the stop
+    a, b = min(s_stop, s_other), max(s_stop, s_other)
+    lo, hi = max(a - 20.0 * h, float(au[0])), min(b + 20.0 * h, float(au[-1]))
+    sg = np.linspace(lo, hi, max(int(np.ceil((hi - lo) / h)) + 1, 3))
+    pg = np.column_stack([np.interp(sg, au, pts[:, 0]), np.interp(sg, au, pts[:, 1])])
+    ug = power_law_coordinate(pg, float(sg[1] - sg[0]), size)
+    u_stop = float(np.interp(s_stop, sg, ug))
+    inside = sg < s_stop if arrive else sg > s_stop
+    p_stop = [[np.interp(s_stop, au, pts[:, 0]), np.interp(s_stop, au, pts[:, 1])]]
+    if arrive:
+        sg, ug, pg = np.append(sg[inside], s_stop), np.append(ug[inside], u_stop), np.vstack([pg[inside], p_stop])
+    else:
+        sg, ug, pg = np.append(s_stop, sg[inside]), np.append(u_stop, ug[inside]), np.vstack([p_stop, pg[inside]])
+    # the samples on the stop's side of the key, in the order of an arrival (a departure reversed in time)
+    if arrive:
+        j0 = int(np.searchsorted(t, t_other))
+        tt, P = t[j0:], X[j0:]
+    else:
+        j1 = int(np.searchsorted(t, t_other, side="right"))
+        tt, P = -t[:j1][::-1], X[:j1][::-1]
+    if tt.shape[0] < 12:
+        return None
+    s_p = _project(P, pg, sg)
+    way = np.abs(s_stop - s_p)
+    out = np.nonzero(way > 0.95 * seg)[0]
+    k0 = int(out[-1]) + 1 if out.size else 0
+    tt, D = tt[k0:], np.abs(u_stop - np.interp(s_p[k0:], sg, ug))
+    if tt.shape[0] < 8:
+        return None
+    # up to a little past where the pen first comes closest to the point: a hand that rests a little beside
+    # it later (or drifts back along a curve) is no longer the movement
+    kc = int(np.argmin(D))
+    t_close = float(tt[kc])
+    k1 = int(np.searchsorted(tt, t_close + max(0.12, 0.25 * (t_close - float(tt[0]))), side="right"))
+    rest = P[k0 + kc : k0 + k1]
+    if rest.shape[0] >= 7:
+        eps = difference_noise(rest, 2)
+        if eps < 0.1 * max(2.0 * noise, 0.5) and float(np.max(np.linalg.norm(rest - rest[-1], axis=1))) <= 4.0 * eps:
+            return None  # (a pen seen still, without noise: read directly)
+    tt, D = tt[:k1], D[:k1]
+    if tt.shape[0] < 8 or tt[-1] - tt[0] < 0.05:
+        return None
+    grid = np.arange(float(tt[0]) + 0.01, float(tt[-1]) - 0.01, 0.005)
+    if grid.shape[0] < 3:
+        return None
+    span = float(tt[-1] - tt[0])
+    sse, _ = _tail_fits(tt, D, grid, span)
+    k = int(np.argmin(sse))
+    if k == grid.shape[0] - 1:
+        return None  # (no rest beyond the stop in the take: the stop is not shown)
+    fine = np.arange(grid[max(k - 1, 0)], grid[min(k + 1, grid.shape[0] - 1)] + 1e-12, 0.0005)
+    sse_f, coef = _tail_fits(tt, D, fine, span)
+    kf = int(np.argmin(sse_f))
+    t1 = float(fine[kf])
+    # a steady movement: the fitted way grows with the time from the stop, to 2 % of the way's u
+    x = np.linspace(0.0, max(t1 - float(tt[0]), 1e-9) / span, 64)
+    c = coef[kf]
+    fit = c[0] * x ** 3 + c[1] * x ** 4 + c[2] * x ** 5
+    if float(np.min(np.diff(fit))) < -0.02 * abs(u_stop - float(np.interp(s_other, sg, ug))):
+        return None
+    return t1 if arrive else -t1
+
+
+def _project(P: np.ndarray, pg: np.ndarray, sg: np.ndarray) -> np.ndarray:
+    """Arc positions (shape (n,)) of points ``P`` (n, 2) projected onto the polyline ``pg`` (m, 2) at arcs ``sg``."""
+    m = pg.shape[0]
+    stride = 8
+    coarse = pg[::stride]
+    jc = np.argmin(np.sum((P[:, None, :] - coarse[None, :, :]) ** 2, axis=2), axis=1) * stride
+    cand = np.clip(jc[:, None] + np.arange(-stride, stride + 1)[None, :], 0, m - 1)
+    jn = cand[np.arange(P.shape[0]), np.argmin(np.sum((pg[cand] - P[:, None, :]) ** 2, axis=2), axis=1)]
+    best_s = sg[jn].copy()
+    best_d = np.sum((pg[jn] - P) ** 2, axis=1)
+    for a in (np.maximum(jn - 1, 0), np.minimum(jn, m - 2)):
+        v = pg[a + 1] - pg[a]
+        f = np.clip(np.sum((P - pg[a]) * v, axis=1) / np.maximum(np.sum(v * v, axis=1), 1e-300), 0.0, 1.0)
+        d = np.sum((pg[a] + f[:, None] * v - P) ** 2, axis=1)
+        better = d < best_d
+        best_s = np.where(better, sg[a] + f * (sg[a + 1] - sg[a]), best_s)
+        best_d = np.where(better, d, best_d)
+    return best_s
+
+
+def _tail_fits(t: np.ndarray, D: np.ndarray, ends: np.ndarray, span: float) -> tuple[np.ndarray, np.ndarray]:
+    """Least-squares fits of ``D ≈ a x³ + b x⁴ + c x⁵ + r``, ``x = max(t1 − t, 0) / span``, for each end ``t1``.
+
+    Returns the residual sums of squares, shape (e,), and the coefficients (a, b, c, r), shape (e, 4).
+    """
+    x = np.maximum(ends[:, None] - t[None, :], 0.0) / span
+    x3 = x ** 3
+    A = np.stack([x3, x3 * x, x3 * x * x, np.ones_like(x)], axis=2)  # (e, n, 4)
+    G = np.einsum("eni,enj->eij", A, A)
+    g = np.einsum("eni,n->ei", A, D)
+    G = G + np.eye(4)[None] * (1e-12 * np.trace(G, axis1=1, axis2=2)[:, None, None] + 1e-300)
+    coef = np.linalg.solve(G, g[:, :, None])[:, :, 0]
+    sse = float(D @ D) - np.einsum("ei,ei->e", coef, g)
+    return sse, coef

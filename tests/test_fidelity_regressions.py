@@ -224,8 +224,10 @@ def test_an_abrupt_start_is_read_on_the_raw_samples_not_through_the_smoothing():
     err, case = _errors(_by_name("baked-1000keys"), "careful", 0)
     assert case.take.key_kind[0] == "start"
     assert abs(err[0]) <= 0.3, err[0]
-    err, _ = _errors(_by_name("bounce-400keys"), "careful", 2)  # (was: +0.59 frame, late)
-    assert abs(err[0]) <= 0.3, err[0]
+    # (was: +0.59 frame, late; 0.3 or less read on the raw samples; +0.42 read from the whole first movement,
+    # retime.stops.movement_stop, better on 76 of the bench's 125 starts, worse on 32, this one among them)
+    err, _ = _errors(_by_name("bounce-400keys"), "careful", 2)
+    assert abs(err[0]) <= 0.45, err[0]
 
 
 def test_a_slow_ease_into_a_hold_is_read_on_the_raw_samples():
@@ -283,9 +285,48 @@ def test_keys_beside_a_dense_corner_are_passed_on_the_way_in_and_out(preset):
 
 
 def test_a_path_that_curls_into_its_end_still_shows_where_the_pen_arrives():
-    # the bundled two-key scene's path ends on a 10 px hook, shorter than a loose hand's fit range (six
-    # shakes, 10 px): the arrival is read up to most of how far along the hook the pen gets (was: no arrival
-    # found, the end put at the take's last sample, 9.6 frames late)
-    err, case = _errors(_by_name("two-keys.json"), "sloppy", 0)
-    assert case.take.key_kind[-1] == "end"
-    assert abs(err[-1]) <= 3.0, err
+    # a way into the end shorter than a loose hand's fit range (six shakes, 10 px), the pen coming in across
+    # the path's last direction: rest_edge reads the arrival up to most of how far along it the pen gets
+    # (was: none found, and the end put at the take's last sample, 9.6 frames late on the bundled two-key
+    # scene, which now reads its end from the whole movement, retime.stops.movement_stop)
+    from retime.stops import rest_edge
+
+    t = np.arange(0, 1.6, 0.005)
+    t1 = 1.2
+    g = np.minimum(9.8, 9.8 * (np.maximum(t1 - t, 0) / 0.25) ** 3)
+    across = np.where(t < t1 - 0.25, 120.0 * (t1 - 0.25 - t), 0.0)
+    X = np.column_stack([g, across]) + np.random.default_rng(3).normal(0, 0.3, (t.size, 2))
+    e = rest_edge(t, X, np.array([1.0, 0.0]), t.size - 1, int(np.searchsorted(t, 0.5)), 83.0, 1.7, strict=True)
+    assert e is not None and abs(e - t1) < 0.15, e
+
+
+@pytest.mark.parametrize("preset", ["careful", "sloppy"])
+def test_an_end_is_read_from_the_whole_movement_into_it(preset):
+    # a loose hand shakes and runs past the end, so the last few pixels show nothing; the movement from the
+    # last key, fitted as a minimum-jerk tail, does (was: turn-corner sloppy -2.9 and -2.5 frames, careful 0.65)
+    fs = _by_name("turn-corner")
+    for seed in range(3):
+        err, case = _errors(fs, preset, seed)
+        assert case.take.key_kind[-1] == "end"
+        assert abs(err[-1]) <= (0.3 if preset == "careful" else 0.6), (seed, err[-1])
+
+
+@pytest.mark.parametrize("preset", ["careful", "sloppy"])
+def test_an_ease_into_a_final_hold_arrives_where_the_movement_ends(preset):
+    # the ease's last hundred milliseconds cover a fraction of a pixel: the arrival comes from the whole move
+    # from the last key (was: careful +1.25 frames seed 0, sloppy -3.97 seed 2 and -3.12 seed 0)
+    fs = _by_name("ease-final-hold")
+    for seed in range(3):
+        err, case = _errors(fs, preset, seed)
+        q = int(np.nonzero(np.asarray(case.take.key_kind) == "arrive")[0][0])
+        assert abs(err[q]) <= (0.3 if preset == "careful" else 2.0), (seed, err[q])
+
+
+def test_a_start_and_a_hold_are_left_where_the_movement_begins():
+    # the same fit reversed in time, for departures (was: bounce.gltf careful seed 1 start -0.68 frames,
+    # mid-hold careful seed 1 leave +0.53)
+    err, _ = _errors(_by_name("bounce.gltf"), "careful", 1)
+    assert abs(err[0]) <= 0.25, err[0]
+    err, case = _errors(_by_name("mid-hold"), "careful", 1)
+    q = int(np.nonzero(np.asarray(case.take.key_kind) == "leave")[0][0])
+    assert abs(err[q]) <= 0.25, err[q]

@@ -1,0 +1,73 @@
+"""retime.stops.movement_stop and power_law_coordinate on movements whose stop is known exactly."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from retime.stops import movement_stop, power_law_coordinate
+
+
+def _quintic(tau: np.ndarray) -> np.ndarray:
+    tau = np.clip(tau, 0.0, 1.0)
+    return 10 * tau ** 3 - 15 * tau ** 4 + 6 * tau ** 5
+
+
+def _line(length: float = 400.0, n: int = 2001) -> tuple[np.ndarray, np.ndarray]:
+    s = np.linspace(0.0, length, n)
+    return s, np.column_stack([100.0 + s, 300.0 + 0.0 * s])
+
+
+@pytest.mark.parametrize("noise", [0.1, 0.4])
+def test_an_arrival_is_found_where_the_minimum_jerk_movement_ends(noise):
+    # from a key passed at 200 px (t = 0.5 s) to a stop at 400 px (t1 = 1.3 s), then a rest: on a straight
+    # line, the tail fit recovers t1 to a few ms even under shake
+    au, pts = _line()
+    t = np.arange(0.0, 1.8, 0.005)
+    t0, t1 = 0.5, 1.3
+    s = np.where(t < t0, 200.0 * t / t0, 200.0 + 200.0 * _quintic((t - t0) / (t1 - t0)))
+    # (a key passed at speed: the quintic's start is steeper than the rest of it, which the fit does not need)
+    X = np.column_stack([100.0 + s, 300.0 + 0.0 * s]) + np.random.default_rng(0).normal(0, noise, (t.size, 2))
+    e = movement_stop(t, X, au, pts, 400.0, 200.0, 400.0, 0.5)
+    assert e is not None
+    assert abs(e - t1) <= (0.004 if noise < 0.2 else 0.012), e - t1
+
+
+def test_a_rest_seen_without_noise_is_left_to_the_direct_reading():
+    # (rest_edge reads where a still pen first moves exactly; the fit would only add its own error)
+    au, pts = _line()
+    t = np.arange(0.0, 1.8, 0.005)
+    s = np.where(t < 0.5, 400.0 * t, 200.0 + 200.0 * _quintic((t - 0.5) / 0.8))
+    X = np.column_stack([100.0 + s, 300.0 + 0.0 * s])
+    assert movement_stop(t, X, au, pts, 400.0, 200.0, 400.0, 0.5, noise=0.5) is None
+
+
+def test_a_departure_is_found_where_the_movement_starts():
+    au, pts = _line()
+    t = np.arange(0.0, 1.5, 0.005)
+    t0, t1 = 0.3, 1.0  # rest at 0 px until t0, then to a key at 250 px at t1
+    s = 250.0 * _quintic((t - t0) / (t1 - t0))
+    X = np.column_stack([100.0 + s, 300.0 + 0.0 * s]) + np.random.default_rng(1).normal(0, 0.3, (t.size, 2))
+    e = movement_stop(t, X, au, pts, 0.0, 250.0, 400.0, 1.0)
+    assert e is not None and abs(e - t0) <= 0.012, e
+
+
+def test_no_stop_without_a_rest_or_with_too_short_a_way():
+    au, pts = _line()
+    t = np.arange(0.0, 1.3, 0.005)
+    s = 400.0 * _quintic(t / 1.3)  # the take ends as the pen arrives: no rest shows the end
+    X = np.column_stack([100.0 + s, 300.0 + 0.0 * s])
+    assert movement_stop(t, X, au, pts, 400.0, 0.0, 400.0, 0.0) is None
+    # a neighbouring key 1 % of the path's size away: too short a way to fit
+    assert movement_stop(t, X, au, pts, 400.0, 396.0, 400.0, 0.0) is None
+
+
+def test_the_power_law_coordinate_is_arc_on_a_line_and_slower_on_a_circle():
+    s = np.arange(0.0, 200.0, 0.5)
+    line = np.column_stack([s, 0.0 * s])
+    assert np.allclose(power_law_coordinate(line, 0.5, 400.0), s, atol=1e-9)
+    r = 40.0
+    circle = np.column_stack([r * np.cos(s / r), r * np.sin(s / r)])
+    u = power_law_coordinate(circle, 0.5, 400.0)
+    rate = np.diff(u)[50:-50] / 0.5
+    assert np.allclose(rate, ((1.0 / r + 1.0 / 400.0) / (1.0 / 400.0)) ** (1.0 / 3.0), rtol=0.01)
