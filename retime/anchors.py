@@ -432,7 +432,8 @@ def build_anchors(
     j_first, j_last = corr.pairs[0].timing, corr.pairs[-1].timing
     holds = _hold_anchors(take, opts, ends, j_first, j_last, gap, notes, keys or [])
     if follows_keys(corr.method) and X is not None:
-        _ends_on_pen(take, ends, holds, (keys or []) + feats, j_first, j_last, gap)
+        _ends_on_pen(take, ends, holds, (keys or []) + feats, j_first, j_last, gap,
+                     (corr.pairs[0].pinned, corr.pairs[-1].pinned))
     return _in_order(ends, holds, pins, keys or [], feats, gap, notes)
 
 
@@ -561,11 +562,12 @@ def _hold_anchors(take: _PenOnPath, opts: RetimeOptions, ends: list[Anchor], j_f
 
 
 def _ends_on_pen(take: _PenOnPath, ends: list[Anchor], holds: list[Anchor], inner: list[Anchor], j_first: int,
-                 j_last: int, gap: float) -> None:
+                 j_last: int, gap: float, pinned: tuple[bool, bool] = (False, False)) -> None:
     """Move the ends (in place) to where the pen leaves the start and comes to rest at the end.
 
     A reaction lag and the rest after the stroke are not part of the
-    timing; an end that a hold already holds stays.  ``inner`` are the
+    timing; an end that a hold already holds, or that the user pinned
+    (``pinned``: the start's, the end's), stays.  ``inner`` are the
     anchors between the ends (keys and correspondences).
     """
     motion, timing, X = take.motion, take.timing, take.X
@@ -592,14 +594,14 @@ def _ends_on_pen(take: _PenOnPath, ends: list[Anchor], holds: list[Anchor], inne
     i_a = int(np.searchsorted(t_m, inner_t[k_a])) if inner_t else n_m // 4
     j_b = int(np.searchsorted(T_p, inner_T[k_b])) if inner_T else j_last - (j_last - j_first) // 4
     i_b = int(np.searchsorted(t_m, inner_t[k_b])) if inner_t else 3 * n_m // 4
-    if not any(h.t0 == t_m[0] for h in holds):
+    if not pinned[0] and not any(h.t0 == t_m[0] for h in holds):
         marks = [(a.t0, a.T0) for a in inner if a.kind == "key"] + [(h.t0, h.T0) for h in holds]
         e = _movement_stop(take, float(t_m[0]), marks + [(ends[1].t0, ends[1].T0)], False)
         if e is None:
             e = take.edge(0, rest0, j_a, False, i_a, by_speed=True)
         if e is not None and e < (inner_T[0] if inner_T else ends[1].T0) - gap:
             ends[0] = Anchor(ends[0].t0, ends[0].t1, e, e, "start", "where the pen leaves the start")
-    if not any(h.t1 == t_m[-1] for h in holds):
+    if not pinned[1] and not any(h.t1 == t_m[-1] for h in holds):
         marks = [(ends[0].t1, ends[0].T1)] + [(h.t1, h.T1) for h in holds]
         e = _movement_stop(take, float(t_m[-1]), marks + [(a.t1, a.T1) for a in inner if a.kind == "key"], True)
         if e is None:

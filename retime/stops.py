@@ -481,9 +481,9 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, pts: np.ndarray,
     quintic of a movement between a key passed at any speed and a stop);
     likewise the way gone from a stop after it.  The pen's progress (its
     samples projected onto the path, in :func:`power_law_coordinate`) over
-    95 % of the way from the key, and the rest at the stop, is fitted by
-    least squares for every stop time on a 5 ms grid, then 0.5 ms about the
-    best.  The fit rests on the whole movement, far above the shake, where
+    the last 75 to 95 % of the way from the key (five windows, the median of
+    their stops), and the rest at the stop, is fitted by least squares for
+    every stop time on a 5 ms grid, then 0.5 ms about the best.  The fit rests on the whole movement, far above the shake, where
     the few samples nearest the stop (a fraction of a pixel, under tremor
     and a run past the point) show nothing.
 
@@ -546,7 +546,31 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, pts: np.ndarray,
         return None
     s_p = _project(P, pg, sg)
     way = np.abs(s_stop - s_p)
-    out = np.nonzero(way > 0.95 * seg)[0]
+    # the fit over the last 75, 80, ... 95 % of the way, and the median of what they give: where the way
+    # begins, the pen is still coming out of the key's own movement and its drift in tempo, and how much of
+    # that a single window takes in moved its stop by a few hundredths of a second
+    fracs = (0.75, 0.8, 0.85, 0.9, 0.95)
+    ests = []
+    for frac in fracs:
+        e = _stop_over(tt, P, s_p, way, frac * seg, sg, ug, u_stop, abs(u_stop - float(np.interp(s_other, sg, ug))),
+                       noise)
+        if e == "still":
+            return None
+        if e is not None:
+            ests.append(e)
+    if not ests or len(ests) * 2 < len(fracs):
+        return None
+    t1 = float(np.median(ests))
+    return t1 if arrive else -t1
+
+
+def _stop_over(tt: np.ndarray, P: np.ndarray, s_p: np.ndarray, way: np.ndarray, reach: float, sg: np.ndarray,
+               ug: np.ndarray, u_stop: float, u_way: float, noise: float) -> float | str | None:
+    """:func:`movement_stop`'s fit over the samples within ``reach`` pixels of arc of the stop (arrival order).
+
+    Returns the stop time (in ``tt``'s clock), ``"still"`` for a pen seen still without noise, or None.
+    """
+    out = np.nonzero(way > reach)[0]
     k0 = int(out[-1]) + 1 if out.size else 0
     tt, D = tt[k0:], np.abs(u_stop - np.interp(s_p[k0:], sg, ug))
     if tt.shape[0] < 8:
@@ -560,7 +584,7 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, pts: np.ndarray,
     if rest.shape[0] >= 7:
         eps = difference_noise(rest, 2)
         if eps < 0.1 * max(2.0 * noise, 0.5) and float(np.max(np.linalg.norm(rest - rest[-1], axis=1))) <= 4.0 * eps:
-            return None  # (a pen seen still, without noise: read directly)
+            return "still"  # (a pen seen still, without noise: read directly)
     tt, D = tt[:k1], D[:k1]
     if tt.shape[0] < 8 or tt[-1] - tt[0] < 0.05:
         return None
@@ -580,9 +604,9 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, pts: np.ndarray,
     x = np.linspace(0.0, max(t1 - float(tt[0]), 1e-9) / span, 64)
     c = coef[kf]
     fit = c[0] * x ** 3 + c[1] * x ** 4 + c[2] * x ** 5
-    if float(np.min(np.diff(fit))) < -0.02 * abs(u_stop - float(np.interp(s_other, sg, ug))):
+    if float(np.min(np.diff(fit))) < -0.02 * u_way:
         return None
-    return t1 if arrive else -t1
+    return t1
 
 
 def _project(P: np.ndarray, pg: np.ndarray, sg: np.ndarray) -> np.ndarray:

@@ -100,6 +100,18 @@ def test_moving_an_end_moves_the_match_on_the_take(wave):
     assert new[-1] == pytest.approx(tp.t[j], abs=1e-9)
 
 
+def test_moving_the_start_keeps_it_where_the_user_put_it(wave):
+    # a pinned end of the match is the user's: the default method's reading of where the pen leaves the
+    # start (or comes to rest at the end) must not move it
+    case, mp, tp = wave
+    ed = CorrespondenceEditor(mp, tp)
+    j = ed.correspondence.pairs[0].timing + 25
+    ed.move(0, timing=j)
+    assert ed.correspondence.pairs[0].pinned
+    res, new = _key_times(case, mp, ed.correspondence)
+    assert new[0] == pytest.approx(tp.t[j], abs=1e-9)
+
+
 def test_cli_pin_goes_through_the_editor(tmp_path):
     from perftime.cli import main
 
