@@ -158,7 +158,9 @@ def _dense_corners(motion: MotionPath, key_idx: np.ndarray, s_key: np.ndarray, r
         while r + 1 < k and sharp[r + 1] and s_key[r + 1] - s_key[q] <= wide:
             r += 1
         if r > q or reach[q] < wide:
-            best = q + int(np.argmin(np.abs(s_key[q : r + 1] - _sharpest_arc(au, pts, s_key[q], s_key[r], wide))))
+            # (a corner of one key is turned at it)
+            best = q if r == q else q + int(np.argmin(np.abs(s_key[q : r + 1] - _sharpest_arc(au, pts, s_key[q],
+                                                                                                s_key[r], wide))))
             side[q:best] = -1
             side[best + 1 : r + 1] = 1
             turn[best] = True

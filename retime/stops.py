@@ -34,6 +34,7 @@ import itertools
 import numpy as np
 
 from retime.follow import difference_noise
+from retime.jit import compiled
 
 
 def _still_until(t: np.ndarray, X: np.ndarray, js: np.ndarray, rest_n: int, floor: float, reach: float,
@@ -549,70 +550,98 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, pts: np.ndarray,
     # the fit over the last 75, 80, ... 95 % of the way, and the median of what they give: where the way
     # begins, the pen is still coming out of the key's own movement and its drift in tempo, and how much of
     # that a single window takes in moved its stop by a few hundredths of a second
-    fracs = (0.75, 0.8, 0.85, 0.9, 0.95)
-    ests = []
-    for frac in fracs:
-        e = _stop_over(tt, P, s_p, way, frac * seg, sg, ug, u_stop, abs(u_stop - float(np.interp(s_other, sg, ug))),
-                       noise)
-        if e == "still":
+    # (at most ~150 samples over the way: a fast device's samples add no information the shake has not)
+    stride = max(1, int(np.ceil(np.count_nonzero(way <= 0.75 * seg) / 150.0)))
+    if stride > 1:
+        tt, P, s_p, way = tt[::stride], P[::stride], s_p[::stride], way[::stride]
+    D = np.abs(u_stop - np.interp(s_p, sg, ug))
+    wins = []
+    for frac in (0.75, 0.8, 0.85, 0.9, 0.95):
+        w = _window(tt, P, D, way, frac * seg, noise)
+        if w == "still":
             return None
-        if e is not None:
-            ests.append(e)
-    if not ests or len(ests) * 2 < len(fracs):
+        if w is not None:
+            wins.append(w)
+    if len(wins) < 3:
+        return None
+    u_way = abs(u_stop - float(np.interp(s_other, sg, ug)))
+    ests = _fit_windows(tt, D, wins, u_way)
+    if len(ests) < 3:
         return None
     t1 = float(np.median(ests))
     return t1 if arrive else -t1
 
 
-def _stop_over(tt: np.ndarray, P: np.ndarray, s_p: np.ndarray, way: np.ndarray, reach: float, sg: np.ndarray,
-               ug: np.ndarray, u_stop: float, u_way: float, noise: float) -> float | str | None:
-    """:func:`movement_stop`'s fit over the samples within ``reach`` pixels of arc of the stop (arrival order).
+def _window(tt: np.ndarray, P: np.ndarray, D: np.ndarray, way: np.ndarray, reach: float,
+            noise: float) -> tuple[int, int] | str | None:
+    """The samples ``[k0, k1)`` (arrival order) that :func:`movement_stop` fits over ``reach`` pixels of arc.
 
-    Returns the stop time (in ``tt``'s clock), ``"still"`` for a pen seen still without noise, or None.
+    From the last sample further than ``reach`` from the stop, to a quarter of the movement (at least
+    0.12 s) past where the pen first comes closest to the point (a hand that rests a little beside it
+    later, or drifts back along a curve, is no longer the movement).  ``"still"`` for a pen seen still
+    there without noise; None for too few samples.
     """
     out = np.nonzero(way > reach)[0]
     k0 = int(out[-1]) + 1 if out.size else 0
-    tt, D = tt[k0:], np.abs(u_stop - np.interp(s_p[k0:], sg, ug))
-    if tt.shape[0] < 8:
+    if tt.shape[0] - k0 < 8:
         return None
-    # up to a little past where the pen first comes closest to the point: a hand that rests a little beside
-    # it later (or drifts back along a curve) is no longer the movement
-    kc = int(np.argmin(D))
+    kc = k0 + int(np.argmin(D[k0:]))
     t_close = float(tt[kc])
-    k1 = int(np.searchsorted(tt, t_close + max(0.12, 0.25 * (t_close - float(tt[0]))), side="right"))
-    rest = P[k0 + kc : k0 + k1]
+    k1 = int(np.searchsorted(tt, t_close + max(0.12, 0.25 * (t_close - float(tt[k0]))), side="right"))
+    rest = P[kc:k1]
     if rest.shape[0] >= 7:
         eps = difference_noise(rest, 2)
         if eps < 0.1 * max(2.0 * noise, 0.5) and float(np.max(np.linalg.norm(rest - rest[-1], axis=1))) <= 4.0 * eps:
             return "still"  # (a pen seen still, without noise: read directly)
-    tt, D = tt[:k1], D[:k1]
-    if tt.shape[0] < 8 or tt[-1] - tt[0] < 0.05:
+    if k1 - k0 < 8 or tt[k1 - 1] - tt[k0] < 0.05:
         return None
-    grid = np.arange(float(tt[0]) + 0.01, float(tt[-1]) - 0.01, 0.005)
-    if grid.shape[0] < 3:
-        return None
-    span = float(tt[-1] - tt[0])
-    sse, _ = _tail_fits(tt, D, grid, span)
-    k = int(np.argmin(sse))
-    if k == grid.shape[0] - 1:
-        return None  # (no rest beyond the stop in the take: the stop is not shown)
-    fine = np.arange(grid[max(k - 1, 0)], grid[min(k + 1, grid.shape[0] - 1)] + 1e-12, 0.0005)
-    sse_f, coef = _tail_fits(tt, D, fine, span)
-    kf = int(np.argmin(sse_f))
-    t1 = float(fine[kf])
-    # a steady movement: the fitted way grows with the time from the stop, to 2 % of the way's u
-    x = np.linspace(0.0, max(t1 - float(tt[0]), 1e-9) / span, 64)
-    c = coef[kf]
-    fit = c[0] * x ** 3 + c[1] * x ** 4 + c[2] * x ** 5
-    if float(np.min(np.diff(fit))) < -0.02 * u_way:
-        return None
-    return t1
+    return k0, k1
+
+
+def _fit_windows(tt: np.ndarray, D: np.ndarray, wins: list[tuple[int, int]], u_way: float) -> list[float]:
+    """Each window's stop time: :func:`_tail_fits` on a 10 ms grid, then 1 ms about its best, all at once.
+
+    A window whose best is the last of its grid (no rest beyond the stop shows) or whose fitted way does
+    not grow steadily with the time from the stop (to 2 % of ``u_way``) gives none.
+    """
+    grids = [np.arange(float(tt[k0]) + 0.01, float(tt[k1 - 1]) - 0.01, 0.01) for k0, k1 in wins]
+    keep = [i for i, g in enumerate(grids) if g.shape[0] >= 3]
+    if not keep:
+        return []
+    wins, grids = [wins[i] for i in keep], [grids[i] for i in keep]
+    sse, _ = _tail_fits(tt, D, grids, wins)
+    fines, ok = [], []
+    at = 0
+    for g in grids:
+        k = int(np.argmin(sse[at : at + g.shape[0]]))
+        ok.append(k < g.shape[0] - 1)
+        fines.append(np.arange(g[max(k - 1, 0)], g[min(k + 1, g.shape[0] - 1)] + 1e-12, 0.001))
+        at += g.shape[0]
+    sse_f, coef = _tail_fits(tt, D, fines, wins)
+    out, at = [], 0
+    for (k0, k1), f, good in zip(wins, fines, ok):
+        kf = at + int(np.argmin(sse_f[at : at + f.shape[0]]))
+        at += f.shape[0]
+        if not good:
+            continue  # (no rest beyond the stop in the take: the stop is not shown)
+        t1 = float(f[kf - at + f.shape[0]])
+        span = float(tt[k1 - 1] - tt[k0])
+        x = np.linspace(0.0, max(t1 - float(tt[k0]), 1e-9) / span, 64)
+        c = coef[kf]
+        fit = c[0] * x ** 3 + c[1] * x ** 4 + c[2] * x ** 5
+        if float(np.min(np.diff(fit))) >= -0.02 * u_way:
+            out.append(t1)
+    return out
 
 
 def _project(P: np.ndarray, pg: np.ndarray, sg: np.ndarray) -> np.ndarray:
     """Arc positions (shape (n,)) of points ``P`` (n, 2) projected onto the polyline ``pg`` (m, 2) at arcs ``sg``."""
     m = pg.shape[0]
     stride = 8
+    kernels = compiled(_build_stop_kernels)
+    if kernels is not None and P.shape[1] == 2 and m >= 2:
+        return kernels.project(np.ascontiguousarray(P, dtype=np.float64), np.ascontiguousarray(pg, dtype=np.float64),
+                               np.ascontiguousarray(sg, dtype=np.float64), stride)
     coarse = pg[::stride]
     jc = np.argmin(np.sum((P[:, None, :] - coarse[None, :, :]) ** 2, axis=2), axis=1) * stride
     cand = np.clip(jc[:, None] + np.arange(-stride, stride + 1)[None, :], 0, m - 1)
@@ -629,17 +658,47 @@ def _project(P: np.ndarray, pg: np.ndarray, sg: np.ndarray) -> np.ndarray:
     return best_s
 
 
-def _tail_fits(t: np.ndarray, D: np.ndarray, ends: np.ndarray, span: float) -> tuple[np.ndarray, np.ndarray]:
+def _build_stop_kernels():
+    import retime.stops_kernels
+
+    return retime.stops_kernels
+
+
+def _tail_fits(t: np.ndarray, D: np.ndarray, grids: list[np.ndarray],
+               wins: list[tuple[int, int]]) -> tuple[np.ndarray, np.ndarray]:
     """Least-squares fits of ``D ≈ a x³ + b x⁴ + c x⁵ + r``, ``x = max(t1 − t, 0) / span``, for each end ``t1``.
 
-    Returns the residual sums of squares, shape (e,), and the coefficients (a, b, c, r), shape (e, 4).
+    ``grids[i]`` are the ends tried over the samples ``wins[i] = (k0, k1)`` (``span`` their duration);
+    all windows at once, the normal equations from power sums of ``x``.  Returns the residual sums of
+    squares and the coefficients (a, b, c, r), shapes (e,) and (e, 4), the grids' ends laid end to end.
     """
-    x = np.maximum(ends[:, None] - t[None, :], 0.0) / span
-    x3 = x ** 3
-    A = np.stack([x3, x3 * x, x3 * x * x, np.ones_like(x)], axis=2)  # (e, n, 4)
-    G = np.einsum("eni,enj->eij", A, A)
-    g = np.einsum("eni,n->ei", A, D)
+    lo, hi = min(w[0] for w in wins), max(w[1] for w in wins)
+    ts, Ds = t[lo:hi], D[lo:hi]
+    ends = np.concatenate(grids)
+    reps = [g.shape[0] for g in grids]
+    k0 = np.repeat(np.array([w[0] - lo for w in wins], dtype=np.int64), reps)
+    k1 = np.repeat(np.array([w[1] - lo for w in wins], dtype=np.int64), reps)
+    span = np.repeat([float(t[w[1] - 1] - t[w[0]]) for w in wins], reps)
+    kernels = compiled(_build_stop_kernels)
+    if kernels is not None:
+        return kernels.tail_fits(np.ascontiguousarray(ts, dtype=np.float64),
+                                 np.ascontiguousarray(Ds, dtype=np.float64), k0, k1, span, ends)
+    j = np.arange(hi - lo)
+    inside = (j[None, :] >= k0[:, None]) & (j[None, :] < k1[:, None])
+    x = np.where(inside, np.maximum(ends[:, None] - ts[None, :], 0.0), 0.0) / span[:, None]
+    x3 = x * x * x
+    x4 = x3 * x
+    x5 = x4 * x
+    S3, S4, S5 = x3.sum(axis=1), x4.sum(axis=1), x5.sum(axis=1)
+    S6, S7, S8 = np.einsum("en,en->e", x3, x3), np.einsum("en,en->e", x3, x4), np.einsum("en,en->e", x4, x4)
+    S9, S10 = np.einsum("en,en->e", x4, x5), np.einsum("en,en->e", x5, x5)
+    cD = np.concatenate([[0.0], np.cumsum(Ds)])
+    cD2 = np.concatenate([[0.0], np.cumsum(Ds * Ds)])
+    n = (k1 - k0).astype(np.float64)
+    G = np.stack([np.stack([S6, S7, S8, S3], axis=1), np.stack([S7, S8, S9, S4], axis=1),
+                  np.stack([S8, S9, S10, S5], axis=1), np.stack([S3, S4, S5, n], axis=1)], axis=1)
+    g = np.stack([x3 @ Ds, x4 @ Ds, x5 @ Ds, cD[k1] - cD[k0]], axis=1)
     G = G + np.eye(4)[None] * (1e-12 * np.trace(G, axis1=1, axis2=2)[:, None, None] + 1e-300)
     coef = np.linalg.solve(G, g[:, :, None])[:, :, 0]
-    sse = float(D @ D) - np.einsum("ei,ei->e", coef, g)
+    sse = (cD2[k1] - cD2[k0]) - np.einsum("ei,ei->e", coef, g)
     return sse, coef

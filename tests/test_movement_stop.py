@@ -71,3 +71,37 @@ def test_the_power_law_coordinate_is_arc_on_a_line_and_slower_on_a_circle():
     u = power_law_coordinate(circle, 0.5, 400.0)
     rate = np.diff(u)[50:-50] / 0.5
     assert np.allclose(rate, ((1.0 / r + 1.0 / 400.0) / (1.0 / 400.0)) ** (1.0 / 3.0), rtol=0.01)
+
+
+def test_the_compiled_kernels_give_the_numpy_paths_results():
+    # retime.stops_kernels against the numpy code beside them: the projection exactly, the fits to rounding,
+    # and so the same stop
+    from retime import stops as ST
+    from retime.jit import numba_available, without_numba
+
+    if not numba_available():
+        pytest.skip("numba is not installed: only the numpy path runs")
+    rng = np.random.default_rng(5)
+    sg = np.linspace(0.0, 300.0, 601)
+    pg = np.column_stack([sg, 20.0 * np.sin(sg / 40.0)])
+    P = pg[rng.integers(0, 601, 200)] + rng.normal(0, 3.0, (200, 2))
+    fast = ST._project(P, pg, sg)
+    with without_numba():
+        slow = ST._project(P, pg, sg)
+    assert np.array_equal(fast, slow)
+    t = np.sort(rng.uniform(0, 1.0, 150))
+    D = 50.0 * np.maximum(0.7 - t, 0) ** 3 + rng.normal(0, 0.1, 150)
+    wins = [(0, 150), (20, 140), (40, 150)]
+    grids = [np.arange(t[k0] + 0.01, t[k1 - 1] - 0.01, 0.01) for k0, k1 in wins]
+    a, ca = ST._tail_fits(t, D, grids, wins)
+    with without_numba():
+        b, cb = ST._tail_fits(t, D, grids, wins)
+    assert np.allclose(a, b, rtol=1e-7, atol=1e-9 * float(D @ D)) and np.allclose(ca, cb, rtol=1e-6, atol=1e-6)
+    au, pts = _line()
+    tt = np.arange(0.0, 1.8, 0.005)
+    s = np.where(tt < 0.5, 400.0 * tt, 200.0 + 200.0 * _quintic((tt - 0.5) / 0.8))
+    X = np.column_stack([100.0 + s, 300.0 + 0.0 * s]) + rng.normal(0, 0.4, (tt.size, 2))
+    e1 = movement_stop(tt, X, au, pts, 400.0, 200.0, 400.0, 0.5)
+    with without_numba():
+        e2 = movement_stop(tt, X, au, pts, 400.0, 200.0, 400.0, 0.5)
+    assert e1 is not None and e1 == pytest.approx(e2, abs=1e-9)
