@@ -41,6 +41,7 @@ from retime.errors import CorrespondenceError
 from retime.features import FeatureKind, Features, curvature_features, merge_features, minmax_features
 from retime.pairs import Correspondence, Pair, assemble_pairs, dense_pairs, pair_features, residual_confidence
 from retime.paths import MotionPath, TimingPath
+from retime.quantiles import median
 
 DEFAULT_METHOD = "auto"
 
@@ -141,7 +142,7 @@ def contour_correspondence(motion: MotionPath, timing: TimingPath, u: float | No
     start = Pair(0, 0, FeatureKind.START, float(conf[0]))
     end = Pair(len(motion.t) - 1, len(timing.t) - 1, FeatureKind.END, float(conf[-1]))
     pairs = assemble_pairs(motion, timing, inner, start, end)
-    corr = Correspondence(pairs, "contour", transform=tr, confidence=float(np.median(conf)))
+    corr = Correspondence(pairs, "contour", transform=tr, confidence=median(conf))
     corr.validate(len(motion.t), len(timing.t))
     return corr
 
@@ -285,7 +286,7 @@ def auto_correspondence(
     pairs = assemble_pairs(motion, timing, inner, start, end)
     tr = dm.transform
     rot = np.degrees(tr.angle)
-    c = float(np.median(conf))
+    c = median(conf)
     if c < 0.5:
         notes.append(f"auto: the performance lies far from the path after alignment (confidence {c:.2f}); check the picture")
     notes.append(f"auto: sketch normalised by rotation {rot:+.1f} deg, scale {tr.scale:.3f}")

@@ -38,6 +38,7 @@ import numpy as np
 from retime.contour import unique_sorted
 from retime.jit import compiled
 from retime.paths import MotionPath, TimingPath
+from retime.quantiles import median, median_columns, percentile
 
 PASS, TURN = "pass", "turn"
 
@@ -383,7 +384,7 @@ def jitter_level(t: np.ndarray, points: np.ndarray, size: float, window: float =
     n = points.shape[0]
     if n < 8:
         return max(floor_rel * size, 1e-9)
-    dt = float(np.median(np.diff(t)))
+    dt = median(np.diff(t))
     sig = window / dt if dt > 0 else 3.0
     sm = gaussian_filter1d(points, max(sig, 1.0), axis=0, mode="nearest")
     r = points - sm
@@ -398,9 +399,9 @@ def jitter_level(t: np.ndarray, points: np.ndarray, size: float, window: float =
         gc[1:-1] = (x[2:] - x[:-2]) / 2.0
         gc[0], gc[-1] = x[1] - x[0], x[-1] - x[-2]
         sq += gc * gc
-    slow = sq <= np.percentile(sq, 20)
+    slow = sq <= percentile(sq, 20)
     rs = r[slow] if np.count_nonzero(slow) >= 8 else r
-    mad = float(np.median(np.abs(rs - np.median(rs, axis=0))))
+    mad = median(np.abs(rs - median_columns(rs)))
     return float(np.clip(factor * 1.4826 * mad, floor_rel * size, cap_rel * size))
 
 

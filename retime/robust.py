@@ -42,6 +42,7 @@ from retime.contour import (ArcTable, Similarity, SimilarityND, extent, procrust
 from retime.errors import CorrespondenceError
 from retime.alignment import first_visit, refine_end, project_local, slope_dp_points
 from retime.paths import arc_length
+from retime.quantiles import median, percentile
 
 _INF = np.inf
 #: a fit whose similarity comes this close (log scale plus rotation, radians; shift 10x this of the path's
@@ -421,7 +422,7 @@ def _robust_match(prep: _Prepared, *, max_cut: float = 0.25, open_start: bool = 
         except CorrespondenceError:
             as_drawn = None
         if as_drawn is not None and _fits_as_well(
-                as_drawn, best, max(cut_tolerance, float(np.percentile(best.residual, 95))),
+                as_drawn, best, max(cut_tolerance, percentile(best.residual, 95)),
                 max(cut_tolerance, 2.5 * float(best.residual.max()))):
             return as_drawn
     return _prefer_uncut(best, fit, starts[0], sk.s_orig[-1], open_start, open_end, cut_tolerance)
@@ -574,7 +575,7 @@ def refine_match(dm: DenseMatch, motion_screen: np.ndarray, motion_arc: np.ndarr
 
 def _score(d: DenseMatch) -> tuple[float, float]:
     """Median and 95th percentile of a match's residual (how :func:`refine_match` compares matches)."""
-    return float(np.median(d.residual)), float(np.percentile(d.residual, 95))
+    return median(d.residual), percentile(d.residual, 95)
 
 
 def match_and_refine(motion_screen: np.ndarray, motion_arc: np.ndarray, sketch: np.ndarray, sketch_arc: np.ndarray,
@@ -653,7 +654,7 @@ def _fits_as_well(dm: DenseMatch, ref: DenseMatch, tolerance: float, tolerance_m
     ``tolerance_max``, when given, is the margin at the worst residual instead.
     """
     tol_max = tolerance if tolerance_max is None else tolerance_max
-    return (float(np.percentile(dm.residual, 95)) <= float(np.percentile(ref.residual, 95)) + tolerance
+    return (percentile(dm.residual, 95) <= percentile(ref.residual, 95) + tolerance
             and float(dm.residual.max()) <= float(ref.residual.max()) + tol_max)
 
 
@@ -709,5 +710,5 @@ def _prefer_uncut(best: DenseMatch, fit: Callable[[Similarity, bool, bool], Dens
         if both is not None:
             return both
     if kept:
-        return min(kept, key=lambda dm: float(np.percentile(dm.residual, 95)))
+        return min(kept, key=lambda dm: percentile(dm.residual, 95))
     return best

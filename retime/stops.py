@@ -29,6 +29,7 @@ import itertools
 import numpy as np
 
 from retime.follow import difference_noise
+from retime.quantiles import median, median_columns, percentile
 
 
 def _still_until(t: np.ndarray, X: np.ndarray, js: np.ndarray, rest_n: int, floor: float, reach: float,
@@ -163,7 +164,7 @@ def _onset_from(t: np.ndarray, X: np.ndarray, direction: np.ndarray, j_rest: int
     if js.size < 6:  # (a 30 Hz webcam gives 3 samples in 0.1 s)
         return None
     tt = t[js]
-    dt = float(np.median(np.abs(np.diff(tt))))
+    dt = median(np.abs(np.diff(tt)))
     if not dt > 0:
         return None
     P = gaussian_filter1d(X[js].astype(np.float64), max(smooth / dt, 0.5), axis=0, mode="nearest")
@@ -172,7 +173,7 @@ def _onset_from(t: np.ndarray, X: np.ndarray, direction: np.ndarray, j_rest: int
     rest_n = int(np.searchsorted(step * (tt - tt[0]), min_rest))
     if rest_n < 3 or rest_n >= js.size - 2:
         return None
-    v_rest = float(np.median(np.abs(v[:rest_n])))
+    v_rest = median(np.abs(v[:rest_n]))
     jp = rest_n + int(np.argmax(v[rest_n:]))
     v_peak = float(v[jp])
     if not v_peak > 5.0 * v_rest + 1e-12 or abs(g[jp] - g[0]) < max(0.01 * reach, 2.0 * noise):
@@ -279,7 +280,7 @@ def refine_onset(t: np.ndarray, X: np.ndarray, direction: np.ndarray, t_est: flo
         return None
     if float(np.ptp(g[rest])) <= 1e-9 * max(1.0, float(np.max(np.abs(g[rest])))):
         return None
-    g0 = float(np.median(g[rest]))
+    g0 = median(g[rest])
     clear_px = min(max(clear * noise, 1.0), max(0.1 * reach, 1.0))
     away = np.nonzero((u > 0) & (g - g0 > clear_px))[0]
     if away.size == 0:
@@ -288,7 +289,7 @@ def refine_onset(t: np.ndarray, X: np.ndarray, direction: np.ndarray, t_est: flo
     if int(np.sum(sel & (u > 0))) < 2:
         return None
     uu, gg = u[sel], g[sel] - g0
-    dt = float(np.median(np.abs(np.diff(tt))))
+    dt = median(np.abs(np.diff(tt)))
     cand = np.arange(-search, search + 1e-12, max(dt / 10.0, 1e-4))
     # gg = c + a B for each candidate onset, B = max(uu - t0, 0)^power: closed-form least squares per row
     B = np.maximum(uu[None, :] - cand[:, None], 0.0) ** power  # (candidates, samples)
@@ -373,7 +374,7 @@ def rest_edge(
     if rest_n >= js.size:
         return None
     # where it rests: the first few samples (a slow start moves the median of a longer stretch)
-    base = np.median(X[js[: min(rest_n, 5)]], axis=0)
+    base = median_columns(X[js[: min(rest_n, 5)]])
     g = (X[js] - base) @ direction
     lo = max(2.0 * noise, 0.5)  # pixels: sub-pixel motion is a rest for any pointing device
     hi = max(0.05 * reach, 3.0 * lo)
@@ -390,7 +391,7 @@ def rest_edge(
     # window, is no rest)
     sp = np.linalg.norm(np.diff(X[js], axis=0), axis=1) / np.maximum(np.abs(np.diff(t[js])), 1e-12)
     if (strict and not shivers and sp.size > rest_n
-            and float(np.median(sp[:rest_n])) > 0.1 * float(np.percentile(sp, 90))):
+            and median(sp[:rest_n]) > 0.1 * percentile(sp, 90)):
         return None
     # a rest seen without noise (its samples agree to a few sigmas of the sampling noise, from second
     # differences, far below the shake floor): the pen is still from the rest to where it stopped, and that
