@@ -12,13 +12,14 @@ calls it is :mod:`retime.retime`.
 from __future__ import annotations
 
 from bisect import bisect_left
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
 from retime.correspondence import Correspondence, follows_keys
 from retime.errors import RetimeError
 from retime.options import RetimeOptions
+from retime.pairs import Pair
 from retime.paths import MotionPath, TimingPath
 
 _EPS = 1e-7
@@ -362,7 +363,8 @@ def pairs_on_keys(motion: MotionPath, timing: TimingPath, corr: Correspondence, 
     j = np.where(np.abs(timing.t[j] - T) <= np.abs(timing.t[j - 1] - T), j, j - 1).tolist()
     for k, jk in zip(cand, j):
         if pairs[k - 1].timing < jk < pairs[k + 1].timing:
-            pairs[k] = replace(pairs[k], timing=jk)
+            p = pairs[k]
+            pairs[k] = Pair(p.motion, jk, p.kind, p.confidence, p.pinned)  # (dataclasses.replace, without its cost)
 
 
 @dataclass

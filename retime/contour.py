@@ -183,7 +183,14 @@ class Similarity:
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         """Apply to points ``x`` (k, 2); returns (k, 2)."""
-        return np.asarray(x, dtype=np.float64) @ self.matrix.T + self.shift
+        out = np.asarray(x, dtype=np.float64) @ self.matrix.T
+        shift = np.asarray(self.shift, dtype=np.float64)
+        if out.ndim == 2 and out.shape[1] == 2 and shift.shape == (2,):
+            # the shift a column at a time: the same sums, without numpy's slow broadcast over rows of two
+            out[:, 0] += shift[0]
+            out[:, 1] += shift[1]
+            return out
+        return out + shift
 
     def rotate(self, v: np.ndarray) -> np.ndarray:
         """Rotate (not scale, not shift) vectors ``v`` (k, 2)."""

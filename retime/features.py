@@ -319,10 +319,26 @@ def curvature_features(
     edges = np.diff(np.concatenate([[0], cand.astype(np.int8), [0]]))
     starts = np.nonzero(edges == 1)[0]
     ends = np.nonzero(edges == -1)[0]
-    idx = np.array([a + int(np.argmin(ang[a:b])) for a, b in zip(starts, ends)], dtype=int)
+    idx = _first_argmin_per_run(ang, cand, starts)
     ok = (s[idx] >= theta_d) & (s[idx] <= s[-1] - theta_d) & (idx > 0) & (idx < p.shape[0] - 1)
     idx = idx[ok]
     return Features(idx, np.full(idx.shape, int(FeatureKind.CURVE), dtype=int))
+
+
+def _first_argmin_per_run(values: np.ndarray, mask: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    """Per run of True in ``mask`` (beginning at ``starts``), the index of its smallest value (the first of equals).
+
+    ``a + argmin(values[a:b])`` for every run ``[a, b)``, in one pass over
+    the runs' samples (no NaN among them: they are where a comparison held).
+    """
+    pos = np.flatnonzero(mask)
+    vals = values[pos]
+    head = np.searchsorted(pos, starts)  # where each run begins among the masked samples
+    rid = np.repeat(np.arange(starts.shape[0]), np.diff(np.append(head, pos.shape[0])))
+    hit = np.flatnonzero(vals == np.minimum.reduceat(vals, head)[rid])
+    first = np.ones(hit.shape[0], dtype=bool)
+    first[1:] = rid[hit[1:]] != rid[hit[:-1]]
+    return pos[hit[first]].astype(int)
 
 
 def merge_features(*fs: Features) -> Features:

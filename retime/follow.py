@@ -35,7 +35,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from retime.contour import unique_sorted
 from retime.jit import compiled
 from retime.paths import MotionPath, TimingPath
 from retime.quantiles import median, median_columns, percentile
@@ -88,9 +87,8 @@ def key_directions(motion: MotionPath, idx: np.ndarray, reach: np.ndarray) -> tu
         Unit vectors (zero where the path does not move on that side).
     """
     arc = motion.arc
-    au, first = unique_sorted(arc)
-    first = slice(None) if first.size == arc.size else first  # (no sample repeats: nothing to gather)
-    s, L, px, py = arc[idx], float(arc[-1]), motion.screen[first, 0], motion.screen[first, 1]
+    au, px, py = motion.distinct_arc()
+    s, L = arc[idx], float(arc[-1])
 
     def at(q: np.ndarray) -> np.ndarray:
         q = np.clip(q, 0.0, L)
@@ -379,14 +377,14 @@ def jitter_level(t: np.ndarray, points: np.ndarray, size: float, window: float =
     size : float
         The path's size, pixels; the result is at least ``floor_rel`` of it.
     """
-    from scipy.ndimage import gaussian_filter1d
+    from retime.smooth import gaussian_rows
 
     n = points.shape[0]
     if n < 8:
         return max(floor_rel * size, 1e-9)
     dt = median(np.diff(t))
     sig = window / dt if dt > 0 else 3.0
-    sm = gaussian_filter1d(points, max(sig, 1.0), axis=0, mode="nearest")
+    sm = gaussian_rows(points, max(sig, 1.0))
     r = points - sm
     # where the pen is slowest: there the smoothing barely bends the stroke (its error grows with the
     # square of the speed), so what is left is the shake itself

@@ -5,12 +5,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
 
 from retime.camera import View
-from retime.contour import extent, row_norms
+from retime.contour import extent, row_norms, unique_sorted
 from retime.errors import PerformanceError, RetimeError
 from retime.scene import Animation, Scene, Target
+from retime.smooth import gaussian_rows
 
 
 def arc_length(points: np.ndarray) -> np.ndarray:
@@ -62,6 +62,20 @@ class MotionPath:
         if not hasattr(self, "_size"):
             self._size = float(np.linalg.norm(extent(self.screen)))
         return self._size
+
+    def distinct_arc(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The distinct values of :attr:`arc` (increasing) and the screen x and y at their first samples.
+
+        Contiguous arrays, for ``np.interp`` along the path; made once per
+        path (several steps of a retiming interpolate along it).  Do not
+        modify them.
+        """
+        if not hasattr(self, "_distinct_arc"):
+            au, first = unique_sorted(self.arc)
+            every = first.shape[0] == self.arc.shape[0]
+            cols = tuple(np.ascontiguousarray(self.screen[:, c] if every else self.screen[first, c]) for c in range(2))
+            self._distinct_arc = (au, cols[0], cols[1])
+        return self._distinct_arc
 
     @property
     def world_size(self) -> float:
@@ -214,7 +228,7 @@ class TimingPath:
                 raise PerformanceError(f"{name}: fewer than two distinct sample times")
         if not t[-1] > t[0]:
             raise PerformanceError(f"{name}: all samples have the same time; a performance must last")
-        sm = gaussian_filter1d(xy, smoothing, axis=0, mode="nearest") if smoothing > 0 else xy.copy()
+        sm = gaussian_rows(xy, smoothing) if smoothing > 0 else xy.copy()
         # keep the ends where the performer put them
         sm[0], sm[-1] = xy[0], xy[-1]
         arc = arc_length(sm)

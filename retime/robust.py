@@ -35,7 +35,6 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
 
 from retime.contour import (ArcTable, Similarity, SimilarityND, extent, procrustes, procrustes_nd, row_norms,
                             unique_sorted)
@@ -43,6 +42,7 @@ from retime.errors import CorrespondenceError
 from retime.alignment import first_visit, refine_end, project_local, slope_dp_points
 from retime.paths import arc_length
 from retime.quantiles import median, percentile
+from retime.smooth import gaussian_rows
 
 _INF = np.inf
 #: a fit whose similarity comes this close (log scale plus rotation, radians; shift 10x this of the path's
@@ -79,9 +79,21 @@ class DenseMatch:
 
 
 def _unit_tangents(p: np.ndarray) -> np.ndarray:
-    g = np.gradient(p, axis=0)
-    nrm = row_norms(g)[:, None]
-    return g / np.where(nrm > 0, nrm, 1.0)
+    if p.ndim == 2 and p.shape[0] >= 2 and p.dtype == np.float64:
+        # np.gradient(p, axis=0) written out (central differences halved, one-sided at the ends: its very
+        # arithmetic), without its general-purpose overhead
+        g = np.empty_like(p)
+        np.subtract(p[2:], p[:-2], out=g[1:-1])
+        g[1:-1] /= 2.0
+        g[0] = p[1] - p[0]
+        g[-1] = p[-1] - p[-2]
+    else:
+        g = np.gradient(p, axis=0)
+    nrm = row_norms(g)
+    w = np.where(nrm > 0, nrm, 1.0)
+    for c in range(g.shape[1]):  # a column at a time: the same quotients as dividing by w[:, None]
+        g[:, c] /= w
+    return g
 
 
 class _Sketch:
@@ -95,7 +107,7 @@ class _Sketch:
         step = s[1] - s[0] if fine > 1 else 1.0
         sigma = smooth_rel * size / max(step, 1e-300)
         if sigma > 0.3:
-            P = gaussian_filter1d(P, sigma, axis=0, mode="nearest")
+            P = gaussian_rows(P, sigma)
             P[0], P[-1] = points[0], points[-1]
         self.P = P
         self.s_orig = s
@@ -104,9 +116,10 @@ class _Sketch:
         # the distinct arc positions and the points and original arc there, once (every sampling uses them)
         au, first = unique_sorted(self.arc)
         self._au = au
-        self._P_u = np.ascontiguousarray(P[first])
-        self._cols = [np.ascontiguousarray(self._P_u[:, c]) for c in range(P.shape[1])]  # np.interp copies a strided one
-        self._so_u = s[first]
+        every = first.shape[0] == P.shape[0]  # (no sample repeats, the usual case: nothing to gather)
+        P_u = P if every else P[first]
+        self._cols = [np.ascontiguousarray(P_u[:, c]) for c in range(P.shape[1])]  # np.interp copies a strided one
+        self._so_u = s if every else s[first]
         self._samples: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
     def at(self, q: np.ndarray) -> np.ndarray:

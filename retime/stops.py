@@ -157,7 +157,7 @@ def onset_by_speed(
 def _onset_from(t: np.ndarray, X: np.ndarray, direction: np.ndarray, j_rest: int, j_move: int, reach: float,
                 noise: float, min_rest: float, smooth: float) -> float | None:
     """:func:`onset_by_speed` with the rest beginning at ``j_rest``."""
-    from scipy.ndimage import gaussian_filter1d
+    from retime.smooth import gaussian_rows
 
     step = 1 if j_move >= j_rest else -1
     js = np.arange(j_rest, j_move + step, step)
@@ -167,7 +167,7 @@ def _onset_from(t: np.ndarray, X: np.ndarray, direction: np.ndarray, j_rest: int
     dt = median(np.abs(np.diff(tt)))
     if not dt > 0:
         return None
-    P = gaussian_filter1d(X[js].astype(np.float64), max(smooth / dt, 0.5), axis=0, mode="nearest")
+    P = gaussian_rows(X[js].astype(np.float64), max(smooth / dt, 0.5))
     g = P @ direction
     v = np.gradient(g, tt * step)  # progress speed, positive away from the rest (in search order)
     rest_n = int(np.searchsorted(step * (tt - tt[0]), min_rest))

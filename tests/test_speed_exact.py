@@ -1,0 +1,73 @@
+"""Fast paths of auto's retime step against the plain numpy they replace, bit for bit.
+
+Each speed-up keeps numpy's arithmetic; these compare it with the formula
+it replaced on paths and takes like the ones a retiming sees.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+import retime.features as FE
+import retime.robust as RB
+from retime.contour import Similarity, row_norms
+from retime.paths import MotionPath, arc_length
+
+
+def _paths(seed: int = 0):
+    rng = np.random.default_rng(seed)
+    for k in range(12):
+        t = np.linspace(0, 1, int(rng.integers(50, 3000)))
+        f = rng.uniform(1, 9, 3)
+        p = np.column_stack([640 + 400 * np.sin(f[0] * t * 6.28), 360 + 250 * np.abs(np.cos(f[1] * t * 6.28))])
+        p += rng.normal(0, 0.7 if k % 2 else 0.0, p.shape)
+        if k % 3 == 0:
+            p[len(p) // 3 : len(p) // 3 + 20] = p[len(p) // 3]  # a hold: repeated samples
+        yield p
+
+
+def test_curvature_features_as_the_per_cluster_argmin():
+    for p in _paths():
+        s = arc_length(p)
+        theta_d = 0.04 * max(FE.path_size(p), 1e-12)
+        ang = FE.bend_angles(p, s, theta_d)
+        for theta_h in (np.deg2rad(135.0), np.deg2rad(170.0), np.deg2rad(179.9)):
+            cand = ang < theta_h
+            if not cand.any():
+                continue
+            edges = np.diff(np.concatenate([[0], cand.astype(np.int8), [0]]))
+            starts, ends = np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0]
+            want = np.array([a + int(np.argmin(ang[a:b])) for a, b in zip(starts, ends)], dtype=int)
+            assert np.array_equal(FE._first_argmin_per_run(ang, cand, starts), want)
+    ties = np.array([3.0, 1.0, 1.0, 9.0, 2.0, 2.0, 2.0, 9.0, 0.5])
+    assert FE._first_argmin_per_run(ties, ties < 5, np.array([0, 4, 8])).tolist() == [1, 4, 8]
+
+
+def test_unit_tangents_as_numpy_gradient():
+    for p in _paths(1):
+        g = np.gradient(p, axis=0)
+        n = row_norms(g)[:, None]
+        want = g / np.where(n > 0, n, 1.0)
+        assert RB._unit_tangents(p).tobytes() == want.tobytes()
+        assert RB._unit_tangents(p[:2]).tobytes() == (np.gradient(p[:2], axis=0) / row_norms(
+            np.gradient(p[:2], axis=0))[:, None]).tobytes()
+
+
+def test_similarity_as_matrix_product_plus_shift():
+    rng = np.random.default_rng(2)
+    for p in _paths(2):
+        for tr in (Similarity.identity(), Similarity(1.3, 0.4, np.array([-12.5, 7.25])),
+                   Similarity(0.7, -2.0, rng.normal(0, 100, 2))):
+            want = np.asarray(p, dtype=np.float64) @ tr.matrix.T + tr.shift
+            assert tr(p).tobytes() == want.tobytes()
+    assert np.array_equal(Similarity(2.0, 0.0, np.array([1.0, 2.0]))(np.array([1.0, 1.0])), [3.0, 4.0])
+
+
+def test_distinct_arc_of_a_path_with_a_hold():
+    for p in _paths(3):
+        arc = arc_length(p)
+        m = MotionPath(np.arange(len(p), dtype=float), np.zeros((len(p), 3)), p, arc, None)
+        au, px, py = m.distinct_arc()
+        vals, first = np.unique(arc, return_index=True)
+        assert np.array_equal(au, vals) and np.array_equal(px, p[first, 0]) and np.array_equal(py, p[first, 1])
+        assert px.flags.c_contiguous and py.flags.c_contiguous
