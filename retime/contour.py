@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from retime.errors import CorrespondenceError
+from retime.interp import interp_columns
 from retime.jit import compiled, njit_cached
 
 # traceback codes of the paper's program
@@ -91,7 +92,7 @@ class ArcTable:
         s = np.linspace(0.0, self.length, n)
         if self.au.shape[0] == 1:
             return np.repeat(np.array([[c[0] for c in self.columns]]), n, axis=0), s
-        out = np.column_stack([np.interp(s, self.au, c) for c in self.columns])
+        out = interp_columns(s, self.au, self.columns)
         out[-1] = self.points[-1]
         return out, s
 

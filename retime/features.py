@@ -22,6 +22,7 @@ from enum import IntEnum
 import numpy as np
 
 from retime.contour import extent, row_norms, unique_sorted
+from retime.interp import interp_columns
 from retime.jit import compiled, njit_cached
 
 
@@ -260,12 +261,10 @@ def bend_angles(points: np.ndarray, arc: np.ndarray, theta_d: float) -> np.ndarr
     # contiguous columns of the distinct samples (np.interp copies a strided column on every call)
     px, py = (np.ascontiguousarray(p[:, c] if first.shape[0] == n else p[first, c]) for c in range(2))
     sb, sf = s - theta_d, s + theta_d
-    a = np.empty_like(p)
-    b = np.empty_like(p)
-    np.subtract(np.interp(sb, su, px), p[:, 0], out=a[:, 0])
-    np.subtract(np.interp(sb, su, py), p[:, 1], out=a[:, 1])
-    np.subtract(np.interp(sf, su, px), p[:, 0], out=b[:, 0])
-    np.subtract(np.interp(sf, su, py), p[:, 1], out=b[:, 1])
+    a = interp_columns(sb, su, (px, py))
+    a -= p
+    b = interp_columns(sf, su, (px, py))
+    b -= p
     na = row_norms(a)
     nb = row_norms(b)
     ok = (sb >= 0) & (sf <= s[-1]) & (na > 1e-12 * theta_d) & (nb > 1e-12 * theta_d)

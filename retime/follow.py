@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from retime.jit import compiled
+from retime.interp import interp_columns
 from retime.paths import MotionPath, TimingPath
 from retime.quantiles import median, median_columns, percentile
 
@@ -92,7 +93,7 @@ def key_directions(motion: MotionPath, idx: np.ndarray, reach: np.ndarray) -> tu
 
     def at(q: np.ndarray) -> np.ndarray:
         q = np.clip(q, 0.0, L)
-        return np.column_stack([np.interp(q, au, px), np.interp(q, au, py)])
+        return interp_columns(q, au, (px, py))
 
     p = motion.screen[idx]
     return _unit(p - at(s - reach)), _unit(at(s + reach) - p)

@@ -39,6 +39,7 @@ import numpy as np
 from retime.contour import (ArcTable, Similarity, SimilarityND, extent, procrustes, procrustes_nd, row_norms,
                             unique_sorted)
 from retime.errors import CorrespondenceError
+from retime.interp import interp_columns
 from retime.alignment import first_visit, refine_end, project_local, slope_dp_points
 from retime.paths import arc_length
 from retime.quantiles import median, percentile
@@ -126,7 +127,7 @@ class _Sketch:
         """Points at smoothed-arc positions ``q`` (k,); returns (k, d)."""
         if self._au.shape[0] < 2:
             return np.repeat(self.P[:1], len(q), axis=0)
-        return np.column_stack([np.interp(q, self._au, c) for c in self._cols])
+        return interp_columns(q, self._au, self._cols)
 
     def sample(self, m: int) -> tuple[np.ndarray, np.ndarray]:
         """``m`` points at equal smoothed-arc steps and their original arc positions.
@@ -152,7 +153,7 @@ class _Sketch:
 
 def _interp_cols(q: np.ndarray, xp: np.ndarray, P: np.ndarray) -> np.ndarray:
     """``np.interp`` of every column of ``P`` (k, d) at ``q``; returns (len(q), d)."""
-    return np.column_stack([np.interp(q, xp, P[:, c]) for c in range(P.shape[1])])
+    return interp_columns(q, xp, [P[:, c] for c in range(P.shape[1])])
 
 
 def _similarity_fit(src: np.ndarray, dst: np.ndarray, weights: np.ndarray | None = None) -> Similarity | SimilarityND:
@@ -550,7 +551,7 @@ def refine_match(dm: DenseMatch, motion_screen: np.ndarray, motion_arc: np.ndarr
 
     for _ in range(max(0, rounds)):
         Mi = _interp_cols(best.s_motion, sM, M) if best.s_motion.shape[0] != n else M
-        src = np.column_stack([np.interp(best.s_timing, au, c) for c in sk_cols])
+        src = interp_columns(best.s_timing, au, sk_cols)
         w = 1.0 / (1.0 + (best.residual / 0.05) ** 2)
         w[(best.s_motion < trim * Lm) | (best.s_motion > (1 - trim) * Lm)] = 0.0
         if not np.any(w > 0):

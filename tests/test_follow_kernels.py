@@ -185,7 +185,7 @@ def test_keys_the_kernel_leaves_are_read_by_the_numpy_path(monkeypatch):
 
 
 def test_key_directions_takes_the_first_of_repeated_arc_samples_as_np_unique_does():
-    from types import SimpleNamespace
+    from retime.paths import MotionPath
 
     rng = np.random.default_rng(8)
     step = np.where(rng.random(400) < 0.3, 0.0, rng.random(400))  # holds: runs of equal arc
@@ -208,6 +208,6 @@ def test_key_directions_takes_the_first_of_repeated_arc_samples_as_np_unique_doe
         return F._unit(p - at(s - reach)), F._unit(at(s + reach) - p)
 
     for a in (arc, np.cumsum(rng.random(400)), arc[::-1].copy()):  # repeats, all distinct, not sorted
-        got = F.key_directions(SimpleNamespace(arc=a, screen=screen), idx, reach)
+        got = F.key_directions(MotionPath(np.arange(400.0), np.zeros((400, 3)), screen, a, None), idx, reach)
         for g, w in zip(got, reference(a)):
             assert np.array_equal(g, w)
