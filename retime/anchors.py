@@ -249,7 +249,7 @@ def follow_anchors(
     t_m = motion.t
     n = t_m.shape[0]
     kt = np.asarray(knot_times, dtype=np.float64)
-    idx = np.clip(np.searchsorted(t_m, kt), 0, n - 1)
+    idx = np.minimum(np.searchsorted(t_m, kt), n - 1)
     exact = np.abs(t_m[idx] - kt) <= 1e-9 * max(float(t_m[-1] - t_m[0]), 1e-300)
     idx = idx[exact & (idx > 0) & (idx < n - 1)]
     if idx.size:
@@ -316,7 +316,7 @@ def _edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: f
     if not np.any(d):
         return None
     n = len(timing.t)
-    j_rest, j_move = int(np.clip(j_rest, 0, n - 1)), int(np.clip(j_move, 0, n - 1))
+    j_rest, j_move = min(max(int(j_rest), 0), n - 1), min(max(int(j_move), 0), n - 1)  # (np.clip, without its cost)
     if arrive and j_move < j_rest:
         # a pen that runs on past the point before settling back reached it where it first crossed the
         # line through the point across the path (its rest is then no sign of when it arrived)
@@ -359,7 +359,7 @@ def pairs_on_keys(motion: MotionPath, timing: TimingPath, corr: Correspondence, 
     T = np.array([at[t_pair[k - 1]] for k in cand], dtype=np.float64)
     # the take sample nearest each followed time (the later one on a tie), all at once
     n = len(timing.t)
-    j = np.clip(np.searchsorted(timing.t, T), 1, n - 1)
+    j = np.minimum(np.maximum(np.searchsorted(timing.t, T), 1), n - 1)
     j = np.where(np.abs(timing.t[j] - T) <= np.abs(timing.t[j - 1] - T), j, j - 1).tolist()
     for k, jk in zip(cand, j):
         if pairs[k - 1].timing < jk < pairs[k + 1].timing:

@@ -82,7 +82,12 @@ class View:
         """World points (m, 3) in camera coordinates (m, 3)."""
         w = np.asarray(world, dtype=np.float64)
         M = self.world_to_camera
-        return w @ M[:3, :3].T + M[:3, 3]
+        out = w @ M[:3, :3].T
+        if out.ndim == 2 and out.shape[1] == 3:
+            for c in range(3):  # the translation a column at a time: the same sums, without a broadcast over rows of 3
+                out[:, c] += M[c, 3]
+            return out
+        return out + M[:3, 3]
 
     def project(self, world: np.ndarray) -> np.ndarray:
         """Project world points.

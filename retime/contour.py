@@ -113,7 +113,7 @@ def unique_sorted(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         Index of each one's first occurrence.
     """
     a = np.asarray(a)
-    if a.ndim != 1 or a.shape[0] < 2 or not bool(np.all(a[1:] >= a[:-1])):
+    if a.ndim != 1 or a.shape[0] < 2 or not bool((a[1:] >= a[:-1]).all()):
         return np.unique(a, return_index=True)
     keep = np.empty(a.shape[0], dtype=bool)
     keep[0] = True
@@ -393,13 +393,14 @@ def index_at_arc(arc: np.ndarray, s: np.ndarray, side: str = "nearest") -> np.nd
     q = np.atleast_1d(np.asarray(s, dtype=np.float64))
     n = a.shape[0]
     tol = 1e-9 * max(float(a[-1]), 1e-300)
+    # (integer indices kept within 0..n-1: np.minimum / np.maximum, without np.clip's overhead)
     if side == "first":
-        return np.clip(np.searchsorted(a, q - tol, side="left"), 0, n - 1)
+        return np.minimum(np.searchsorted(a, q - tol, side="left"), n - 1)
     if side == "last":
-        return np.clip(np.searchsorted(a, q + tol, side="right") - 1, 0, n - 1)
-    hi = np.clip(np.searchsorted(a, q, side="left"), 0, n - 1)
-    lo = np.clip(hi - 1, 0, n - 1)
-    lo = np.clip(np.searchsorted(a, a[lo] - tol, side="left"), 0, n - 1)
+        return np.maximum(np.minimum(np.searchsorted(a, q + tol, side="right") - 1, n - 1), 0)
+    hi = np.minimum(np.searchsorted(a, q, side="left"), n - 1)
+    lo = np.maximum(hi - 1, 0)
+    lo = np.minimum(np.searchsorted(a, a[lo] - tol, side="left"), n - 1)
     return np.where(np.abs(a[lo] - q) <= np.abs(a[hi] - q), lo, hi)
 
 

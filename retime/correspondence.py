@@ -77,7 +77,7 @@ def _feature_correspondence(
 
 
 def _resample_count(motion: MotionPath, limit: int = 600) -> int:
-    return int(np.clip(len(motion.t) // 4, 64, limit))
+    return min(max(len(motion.t) // 4, 64), limit)
 
 
 # --------------------------------------------------------------------------- methods
@@ -319,7 +319,7 @@ def end_radii(motion: MotionPath, feats: Features, lo: float = 0.01, hi: float =
         f = int(idx[pick])
         rest = P[f:] if pick == 0 else P[: f + 1]
         d = 0.5 * float(np.min(row_norms(rest - P[end])))
-        out.append(float(np.clip(d, lo * size, hi * size)))
+        out.append(min(max(d, lo * size), hi * size))  # (np.clip of a non-negative distance, without its overhead)
     return out[0], out[1]
 
 

@@ -81,7 +81,7 @@ def turning_points(v: np.ndarray, u: float) -> tuple[np.ndarray, np.ndarray]:
     n = v.shape[0]
     if n < 3:
         return np.zeros(0, dtype=int), np.zeros(0, dtype=bool)
-    d = np.diff(v)
+    d = v[1:] - v[:-1]
     nz = np.nonzero(d != 0)[0]
     if nz.size < 2:
         return np.zeros(0, dtype=int), np.zeros(0, dtype=bool)

@@ -77,15 +77,26 @@ def _build_interp_kernel():
                 for c in range(d):
                     out[i, c] = F[c, 0]
                 continue
-            # the last sample at or below x: walk from the previous interval when close, else bisect
+            # the last sample at or below x: a few steps on from the previous point's (queries mostly come in
+            # order), else bisection over what is left
             if j > m - 1:
                 j = m - 1
-            if xp[j] <= x and (j == m - 1 or x < xp[j + 1]):
-                pass
-            elif j + 2 < m and xp[j + 1] <= x and x < xp[j + 2]:
-                j += 1
+            if xp[j] <= x:
+                steps = 0
+                while j + 1 < m and xp[j + 1] <= x and steps < 8:
+                    j += 1
+                    steps += 1
+                if j + 1 < m and xp[j + 1] <= x:
+                    lo, hi = j + 1, m
+                    while lo < hi:
+                        mid = lo + ((hi - lo) >> 1)
+                        if x >= xp[mid]:
+                            lo = mid + 1
+                        else:
+                            hi = mid
+                    j = lo - 1
             else:
-                lo, hi = 0, m
+                lo, hi = 0, j
                 while lo < hi:
                     mid = lo + ((hi - lo) >> 1)
                     if x >= xp[mid]:

@@ -80,11 +80,11 @@ class Correspondence:
         """Check order and range; raise :class:`CorrespondenceError` if broken."""
         if len(self.pairs) < 2:
             raise CorrespondenceError("a correspondence needs at least the two end points")
-        m = np.array([p.motion for p in self.pairs])
-        t = np.array([p.timing for p in self.pairs])
-        if m.min() < 0 or m.max() >= n_motion or t.min() < 0 or t.max() >= n_timing:
+        m = [p.motion for p in self.pairs]  # (a few dozen integers: plain Python is quicker than numpy here)
+        t = [p.timing for p in self.pairs]
+        if min(m) < 0 or max(m) >= n_motion or min(t) < 0 or max(t) >= n_timing:
             raise CorrespondenceError("a correspondence refers to a sample outside its path")
-        if np.any(np.diff(m) <= 0) or np.any(np.diff(t) <= 0):
+        if any(b <= a for a, b in zip(m, m[1:])) or any(b <= a for a, b in zip(t, t[1:])):
             raise CorrespondenceError("correspondences must follow both paths in the same order without repeats")
 
 

@@ -28,8 +28,10 @@ def arc_length(points: np.ndarray) -> np.ndarray:
     p = np.asarray(points, dtype=np.float64)
     if p.shape[0] == 0:
         return np.zeros(0)
-    seg = row_norms(np.diff(p, axis=0))
-    return np.concatenate([[0.0], np.cumsum(seg)])
+    out = np.empty(p.shape[0])
+    out[0] = 0.0
+    np.cumsum(row_norms(p[1:] - p[:-1]), out=out[1:])  # (np.diff and a concatenation, without their overhead)
+    return out
 
 
 @dataclass
@@ -91,16 +93,20 @@ class MotionPath:
             Sample index ranges with ``t[i1] > t[i0]`` over which the screen
             position moves less than ``rtol`` times the path size.
         """
-        step = np.diff(self.arc)
-        still = step <= rtol * max(self.size, 1e-300)
-        return _runs(still)
+        cache = self.__dict__.setdefault("_holds", {})  # (asked for three times in a retiming)
+        if rtol not in cache:
+            step = self.arc[1:] - self.arc[:-1]
+            cache[rtol] = _runs(step <= rtol * max(self.size, 1e-300))
+        return list(cache[rtol])
 
     def hold_mask(self) -> np.ndarray:
         """True at samples inside or at the edge of a hold (:meth:`holds`), shape (n,)."""
-        mask = np.zeros(len(self.t), dtype=bool)
-        for i0, i1 in self.holds():
-            mask[i0 : i1 + 1] = True
-        return mask
+        if "_hold_mask" not in self.__dict__:
+            mask = np.zeros(len(self.t), dtype=bool)
+            for i0, i1 in self.holds():
+                mask[i0 : i1 + 1] = True
+            self._hold_mask = mask
+        return self._hold_mask.copy()
 
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:

@@ -252,7 +252,7 @@ def knot_mask(times: np.ndarray, driving: list[Channel]) -> np.ndarray:
             continue
         k = np.searchsorted(a, times, side="right") - 1
         valid = k >= 0
-        kk = np.clip(k, 0, a.size - 1)
+        kk = np.maximum(np.minimum(k, a.size - 1), 0)
         inside = valid & (times > a[kk] + tol) & (times < b[kk] - tol)
         ok &= ~inside
     return ok

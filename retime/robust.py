@@ -328,7 +328,7 @@ def _robust_match(prep: _Prepared, *, max_cut: float = 0.25, open_start: bool = 
         return hit
 
     def _run(tr: Similarity, o_start: bool, o_end: bool) -> tuple[DenseMatch, np.ndarray, np.ndarray]:
-        m = int(np.clip(round(n * tr.scale * sk.length / Lm), max(8, n // max_slope + 2), max_slope * n - 2))
+        m = int(min(max(round(n * tr.scale * sk.length / Lm), max(8, n // max_slope + 2)), max_slope * n - 2))
         S, so = sk.sample(m)
         X = tr(S)
         tX = tr.rotate(sk.tangents(m))

@@ -20,6 +20,8 @@ from scipy.ndimage import gaussian_filter1d
 
 from retime.jit import compiled, njit_cached
 
+_EPS = float(np.finfo(np.float64).eps)  # scipy's DBL_EPSILON
+
 
 def gaussian_weights(sigma: float, truncate: float = 4.0) -> np.ndarray:
     """The correlation weights ``gaussian_filter1d`` uses for ``sigma`` (samples), shape (2 r + 1,), r its radius."""
@@ -36,7 +38,7 @@ def _symmetric(w: np.ndarray) -> bool:
     r = w.shape[0] // 2
     if w.shape[0] % 2 == 0:
         return False
-    return bool(np.all(np.abs(w[r + 1:] - w[:r][::-1]) <= np.finfo(np.float64).eps))
+    return bool((np.abs(w[r + 1:] - w[:r][::-1]) <= _EPS).all())
 
 
 def gaussian_rows(x: np.ndarray, sigma: float) -> np.ndarray:
