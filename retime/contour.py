@@ -184,8 +184,14 @@ class Similarity:
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         """Apply to points ``x`` (k, 2); returns (k, 2)."""
-        out = np.asarray(x, dtype=np.float64) @ self.matrix.T
+        x = np.asarray(x, dtype=np.float64)
         shift = np.asarray(self.shift, dtype=np.float64)
+        if (self.scale == 1.0 and self.angle == 0.0 and shift.shape == (2,) and x.ndim == 2 and x.shape[1] == 2
+                and not (shift != 0.0).any() and not np.signbit(shift).any() and np.isfinite(x).all()):
+            # the identity (a take drawn over the path, kept as drawn): each product sum is a coordinate plus a
+            # signed zero, and adding the zero shift makes a -0.0 +0.0, as x + 0.0 does
+            return x + 0.0
+        out = x @ self.matrix.T
         if out.ndim == 2 and out.shape[1] == 2 and shift.shape == (2,):
             # the shift a column at a time: the same sums, without numpy's slow broadcast over rows of two
             out[:, 0] += shift[0]

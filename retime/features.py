@@ -81,6 +81,15 @@ def turning_points(v: np.ndarray, u: float) -> tuple[np.ndarray, np.ndarray]:
     n = v.shape[0]
     if n < 3:
         return np.zeros(0, dtype=int), np.zeros(0, dtype=bool)
+    kern = _turning_kernel()
+    if kern is not None:  # the same candidates and hysteresis in one compiled pass
+        return kern(np.ascontiguousarray(v), float(u))
+    return _turning_points_numpy(v, u)
+
+
+def _turning_points_numpy(v: np.ndarray, u: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`turning_points` with numpy (``v`` float64, at least 3 samples)."""
+    n = v.shape[0]
     d = v[1:] - v[:-1]
     nz = np.nonzero(d != 0)[0]
     if nz.size < 2:
@@ -100,6 +109,77 @@ def turning_points(v: np.ndarray, u: float) -> tuple[np.ndarray, np.ndarray]:
     idx = seq[keep_i]
     ok = (idx > 0) & (idx < n - 1)
     return idx[ok], keep_max[ok]
+
+
+def _turning_kernel():
+    """:func:`turning_points` compiled (None without numba): candidates and :func:`_hysteresis` in one pass."""
+    return compiled(_build_turning_kernel)
+
+
+def _build_turning_kernel():
+    @njit_cached
+    def turning(v, u):  # pragma: no cover - compiled
+        # the candidates of _turning_points_numpy: the middle of the plateau between two moving steps whose
+        # signs differ (np.sign: 1, -1, or NaN, and NaN differs from everything), then _hysteresis' loop on
+        # them (written out here: a compiled kernel calling another is compiled again in every process)
+        n = v.shape[0]
+        seq = np.empty(n + 1, np.int64)
+        seq[0] = 0
+        k = 1
+        n_moving = 0
+        prev_i = -1
+        prev_sg = 0.0
+        for i in range(n - 1):
+            d = v[i + 1] - v[i]
+            if d != 0:
+                sg = 1.0 if d > 0 else (-1.0 if d < 0 else np.nan)
+                if prev_i >= 0 and sg != prev_sg:
+                    seq[k] = (prev_i + 1 + i) // 2
+                    k += 1
+                prev_i = i
+                prev_sg = sg
+                n_moving += 1
+        if n_moving < 2:
+            return np.zeros(0, np.int64), np.zeros(0, np.bool_)
+        seq[k] = n - 1
+        k += 1
+        idx = np.empty(k, np.int64)
+        is_max = np.empty(k, np.bool_)
+        q = 0
+        trend = 0
+        ref = v[seq[0]]
+        ext_j = 0
+        for j in range(1, k):
+            x = v[seq[j]]
+            kept = -1
+            if trend == 0:
+                if x - ref >= u:
+                    trend = 1
+                    ext_j = j
+                elif ref - x >= u:
+                    trend = -1
+                    ext_j = j
+            elif trend > 0:
+                if x >= v[seq[ext_j]]:
+                    ext_j = j
+                elif v[seq[ext_j]] - x >= u:
+                    kept = ext_j
+                    trend = -1
+                    ext_j = j
+            else:
+                if x <= v[seq[ext_j]]:
+                    ext_j = j
+                elif x - v[seq[ext_j]] >= u:
+                    kept = ext_j
+                    trend = 1
+                    ext_j = j
+            if kept >= 0 and 0 < seq[kept] < n - 1:  # (kept interior points only)
+                idx[q] = seq[kept]
+                is_max[q] = trend < 0  # a maximum was kept where the trend turned down
+                q += 1
+        return idx[:q].copy(), is_max[:q].copy()
+
+    return turning
 
 
 def _hysteresis(vals: np.ndarray, u: float) -> tuple[np.ndarray, np.ndarray]:

@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from retime.jit import compiled
+from retime.contour import row_norms
 from retime.interp import interp_columns
 from retime.paths import MotionPath, TimingPath
 from retime.quantiles import median, median_columns, percentile
@@ -67,7 +68,10 @@ class KeyTimes:
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
-    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    if v.ndim == 2 and 0 < v.shape[1] <= 8:  # row_norms: np.linalg.norm's very sums, without its overhead
+        n = row_norms(v)[:, None]
+    else:
+        n = np.linalg.norm(v, axis=-1, keepdims=True)
     return v / np.where(n > 0, n, 1.0)
 
 

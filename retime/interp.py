@@ -37,7 +37,7 @@ def interp_columns(q: np.ndarray, xp: np.ndarray, cols: list[np.ndarray] | tuple
     """
     qa = np.asarray(q)
     xa = np.asarray(xp)
-    kern = compiled(_build_interp_kernel)
+    kern = compiled(_build_interp_kernel) if qa.size >= 16 else None  # (a few points: numpy's calls cost less)
     if (kern is None or qa.ndim != 1 or xa.ndim != 1 or xa.shape[0] == 0 or qa.dtype != np.float64
             or xa.dtype != np.float64 or not cols):
         return np.column_stack([np.interp(q, xp, c) for c in cols])

@@ -60,6 +60,11 @@ def test_similarity_as_matrix_product_plus_shift():
                    Similarity(0.7, -2.0, rng.normal(0, 100, 2))):
             want = np.asarray(p, dtype=np.float64) @ tr.matrix.T + tr.shift
             assert tr(p).tobytes() == want.tobytes()
+    zeros = np.array([[-0.0, 0.0], [0.0, -0.0], [-0.0, -0.0], [-0.0, 5.0], [3.0, -0.0], [np.inf, 1.0], [1.0, np.nan]])
+    for tr in (Similarity.identity(), Similarity(1.0, 0.0, np.array([-0.0, 0.0])), Similarity(1.0, 0.0, np.array([0.0, 2.0]))):
+        for x in (zeros, zeros[:5]):
+            with np.errstate(invalid="ignore"):
+                assert tr(x).tobytes() == (x @ tr.matrix.T + tr.shift).tobytes(), (tr, x)
     assert np.array_equal(Similarity(2.0, 0.0, np.array([1.0, 2.0]))(np.array([1.0, 1.0])), [3.0, 4.0])
 
 
@@ -71,3 +76,20 @@ def test_distinct_arc_of_a_path_with_a_hold():
         vals, first = np.unique(arc, return_index=True)
         assert np.array_equal(au, vals) and np.array_equal(px, p[first, 0]) and np.array_equal(py, p[first, 1])
         assert px.flags.c_contiguous and py.flags.c_contiguous
+
+
+def test_turning_points_kernel_as_numpy():
+    from retime.jit import without_numba
+
+    rng = np.random.default_rng(5)
+    signals = [np.sin(np.linspace(0, 40, 5000)) * 300 + rng.normal(0, 0.7, 5000),
+               np.round(np.cumsum(rng.normal(size=2000)), 0),  # plateaus
+               np.repeat(rng.normal(size=400), 5), rng.normal(size=7), np.array([1.0, 1.0, 1.0, 2.0]),
+               np.array([0.0, 2.0, np.nan, 1.0, 3.0, 0.0])]
+    signals += [p[:, c] for p in _paths(4) for c in range(2)]
+    for v in signals:
+        for u in (0.0, 0.5, 3.0, 40.0):
+            got = FE.turning_points(v, u)
+            with without_numba():
+                want = FE.turning_points(v, u)
+            assert all(np.array_equal(g, w) and g.dtype == w.dtype for g, w in zip(got, want)), (v[:5], u)
