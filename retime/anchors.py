@@ -270,9 +270,9 @@ def follow_anchors(
                       raw=raw, level=level)
     T0, T1 = float(timing.t[first]), float(timing.t[last])
     out = []
-    for i, T, c in zip(idx, kts.T, kts.confidence):
+    for t, T, c in zip(t_m[idx].tolist(), kts.T.tolist(), kts.confidence.tolist()):  # (Python floats, as float() gave)
         if c >= min_confidence and T0 < T < T1:
-            out.append(Anchor(float(t_m[i]), float(t_m[i]), float(T), float(T), "key"))
+            out.append(Anchor(t, t, T, T, "key"))
     return out
 
 

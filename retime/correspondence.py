@@ -30,6 +30,8 @@ cut at the pins and each piece is matched on its own (:mod:`retime.editing`).
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -318,7 +320,11 @@ def end_radii(motion: MotionPath, feats: Features, lo: float = 0.01, hi: float =
         # repetition, not the feature itself (a bounce's top is far above its floor, the next bounce near)
         f = int(idx[pick])
         rest = P[f:] if pick == 0 else P[: f + 1]
-        d = 0.5 * float(np.min(row_norms(rest - P[end])))
+        if P.shape[1] == 2:  # the nearest squared distance, then its root: the same value, one root
+            dx, dy = rest[:, 0] - P[end, 0], rest[:, 1] - P[end, 1]
+            d = 0.5 * math.sqrt(float(np.min(dx * dx + dy * dy)))
+        else:
+            d = 0.5 * float(np.min(row_norms(rest - P[end])))
         out.append(min(max(d, lo * size), hi * size))  # (np.clip of a non-negative distance, without its overhead)
     return out[0], out[1]
 

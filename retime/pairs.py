@@ -9,6 +9,7 @@ motion-path sample matched to a timing-path sample).  The helpers here
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -223,8 +224,9 @@ def dense_pairs(
     if max_gap:
         pos = np.unique(np.concatenate([[0.0], q, [L]]))
         fill = []
-        for a, b in zip(pos[:-1], pos[1:]):
-            k = int(np.ceil((b - a) / (max_gap * L) - 1e-9))
+        pl = pos.tolist()  # (Python floats: the same arithmetic without numpy's per-scalar cost)
+        for a, b in zip(pl[:-1], pl[1:]):
+            k = math.ceil((b - a) / (max_gap * L) - 1e-9)
             if k > 1:
                 fill.append(a + (b - a) * np.arange(1, k) / k)
         q = np.concatenate([q] + fill)
@@ -235,7 +237,8 @@ def dense_pairs(
     st = np.interp(qa, s_motion, s_timing)
     cf = np.interp(qa, s_motion, confidence)
     ti = index_at_arc(timing.arc, st)
-    inner = [Pair(int(a), int(b), int(FeatureKind.MATCH), float(c)) for a, b, c in zip(mi, ti, cf)]
+    match = int(FeatureKind.MATCH)
+    inner = [Pair(a, b, match, c) for a, b, c in zip(mi.tolist(), ti.tolist(), cf.tolist())]
     t0 = int(index_at_arc(timing.arc, s_timing[:1], "first")[0])
     t1 = int(index_at_arc(timing.arc, s_timing[-1:], "last")[0])
     start = Pair(0, t0, int(FeatureKind.START), float(confidence[0]))
