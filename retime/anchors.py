@@ -12,6 +12,7 @@ calls it is :mod:`retime.retime`.
 from __future__ import annotations
 
 from bisect import bisect_left
+from operator import attrgetter
 from dataclasses import dataclass
 
 import numpy as np
@@ -46,8 +47,7 @@ def _interp(x: np.ndarray | float, xp: np.ndarray, fp: np.ndarray) -> np.ndarray
     return np.interp(np.atleast_1d(np.asarray(x, dtype=np.float64)), xp, fp)
 
 
-def _old_start(a: Anchor) -> float:
-    return a.t0
+_old_start = attrgetter("t0")  # an anchor's old start time (the order anchors are kept in)
 
 
 def _insert(anchors: list[Anchor], a: Anchor, gap: float) -> bool:
@@ -453,11 +453,11 @@ def _match_anchors(motion: MotionPath, timing: TimingPath, corr: Correspondence,
     ]
     if ends[1].T0 - ends[0].T0 < gap:
         raise RetimeError("the matched part of the performance is shorter than the least key spacing")
-    points = [
-        Anchor(float(t_m[p.motion]), float(t_m[p.motion]), float(T_p[p.timing]), float(T_p[p.timing]),
-               "pin" if p.pinned else "feature")
-        for p in corr.pairs[1:-1]
-    ]
+    inner = corr.pairs[1:-1]
+    # (the pairs' times gathered at once, as Python floats: float() of each sample, without numpy's per-item cost)
+    t_in = t_m[np.array([p.motion for p in inner], dtype=np.intp)].tolist()
+    T_in = T_p[np.array([p.timing for p in inner], dtype=np.intp)].tolist()
+    points = [Anchor(a, a, b, b, "pin" if p.pinned else "feature") for p, a, b in zip(inner, t_in, T_in)]
     pins = [a for a in points if a.kind == "pin"]
     feats = [a for a in points if a.kind != "pin"]
     for t_old, t_new in opts.pins:

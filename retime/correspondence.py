@@ -362,12 +362,13 @@ def _snap_to_features(motion, timing, dm, feats: Features, inner: list[Pair], u:
     matches = pair_features(feats, fp, pred, rel_p, window)
     by_motion = {p.motion: k for k, p in enumerate(inner)}
     out = list(inner)
+    f_index, f_kind, p_index = feats.index.tolist(), feats.kind.tolist(), fp.index.tolist()  # (Python ints)
     for i, j, c in matches:
-        mi, tj = int(feats.index[i]), int(fp.index[j])
+        mi, tj = f_index[i], p_index[j]
         k = by_motion.get(mi)
         if k is None:
             continue
-        out[k] = Pair(mi, tj, int(feats.kind[i]), out[k].confidence)
+        out[k] = Pair(mi, tj, f_kind[i], out[k].confidence)
     return out
 
 

@@ -232,7 +232,8 @@ def dense_pairs(
         q = np.concatenate([q] + fill)
     mi = np.unique(index_at_arc(motion.arc, q)) if q.size else np.zeros(0, dtype=int)
     mi = mi[(mi > 0) & (mi < len(motion.t) - 1)]
-    mi = mi[~motion.hold_mask()[mi]]
+    if motion.holds():  # (no holds: nothing to leave out)
+        mi = mi[~motion.hold_mask()[mi]]
     qa = motion.arc[mi]
     st = np.interp(qa, s_motion, s_timing)
     cf = np.interp(qa, s_motion, confidence)
