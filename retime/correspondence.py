@@ -253,7 +253,7 @@ def auto_correspondence(
     if u is None:
         u = feature_gap(motion)
     mm = minmax_features(motion.screen, motion.arc, u)
-    cv = curvature_features(motion.screen, motion.arc)
+    cv = curvature_features(motion.screen, motion.arc, 0.04 * max(motion.size, 1e-12))  # (its default, the size known)
     feats = merge_features(mm, cv)
     radii = end_radii(motion, feats)
     # resolution that scales with the path's detail: a dense path (hundreds of bounces or keys) is

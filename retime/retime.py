@@ -410,6 +410,14 @@ class AppliedWarp:
     notes: list[str]
 
 
+def _is_knot(times: np.ndarray, knots: np.ndarray) -> np.ndarray:
+    """``np.isin(times, knots)`` for sorted distinct ``knots`` (a search per time instead of numpy's sort)."""
+    if knots.shape[0] == 0:
+        return np.zeros(times.shape, dtype=bool)
+    k = np.minimum(np.searchsorted(knots, times), knots.shape[0] - 1)
+    return knots[k] == times
+
+
 def _check_free_knots(warp: TimeWarp, key_times: np.ndarray, knots: np.ndarray) -> None:
     """Raise unless every knot of ``warp`` inside the key range is a free key time (``knots``, seconds)."""
     inner = warp.old[(warp.old > key_times[0]) & (warp.old < key_times[-1])]
@@ -541,7 +549,7 @@ def _apply_warp(scene: Scene, animation: Animation, target: Target, warp: TimeWa
         new_ch = replace(ch, curve=curve)
         new_channels.append(new_ch)
         by_id[id(ch)] = new_ch
-        follows = (~np.isin(ch.curve.times, knots)).tolist()
+        follows = (~_is_knot(ch.curve.times, knots)).tolist()
         label = ch.label(scene)
         keys.extend(KeyChange(label, i, old, new, f)
                     for i, (old, new, f) in enumerate(zip(ch.curve.times.tolist(), nt.tolist(), follows)))

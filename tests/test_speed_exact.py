@@ -93,3 +93,13 @@ def test_turning_points_kernel_as_numpy():
             with without_numba():
                 want = FE.turning_points(v, u)
             assert all(np.array_equal(g, w) and g.dtype == w.dtype for g, w in zip(got, want)), (v[:5], u)
+
+
+def test_is_knot_as_isin():
+    import retime.retime as RT
+
+    rng = np.random.default_rng(6)
+    for _ in range(500):
+        knots = np.unique(np.round(rng.normal(size=int(rng.integers(0, 20))), 1))
+        times = np.append(np.round(rng.normal(size=int(rng.integers(0, 30))), 1), [np.nan, -0.0, 0.0, np.inf])
+        assert np.array_equal(RT._is_knot(times, knots), np.isin(times, knots))
