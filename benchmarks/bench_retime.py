@@ -7,7 +7,11 @@ A ball keyed 50 times (25 bounces), a 5,000-sample motion path and a
 Prints the median and 90th-percentile time of `retime_animation` and, as a
 reference measured in the same run, the time numpy takes to evaluate the
 same curve at 5,000 times (the least any retiming must do), and their ratio.
-The interactive budget is one frame, 16 ms.  With --ease, also the ease step
+The interactive budget is one frame, 16 ms.  The retime step samples the
+motion path anew on every run, so nothing of one run's path serves the
+next; the re-match line passes one path to every run, as the studio does
+for its takes, and so also reuses what is kept on that path (its features,
+its holds: ``MotionPath.derived``).  With --ease, also the ease step
 (retime.ease.ease_animation on the retimed result) alone and the two together.
 """
 

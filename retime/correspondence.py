@@ -252,10 +252,13 @@ def auto_correspondence(
     n = _resample_count(motion, 400)
     if u is None:
         u = feature_gap(motion)
-    mm = minmax_features(motion.screen, motion.arc, u)
-    cv = curvature_features(motion.screen, motion.arc, 0.04 * max(motion.size, 1e-12))  # (its default, the size known)
+    # the path's own features, once per path (the studio matches every take against one path)
+    u = float(u)
+    mm = motion.derived(("minmax", u), lambda: minmax_features(motion.screen, motion.arc, u))
+    cv = motion.derived(("curvature",), lambda: curvature_features(motion.screen, motion.arc,
+                                                                    0.04 * max(motion.size, 1e-12)))  # (its default)
     feats = merge_features(mm, cv)
-    radii = end_radii(motion, feats)
+    radii = motion.derived(("end_radii", u), lambda: end_radii(motion, feats))
     # resolution that scales with the path's detail: a dense path (hundreds of bounces or keys) is
     # aligned once more at several samples per feature, with the normalisation found at the coarse one
     n_detail = int(max(n, min(detail_limit, samples_per_feature * (len(feats) + 1))))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, Callable
 
 import numpy as np
 
@@ -78,6 +79,19 @@ class MotionPath:
             cols = tuple(np.ascontiguousarray(self.screen[:, c] if every else self.screen[first, c]) for c in range(2))
             self._distinct_arc = (au, cols[0], cols[1])
         return self._distinct_arc
+
+    def derived(self, key: tuple, make: Callable[[], Any]) -> Any:
+        """``make()``, kept on this path under ``key``: what depends on the path alone, made once per path.
+
+        An interactive front end matches every new take against one path
+        (``retime_animation(..., motion=path)``); its features are then found
+        once, not on every take.  A new path (``motion_path``, a sub-path)
+        starts empty.  Callers must not modify what comes back.
+        """
+        memo = self.__dict__.setdefault("_derived", {})
+        if key not in memo:
+            memo[key] = make()
+        return memo[key]
 
     @property
     def world_size(self) -> float:

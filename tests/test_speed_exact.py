@@ -103,3 +103,30 @@ def test_is_knot_as_isin():
         knots = np.unique(np.round(rng.normal(size=int(rng.integers(0, 20))), 1))
         times = np.append(np.round(rng.normal(size=int(rng.integers(0, 30))), 1), [np.nan, -0.0, 0.0, np.inf])
         assert np.array_equal(RT._is_knot(times, knots), np.isin(times, knots))
+
+
+def test_a_path_matched_again_gives_the_same_and_finds_its_features_once():
+    import retime.correspondence as C
+    from benchmarks.bench_retime import make_case
+    from retime.paths import motion_path
+    from retime.performance import Performance
+    from retime.retime import RetimeOptions, retime_animation
+    from retime.scene import Target
+
+    scene, anim, vf, T, xy, n_uniform = make_case(n_keys=12, n_perf=1200)
+    opts = RetimeOptions(samples=1200 - 12, method="auto")
+    fresh = retime_animation(scene, anim, Target(0), Performance(T, xy), opts, view_factory=vf)
+    mp = motion_path(scene, anim, Target(0), vf, opts.samples)
+    calls = []
+    orig = C.curvature_features
+    C.curvature_features = lambda *a, **k: calls.append(1) or orig(*a, **k)
+    try:
+        again = [retime_animation(scene, anim, Target(0), Performance(T, xy), opts, view_factory=vf, motion=mp)
+                 for _ in range(2)]
+    finally:
+        C.curvature_features = orig
+    assert len(calls) == 1  # the second take against the same path reuses its features
+    for r in again:
+        assert [(p.motion, p.timing, p.kind, p.confidence) for p in r.correspondence.pairs] == [
+            (p.motion, p.timing, p.kind, p.confidence) for p in fresh.correspondence.pairs]
+        assert [k.new for k in r.keys] == [k.new for k in fresh.keys]
