@@ -12,8 +12,8 @@ calls it is :mod:`retime.retime`.
 from __future__ import annotations
 
 from bisect import bisect_left
-from operator import attrgetter
 from dataclasses import dataclass
+from operator import attrgetter
 
 import numpy as np
 

@@ -35,9 +35,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from retime.jit import compiled
 from retime.contour import row_norms
 from retime.interp import interp_columns
+from retime.jit import compiled
 from retime.paths import MotionPath, TimingPath
 from retime.quantiles import median, median_columns, percentile
 
