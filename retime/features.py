@@ -340,6 +340,11 @@ def bend_angles(points: np.ndarray, arc: np.ndarray, theta_d: float) -> np.ndarr
     su, first = unique_sorted(s)
     # contiguous columns of the distinct samples (np.interp copies a strided column on every call)
     px, py = (np.ascontiguousarray(p[:, c] if first.shape[0] == n else p[first, c]) for c in range(2))
+    kern = compiled(_build_bend_kernel)
+    if kern is not None:  # the same chords, lengths and cosines in one compiled pass (np.arccos as below)
+        cosang, ok = kern(s, np.ascontiguousarray(p), su, px, py, float(theta_d), float(1e-12 * theta_d))
+        out[ok] = np.arccos(np.clip(cosang[ok], -1.0, 1.0))
+        return out
     sb, sf = s - theta_d, s + theta_d
     a = interp_columns(sb, su, (px, py))
     a -= p
@@ -355,6 +360,96 @@ def bend_angles(points: np.ndarray, arc: np.ndarray, theta_d: float) -> np.ndarr
     cosang = np.einsum("ij,ij->i", a[sel], b[sel]) / (na[sel] * nb[sel])
     out[sel] = np.arccos(np.clip(cosang, -1.0, 1.0))
     return out
+
+
+def _build_bend_kernel():
+    @njit_cached
+    def bend_cos(s, p, su, px, py, theta_d, thr):  # pragma: no cover - compiled
+        # bend_angles' numpy path, sample by sample: the chords to np.interp's points theta_d of arc before and
+        # after (numpy's search and formula, as retime.interp), their row_norms, the mask, and the cosine
+        # (a0 b0 + a1 b1, the sum np.einsum forms for two components) over the product of the lengths
+        n = s.shape[0]
+        m = su.shape[0]
+        cos = np.zeros(n)
+        ok = np.zeros(n, np.bool_)
+        A = np.empty((2, n))
+        B = np.empty((2, n))
+        for side in range(2):
+            j = 0
+            for i in range(n):
+                x = s[i] - theta_d if side == 0 else s[i] + theta_d
+                if m == 1:
+                    vx, vy = px[0], py[0]
+                elif x != x:
+                    vx, vy = x, x
+                elif x > su[m - 1]:
+                    vx, vy = px[m - 1], py[m - 1]
+                elif x < su[0]:
+                    vx, vy = px[0], py[0]
+                else:
+                    if j > m - 1:
+                        j = m - 1
+                    if su[j] <= x:
+                        steps = 0
+                        while j + 1 < m and su[j + 1] <= x and steps < 8:
+                            j += 1
+                            steps += 1
+                        if j + 1 < m and su[j + 1] <= x:
+                            lo, hi = j + 1, m
+                            while lo < hi:
+                                mid = lo + ((hi - lo) >> 1)
+                                if x >= su[mid]:
+                                    lo = mid + 1
+                                else:
+                                    hi = mid
+                            j = lo - 1
+                    else:
+                        lo, hi = 0, j
+                        while lo < hi:
+                            mid = lo + ((hi - lo) >> 1)
+                            if x >= su[mid]:
+                                lo = mid + 1
+                            else:
+                                hi = mid
+                        j = lo - 1
+                    if j == m - 1 or su[j] == x:
+                        vx, vy = px[j], py[j]
+                    else:
+                        dx = su[j + 1] - su[j]
+                        sx = (px[j + 1] - px[j]) / dx
+                        rx = sx * (x - su[j]) + px[j]
+                        if rx != rx:
+                            rx = sx * (x - su[j + 1]) + px[j + 1]
+                            if rx != rx and px[j] == px[j + 1]:
+                                rx = px[j]
+                        sy = (py[j + 1] - py[j]) / dx
+                        ry = sy * (x - su[j]) + py[j]
+                        if ry != ry:
+                            ry = sy * (x - su[j + 1]) + py[j + 1]
+                            if ry != ry and py[j] == py[j + 1]:
+                                ry = py[j]
+                        vx, vy = rx, ry
+                if side == 0:
+                    A[0, i] = vx - p[i, 0]
+                    A[1, i] = vy - p[i, 1]
+                else:
+                    B[0, i] = vx - p[i, 0]
+                    B[1, i] = vy - p[i, 1]
+        last = s[n - 1]
+        for i in range(n):
+            a0, a1, b0, b1 = A[0, i], A[1, i], B[0, i], B[1, i]
+            sa = a0 * a0
+            sa += a1 * a1
+            sb = b0 * b0
+            sb += b1 * b1
+            na = np.sqrt(sa)
+            nb = np.sqrt(sb)
+            if (s[i] - theta_d >= 0) and (s[i] + theta_d <= last) and na > thr and nb > thr:
+                ok[i] = True
+                cos[i] = (a0 * b0 + a1 * b1) / (na * nb)
+        return cos, ok
+
+    return bend_cos
 
 
 def curvature_features(

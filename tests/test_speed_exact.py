@@ -130,3 +130,15 @@ def test_a_path_matched_again_gives_the_same_and_finds_its_features_once():
         assert [(p.motion, p.timing, p.kind, p.confidence) for p in r.correspondence.pairs] == [
             (p.motion, p.timing, p.kind, p.confidence) for p in fresh.correspondence.pairs]
         assert [k.new for k in r.keys] == [k.new for k in fresh.keys]
+
+
+def test_bend_angles_kernel_as_numpy():
+    from retime.jit import without_numba
+
+    for p in _paths(7):
+        s = arc_length(p)
+        for theta_d in (0.5, 3.0, 0.04 * FE.path_size(p), 1e6):
+            got = FE.bend_angles(p, s, theta_d)
+            with without_numba():
+                want = FE.bend_angles(p, s, theta_d)
+            assert got.tobytes() == want.tobytes(), (p.shape, theta_d)
