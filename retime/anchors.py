@@ -12,13 +12,15 @@ calls it is :mod:`retime.retime`.
 from __future__ import annotations
 
 from bisect import bisect_left
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
+from operator import attrgetter
 
 import numpy as np
 
 from retime.correspondence import Correspondence, follows_keys
 from retime.errors import RetimeError
 from retime.options import RetimeOptions
+from retime.pairs import Pair
 from retime.paths import MotionPath, TimingPath
 
 _EPS = 1e-7
@@ -45,8 +47,7 @@ def _interp(x: np.ndarray | float, xp: np.ndarray, fp: np.ndarray) -> np.ndarray
     return np.interp(np.atleast_1d(np.asarray(x, dtype=np.float64)), xp, fp)
 
 
-def _old_start(a: Anchor) -> float:
-    return a.t0
+_old_start = attrgetter("t0")  # an anchor's old start time (the order anchors are kept in)
 
 
 def _insert(anchors: list[Anchor], a: Anchor, gap: float) -> bool:
@@ -248,7 +249,7 @@ def follow_anchors(
     t_m = motion.t
     n = t_m.shape[0]
     kt = np.asarray(knot_times, dtype=np.float64)
-    idx = np.clip(np.searchsorted(t_m, kt), 0, n - 1)
+    idx = np.minimum(np.searchsorted(t_m, kt), n - 1)
     exact = np.abs(t_m[idx] - kt) <= 1e-9 * max(float(t_m[-1] - t_m[0]), 1e-300)
     idx = idx[exact & (idx > 0) & (idx < n - 1)]
     if idx.size:
@@ -269,9 +270,9 @@ def follow_anchors(
                       raw=raw, level=level)
     T0, T1 = float(timing.t[first]), float(timing.t[last])
     out = []
-    for i, T, c in zip(idx, kts.T, kts.confidence):
+    for t, T, c in zip(t_m[idx].tolist(), kts.T.tolist(), kts.confidence.tolist()):  # (Python floats, as float() gave)
         if c >= min_confidence and T0 < T < T1:
-            out.append(Anchor(float(t_m[i]), float(t_m[i]), float(T), float(T), "key"))
+            out.append(Anchor(t, t, T, T, "key"))
     return out
 
 
@@ -315,7 +316,7 @@ def _edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: f
     if not np.any(d):
         return None
     n = len(timing.t)
-    j_rest, j_move = int(np.clip(j_rest, 0, n - 1)), int(np.clip(j_move, 0, n - 1))
+    j_rest, j_move = min(max(int(j_rest), 0), n - 1), min(max(int(j_move), 0), n - 1)  # (np.clip, without its cost)
     if arrive and j_move < j_rest:
         # a pen that runs on past the point before settling back reached it where it first crossed the
         # line through the point across the path (its rest is then no sign of when it arrived)
@@ -358,11 +359,12 @@ def pairs_on_keys(motion: MotionPath, timing: TimingPath, corr: Correspondence, 
     T = np.array([at[t_pair[k - 1]] for k in cand], dtype=np.float64)
     # the take sample nearest each followed time (the later one on a tie), all at once
     n = len(timing.t)
-    j = np.clip(np.searchsorted(timing.t, T), 1, n - 1)
+    j = np.minimum(np.maximum(np.searchsorted(timing.t, T), 1), n - 1)
     j = np.where(np.abs(timing.t[j] - T) <= np.abs(timing.t[j - 1] - T), j, j - 1).tolist()
     for k, jk in zip(cand, j):
         if pairs[k - 1].timing < jk < pairs[k + 1].timing:
-            pairs[k] = replace(pairs[k], timing=jk)
+            p = pairs[k]
+            pairs[k] = Pair(p.motion, jk, p.kind, p.confidence, p.pinned)  # (dataclasses.replace, without its cost)
 
 
 @dataclass
@@ -452,11 +454,11 @@ def _match_anchors(motion: MotionPath, timing: TimingPath, corr: Correspondence,
     ]
     if ends[1].T0 - ends[0].T0 < gap:
         raise RetimeError("the matched part of the performance is shorter than the least key spacing")
-    points = [
-        Anchor(float(t_m[p.motion]), float(t_m[p.motion]), float(T_p[p.timing]), float(T_p[p.timing]),
-               "pin" if p.pinned else "feature")
-        for p in corr.pairs[1:-1]
-    ]
+    inner = corr.pairs[1:-1]
+    # (the pairs' times gathered at once, as Python floats: float() of each sample, without numpy's per-item cost)
+    t_in = t_m[np.array([p.motion for p in inner], dtype=np.intp)].tolist()
+    T_in = T_p[np.array([p.timing for p in inner], dtype=np.intp)].tolist()
+    points = [Anchor(a, a, b, b, "pin" if p.pinned else "feature") for p, a, b in zip(inner, t_in, T_in)]
     pins = [a for a in points if a.kind == "pin"]
     feats = [a for a in points if a.kind != "pin"]
     for t_old, t_new in opts.pins:
@@ -616,7 +618,6 @@ def _movement_stop(take: _PenOnPath, t_stop: float, marks: list[tuple[float, flo
 
     ``marks`` are (old time, performance time) pairs, seconds: keys the pen passed, stops already timed.
     """
-    from retime.contour import unique_sorted
     from retime.stops import movement_stop
 
     cands = [m for m in marks if (m[0] < t_stop if arrive else m[0] > t_stop)]
@@ -624,10 +625,9 @@ def _movement_stop(take: _PenOnPath, t_stop: float, marks: list[tuple[float, flo
         return None
     t_old, T_other = max(cands) if arrive else min(cands)
     motion = take.motion
-    au, first = unique_sorted(motion.arc)
-    pts = motion.screen[first] if first.size != motion.arc.size else motion.screen
+    au, px, py = motion.distinct_arc()
     s_stop, s_other = np.interp([t_stop, t_old], motion.t, motion.arc)
-    return movement_stop(take.timing.t, take.X, au, pts, float(s_stop), float(s_other), motion.size, T_other,
+    return movement_stop(take.timing.t, take.X, au, px, py, float(s_stop), float(s_other), motion.size, T_other,
                          take.noise)
 
 

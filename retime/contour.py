@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from retime.errors import CorrespondenceError
+from retime.interp import interp_columns
 from retime.jit import compiled, njit_cached
 
 # traceback codes of the paper's program
@@ -91,7 +92,7 @@ class ArcTable:
         s = np.linspace(0.0, self.length, n)
         if self.au.shape[0] == 1:
             return np.repeat(np.array([[c[0] for c in self.columns]]), n, axis=0), s
-        out = np.column_stack([np.interp(s, self.au, c) for c in self.columns])
+        out = interp_columns(s, self.au, self.columns)
         out[-1] = self.points[-1]
         return out, s
 
@@ -112,7 +113,7 @@ def unique_sorted(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         Index of each one's first occurrence.
     """
     a = np.asarray(a)
-    if a.ndim != 1 or a.shape[0] < 2 or not bool(np.all(a[1:] >= a[:-1])):
+    if a.ndim != 1 or a.shape[0] < 2 or not bool((a[1:] >= a[:-1]).all()):
         return np.unique(a, return_index=True)
     keep = np.empty(a.shape[0], dtype=bool)
     keep[0] = True
@@ -183,7 +184,20 @@ class Similarity:
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         """Apply to points ``x`` (k, 2); returns (k, 2)."""
-        return np.asarray(x, dtype=np.float64) @ self.matrix.T + self.shift
+        x = np.asarray(x, dtype=np.float64)
+        shift = np.asarray(self.shift, dtype=np.float64)
+        if (self.scale == 1.0 and self.angle == 0.0 and shift.shape == (2,) and x.ndim == 2 and x.shape[1] == 2
+                and not (shift != 0.0).any() and not np.signbit(shift).any() and np.isfinite(x).all()):
+            # the identity (a take drawn over the path, kept as drawn): each product sum is a coordinate plus a
+            # signed zero, and adding the zero shift makes a -0.0 +0.0, as x + 0.0 does
+            return x + 0.0
+        out = x @ self.matrix.T
+        if out.ndim == 2 and out.shape[1] == 2 and shift.shape == (2,):
+            # the shift a column at a time: the same sums, without numpy's slow broadcast over rows of two
+            out[:, 0] += shift[0]
+            out[:, 1] += shift[1]
+            return out
+        return out + shift
 
     def rotate(self, v: np.ndarray) -> np.ndarray:
         """Rotate (not scale, not shift) vectors ``v`` (k, 2)."""
@@ -385,13 +399,14 @@ def index_at_arc(arc: np.ndarray, s: np.ndarray, side: str = "nearest") -> np.nd
     q = np.atleast_1d(np.asarray(s, dtype=np.float64))
     n = a.shape[0]
     tol = 1e-9 * max(float(a[-1]), 1e-300)
+    # (integer indices kept within 0..n-1: np.minimum / np.maximum, without np.clip's overhead)
     if side == "first":
-        return np.clip(np.searchsorted(a, q - tol, side="left"), 0, n - 1)
+        return np.minimum(np.searchsorted(a, q - tol, side="left"), n - 1)
     if side == "last":
-        return np.clip(np.searchsorted(a, q + tol, side="right") - 1, 0, n - 1)
-    hi = np.clip(np.searchsorted(a, q, side="left"), 0, n - 1)
-    lo = np.clip(hi - 1, 0, n - 1)
-    lo = np.clip(np.searchsorted(a, a[lo] - tol, side="left"), 0, n - 1)
+        return np.maximum(np.minimum(np.searchsorted(a, q + tol, side="right") - 1, n - 1), 0)
+    hi = np.minimum(np.searchsorted(a, q, side="left"), n - 1)
+    lo = np.maximum(hi - 1, 0)
+    lo = np.minimum(np.searchsorted(a, a[lo] - tol, side="left"), n - 1)
     return np.where(np.abs(a[lo] - q) <= np.abs(a[hi] - q), lo, hi)
 
 

@@ -30,6 +30,8 @@ cut at the pins and each piece is matched on its own (:mod:`retime.editing`).
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -41,6 +43,7 @@ from retime.errors import CorrespondenceError
 from retime.features import FeatureKind, Features, curvature_features, merge_features, minmax_features
 from retime.pairs import Correspondence, Pair, assemble_pairs, dense_pairs, pair_features, residual_confidence
 from retime.paths import MotionPath, TimingPath
+from retime.quantiles import median
 
 DEFAULT_METHOD = "auto"
 
@@ -76,7 +79,7 @@ def _feature_correspondence(
 
 
 def _resample_count(motion: MotionPath, limit: int = 600) -> int:
-    return int(np.clip(len(motion.t) // 4, 64, limit))
+    return min(max(len(motion.t) // 4, 64), limit)
 
 
 # --------------------------------------------------------------------------- methods
@@ -141,7 +144,7 @@ def contour_correspondence(motion: MotionPath, timing: TimingPath, u: float | No
     start = Pair(0, 0, FeatureKind.START, float(conf[0]))
     end = Pair(len(motion.t) - 1, len(timing.t) - 1, FeatureKind.END, float(conf[-1]))
     pairs = assemble_pairs(motion, timing, inner, start, end)
-    corr = Correspondence(pairs, "contour", transform=tr, confidence=float(np.median(conf)))
+    corr = Correspondence(pairs, "contour", transform=tr, confidence=median(conf))
     corr.validate(len(motion.t), len(timing.t))
     return corr
 
@@ -249,10 +252,13 @@ def auto_correspondence(
     n = _resample_count(motion, 400)
     if u is None:
         u = feature_gap(motion)
-    mm = minmax_features(motion.screen, motion.arc, u)
-    cv = curvature_features(motion.screen, motion.arc)
+    # the path's own features, once per path (the studio matches every take against one path)
+    u = float(u)
+    mm = motion.derived(("minmax", u), lambda: minmax_features(motion.screen, motion.arc, u))
+    cv = motion.derived(("curvature",), lambda: curvature_features(motion.screen, motion.arc,
+                                                                    0.04 * max(motion.size, 1e-12)))  # (its default)
     feats = merge_features(mm, cv)
-    radii = end_radii(motion, feats)
+    radii = motion.derived(("end_radii", u), lambda: end_radii(motion, feats))
     # resolution that scales with the path's detail: a dense path (hundreds of bounces or keys) is
     # aligned once more at several samples per feature, with the normalisation found at the coarse one
     n_detail = int(max(n, min(detail_limit, samples_per_feature * (len(feats) + 1))))
@@ -285,7 +291,7 @@ def auto_correspondence(
     pairs = assemble_pairs(motion, timing, inner, start, end)
     tr = dm.transform
     rot = np.degrees(tr.angle)
-    c = float(np.median(conf))
+    c = median(conf)
     if c < 0.5:
         notes.append(f"auto: the performance lies far from the path after alignment (confidence {c:.2f}); check the picture")
     notes.append(f"auto: sketch normalised by rotation {rot:+.1f} deg, scale {tr.scale:.3f}")
@@ -317,8 +323,12 @@ def end_radii(motion: MotionPath, feats: Features, lo: float = 0.01, hi: float =
         # repetition, not the feature itself (a bounce's top is far above its floor, the next bounce near)
         f = int(idx[pick])
         rest = P[f:] if pick == 0 else P[: f + 1]
-        d = 0.5 * float(np.min(row_norms(rest - P[end])))
-        out.append(float(np.clip(d, lo * size, hi * size)))
+        if P.shape[1] == 2:  # the nearest squared distance, then its root: the same value, one root
+            dx, dy = rest[:, 0] - P[end, 0], rest[:, 1] - P[end, 1]
+            d = 0.5 * math.sqrt(float(np.min(dx * dx + dy * dy)))
+        else:
+            d = 0.5 * float(np.min(row_norms(rest - P[end])))
+        out.append(min(max(d, lo * size), hi * size))  # (np.clip of a non-negative distance, without its overhead)
     return out[0], out[1]
 
 
@@ -355,12 +365,13 @@ def _snap_to_features(motion, timing, dm, feats: Features, inner: list[Pair], u:
     matches = pair_features(feats, fp, pred, rel_p, window)
     by_motion = {p.motion: k for k, p in enumerate(inner)}
     out = list(inner)
+    f_index, f_kind, p_index = feats.index.tolist(), feats.kind.tolist(), fp.index.tolist()  # (Python ints)
     for i, j, c in matches:
-        mi, tj = int(feats.index[i]), int(fp.index[j])
+        mi, tj = f_index[i], p_index[j]
         k = by_motion.get(mi)
         if k is None:
             continue
-        out[k] = Pair(mi, tj, int(feats.kind[i]), out[k].confidence)
+        out[k] = Pair(mi, tj, f_kind[i], out[k].confidence)
     return out
 
 

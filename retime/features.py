@@ -22,6 +22,7 @@ from enum import IntEnum
 import numpy as np
 
 from retime.contour import extent, row_norms, unique_sorted
+from retime.interp import interp_columns
 from retime.jit import compiled, njit_cached
 
 
@@ -80,7 +81,16 @@ def turning_points(v: np.ndarray, u: float) -> tuple[np.ndarray, np.ndarray]:
     n = v.shape[0]
     if n < 3:
         return np.zeros(0, dtype=int), np.zeros(0, dtype=bool)
-    d = np.diff(v)
+    kern = _turning_kernel()
+    if kern is not None:  # the same candidates and hysteresis in one compiled pass
+        return kern(np.ascontiguousarray(v), float(u))
+    return _turning_points_numpy(v, u)
+
+
+def _turning_points_numpy(v: np.ndarray, u: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`turning_points` with numpy (``v`` float64, at least 3 samples)."""
+    n = v.shape[0]
+    d = v[1:] - v[:-1]
     nz = np.nonzero(d != 0)[0]
     if nz.size < 2:
         return np.zeros(0, dtype=int), np.zeros(0, dtype=bool)
@@ -99,6 +109,77 @@ def turning_points(v: np.ndarray, u: float) -> tuple[np.ndarray, np.ndarray]:
     idx = seq[keep_i]
     ok = (idx > 0) & (idx < n - 1)
     return idx[ok], keep_max[ok]
+
+
+def _turning_kernel():
+    """:func:`turning_points` compiled (None without numba): candidates and :func:`_hysteresis` in one pass."""
+    return compiled(_build_turning_kernel)
+
+
+def _build_turning_kernel():
+    @njit_cached
+    def turning(v, u):  # pragma: no cover - compiled
+        # the candidates of _turning_points_numpy: the middle of the plateau between two moving steps whose
+        # signs differ (np.sign: 1, -1, or NaN, and NaN differs from everything), then _hysteresis' loop on
+        # them (written out here: a compiled kernel calling another is compiled again in every process)
+        n = v.shape[0]
+        seq = np.empty(n + 1, np.int64)
+        seq[0] = 0
+        k = 1
+        n_moving = 0
+        prev_i = -1
+        prev_sg = 0.0
+        for i in range(n - 1):
+            d = v[i + 1] - v[i]
+            if d != 0:
+                sg = 1.0 if d > 0 else (-1.0 if d < 0 else np.nan)
+                if prev_i >= 0 and sg != prev_sg:
+                    seq[k] = (prev_i + 1 + i) // 2
+                    k += 1
+                prev_i = i
+                prev_sg = sg
+                n_moving += 1
+        if n_moving < 2:
+            return np.zeros(0, np.int64), np.zeros(0, np.bool_)
+        seq[k] = n - 1
+        k += 1
+        idx = np.empty(k, np.int64)
+        is_max = np.empty(k, np.bool_)
+        q = 0
+        trend = 0
+        ref = v[seq[0]]
+        ext_j = 0
+        for j in range(1, k):
+            x = v[seq[j]]
+            kept = -1
+            if trend == 0:
+                if x - ref >= u:
+                    trend = 1
+                    ext_j = j
+                elif ref - x >= u:
+                    trend = -1
+                    ext_j = j
+            elif trend > 0:
+                if x >= v[seq[ext_j]]:
+                    ext_j = j
+                elif v[seq[ext_j]] - x >= u:
+                    kept = ext_j
+                    trend = -1
+                    ext_j = j
+            else:
+                if x <= v[seq[ext_j]]:
+                    ext_j = j
+                elif x - v[seq[ext_j]] >= u:
+                    kept = ext_j
+                    trend = 1
+                    ext_j = j
+            if kept >= 0 and 0 < seq[kept] < n - 1:  # (kept interior points only)
+                idx[q] = seq[kept]
+                is_max[q] = trend < 0  # a maximum was kept where the trend turned down
+                q += 1
+        return idx[:q].copy(), is_max[:q].copy()
+
+    return turning
 
 
 def _hysteresis(vals: np.ndarray, u: float) -> tuple[np.ndarray, np.ndarray]:
@@ -259,13 +340,16 @@ def bend_angles(points: np.ndarray, arc: np.ndarray, theta_d: float) -> np.ndarr
     su, first = unique_sorted(s)
     # contiguous columns of the distinct samples (np.interp copies a strided column on every call)
     px, py = (np.ascontiguousarray(p[:, c] if first.shape[0] == n else p[first, c]) for c in range(2))
+    kern = compiled(_build_bend_kernel)
+    if kern is not None:  # the same chords, lengths and cosines in one compiled pass (np.arccos as below)
+        cosang, ok = kern(s, np.ascontiguousarray(p), su, px, py, float(theta_d), float(1e-12 * theta_d))
+        out[ok] = np.arccos(np.clip(cosang[ok], -1.0, 1.0))
+        return out
     sb, sf = s - theta_d, s + theta_d
-    a = np.empty_like(p)
-    b = np.empty_like(p)
-    np.subtract(np.interp(sb, su, px), p[:, 0], out=a[:, 0])
-    np.subtract(np.interp(sb, su, py), p[:, 1], out=a[:, 1])
-    np.subtract(np.interp(sf, su, px), p[:, 0], out=b[:, 0])
-    np.subtract(np.interp(sf, su, py), p[:, 1], out=b[:, 1])
+    a = interp_columns(sb, su, (px, py))
+    a -= p
+    b = interp_columns(sf, su, (px, py))
+    b -= p
     na = row_norms(a)
     nb = row_norms(b)
     ok = (sb >= 0) & (sf <= s[-1]) & (na > 1e-12 * theta_d) & (nb > 1e-12 * theta_d)
@@ -276,6 +360,96 @@ def bend_angles(points: np.ndarray, arc: np.ndarray, theta_d: float) -> np.ndarr
     cosang = np.einsum("ij,ij->i", a[sel], b[sel]) / (na[sel] * nb[sel])
     out[sel] = np.arccos(np.clip(cosang, -1.0, 1.0))
     return out
+
+
+def _build_bend_kernel():
+    @njit_cached
+    def bend_cos(s, p, su, px, py, theta_d, thr):  # pragma: no cover - compiled
+        # bend_angles' numpy path, sample by sample: the chords to np.interp's points theta_d of arc before and
+        # after (numpy's search and formula, as retime.interp), their row_norms, the mask, and the cosine
+        # (a0 b0 + a1 b1, the sum np.einsum forms for two components) over the product of the lengths
+        n = s.shape[0]
+        m = su.shape[0]
+        cos = np.zeros(n)
+        ok = np.zeros(n, np.bool_)
+        A = np.empty((2, n))
+        B = np.empty((2, n))
+        for side in range(2):
+            j = 0
+            for i in range(n):
+                x = s[i] - theta_d if side == 0 else s[i] + theta_d
+                if m == 1:
+                    vx, vy = px[0], py[0]
+                elif x != x:
+                    vx, vy = x, x
+                elif x > su[m - 1]:
+                    vx, vy = px[m - 1], py[m - 1]
+                elif x < su[0]:
+                    vx, vy = px[0], py[0]
+                else:
+                    if j > m - 1:
+                        j = m - 1
+                    if su[j] <= x:
+                        steps = 0
+                        while j + 1 < m and su[j + 1] <= x and steps < 8:
+                            j += 1
+                            steps += 1
+                        if j + 1 < m and su[j + 1] <= x:
+                            lo, hi = j + 1, m
+                            while lo < hi:
+                                mid = lo + ((hi - lo) >> 1)
+                                if x >= su[mid]:
+                                    lo = mid + 1
+                                else:
+                                    hi = mid
+                            j = lo - 1
+                    else:
+                        lo, hi = 0, j
+                        while lo < hi:
+                            mid = lo + ((hi - lo) >> 1)
+                            if x >= su[mid]:
+                                lo = mid + 1
+                            else:
+                                hi = mid
+                        j = lo - 1
+                    if j == m - 1 or su[j] == x:
+                        vx, vy = px[j], py[j]
+                    else:
+                        dx = su[j + 1] - su[j]
+                        sx = (px[j + 1] - px[j]) / dx
+                        rx = sx * (x - su[j]) + px[j]
+                        if rx != rx:
+                            rx = sx * (x - su[j + 1]) + px[j + 1]
+                            if rx != rx and px[j] == px[j + 1]:
+                                rx = px[j]
+                        sy = (py[j + 1] - py[j]) / dx
+                        ry = sy * (x - su[j]) + py[j]
+                        if ry != ry:
+                            ry = sy * (x - su[j + 1]) + py[j + 1]
+                            if ry != ry and py[j] == py[j + 1]:
+                                ry = py[j]
+                        vx, vy = rx, ry
+                if side == 0:
+                    A[0, i] = vx - p[i, 0]
+                    A[1, i] = vy - p[i, 1]
+                else:
+                    B[0, i] = vx - p[i, 0]
+                    B[1, i] = vy - p[i, 1]
+        last = s[n - 1]
+        for i in range(n):
+            a0, a1, b0, b1 = A[0, i], A[1, i], B[0, i], B[1, i]
+            sa = a0 * a0
+            sa += a1 * a1
+            sb = b0 * b0
+            sb += b1 * b1
+            na = np.sqrt(sa)
+            nb = np.sqrt(sb)
+            if (s[i] - theta_d >= 0) and (s[i] + theta_d <= last) and na > thr and nb > thr:
+                ok[i] = True
+                cos[i] = (a0 * b0 + a1 * b1) / (na * nb)
+        return cos, ok
+
+    return bend_cos
 
 
 def curvature_features(
@@ -319,10 +493,26 @@ def curvature_features(
     edges = np.diff(np.concatenate([[0], cand.astype(np.int8), [0]]))
     starts = np.nonzero(edges == 1)[0]
     ends = np.nonzero(edges == -1)[0]
-    idx = np.array([a + int(np.argmin(ang[a:b])) for a, b in zip(starts, ends)], dtype=int)
+    idx = _first_argmin_per_run(ang, cand, starts)
     ok = (s[idx] >= theta_d) & (s[idx] <= s[-1] - theta_d) & (idx > 0) & (idx < p.shape[0] - 1)
     idx = idx[ok]
     return Features(idx, np.full(idx.shape, int(FeatureKind.CURVE), dtype=int))
+
+
+def _first_argmin_per_run(values: np.ndarray, mask: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    """Per run of True in ``mask`` (beginning at ``starts``), the index of its smallest value (the first of equals).
+
+    ``a + argmin(values[a:b])`` for every run ``[a, b)``, in one pass over
+    the runs' samples (no NaN among them: they are where a comparison held).
+    """
+    pos = np.flatnonzero(mask)
+    vals = values[pos]
+    head = np.searchsorted(pos, starts)  # where each run begins among the masked samples
+    rid = np.repeat(np.arange(starts.shape[0]), np.diff(np.append(head, pos.shape[0])))
+    hit = np.flatnonzero(vals == np.minimum.reduceat(vals, head)[rid])
+    first = np.ones(hit.shape[0], dtype=bool)
+    first[1:] = rid[hit[1:]] != rid[hit[:-1]]
+    return pos[hit[first]].astype(int)
 
 
 def merge_features(*fs: Features) -> Features:

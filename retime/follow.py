@@ -35,9 +35,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from retime.contour import unique_sorted
+from retime.contour import row_norms
+from retime.interp import interp_columns
 from retime.jit import compiled
 from retime.paths import MotionPath, TimingPath
+from retime.quantiles import median, median_columns, percentile
 
 PASS, TURN = "pass", "turn"
 
@@ -66,7 +68,10 @@ class KeyTimes:
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
-    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    if v.ndim == 2 and 0 < v.shape[1] <= 8:  # row_norms: np.linalg.norm's very sums, without its overhead
+        n = row_norms(v)[:, None]
+    else:
+        n = np.linalg.norm(v, axis=-1, keepdims=True)
     return v / np.where(n > 0, n, 1.0)
 
 
@@ -87,13 +92,12 @@ def key_directions(motion: MotionPath, idx: np.ndarray, reach: np.ndarray) -> tu
         Unit vectors (zero where the path does not move on that side).
     """
     arc = motion.arc
-    au, first = unique_sorted(arc)
-    first = slice(None) if first.size == arc.size else first  # (no sample repeats: nothing to gather)
-    s, L, px, py = arc[idx], float(arc[-1]), motion.screen[first, 0], motion.screen[first, 1]
+    au, px, py = motion.distinct_arc()
+    s, L = arc[idx], float(arc[-1])
 
     def at(q: np.ndarray) -> np.ndarray:
         q = np.clip(q, 0.0, L)
-        return np.column_stack([np.interp(q, au, px), np.interp(q, au, py)])
+        return interp_columns(q, au, (px, py))
 
     p = motion.screen[idx]
     return _unit(p - at(s - reach)), _unit(at(s + reach) - p)
@@ -147,8 +151,7 @@ def _dense_corners(motion: MotionPath, key_idx: np.ndarray, s_key: np.ndarray, r
     sharp = (wc < cos_turn) & np.any(w_in, axis=1) & np.any(w_out, axis=1)
     if not np.any(sharp):
         return turn, side
-    au, first = unique_sorted(motion.arc)
-    pts = motion.screen[first] if first.size != motion.arc.size else motion.screen
+    au, px, py = motion.distinct_arc()
     q = 0
     while q < k:
         if not sharp[q]:
@@ -159,8 +162,8 @@ def _dense_corners(motion: MotionPath, key_idx: np.ndarray, s_key: np.ndarray, r
             r += 1
         if r > q or reach[q] < wide:
             # (a corner of one key is turned at it)
-            best = q if r == q else q + int(np.argmin(np.abs(s_key[q : r + 1] - _sharpest_arc(au, pts, s_key[q],
-                                                                                                s_key[r], wide))))
+            best = q if r == q else q + int(np.argmin(np.abs(s_key[q : r + 1] - _sharpest_arc(au, px, py, s_key[q],
+                                                                                                    s_key[r], wide))))
             side[q:best] = -1
             side[best + 1 : r + 1] = 1
             turn[best] = True
@@ -168,19 +171,19 @@ def _dense_corners(motion: MotionPath, key_idx: np.ndarray, s_key: np.ndarray, r
     return turn, side
 
 
-def _sharpest_arc(au: np.ndarray, pts: np.ndarray, s_a: float, s_b: float, wide: float) -> float:
+def _sharpest_arc(au: np.ndarray, px: np.ndarray, py: np.ndarray, s_a: float, s_b: float, wide: float) -> float:
     """Arc position, pixels, in [s_a - wide/2, s_b + wide/2] where the chords ``wide`` either side turn most.
 
-    ``au`` (shape (m,), increasing) and ``pts`` (shape (m, 2)) are the path's distinct arc positions and
-    their screen points.  On 801 points over the span (a corner's keys can be a fraction of a pixel
-    apart); a plateau of equal turns is read at its middle.
+    ``au`` (shape (m,), increasing), ``px``, ``py`` (shape (m,)) are the path's distinct arc positions and
+    their screen points (:meth:`retime.paths.MotionPath.distinct_arc`).  On 801 points over the span (a
+    corner's keys can be a fraction of a pixel apart); a plateau of equal turns is read at its middle.
     """
     s = np.linspace(s_a - 0.5 * wide, s_b + 0.5 * wide, 801)
     L = float(au[-1])
 
     def at(x: np.ndarray) -> np.ndarray:
         x = np.clip(x, 0.0, L)
-        return np.column_stack([np.interp(x, au, pts[:, 0]), np.interp(x, au, pts[:, 1])])
+        return interp_columns(x, au, (px, py))
 
     p = at(s)
     c = np.sum(_unit(p - at(s - wide)) * _unit(at(s + wide) - p), axis=1)
@@ -408,14 +411,14 @@ def jitter_level(t: np.ndarray, points: np.ndarray, size: float, window: float =
     size : float
         The path's size, pixels; the result is at least ``floor_rel`` of it.
     """
-    from scipy.ndimage import gaussian_filter1d
+    from retime.smooth import gaussian_rows
 
     n = points.shape[0]
     if n < 8:
         return max(floor_rel * size, 1e-9)
-    dt = float(np.median(np.diff(t)))
+    dt = median(np.diff(t))
     sig = window / dt if dt > 0 else 3.0
-    sm = gaussian_filter1d(points, max(sig, 1.0), axis=0, mode="nearest")
+    sm = gaussian_rows(points, max(sig, 1.0))
     r = points - sm
     # where the pen is slowest: there the smoothing barely bends the stroke (its error grows with the
     # square of the speed), so what is left is the shake itself
@@ -428,9 +431,9 @@ def jitter_level(t: np.ndarray, points: np.ndarray, size: float, window: float =
         gc[1:-1] = (x[2:] - x[:-2]) / 2.0
         gc[0], gc[-1] = x[1] - x[0], x[-1] - x[-2]
         sq += gc * gc
-    slow = sq <= np.percentile(sq, 20)
+    slow = sq <= percentile(sq, 20)
     rs = r[slow] if np.count_nonzero(slow) >= 8 else r
-    mad = float(np.median(np.abs(rs - np.median(rs, axis=0))))
+    mad = median(np.abs(rs - median_columns(rs)))
     return float(np.clip(factor * 1.4826 * mad, floor_rel * size, cap_rel * size))
 
 

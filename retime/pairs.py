@@ -9,6 +9,7 @@ motion-path sample matched to a timing-path sample).  The helpers here
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -80,11 +81,11 @@ class Correspondence:
         """Check order and range; raise :class:`CorrespondenceError` if broken."""
         if len(self.pairs) < 2:
             raise CorrespondenceError("a correspondence needs at least the two end points")
-        m = np.array([p.motion for p in self.pairs])
-        t = np.array([p.timing for p in self.pairs])
-        if m.min() < 0 or m.max() >= n_motion or t.min() < 0 or t.max() >= n_timing:
+        m = [p.motion for p in self.pairs]  # (a few dozen integers: plain Python is quicker than numpy here)
+        t = [p.timing for p in self.pairs]
+        if min(m) < 0 or max(m) >= n_motion or min(t) < 0 or max(t) >= n_timing:
             raise CorrespondenceError("a correspondence refers to a sample outside its path")
-        if np.any(np.diff(m) <= 0) or np.any(np.diff(t) <= 0):
+        if any(b <= a for a, b in zip(m, m[1:])) or any(b <= a for a, b in zip(t, t[1:])):
             raise CorrespondenceError("correspondences must follow both paths in the same order without repeats")
 
 
@@ -223,19 +224,22 @@ def dense_pairs(
     if max_gap:
         pos = np.unique(np.concatenate([[0.0], q, [L]]))
         fill = []
-        for a, b in zip(pos[:-1], pos[1:]):
-            k = int(np.ceil((b - a) / (max_gap * L) - 1e-9))
+        pl = pos.tolist()  # (Python floats: the same arithmetic without numpy's per-scalar cost)
+        for a, b in zip(pl[:-1], pl[1:]):
+            k = math.ceil((b - a) / (max_gap * L) - 1e-9)
             if k > 1:
                 fill.append(a + (b - a) * np.arange(1, k) / k)
         q = np.concatenate([q] + fill)
     mi = np.unique(index_at_arc(motion.arc, q)) if q.size else np.zeros(0, dtype=int)
     mi = mi[(mi > 0) & (mi < len(motion.t) - 1)]
-    mi = mi[~motion.hold_mask()[mi]]
+    if motion.holds():  # (no holds: nothing to leave out)
+        mi = mi[~motion.hold_mask()[mi]]
     qa = motion.arc[mi]
     st = np.interp(qa, s_motion, s_timing)
     cf = np.interp(qa, s_motion, confidence)
     ti = index_at_arc(timing.arc, st)
-    inner = [Pair(int(a), int(b), int(FeatureKind.MATCH), float(c)) for a, b, c in zip(mi, ti, cf)]
+    match = int(FeatureKind.MATCH)
+    inner = [Pair(a, b, match, c) for a, b, c in zip(mi.tolist(), ti.tolist(), cf.tolist())]
     t0 = int(index_at_arc(timing.arc, s_timing[:1], "first")[0])
     t1 = int(index_at_arc(timing.arc, s_timing[-1:], "last")[0])
     start = Pair(0, t0, int(FeatureKind.START), float(confidence[0]))

@@ -3,14 +3,15 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, Callable
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
 
 from retime.camera import View
-from retime.contour import extent, row_norms
+from retime.contour import extent, row_norms, unique_sorted
 from retime.errors import PerformanceError, RetimeError
 from retime.scene import Animation, Scene, Target
+from retime.smooth import gaussian_rows
 
 
 def arc_length(points: np.ndarray) -> np.ndarray:
@@ -28,8 +29,10 @@ def arc_length(points: np.ndarray) -> np.ndarray:
     p = np.asarray(points, dtype=np.float64)
     if p.shape[0] == 0:
         return np.zeros(0)
-    seg = row_norms(np.diff(p, axis=0))
-    return np.concatenate([[0.0], np.cumsum(seg)])
+    out = np.empty(p.shape[0])
+    out[0] = 0.0
+    np.cumsum(row_norms(p[1:] - p[:-1]), out=out[1:])  # (np.diff and a concatenation, without their overhead)
+    return out
 
 
 @dataclass
@@ -63,6 +66,33 @@ class MotionPath:
             self._size = float(np.linalg.norm(extent(self.screen)))
         return self._size
 
+    def distinct_arc(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The distinct values of :attr:`arc` (increasing) and the screen x and y at their first samples.
+
+        Contiguous arrays, for ``np.interp`` along the path; made once per
+        path (several steps of a retiming interpolate along it).  Do not
+        modify them.
+        """
+        if not hasattr(self, "_distinct_arc"):
+            au, first = unique_sorted(self.arc)
+            every = first.shape[0] == self.arc.shape[0]
+            cols = tuple(np.ascontiguousarray(self.screen[:, c] if every else self.screen[first, c]) for c in range(2))
+            self._distinct_arc = (au, cols[0], cols[1])
+        return self._distinct_arc
+
+    def derived(self, key: tuple, make: Callable[[], Any]) -> Any:
+        """``make()``, kept on this path under ``key``: what depends on the path alone, made once per path.
+
+        An interactive front end matches every new take against one path
+        (``retime_animation(..., motion=path)``); its features are then found
+        once, not on every take.  A new path (``motion_path``, a sub-path)
+        starts empty.  Callers must not modify what comes back.
+        """
+        memo = self.__dict__.setdefault("_derived", {})
+        if key not in memo:
+            memo[key] = make()
+        return memo[key]
+
     @property
     def world_size(self) -> float:
         """Diagonal of the world bounding box, scene units."""
@@ -77,16 +107,20 @@ class MotionPath:
             Sample index ranges with ``t[i1] > t[i0]`` over which the screen
             position moves less than ``rtol`` times the path size.
         """
-        step = np.diff(self.arc)
-        still = step <= rtol * max(self.size, 1e-300)
-        return _runs(still)
+        cache = self.__dict__.setdefault("_holds", {})  # (asked for three times in a retiming)
+        if rtol not in cache:
+            step = self.arc[1:] - self.arc[:-1]
+            cache[rtol] = _runs(step <= rtol * max(self.size, 1e-300))
+        return list(cache[rtol])
 
     def hold_mask(self) -> np.ndarray:
         """True at samples inside or at the edge of a hold (:meth:`holds`), shape (n,)."""
-        mask = np.zeros(len(self.t), dtype=bool)
-        for i0, i1 in self.holds():
-            mask[i0 : i1 + 1] = True
-        return mask
+        if "_hold_mask" not in self.__dict__:
+            mask = np.zeros(len(self.t), dtype=bool)
+            for i0, i1 in self.holds():
+                mask[i0 : i1 + 1] = True
+            self._hold_mask = mask
+        return self._hold_mask.copy()
 
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
@@ -214,7 +248,7 @@ class TimingPath:
                 raise PerformanceError(f"{name}: fewer than two distinct sample times")
         if not t[-1] > t[0]:
             raise PerformanceError(f"{name}: all samples have the same time; a performance must last")
-        sm = gaussian_filter1d(xy, smoothing, axis=0, mode="nearest") if smoothing > 0 else xy.copy()
+        sm = gaussian_rows(xy, smoothing) if smoothing > 0 else xy.copy()
         # keep the ends where the performer put them
         sm[0], sm[-1] = xy[0], xy[-1]
         arc = arc_length(sm)

@@ -35,13 +35,15 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
 
 from retime.contour import (ArcTable, Similarity, SimilarityND, extent, procrustes, procrustes_nd, row_norms,
                             unique_sorted)
 from retime.errors import CorrespondenceError
+from retime.interp import interp_columns
 from retime.alignment import first_visit, refine_end, project_local, slope_dp_points
 from retime.paths import arc_length
+from retime.quantiles import median, percentile
+from retime.smooth import gaussian_rows
 
 _INF = np.inf
 #: a fit whose similarity comes this close (log scale plus rotation, radians; shift 10x this of the path's
@@ -78,9 +80,21 @@ class DenseMatch:
 
 
 def _unit_tangents(p: np.ndarray) -> np.ndarray:
-    g = np.gradient(p, axis=0)
-    nrm = row_norms(g)[:, None]
-    return g / np.where(nrm > 0, nrm, 1.0)
+    if p.ndim == 2 and p.shape[0] >= 2 and p.dtype == np.float64:
+        # np.gradient(p, axis=0) written out (central differences halved, one-sided at the ends: its very
+        # arithmetic), without its general-purpose overhead
+        g = np.empty_like(p)
+        np.subtract(p[2:], p[:-2], out=g[1:-1])
+        g[1:-1] /= 2.0
+        g[0] = p[1] - p[0]
+        g[-1] = p[-1] - p[-2]
+    else:
+        g = np.gradient(p, axis=0)
+    nrm = row_norms(g)
+    w = np.where(nrm > 0, nrm, 1.0)
+    for c in range(g.shape[1]):  # a column at a time: the same quotients as dividing by w[:, None]
+        g[:, c] /= w
+    return g
 
 
 class _Sketch:
@@ -94,7 +108,7 @@ class _Sketch:
         step = s[1] - s[0] if fine > 1 else 1.0
         sigma = smooth_rel * size / max(step, 1e-300)
         if sigma > 0.3:
-            P = gaussian_filter1d(P, sigma, axis=0, mode="nearest")
+            P = gaussian_rows(P, sigma)
             P[0], P[-1] = points[0], points[-1]
         self.P = P
         self.s_orig = s
@@ -103,16 +117,17 @@ class _Sketch:
         # the distinct arc positions and the points and original arc there, once (every sampling uses them)
         au, first = unique_sorted(self.arc)
         self._au = au
-        self._P_u = np.ascontiguousarray(P[first])
-        self._cols = [np.ascontiguousarray(self._P_u[:, c]) for c in range(P.shape[1])]  # np.interp copies a strided one
-        self._so_u = s[first]
+        every = first.shape[0] == P.shape[0]  # (no sample repeats, the usual case: nothing to gather)
+        P_u = P if every else P[first]
+        self._cols = [np.ascontiguousarray(P_u[:, c]) for c in range(P.shape[1])]  # np.interp copies a strided one
+        self._so_u = s if every else s[first]
         self._samples: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
     def at(self, q: np.ndarray) -> np.ndarray:
         """Points at smoothed-arc positions ``q`` (k,); returns (k, d)."""
         if self._au.shape[0] < 2:
             return np.repeat(self.P[:1], len(q), axis=0)
-        return np.column_stack([np.interp(q, self._au, c) for c in self._cols])
+        return interp_columns(q, self._au, self._cols)
 
     def sample(self, m: int) -> tuple[np.ndarray, np.ndarray]:
         """``m`` points at equal smoothed-arc steps and their original arc positions.
@@ -138,7 +153,7 @@ class _Sketch:
 
 def _interp_cols(q: np.ndarray, xp: np.ndarray, P: np.ndarray) -> np.ndarray:
     """``np.interp`` of every column of ``P`` (k, d) at ``q``; returns (len(q), d)."""
-    return np.column_stack([np.interp(q, xp, P[:, c]) for c in range(P.shape[1])])
+    return interp_columns(q, xp, [P[:, c] for c in range(P.shape[1])])
 
 
 def _similarity_fit(src: np.ndarray, dst: np.ndarray, weights: np.ndarray | None = None) -> Similarity | SimilarityND:
@@ -313,7 +328,7 @@ def _robust_match(prep: _Prepared, *, max_cut: float = 0.25, open_start: bool = 
         return hit
 
     def _run(tr: Similarity, o_start: bool, o_end: bool) -> tuple[DenseMatch, np.ndarray, np.ndarray]:
-        m = int(np.clip(round(n * tr.scale * sk.length / Lm), max(8, n // max_slope + 2), max_slope * n - 2))
+        m = int(min(max(round(n * tr.scale * sk.length / Lm), max(8, n // max_slope + 2)), max_slope * n - 2))
         S, so = sk.sample(m)
         X = tr(S)
         tX = tr.rotate(sk.tangents(m))
@@ -421,7 +436,7 @@ def _robust_match(prep: _Prepared, *, max_cut: float = 0.25, open_start: bool = 
         except CorrespondenceError:
             as_drawn = None
         if as_drawn is not None and _fits_as_well(
-                as_drawn, best, max(cut_tolerance, float(np.percentile(best.residual, 95))),
+                as_drawn, best, max(cut_tolerance, percentile(best.residual, 95)),
                 max(cut_tolerance, 2.5 * float(best.residual.max()))):
             return as_drawn
     return _prefer_uncut(best, fit, starts[0], sk.s_orig[-1], open_start, open_end, cut_tolerance)
@@ -536,7 +551,7 @@ def refine_match(dm: DenseMatch, motion_screen: np.ndarray, motion_arc: np.ndarr
 
     for _ in range(max(0, rounds)):
         Mi = _interp_cols(best.s_motion, sM, M) if best.s_motion.shape[0] != n else M
-        src = np.column_stack([np.interp(best.s_timing, au, c) for c in sk_cols])
+        src = interp_columns(best.s_timing, au, sk_cols)
         w = 1.0 / (1.0 + (best.residual / 0.05) ** 2)
         w[(best.s_motion < trim * Lm) | (best.s_motion > (1 - trim) * Lm)] = 0.0
         if not np.any(w > 0):
@@ -574,7 +589,7 @@ def refine_match(dm: DenseMatch, motion_screen: np.ndarray, motion_arc: np.ndarr
 
 def _score(d: DenseMatch) -> tuple[float, float]:
     """Median and 95th percentile of a match's residual (how :func:`refine_match` compares matches)."""
-    return float(np.median(d.residual)), float(np.percentile(d.residual, 95))
+    return median(d.residual), percentile(d.residual, 95)
 
 
 def match_and_refine(motion_screen: np.ndarray, motion_arc: np.ndarray, sketch: np.ndarray, sketch_arc: np.ndarray,
@@ -653,7 +668,7 @@ def _fits_as_well(dm: DenseMatch, ref: DenseMatch, tolerance: float, tolerance_m
     ``tolerance_max``, when given, is the margin at the worst residual instead.
     """
     tol_max = tolerance if tolerance_max is None else tolerance_max
-    return (float(np.percentile(dm.residual, 95)) <= float(np.percentile(ref.residual, 95)) + tolerance
+    return (percentile(dm.residual, 95) <= percentile(ref.residual, 95) + tolerance
             and float(dm.residual.max()) <= float(ref.residual.max()) + tol_max)
 
 
@@ -709,5 +724,5 @@ def _prefer_uncut(best: DenseMatch, fit: Callable[[Similarity, bool, bool], Dens
         if both is not None:
             return both
     if kept:
-        return min(kept, key=lambda dm: float(np.percentile(dm.residual, 95)))
+        return min(kept, key=lambda dm: percentile(dm.residual, 95))
     return best

@@ -35,6 +35,7 @@ import numpy as np
 
 from retime.follow import difference_noise
 from retime.jit import compiled
+from retime.quantiles import median, median_columns, percentile
 
 
 def _still_until(t: np.ndarray, X: np.ndarray, js: np.ndarray, rest_n: int, floor: float, reach: float,
@@ -162,23 +163,23 @@ def onset_by_speed(
 def _onset_from(t: np.ndarray, X: np.ndarray, direction: np.ndarray, j_rest: int, j_move: int, reach: float,
                 noise: float, min_rest: float, smooth: float) -> float | None:
     """:func:`onset_by_speed` with the rest beginning at ``j_rest``."""
-    from scipy.ndimage import gaussian_filter1d
+    from retime.smooth import gaussian_rows
 
     step = 1 if j_move >= j_rest else -1
     js = np.arange(j_rest, j_move + step, step)
     if js.size < 6:  # (a 30 Hz webcam gives 3 samples in 0.1 s)
         return None
     tt = t[js]
-    dt = float(np.median(np.abs(np.diff(tt))))
+    dt = median(np.abs(np.diff(tt)))
     if not dt > 0:
         return None
-    P = gaussian_filter1d(X[js].astype(np.float64), max(smooth / dt, 0.5), axis=0, mode="nearest")
+    P = gaussian_rows(X[js].astype(np.float64), max(smooth / dt, 0.5))
     g = P @ direction
     v = np.gradient(g, tt * step)  # progress speed, positive away from the rest (in search order)
     rest_n = int(np.searchsorted(step * (tt - tt[0]), min_rest))
     if rest_n < 3 or rest_n >= js.size - 2:
         return None
-    v_rest = float(np.median(np.abs(v[:rest_n])))
+    v_rest = median(np.abs(v[:rest_n]))
     jp = rest_n + int(np.argmax(v[rest_n:]))
     v_peak = float(v[jp])
     if not v_peak > 5.0 * v_rest + 1e-12 or abs(g[jp] - g[0]) < max(0.01 * reach, 2.0 * noise):
@@ -285,7 +286,7 @@ def refine_onset(t: np.ndarray, X: np.ndarray, direction: np.ndarray, t_est: flo
         return None
     if float(np.ptp(g[rest])) <= 1e-9 * max(1.0, float(np.max(np.abs(g[rest])))):
         return None
-    g0 = float(np.median(g[rest]))
+    g0 = median(g[rest])
     clear_px = min(max(clear * noise, 1.0), max(0.1 * reach, 1.0))
     away = np.nonzero((u > 0) & (g - g0 > clear_px))[0]
     if away.size == 0:
@@ -294,7 +295,7 @@ def refine_onset(t: np.ndarray, X: np.ndarray, direction: np.ndarray, t_est: flo
     if int(np.sum(sel & (u > 0))) < 2:
         return None
     uu, gg = u[sel], g[sel] - g0
-    dt = float(np.median(np.abs(np.diff(tt))))
+    dt = median(np.abs(np.diff(tt)))
     cand = np.arange(-search, search + 1e-12, max(dt / 10.0, 1e-4))
     # gg = c + a B for each candidate onset, B = max(uu - t0, 0)^power: closed-form least squares per row
     B = np.maximum(uu[None, :] - cand[:, None], 0.0) ** power  # (candidates, samples)
@@ -381,7 +382,7 @@ def rest_edge(
     if rest_n >= js.size:
         return None
     # where it rests: the first few samples (a slow start moves the median of a longer stretch)
-    base = np.median(X[js[: min(rest_n, 5)]], axis=0)
+    base = median_columns(X[js[: min(rest_n, 5)]])
     g = (X[js] - base) @ direction
     lo = max(2.0 * noise, 0.5)  # pixels: sub-pixel motion is a rest for any pointing device
     hi = max(0.05 * reach, 3.0 * lo)
@@ -398,7 +399,7 @@ def rest_edge(
     # window, is no rest)
     sp = np.linalg.norm(np.diff(X[js], axis=0), axis=1) / np.maximum(np.abs(np.diff(t[js])), 1e-12)
     if (strict and not shivers and sp.size > rest_n
-            and float(np.median(sp[:rest_n])) > 0.1 * float(np.percentile(sp, 90))):
+            and median(sp[:rest_n]) > 0.1 * percentile(sp, 90)):
         return None
     # a rest seen without noise (its samples agree to a few sigmas of the sampling noise, from second
     # differences, far below the shake floor): the pen is still from the rest to where it stopped, and that
@@ -472,8 +473,8 @@ def power_law_coordinate(points: np.ndarray, step: float, size: float) -> np.nda
     return np.concatenate([[0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) * step)])
 
 
-def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, pts: np.ndarray, s_stop: float, s_other: float,
-                  size: float, t_other: float, noise: float = 0.0) -> float | None:
+def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, py: np.ndarray, s_stop: float,
+                  s_other: float, size: float, t_other: float, noise: float = 0.0) -> float | None:
     """When the pen's movement along the path between a stop and a key stops there (or starts from there).
 
     A minimum-jerk movement starts and ends with zero velocity and
@@ -494,8 +495,9 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, pts: np.ndarray,
         The take's sample times, seconds.
     X : ndarray, shape (n, 2)
         Its positions on the path's screen, pixels.
-    au, pts : ndarray, shapes (m,), (m, 2)
-        The path's distinct arc positions (increasing), pixels, and their points.
+    au, px, py : ndarray, shape (m,)
+        The path's distinct arc positions (increasing), pixels, and their
+        screen x and y (:meth:`retime.paths.MotionPath.distinct_arc`).
     s_stop : float
         Arc position of the stop, pixels.
     s_other : float
@@ -527,11 +529,11 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, pts: np.ndarray,
     a, b = min(s_stop, s_other), max(s_stop, s_other)
     lo, hi = max(a - 20.0 * h, float(au[0])), min(b + 20.0 * h, float(au[-1]))
     sg = np.linspace(lo, hi, max(int(np.ceil((hi - lo) / h)) + 1, 3))
-    pg = np.column_stack([np.interp(sg, au, pts[:, 0]), np.interp(sg, au, pts[:, 1])])
+    pg = np.column_stack([np.interp(sg, au, px), np.interp(sg, au, py)])
     ug = power_law_coordinate(pg, float(sg[1] - sg[0]), size)
     u_stop = float(np.interp(s_stop, sg, ug))
     inside = sg < s_stop if arrive else sg > s_stop
-    p_stop = [[np.interp(s_stop, au, pts[:, 0]), np.interp(s_stop, au, pts[:, 1])]]
+    p_stop = [[np.interp(s_stop, au, px), np.interp(s_stop, au, py)]]
     if arrive:
         sg, ug, pg = np.append(sg[inside], s_stop), np.append(ug[inside], u_stop), np.vstack([pg[inside], p_stop])
     else:
