@@ -460,11 +460,14 @@ def power_law_coordinate(points: np.ndarray, step: float, size: float) -> np.nda
     ndarray, shape (m,)
         ``u`` from the first point, pixels of straight-line equivalent.
     """
-    from scipy.ndimage import gaussian_filter1d
+    from retime.smooth import gaussian_rows
 
     if points.shape[0] < 3:
         return np.arange(points.shape[0], dtype=np.float64) * step
-    sm = gaussian_filter1d(points, 2.0, axis=0, mode="nearest")
+    sm = gaussian_rows(np.ascontiguousarray(points, dtype=np.float64), 2.0)
+    kernels = compiled(_build_stop_kernels)
+    if kernels is not None and sm.shape[1] == 2:
+        return kernels.power_law(sm, float(step), float(size))
     d1 = np.gradient(sm, step, axis=0)
     tang = d1 / np.maximum(np.linalg.norm(d1, axis=1, keepdims=True), 1e-300)
     kappa = np.minimum(np.linalg.norm(np.gradient(tang, step, axis=0), axis=1), 0.5 / step)

@@ -130,3 +130,43 @@ def project(P, pg, sg, stride):  # pragma: no cover - compiled
                 bd = d
         out[i] = bs
     return out
+
+
+@njit_cached
+def power_law(sm, step, size):  # pragma: no cover - compiled
+    # retime.stops.power_law_coordinate after its smoothing: np.gradient's differences (central inside, one
+    # sided at the ends), unit tangents, their gradient's norm capped at 1 / (2 step), the weights and the
+    # trapezoid sums, the same expressions in the same order
+    n = sm.shape[0]
+    d1 = np.empty((n, 2))
+    for c in range(2):
+        d1[0, c] = (sm[1, c] - sm[0, c]) / step
+        d1[n - 1, c] = (sm[n - 1, c] - sm[n - 2, c]) / step
+        for i in range(1, n - 1):
+            d1[i, c] = (sm[i + 1, c] - sm[i - 1, c]) / (2.0 * step)
+    tang = np.empty((n, 2))
+    for i in range(n):
+        nr = np.sqrt(d1[i, 0] * d1[i, 0] + d1[i, 1] * d1[i, 1])
+        nr = max(nr, 1e-300)
+        tang[i, 0] = d1[i, 0] / nr
+        tang[i, 1] = d1[i, 1] / nr
+    alpha = 1.0 / max(size, 1e-300)
+    cap = 0.5 / step
+    w = np.empty(n)
+    for i in range(n):
+        if i == 0:
+            gx, gy = (tang[1, 0] - tang[0, 0]) / step, (tang[1, 1] - tang[0, 1]) / step
+        elif i == n - 1:
+            gx, gy = (tang[n - 1, 0] - tang[n - 2, 0]) / step, (tang[n - 1, 1] - tang[n - 2, 1]) / step
+        else:
+            gx = (tang[i + 1, 0] - tang[i - 1, 0]) / (2.0 * step)
+            gy = (tang[i + 1, 1] - tang[i - 1, 1]) / (2.0 * step)
+        kappa = min(np.sqrt(gx * gx + gy * gy), cap)
+        w[i] = ((kappa + alpha) / alpha) ** (1.0 / 3.0)
+    u = np.empty(n)
+    u[0] = 0.0
+    acc = 0.0
+    for i in range(1, n):
+        acc += 0.5 * (w[i] + w[i - 1]) * step
+        u[i] = acc
+    return u

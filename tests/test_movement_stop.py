@@ -105,3 +105,11 @@ def test_the_compiled_kernels_give_the_numpy_paths_results():
     with without_numba():
         e2 = movement_stop(tt, X, au, px, py, 400.0, 200.0, 400.0, 0.5)
     assert e1 is not None and e1 == pytest.approx(e2, abs=1e-9)
+    # the power law's coordinate: to rounding (numpy's vectorised power may round the last bit otherwise)
+    for n in (3, 5, 417):
+        s = np.cumsum(rng.uniform(0.1, 1.0, n))
+        pts = np.column_stack([s, 20.0 * np.sin(s / 30.0) + rng.normal(0, 0.3, n)])
+        u1 = power_law_coordinate(pts, 0.5, 800.0)
+        with without_numba():
+            u2 = power_law_coordinate(pts, 0.5, 800.0)
+        assert np.allclose(u1, u2, rtol=1e-13, atol=0)
