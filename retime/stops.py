@@ -562,7 +562,7 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
     D = np.abs(u_stop - np.interp(s_p, sg, ug))
     wins = []
     for frac in (0.75, 0.8, 0.85, 0.9, 0.95):
-        w = _window(tt, P, D, way, frac * seg, noise)
+        w = _window(tt, P, D, way, frac * seg, noise, np.asarray(p_stop[0], dtype=np.float64))
         if w == "still":
             return None
         if w is not None:
@@ -577,14 +577,15 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
     return t1 if arrive else -t1
 
 
-def _window(tt: np.ndarray, P: np.ndarray, D: np.ndarray, way: np.ndarray, reach: float,
-            noise: float) -> tuple[int, int] | str | None:
+def _window(tt: np.ndarray, P: np.ndarray, D: np.ndarray, way: np.ndarray, reach: float, noise: float,
+            p_stop: np.ndarray) -> tuple[int, int] | str | None:
     """The samples ``[k0, k1)`` (arrival order) that :func:`movement_stop` fits over ``reach`` pixels of arc.
 
     From the last sample further than ``reach`` from the stop, to a quarter of the movement (at least
     0.12 s) past where the pen first comes closest to the point (a hand that rests a little beside it
     later, or drifts back along a curve, is no longer the movement).  ``"still"`` for a pen seen still
-    there without noise; None for too few samples.
+    there without noise; None for too few samples, or a pen that moves on more than four shakes (at least
+    1.5 px) from the point ``p_stop`` (shape (2,)) meanwhile.
     """
     out = np.nonzero(way > reach)[0]
     k0 = int(out[-1]) + 1 if out.size else 0
@@ -594,6 +595,10 @@ def _window(tt: np.ndarray, P: np.ndarray, D: np.ndarray, way: np.ndarray, reach
     t_close = float(tt[kc])
     k1 = int(np.searchsorted(tt, t_close + max(0.12, 0.25 * (t_close - float(tt[k0]))), side="right"))
     rest = P[kc:k1]
+    # a pen that runs on past the point (a take drawn beyond the path's end) does not rest there: no stop
+    # of a minimum-jerk movement to fit (the crossing of the point times it, :func:`retime.anchors._edge`)
+    if rest.shape[0] and float(np.max(np.sum((rest - p_stop) ** 2, axis=1))) > max(4.0 * noise, 1.5) ** 2:
+        return None
     if rest.shape[0] >= 7:
         eps = difference_noise(rest, 2)
         if eps < 0.1 * max(2.0 * noise, 0.5) and float(np.max(np.linalg.norm(rest - rest[-1], axis=1))) <= 4.0 * eps:

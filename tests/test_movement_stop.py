@@ -113,3 +113,14 @@ def test_the_compiled_kernels_give_the_numpy_paths_results():
         with without_numba():
             u2 = power_law_coordinate(pts, 0.5, 800.0)
         assert np.allclose(u1, u2, rtol=1e-13, atol=0)
+
+
+def test_a_take_drawn_on_past_the_ends_is_not_fitted_as_stopping_there():
+    # bench_correspondence_accuracy's overshoot: the take runs on 5-8 % of the path's length past both ends
+    # at speed; its samples project onto the ends, which looks like a rest, but the pen never stops there
+    # (fitting a stop put the first and last keys up to 3.4 % of the take off, the suite's p90 0.23 -> 0.34)
+    from benchmarks.bench_correspondence_accuracy import key_errors, make_case
+
+    for shape, cond in (("zigzag", "all"), ("wave", "overshoot"), ("bounce", "overshoot")):
+        e = key_errors(make_case(shape, cond, 0), "auto")
+        assert max(e[0], e[-1]) <= 0.5, (shape, cond, e[0], e[-1])
