@@ -327,6 +327,8 @@ def _edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: f
             return float(up[0])
     if by_speed:  # (the start: a pen may land beside the point and glide onto it before it rests)
         e = onset_by_speed(timing.t, X, d, j_rest, j_move, reach, noise, slide=0.3)
+        if e is None:
+            e = rest_edge(timing.t, X, d, j_rest, j_move, reach, noise)
     else:
         e = rest_edge(timing.t, X, d, j_rest, j_move, reach, noise, strict=strict)
         # a hand that creeps while it rests shows no still stretch; its speed still shows the onset

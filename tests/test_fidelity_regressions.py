@@ -330,3 +330,12 @@ def test_a_start_and_a_hold_are_left_where_the_movement_begins():
     err, case = _errors(_by_name("mid-hold"), "careful", 1)
     q = int(np.nonzero(np.asarray(case.take.key_kind) == "leave")[0][0])
     assert abs(err[q]) <= 0.25, err[q]
+
+
+def test_a_pen_that_lands_beside_the_start_and_waits_still_shows_when_it_leaves():
+    # bounce-400keys, sloppy, seed 3 (one of the seeds the bench does not run): a 0.52 s lag after a 3 px
+    # glide onto the start; the speed shows no onset and the whole first movement no clean rest, so the
+    # distance from the rest reads it (was: none found, the start at the take's first sample, -12.4 frames)
+    err, case = _errors(_by_name("bounce-400keys"), "sloppy", 3)
+    assert case.take.lag > 0.4
+    assert abs(err[0]) <= 1.0, err[0]
