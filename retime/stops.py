@@ -526,6 +526,20 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
     seg = abs(s_stop - s_other)
     if not seg >= 0.02 * size or X is None:
         return None
+    # the samples on the stop's side of the key, in the order of an arrival (a departure reversed in time)
+    if arrive:
+        j0 = int(np.searchsorted(t, t_other))
+        tt, P = t[j0:], X[j0:]
+    else:
+        j1 = int(np.searchsorted(t, t_other, side="right"))
+        tt, P = -t[:j1][::-1], X[:j1][::-1]
+    if tt.shape[0] < 12:
+        return None
+    # a take that does not rest at the stop (it ends, or begins, as the pen gets there) shows no stop to fit
+    p0 = np.array([np.interp(s_stop, au, px), np.interp(s_stop, au, py)])
+    near = np.nonzero(np.sum((P - p0) ** 2, axis=1) <= max(4.0 * noise, 1.5) ** 2)[0]
+    if near.size == 0 or tt[-1] - tt[near[0]] < 0.05:
+        return None
     h = size / 2000.0
     # the power-law coordinate on a grid running a little past both ends where the path goes on (its
     # smoothing would otherwise bend the curvature at the stop), then cut at the stop
@@ -541,15 +555,6 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
         sg, ug, pg = np.append(sg[inside], s_stop), np.append(ug[inside], u_stop), np.vstack([pg[inside], p_stop])
     else:
         sg, ug, pg = np.append(s_stop, sg[inside]), np.append(u_stop, ug[inside]), np.vstack([p_stop, pg[inside]])
-    # the samples on the stop's side of the key, in the order of an arrival (a departure reversed in time)
-    if arrive:
-        j0 = int(np.searchsorted(t, t_other))
-        tt, P = t[j0:], X[j0:]
-    else:
-        j1 = int(np.searchsorted(t, t_other, side="right"))
-        tt, P = -t[:j1][::-1], X[:j1][::-1]
-    if tt.shape[0] < 12:
-        return None
     s_p = _project(P, pg, sg)
     way = np.abs(s_stop - s_p)
     # the fit over the last 75, 80, ... 95 % of the way, and the median of what they give: where the way
@@ -560,8 +565,20 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
     if stride > 1:
         tt, P, s_p, way = tt[::stride], P[::stride], s_p[::stride], way[::stride]
     D = np.abs(u_stop - np.interp(s_p, sg, ug))
+    u_way = abs(u_stop - float(np.interp(s_other, sg, ug)))
+    fracs = (0.75, 0.8, 0.85, 0.9, 0.95)
+    kernels = compiled(_build_stop_kernels)
+    if kernels is not None and P.shape[1] == 2:
+        still, found = kernels.stop_fit(np.ascontiguousarray(tt, dtype=np.float64),
+                                        np.ascontiguousarray(P, dtype=np.float64), D,
+                                        np.ascontiguousarray(way, dtype=np.float64), float(seg), float(noise),
+                                        np.asarray(p_stop[0], dtype=np.float64), u_way, np.asarray(fracs))
+        if still or found.shape[0] < 3:
+            return None
+        t1 = float(np.median(found))
+        return t1 if arrive else -t1
     wins = []
-    for frac in (0.75, 0.8, 0.85, 0.9, 0.95):
+    for frac in fracs:
         w = _window(tt, P, D, way, frac * seg, noise, np.asarray(p_stop[0], dtype=np.float64))
         if w == "still":
             return None
@@ -569,7 +586,6 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
             wins.append(w)
     if len(wins) < 3:
         return None
-    u_way = abs(u_stop - float(np.interp(s_other, sg, ug)))
     ests = _fit_windows(tt, D, wins, u_way)
     if len(ests) < 3:
         return None

@@ -170,3 +170,128 @@ def power_law(sm, step, size):  # pragma: no cover - compiled
         acc += 0.5 * (w[i] + w[i - 1]) * step
         u[i] = acc
     return u
+
+
+@njit_cached
+def _fits_one(ts, Ds, k0, k1, ends):  # pragma: no cover - compiled
+    # tail_fits over one window's ends (the same per-end arithmetic as tail_fits)
+    e = ends.shape[0]
+    K0 = np.full(e, k0, dtype=np.int64)
+    K1 = np.full(e, k1, dtype=np.int64)
+    span = np.full(e, ts[k1 - 1] - ts[k0])
+    return tail_fits(ts, Ds, K0, K1, span, ends)
+
+
+@njit_cached
+def _arange(start, stop, step):  # pragma: no cover - compiled
+    # np.arange(start, stop, step) for floats: its length and its values (start + i * delta, delta as numpy
+    # takes it, the second value less the first)
+    n = int(np.ceil((stop - start) / step))
+    if n <= 0:
+        return np.empty(0)
+    out = np.empty(n)
+    out[0] = start
+    if n > 1:
+        delta = (start + step) - start
+        for i in range(1, n):
+            out[i] = start + i * delta
+    return out
+
+
+@njit_cached
+def stop_fit(tt, P, D, way, seg, noise, p0, u_way, fracs):  # pragma: no cover - compiled
+    # retime.stops.movement_stop's windows (_window) and fits (_fit_windows) in one pass: the same tests in
+    # the same order.  Returns (status, estimates): status 1 for a pen seen still (no stop to fit), else 0.
+    n = tt.shape[0]
+    run_lim = max(4.0 * noise, 1.5) ** 2
+    still_lim = 0.1 * max(2.0 * noise, 0.5)
+    wk0 = np.empty(fracs.shape[0], dtype=np.int64)
+    wk1 = np.empty(fracs.shape[0], dtype=np.int64)
+    nw = 0
+    for w in range(fracs.shape[0]):
+        reach = fracs[w] * seg
+        k0 = 0
+        for j in range(n - 1, -1, -1):
+            if way[j] > reach:
+                k0 = j + 1
+                break
+        if n - k0 < 8:
+            continue
+        kc = k0
+        for j in range(k0 + 1, n):
+            if D[j] < D[kc]:
+                kc = j
+        t_close = tt[kc]
+        lim_t = t_close + max(0.12, 0.25 * (t_close - tt[k0]))
+        k1 = n
+        for j in range(n):
+            if tt[j] > lim_t:
+                k1 = j
+                break
+        runs = False
+        for j in range(kc, k1):
+            dx = P[j, 0] - p0[0]
+            dy = P[j, 1] - p0[1]
+            if dx * dx + dy * dy > run_lim:
+                runs = True
+        if k1 > kc and runs:
+            continue
+        if k1 - kc >= 7:
+            m = k1 - kc - 2
+            dd = np.empty(2 * m)
+            for j in range(m):
+                for c in range(2):
+                    dd[2 * j + c] = abs(P[kc + j + 2, c] - 2.0 * P[kc + j + 1, c] + P[kc + j, c])
+            eps = 4.0 * np.median(dd) / (0.6745 * np.sqrt(6.0))
+            if eps < still_lim:
+                far = 0.0
+                for j in range(kc, k1):
+                    dx = P[j, 0] - P[k1 - 1, 0]
+                    dy = P[j, 1] - P[k1 - 1, 1]
+                    far = max(far, np.sqrt(dx * dx + dy * dy))
+                if far <= 4.0 * eps:
+                    return 1, np.empty(0)
+        if k1 - k0 < 8 or tt[k1 - 1] - tt[k0] < 0.05:
+            continue
+        wk0[nw] = k0
+        wk1[nw] = k1
+        nw += 1
+    ests = np.empty(nw)
+    ne = 0
+    if nw < 3:
+        return 0, ests[:0]
+    for w in range(nw):
+        k0, k1 = wk0[w], wk1[w]
+        g = _arange(tt[k0] + 0.01, tt[k1 - 1] - 0.01, 0.01)
+        if g.shape[0] < 3:
+            continue
+        sse, _ = _fits_one(tt, D, k0, k1, g)
+        k = 0
+        for i in range(1, g.shape[0]):
+            if sse[i] < sse[k]:
+                k = i
+        good = k < g.shape[0] - 1
+        f = _arange(g[max(k - 1, 0)], g[min(k + 1, g.shape[0] - 1)] + 1e-12, 0.001)
+        sse_f, coef = _fits_one(tt, D, k0, k1, f)
+        kf = 0
+        for i in range(1, f.shape[0]):
+            if sse_f[i] < sse_f[kf]:
+                kf = i
+        if not good:
+            continue
+        t1 = f[kf]
+        span = tt[k1 - 1] - tt[k0]
+        stop = max(t1 - tt[k0], 1e-9) / span
+        step = stop / 63.0
+        prev = 0.0
+        worst = np.inf
+        for i in range(64):
+            x = i * step if i < 63 else stop
+            v = coef[kf, 0] * x ** 3 + coef[kf, 1] * x ** 4 + coef[kf, 2] * x ** 5
+            if i > 0:
+                worst = min(worst, v - prev)
+            prev = v
+        if worst >= -0.02 * u_way:
+            ests[ne] = t1
+            ne += 1
+    return 0, ests[:ne]

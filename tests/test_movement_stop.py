@@ -105,6 +105,27 @@ def test_the_compiled_kernels_give_the_numpy_paths_results():
     with without_numba():
         e2 = movement_stop(tt, X, au, px, py, 400.0, 200.0, 400.0, 0.5)
     assert e1 is not None and e1 == pytest.approx(e2, abs=1e-9)
+    # the windows and fits in one kernel against _window and _fit_windows: arrivals, departures, a pen seen
+    # still, one that runs on past the point
+    cases = []
+    for noise in (0.2, 0.6, 1.5):
+        Xn = np.column_stack([100.0 + s, 300.0 + 0.0 * s]) + rng.normal(0, noise, (tt.size, 2))
+        cases.append((tt, Xn, 400.0, 200.0, 0.5, noise))
+        s2 = 250.0 * _quintic((tt - 0.3) / 0.7)
+        Xd = np.column_stack([100.0 + s2, 300.0 + 0.0 * s2]) + rng.normal(0, noise, (tt.size, 2))
+        cases.append((tt, Xd, 0.0, 250.0, 1.0, noise))
+    Xs = np.column_stack([100.0 + s, 300.0 + 0.0 * s])
+    cases.append((tt, Xs, 400.0, 200.0, 0.5, 0.5))
+    s3 = 300.0 * tt
+    cases.append((tt, np.column_stack([100.0 + s3, 300.0 + 0.0 * s3]), 400.0, 200.0, 0.67, 0.3))
+    got = []
+    for t_, X_, a_, b_, to_, nz in cases:
+        e_k = movement_stop(t_, X_, au, px, py, a_, b_, 400.0, to_, noise=nz)
+        with without_numba():
+            e_p = movement_stop(t_, X_, au, px, py, a_, b_, 400.0, to_, noise=nz)
+        assert (e_k is None) == (e_p is None) and (e_k is None or e_k == pytest.approx(e_p, abs=1e-9)), (e_k, e_p)
+        got.append(e_k is not None)
+    assert sum(got) >= 4 and not all(got)  # (both outcomes are exercised)
     # the power law's coordinate: to rounding (numpy's vectorised power may round the last bit otherwise)
     for n in (3, 5, 417):
         s = np.cumsum(rng.uniform(0.1, 1.0, n))
