@@ -517,7 +517,8 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
     -------
     float or None
         Seconds; None when the take does not show such a movement (a way
-        shorter than 2 % of the path's size, too few samples, no samples at
+        shorter than 2 % of the path's size, too few samples, the pen
+        within four shakes of the stop for less than 0.1 s, no samples at
         rest beyond the stop, or a fit that is not a steady movement), or
         when its rest is seen without noise (:func:`rest_edge` reads where
         such a pen first moves directly, exactly).
@@ -535,10 +536,11 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
         tt, P = -t[:j1][::-1], X[:j1][::-1]
     if tt.shape[0] < 12:
         return None
-    # a take that does not rest at the stop (it ends, or begins, as the pen gets there) shows no stop to fit
+    # a take that does not rest at the stop for 0.1 s (it ends, or begins, about as the pen gets there) shows
+    # no stop the fit could find (it needs rest samples beyond the stop): none, at no cost
     p0 = np.array([np.interp(s_stop, au, px), np.interp(s_stop, au, py)])
     near = np.nonzero(np.sum((P - p0) ** 2, axis=1) <= max(4.0 * noise, 1.5) ** 2)[0]
-    if near.size == 0 or tt[-1] - tt[near[0]] < 0.05:
+    if near.size == 0 or tt[-1] - tt[near[0]] < 0.1:
         return None
     h = size / 2000.0
     # the power-law coordinate on a grid running a little past both ends where the path goes on (its
