@@ -133,7 +133,7 @@ def first_compile_note(detail: str = "") -> str | None:
     """
     if not compile_pending():
         return None
-    return f"note: first run: compiling perftime's numeric kernels (once, kept on disk; up to a minute{detail})"
+    return f"note: first run: compiling perftime's numeric kernels (once, kept on disk; about a minute{detail})"
 
 
 @contextmanager
