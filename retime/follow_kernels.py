@@ -33,6 +33,7 @@ import math
 
 import numpy as np
 
+from retime.interp_kernels import last_at_or_below
 from retime.jit import fused_multiply_add, njit_cached
 
 # a key's reading, as the kernel reports it
@@ -152,15 +153,7 @@ def _interp(x, xp, fp):  # pragma: no cover - compiled
         return fp[n - 1]
     if x < xp[0]:
         return fp[0]
-    # the last sample at or below x (numpy's binary_search_with_guess, on sorted samples)
-    lo, hi = 0, n
-    while lo < hi:
-        mid = lo + ((hi - lo) >> 1)
-        if x >= xp[mid]:
-            lo = mid + 1
-        else:
-            hi = mid
-    j = lo - 1
+    j = last_at_or_below(xp, x, 0)  # (the last sample at or below x)
     if j == n - 1:
         return fp[j]
     if xp[j] == x:
