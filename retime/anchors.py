@@ -516,12 +516,12 @@ def _hold_anchors(take: _PenOnPath, opts: RetimeOptions, ends: list[Anchor], j_f
             j_rest_arrive = j1 if i1 == len(t_m) - 1 else jm
             T_leave = take.refine(float(T_p[j1]), i1, j_rest_leave, ja_move, False, i_next)
             if keys and i0 > 0:
-                e = _movement_stop(take, tb, [(k.t0, k.T0) for k in keys] + [(ends[1].t0, ends[1].T0)], False)
+                e = _movement_stop(take, tb, keys + [ends[1]], False)
                 if e is not None:
                     T_leave = e
             T_arrive = take.refine(float(T_p[j0]), i0, j_rest_arrive, jb_move, True, i_prev)
             if keys:
-                e = _movement_stop(take, ta, [(ends[0].t1, ends[0].T1)] + [(k.t1, k.T1) for k in keys], True)
+                e = _movement_stop(take, ta, [ends[0]] + keys, True)
                 if e is not None:
                     T_arrive = e
             if not T_arrive < T_leave:
@@ -543,8 +543,7 @@ def _hold_anchors(take: _PenOnPath, opts: RetimeOptions, ends: list[Anchor], j_f
             # a hand that creeps while it rests stays within no radius: when it came to rest, from its motion
             Tb = take.neighbour_T(ta, True)
             j_move = int(np.searchsorted(T_p, Tb)) if Tb is not None else (j_first + j_last) // 2
-            marks = [(ends[0].t1, ends[0].T1)] + [(k.t1, k.T1) for k in keys]
-            e = _movement_stop(take, ta, marks, True) if keys else None
+            e = _movement_stop(take, ta, [ends[0]] + keys, True) if keys else None
             if e is None:
                 e = take.edge(i0, j_last, j_move, True, i_prev)
             if e is not None and (Tb is None or e > Tb + gap) and e < ends[1].T0 - gap:
@@ -599,30 +598,30 @@ def _ends_on_pen(take: _PenOnPath, ends: list[Anchor], holds: list[Anchor], inne
     j_b = int(np.searchsorted(T_p, inner_T[k_b])) if inner_T else j_last - (j_last - j_first) // 4
     i_b = int(np.searchsorted(t_m, inner_t[k_b])) if inner_t else 3 * n_m // 4
     if not pinned[0] and not any(h.t0 == t_m[0] for h in holds):
-        marks = [(a.t0, a.T0) for a in inner if a.kind == "key"] + [(h.t0, h.T0) for h in holds]
-        e = _movement_stop(take, float(t_m[0]), marks + [(ends[1].t0, ends[1].T0)], False)
+        e = _movement_stop(take, float(t_m[0]), [a for a in inner if a.kind == "key"] + holds + [ends[1]], False)
         if e is None:
             e = take.edge(0, rest0, j_a, False, i_a, by_speed=True)
         if e is not None and e < (inner_T[0] if inner_T else ends[1].T0) - gap:
             ends[0] = Anchor(ends[0].t0, ends[0].t1, e, e, "start", "where the pen leaves the start")
     if not pinned[1] and not any(h.t1 == t_m[-1] for h in holds):
-        marks = [(ends[0].t1, ends[0].T1)] + [(h.t1, h.T1) for h in holds]
-        e = _movement_stop(take, float(t_m[-1]), marks + [(a.t1, a.T1) for a in inner if a.kind == "key"], True)
+        e = _movement_stop(take, float(t_m[-1]), [ends[0]] + holds + [a for a in inner if a.kind == "key"], True)
         if e is None:
             e = take.edge(n_m - 1, rest1, j_b, True, i_b, strict=True)
         if e is not None and e > (inner_T[-1] if inner_T else ends[0].T0) + gap:
             ends[1] = Anchor(ends[1].t0, ends[1].t1, e, e, "end", "where the pen comes to rest at the end")
 
 
-def _movement_stop(take: _PenOnPath, t_stop: float, marks: list[tuple[float, float]], arrive: bool) -> float | None:
+def _movement_stop(take: _PenOnPath, t_stop: float, marks: list[Anchor], arrive: bool) -> float | None:
     """:func:`retime.stops.movement_stop` at old time ``t_stop``: the arrival from the last mark before it, or
     the departure to the first after it.
 
-    ``marks`` are (old time, performance time) pairs, seconds: keys the pen passed, stops already timed.
+    ``marks`` are anchors already timed (keys the pen passed, the ends, holds): an arrival comes from where
+    one ends (``t1``, ``T1``), a departure goes to where one begins (``t0``, ``T0``).
     """
     from retime.stops import movement_stop
 
-    cands = [m for m in marks if (m[0] < t_stop if arrive else m[0] > t_stop)]
+    ends = [(a.t1, a.T1) if arrive else (a.t0, a.T0) for a in marks]
+    cands = [m for m in ends if (m[0] < t_stop if arrive else m[0] > t_stop)]
     if not cands or take.X is None:
         return None
     t_old, T_other = max(cands) if arrive else min(cands)

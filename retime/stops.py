@@ -488,9 +488,10 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
     samples projected onto the path, in :func:`power_law_coordinate`) over
     the last 75 to 95 % of the way from the key (five windows, the median of
     their stops), and the rest at the stop, is fitted by least squares for
-    every stop time on a 5 ms grid, then 0.5 ms about the best.  The fit rests on the whole movement, far above the shake, where
-    the few samples nearest the stop (a fraction of a pixel, under tremor
-    and a run past the point) show nothing.
+    every stop time on a 10 ms grid, then 1 ms about the best (at most
+    about 150 samples over the way).  The fit rests on the whole movement,
+    far above the shake, where the few samples nearest the stop (a fraction
+    of a pixel, under tremor and a run past the point) show nothing.
 
     Parameters
     ----------
@@ -552,11 +553,10 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
     ug = power_law_coordinate(pg, float(sg[1] - sg[0]), size)
     u_stop = float(np.interp(s_stop, sg, ug))
     inside = sg < s_stop if arrive else sg > s_stop
-    p_stop = [[np.interp(s_stop, au, px), np.interp(s_stop, au, py)]]
     if arrive:
-        sg, ug, pg = np.append(sg[inside], s_stop), np.append(ug[inside], u_stop), np.vstack([pg[inside], p_stop])
+        sg, ug, pg = np.append(sg[inside], s_stop), np.append(ug[inside], u_stop), np.vstack([pg[inside], p0])
     else:
-        sg, ug, pg = np.append(s_stop, sg[inside]), np.append(u_stop, ug[inside]), np.vstack([p_stop, pg[inside]])
+        sg, ug, pg = np.append(s_stop, sg[inside]), np.append(u_stop, ug[inside]), np.vstack([p0, pg[inside]])
     s_p = _project(P, pg, sg)
     way = np.abs(s_stop - s_p)
     # the fit over the last 75, 80, ... 95 % of the way, and the median of what they give: where the way
@@ -574,14 +574,14 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
         still, found = kernels.stop_fit(np.ascontiguousarray(tt, dtype=np.float64),
                                         np.ascontiguousarray(P, dtype=np.float64), D,
                                         np.ascontiguousarray(way, dtype=np.float64), float(seg), float(noise),
-                                        np.asarray(p_stop[0], dtype=np.float64), u_way, np.asarray(fracs))
+                                        p0, u_way, np.asarray(fracs))
         if still or found.shape[0] < 3:
             return None
         t1 = float(np.median(found))
         return t1 if arrive else -t1
     wins = []
     for frac in fracs:
-        w = _window(tt, P, D, way, frac * seg, noise, np.asarray(p_stop[0], dtype=np.float64))
+        w = _window(tt, P, D, way, frac * seg, noise, p0)
         if w == "still":
             return None
         if w is not None:
