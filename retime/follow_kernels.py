@@ -33,7 +33,7 @@ import math
 
 import numpy as np
 
-from retime.interp_kernels import last_at_or_below
+from retime.interp_kernels import first_above, last_at_or_below
 from retime.jit import fused_multiply_add, njit_cached
 
 # a key's reading, as the kernel reports it
@@ -181,14 +181,7 @@ def _searchsorted_left(a, v):  # pragma: no cover - compiled
 
 @njit_cached
 def _searchsorted_right(a, v):  # pragma: no cover - compiled
-    lo, hi = 0, a.shape[0]
-    while lo < hi:
-        mid = (lo + hi) >> 1
-        if v < a[mid]:
-            hi = mid
-        else:
-            lo = mid + 1
-    return lo
+    return first_above(a, v, 0, a.shape[0])
 
 
 @njit_cached

@@ -14,6 +14,19 @@ from retime.jit import njit_cached
 
 
 @njit_cached
+def first_above(xp, x, lo, hi):  # pragma: no cover - compiled
+    # the first index in [lo, hi) of xp (non-decreasing) whose sample is above x, hi if none (bisection; a NaN
+    # x is above everything, as numpy's searchsorted(side="right") has it)
+    while lo < hi:
+        mid = lo + ((hi - lo) >> 1)
+        if x < xp[mid]:
+            hi = mid
+        else:
+            lo = mid + 1
+    return lo
+
+
+@njit_cached
 def last_at_or_below(xp, x, j):  # pragma: no cover - compiled
     # the last sample of xp (increasing, at least two, xp[0] <= x <= xp[-1]) at or below x: a few steps on
     # from the guess j (queries mostly come in order), else bisection over what is left
@@ -26,23 +39,9 @@ def last_at_or_below(xp, x, j):  # pragma: no cover - compiled
             j += 1
             steps += 1
         if j + 1 < m and xp[j + 1] <= x:
-            lo, hi = j + 1, m
-            while lo < hi:
-                mid = lo + ((hi - lo) >> 1)
-                if x >= xp[mid]:
-                    lo = mid + 1
-                else:
-                    hi = mid
-            j = lo - 1
+            j = first_above(xp, x, j + 1, m) - 1
     else:
-        lo, hi = 0, j
-        while lo < hi:
-            mid = lo + ((hi - lo) >> 1)
-            if x >= xp[mid]:
-                lo = mid + 1
-            else:
-                hi = mid
-        j = lo - 1
+        j = first_above(xp, x, 0, j) - 1
     return j
 
 
