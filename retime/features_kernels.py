@@ -1,9 +1,8 @@
 """numba kernels of :mod:`retime.features` (its numpy paths are the reference: the same values, tested).
 
 Module-level so that numba's on-disk cache holds them and one kernel can
-call another (the turning points call the hysteresis loop, the bend angles
-``np.interp``'s search and formula in :mod:`retime.interp_kernels`)
-without either being compiled again in every process; imported only when
+call another (the turning points call the hysteresis loop) without either
+being compiled again in every process; imported only when
 numba is available (:func:`retime.jit.compiled`).
 """
 
@@ -11,7 +10,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from retime.interp_kernels import interp_cols
 from retime.jit import njit_cached
 
 
@@ -100,20 +98,82 @@ def turning(v, u):  # pragma: no cover - compiled
 @njit_cached
 def bend_cos(s, p, su, px, py, theta_d, thr):  # pragma: no cover - compiled
     # bend_angles' numpy path, sample by sample: the chords to np.interp's points theta_d of arc before and
-    # after (interp_cols), their row_norms, the mask, and the cosine (a0 b0 + a1 b1, the sum np.einsum forms
-    # for two components) over the product of the lengths
+    # after (numpy's search and formula, as retime.interp), their row_norms, the mask, and the cosine
+    # (a0 b0 + a1 b1, the sum np.einsum forms for two components) over the product of the lengths.
+    # (np.interp's search and formula are written out here, as in retime.interp's kernel and
+    # follow_kernels._interp: one search shared by all three, a kernel each called, made this one 250 ->
+    # 380 us on 5,000 points and retime.interp's 160 -> 230 us, and numba's disk cache does not notice a
+    # change in a kernel another module's kernel calls)
     n = s.shape[0]
-    F = np.empty((2, su.shape[0]))
-    F[0] = px
-    F[1] = py
-    A = interp_cols(s - theta_d, su, F)
-    B = interp_cols(s + theta_d, su, F)
+    m = su.shape[0]
     cos = np.zeros(n)
     ok = np.zeros(n, np.bool_)
+    A = np.empty((2, n))
+    B = np.empty((2, n))
+    for side in range(2):
+        j = 0
+        for i in range(n):
+            x = s[i] - theta_d if side == 0 else s[i] + theta_d
+            if m == 1:
+                vx, vy = px[0], py[0]
+            elif x != x:
+                vx, vy = x, x
+            elif x > su[m - 1]:
+                vx, vy = px[m - 1], py[m - 1]
+            elif x < su[0]:
+                vx, vy = px[0], py[0]
+            else:
+                if j > m - 1:
+                    j = m - 1
+                if su[j] <= x:
+                    steps = 0
+                    while j + 1 < m and su[j + 1] <= x and steps < 8:
+                        j += 1
+                        steps += 1
+                    if j + 1 < m and su[j + 1] <= x:
+                        lo, hi = j + 1, m
+                        while lo < hi:
+                            mid = lo + ((hi - lo) >> 1)
+                            if x >= su[mid]:
+                                lo = mid + 1
+                            else:
+                                hi = mid
+                        j = lo - 1
+                else:
+                    lo, hi = 0, j
+                    while lo < hi:
+                        mid = lo + ((hi - lo) >> 1)
+                        if x >= su[mid]:
+                            lo = mid + 1
+                        else:
+                            hi = mid
+                    j = lo - 1
+                if j == m - 1 or su[j] == x:
+                    vx, vy = px[j], py[j]
+                else:
+                    dx = su[j + 1] - su[j]
+                    sx = (px[j + 1] - px[j]) / dx
+                    rx = sx * (x - su[j]) + px[j]
+                    if rx != rx:
+                        rx = sx * (x - su[j + 1]) + px[j + 1]
+                        if rx != rx and px[j] == px[j + 1]:
+                            rx = px[j]
+                    sy = (py[j + 1] - py[j]) / dx
+                    ry = sy * (x - su[j]) + py[j]
+                    if ry != ry:
+                        ry = sy * (x - su[j + 1]) + py[j + 1]
+                        if ry != ry and py[j] == py[j + 1]:
+                            ry = py[j]
+                    vx, vy = rx, ry
+            if side == 0:
+                A[0, i] = vx - p[i, 0]
+                A[1, i] = vy - p[i, 1]
+            else:
+                B[0, i] = vx - p[i, 0]
+                B[1, i] = vy - p[i, 1]
     last = s[n - 1]
     for i in range(n):
-        a0, a1 = A[i, 0] - p[i, 0], A[i, 1] - p[i, 1]
-        b0, b1 = B[i, 0] - p[i, 0], B[i, 1] - p[i, 1]
+        a0, a1, b0, b1 = A[0, i], A[1, i], B[0, i], B[1, i]
         sa = a0 * a0
         sa += a1 * a1
         sb = b0 * b0

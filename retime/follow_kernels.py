@@ -33,7 +33,6 @@ import math
 
 import numpy as np
 
-from retime.interp_kernels import first_above, last_at_or_below
 from retime.jit import fused_multiply_add, njit_cached
 
 # a key's reading, as the kernel reports it
@@ -153,7 +152,15 @@ def _interp(x, xp, fp):  # pragma: no cover - compiled
         return fp[n - 1]
     if x < xp[0]:
         return fp[0]
-    j = last_at_or_below(xp, x, 0)  # (the last sample at or below x)
+    # the last sample at or below x (numpy's binary_search_with_guess, on sorted samples)
+    lo, hi = 0, n
+    while lo < hi:
+        mid = lo + ((hi - lo) >> 1)
+        if x >= xp[mid]:
+            lo = mid + 1
+        else:
+            hi = mid
+    j = lo - 1
     if j == n - 1:
         return fp[j]
     if xp[j] == x:
@@ -181,7 +188,14 @@ def _searchsorted_left(a, v):  # pragma: no cover - compiled
 
 @njit_cached
 def _searchsorted_right(a, v):  # pragma: no cover - compiled
-    return first_above(a, v, 0, a.shape[0])
+    lo, hi = 0, a.shape[0]
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if v < a[mid]:
+            hi = mid
+        else:
+            lo = mid + 1
+    return lo
 
 
 @njit_cached
