@@ -171,6 +171,24 @@ def _dense_corners(motion: MotionPath, key_idx: np.ndarray, s_key: np.ndarray, r
     return turn, side
 
 
+def _corner_of(turn: np.ndarray, side: np.ndarray) -> np.ndarray:
+    """For each pass beside a dense corner (``side`` -1 or +1, :func:`_dense_corners`), its corner's turn.
+
+    Returns
+    -------
+    ndarray of int64, shape (k,)
+        The index of the key at which that pass's corner turns (the next turn for a pass before it, the
+        previous one for a pass after it), -1 for every other key.
+    """
+    corner = np.full(side.shape[0], -1, dtype=np.int64)
+    tq = np.nonzero(turn)[0]
+    if tq.size:
+        for s, shift in ((-1, 0), (1, -1)):
+            qs = np.nonzero(side == s)[0]
+            corner[qs] = tq[np.searchsorted(tq, qs) + shift]
+    return corner
+
+
 def _sharpest_arc(au: np.ndarray, px: np.ndarray, py: np.ndarray, s_a: float, s_b: float, wide: float) -> float:
     """Arc position, pixels, in [s_a - wide/2, s_b + wide/2] where the chords ``wide`` either side turn most.
 
@@ -524,16 +542,24 @@ def follow_keys(
     cos_turn = float(np.cos(np.deg2rad(turn_angle)))
     dense_turn, dense_side = _dense_corners(motion, key_idx, s_key, reach, reach_rel * size,
                                             min(cos_turn, float(np.cos(np.deg2rad(corner_angle)))))
+    corner = _corner_of(dense_turn, dense_side)
     if level is None:
         level = jitter_level(timing.t, aligned if raw is None else raw, size)
     T, dist, kinds, todo = np.empty(k), np.empty(k), [PASS] * k, range(k)
     kernels = compiled(importlib.import_module, "retime.follow_kernels")  # (None without numba)
     if kernels is not None:  # every key in one compiled call, the loop's own arithmetic; a key it leaves is read below
-        T, dist, kinds, todo = kernels.read_keys(
-            motion.screen, motion.arc, aligned, aligned if raw is None else raw, T_all, arc_t, key_idx, j_lo, j_hi,
-            t_in, t_out, sig, sig_ext, s_key, s_ext, s_motion, s_timing, cos_turn, level, size, turn_near_rel,
-            dense_turn, dense_side)
-    for q in todo:
+        f = lambda v: np.ascontiguousarray(v, dtype=np.float64)  # noqa: E731
+        al = f(aligned)
+        T, dist, turn, status = kernels.follow_loop(
+            np.ascontiguousarray(key_idx), np.ascontiguousarray(j_lo, dtype=np.int64), np.ascontiguousarray(j_hi, dtype=np.int64), f(t_in),
+            f(t_out), f(motion.screen), f(motion.arc), al, al if raw is None else f(raw), f(T_all), f(arc_t), f(sig),
+            f(sig_ext), f(s_key), f(s_ext), f(s_motion), f(s_timing), cos_turn, float(level), float(size),
+            float(turn_near_rel), dense_turn, dense_side, corner)
+        kinds, todo = [TURN if t else PASS for t in turn], [int(q) for q in np.nonzero(status)[0]]
+    # a dense corner's turn first: the passes beside it are read on its side of the take
+    left = set(todo)
+    for q in sorted(todo, key=lambda q: not dense_turn[q]):
+        left.discard(q)
         a, b = int(j_lo[q]), int(j_hi[q])
         if b - a < 2:
             a, b = max(0, a - 1), min(n - 1, b + 1)
@@ -593,6 +619,13 @@ def follow_keys(
             kinds[q] = PASS
             d = _unit(ti + to) if (moving_in or moving_out) else np.zeros(2)
             cr = crossings((X - P) @ d, tt, 0.0, True) if np.any(d) else np.zeros(0)
+            if cr.size > 1 and dense_side[q] != 0:
+                # beside a dense corner: only crossings on this key's side of the corner's turn (when it has one)
+                r = int(corner[q])
+                if r >= 0 and r not in left:
+                    side_ok = dense_side[q] * (cr - T[r]) >= 0
+                    if np.any(side_ok):
+                        cr = cr[side_ok]
             if cr.size:
                 if cr.size > 1:
                     # several crossings: the pen dwelt or shivered at the key, or the window reaches another

@@ -595,12 +595,14 @@ def _peak_time(tt, g, level, size, brief):  # pragma: no cover - compiled
 @njit_cached
 def follow_loop(key_idx, j_lo, j_hi, t_in, t_out, screen, marc, aligned, raw, T_all, arc_t, sig, sig_ext,
                 s_key, s_ext, s_motion, s_timing, cos_turn, level, size, turn_near_rel, dense_turn,
-                dense_side):  # pragma: no cover
+                dense_side, corner):  # pragma: no cover
     """Every key's time and distance, as the loop of :func:`retime.follow.follow_keys` reads them.
 
     Arrays as that function names them (``raw`` is ``aligned`` when the take
     has no raw positions), all float64 and C-contiguous but the int64
-    ``key_idx``, ``j_lo``, ``j_hi``.
+    ``key_idx``, ``j_lo``, ``j_hi`` and ``corner`` (the dense corner's turn
+    that a pass beside it belongs to, -1 elsewhere: :func:`retime.follow._corner_of`),
+    the bool ``dense_turn`` and the int8 ``dense_side``.
 
     Returns
     -------
@@ -619,7 +621,8 @@ def follow_loop(key_idx, j_lo, j_hi, t_in, t_out, screen, marc, aligned, raw, T_
     status = np.zeros(k, np.int8)
     P = np.empty(2)
     d = np.empty(2)
-    for q in range(k):
+    # a dense corner's turn first: the passes beside it are read on its side of the take
+    for q in np.argsort(~dense_turn, kind="mergesort"):
         a, b = j_lo[q], j_hi[q]
         if b - a < 2:
             a, b = max(0, a - 1), min(n - 1, b + 1)
@@ -720,6 +723,18 @@ def follow_loop(key_idx, j_lo, j_hi, t_in, t_out, screen, marc, aligned, raw, T_
                         f = ga / (ga - gb)
                         cr[nc] = tt[i] + f * (tt[i + 1] - tt[i])
                         nc += 1
+            if nc > 1 and corner[q] >= 0 and status[corner[q]] == OK:
+                # beside a dense corner: only the crossings on this key's side of its turn (if there are any)
+                kept = 0
+                for i in range(nc):
+                    kept += dense_side[q] * (cr[i] - T[corner[q]]) >= 0
+                if kept > 0:
+                    kept = 0
+                    for i in range(nc):
+                        if dense_side[q] * (cr[i] - T[corner[q]]) >= 0:
+                            cr[kept] = cr[i]
+                            kept += 1
+                    nc = kept
             if nc > 0:
                 c0, c1 = 0, nc - 1  # the crossings kept: cr[c0], cr[c1] (or one, at c0 == c1)
                 if nc > 1:
@@ -771,28 +786,3 @@ def follow_loop(key_idx, j_lo, j_hi, t_in, t_out, screen, marc, aligned, raw, T_
         dist[q] = math.sqrt(_dot2(u, v, u, v))
     return T, dist, turn, status
 
-
-def read_keys(screen, marc, aligned, raw, T_all, arc_t, key_idx, j_lo, j_hi, t_in, t_out, sig, sig_ext, s_key,
-              s_ext, s_motion, s_timing, cos_turn, level, size, turn_near_rel, dense_turn, dense_side):
-    """:func:`follow_loop` on follow_keys' own arrays (any layout: made C-contiguous float64, indices int64).
-
-    Returns
-    -------
-    T, dist : ndarray, shape (k,)
-        As :func:`follow_loop`.
-    kinds : list of str
-        ``"pass"`` or ``"turn"`` per key.
-    todo : list of int
-        The keys left to the numpy path.
-    """
-    from retime.follow import PASS, TURN
-
-    f = lambda v: np.ascontiguousarray(v, dtype=np.float64)  # noqa: E731
-    i = lambda v: np.ascontiguousarray(v, dtype=np.int64)  # noqa: E731
-    al = f(aligned)
-    T, dist, turn, status = follow_loop(
-        i(key_idx), i(j_lo), i(j_hi), f(t_in), f(t_out), f(screen), f(marc), al, al if raw is aligned else f(raw),
-        f(T_all), f(arc_t), f(sig), f(sig_ext), f(s_key), f(s_ext), f(s_motion), f(s_timing), float(cos_turn),
-        float(level), float(size), float(turn_near_rel), np.ascontiguousarray(dense_turn, dtype=np.bool_),
-        np.ascontiguousarray(dense_side, dtype=np.int8))
-    return T, dist, [TURN if t else PASS for t in turn], [int(q) for q in np.nonzero(status)[0]]

@@ -284,6 +284,17 @@ def test_keys_beside_a_dense_corner_are_passed_on_the_way_in_and_out(preset):
     assert np.max(np.abs(err[q])) <= (0.5 if preset == "careful" else 1.0), err[q]
 
 
+def test_a_pass_beside_a_dense_corner_is_read_on_its_side_of_the_turn():
+    # a loose hand lingers 0.6 s within a few pixels of a reversal over baked keys, and the coarse map runs
+    # 0.35 s late there: the key three before the turn is crossed again on the way out, nearer where the map
+    # expects it.  Read on its own side of the corner's turn, it keeps the way in (was: +13.9 frames, and the
+    # running maximum carried it to the five keys after, +2 to +12.6)
+    err, case = _errors(_by_name("baked-1000keys"), "sloppy", 5)
+    kinds = np.asarray(case.take.key_kind)
+    assert kinds[573] == "turn" and set(kinds[566:573]) == {"pass"}
+    assert np.max(np.abs(err[560:581])) <= 1.0, err[560:581]
+
+
 def test_a_path_that_curls_into_its_end_still_shows_where_the_pen_arrives():
     # a way into the end shorter than a loose hand's fit range (six shakes, 10 px), the pen coming in across
     # the path's last direction: rest_edge reads the arrival up to most of how far along it the pen gets
