@@ -427,6 +427,9 @@ def parse_omniglot(text: str) -> list[list[list[float]]]:
 def sample_omniglot(zips: dict[str, bytes], per_zip: int = SAMPLE_PER_ZIP, seed: int = SAMPLE_SEED) -> tuple[list[dict], dict]:
     """The fixture's sample: ``per_zip`` qualifying strokes drawn from each zip with one seeded generator.
 
+    Zips in sorted order; from each, ``per_zip`` of its qualifying strokes not drawn before, without
+    replacement.
+
     Returns the records (zip order, then file order) and counts of strokes seen and skipped, per reason.
     """
     rng = np.random.default_rng(seed)
@@ -453,8 +456,13 @@ def sample_omniglot(zips: dict[str, bytes], per_zip: int = SAMPLE_PER_ZIP, seed:
                     continue
                 pool.append({"zip": zname.rsplit("/", 1)[-1], "source": source, "stroke": i, "xyt": xyt})
         counts[f"qualifying in {zname.rsplit('/', 1)[-1]}"] = len(pool)
-        pick = np.sort(rng.choice(len(pool), size=min(per_zip, len(pool)), replace=False))
-        records += [pool[int(k)] for k in pick]
+        # the two small splits share alphabets (Greek and Latin, the same files): a stroke drawn from one
+        # zip is not drawn again from the other
+        taken = {(r["source"], r["stroke"]) for r in records}
+        fresh = [r for r in pool if (r["source"], r["stroke"]) not in taken]
+        counts[f"also drawn from an earlier zip, in {zname.rsplit('/', 1)[-1]}"] = len(pool) - len(fresh)
+        pick = np.sort(rng.choice(len(fresh), size=min(per_zip, len(fresh)), replace=False))
+        records += [fresh[int(k)] for k in pick]
     return records, counts
 
 
