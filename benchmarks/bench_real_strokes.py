@@ -32,6 +32,17 @@ method and key kind (start, pass, corner, end; ``inner`` = pass + corner),
 failures and seconds per stroke; the default method's worst strokes; and,
 as information (no target), the default method against DTW on inner keys.
 Progress goes to stderr.
+
+Reading the figures: every key point is one of the take's own samples, so
+the DTW baseline, which times a key by the samples matched to its point,
+is close to exact at passes (median 0).  A mouse sends nothing while it is
+still: after mousedown many Omniglot writers hesitate (up to 2.6 s) before
+the first move event, and the truth puts the start one interval before
+that event, which a method reading only the take's first sample misses
+(the start column).  Two Omniglot strokes report the end point again at
+mouseup, up to 0.3 s after arriving; the truth is the arrival.  The second
+PenPartner stroke is a slow, jittery hover: 58 of its 67 keys are
+"corners" of the sensor's noise.
 """
 
 from __future__ import annotations
@@ -120,7 +131,7 @@ def _parser() -> argparse.ArgumentParser:
     from retime.correspondence import METHODS
 
     ap = argparse.ArgumentParser(
-        prog="bench_real_strokes.py", description=__doc__.split("\n")[0],
+        prog="bench_real_strokes.py", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="Strokes: 200 Omniglot mouse strokes (tests/fixtures/strokes, MIT) and 2 PenPartner hover strokes "
                "(tests/fixtures/tablets/captures, ODbL). How a stroke becomes a case: benchmarks/real_strokes.py. "
                "Errors are frames @24 fps, median/p90/worst of |new - truth|.")
