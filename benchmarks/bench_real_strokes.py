@@ -63,7 +63,7 @@ from benchmarks.bench_fidelity import BASELINE, _cell, _stats, dtw_key_times  # 
 from benchmarks.fidelity_scenes import FPS  # noqa: E402
 from benchmarks.real_strokes import SETS, RealCase, Stroke, all_strokes, make_case  # noqa: E402
 
-COLUMNS = ("start", "pass", "corner", "end", "inner", "all")
+COLUMNS = ("start", "pass", "corner", "end", "inner", "revisited", "all")
 QUICK_EVERY = 5  #: --quick keeps every 5th Omniglot stroke (and both pen strokes)
 WORST_SHOWN = 8
 
@@ -106,9 +106,12 @@ def run_method(case: RealCase, method: str) -> Outcome:
 def _mask(case: RealCase, column: str) -> np.ndarray:
     if column == "all":
         return np.ones(case.kinds.shape[0], dtype=bool)
+    if column == "revisited":
+        return case.revisited.copy()
+    once = ~case.revisited
     if column == "inner":
-        return (case.kinds == "pass") | (case.kinds == "corner")
-    return case.kinds == column
+        return ((case.kinds == "pass") | (case.kinds == "corner")) & once
+    return (case.kinds == column) & once
 
 
 def _errors(outcomes: list[Outcome], column: str = "all") -> np.ndarray:
@@ -205,7 +208,7 @@ def main(argv: list[str] | None = None) -> int:
     for set_ in present + (["all"] if len(present) > 1 else []):
         cs = [c for c in cases if set_ == "all" or c.set == set_]
         nk = {col: int(sum(_mask(c, col).sum() for c in cs)) for col in COLUMNS}
-        print(f"[{set_}] {len(cs)} strokes; keys: " + ", ".join(f"{nk[c]} {c}" for c in COLUMNS[:4]))
+        print(f"[{set_}] {len(cs)} strokes; keys: " + ", ".join(f"{nk[c]} {c}" for c in COLUMNS[:4] + ("revisited",)))
         print(f"{'method':<10}" + "".join(f"{c:>{w}}" for c in COLUMNS) + f"{'failed':>8}{'s/stroke':>9}")
         for m in methods:
             os_ = sel(m, None if set_ == "all" else set_)

@@ -47,10 +47,18 @@ How a stroke (samples ``x, y, t``, t in seconds) becomes a case
    degrees, one per run of such points: the sharpest), plus both ends; a key
    fewer than 2 points after the previous one is dropped (never the last:
    then the one before it goes).
-5. **Truth** (seconds from the take's first sample): the first key at
-   ``leave_0`` (the pen leaves the start), the last at ``tf_{m-1}`` (it
-   arrives at the end), any other at ``0.5 (tf_j + leave_j)`` (the pen
-   passed there, or the middle of its dwell there).
+5. **Truth** (seconds from the take's first sample), from the pen's *visit*
+   to the key's point: the run of samples around the key's first report
+   that stay within ``r`` of the point, ``r`` the device's quantum (the
+   stroke's least non-zero step, times 1.01), so a pen that runs one pixel
+   past a turn, pauses and comes back is one visit.  The first key at the
+   visit's leaving (its last sample's ``max(t_i, t_{i+1} - delta)``: the pen
+   leaves the start), the last key at the visit's first sample (it arrives
+   at the end), any other at the middle of its first sample and its leaving
+   (the pen passed there, or the middle of its dwell there).  A key whose
+   point the pen visits again after going more than ``3 r`` away is
+   *revisited*: its truth is ambiguous (which visit did the performer
+   mean?), and the benchmark reports such keys apart.
 6. **Scene.**  One node whose translation is
    ``Curve.from_keys(old, (P[keys], 0), Interp.BEZIER)`` with old key times
    0.3 s apart (a novice's arbitrary timing), seen by
@@ -264,6 +272,58 @@ def choose_keys(P: np.ndarray) -> tuple[np.ndarray, list[str]]:
     return np.asarray(keys, dtype=np.int64), [kind[j] for j in keys]
 
 
+def quantum(xy: np.ndarray) -> float:
+    """The device's position step: the stroke's least non-zero step between samples (same unit as ``xy``)."""
+    steps = np.linalg.norm(np.diff(np.asarray(xy, np.float64), axis=0), axis=1)
+    nz = steps[steps > 0]
+    return float(nz.min()) if nz.size else 0.0
+
+
+def visit_truth(t: np.ndarray, xy: np.ndarray, samples: np.ndarray, delta: float,
+                r: float) -> tuple[np.ndarray, np.ndarray]:
+    """Step 5: each key's truth from the pen's visit to its point, and whether the point is visited again.
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        Sample times, s.
+    xy : ndarray, shape (n, 2)
+        Positions.
+    samples : ndarray of int, shape (k,)
+        Each key's first report (a sample index), increasing; the first key is the start, the last the end.
+    delta : float
+        The usual interval between samples, s (:func:`sample_interval`).
+    r : float
+        Radius of a visit, position units (the device's quantum, slightly enlarged).
+
+    Returns
+    -------
+    truth : ndarray, shape (k,)
+        Seconds, same origin as ``t``.
+    revisited : ndarray of bool, shape (k,)
+    """
+    t = np.asarray(t, np.float64)
+    xy = np.asarray(xy, np.float64)
+    n = t.shape[0]
+    leave = np.concatenate([np.maximum(t[:-1], t[1:] - delta), t[-1:]])
+    k = len(samples)
+    truth, again = np.empty(k), np.zeros(k, dtype=bool)
+    for q, i0 in enumerate(np.asarray(samples).tolist()):
+        d = np.linalg.norm(xy - xy[i0], axis=1)
+        a = i0
+        while a > 0 and d[a - 1] <= r:
+            a -= 1
+        b = i0
+        while b < n - 1 and d[b + 1] <= r:
+            b += 1
+        truth[q] = leave[b] if q == 0 else t[a] if q == k - 1 else 0.5 * (t[a] + leave[b])
+        far = d > 3.0 * r
+        before, after = np.nonzero(far[:a])[0], np.nonzero(far[b + 1:])[0]
+        again[q] = bool((before.size and np.any(d[: before[-1]] <= r))
+                        or (after.size and np.any(d[b + 1 + after[0]:] <= r)))
+    return truth, again
+
+
 def key_truth(tf: np.ndarray, leave: np.ndarray, keys: np.ndarray) -> np.ndarray:
     """Step 5: when the pen was at each key, s (same origin as ``tf``)."""
     keys = np.asarray(keys)
@@ -306,6 +366,8 @@ class RealCase:
     truth : ndarray, shape (k,)
         When the pen was at each key, s from the take's first sample.
     take : RealTake
+    revisited : ndarray of bool, shape (k,)
+        Keys whose point the pen visits again later (or visited earlier): an ambiguous truth.
     """
 
     stroke: Stroke
@@ -318,6 +380,7 @@ class RealCase:
     kinds: np.ndarray
     truth: np.ndarray
     take: RealTake
+    revisited: np.ndarray
 
     @property
     def set(self) -> str:
@@ -337,9 +400,10 @@ def make_case(stroke: Stroke) -> RealCase:
     """Steps 2-6 for a cleaned, qualifying stroke."""
     t, xy = stroke.t, stroke.xy
     P, tf, tl = merge_points(t, xy)
-    leave = leave_times(tf, tl, sample_interval(t))
     keys, kinds = choose_keys(P)
-    truth = key_truth(tf, leave, keys) - t[0]
+    first = np.concatenate([[0], np.nonzero(np.any(xy[1:] != xy[:-1], axis=1))[0] + 1])  # each point's first report
+    truth, revisited = visit_truth(t, xy, first[keys], sample_interval(t), 1.01 * quantum(xy))
+    truth = truth - t[0]
     old = OLD_SPACING * np.arange(keys.shape[0])
     scene, anim, target = _one_node("Pen", Curve.from_keys(old, _xyz(P[keys]), Interp.BEZIER))
     key_times, knot_ok = warp_knots(scene, anim, target)
@@ -353,7 +417,7 @@ def make_case(stroke: Stroke) -> RealCase:
         raise RuntimeError(f"{stroke.name}: key times are not samples of the motion path")
     take = RealTake(t.copy(), motion.view.project(_xyz(xy)))
     return RealCase(stroke, scene, anim, target, motion, knots, keys[knot_ok],
-                    np.asarray(kinds, dtype=object)[knot_ok], truth[knot_ok], take)
+                    np.asarray(kinds, dtype=object)[knot_ok], truth[knot_ok], take, revisited[knot_ok])
 
 
 # --------------------------------------------------------------------------- sources
