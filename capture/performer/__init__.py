@@ -69,6 +69,7 @@ performer's parameters, the presets, the take), :mod:`capture.performer.path`
 
 from capture.performer.params import (
     CAREFUL,
+    MOUSE,
     ONSET_FRACTION,
     PRESETS,
     SLOPPY,
@@ -86,6 +87,7 @@ __all__ = [
     "PerformedTake",
     "PerformerError",
     "CAREFUL",
+    "MOUSE",
     "SLOPPY",
     "PRESETS",
     "preset",

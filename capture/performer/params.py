@@ -98,6 +98,11 @@ class PerformerParams:
     quantum : float
         Position resolution of the device, path units (0 = exact; 1 = the
         whole pixels a mouse reports).
+    event_driven : bool
+        The device reports only when its (rounded) position changes, as a
+        mouse does: a still pen leaves no samples until it moves again
+        (the first and the last sample, the press and the release, are
+        kept).  False: a sample every interval, as a tablet streams.
     """
 
     lag: float = 0.15
@@ -127,6 +132,7 @@ class PerformerParams:
     landing: float = 0.5
     end_overshoot: float = 0.5
     quantum: float = 0.0
+    event_driven: bool = False
 
     def __post_init__(self) -> None:
         for name in ("lag", "end_rest", "tempo_drift", "dwell", "overshoot", "hook", "hook_time",
@@ -144,6 +150,8 @@ class PerformerParams:
         lo, hi = self.tremor_band
         if not 0 < lo <= hi:
             raise PerformerError(f"PerformerParams.tremor_band={self.tremor_band!r}: expected (low, high) Hz, 0 < low <= high")
+        if not isinstance(self.event_driven, (bool, np.bool_)):
+            raise PerformerError(f"PerformerParams.event_driven={self.event_driven!r}: expected True or False")
         if self.time_jitter >= 0.5:
             raise PerformerError(f"PerformerParams.time_jitter={self.time_jitter!r}: expected < 0.5 (a fraction of the interval)")
 
@@ -175,11 +183,16 @@ SLOPPY = PerformerParams(
     end_overshoot=3.0,
 )
 
-PRESETS: dict[str, PerformerParams] = {"careful": CAREFUL, "sloppy": SLOPPY}
+#: a careful hand on a mouse: whole pixels, reported only when they change, at a USB mouse's 125 Hz (the sim
+#: device and the benchmarks pass the rate); no tremor and no landing glide (a mouse on a desk stays where it
+#: is put until the hand moves it)
+MOUSE = PerformerParams(tremor=0.0, landing=0.0, quantum=1.0, event_driven=True)
+
+PRESETS: dict[str, PerformerParams] = {"careful": CAREFUL, "sloppy": SLOPPY, "mouse": MOUSE}
 
 
 def preset(name: str) -> PerformerParams:
-    """The preset called ``name`` (``"careful"`` or ``"sloppy"``).
+    """The preset called ``name`` (``"careful"``, ``"sloppy"`` or ``"mouse"``).
 
     Raises
     ------
@@ -193,13 +206,14 @@ def preset(name: str) -> PerformerParams:
 
 
 def noiseless(params: PerformerParams) -> PerformerParams:
-    """``params`` without tremor, wobble, hooks, overshoot, landing offset, quantisation or sample-time jitter.
+    """``params`` without tremor, wobble, hooks, overshoot, landing offset, quantisation (and its event-driven
+    reports) or sample-time jitter.
 
     Timing (lag, drift, dwells, hesitations, power law, minimum jerk) is
     kept: a jitter-free take of the same performer.
     """
     return replace(params, tremor=0.0, wobble=0.0, overshoot=0.0, hook=0.0, time_jitter=0.0, quantum=0.0,
-                   landing=0.0, end_overshoot=0.0)
+                   event_driven=False, landing=0.0, end_overshoot=0.0)
 
 
 @dataclass

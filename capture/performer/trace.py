@@ -351,6 +351,11 @@ def perform(
         xy[m] += (params.end_overshoot * 0.5 * (1 + np.cos(np.pi * z)))[:, None] * d_end
     if params.quantum > 0:
         xy = np.round(xy / params.quantum) * params.quantum
+    if params.event_driven and xy.shape[0] > 2:
+        # a report only where the position changed (and the press and the release)
+        keep = np.concatenate([[True], np.any(xy[1:] != xy[:-1], axis=1)])
+        keep[-1] = True
+        tt, xy, clean, s_s = tt[keep], xy[keep], clean[keep], s_s[keep]
 
     return PerformedTake(
         t=tt + origin,

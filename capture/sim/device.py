@@ -25,7 +25,7 @@ device maps device time onto host time with a
 :class:`~capture.clock.ClockMapping`, as a real driver with a device clock
 does.  :attr:`SimDevice.truth` keeps the true times for tests.
 
-With ``performer=careful`` or ``performer=sloppy`` the path is traced once
+With ``performer=careful``, ``sloppy`` or ``mouse`` the path is traced once
 by the human performer model (:mod:`capture.performer`): a reaction lag at
 the start, the two-thirds power law, minimum-jerk starts and stops, dwells
 and hooks at cusps and reversals, tempo drift, hesitations, tremor and a
@@ -35,7 +35,9 @@ comes first (the take outlasts ``period`` by its lag, dwells and rest: give
 ``duration=0`` for all of it, e.g. ``sim:path?performer=careful&duration=0``
 in the studio).  ``profile`` and ``jitter`` are the performer's then (its own
 sample-time jitter); ``noise``, dropouts, pen lifts and ``devclock`` apply as
-usual.  :attr:`SimDevice.performed` holds the
+usual.  ``mouse`` is a careful hand on a mouse: whole path units (pixels for
+the built-in shapes), a sample only when they change, so a still pen sends
+nothing.  :attr:`SimDevice.performed` holds the
 :class:`~capture.performer.PerformedTake` with its truth.
 
 Pacing: ``realtime=1`` releases samples when the host clock passes their
@@ -76,7 +78,7 @@ SHAPES: dict[str, tuple[bool, int]] = {
 
 PROFILES = ("constant", "ease", "random")
 PENS = ("down", "hover", "updown")
-PERFORMERS = ("off", "careful", "sloppy")
+PERFORMERS = ("off", "careful", "sloppy", "mouse")
 
 
 def shape_points(shape: str, n: int = 2049) -> np.ndarray:
@@ -208,7 +210,7 @@ class SimDevice(Device):
         Option("latency", "float", 0.002, "devclock: mean arrival delay beyond a 1 ms floor (s)", minimum=0.0),
         Option("stalls", "float", 0.0, "devclock: fraction of samples delayed 20-80 ms", minimum=0.0, maximum=1.0),
         Option("performer", "choice", "off",
-               "trace the path once as a person would (capture.performer): off, careful or sloppy",
+               "trace the path once as a person would (capture.performer): off, careful, sloppy or mouse",
                choices=PERFORMERS),
     )
 
