@@ -16,7 +16,9 @@ performer model (:mod:`capture.performer`, presets ``careful`` and
 smooth new timing, and each method of :data:`retime.correspondence.METHODS`
 retimes the scene to the take through :func:`retime.retime.retime_animation`.
 Turnaround scenes are also performed without tremor, wobble, hooks or
-sample jitter (``careful-jitterfree``).
+sample jitter (``careful-jitterfree``).  The ``mouse`` preset is a careful
+hand on a mouse: whole pixels, reported (at 125 Hz) only when they change,
+so a still pen leaves no samples at all.
 
 Error of key ``i`` (a free knot of the warp), in frames @24 fps::
 
@@ -68,7 +70,7 @@ from benchmarks.fidelity_scenes import CLASSES, FPS, Case, all_scenes, make_take
 from capture.performer import ONSET_FRACTION  # noqa: E402
 
 BASELINE = "dtw"
-PRESETS = ("careful", "sloppy")
+PRESETS = ("careful", "sloppy", "mouse")
 DTW_SPACING = 0.5  #: px between the baseline's motion-path points (at most DTW_MAX_ROWS of them)
 DTW_MAX_ROWS = 12000
 QUICK_SCENES = ("bounce.gltf", "pendulum.gltf", "turn-cubicspline", "turn-shuttle", "ease-final-hold",
@@ -435,6 +437,10 @@ def main(argv: list[str] | None = None) -> int:
     rows.append(("careful worst (frames)", careful[2], "<= 0.5", careful[2] <= 0.5))
     rows.append(("sloppy median (frames)", sloppy[0], "<= 0.5", sloppy[0] <= 0.5))
     rows.append(("sloppy worst (frames)", sloppy[2], "<= 2", sloppy[2] <= 2.0))
+    mouse = _stats(cat(sel(default, "mouse")))
+    if sel(default, "mouse"):
+        rows.append(("  (mouse, event-driven: median, frames)", mouse[0], "info", True))
+        rows.append(("  (mouse, event-driven: worst, frames)", mouse[2], "info", True))
     b = np.abs(cat(sel(default, "careful", "bounce400")))
     if b.size:
         rows.append(("400-key bounce mean (frames, careful)", float(b.mean()), "<= 0.25", b.mean() <= 0.25))

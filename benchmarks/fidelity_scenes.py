@@ -365,15 +365,24 @@ def random_warp(old: np.ndarray, rng: np.random.Generator, strength: float = 0.3
     return new / new[-1] * span * rng.uniform(0.8, 1.25)
 
 
+#: sample rate of each preset's device, Hz (a tablet's 200 Hz unless listed): the ``mouse`` preset is a USB mouse
+PRESET_RATES = {"mouse": 125.0}
+
+
 def performer_params(name: str) -> PerformerParams:
-    """``careful``, ``sloppy`` or ``careful-jitterfree`` (careful without tremor, wobble, hooks or jitter)."""
+    """``careful``, ``sloppy``, ``mouse`` or ``careful-jitterfree`` (careful without tremor, wobble, hooks or jitter)."""
     if name == "careful-jitterfree":
         return noiseless(preset("careful"))
     return preset(name)
 
 
-def make_take(fs: FidelityScene, preset_name: str, seed: int, rate: float = 200.0) -> Case:
-    """Perform ``fs`` with a preset: deterministic in (scene name, preset, seed)."""
+def make_take(fs: FidelityScene, preset_name: str, seed: int, rate: float | None = None) -> Case:
+    """Perform ``fs`` with a preset: deterministic in (scene name, preset, seed).
+
+    ``rate`` is the device's sample rate, Hz (default: the preset's, :data:`PRESET_RATES`, else 200).
+    """
+    if rate is None:
+        rate = PRESET_RATES.get(preset_name, 200.0)
     key_times, knot_ok = warp_knots(fs.scene, fs.animation, fs.target)
     knots = key_times[knot_ok]
     n = int(max(4000, 40 * knots.shape[0]))
@@ -390,6 +399,6 @@ def make_take(fs: FidelityScene, preset_name: str, seed: int, rate: float = 200.
     return Case(fs, preset_name, seed, motion, knots, desired, take)
 
 
-__all__ = ["FidelityScene", "Case", "CLASSES", "FPS", "W", "H", "all_scenes", "make_take", "random_warp",
+__all__ = ["FidelityScene", "Case", "CLASSES", "FPS", "W", "H", "PRESET_RATES", "all_scenes", "make_take", "random_warp",
            "performer_params", "bundled_scenes", "turnaround_scenes", "hold_scenes", "bounce400_scene",
            "baked1000_scene", "pendulum_scenes", "loop_scenes", "letter_scenes"]

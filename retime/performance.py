@@ -267,6 +267,72 @@ class Performance:
         return factory
 
 
+#: A pause longer than this (s) and than ``STILL_GAP_INTERVALS`` of the take's intervals between samples, across
+#: which the pen moved no more than ``STILL_GAP_STEPS`` of its usual steps, is read as a still pen
+STILL_GAP = 0.1
+STILL_GAP_INTERVALS = 5.0
+STILL_GAP_STEPS = 3.0
+
+
+def fill_still_gaps(t: np.ndarray, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+    """A take with the pauses of an event-driven device filled in: the pen held still, then moved.
+
+    A mouse (and a Blender or browser pointer) reports only when it moves:
+    a pen held still for half a second leaves no samples at all, and the
+    next report is a step of a pixel or two.  Read as it stands, the take
+    creeps across the gap at a fraction of a pixel per second, so the
+    moment the pen set off (a start, a pause at a key) is lost over the
+    whole gap.  Where samples are more than :data:`STILL_GAP` seconds (and
+    :data:`STILL_GAP_INTERVALS` typical intervals) apart and the pen moved
+    no more than :data:`STILL_GAP_STEPS` typical steps across the gap, the
+    gap gets samples at the earlier position every typical interval, up to
+    one interval before the next report: still, then a step, as the pen
+    did.  A gap the pen crossed with a longer jump (a tablet's pen lifted
+    out of range and brought back elsewhere) is left as it is, and so is
+    a device that reports continuously (it has no such gaps).
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        Sample times, seconds, non-decreasing.
+    xy : ndarray, shape (n, 2)
+        Positions, any unit.
+
+    Returns
+    -------
+    t, xy : ndarray, shapes (m,) and (m, 2)
+        The take with the gaps filled (the input arrays themselves when none is).
+    filled : int
+        How many gaps were filled.
+    """
+    t = np.asarray(t, dtype=np.float64)
+    xy = np.asarray(xy, dtype=np.float64)
+    if t.shape[0] < 3:
+        return t, xy, 0
+    dt = np.diff(t)
+    step = np.sqrt(np.sum(np.diff(xy, axis=0) ** 2, axis=1))
+    moving = (dt > 0) & (step > 0)
+    if not np.any(moving):
+        return t, xy, 0
+    typ_dt, typ_step = float(np.median(dt[dt > 0])), float(np.median(step[moving]))
+    gaps = np.nonzero((dt > max(STILL_GAP, STILL_GAP_INTERVALS * typ_dt)) & (step <= STILL_GAP_STEPS * typ_step))[0]
+    if gaps.size == 0 or not typ_dt > 0:
+        return t, xy, 0
+    ts, xs, at = [], [], 0
+    for g in gaps.tolist():
+        ts.append(t[at : g + 1])
+        xs.append(xy[at : g + 1])
+        k = int((t[g + 1] - t[g]) // typ_dt)
+        add = t[g + 1] - typ_dt * np.arange(max(k - 1, 1), 0, -1, dtype=np.float64)
+        add = add[add > t[g]]
+        ts.append(add)
+        xs.append(np.repeat(xy[g : g + 1], add.shape[0], axis=0))
+        at = g + 1
+    ts.append(t[at:])
+    xs.append(xy[at:])
+    return np.concatenate(ts), np.concatenate(xs), int(gaps.size)
+
+
 @dataclass(frozen=True)
 class TakePath:
     """What :func:`timing_path` made of a performance.
@@ -327,8 +393,14 @@ def timing_path(performance: Performance, motion: MotionPath, take3d: str = "aut
     mode = t3.resolve_mode(take3d, performance.z)
     name = performance.name
     if mode == "ignore":
-        timing = TimingPath.from_arrays(performance.t, performance.xy, smoothing, name)
+        t, xy = np.asarray(performance.t, dtype=np.float64), np.asarray(performance.xy, dtype=np.float64)
         notes = []
+        if t.ndim == 1 and xy.shape == (t.shape[0], 2) and np.all(np.isfinite(t)) and np.all(np.diff(t) >= 0):
+            t, xy, filled = fill_still_gaps(t, xy)
+            if filled:
+                notes.append(f"{filled} pause(s) without samples read as the pen held still "
+                             "(a mouse reports only when it moves)")
+        timing = TimingPath.from_arrays(t, xy, smoothing, name)
         if performance.z is not None and t3.depth_fraction(performance.z) > 0:
             notes.append("take3d: ignore — the take's depth left out; x, y used as a sketch in pixels")
         return TakePath(timing, motion, mode, tuple(notes))
@@ -340,4 +412,4 @@ def timing_path(performance: Performance, motion: MotionPath, take3d: str = "aut
     return TakePath(timing, anchor_motion, mode, tuple(notes))
 
 
-__all__ = ["SMOOTHING", "PerformedAgainst", "Performance", "TakePath", "timing_path"]
+__all__ = ["SMOOTHING", "PerformedAgainst", "Performance", "TakePath", "fill_still_gaps", "timing_path"]

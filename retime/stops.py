@@ -59,6 +59,10 @@ def _still_until(t: np.ndarray, X: np.ndarray, js: np.ndarray, rest_n: int, floo
     m = int(moved[0]) if moved.size else js.size
     if not least <= m < js.size:
         return None
+    if dist[m] > 0.1 * floor:
+        # the first step is a jump, not a movement's first fraction of a pixel: a device that rounds (a mouse's
+        # whole pixels) showed nothing until the pen had moved half a pixel, so this is no exact reading
+        return None
     f = (eps - dist[m - 1]) / (dist[m] - dist[m - 1])
     return float(t[js[m - 1]] + f * (t[js[m]] - t[js[m - 1]]))
 
@@ -619,7 +623,11 @@ def _window(tt: np.ndarray, P: np.ndarray, D: np.ndarray, way: np.ndarray, reach
         return None
     if rest.shape[0] >= 7:
         eps = difference_noise(rest, 2)
-        if eps < 0.1 * max(2.0 * noise, 0.5) and float(np.max(np.linalg.norm(rest - rest[-1], axis=1))) <= 4.0 * eps:
+        lim = 0.1 * max(2.0 * noise, 0.5)
+        # (and it came to rest by a fraction of a pixel: a step of a rounding device's whole pixel into the rest
+        # hides the end of the movement, which the fit then shows)
+        step_in = float(np.linalg.norm(P[kc] - P[kc - 1])) if kc > 0 else 0.0
+        if eps < lim and float(np.max(np.linalg.norm(rest - rest[-1], axis=1))) <= 4.0 * eps and step_in <= lim:
             return "still"  # (a pen seen still, without noise: read directly)
     if k1 - k0 < 8 or tt[k1 - 1] - tt[k0] < 0.05:
         return None

@@ -249,7 +249,12 @@ def stop_fit(tt, P, D, way, seg, noise, p0, u_way, fracs):  # pragma: no cover -
                     dx = P[j, 0] - P[k1 - 1, 0]
                     dy = P[j, 1] - P[k1 - 1, 1]
                     far = max(far, np.sqrt(dx * dx + dy * dy))
-                if far <= 4.0 * eps:
+                step_in = 0.0
+                if kc > 0:
+                    dx = P[kc, 0] - P[kc - 1, 0]
+                    dy = P[kc, 1] - P[kc - 1, 1]
+                    step_in = np.sqrt(dx * dx + dy * dy)
+                if far <= 4.0 * eps and step_in <= still_lim:
                     return 1, np.empty(0)
         if k1 - k0 < 8 or tt[k1 - 1] - tt[k0] < 0.05:
             continue

@@ -295,6 +295,22 @@ def test_a_pass_beside_a_dense_corner_is_read_on_its_side_of_the_turn():
     assert np.max(np.abs(err[560:581])) <= 1.0, err[560:581]
 
 
+@pytest.mark.parametrize("name", ["letter-brace", "ease-final-hold", "two-keys.json", "bounce.gltf"])
+def test_a_mouse_that_reports_only_when_it_moves_still_shows_its_stops(name):
+    # a careful hand on a mouse (whole pixels, reported only when they change): a pen held still sends nothing,
+    # so the rest after the end, a hold and the reaction lag are gaps.  Read as a still pen, then a step (was:
+    # the pen crept across each gap, the end 6 frames late on every scene with a rest after it, a hold's
+    # arrival 3.7)
+    fs = _by_name(name)
+    for seed in (0, 1):
+        err, case = _errors(fs, "mouse", seed)
+        kinds = np.asarray(case.take.key_kind)
+        stops = np.isin(kinds, ["start", "end", "arrive", "leave"])
+        assert stops.any()
+        assert np.max(np.abs(err[stops])) <= 1.0, (seed, kinds[stops], err[stops])
+        assert np.median(np.abs(err)) <= 0.25, (seed, err)
+
+
 def test_a_path_that_curls_into_its_end_still_shows_where_the_pen_arrives():
     # a way into the end shorter than a loose hand's fit range (six shakes, 10 px), the pen coming in across
     # the path's last direction: rest_edge reads the arrival up to most of how far along it the pen gets
