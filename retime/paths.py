@@ -154,7 +154,13 @@ def sample_times(scene: Scene, animation: Animation, target: Target, n: int = 40
     t0, t1 = float(keys[0]), float(keys[-1])
     if not t1 > t0:
         raise RetimeError("the target's keys all sit at one time; nothing to retime")
-    return np.unique(np.concatenate([np.linspace(t0, t1, n), keys]))
+    grid = np.linspace(t0, t1, n)
+    # a grid time within rounding of a key time is that key's (two samples a femtosecond apart, at one point,
+    # would read as a hold of the target)
+    j = np.clip(np.searchsorted(keys, grid), 1, keys.shape[0] - 1) if keys.shape[0] > 1 else np.zeros(n, dtype=np.int64)
+    near = np.minimum(np.abs(grid - keys[j]), np.abs(grid - keys[np.maximum(j - 1, 0)]))
+    grid = grid[near > 1e-9 * (t1 - t0)]
+    return np.unique(np.concatenate([grid, keys]))
 
 
 def motion_path(
