@@ -470,6 +470,7 @@ def follow_keys(
     turn_near_rel: float = 0.002,
     window_rel: float = 0.06,
     corner_angle: float = 100.0,
+    order_slack: float = 0.05,
 ) -> KeyTimes:
     """Performance time of each key: when the pen passed (or turned at) the key's point.
 
@@ -509,6 +510,10 @@ def follow_keys(
         whose directions over that reach turn by more than this (and
         ``turn_angle``) make one corner, turned at its sharpest key
         (:func:`_dense_corners`); the others are passes.
+    order_slack : float
+        Seconds: a reading that breaks the keys' order by more than this
+        (:func:`out_of_order`: it is another pass of the key's line) gets
+        confidence 0, and the arc-length mapping times the key instead.
     turn_near_rel : float
         A turn key whose path, within half the way to its neighbours, runs
         on past the key's point (in the direction of the turn) by more than
@@ -648,6 +653,61 @@ def follow_keys(
                 T[q] = tt[int(np.argmin(dd))]
         xi = np.array([np.interp(T[q], tt, X[:, c]) for c in range(X.shape[1])])  # (the window holds T)
         dist[q] = float(np.linalg.norm(xi - P))
-    T = np.maximum.accumulate(T)
     conf = 1.0 / (1.0 + (dist / (0.05 * size)) ** 2)
+    # the order along the take decides: a reading that breaks the order of the keys around it by more than
+    # ``order_slack`` (another pass of its line, further along the take) is left to the arc-length mapping
+    # between its neighbours, instead of carrying every key after it up to it through the running maximum
+    conf[out_of_order(T, order_slack)] = 0.0
+    T = np.maximum.accumulate(T)
     return KeyTimes(T, conf, kinds, dist)
+
+
+def out_of_order(T: np.ndarray, slack: float) -> np.ndarray:
+    """Readings that break the keys' order by more than ``slack`` (seconds), shape (k,) bool.
+
+    A key outside the longest non-decreasing run (:func:`in_order`) whose
+    reading lies more than ``slack`` after the next key of the run, or
+    before the previous one.  ``T`` has shape (k,), seconds.
+    """
+    keep = in_order(T)
+    out = np.zeros(T.shape[0], dtype=bool)
+    if keep.all():
+        return out
+    kept = np.nonzero(keep)[0]
+    for q in np.nonzero(~keep)[0].tolist():
+        j = int(np.searchsorted(kept, q))
+        late = T[q] - T[kept[j]] if j < kept.shape[0] else 0.0
+        early = T[kept[j - 1]] - T[q] if j > 0 else 0.0
+        out[q] = max(late, early) > slack
+    return out
+
+
+def in_order(T: np.ndarray) -> np.ndarray:
+    """The readings of a longest non-decreasing run of keys (not necessarily adjacent), shape (k,) bool.
+
+    Of several such runs, the one the patience method finds (each key kept
+    in the run that ends earliest where it can).  ``T`` (shape (k,)) in any unit.
+    """
+    import bisect
+
+    k = T.shape[0]
+    keep = np.zeros(k, dtype=bool)
+    if k == 0:
+        return keep
+    tails: list[float] = []  # the least last value of a run of each length
+    tail_at: list[int] = []
+    prev = np.full(k, -1, dtype=np.int64)
+    for q, v in enumerate(T.tolist()):
+        j = bisect.bisect_right(tails, v)
+        if j == len(tails):
+            tails.append(v)
+            tail_at.append(q)
+        else:
+            tails[j] = v
+            tail_at[j] = q
+        prev[q] = tail_at[j - 1] if j > 0 else -1
+    q = tail_at[-1]
+    while q >= 0:
+        keep[q] = True
+        q = int(prev[q])
+    return keep

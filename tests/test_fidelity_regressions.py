@@ -366,3 +366,17 @@ def test_a_pen_that_lands_beside_the_start_and_waits_still_shows_when_it_leaves(
     err, case = _errors(_by_name("bounce-400keys"), "sloppy", 3)
     assert case.take.lag > 0.4
     assert abs(err[0]) <= 1.0, err[0]
+
+
+def test_a_reading_out_of_order_is_left_to_its_neighbours_not_carried_forward():
+    # a key read on another pass of its line, 0.26 s on (a slow, jittery hover over the same spot), used to
+    # lift the five keys after it to its time through the running maximum; the order along the take decides
+    from retime.follow import in_order, out_of_order
+
+    T = np.array([0.10, 0.20, 0.30, 0.92, 0.35, 0.40, 0.45, 0.50, 0.55])
+    assert in_order(T).tolist() == [True, True, True, False, True, True, True, True, True]
+    assert out_of_order(T, 0.05).tolist() == [False, False, False, True] + [False] * 5
+    # a reading a few milliseconds out of order (shake over baked keys) stays with the running maximum
+    assert not out_of_order(np.array([0.10, 0.20, 0.215, 0.21, 0.30]), 0.05).any()
+    # a reading far too early is dropped too
+    assert out_of_order(np.array([0.10, 0.20, 0.02, 0.30, 0.40]), 0.05).tolist() == [False, False, True, False, False]
