@@ -35,14 +35,18 @@ Progress goes to stderr.
 
 Reading the figures: every key point is one of the take's own samples, so
 the DTW baseline, which times a key by the samples matched to its point,
-is close to exact at passes (median 0).  A mouse sends nothing while it is
-still: after mousedown many Omniglot writers hesitate (up to 2.6 s) before
-the first move event, and the truth puts the start one interval before
-that event, which a method reading only the take's first sample misses
-(the start column).  Two Omniglot strokes report the end point again at
-mouseup, up to 0.3 s after arriving; the truth is the arrival.  The second
-PenPartner stroke is a slow, jittery hover: 58 of its 67 keys are
-"corners" of the sensor's noise.
+is at its best here (a take never passes exactly through a key in real use).
+A key's truth is the middle of the pen's visit to its point (the samples
+within one device quantum of it: a mouse that runs a pixel past a turn,
+pauses and comes back is one visit); keys whose point the pen passes again
+later are counted apart (``revisited``: which pass the performer meant is
+not known).  A mouse sends nothing while it is still: after mousedown many
+Omniglot writers hesitate (up to 2.6 s) before the first move event; the
+truth puts the start one interval before that event, and a method that
+reads the take's first sample misses it (the start column).  Two Omniglot
+strokes report the end point again at mouseup, up to 0.3 s after arriving;
+the truth is the arrival.  The second PenPartner stroke is a slow, jittery
+hover: 54 of its 67 keys are "corners" of the sensor's noise.
 """
 
 from __future__ import annotations

@@ -51,11 +51,12 @@ How a stroke (samples ``x, y, t``, t in seconds) becomes a case
    to the key's point: the run of samples around the key's first report
    that stay within ``r`` of the point, ``r`` the device's quantum (the
    stroke's least non-zero step, times 1.01), so a pen that runs one pixel
-   past a turn, pauses and comes back is one visit.  The first key at the
-   visit's leaving (its last sample's ``max(t_i, t_{i+1} - delta)``: the pen
-   leaves the start), the last key at the visit's first sample (it arrives
-   at the end), any other at the middle of its first sample and its leaving
-   (the pen passed there, or the middle of its dwell there).  A key whose
+   past a turn, pauses and comes back is one visit; any key but the ends at
+   the middle of the visit's first sample and its leaving (its last sample's
+   ``max(t_i, t_{i+1} - delta)``): the pen passed there, or the middle of its
+   dwell there.  The first key at ``leave_0`` (when the pen leaves its very
+   first position), the last at ``tf_{m-1}`` (when it first reports the
+   last one).  A key whose
    point the pen visits again after going more than ``3 r`` away is
    *revisited*: its truth is ambiguous (which visit did the performer
    mean?), and the benchmark reports such keys apart.
@@ -316,7 +317,15 @@ def visit_truth(t: np.ndarray, xy: np.ndarray, samples: np.ndarray, delta: float
         b = i0
         while b < n - 1 and d[b + 1] <= r:
             b += 1
-        truth[q] = leave[b] if q == 0 else t[a] if q == k - 1 else 0.5 * (t[a] + leave[b])
+        if q == 0:  # the start: when the pen leaves its very first position
+            e = i0
+            while e < n - 1 and np.all(xy[e + 1] == xy[i0]):
+                e += 1
+            truth[q] = leave[e]
+        elif q == k - 1:  # the end: when the pen first reports the last position
+            truth[q] = t[i0]
+        else:
+            truth[q] = 0.5 * (t[a] + leave[b])
         far = d > 3.0 * r
         before, after = np.nonzero(far[:a])[0], np.nonzero(far[b + 1:])[0]
         again[q] = bool((before.size and np.any(d[: before[-1]] <= r))

@@ -122,6 +122,25 @@ def test_a_dwell_in_the_middle_is_timed_at_its_middle() -> None:
     assert truth[0] == pytest.approx(0.0) and truth[2] == pytest.approx(0.46)
 
 
+def test_a_pen_that_runs_one_pixel_past_a_turn_and_back_is_one_visit_timed_at_its_middle() -> None:
+    # a mouse reaches x = 5 at 0.04 s, steps on to x = 6, stands still (no reports) until it comes back at 0.40 s
+    t = np.array([0.0, 0.01, 0.02, 0.03, 0.04, 0.05, 0.40, 0.41, 0.42, 0.43, 0.44])
+    x = np.array([1.0, 2, 3, 4, 5, 6, 5, 4, 3, 2, 1])
+    xy = np.column_stack([x, np.zeros_like(x)])
+    truth, again = rs.visit_truth(t, xy, np.array([0, 4, 10]), 0.01, 1.01 * rs.quantum(xy))
+    # the visit runs from the neighbour a pixel before (0.03 s) to the one a pixel after on the way back (0.41 s):
+    # its middle is the middle of the turn, not the first report at the point (0.04 s)
+    assert truth[1] == pytest.approx(0.5 * (0.03 + 0.41))
+    assert not again[1]  # (the ends are: the pen comes back to x = 1)
+    assert again[0] and again[2]
+    # the same point passed again after going far away: ambiguous
+    t2 = np.arange(30) * 0.01
+    x2 = np.concatenate([np.arange(10.0), np.arange(10.0, 0.0, -1.0), np.arange(0.0, 10.0)])
+    xy2 = np.column_stack([x2, np.zeros(30)])
+    _, again2 = rs.visit_truth(t2, xy2, np.array([0, 5, 29]), 0.01, 1.01 * rs.quantum(xy2))
+    assert again2[1]  # x = 5 is passed three times
+
+
 def test_a_continuous_stream_is_timed_at_its_samples() -> None:
     n = 120
     t = 3.0 + 0.008 * np.arange(n)
