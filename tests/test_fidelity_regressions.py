@@ -380,3 +380,39 @@ def test_a_reading_out_of_order_is_left_to_its_neighbours_not_carried_forward():
     assert not out_of_order(np.array([0.10, 0.20, 0.215, 0.21, 0.30]), 0.05).any()
     # a reading far too early is dropped too
     assert out_of_order(np.array([0.10, 0.20, 0.02, 0.30, 0.40]), 0.05).tolist() == [False, False, True, False, False]
+
+
+def _real(stroke):
+    from benchmarks.real_strokes import make_case
+
+    case = make_case(stroke)
+    res = retime_animation(case.scene, case.animation, case.target, Performance(case.take.t, case.take.xy),
+                           RetimeOptions(method="auto"), view_factory=case.view_factory(), measure=False)
+    return (np.asarray(res.warp(case.knots), dtype=np.float64) - res.offset - case.truth) * FPS, case
+
+
+def test_real_mouse_strokes_start_when_the_mouse_first_moves_after_a_hesitation():
+    # real Omniglot strokes (a browser's mouse events) whose writer held still for more than 0.3 s after the
+    # press: no events at all until the first move.  Read as a still pen (was: the take crept across the gap,
+    # starts 5.4 frames off in the median, 12.3 at worst; truth: one report interval before the first move)
+    from benchmarks.real_strokes import all_strokes
+
+    strokes = [s for s in all_strokes(("omniglot-mouse",)) if s.t[1] - s.t[0] > 0.3]
+    assert len(strokes) >= 10
+    err = np.array([_real(s)[0][0] for s in strokes])
+    assert np.median(np.abs(err)) <= 1.5, err
+    assert np.max(np.abs(err)) <= 6.5, err
+
+
+def test_a_real_slow_hover_stroke_keeps_its_keys_in_order():
+    # the real PenPartner capture's slow, shaky hover stroke (67 keys 0.3 s apart): two motion-path samples a
+    # femtosecond apart at a key read as a hold and were matched to a dwell 0.7 s off, and a key read on another
+    # pass of its line lifted five keys after it (was: 13 keys up to 16 frames early; 6.3 after the first fix)
+    from benchmarks.real_strokes import all_strokes
+
+    stroke = [s for s in all_strokes(("penpartner-pen",)) if s.t.shape[0] > 400][0]
+    err, case = _real(stroke)
+    inner = np.isin(case.kinds, ["pass", "corner"]) & ~case.revisited
+    assert inner.sum() >= 40
+    assert np.max(np.abs(err[inner])) <= 4.5, err[inner]
+    assert np.median(np.abs(err[inner])) <= 0.3
