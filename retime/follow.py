@@ -669,10 +669,10 @@ def out_of_order(T: np.ndarray, slack: float) -> np.ndarray:
     reading lies more than ``slack`` after the next key of the run, or
     before the previous one.  ``T`` has shape (k,), seconds.
     """
-    keep = in_order(T)
     out = np.zeros(T.shape[0], dtype=bool)
-    if keep.all():
-        return out
+    if T.shape[0] < 2 or float(np.max(np.maximum.accumulate(T) - T)) <= slack:
+        return out  # (no reading lies more than ``slack`` after a later one: none can break the order by more)
+    keep = in_order(T)
     kept = np.nonzero(keep)[0]
     for q in np.nonzero(~keep)[0].tolist():
         j = int(np.searchsorted(kept, q))

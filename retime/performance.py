@@ -310,6 +310,8 @@ def fill_still_gaps(t: np.ndarray, xy: np.ndarray) -> tuple[np.ndarray, np.ndarr
     if t.shape[0] < 3:
         return t, xy, 0
     dt = np.diff(t)
+    if not float(dt.max()) > STILL_GAP:
+        return t, xy, 0  # (no pause long enough: the usual case, at the cost of one pass)
     step = np.sqrt(np.sum(np.diff(xy, axis=0) ** 2, axis=1))
     moving = (dt > 0) & (step > 0)
     if not np.any(moving):
