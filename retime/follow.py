@@ -657,8 +657,14 @@ def follow_keys(
     # the order along the take decides: a reading that breaks the order of the keys around it by more than
     # ``order_slack`` (another pass of its line, further along the take) is left to the arc-length mapping
     # between its neighbours, instead of carrying every key after it up to it through the running maximum
-    conf[out_of_order(T, order_slack)] = 0.0
-    T = np.maximum.accumulate(T)
+    drop = out_of_order(T, order_slack)
+    if drop.any():
+        conf[drop] = 0.0
+        T = np.where(drop, -np.inf, T)  # (the running maximum passes them by)
+        T = np.maximum.accumulate(T)
+        T[np.isneginf(T)] = T[np.isfinite(T)].min() if np.isfinite(T).any() else 0.0
+    else:
+        T = np.maximum.accumulate(T)
     return KeyTimes(T, conf, kinds, dist)
 
 

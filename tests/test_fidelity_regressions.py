@@ -407,12 +407,15 @@ def test_real_mouse_strokes_start_when_the_mouse_first_moves_after_a_hesitation(
 def test_a_real_slow_hover_stroke_keeps_its_keys_in_order():
     # the real PenPartner capture's slow, shaky hover stroke (67 keys 0.3 s apart): two motion-path samples a
     # femtosecond apart at a key read as a hold and were matched to a dwell 0.7 s off, and a key read on another
-    # pass of its line lifted five keys after it (was: 13 keys up to 16 frames early; 6.3 after the first fix)
+    # pass of its line lifted five keys after it (was: 13 keys up to 16 frames early; 6.3 after the first fix, 4.1
+    # while the running maximum still went through the dropped reading)
     from benchmarks.real_strokes import all_strokes
 
     stroke = [s for s in all_strokes(("penpartner-pen",)) if s.t.shape[0] > 400][0]
     err, case = _real(stroke)
     inner = np.isin(case.kinds, ["pass", "corner"]) & ~case.revisited
     assert inner.sum() >= 40
-    assert np.max(np.abs(err[inner])) <= 4.5, err[inner]
+    assert np.max(np.abs(err[inner])) <= 3.6, err[inner]
     assert np.median(np.abs(err[inner])) <= 0.3
+    # the keys after a reading dropped for its order keep their own readings (the running maximum passes it by)
+    assert np.percentile(np.abs(err[inner]), 90) <= 1.5
