@@ -60,6 +60,7 @@ import time
 import traceback
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -231,32 +232,28 @@ def dtw_key_times(case: Case) -> np.ndarray:
 # --------------------------------------------------------------------------- one run
 @dataclass
 class Outcome:
-    """Errors of one method on one case (frames @24 fps, signed), or its failure."""
+    """Errors of one method on one case (frames @24 fps, signed), or its failure.
 
-    case: Case
+    ``case`` is a :class:`~benchmarks.fidelity_scenes.Case` (or a
+    :class:`~benchmarks.real_strokes.RealCase`: anything with ``truth``,
+    ``knots``, ``motion``, ``take`` and :meth:`retimed`).
+    """
+
+    case: Any
     method: str
     err: np.ndarray
     seconds: float
     failure: str | None = None
 
 
-def run_method(case: Case, method: str) -> Outcome:
-    """Retime ``case`` with ``method`` (or the DTW baseline); never raises."""
+def run_method(case: Any, method: str) -> Outcome:
+    """Retime ``case`` with ``method`` (``case.retimed(method)``) or the DTW baseline; never raises."""
     t0 = time.perf_counter()
     truth = case.truth
     try:
-        if method == BASELINE:
-            perf = dtw_key_times(case)
-        else:
-            from retime.retime import RetimeOptions, retime_animation
-            from retime.performance import Performance
-
-            fs, take = case.fs, case.take
-            res = retime_animation(fs.scene, fs.animation, fs.target, Performance(take.t, take.xy[:, :2]),
-                                   RetimeOptions(method=method), view_factory=fs.view_factory(), measure=False)
-            perf = np.asarray(res.warp(case.knots), dtype=np.float64) - res.offset
+        perf = dtw_key_times(case) if method == BASELINE else case.retimed(method)
         err = (perf - truth) * FPS
-        if not np.all(np.isfinite(err)):
+        if err.shape != truth.shape or not np.all(np.isfinite(err)):
             raise FloatingPointError("non-finite key times")
         return Outcome(case, method, err, time.perf_counter() - t0)
     except Exception as exc:  # a method that fails is counted, never fatal

@@ -54,8 +54,6 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-import traceback
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -63,48 +61,13 @@ import numpy as np
 if __name__ == "__main__":  # runnable from anywhere in the checkout
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks.bench_fidelity import BASELINE, _cell, _stats, dtw_key_times  # noqa: E402
+from benchmarks.bench_fidelity import BASELINE, Outcome, _cell, _stats, run_method  # noqa: E402
 from benchmarks.fidelity_scenes import FPS  # noqa: E402
 from benchmarks.real_strokes import SETS, RealCase, Stroke, all_strokes, make_case  # noqa: E402
 
 COLUMNS = ("start", "pass", "corner", "end", "inner", "revisited", "all")
 QUICK_EVERY = 5  #: --quick keeps every 5th Omniglot stroke (and both pen strokes)
 WORST_SHOWN = 8
-
-
-@dataclass
-class Outcome:
-    """Errors of one method on one stroke (frames @24 fps, signed), or its failure."""
-
-    case: RealCase
-    method: str
-    err: np.ndarray
-    seconds: float
-    failure: str | None = None
-
-
-def run_method(case: RealCase, method: str) -> Outcome:
-    """Retime ``case`` with ``method`` (or the DTW baseline); never raises."""
-    t0 = time.perf_counter()
-    try:
-        if method == BASELINE:
-            perf = dtw_key_times(case)
-        else:
-            from retime.performance import Performance
-            from retime.retime import RetimeOptions, retime_animation
-
-            take = case.take
-            res = retime_animation(case.scene, case.animation, case.target, Performance(take.t, take.xy),
-                                   RetimeOptions(method=method), view_factory=case.view_factory(), measure=False)
-            perf = np.asarray(res.warp(case.knots), dtype=np.float64) - res.offset
-        err = (perf - case.truth) * FPS
-        if err.shape != case.truth.shape or not np.all(np.isfinite(err)):
-            raise FloatingPointError("non-finite key times")
-        return Outcome(case, method, err, time.perf_counter() - t0)
-    except Exception as exc:  # a method that fails is counted, never fatal
-        msg = f"{type(exc).__name__}: {exc}"
-        full = np.full(case.truth.shape, case.take.duration * FPS)
-        return Outcome(case, method, full, time.perf_counter() - t0, msg + "\n" + traceback.format_exc(limit=3))
 
 
 def _mask(case: RealCase, column: str) -> np.ndarray:

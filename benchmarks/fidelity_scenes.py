@@ -345,6 +345,23 @@ class Case:
         """True key times, s from the take's first sample, shape (k,)."""
         return self.take.truth - self.take.t[0]
 
+    def retimed(self, method: str) -> np.ndarray:
+        """The knots' new times (s from the take's first sample) when ``method`` retimes the scene to the take."""
+        return retimed_knots(self.fs.scene, self.fs.animation, self.fs.target, self.fs.view_factory(),
+                             self.take.t, self.take.xy[:, :2], self.knots, method)
+
+
+def retimed_knots(scene: Scene, animation: Animation, target: Target, view_factory: Callable, t: np.ndarray,
+                  xy: np.ndarray, knots: np.ndarray, method: str) -> np.ndarray:
+    """``knots`` (old times, s, shape (k,)) after :func:`retime.retime.retime_animation` with ``method``, as
+    times in the take (s from its first sample), for a take ``t`` (n,) s, ``xy`` (n, 2) px."""
+    from retime.performance import Performance
+    from retime.retime import RetimeOptions, retime_animation
+
+    res = retime_animation(scene, animation, target, Performance(t, xy), RetimeOptions(method=method),
+                           view_factory=view_factory, measure=False)
+    return np.asarray(res.warp(knots), dtype=np.float64) - res.offset
+
 
 def random_warp(old: np.ndarray, rng: np.random.Generator, strength: float = 0.3) -> np.ndarray:
     """Old key times (k,) under a random smooth monotone warp, from 0, s.
@@ -400,5 +417,5 @@ def make_take(fs: FidelityScene, preset_name: str, seed: int, rate: float | None
 
 
 __all__ = ["FidelityScene", "Case", "CLASSES", "FPS", "W", "H", "PRESET_RATES", "all_scenes", "make_take", "random_warp",
-           "performer_params", "bundled_scenes", "turnaround_scenes", "hold_scenes", "bounce400_scene",
+           "performer_params", "retimed_knots", "bundled_scenes", "turnaround_scenes", "hold_scenes", "bounce400_scene",
            "baked1000_scene", "pendulum_scenes", "loop_scenes", "letter_scenes"]

@@ -92,7 +92,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:  # runnable from anywhere in the checkout
     sys.path.insert(0, str(ROOT))
 
-from benchmarks.fidelity_scenes import H, W, _one_node, _xyz  # noqa: E402
+from benchmarks.fidelity_scenes import H, W, _one_node, _xyz, retimed_knots  # noqa: E402
 from retime.camera import View, make_view  # noqa: E402
 from retime.curves import Curve, Interp  # noqa: E402
 from retime.paths import MotionPath, motion_path  # noqa: E402
@@ -403,6 +403,11 @@ class RealCase:
         """``world path (m, 3) -> View``, as ``perftime retime`` builds it."""
         scene, anim = self.scene, self.animation
         return lambda world: make_view(scene, "front", world, W, H, anim)
+
+    def retimed(self, method: str) -> np.ndarray:
+        """The knots' new times (s from the take's first sample) when ``method`` retimes the scene to the take."""
+        return retimed_knots(self.scene, self.animation, self.target, self.view_factory(), self.take.t,
+                             self.take.xy, self.knots, method)
 
 
 def make_case(stroke: Stroke) -> RealCase:
