@@ -272,6 +272,10 @@ class Performance:
 STILL_GAP = 0.1
 STILL_GAP_INTERVALS = 5.0
 STILL_GAP_STEPS = 3.0
+#: A shorter gap, more than this many usual intervals, across which the pen moved no more than ``HOLD_STEPS`` usual
+#: steps, is a held position then a step (one sample at the earlier position one interval before the next report)
+HOLD_INTERVALS = 2.5
+HOLD_STEPS = 1.5
 
 
 def fill_still_gaps(t: np.ndarray, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
@@ -287,9 +291,15 @@ def fill_still_gaps(t: np.ndarray, xy: np.ndarray) -> tuple[np.ndarray, np.ndarr
     no more than :data:`STILL_GAP_STEPS` typical steps across the gap, the
     gap gets samples at the earlier position every typical interval, up to
     one interval before the next report: still, then a step, as the pen
-    did.  A gap the pen crossed with a longer jump (a tablet's pen lifted
-    out of range and brought back elsewhere) is left as it is, and so is
-    a device that reports continuously (it has no such gaps).
+    did.  Shorter gaps (more than 2.5 typical intervals) across which the
+    pen moved no more than 1.5 typical steps are filled the same way: a mouse
+    moving slowly reports each pixel when it reaches it, so its position
+    holds, then steps (a straight line between the reports would put the
+    pen's arrival at a turn's last pixel early and its departure late).
+    A gap the pen crossed with a longer jump (a tablet's pen lifted out of
+    range and brought back elsewhere, a dropped report while it moved) is
+    left as it is, and so is a device that reports evenly (it has no such
+    gaps).
 
     Parameters
     ----------
@@ -303,21 +313,22 @@ def fill_still_gaps(t: np.ndarray, xy: np.ndarray) -> tuple[np.ndarray, np.ndarr
     t, xy : ndarray, shapes (m,) and (m, 2)
         The take with the gaps filled (the input arrays themselves when none is).
     filled : int
-        How many gaps were filled.
+        How many pauses (gaps longer than :data:`STILL_GAP`) were filled.
     """
     t = np.asarray(t, dtype=np.float64)
     xy = np.asarray(xy, dtype=np.float64)
     if t.shape[0] < 3:
         return t, xy, 0
     dt = np.diff(t)
-    if not float(dt.max()) > STILL_GAP:
-        return t, xy, 0  # (no pause long enough: the usual case, at the cost of one pass)
+    if not float(dt.max()) > HOLD_INTERVALS * max(float(dt.min()), 0.0):
+        return t, xy, 0  # (no interval can be 2.5 usual ones: the usual case, a take sampled evenly)
     step = np.sqrt(np.sum(np.diff(xy, axis=0) ** 2, axis=1))
     moving = (dt > 0) & (step > 0)
     if not np.any(moving):
         return t, xy, 0
     typ_dt, typ_step = float(np.median(dt[dt > 0])), float(np.median(step[moving]))
-    gaps = np.nonzero((dt > max(STILL_GAP, STILL_GAP_INTERVALS * typ_dt)) & (step <= STILL_GAP_STEPS * typ_step))[0]
+    gaps = np.nonzero(((dt > max(STILL_GAP, STILL_GAP_INTERVALS * typ_dt)) & (step <= STILL_GAP_STEPS * typ_step))
+                      | ((dt > HOLD_INTERVALS * typ_dt) & (step <= HOLD_STEPS * typ_step)))[0]
     if gaps.size == 0 or not typ_dt > 0:
         return t, xy, 0
     ts, xs, at = [], [], 0
@@ -332,7 +343,7 @@ def fill_still_gaps(t: np.ndarray, xy: np.ndarray) -> tuple[np.ndarray, np.ndarr
         at = g + 1
     ts.append(t[at:])
     xs.append(xy[at:])
-    return np.concatenate(ts), np.concatenate(xs), int(gaps.size)
+    return np.concatenate(ts), np.concatenate(xs), int(np.count_nonzero(dt[gaps] > STILL_GAP))
 
 
 @dataclass(frozen=True)

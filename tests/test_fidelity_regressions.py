@@ -311,6 +311,18 @@ def test_a_mouse_that_reports_only_when_it_moves_still_shows_its_stops(name):
         assert np.median(np.abs(err)) <= 0.25, (seed, err)
 
 
+@pytest.mark.parametrize("name", ["turn-shuttle", "letter-m", "turn-cubicspline"])
+def test_a_mouse_turning_slowly_turns_at_the_middle_of_its_last_pixel(name):
+    # a mouse slowing into a turn reports its last pixels far apart: a straight line between the reports put the
+    # pen's arrival early and, once the pause at the tip was filled as still, the turn 0.5 frame early on every
+    # scene; each pixel held until the next report, the turn is read where the pen turned
+    err, case = _errors(_by_name(name), "mouse", 0)
+    q = np.asarray(case.take.key_kind) == "turn"
+    assert q.any()
+    assert np.median(np.abs(err[q])) <= 0.2, err[q]
+    assert abs(float(np.median(err[q]))) <= 0.15, err[q]
+
+
 def test_a_path_that_curls_into_its_end_still_shows_where_the_pen_arrives():
     # a way into the end shorter than a loose hand's fit range (six shakes, 10 px), the pen coming in across
     # the path's last direction: rest_edge reads the arrival up to most of how far along it the pen gets

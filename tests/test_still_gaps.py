@@ -46,6 +46,24 @@ def test_a_jump_across_a_gap_and_a_continuous_stream_are_left_alone():
     assert n == 0 and np.array_equal(tf, tc)
 
 
+def test_a_slow_mouse_holds_each_pixel_then_steps():
+    # fast reports every 8 ms, then a slow stretch: a pixel every 40 ms (a mouse reports each pixel when it gets
+    # there), then fast again
+    t = np.concatenate([np.arange(20) * 0.008, 0.152 + np.arange(1, 6) * 0.04, 0.352 + np.arange(1, 20) * 0.008])
+    x = np.concatenate([np.arange(20) * 3.0, 57.0 + np.arange(1, 6), 62.0 + 3.0 * np.arange(1, 20)])
+    xy = np.column_stack([x, np.zeros_like(x)])
+    tf, xf, pauses = fill_still_gaps(t, xy)
+    assert pauses == 0  # (no pause of 0.1 s: nothing to tell the user)
+    for k in range(19, 24):  # each slow pixel is held until one interval before the next report
+        inside = (tf > t[k]) & (tf < t[k + 1])
+        assert inside.any() and np.all(xf[inside] == xy[k])
+        assert tf[inside].max() == pytest.approx(t[k + 1] - 0.008)
+    # a tablet that dropped a report while the pen moved (two steps in twice the interval) is left alone
+    tt = np.delete(np.arange(40) * 0.008, 20)
+    xx = np.column_stack([np.delete(np.arange(40) * 3.0, 20), np.zeros(39)])
+    assert fill_still_gaps(tt, xx)[0].shape[0] == 39
+
+
 def test_the_timing_path_says_what_it_filled():
     t, xy = _mouse_stream()
     xy = xy * 20.0  # (pixels on a 1280 px screen)
