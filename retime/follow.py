@@ -292,9 +292,10 @@ def _peak_time(tt: np.ndarray, g: np.ndarray, level: float, size: float, brief: 
         l2, r2 = _run_above(g, jm, g[jm] - quiet)
         if r2 - l2 >= 6 and l2 > 0 and r2 < g.shape[0] - 1:
             return 0.5 * sum(_run_edges(tt, g, l2, r2, g[jm] - quiet))
-    if b1 - b0 >= 8 and 0 < jm < g.shape[0] - 1:  # (fewer samples than that: a fit of the noise)
+    # (fewer samples than that: a fit of the noise); and only where the pen did not linger, or on a quiet take:
+    # a dwell is timed by its middle, however smooth (so no tip is fitted that could not be taken)
+    if b1 - b0 >= 8 and 0 < jm < g.shape[0] - 1 and (tt[t1_] - tt[t0_] <= brief or quiet is not None):
         x_tip, rms_tip = _tip_fit(tt[b0 : b1 + 1] - tt[jm], g[b0 : b1 + 1], jm - b0)
-        # and only where the pen did not linger: a dwell is timed by its middle, however smooth
         # (a slow turn of a noiseless take: its model must fit it to a hundredth of the level, which a
         # tremor's wobble about the top never does)
         if (rms_tip <= 0.05 * level and tt[t1_] - tt[t0_] <= brief) or (quiet is not None

@@ -575,10 +575,10 @@ def _peak_time(tt, g, level, size, brief):  # pragma: no cover - compiled
     if b1 - b0 >= 8 and 0 < jm < n - 1:
         if b1 + 1 - b0 >= _GEMV_T_MAX:
             return 0.0, NUMPY
-        x = tt[b0:b1 + 1] - tt[jm]
-        x_tip, rms_tip = _tip_fit(x, g[b0:b1 + 1], jm - b0)
-        if (rms_tip <= 0.05 * level and tt[t1_] - tt[t0_] <= brief) or (quiet >= 0.0 and rms_tip <= 0.01 * level):
-            return tt[jm] + x_tip, OK
+        if tt[t1_] - tt[t0_] <= brief or quiet >= 0.0:  # (else no tip would be taken: none is fitted)
+            x_tip, rms_tip = _tip_fit(tt[b0:b1 + 1] - tt[jm], g[b0:b1 + 1], jm - b0)
+            if (rms_tip <= 0.05 * level and tt[t1_] - tt[t0_] <= brief) or (quiet >= 0.0 and rms_tip <= 0.01 * level):
+                return tt[jm] + x_tip, OK
     if a1 - a0 >= 4:
         if a1 + 1 - a0 > _SYRK_MAX:
             return 0.0, NUMPY

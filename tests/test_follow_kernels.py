@@ -118,6 +118,31 @@ def test_peak_time_kernel_is_the_numpy_peak_time():
             assert abs(got - want) <= 1e-9, (len(t), level)
 
 
+def test_no_tip_is_fitted_where_none_could_be_taken(monkeypatch):
+    # a tip fit is taken only for a peak passed within ``brief`` or on a quiet take: elsewhere _peak_time reads
+    # the same time without fitting one (a spy fit that would always be taken is never asked for there)
+    rng = np.random.default_rng(7)
+    asked, skipped, fitted = [], 0, 0
+    real = F._tip_fit
+    monkeypatch.setattr(F, "_tip_fit", lambda x, y, jm: asked.append(1) or real(x, y, jm))
+    for level in (0.4, 1.5, 3.0):
+        for t, g in _signals(rng):
+            jm = int(np.argmax(g))
+            t0_, t1_ = F._run_above(g, jm, g[jm] - min(level, 2.0))
+            quiet = F._quiet_level(g[t0_ : t1_ + 1], level, 500.0)
+            b0, b1 = max(0, t0_ - 2), min(g.shape[0] - 1, t1_ + 2)
+            can_fit = b1 - b0 >= 8 and 0 < jm < g.shape[0] - 1
+            takeable = t[t1_] - t[t0_] <= 0.025 or quiet is not None
+            asked.clear()
+            want = F._peak_time(t, g, level, 500.0)
+            assert len(asked) <= int(can_fit and takeable)
+            skipped += int(can_fit and not takeable)
+            fitted += len(asked)
+            got, status = K._peak_time(t, g, level, 500.0, 0.025)
+            assert status == K.OK and abs(got - want) <= 1e-9
+    assert skipped > 0 and fitted > 0
+
+
 def test_tip_fit_kernel_is_the_numpy_tip_fit():
     rng = np.random.default_rng(4)
     for t, g in _signals(rng):
