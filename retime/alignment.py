@@ -109,7 +109,11 @@ def _slope_kernel() -> tuple[Callable, Callable, Callable] | None:
     of the cost).  ``trace(back, j)`` walks the back pointers from the last
     row's column ``j``.  ``fill_points(M, X, tM, tX, a, w, start_ok, end_ok,
     K, back)`` is ``fill`` over :func:`cost_matrix`'s cost of 2-D points,
-    computed on the band only, a few rows at a time, never as a whole table.
+    computed a few rows at a time, never as a whole table, and only on the
+    cells a path no dearer than a first (beam) pass's can pass through: the
+    same least cost at the same first end column and the same back pointers
+    along its path (the other cells of its last row may read inf, and back
+    pointers off that path are not written).
     """
     return compiled(_build_slope_kernel)
 
@@ -196,8 +200,9 @@ def slope_dp_points(M: np.ndarray, X: np.ndarray, tM: np.ndarray, tX: np.ndarray
     """:func:`slope_dp` over :func:`cost_matrix` ``(M, X, tM, tX, inv_size2, tangent_weight)``.
 
     The same path and cost; with numba and 2-D points the cost is computed
-    inside the dynamic program, on the cells a path can reach only, and no
-    ``n × m`` cost table is built.
+    inside the dynamic program, on the cells a path no dearer than the best
+    can pass through only (a first pass along a beam bounds that cost), and
+    no ``n × m`` cost table is built.
 
     Parameters
     ----------
@@ -221,7 +226,7 @@ def slope_dp_points(M: np.ndarray, X: np.ndarray, tM: np.ndarray, tX: np.ndarray
         return slope_dp(cost_matrix(M, X, tM, tX, inv_size2, tangent_weight), start_ok, end_ok, max_slope)
     _, trace, fill_points = kern
     n, m = M.shape[0], X.shape[0]
-    back = np.zeros((n, m), dtype=np.uint8)
+    back = np.empty((n, m), dtype=np.uint8)  # (trace reads only the cells of the path, which fill_points writes)
     end_ok = np.asarray(end_ok, dtype=np.bool_)
     last_row = fill_points(np.ascontiguousarray(M, dtype=np.float64), np.ascontiguousarray(X, dtype=np.float64),
                            np.ascontiguousarray(tM, dtype=np.float64), np.ascontiguousarray(tX, dtype=np.float64),

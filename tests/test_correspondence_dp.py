@@ -180,3 +180,52 @@ def test_cost_matrix_engines_agree():
     with without_numba():  # the numpy fallback
         b = rb.cost_matrix(M, X, tM, tX, 1e-4, 0.02)
     np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12)
+
+
+def _traces(rng: np.random.Generator, count: int):
+    """Curves and takes of them as robust_match aligns them: retimed, noisy, still in places, on a coarse grid."""
+    for trial in range(count):
+        n, m = int(rng.integers(3, 260)), int(rng.integers(3, 260))
+        kind = trial % 5
+        if kind == 0:
+            M, X = rng.normal(size=(n, 2)) * 100, rng.normal(size=(m, 2)) * 100
+        else:
+            u = np.linspace(0, 1, n)
+            v = np.sort(rng.uniform(0, 1, m)) if kind == 2 else np.linspace(0, 1, m)
+            f = lambda t: np.column_stack([np.cos(7 * t) * 300 + 100 * t, np.sin(5 * t) * 200])  # noqa: E731
+            M, X = f(u), f(v) + rng.normal(size=(m, 2)) * (20.0 if kind == 3 else 0.1)
+            if kind == 4:
+                X[: m // 3] = X[0]  # the pen still for a while: no tangent there
+                M, X = np.round(M / 50) * 50, np.round(X / 50) * 50  # equal costs everywhere
+        tM, tX = (np.nan_to_num(g / np.linalg.norm(g, axis=1, keepdims=True)) for g in
+                  (np.gradient(M, axis=0), np.gradient(X, axis=0)))
+        start_ok = rng.random(m) < rng.choice([0.05, 0.3, 1.0])
+        end_ok = rng.random(m) < rng.choice([0.05, 0.3, 1.0])
+        start_ok[0] = end_ok[-1] = True
+        yield M, X, tM, tX, 1.0 / float(rng.uniform(100, 1000)) ** 2, float(rng.choice([0.0, 0.02, 0.5])), \
+            start_ok, end_ok, int(rng.choice([2, 3, 3, 4]))
+
+
+def test_slope_dp_points_is_slope_dp_over_the_cost_table_exactly():
+    # the pruned program (only the cells a path no dearer than a beam's passes through) gives the very path and
+    # cost of the whole table's: every comparison along the best path is the one the table makes
+    pytest.importorskip("numba")
+    from retime.alignment import cost_matrix, slope_dp_points
+
+    rng = np.random.default_rng(11)
+    found = 0
+    for M, X, tM, tX, a, w, start_ok, end_ok, k in _traces(rng, 300):
+        try:
+            p1, c1 = slope_dp_points(M, X, tM, tX, a, w, start_ok, end_ok, k)
+        except CorrespondenceError:
+            p1 = c1 = None
+        try:
+            p2, c2 = slope_dp(cost_matrix(M, X, tM, tX, a, w), start_ok, end_ok, k)
+        except CorrespondenceError:
+            p2 = c2 = None
+        assert (p1 is None) == (p2 is None)
+        if p1 is not None:
+            found += 1
+            assert c1 == c2
+            np.testing.assert_array_equal(p1, p2)
+    assert found > 100
