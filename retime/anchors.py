@@ -305,14 +305,14 @@ def _edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: f
     from the rest (:func:`retime.stops.rest_edge`); either read again on the raw samples
     (:func:`retime.stops.refine_onset`) except at the path's end.
     """
-    from retime.follow import crossings, key_directions
+    from retime.follow import crossings, key_direction
     from retime.stops import onset_by_speed, refine_onset, rest_edge
 
     if X is None:
         return None
-    r = np.array([max(min(0.01 * motion.size, reach), 1e-9)])
-    t_in, t_out = key_directions(motion, np.array([i]), r)
-    d = -t_in[0] if arrive else t_out[0]
+    # the way the path comes in (an arrival) or goes out, one side only
+    t_dir = key_direction(motion, i, max(min(0.01 * motion.size, reach), 1e-9), arrive)
+    d = -t_dir if arrive else t_dir
     if not np.any(d):
         return None
     n = len(timing.t)
@@ -320,7 +320,7 @@ def _edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: f
     if arrive and j_move < j_rest:
         # a pen that runs on past the point before settling back reached it where it first crossed the
         # line through the point across the path (its rest is then no sign of when it arrived)
-        g = (X[j_move : j_rest + 1] - motion.screen[i]) @ t_in[0]
+        g = (X[j_move : j_rest + 1] - motion.screen[i]) @ t_dir
         tt = timing.t[j_move : j_rest + 1]
         up = crossings(g, tt, 0.0, True)
         if up.size and float(g[tt >= up[0]].max()) > max(3.0 * noise, 0.003 * motion.size):

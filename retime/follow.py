@@ -103,6 +103,50 @@ def key_directions(motion: MotionPath, idx: np.ndarray, reach: np.ndarray) -> tu
     return _unit(p - at(s - reach)), _unit(at(s + reach) - p)
 
 
+def key_direction(motion: MotionPath, i: int, reach: float, arrive: bool) -> np.ndarray:
+    """:func:`key_directions` of the one key at motion sample ``i``: the way in (``arrive``) or out, shape (2,).
+
+    The same numbers, on Python floats (for one key numpy's calls cost more
+    than the arithmetic): ``np.clip``'s bounds, ``np.interp``'s search and
+    formula (with its fallbacks where the slope is not finite), the same
+    norm and quotients.  ``reach`` in pixels of arc.
+    """
+    au, px, py = motion.distinct_arc()
+    arc = motion.arc
+    s, L = float(arc[i]), float(arc[-1])
+    q = s - reach if arrive else s + reach
+    q = q if q > 0.0 or q != q else 0.0  # (np.clip: NaN kept, then the lower bound, then the upper)
+    q = q if q < L or q != q else L
+    x, y = _interp_point(q, au, px), _interp_point(q, au, py)
+    p0, p1 = float(motion.screen[i, 0]), float(motion.screen[i, 1])
+    v0, v1 = (p0 - x, p1 - y) if arrive else (x - p0, y - p1)
+    nrm = math.sqrt(v0 * v0 + v1 * v1)
+    nrm = nrm if nrm > 0 else 1.0
+    return np.array([v0 / nrm, v1 / nrm])
+
+
+def _interp_point(x: float, xp: np.ndarray, fp: np.ndarray) -> float:
+    """``float(np.interp(x, xp, fp))`` for one ``x`` and distinct increasing ``xp``: numpy's arithmetic."""
+    n = xp.shape[0]
+    if n == 1:  # (numpy: the one value, whatever x, NaN too)
+        return float(fp[0])
+    if x != x:
+        return x
+    j = int(np.searchsorted(xp, x, side="right")) - 1  # the last sample at or below x
+    if j < 0:
+        return float(fp[0])
+    if j >= n - 1 or float(xp[j]) == x:
+        return float(fp[min(j, n - 1)])
+    x0, x1, f0, f1 = float(xp[j]), float(xp[j + 1]), float(fp[j]), float(fp[j + 1])
+    slope = (f1 - f0) / (x1 - x0)
+    r = slope * (x - x0) + f0
+    if r != r:
+        r = slope * (x - x1) + f1
+        if r != r and f0 == f1:
+            r = f0
+    return r
+
+
 def _key_reach(motion: MotionPath, s_key: np.ndarray, reach_rel: float) -> tuple[np.ndarray, np.ndarray]:
     """The keys' arc positions with the path's ends about them, and the reach of each key's directions.
 

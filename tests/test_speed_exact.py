@@ -142,3 +142,20 @@ def test_bend_angles_kernel_as_numpy():
             with without_numba():
                 want = FE.bend_angles(p, s, theta_d)
             assert got.tobytes() == want.tobytes(), (p.shape, theta_d)
+
+
+def test_one_key_direction_as_key_directions():
+    # the one-key, one-side direction of the ends' reading on Python floats: key_directions' very bits (the signs
+    # of zeros too), near the ends (reach clipped), over a hold, with reaches from tiny to the whole path
+    from retime.follow import key_direction, key_directions
+
+    rng = np.random.default_rng(5)
+    for p in _paths(4):
+        arc = arc_length(p)
+        m = MotionPath(np.arange(len(p), dtype=float), np.zeros((len(p), 3)), p, arc, None)
+        for i in [0, 1, len(p) // 3 + 5, len(p) - 1, *rng.integers(0, len(p), 20).tolist()]:
+            for reach in (1e-9, 0.3, 7.0, float(arc[-1]) * 2):
+                t_in, t_out = key_directions(m, np.array([i]), np.array([reach]))
+                for arrive, want in ((True, t_in[0]), (False, t_out[0])):
+                    got = key_direction(m, i, reach, arrive)
+                    assert np.array_equal(got.view(np.int64), want.view(np.int64)), (i, reach, arrive)
