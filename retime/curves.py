@@ -468,12 +468,14 @@ class Curve:
         c[:, 3] = v1 - v0 + 3 * (p1 - p2)
         kind = self.interp[:-1]
         lin = kind == Interp.LINEAR
-        c[lin, 0] = v0[lin]
-        c[lin, 1] = v1[lin] - v0[lin]
-        c[lin, 2:] = 0.0
+        if lin.any():  # (no such segment, the usual case: nothing to set)
+            c[lin, 0] = v0[lin]
+            c[lin, 1] = v1[lin] - v0[lin]
+            c[lin, 2:] = 0.0
         st = kind == Interp.STEP
-        c[st, 0] = v0[st]
-        c[st, 1:] = 0.0
+        if st.any():
+            c[st, 0] = v0[st]
+            c[st, 1:] = 0.0
         return c
 
     def _segment_needs_solve(self) -> np.ndarray:

@@ -419,7 +419,9 @@ class Scene:
                 p = p * sc
             if q.shape[0] > 1 or np.any(q[0, :3] != 0):
                 p = rotate(q, p)
-            p = p + tr
+            # (still the offset on every row: the same sums, adding one row to the translations, which numpy
+            # does several times faster than a sum over a broadcast view)
+            p = tr + p[0] if p.strides[0] == 0 and tr.shape == p.shape else p + tr
         return p
 
     # ------------------------------------------------------- channel targets

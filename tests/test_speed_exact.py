@@ -159,3 +159,24 @@ def test_one_key_direction_as_key_directions():
                 for arrive, want in ((True, t_in[0]), (False, t_out[0])):
                     got = key_direction(m, i, reach, arrive)
                     assert np.array_equal(got.view(np.int64), want.view(np.int64)), (i, reach, arrive)
+
+
+def test_world_points_of_a_translated_node_as_offset_plus_translation():
+    # the first step of world_points adds the translation to the target's offset on every row: the same sums as
+    # over the broadcast offset (-0.0 included: 0.0 + -0.0 is 0.0), for an animated and a still translation
+    from retime.curves import Curve, Interp
+    from retime.scene import Animation, Channel, Node, Scene, Target
+
+    rng = np.random.default_rng(6)
+    t = np.linspace(0.0, 2.0, 9)
+    vals = rng.normal(size=(9, 3))
+    vals[2] = -0.0
+    scene = Scene([Node("a"), Node("b", translation=np.array([1.5, -0.0, 2.0]))],
+                  [Animation("x", [Channel(0, "translation", Curve.from_keys(t, vals, Interp.BEZIER))])])
+    q = np.linspace(-0.5, 2.5, 301)
+    for node in (0, 1):
+        for offset in (np.zeros(3), np.array([0.25, -1.0, 3.0])):
+            got = scene.world_points(Target(node, offset=offset), q, scene.animations[0])
+            tr = scene.animations[0].channels[0].curve.evaluate(q) if node == 0 else scene.nodes[1].translation[None, :]
+            want = np.broadcast_to(offset, (q.shape[0], 3)) + tr
+            assert got.shape == want.shape and np.array_equal(got.view(np.int64), want.view(np.int64))
