@@ -59,10 +59,28 @@ def gaussian_rows(x: np.ndarray, sigma: float) -> np.ndarray:
     kern = compiled(_build_gauss_kernel)
     if kern is None or a.dtype != np.float64 or a.ndim != 2 or a.shape[0] == 0 or not float(sigma) > 0:
         return gaussian_filter1d(x, sigma, axis=0, mode="nearest")
-    w = gaussian_weights(sigma)
-    if not _symmetric(w):  # (a Gaussian's weights always are)
+    w = _weights(float(sigma))
+    if w is None:  # (not symmetric: a Gaussian's weights always are)
         return gaussian_filter1d(x, sigma, axis=0, mode="nearest")
     return kern(a, w)
+
+
+_WEIGHTS: dict[float, np.ndarray | None] = {}
+
+
+def _weights(sigma: float) -> np.ndarray | None:
+    """:func:`gaussian_weights` of ``sigma``, None where they are not symmetric; kept per ``sigma`` (do not modify).
+
+    A retiming smooths at a few widths, the same ones take after take from
+    one device (its sample interval sets them): the weights and their test
+    cost more than smoothing a short stretch.
+    """
+    if sigma not in _WEIGHTS:
+        if len(_WEIGHTS) >= 64:
+            _WEIGHTS.clear()
+        w = gaussian_weights(sigma)
+        _WEIGHTS[sigma] = w if _symmetric(w) else None
+    return _WEIGHTS[sigma]
 
 
 def _build_gauss_kernel():
