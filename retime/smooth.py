@@ -6,7 +6,7 @@ dependent additions per sample (about 1 ms for a 5,000-sample take at a
 the same order for every sample (scipy's symmetric-kernel loop:
 ``x[i] w[0]``, then ``+= (x[i - k] + x[i + k]) w[k]`` for ``k`` from the
 kernel's edge inwards, over a line extended by its end values) but runs
-the samples side by side, one kernel weight at a time, so the result is
+the samples side by side, two kernel weights a pass, so the result is
 scipy's bit for bit (``tests/test_smooth.py``) at a fraction of the time.
 The weights are scipy's (its ``_gaussian_kernel1d`` formula, with numpy).
 Without numba, or for anything but float64 points of shape (n, d), scipy
@@ -87,12 +87,13 @@ def _build_gauss_kernel():
     @njit_cached
     def gauss_nearest(x, w):  # pragma: no cover - compiled
         # scipy's NI_Correlate1D, symmetric branch, over each column extended by its end values ("nearest");
-        # a block of samples at a time (kept in the first-level cache), every weight over the block in turn
+        # a block of samples at a time (kept in the first-level cache), the weights over the block in turn, two a
+        # pass (each sample's terms still added one at a time in scipy's order; half the passes over the block)
         n, d = x.shape
         r = (w.shape[0] - 1) // 2
         out = np.empty((n, d))
         buf = np.empty(n + 2 * r)
-        acc = np.empty(256)
+        acc = np.empty(1024)
         w0 = w[r]
         for c in range(d):
             for k in range(n + 2 * r):
@@ -102,11 +103,20 @@ def _build_gauss_kernel():
                 elif i > n - 1:
                     i = n - 1
                 buf[k] = x[i, c]
-            for b0 in range(0, n, 256):
-                m = min(256, n - b0)
+            for b0 in range(0, n, 1024):
+                m = min(1024, n - b0)
                 for q in range(m):
                     acc[q] = buf[b0 + q + r] * w0
-                for jj in range(-r, 0):  # scipy's order of the terms, for every sample of the block at once
+                jj = -r  # scipy's order of the terms: the outermost weight first
+                while jj + 2 <= 0:
+                    wa, wb = w[r + jj], w[r + jj + 1]
+                    la = buf[b0 + r + jj:b0 + r + jj + m + 1]  # la[q], la[q + 1]: the two terms' earlier samples
+                    ha = buf[b0 + r - jj - 1:b0 + r - jj + m]  # ha[q + 1], ha[q]: their later ones
+                    for q in range(m):
+                        a = acc[q] + (la[q] + ha[q + 1]) * wa
+                        acc[q] = a + (la[q + 1] + ha[q]) * wb
+                    jj += 2
+                if jj < 0:
                     wj = w[r + jj]
                     lo = buf[b0 + r + jj:b0 + r + jj + m]
                     hi = buf[b0 + r - jj:b0 + r - jj + m]
