@@ -198,7 +198,7 @@ def fill_points(M, X, tM, tX, a, w, start_ok, end_ok, K, back):  # pragma: no co
         out[j] = last[j]
     return out
 
-_BEAM = 24  # columns either side of each row's best cell that the first pass of fill_points keeps
+_BEAM = 12  # columns either side of each row's best cell that the first pass of fill_points keeps
 
 
 @njit_cached
