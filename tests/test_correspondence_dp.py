@@ -197,8 +197,9 @@ def _traces(rng: np.random.Generator, count: int):
             if kind == 4:
                 X[: m // 3] = X[0]  # the pen still for a while: no tangent there
                 M, X = np.round(M / 50) * 50, np.round(X / 50) * 50  # equal costs everywhere
-        tM, tX = (np.nan_to_num(g / np.linalg.norm(g, axis=1, keepdims=True)) for g in
-                  (np.gradient(M, axis=0), np.gradient(X, axis=0)))
+        with np.errstate(invalid="ignore"):  # (no tangent where the points repeat: 0/0, then 0)
+            tM, tX = [np.nan_to_num(g / np.linalg.norm(g, axis=1, keepdims=True)) for g in
+                      (np.gradient(M, axis=0), np.gradient(X, axis=0))]
         start_ok = rng.random(m) < rng.choice([0.05, 0.3, 1.0])
         end_ok = rng.random(m) < rng.choice([0.05, 0.3, 1.0])
         start_ok[0] = end_ok[-1] = True
