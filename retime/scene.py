@@ -419,9 +419,15 @@ class Scene:
                 p = p * sc
             if q.shape[0] > 1 or np.any(q[0, :3] != 0):
                 p = rotate(q, p)
-            # (still the offset on every row: the same sums, adding one row to the translations, which numpy
-            # does several times faster than a sum over a broadcast view)
-            p = tr + p[0] if p.strides[0] == 0 and tr.shape == p.shape else p + tr
+            if p.strides[0] == 0 and tr.shape == p.shape:
+                # still the offset on every row: the same sums a column at a time (numpy adds rows of three one
+                # row at a time, over a broadcast view or a row alike: a third the time for 5,000 samples)
+                out = np.empty(tr.shape)
+                for c in range(tr.shape[1]):
+                    np.add(tr[:, c], p[0, c], out=out[:, c])
+                p = out
+            else:
+                p = p + tr
         return p
 
     # ------------------------------------------------------- channel targets
