@@ -103,6 +103,50 @@ def key_directions(motion: MotionPath, idx: np.ndarray, reach: np.ndarray) -> tu
     return _unit(p - at(s - reach)), _unit(at(s + reach) - p)
 
 
+def key_direction(motion: MotionPath, i: int, reach: float, arrive: bool) -> np.ndarray:
+    """:func:`key_directions` of the one key at motion sample ``i``: the way in (``arrive``) or out, shape (2,).
+
+    The same numbers, on Python floats (for one key numpy's calls cost more
+    than the arithmetic): ``np.clip``'s bounds, ``np.interp``'s search and
+    formula (with its fallbacks where the slope is not finite), the same
+    norm and quotients.  ``reach`` in pixels of arc.
+    """
+    au, px, py = motion.distinct_arc()
+    arc = motion.arc
+    s, L = float(arc[i]), float(arc[-1])
+    q = s - reach if arrive else s + reach
+    q = q if q > 0.0 or q != q else 0.0  # (np.clip: NaN kept, then the lower bound, then the upper)
+    q = q if q < L or q != q else L
+    x, y = _interp_point(q, au, px), _interp_point(q, au, py)
+    p0, p1 = float(motion.screen[i, 0]), float(motion.screen[i, 1])
+    v0, v1 = (p0 - x, p1 - y) if arrive else (x - p0, y - p1)
+    nrm = math.sqrt(v0 * v0 + v1 * v1)
+    nrm = nrm if nrm > 0 else 1.0
+    return np.array([v0 / nrm, v1 / nrm])
+
+
+def _interp_point(x: float, xp: np.ndarray, fp: np.ndarray) -> float:
+    """``float(np.interp(x, xp, fp))`` for one ``x`` and distinct increasing ``xp``: numpy's arithmetic."""
+    n = xp.shape[0]
+    if n == 1:  # (numpy: the one value, whatever x, NaN too)
+        return float(fp[0])
+    if x != x:
+        return x
+    j = int(np.searchsorted(xp, x, side="right")) - 1  # the last sample at or below x
+    if j < 0:
+        return float(fp[0])
+    if j >= n - 1 or float(xp[j]) == x:
+        return float(fp[min(j, n - 1)])
+    x0, x1, f0, f1 = float(xp[j]), float(xp[j + 1]), float(fp[j]), float(fp[j + 1])
+    slope = (f1 - f0) / (x1 - x0)
+    r = slope * (x - x0) + f0
+    if r != r:
+        r = slope * (x - x1) + f1
+        if r != r and f0 == f1:
+            r = f0
+    return r
+
+
 def _key_reach(motion: MotionPath, s_key: np.ndarray, reach_rel: float) -> tuple[np.ndarray, np.ndarray]:
     """The keys' arc positions with the path's ends about them, and the reach of each key's directions.
 
@@ -310,9 +354,10 @@ def _peak_time(tt: np.ndarray, g: np.ndarray, level: float, size: float, brief: 
         l2, r2 = _run_above(g, jm, g[jm] - quiet)
         if r2 - l2 >= 6 and l2 > 0 and r2 < g.shape[0] - 1:
             return 0.5 * sum(_run_edges(tt, g, l2, r2, g[jm] - quiet))
-    if b1 - b0 >= 8 and 0 < jm < g.shape[0] - 1:  # (fewer samples than that: a fit of the noise)
+    # (fewer samples than that: a fit of the noise); and only where the pen did not linger, or on a quiet take:
+    # a dwell is timed by its middle, however smooth (so no tip is fitted that could not be taken)
+    if b1 - b0 >= 8 and 0 < jm < g.shape[0] - 1 and (tt[t1_] - tt[t0_] <= brief or quiet is not None):
         x_tip, rms_tip = _tip_fit(tt[b0 : b1 + 1] - tt[jm], g[b0 : b1 + 1], jm - b0)
-        # and only where the pen did not linger: a dwell is timed by its middle, however smooth
         # (a slow turn of a noiseless take: its model must fit it to a hundredth of the level, which a
         # tremor's wobble about the top never does)
         if (rms_tip <= 0.05 * level and tt[t1_] - tt[t0_] <= brief) or (quiet is not None

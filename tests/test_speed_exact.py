@@ -142,3 +142,41 @@ def test_bend_angles_kernel_as_numpy():
             with without_numba():
                 want = FE.bend_angles(p, s, theta_d)
             assert got.tobytes() == want.tobytes(), (p.shape, theta_d)
+
+
+def test_one_key_direction_as_key_directions():
+    # the one-key, one-side direction of the ends' reading on Python floats: key_directions' very bits (the signs
+    # of zeros too), near the ends (reach clipped), over a hold, with reaches from tiny to the whole path
+    from retime.follow import key_direction, key_directions
+
+    rng = np.random.default_rng(5)
+    for p in _paths(4):
+        arc = arc_length(p)
+        m = MotionPath(np.arange(len(p), dtype=float), np.zeros((len(p), 3)), p, arc, None)
+        for i in [0, 1, len(p) // 3 + 5, len(p) - 1, *rng.integers(0, len(p), 20).tolist()]:
+            for reach in (1e-9, 0.3, 7.0, float(arc[-1]) * 2):
+                t_in, t_out = key_directions(m, np.array([i]), np.array([reach]))
+                for arrive, want in ((True, t_in[0]), (False, t_out[0])):
+                    got = key_direction(m, i, reach, arrive)
+                    assert np.array_equal(got.view(np.int64), want.view(np.int64)), (i, reach, arrive)
+
+
+def test_world_points_of_a_translated_node_as_offset_plus_translation():
+    # the first step of world_points adds the translation to the target's offset on every row: the same sums as
+    # over the broadcast offset (-0.0 included: 0.0 + -0.0 is 0.0), for an animated and a still translation
+    from retime.curves import Curve, Interp
+    from retime.scene import Animation, Channel, Node, Scene, Target
+
+    rng = np.random.default_rng(6)
+    t = np.linspace(0.0, 2.0, 9)
+    vals = rng.normal(size=(9, 3))
+    vals[2] = -0.0
+    scene = Scene([Node("a"), Node("b", translation=np.array([1.5, -0.0, 2.0]))],
+                  [Animation("x", [Channel(0, "translation", Curve.from_keys(t, vals, Interp.BEZIER))])])
+    q = np.linspace(-0.5, 2.5, 301)
+    for node in (0, 1):
+        for offset in (np.zeros(3), np.array([0.25, -1.0, 3.0])):
+            got = scene.world_points(Target(node, offset=offset), q, scene.animations[0])
+            tr = scene.animations[0].channels[0].curve.evaluate(q) if node == 0 else scene.nodes[1].translation[None, :]
+            want = np.broadcast_to(offset, (q.shape[0], 3)) + tr
+            assert got.shape == want.shape and np.array_equal(got.view(np.int64), want.view(np.int64))
