@@ -38,6 +38,12 @@ from retime.jit import compiled
 from retime.quantiles import median, median_columns, percentile
 
 
+#: pixels: a pen seen still without noise that leaves (or reaches) its rest by a step larger than this is on a
+#: device that rounds its positions (a mouse's whole pixels), not moving by a movement's first fraction of a
+#: pixel; an absolute figure, since the shake measured on such a take says nothing about it
+QUANTUM_STEP = 0.05
+
+
 def _still_until(t: np.ndarray, X: np.ndarray, js: np.ndarray, rest_n: int, floor: float, reach: float,
                  least: int = 7) -> float | None:
     """Where a pen seen without noise first moves from its rest at ``js[0]`` (samples ``js`` in search order).
@@ -59,7 +65,7 @@ def _still_until(t: np.ndarray, X: np.ndarray, js: np.ndarray, rest_n: int, floo
     m = int(moved[0]) if moved.size else js.size
     if not least <= m < js.size:
         return None
-    if dist[m] > 0.1 * floor:
+    if dist[m] > QUANTUM_STEP:
         # the first step is a jump, not a movement's first fraction of a pixel: a device that rounds (a mouse's
         # whole pixels) showed nothing until the pen had moved half a pixel, so this is no exact reading
         return None
@@ -578,7 +584,7 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
         still, found = kernels.stop_fit(np.ascontiguousarray(tt, dtype=np.float64),
                                         np.ascontiguousarray(P, dtype=np.float64), D,
                                         np.ascontiguousarray(way, dtype=np.float64), float(seg), float(noise),
-                                        p0, u_way, np.asarray(fracs))
+                                        p0, u_way, np.asarray(fracs), QUANTUM_STEP)
         if still or found.shape[0] < 3:
             return None
         t1 = float(np.median(found))
@@ -627,7 +633,7 @@ def _window(tt: np.ndarray, P: np.ndarray, D: np.ndarray, way: np.ndarray, reach
         # (and it came to rest by a fraction of a pixel: a step of a rounding device's whole pixel into the rest
         # hides the end of the movement, which the fit then shows)
         step_in = float(np.linalg.norm(P[kc] - P[kc - 1])) if kc > 0 else 0.0
-        if eps < lim and float(np.max(np.linalg.norm(rest - rest[-1], axis=1))) <= 4.0 * eps and step_in <= lim:
+        if eps < lim and float(np.max(np.linalg.norm(rest - rest[-1], axis=1))) <= 4.0 * eps and step_in <= QUANTUM_STEP:
             return "still"  # (a pen seen still, without noise: read directly)
     if k1 - k0 < 8 or tt[k1 - 1] - tt[k0] < 0.05:
         return None

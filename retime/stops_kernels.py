@@ -199,7 +199,7 @@ def _arange(start, stop, step):  # pragma: no cover - compiled
 
 
 @njit_cached
-def stop_fit(tt, P, D, way, seg, noise, p0, u_way, fracs):  # pragma: no cover - compiled
+def stop_fit(tt, P, D, way, seg, noise, p0, u_way, fracs, quantum_step):  # pragma: no cover - compiled
     # retime.stops.movement_stop's windows (_window) and fits (_fit_windows) in one pass: the same tests in
     # the same order.  Returns (status, estimates): status 1 for a pen seen still (no stop to fit), else 0.
     n = tt.shape[0]
@@ -254,7 +254,7 @@ def stop_fit(tt, P, D, way, seg, noise, p0, u_way, fracs):  # pragma: no cover -
                     dx = P[kc, 0] - P[kc - 1, 0]
                     dy = P[kc, 1] - P[kc - 1, 1]
                     step_in = np.sqrt(dx * dx + dy * dy)
-                if far <= 4.0 * eps and step_in <= still_lim:
+                if far <= 4.0 * eps and step_in <= quantum_step:
                     return 1, np.empty(0)
         if k1 - k0 < 8 or tt[k1 - 1] - tt[k0] < 0.05:
             continue

@@ -311,6 +311,17 @@ def test_a_mouse_that_reports_only_when_it_moves_still_shows_its_stops(name):
         assert np.median(np.abs(err)) <= 0.25, (seed, err)
 
 
+def test_a_mouse_settling_a_pixel_back_at_the_end_has_arrived_already():
+    # the path ends between two pixels; the pen runs one pixel past and settles back a pixel well into the rest.
+    # The shake measured on such a fast, rounded take is several pixels, and a whole-pixel step into the rest
+    # passed for "still without noise" against it, so the settle-back was read as the arrival (was: 3.1 frames
+    # late on every seed); the step is now judged in pixels, not against the shake
+    for seed in (0, 2):
+        err, case = _errors(_by_name("pendulum-retrace"), "mouse", seed)
+        assert case.take.key_kind[-1] == "end"
+        assert abs(err[-1]) <= 1.0, (seed, err[-1])
+
+
 @pytest.mark.parametrize("name", ["turn-shuttle", "letter-m", "turn-cubicspline"])
 def test_a_mouse_turning_slowly_turns_at_the_middle_of_its_last_pixel(name):
     # a mouse slowing into a turn reports its last pixels far apart: a straight line between the reports put the
