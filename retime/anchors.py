@@ -382,6 +382,23 @@ class _PenOnPath:
     noise: float
     prov: list[Anchor]
 
+    @property
+    def quantum(self) -> float:
+        """The device's position step on this screen, pixels: 0 unless every raw position is a whole number.
+
+        A mouse reports whole pixels; where the take's raw positions are all whole numbers, the least
+        non-zero step of ``X`` between samples (a pixel under the correspondence's normalisation).
+        """
+        if "_quantum" not in self.__dict__:
+            q = 0.0
+            raw = self.timing.screen
+            if self.X is not None and raw.shape[0] > 2 and bool(np.all(raw == np.round(raw))):
+                d = np.sqrt(np.sum(np.diff(self.X, axis=0) ** 2, axis=1))
+                d = d[d > 0]
+                q = float(d.min()) if d.size else 0.0
+            self.__dict__["_quantum"] = q
+        return self.__dict__["_quantum"]
+
     def reach_to(self, i: int, j: int) -> float:
         """Arc length between motion samples ``i`` and ``j`` (at least 0.1 % of the path), pixels."""
         return max(abs(float(self.motion.arc[j] - self.motion.arc[i])), 1e-3 * float(self.motion.arc[-1]))
@@ -629,7 +646,7 @@ def _movement_stop(take: _PenOnPath, t_stop: float, marks: list[Anchor], arrive:
     au, px, py = motion.distinct_arc()
     s_stop, s_other = np.interp([t_stop, t_old], motion.t, motion.arc)
     return movement_stop(take.timing.t, take.X, au, px, py, float(s_stop), float(s_other), motion.size, T_other,
-                         take.noise)
+                         take.noise, take.quantum)
 
 
 def _in_order(ends: list[Anchor], holds: list[Anchor], pins: list[Anchor], keys: list[Anchor],

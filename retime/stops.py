@@ -487,7 +487,8 @@ def power_law_coordinate(points: np.ndarray, step: float, size: float) -> np.nda
 
 
 def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, py: np.ndarray, s_stop: float,
-                  s_other: float, size: float, t_other: float, noise: float = 0.0) -> float | None:
+                  s_other: float, size: float, t_other: float, noise: float = 0.0,
+                  quantum: float = 0.0) -> float | None:
     """When the pen's movement along the path between a stop and a key stops there (or starts from there).
 
     A minimum-jerk movement starts and ends with zero velocity and
@@ -523,6 +524,10 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
         Seconds: when the pen passed that key (samples beyond it are not used).
     noise : float
         The pen's shake, pixels (:func:`retime.follow.jitter_level`).
+    quantum : float
+        The device's position step, pixels (a mouse's whole pixel; 0 for a device that does not round): the
+        pen comes closest to the stop where it first comes within this of its closest approach, since such a
+        pen may sit a pixel nearer or further while it rests.
 
     Returns
     -------
@@ -584,14 +589,14 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
         still, found = kernels.stop_fit(np.ascontiguousarray(tt, dtype=np.float64),
                                         np.ascontiguousarray(P, dtype=np.float64), D,
                                         np.ascontiguousarray(way, dtype=np.float64), float(seg), float(noise),
-                                        p0, u_way, np.asarray(fracs), QUANTUM_STEP)
+                                        p0, u_way, np.asarray(fracs), QUANTUM_STEP, float(quantum))
         if still or found.shape[0] < 3:
             return None
         t1 = float(np.median(found))
         return t1 if arrive else -t1
     wins = []
     for frac in fracs:
-        w = _window(tt, P, D, way, frac * seg, noise, p0)
+        w = _window(tt, P, D, way, frac * seg, noise, p0, float(quantum))
         if w == "still":
             return None
         if w is not None:
@@ -606,7 +611,7 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
 
 
 def _window(tt: np.ndarray, P: np.ndarray, D: np.ndarray, way: np.ndarray, reach: float, noise: float,
-            p_stop: np.ndarray) -> tuple[int, int] | str | None:
+            p_stop: np.ndarray, close_tol: float = 0.0) -> tuple[int, int] | str | None:
     """The samples ``[k0, k1)`` (arrival order) that :func:`movement_stop` fits over ``reach`` pixels of arc.
 
     From the last sample further than ``reach`` from the stop, to a quarter of the movement (at least
@@ -619,7 +624,11 @@ def _window(tt: np.ndarray, P: np.ndarray, D: np.ndarray, way: np.ndarray, reach
     k0 = int(out[-1]) + 1 if out.size else 0
     if tt.shape[0] - k0 < 8:
         return None
-    kc = k0 + int(np.argmin(D[k0:]))
+    if close_tol > 0:
+        dk = D[k0:]
+        kc = k0 + int(np.argmax(dk <= float(dk.min()) + close_tol))
+    else:
+        kc = k0 + int(np.argmin(D[k0:]))
     t_close = float(tt[kc])
     k1 = int(np.searchsorted(tt, t_close + max(0.12, 0.25 * (t_close - float(tt[k0]))), side="right"))
     rest = P[kc:k1]

@@ -199,7 +199,7 @@ def _arange(start, stop, step):  # pragma: no cover - compiled
 
 
 @njit_cached
-def stop_fit(tt, P, D, way, seg, noise, p0, u_way, fracs, quantum_step):  # pragma: no cover - compiled
+def stop_fit(tt, P, D, way, seg, noise, p0, u_way, fracs, quantum_step, close_tol):  # pragma: no cover - compiled
     # retime.stops.movement_stop's windows (_window) and fits (_fit_windows) in one pass: the same tests in
     # the same order.  Returns (status, estimates): status 1 for a pen seen still (no stop to fit), else 0.
     n = tt.shape[0]
@@ -221,6 +221,11 @@ def stop_fit(tt, P, D, way, seg, noise, p0, u_way, fracs, quantum_step):  # prag
         for j in range(k0 + 1, n):
             if D[j] < D[kc]:
                 kc = j
+        if close_tol > 0:  # (the first sample within the device's quantum of the closest)
+            dmin = D[kc]
+            kc = k0
+            while D[kc] > dmin + close_tol:
+                kc += 1
         t_close = tt[kc]
         lim_t = t_close + max(0.12, 0.25 * (t_close - tt[k0]))
         k1 = n

@@ -322,6 +322,17 @@ def test_a_mouse_settling_a_pixel_back_at_the_end_has_arrived_already():
         assert abs(err[-1]) <= 1.0, (seed, err[-1])
 
 
+def test_a_mouse_leaves_a_hold_when_it_moves_off_it():
+    # a mouse at rest sits a pixel nearer or further from the hold's point; the fit's closest approach fell at the
+    # far end of the hold and every window failed its run-past check (was: the leave 1.0-1.3 frames late on every
+    # seed); with whole-pixel positions the pen comes closest where it first comes within a pixel of its closest
+    for seed in (0, 1, 2):
+        err, case = _errors(_by_name("mid-hold"), "mouse", seed)
+        q = np.asarray(case.take.key_kind) == "leave"
+        assert q.sum() == 1
+        assert np.max(np.abs(err[q])) <= 0.4, (seed, err[q])
+
+
 @pytest.mark.parametrize("name", ["turn-shuttle", "letter-m", "turn-cubicspline"])
 def test_a_mouse_turning_slowly_turns_at_the_middle_of_its_last_pixel(name):
     # a mouse slowing into a turn reports its last pixels far apart: a straight line between the reports put the

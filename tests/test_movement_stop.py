@@ -52,6 +52,34 @@ def test_a_departure_is_found_where_the_movement_starts():
     assert e is not None and abs(e - t0) <= 0.012, e
 
 
+def test_a_mouse_leaving_a_hold_it_sat_on_a_pixel_away_is_timed_where_it_sets_off():
+    # whole pixels, reported only when they change (a mouse), the gaps filled as a still pen: the pen arrives at
+    # a hold at 200 px, rests on it, then a pixel further on, and leaves at t0 for 400 px: with the device's
+    # quantum the closest approach is where the pen first comes within a pixel of it, in the kernel as in numpy
+    # (the mid-hold mouse regression in test_fidelity_regressions shows what it fixes)
+    import contextlib
+
+    from retime.jit import without_numba
+    from retime.performance import fill_still_gaps
+
+    au, px, py = _line()
+    t = np.arange(0.0, 1.9, 0.008)
+    t0 = 1.1
+    s = np.where(t < 0.5, 200.0 * _quintic((t - 0.1) / 0.4), np.where(t < 0.8, 200.0, 201.0))
+    s = np.where(t >= t0, 201.0 + 199.0 * _quintic((t - t0) / 0.7), s)
+    X = np.round(np.column_stack([100.0 + s, 300.0 + 0.0 * s]))
+    keep = np.concatenate([[True], np.any(X[1:] != X[:-1], axis=1)])
+    keep[-1] = True
+    tf, Xf, _ = fill_still_gaps(t[keep], X[keep])
+    got = []
+    for kernels in (True, False):
+        with (contextlib.nullcontext() if kernels else without_numba()):
+            e = movement_stop(tf, Xf, au, px, py, 200.0, 400.0, 400.0, 1.8, noise=0.3, quantum=1.0)
+            assert e is not None and abs(e - t0) <= 0.03, e
+            got.append(e)
+    assert got[0] == pytest.approx(got[1], abs=1e-9)
+
+
 def test_no_stop_without_a_rest_or_with_too_short_a_way():
     au, px, py = _line()
     t = np.arange(0.0, 1.3, 0.005)
