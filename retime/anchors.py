@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from bisect import bisect_left
 from dataclasses import dataclass
+from functools import cached_property
 from operator import attrgetter
 
 import numpy as np
@@ -382,22 +383,19 @@ class _PenOnPath:
     noise: float
     prov: list[Anchor]
 
-    @property
+    @cached_property
     def quantum(self) -> float:
         """The device's position step on this screen, pixels: 0 unless every raw position is a whole number.
 
         A mouse reports whole pixels; where the take's raw positions are all whole numbers, the least
         non-zero step of ``X`` between samples (a pixel under the correspondence's normalisation).
         """
-        if "_quantum" not in self.__dict__:
-            q = 0.0
-            raw = self.timing.screen
-            if self.X is not None and raw.shape[0] > 2 and bool(np.all(raw == np.round(raw))):
-                d = np.sqrt(np.sum(np.diff(self.X, axis=0) ** 2, axis=1))
-                d = d[d > 0]
-                q = float(d.min()) if d.size else 0.0
-            self.__dict__["_quantum"] = q
-        return self.__dict__["_quantum"]
+        raw = self.timing.screen
+        if self.X is None or raw.shape[0] <= 2 or not bool(np.all(raw == np.round(raw))):
+            return 0.0
+        d = np.sqrt(np.sum(np.diff(self.X, axis=0) ** 2, axis=1))
+        d = d[d > 0]
+        return float(d.min()) if d.size else 0.0
 
     def reach_to(self, i: int, j: int) -> float:
         """Arc length between motion samples ``i`` and ``j`` (at least 0.1 % of the path), pixels."""

@@ -599,12 +599,12 @@ def follow_keys(
     kernels = compiled(importlib.import_module, "retime.follow_kernels")  # (None without numba)
     if kernels is not None:  # every key in one compiled call, the loop's own arithmetic; a key it leaves is read below
         f = lambda v: np.ascontiguousarray(v, dtype=np.float64)  # noqa: E731
+        i = lambda v: np.ascontiguousarray(v, dtype=np.int64)  # noqa: E731
         al = f(aligned)
         T, dist, turn, status = kernels.follow_loop(
-            np.ascontiguousarray(key_idx), np.ascontiguousarray(j_lo, dtype=np.int64), np.ascontiguousarray(j_hi, dtype=np.int64), f(t_in),
-            f(t_out), f(motion.screen), f(motion.arc), al, al if raw is None else f(raw), f(T_all), f(arc_t), f(sig),
-            f(sig_ext), f(s_key), f(s_ext), f(s_motion), f(s_timing), cos_turn, float(level), float(size),
-            float(turn_near_rel), dense_turn, dense_side, corner)
+            i(key_idx), i(j_lo), i(j_hi), f(t_in), f(t_out), f(motion.screen), f(motion.arc), al,
+            al if raw is None else f(raw), f(T_all), f(arc_t), f(sig), f(sig_ext), f(s_key), f(s_ext), f(s_motion),
+            f(s_timing), cos_turn, float(level), float(size), float(turn_near_rel), dense_turn, dense_side, corner)
         kinds, todo = [TURN if t else PASS for t in turn], [int(q) for q in np.nonzero(status)[0]]
     # a dense corner's turn first: the passes beside it are read on its side of the take
     left = set(todo)
@@ -703,13 +703,11 @@ def follow_keys(
     # ``order_slack`` (another pass of its line, further along the take) is left to the arc-length mapping
     # between its neighbours, instead of carrying every key after it up to it through the running maximum
     drop = out_of_order(T, order_slack)
-    if drop.any():
-        conf[drop] = 0.0
-        T = np.where(drop, -np.inf, T)  # (the running maximum passes them by)
-        T = np.maximum.accumulate(T)
-        T[np.isneginf(T)] = T[np.isfinite(T)].min() if np.isfinite(T).any() else 0.0
-    else:
-        T = np.maximum.accumulate(T)
+    conf[drop] = 0.0
+    T = np.maximum.accumulate(np.where(drop, -np.inf, T))  # (the running maximum passes them by)
+    lead = np.isneginf(T)  # (dropped keys before the first kept one: it is never dropped, being in the run)
+    if lead.any():
+        T[lead] = T[~lead].min()
     return KeyTimes(T, conf, kinds, dist)
 
 

@@ -618,17 +618,15 @@ def _window(tt: np.ndarray, P: np.ndarray, D: np.ndarray, way: np.ndarray, reach
     0.12 s) past where the pen first comes closest to the point (a hand that rests a little beside it
     later, or drifts back along a curve, is no longer the movement).  ``"still"`` for a pen seen still
     there without noise; None for too few samples, or a pen that moves on more than four shakes (at least
-    1.5 px) from the point ``p_stop`` (shape (2,)) meanwhile.
+    1.5 px) from the point ``p_stop`` (shape (2,)) meanwhile.  "Closest" is within ``close_tol`` (the
+    device's quantum, :func:`movement_stop`'s ``quantum``) of the least way left.
     """
     out = np.nonzero(way > reach)[0]
     k0 = int(out[-1]) + 1 if out.size else 0
     if tt.shape[0] - k0 < 8:
         return None
-    if close_tol > 0:
-        dk = D[k0:]
-        kc = k0 + int(np.argmax(dk <= float(dk.min()) + close_tol))
-    else:
-        kc = k0 + int(np.argmin(D[k0:]))
+    dk = D[k0:]
+    kc = k0 + int(np.argmax(dk <= float(dk.min()) + close_tol))  # (close_tol 0: the first closest sample)
     t_close = float(tt[kc])
     k1 = int(np.searchsorted(tt, t_close + max(0.12, 0.25 * (t_close - float(tt[k0]))), side="right"))
     rest = P[kc:k1]

@@ -217,15 +217,12 @@ def stop_fit(tt, P, D, way, seg, noise, p0, u_way, fracs, quantum_step, close_to
                 break
         if n - k0 < 8:
             continue
-        kc = k0
+        dmin = D[k0]
         for j in range(k0 + 1, n):
-            if D[j] < D[kc]:
-                kc = j
-        if close_tol > 0:  # (the first sample within the device's quantum of the closest)
-            dmin = D[kc]
-            kc = k0
-            while D[kc] > dmin + close_tol:
-                kc += 1
+            dmin = min(dmin, D[j])
+        kc = k0  # the first sample within the device's quantum (0: none) of the closest
+        while D[kc] > dmin + close_tol:
+            kc += 1
         t_close = tt[kc]
         lim_t = t_close + max(0.12, 0.25 * (t_close - tt[k0]))
         k1 = n
