@@ -698,6 +698,8 @@ def follow_keys(
                 T[q] = tt[int(np.argmin(dd))]
         xi = np.array([np.interp(T[q], tt, X[:, c]) for c in range(X.shape[1])])  # (the window holds T)
         dist[q] = float(np.linalg.norm(xi - P))
+    if raw is not None:
+        _raw_passes(T, dist, kinds, raw, T_all, j_lo, j_hi, motion.screen[key_idx], t_in, t_out, level)
     conf = 1.0 / (1.0 + (dist / (0.05 * size)) ** 2)
     # the order along the take decides: a reading that breaks the order of the keys around it by more than
     # ``order_slack`` (another pass of its line, further along the take) is left to the arc-length mapping
@@ -709,6 +711,33 @@ def follow_keys(
     if lead.any():
         T[lead] = T[~lead].min()
     return KeyTimes(T, conf, kinds, dist)
+
+
+def _raw_passes(T: np.ndarray, dist: np.ndarray, kinds: list[str], raw: np.ndarray, t: np.ndarray,
+                j_lo: np.ndarray, j_hi: np.ndarray, P: np.ndarray, t_in: np.ndarray, t_out: np.ndarray,
+                level: float, far: float = 1.0, near: float = 0.5) -> None:
+    """Passes the smoothing cut, read again on the raw take (``T`` and ``dist`` in place).
+
+    A pass read on the smoothed take ``dist`` more than ``far`` shakes (``level``, pixels) from its key's
+    point, where the raw take (shape (n, 2), pixels; times ``t``, s) crosses the point's line within
+    ``near`` shakes of it in the same window (samples ``j_lo[q]..j_hi[q]``): the pen went there and the
+    smoothing cut the corner it made (a quick flick, a small loop), so the raw crossing nearest the point
+    times the key.  ``P``, ``t_in``, ``t_out``: the keys' points and unit directions in and out, shape (k, 2).
+    """
+    for q in np.nonzero(dist > far * level)[0]:
+        d = _unit(t_in[q] + t_out[q])
+        if kinds[q] != PASS or not np.any(d):
+            continue
+        a, b = int(j_lo[q]), int(j_hi[q]) + 1
+        X, tt = raw[a:b], t[a:b]
+        cr = crossings((X - P[q]) @ d, tt, 0.0, True)
+        if cr.size == 0:
+            continue
+        xc = np.column_stack([np.interp(cr, tt, X[:, c]) for c in range(X.shape[1])])
+        dc = np.linalg.norm(xc - P[q], axis=1)
+        j = int(np.argmin(dc))
+        if dc[j] <= near * level:
+            T[q], dist[q] = cr[j], dc[j]
 
 
 def out_of_order(T: np.ndarray, slack: float) -> np.ndarray:
