@@ -43,6 +43,14 @@ from retime.quantiles import median, median_columns, percentile
 #: pixel; an absolute figure, since the shake measured on such a take says nothing about it
 QUANTUM_STEP = 0.05
 
+#: the two-thirds power law's floor, as a radius of curvature in path sizes: ``α = 1 / (STRAIGHT_RADIUS · size)``
+#: in :func:`power_law_coordinate` (Viviani & Stucchi 1992's modified law ``v = K (R / (1 + αR))^(1/3)``), the
+#: performer model's ``straight_radius`` (``capture.performer``), whose hand the fits are measured against: at one
+#: size the coordinate slowed the hand in curves more than that hand slows, and :func:`movement_stop` read every
+#: stop on a curve early into it and late out of it (mid-hold careful, 9 seeds: arrivals -0.11 to -0.22 frame,
+#: leaves +0.09 to +0.19; now within 0.07)
+STRAIGHT_RADIUS = 2.0
+
 
 def _still_until(t: np.ndarray, X: np.ndarray, js: np.ndarray, rest_n: int, floor: float, reach: float,
                  least: int = 7) -> float | None:
@@ -447,14 +455,16 @@ def rest_edge(
     return float(np.clip(t0, min(lim_a, lim_b), max(lim_a, lim_b)))
 
 
-def power_law_coordinate(points: np.ndarray, step: float, size: float) -> np.ndarray:
+def power_law_coordinate(points: np.ndarray, step: float, size: float,
+                         straight_radius: float = STRAIGHT_RADIUS) -> np.ndarray:
     """Progress along ``points`` (a path on a uniform arc grid) in the two-thirds power law's coordinate.
 
     A hand slows in curves: its speed goes as curvature^(-1/3) (Lacquaniti,
     Terzuolo & Viviani 1983), so its progress is uniform in
     ``u = ∫ ((κ + α) / α)^(1/3) ds`` rather than in arc length, with
-    ``α = 1 / size`` keeping straight stretches finite.  Curvature is taken
-    on the path smoothed over two grid steps, and at most ``1 / (2 step)``.
+    ``α = 1 / (straight_radius · size)`` keeping straight stretches finite
+    (:data:`STRAIGHT_RADIUS`).  Curvature is taken on the path smoothed
+    over two grid steps, and at most ``1 / (2 step)``.
 
     Parameters
     ----------
@@ -464,6 +474,9 @@ def power_law_coordinate(points: np.ndarray, step: float, size: float) -> np.nda
         Their spacing, pixels.
     size : float
         The path's size, pixels.
+    straight_radius : float
+        The radius of curvature, in path sizes, at which the law's floor
+        equals the curvature.
 
     Returns
     -------
@@ -476,12 +489,13 @@ def power_law_coordinate(points: np.ndarray, step: float, size: float) -> np.nda
         return np.arange(points.shape[0], dtype=np.float64) * step
     sm = gaussian_rows(np.ascontiguousarray(points, dtype=np.float64), 2.0)
     kernels = compiled(_build_stop_kernels)
+    floor = float(straight_radius) * float(size)  # (1 / α, pixels)
     if kernels is not None and sm.shape[1] == 2:
-        return kernels.power_law(sm, float(step), float(size))
+        return kernels.power_law(sm, float(step), floor)
     d1 = np.gradient(sm, step, axis=0)
     tang = d1 / np.maximum(np.linalg.norm(d1, axis=1, keepdims=True), 1e-300)
     kappa = np.minimum(np.linalg.norm(np.gradient(tang, step, axis=0), axis=1), 0.5 / step)
-    alpha = 1.0 / max(size, 1e-300)
+    alpha = 1.0 / max(floor, 1e-300)
     w = ((kappa + alpha) / alpha) ** (1.0 / 3.0)
     return np.concatenate([[0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) * step)])
 

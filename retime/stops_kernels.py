@@ -133,10 +133,10 @@ def project(P, pg, sg, stride):  # pragma: no cover - compiled
 
 
 @njit_cached
-def power_law(sm, step, size):  # pragma: no cover - compiled
-    # retime.stops.power_law_coordinate after its smoothing: np.gradient's differences (central inside, one
-    # sided at the ends), unit tangents, their gradient's norm capped at 1 / (2 step), the weights and the
-    # trapezoid sums, the same expressions in the same order
+def power_law(sm, step, floor):  # pragma: no cover - compiled
+    # retime.stops.power_law_coordinate after its smoothing, ``floor`` its 1 / α (pixels): np.gradient's
+    # differences (central inside, one sided at the ends), unit tangents, their gradient's norm capped at
+    # 1 / (2 step), the weights and the trapezoid sums, the same expressions in the same order
     n = sm.shape[0]
     d1 = np.empty((n, 2))
     for c in range(2):
@@ -150,7 +150,7 @@ def power_law(sm, step, size):  # pragma: no cover - compiled
         nr = max(nr, 1e-300)
         tang[i, 0] = d1[i, 0] / nr
         tang[i, 1] = d1[i, 1] / nr
-    alpha = 1.0 / max(size, 1e-300)
+    alpha = 1.0 / max(floor, 1e-300)
     cap = 0.5 / step
     w = np.empty(n)
     for i in range(n):

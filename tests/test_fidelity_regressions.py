@@ -393,6 +393,23 @@ def test_a_start_and_a_hold_are_left_where_the_movement_begins():
     assert abs(err[q]) <= 0.25, err[q]
 
 
+def test_a_hold_on_a_curve_is_reached_and_left_without_the_power_laws_bias():
+    # the movement fits measure the pen in the two-thirds power law's coordinate; with the law's floor at a
+    # radius of one path size instead of the performer's two, the coordinate slowed the hand in curves more
+    # than the hand slows, and every stop on a curve read early into and late out of it (was: mid-hold careful
+    # arrivals -0.11 to -0.22 frame and leaves +0.09 to +0.19 on every seed 0-8; two-keys.json careful seed 5,
+    # the end of one curved movement, -0.72)
+    for seed in (0, 1, 2):
+        err, case = _errors(_by_name("mid-hold"), "careful", seed)
+        kinds = np.asarray(case.take.key_kind)
+        q = (kinds == "arrive") | (kinds == "leave")
+        assert q.sum() == 2
+        assert np.max(np.abs(err[q])) <= 0.08, (seed, err[q])
+    err, case = _errors(_by_name("two-keys.json"), "careful", 5)
+    assert case.take.key_kind[-1] == "end"
+    assert abs(err[-1]) <= 0.5, err[-1]
+
+
 def test_a_pen_that_lands_beside_the_start_and_waits_still_shows_when_it_leaves():
     # bounce-400keys, sloppy, seed 3 (one of the seeds the bench does not run): a 0.52 s lag after a 3 px
     # glide onto the start; the speed shows no onset and the whole first movement no clean rest, so the

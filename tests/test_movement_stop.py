@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from retime.stops import movement_stop, power_law_coordinate
+from retime.stops import STRAIGHT_RADIUS, movement_stop, power_law_coordinate
 
 
 def _quintic(tau: np.ndarray) -> np.ndarray:
@@ -98,7 +98,10 @@ def test_the_power_law_coordinate_is_arc_on_a_line_and_slower_on_a_circle():
     circle = np.column_stack([r * np.cos(s / r), r * np.sin(s / r)])
     u = power_law_coordinate(circle, 0.5, 400.0)
     rate = np.diff(u)[50:-50] / 0.5
-    assert np.allclose(rate, ((1.0 / r + 1.0 / 400.0) / (1.0 / 400.0)) ** (1.0 / 3.0), rtol=0.01)
+    alpha = 1.0 / (STRAIGHT_RADIUS * 400.0)  # (the law's floor: curvature at a radius of two path sizes)
+    assert np.allclose(rate, ((1.0 / r + alpha) / alpha) ** (1.0 / 3.0), rtol=0.01)
+    u1 = power_law_coordinate(circle, 0.5, 400.0, straight_radius=1.0)
+    assert np.allclose(np.diff(u1)[50:-50] / 0.5, ((1.0 / r + 1.0 / 400.0) / (1.0 / 400.0)) ** (1.0 / 3.0), rtol=0.01)
 
 
 def test_the_compiled_kernels_give_the_numpy_paths_results():
