@@ -643,8 +643,45 @@ def _movement_stop(take: _PenOnPath, t_stop: float, marks: list[Anchor], arrive:
     motion = take.motion
     au, px, py = motion.distinct_arc()
     s_stop, s_other = np.interp([t_stop, t_old], motion.t, motion.arc)
-    return movement_stop(take.timing.t, take.X, au, px, py, float(s_stop), float(s_other), motion.size, T_other,
-                         take.noise, take.quantum)
+    e = movement_stop(take.timing.t, take.X, au, px, py, float(s_stop), float(s_other), motion.size, T_other,
+                      take.noise, take.quantum)
+    if e is None and arrive and s_stop >= float(au[-1]):
+        e = _stop_at_rest(take, au, px, py, float(s_other), T_other)
+    return e
+
+
+def _stop_at_rest(take: _PenOnPath, au: np.ndarray, px: np.ndarray, py: np.ndarray, s_other: float,
+                  T_other: float, rest: float = 0.1) -> float | None:
+    """The end's movement stop (:func:`retime.stops.movement_stop`) at where the pen comes to rest beside the end.
+
+    The correspondence's normalisation is never exact, and a hand stops a little short of the path's end or runs
+    past it and settles: a rest more than four shakes from the end shows no rest *at* the end, and every window of
+    the fit fails its run-past check.  Where the take's last ``rest`` seconds are still (every sample within four
+    shakes, at least 1.5 px, of their median) and that rest is within 2 % of the path's size (or four shakes) of
+    the end, the rest is the stop: its projection onto the path if it lies short of the end, else the path carried
+    on straight to it.  ``au``, ``px``, ``py``: :meth:`MotionPath.distinct_arc`, pixels; ``s_other`` (pixels of
+    arc) and ``T_other`` (s): the key the movement comes from.  None where the take shows no such rest.
+    """
+    from retime.stops import _project, movement_stop
+
+    t, X, noise, size = take.timing.t, take.X, take.noise, take.motion.size
+    if X is None:
+        return None
+    last = X[t >= t[-1] - rest]
+    if last.shape[0] < 5:
+        return None
+    R = np.median(last, axis=0)
+    lim = max(4.0 * noise, 1.5)
+    end = np.array([px[-1], py[-1]])
+    dr = float(np.linalg.norm(R - end))
+    if not (float(np.max(np.linalg.norm(last - R, axis=1))) <= lim < dr <= max(0.02 * size, 4.0 * noise)):
+        return None
+    s_r = float(_project(R[None, :], np.column_stack([px, py]), au)[0])
+    if s_r < float(au[-1]):  # short of the end: the stop is on the path
+        return movement_stop(t, X, au, px, py, s_r, s_other, size, T_other, noise, take.quantum)
+    au2 = np.append(au, float(au[-1]) + dr)  # past it (or beside it): the path carried on to the rest
+    return movement_stop(t, X, au2, np.append(px, R[0]), np.append(py, R[1]), float(au2[-1]), s_other, size,
+                         T_other, noise, take.quantum)
 
 
 def _in_order(ends: list[Anchor], holds: list[Anchor], pins: list[Anchor], keys: list[Anchor],

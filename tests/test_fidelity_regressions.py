@@ -502,3 +502,14 @@ def test_raw_passes_reads_a_pass_again_only_where_the_raw_take_reaches_the_point
     T, dist = np.array([0.52]), np.array([0.9])
     _raw_passes(T, dist, [PASS], raw, t, lo[:1], hi[:1], P[:1], d[:1], d[:1], 1.0)
     assert T[0] == 0.52  # (the smoothed take passes within the shake: kept)
+
+
+@pytest.mark.parametrize("name,seed,limit", [("two-keys.json", 8, 0.75), ("turn-corner", 8, 0.5),
+                                             ("turn-cubicspline", 1, 0.2)])
+def test_an_end_is_read_where_the_pen_rests_beside_it(name, seed, limit):
+    # a loose hand that comes to rest a few pixels past the path's end (two-keys seed 8: 6 px past it, under a
+    # normalisation of scale 0.993) or short of it (turn-corner seed 8: 9 px short): every window of the movement fit
+    # failed its run-past check and the distance reading took over (was: -4.42, +1.02 and +0.42 frames)
+    fs = next(s for s in all_scenes() if s.name == name)
+    err, _ = _errors(fs, "sloppy", seed)
+    assert abs(err[-1]) <= limit, err[-1]
