@@ -613,7 +613,10 @@ def _ends_on_pen(take: _PenOnPath, ends: list[Anchor], holds: list[Anchor], inne
     j_b = int(np.searchsorted(T_p, inner_T[k_b])) if inner_T else j_last - (j_last - j_first) // 4
     i_b = int(np.searchsorted(t_m, inner_t[k_b])) if inner_t else 3 * n_m // 4
     if not pinned[0] and not any(h.t0 == t_m[0] for h in holds):
-        e = _movement_stop(take, float(t_m[0]), [a for a in inner if a.kind == "key"] + holds + [ends[1]], False)
+        # (from a key at least 2 % of the size away, for a device that reports whole pixels: a baked first key a
+        # pixel or two off leaves the start to the reading on the speed, which such a device shows as steps)
+        e = _movement_stop(take, float(t_m[0]), [a for a in inner if a.kind == "key"] + holds + [ends[1]], False,
+                           0.02 * motion.size if take.quantum > 0 else 0.0)
         if e is None:
             e = take.edge(0, rest0, j_a, False, i_a, by_speed=True)
         if e is not None and e < (inner_T[0] if inner_T else ends[1].T0) - gap:
@@ -626,9 +629,10 @@ def _ends_on_pen(take: _PenOnPath, ends: list[Anchor], holds: list[Anchor], inne
             ends[1] = Anchor(ends[1].t0, ends[1].t1, e, e, "end", "where the pen comes to rest at the end")
 
 
-def _movement_stop(take: _PenOnPath, t_stop: float, marks: list[Anchor], arrive: bool) -> float | None:
+def _movement_stop(take: _PenOnPath, t_stop: float, marks: list[Anchor], arrive: bool,
+                   least_way: float = 0.0) -> float | None:
     """:func:`retime.stops.movement_stop` at old time ``t_stop``: the arrival from the last mark before it, or
-    the departure to the first after it.
+    the departure to the first after it (the nearest at least ``least_way`` pixels of arc away, where one is).
 
     ``marks`` are anchors already timed (keys the pen passed, the ends, holds): an arrival comes from where
     one ends (``t1``, ``T1``), a departure goes to where one begins (``t0``, ``T0``).
@@ -636,13 +640,19 @@ def _movement_stop(take: _PenOnPath, t_stop: float, marks: list[Anchor], arrive:
     from retime.stops import movement_stop
 
     ends = [(a.t1, a.T1) if arrive else (a.t0, a.T0) for a in marks]
-    cands = [m for m in ends if (m[0] < t_stop if arrive else m[0] > t_stop)]
+    cands = sorted((m for m in ends if (m[0] < t_stop if arrive else m[0] > t_stop)), reverse=arrive)
     if not cands or take.X is None:
         return None
-    t_old, T_other = max(cands) if arrive else min(cands)
     motion = take.motion
     au, px, py = motion.distinct_arc()
-    s_stop, s_other = np.interp([t_stop, t_old], motion.t, motion.arc)
+    s_stop = float(np.interp(t_stop, motion.t, motion.arc))
+    q, s_other = 0, float(np.interp(cands[0][0], motion.t, motion.arc))
+    if least_way > 0 and abs(s_other - s_stop) < least_way:
+        s_c = np.interp([m[0] for m in cands], motion.t, motion.arc)
+        far = np.nonzero(np.abs(s_c - s_stop) >= least_way)[0]
+        if far.size:
+            q, s_other = int(far[0]), float(s_c[far[0]])
+    t_old, T_other = cands[q]
     e = movement_stop(take.timing.t, take.X, au, px, py, float(s_stop), float(s_other), motion.size, T_other,
                       take.noise, take.quantum)
     if e is None and arrive and s_stop >= float(au[-1]):

@@ -513,3 +513,14 @@ def test_an_end_is_read_where_the_pen_rests_beside_it(name, seed, limit):
     fs = next(s for s in all_scenes() if s.name == name)
     err, _ = _errors(fs, "sloppy", seed)
     assert abs(err[-1]) <= limit, err[-1]
+
+
+def test_a_mouse_leaving_the_start_of_baked_keys_is_read_from_the_whole_movement():
+    # a mouse over a key on every frame: the first key a pixel or two from the start gave the movement fit no way to
+    # fit, and the reading on the speed, which a mouse shows as whole-pixel steps, left 0.7-0.9 frame early on every
+    # seed; the fit now runs to the first key 2 % of the path's size away
+    fs = next(s for s in all_scenes() if s.name == "baked-1000keys")
+    for seed in range(2):
+        err, case = _errors(fs, "mouse", seed)
+        assert case.take.key_kind[0] == "start"
+        assert abs(err[0]) <= 0.25, (seed, err[0])
