@@ -53,7 +53,7 @@ STRAIGHT_RADIUS = 2.0
 
 
 def _still_until(t: np.ndarray, X: np.ndarray, js: np.ndarray, rest_n: int, floor: float, reach: float,
-                 least: int = 7) -> float | None:
+                 least: int = 7, step_in: bool = False) -> float | None:
     """Where a pen seen without noise first moves from its rest at ``js[0]`` (samples ``js`` in search order).
 
     The rest's samples (the first ``rest_n``) must agree to within
@@ -61,7 +61,10 @@ def _still_until(t: np.ndarray, X: np.ndarray, js: np.ndarray, rest_n: int, floo
     that must lie far below the shake ``floor`` (pixels): a real hand's
     tremor never passes.  Returns the time, seconds, at which the
     distance from the rest crosses that tolerance after at least
-    ``least`` still samples, or None.
+    ``least`` still samples, or None.  A rest entered or left by a step
+    (a rounding device's whole pixel) gives None, or with ``step_in``
+    the time of the rest's first sample in time order (an arrival: the
+    device's first report of the rest, to within the last half pixel).
     """
     if rest_n < 3:
         return None
@@ -76,7 +79,7 @@ def _still_until(t: np.ndarray, X: np.ndarray, js: np.ndarray, rest_n: int, floo
     if dist[m] > QUANTUM_STEP:
         # the first step is a jump, not a movement's first fraction of a pixel: a device that rounds (a mouse's
         # whole pixels) showed nothing until the pen had moved half a pixel, so this is no exact reading
-        return None
+        return float(t[js[m - 1]]) if step_in and js[-1] < js[0] else None
     f = (eps - dist[m - 1]) / (dist[m] - dist[m - 1])
     return float(t[js[m - 1]] + f * (t[js[m]] - t[js[m - 1]]))
 
@@ -422,7 +425,9 @@ def rest_edge(
     # a rest seen without noise (its samples agree to a few sigmas of the sampling noise, from second
     # differences, far below the shake floor): the pen is still from the rest to where it stopped, and that
     # is read directly, at seven still samples or more
-    still = _still_until(t, X, js, rest_n, lo, reach)
+    # (at the end of the path, strict, a rest a mouse stepped into: its first report; the fit below, on the steps
+    # of an approach that kept its speed to the last pixel, ran into the rest and was held where the search began)
+    still = _still_until(t, X, js, rest_n, lo, reach, step_in=strict)
     if still is not None:
         return still
     above = np.nonzero(g > hi)[0]

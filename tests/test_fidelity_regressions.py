@@ -524,3 +524,14 @@ def test_a_mouse_leaving_the_start_of_baked_keys_is_read_from_the_whole_movement
         err, case = _errors(fs, "mouse", seed)
         assert case.take.key_kind[0] == "start"
         assert abs(err[0]) <= 0.25, (seed, err[0])
+
+
+def test_a_mouse_stepping_into_its_rest_at_the_end_of_baked_keys_arrived_at_its_first_report():
+    # a mouse over a key on every frame keeps its speed to the last pixel and steps into the rest: the distance
+    # reading (the movement fit has no way to fit from a key a pixel away) ran into the rest and was held where its
+    # search began (was: 1.94 frames late on seed 1, late on every seed 0-8; now the device's first report there)
+    fs = next(s for s in all_scenes() if s.name == "baked-1000keys")
+    for seed in range(3):
+        err, case = _errors(fs, "mouse", seed)
+        assert case.take.key_kind[-1] == "end"
+        assert abs(err[-1]) <= 0.3, (seed, err[-1])
