@@ -43,12 +43,9 @@ from retime.quantiles import median, median_columns, percentile
 #: pixel; an absolute figure, since the shake measured on such a take says nothing about it
 QUANTUM_STEP = 0.05
 
-#: the two-thirds power law's floor, as a radius of curvature in path sizes: ``α = 1 / (STRAIGHT_RADIUS · size)``
-#: in :func:`power_law_coordinate` (Viviani & Stucchi 1992's modified law ``v = K (R / (1 + αR))^(1/3)``), the
-#: performer model's ``straight_radius`` (``capture.performer``), whose hand the fits are measured against: at one
-#: size the coordinate slowed the hand in curves more than that hand slows, and :func:`movement_stop` read every
-#: stop on a curve early into it and late out of it (mid-hold careful, 9 seeds: arrivals -0.11 to -0.22 frame,
-#: leaves +0.09 to +0.19; now within 0.07)
+#: the two-thirds power law's floor as a radius of curvature in path sizes, ``α = 1 / (STRAIGHT_RADIUS · size)`` in
+#: :func:`power_law_coordinate` (Viviani & Stucchi 1992): the performer model's ``straight_radius``; at one size every
+#: stop on a curve read early into it and late out of it (mid-hold careful, 9 seeds: -0.22..+0.19 frame, now 0.07)
 STRAIGHT_RADIUS = 2.0
 
 
@@ -597,11 +594,16 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
     # begins, the pen is still coming out of the key's own movement and its drift in tempo, and how much of
     # that a single window takes in moved its stop by a few hundredths of a second
     # (at most ~150 samples over the way: a fast device's samples add no information the shake has not)
-    stride = max(1, int(np.ceil(np.count_nonzero(way <= 0.75 * seg) / 150.0)))
-    if stride > 1:
-        tt, P, s_p, way = tt[::stride], P[::stride], s_p[::stride], way[::stride]
     D = np.abs(u_stop - np.interp(s_p, sg, ug))
     u_way = abs(u_stop - float(np.interp(s_other, sg, ug)))
+    if not arrive:  # (a pen that hesitates on its way out: the movement out of the stop is the one before it)
+        i_h = _after_hesitation(tt, D, way, seg, size)
+        if i_h > 0:
+            tt, P, way, D = tt[i_h:], P[i_h:], way[i_h:], D[i_h:]
+            seg, u_way = float(way[0]), float(D[0])
+    stride = max(1, int(np.ceil(np.count_nonzero(way <= 0.75 * seg) / 150.0)))
+    if stride > 1:
+        tt, P, way, D = tt[::stride], P[::stride], way[::stride], D[::stride]
     fracs = (0.75, 0.8, 0.85, 0.9, 0.95)
     kernels = compiled(_build_stop_kernels)
     if kernels is not None and P.shape[1] == 2:
@@ -627,6 +629,30 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
         return None
     t1 = float(np.median(ests))
     return t1 if arrive else -t1
+
+
+def _after_hesitation(tt: np.ndarray, D: np.ndarray, way: np.ndarray, seg: float, size: float) -> int:
+    """The sample (in :func:`movement_stop`'s arrival order) of the last hesitation on the way to the stop, or 0.
+
+    The pen's speed in the power law's coordinate (``D``: the way left in it at times ``tt``, seconds; ``way``:
+    pixels of arc left, of ``seg``), smoothed over 20 ms: a local minimum under half its peak over the way, with
+    the pen over 0.9 of that peak both before and after it and 2 % of the path's ``size`` still to go.  A
+    minimum-jerk movement's speed rises and falls once; a hand that hesitates on the way makes two.
+    """
+    from retime.smooth import gaussian_rows
+
+    n = tt.shape[0]
+    dt = median(np.diff(tt)) if n >= 5 else 0.0
+    on = way <= seg
+    if not dt > 0 or not on.any():
+        return 0
+    v = -np.gradient(gaussian_rows(D[:, None].astype(np.float64), max(0.02 / dt, 0.5))[:, 0], tt)
+    peak = float(v[on].max())
+    fast = np.nonzero(on & (v > 0.9 * peak))[0]
+    m = np.arange(1, n - 1)
+    dip = m[(v[m] <= v[m - 1]) & (v[m] <= v[m + 1]) & (v[m] < 0.5 * peak) & on[m] & (way[m] >= 0.02 * size)]
+    dip = dip[(dip > fast[0]) & (dip < fast[-1])] if fast.size and peak > 0 else dip[:0]
+    return int(dip[-1]) if dip.size else 0
 
 
 def _window(tt: np.ndarray, P: np.ndarray, D: np.ndarray, way: np.ndarray, reach: float, noise: float,

@@ -535,3 +535,26 @@ def test_a_mouse_stepping_into_its_rest_at_the_end_of_baked_keys_arrived_at_its_
         err, case = _errors(fs, "mouse", seed)
         assert case.take.key_kind[-1] == "end"
         assert abs(err[-1]) <= 0.3, (seed, err[-1])
+
+
+def test_a_hesitation_on_the_way_out_of_the_start_leaves_the_start_where_the_pen_did():
+    # letter-ell seed 3: the pen slows to 43 % of its speed 0.3 s after leaving, then moves on; the fit over 75-95 %
+    # of the way took the hesitation in and left 0.74 frame late (careful; 0.68 sloppy, 0.65 mouse)
+    fs = next(s for s in all_scenes() if s.name == "letter-ell")
+    for preset in ("careful", "mouse"):
+        err, case = _errors(fs, preset, 3)
+        assert case.take.key_kind[0] == "start" and case.take.hesitations.shape[0] >= 1
+        assert abs(err[0]) <= 0.25, (preset, err[0])
+
+
+def test_after_hesitation_finds_two_movements_and_not_one():
+    from retime.stops import _after_hesitation
+
+    t = np.linspace(0.0, 1.0, 201)
+    s = lambda x: 10 * x ** 3 - 15 * x ** 4 + 6 * x ** 5  # noqa: E731  (a minimum-jerk movement, 0 -> 1)
+    one = 100.0 * (1.0 - s(t))  # the way left to the stop: one movement
+    two = np.where(t < 0.5, 100.0 - 50.0 * s(t / 0.5), 50.0 - 50.0 * s((t - 0.5) / 0.5))  # two, a stop between
+    assert _after_hesitation(t, one, one, 100.0, 1000.0) == 0
+    i = _after_hesitation(t, two, two, 100.0, 1000.0)
+    assert abs(t[i] - 0.5) <= 0.03
+    assert _after_hesitation(t, two, two, 100.0, 3000.0) == 0  # (the second movement under 2 % of the size)
