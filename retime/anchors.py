@@ -672,7 +672,7 @@ def _stop_at_rest(take: _PenOnPath, au: np.ndarray, px: np.ndarray, py: np.ndarr
     on straight to it.  ``au``, ``px``, ``py``: :meth:`MotionPath.distinct_arc`, pixels; ``s_other`` (pixels of
     arc) and ``T_other`` (s): the key the movement comes from.  None where the take shows no such rest.
     """
-    from retime.stops import _project, movement_stop
+    from retime.stops import arc_of_points, movement_stop
 
     t, X, noise, size = take.timing.t, take.X, take.noise, take.motion.size
     if X is None:
@@ -686,7 +686,7 @@ def _stop_at_rest(take: _PenOnPath, au: np.ndarray, px: np.ndarray, py: np.ndarr
     dr = float(np.linalg.norm(R - end))
     if not (float(np.max(np.linalg.norm(last - R, axis=1))) <= lim < dr <= max(0.02 * size, 4.0 * noise)):
         return None
-    s_r = float(_project(R[None, :], np.column_stack([px, py]), au)[0])
+    s_r = float(arc_of_points(R[None, :], np.column_stack([px, py]), au)[0])
     if s_r < float(au[-1]):  # short of the end: the stop is on the path
         return movement_stop(t, X, au, px, py, s_r, s_other, size, T_other, noise, take.quantum)
     au2 = np.append(au, float(au[-1]) + dr)  # past it (or beside it): the path carried on to the rest

@@ -588,7 +588,7 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
         sg, ug, pg = np.append(sg[inside], s_stop), np.append(ug[inside], u_stop), np.vstack([pg[inside], p0])
     else:
         sg, ug, pg = np.append(s_stop, sg[inside]), np.append(u_stop, ug[inside]), np.vstack([p0, pg[inside]])
-    s_p = _project(P, pg, sg)
+    s_p = arc_of_points(P, pg, sg)
     way = np.abs(s_stop - s_p)
     # the fit over the last 75, 80, ... 95 % of the way, and the median of what they give: where the way
     # begins, the pen is still coming out of the key's own movement and its drift in tempo, and how much of
@@ -728,7 +728,7 @@ def _fit_windows(tt: np.ndarray, D: np.ndarray, wins: list[tuple[int, int]], u_w
     return out
 
 
-def _project(P: np.ndarray, pg: np.ndarray, sg: np.ndarray) -> np.ndarray:
+def arc_of_points(P: np.ndarray, pg: np.ndarray, sg: np.ndarray) -> np.ndarray:
     """Arc positions (shape (n,)) of points ``P`` (n, 2) projected onto the polyline ``pg`` (m, 2) at arcs ``sg``."""
     m = pg.shape[0]
     stride = 8

@@ -84,7 +84,7 @@ def tail_fits(ts, Ds, k0, k1, span, ends):  # pragma: no cover - compiled
 
 @njit_cached
 def project(P, pg, sg, stride):  # pragma: no cover - compiled
-    # retime.stops._project point by point: the nearest of every stride-th vertex, the nearest vertex within a
+    # retime.stops.arc_of_points point by point: the nearest of every stride-th vertex, the nearest vertex within a
     # stride of it, then the two segments beside that vertex (the same expressions, in the same order)
     n = P.shape[0]
     m = pg.shape[0]

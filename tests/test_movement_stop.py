@@ -116,9 +116,9 @@ def test_the_compiled_kernels_give_the_numpy_paths_results():
     sg = np.linspace(0.0, 300.0, 601)
     pg = np.column_stack([sg, 20.0 * np.sin(sg / 40.0)])
     P = pg[rng.integers(0, 601, 200)] + rng.normal(0, 3.0, (200, 2))
-    fast = ST._project(P, pg, sg)
+    fast = ST.arc_of_points(P, pg, sg)
     with without_numba():
-        slow = ST._project(P, pg, sg)
+        slow = ST.arc_of_points(P, pg, sg)
     assert np.array_equal(fast, slow)
     t = np.sort(rng.uniform(0, 1.0, 150))
     D = 50.0 * np.maximum(0.7 - t, 0) ** 3 + rng.normal(0, 0.1, 150)
