@@ -23,6 +23,7 @@ from retime.errors import RetimeError
 from retime.options import RetimeOptions
 from retime.pairs import Pair
 from retime.paths import MotionPath, TimingPath
+from retime.quantiles import median_columns
 
 _EPS = 1e-7
 
@@ -640,19 +641,19 @@ def _movement_stop(take: _PenOnPath, t_stop: float, marks: list[Anchor], arrive:
     from retime.stops import movement_stop
 
     ends = [(a.t1, a.T1) if arrive else (a.t0, a.T0) for a in marks]
-    cands = sorted((m for m in ends if (m[0] < t_stop if arrive else m[0] > t_stop)), reverse=arrive)
+    cands = [m for m in ends if (m[0] < t_stop if arrive else m[0] > t_stop)]
     if not cands or take.X is None:
         return None
+    t_old, T_other = max(cands) if arrive else min(cands)
     motion = take.motion
     au, px, py = motion.distinct_arc()
-    s_stop = float(np.interp(t_stop, motion.t, motion.arc))
-    q, s_other = 0, float(np.interp(cands[0][0], motion.t, motion.arc))
-    if least_way > 0 and abs(s_other - s_stop) < least_way:
+    s_stop, s_other = np.interp([t_stop, t_old], motion.t, motion.arc)
+    if least_way > 0 and abs(s_other - s_stop) < least_way:  # (the nearest mark too near: the next far enough)
+        cands.sort(reverse=arrive)
         s_c = np.interp([m[0] for m in cands], motion.t, motion.arc)
         far = np.nonzero(np.abs(s_c - s_stop) >= least_way)[0]
         if far.size:
-            q, s_other = int(far[0]), float(s_c[far[0]])
-    t_old, T_other = cands[q]
+            (t_old, T_other), s_other = cands[int(far[0])], s_c[far[0]]
     e = movement_stop(take.timing.t, take.X, au, px, py, float(s_stop), float(s_other), motion.size, T_other,
                       take.noise, take.quantum)
     if e is None and arrive and s_stop >= float(au[-1]):
@@ -680,7 +681,7 @@ def _stop_at_rest(take: _PenOnPath, au: np.ndarray, px: np.ndarray, py: np.ndarr
     last = X[t >= t[-1] - rest]
     if last.shape[0] < 5:
         return None
-    R = np.median(last, axis=0)
+    R = median_columns(last)
     lim = max(4.0 * noise, 1.5)
     end = np.array([px[-1], py[-1]])
     dr = float(np.linalg.norm(R - end))

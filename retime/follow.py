@@ -680,7 +680,7 @@ def follow_keys(
                 if cr.size > 1:
                     # several crossings: the pen dwelt or shivered at the key, or the window reaches another
                     # pass of the line: the crossings closest to the key's point (within the shake)
-                    xc = np.column_stack([np.interp(cr, tt, X[:, c]) for c in range(X.shape[1])])
+                    xc = interp_columns(cr, tt, [X[:, c] for c in range(X.shape[1])])
                     dc = np.linalg.norm(xc - P, axis=1)
                     cr = cr[dc <= dc.min() + 2.0 * level]
                     if cr.size > 1:
@@ -733,7 +733,7 @@ def _raw_passes(T: np.ndarray, dist: np.ndarray, kinds: list[str], raw: np.ndarr
         cr = crossings((X - P[q]) @ d, tt, 0.0, True)
         if cr.size == 0:
             continue
-        xc = np.column_stack([np.interp(cr, tt, X[:, c]) for c in range(X.shape[1])])
+        xc = interp_columns(cr, tt, [X[:, c] for c in range(X.shape[1])])
         dc = np.linalg.norm(xc - P[q], axis=1)
         j = int(np.argmin(dc))
         if dc[j] <= near * level:
