@@ -15,6 +15,7 @@ from bisect import bisect_left
 from dataclasses import dataclass
 from functools import cached_property
 from operator import attrgetter
+from typing import Any
 
 import numpy as np
 
@@ -26,6 +27,9 @@ from retime.paths import MotionPath, TimingPath
 from retime.quantiles import median_columns
 
 _EPS = 1e-7
+# seconds: the least rest at the take's very end that times a final hold's arrival when the usual rest (0.12 s)
+# is not there (:func:`_hold_anchors`; the dwell radius, crossed well before the pen stops, is the fallback)
+SHORT_END_REST = 0.06
 
 
 @dataclass
@@ -300,7 +304,8 @@ def pen_frame(motion: MotionPath, timing: TimingPath, corr: Correspondence) -> t
 
 
 def _edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: float, i: int, j_rest: int,
-          j_move: int, arrive: bool, reach: float, by_speed: bool = False, strict: bool = False) -> float | None:
+          j_move: int, arrive: bool, reach: float, by_speed: bool = False, strict: bool = False,
+          min_rest: float = 0.12) -> float | None:
     """When the pen leaves (``arrive=False``) or reaches motion sample ``i``'s point, resting at ``j_rest``.
 
     ``by_speed``: read on the pen's speed (:func:`retime.stops.onset_by_speed`), else on its distance
@@ -332,10 +337,10 @@ def _edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: f
         if e is None:
             e = rest_edge(timing.t, X, d, j_rest, j_move, reach, noise)
     else:
-        e = rest_edge(timing.t, X, d, j_rest, j_move, reach, noise, strict=strict)
+        e = rest_edge(timing.t, X, d, j_rest, j_move, reach, noise, min_rest, strict)
         # a hand that creeps while it rests shows no still stretch; its speed still shows the onset
         if e is None and not strict:  # (strict: an end, where a slow target traced exactly looks like a creeping pen)
-            e = onset_by_speed(timing.t, X, d, j_rest, j_move, reach, noise)
+            e = onset_by_speed(timing.t, X, d, j_rest, j_move, reach, noise, min(min_rest, 0.1))
     # read again on the raw samples, a minimum-jerk rise out of the rest; not at the end of the path, where the
     # pen runs on past the point and settles back, so what follows the arrival is no rest at its level
     if e is not None and not strict:
@@ -402,7 +407,7 @@ class _PenOnPath:
         """Arc length between motion samples ``i`` and ``j`` (at least 0.1 % of the path), pixels."""
         return max(abs(float(self.motion.arc[j] - self.motion.arc[i])), 1e-3 * float(self.motion.arc[-1]))
 
-    def edge(self, i: int, j_rest: int, j_move: int, arrive: bool, i_other: int, **kw: bool) -> float | None:
+    def edge(self, i: int, j_rest: int, j_move: int, arrive: bool, i_other: int, **kw: Any) -> float | None:
         """:func:`_edge` at motion sample ``i``, the movement's scale the way to ``i_other``."""
         return _edge(self.motion, self.timing, self.X, self.noise, i, j_rest, j_move, arrive,
                      self.reach_to(i, i_other), **kw)
@@ -536,6 +541,11 @@ def _hold_anchors(take: _PenOnPath, opts: RetimeOptions, ends: list[Anchor], j_f
                 if e is not None:
                     T_leave = e
             T_arrive = take.refine(float(T_p[j0]), i0, j_rest_arrive, jb_move, True, i_prev)
+            if i1 == len(t_m) - 1 and T_arrive == float(T_p[j0]):
+                # a take that ends soon after the pen came to rest (the pen lifted 70 ms after it stopped): a
+                # shorter rest, at the take's end, still shows the arrival, where the radius is crossed early
+                e = take.edge(i0, j_rest_arrive, jb_move, True, i_prev, min_rest=SHORT_END_REST)
+                T_arrive = T_arrive if e is None else e
             if keys:
                 e = _movement_stop(take, ta, [ends[0]] + keys, True)
                 if e is not None:

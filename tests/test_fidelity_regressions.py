@@ -558,3 +558,16 @@ def test_after_hesitation_finds_two_movements_and_not_one():
     i = _after_hesitation(t, two, two, 100.0, 1000.0)
     assert abs(t[i] - 0.5) <= 0.03
     assert _after_hesitation(t, two, two, 100.0, 3000.0) == 0  # (the second movement under 2 % of the size)
+
+
+@pytest.mark.parametrize("preset, limit", [("careful", 0.5), ("sloppy", 1.5), ("mouse", 1.0)])
+def test_a_final_hold_the_take_ends_soon_after_is_reached_when_the_pen_stops(preset, limit):
+    # seed 8 of the head's ease into its final hold: the take ends 69 ms after the pen comes to rest, and the
+    # last key before the hold is 1.2 % of the size away (too near for the movement's fit); a rest of 0.12 s is
+    # not there, so the arrival fell back on the dwell radius, 92 ms before the pen stopped (was: -2.21 careful,
+    # -2.27 sloppy, -2.10 mouse)
+    fs = next(s for s in _scenes("hold") if s.name == "head-fcurves-final-hold")
+    err, case = _errors(fs, preset, seed=8)
+    assert case.take.key_kind[38] == "arrive"
+    assert case.take.t[-1] - case.take.t[0] - case.truth[38] < 0.1  # (the short rest this is about)
+    assert abs(err[38]) <= limit, err[36:]
