@@ -695,9 +695,20 @@ def _stop_at_rest(take: _PenOnPath, au: np.ndarray, px: np.ndarray, py: np.ndarr
     lim = max(4.0 * noise, 1.5)
     end = np.array([px[-1], py[-1]])
     dr = float(np.linalg.norm(R - end))
-    if not (float(np.max(np.linalg.norm(last - R, axis=1))) <= lim < dr <= max(0.02 * size, 4.0 * noise)):
+    tol = max(0.02 * size, 4.0 * noise)
+    if not (float(np.max(np.linalg.norm(last - R, axis=1))) <= lim and 1e-9 * size < dr <= tol):
         return None
-    s_r = float(arc_of_points(R[None, :], np.column_stack([px, py]), au)[0])
+    if dr <= lim:
+        # a rest within four shakes of the end that the fit did not take: only a pen that ran on past the end by
+        # more than that (a hand's overshoot) and settled back; a pen that never got further from the end once it
+        # reached it (a mouse whose last report is a step onto the end) is no such rest
+        d_end = np.linalg.norm(X[int(np.searchsorted(t, T_other)):] - end, axis=1)
+        reached = np.nonzero(d_end <= lim)[0]
+        if reached.size == 0 or not float(d_end[reached[0]:].max()) > lim:
+            return None
+    # (onto the path's last stretch only: a path that retraces itself passes the end's place earlier too)
+    k = min(int(np.searchsorted(au, float(au[-1]) - 2.0 * tol)), au.shape[0] - 2)
+    s_r = float(arc_of_points(R[None, :], np.column_stack([px[k:], py[k:]]), au[k:])[0])
     if s_r < float(au[-1]):  # short of the end: the stop is on the path
         return movement_stop(t, X, au, px, py, s_r, s_other, size, T_other, noise, take.quantum)
     au2 = np.append(au, float(au[-1]) + dr)  # past it (or beside it): the path carried on to the rest

@@ -571,3 +571,30 @@ def test_a_final_hold_the_take_ends_soon_after_is_reached_when_the_pen_stops(pre
     assert case.take.key_kind[38] == "arrive"
     assert case.take.t[-1] - case.take.t[0] - case.truth[38] < 0.1  # (the short rest this is about)
     assert abs(err[38]) <= limit, err[36:]
+
+
+@pytest.mark.parametrize("name,limit", [("letter-brace", 1.5), ("two-keys.json", 1.0)])
+def test_an_end_the_hand_overshot_and_settled_back_to_is_read_at_the_rest(name, limit):
+    # seed 9, sloppy: the hand runs on past the end (7 px, more than four shakes) and settles back within four
+    # shakes of it; every window of the movement's fit failed its run-past check, the rest was too near the end
+    # to count as beside it, and the end went to where the pen first crossed the end's line, still moving
+    # (was: -3.01 and -2.76 frames)
+    fs = next(s for s in all_scenes() if s.name == name)
+    err, _ = _errors(fs, "sloppy", 9)
+    assert abs(err[-1]) <= limit, err[-1]
+
+
+def test_a_real_mouse_stepping_onto_the_end_is_not_an_overshoot():
+    # real Omniglot strokes whose last report is a whole step onto the end after a pause a pixel before it: the
+    # pause is within four shakes of the end, but the mouse never got further from the end once it reached it, so
+    # it is no hand settling back from an overshoot; the end stays at the last report (a first version of the
+    # overshoot rule put these 0.5-2.1 frames early)
+    from benchmarks.real_strokes import all_strokes
+
+    names = {"Latin/character24/0706_12.txt#0", "Sanskrit/character09/0859_03.txt#3",
+             "Sanskrit/character35/0885_03.txt#0"}
+    strokes = [s for s in all_strokes(("omniglot-mouse",)) if s.name in names]
+    assert len(strokes) == 3
+    for s in strokes:
+        err, _ = _real(s)
+        assert abs(err[-1]) <= 0.25, (s.name, err[-1])
