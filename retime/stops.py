@@ -410,11 +410,8 @@ def rest_edge(
     turns = int(np.sum(np.abs(np.diff(np.sign(dv), axis=0)) > 1))
     shivers = turns >= 3
     if float(np.ptp(g[:rest_n])) > (min(lo, 1.0) if strict and not shivers else lo):
-        # the pen does not rest there: it is moving from the first sample on (strict: a hand that creeps
-        # is left to onset_by_speed)
-        return None
-    # a rest is slow next to the movement out of it (a pen tracing on at speed, however little it covers in the
-    # window, is no rest)
+        return None  # (the pen is moving from the first sample on; strict: a creeping hand is onset_by_speed's)
+    # a rest is slow next to the movement out of it (a pen tracing on at speed, however little it covers, is none)
     sp = np.linalg.norm(np.diff(X[js], axis=0), axis=1) / np.maximum(np.abs(np.diff(t[js])), 1e-12)
     if (strict and not shivers and sp.size > rest_n
             and median(sp[:rest_n]) > 0.1 * percentile(sp, 90)):
@@ -635,9 +632,10 @@ def _after_hesitation(tt: np.ndarray, D: np.ndarray, way: np.ndarray, seg: float
     """The sample (in :func:`movement_stop`'s arrival order) of the last hesitation on the way to the stop, or 0.
 
     The pen's speed in the power law's coordinate (``D``: the way left in it at times ``tt``, seconds; ``way``:
-    pixels of arc left, of ``seg``), smoothed over 20 ms: a local minimum under half its peak over the way, with
-    the pen over 0.9 of that peak both before and after it and 2 % of the path's ``size`` still to go.  A
-    minimum-jerk movement's speed rises and falls once; a hand that hesitates on the way makes two.
+    pixels of arc left, of ``seg``), smoothed over 20 ms: a local minimum with the pen over 0.9 of its peak over
+    the way before it, over 0.3 of it between it and the stop (a short first move out of the stop), under half
+    of both, and 2 % of the path's ``size`` still to go.  A minimum-jerk movement's speed rises and falls once;
+    a hand that hesitates on the way makes two.
     """
     from retime.smooth import gaussian_rows
 
@@ -649,9 +647,12 @@ def _after_hesitation(tt: np.ndarray, D: np.ndarray, way: np.ndarray, seg: float
     v = -np.gradient(gaussian_rows(D[:, None].astype(np.float64), max(0.02 / dt, 0.5))[:, 0], tt)
     peak = float(v[on].max())
     fast = np.nonzero(on & (v > 0.9 * peak))[0]
-    m = np.arange(1, n - 1)
-    dip = m[(v[m] <= v[m - 1]) & (v[m] <= v[m + 1]) & (v[m] < 0.5 * peak) & on[m] & (way[m] >= 0.02 * size)]
-    dip = dip[(dip > fast[0]) & (dip < fast[-1])] if fast.size and peak > 0 else dip[:0]
+    if not (fast.size and peak > 0):
+        return 0
+    m = np.arange(fast[0] + 1, n - 1)
+    after = np.maximum.accumulate(v[::-1])[::-1]  # (the fastest from each sample on to the stop)
+    dip = m[(v[m] <= v[m - 1]) & (v[m] <= v[m + 1]) & on[m] & (way[m] >= 0.02 * size) & (after[m] >= 0.3 * peak)
+            & (v[m] < 0.5 * np.minimum(after[m], peak))]
     return int(dip[-1]) if dip.size else 0
 
 

@@ -537,6 +537,17 @@ def test_a_mouse_stepping_into_its_rest_at_the_end_of_baked_keys_arrived_at_its_
         assert abs(err[-1]) <= 0.3, (seed, err[-1])
 
 
+@pytest.mark.parametrize("name,limit", [("turn-corner", 0.5), ("turn-shuttle", 0.5), ("two-keys.json", 1.0)])
+def test_a_short_first_move_out_of_the_start_before_a_hesitation_times_the_start(name, limit):
+    # sloppy seed 14: the pen leaves the start in a short move (its speed half the stroke's), hesitates, and then
+    # makes the stroke; one minimum-jerk fit over both moves put the start 0.1-0.17 s early, in the rest
+    # (was: -4.15, -2.32 and -3.68 frames); the short move is now fitted by itself, as a slower one before it
+    fs = next(s for s in all_scenes() if s.name == name)
+    err, case = _errors(fs, "sloppy", 14)
+    assert case.take.hesitations.shape[0] >= 1
+    assert abs(err[0]) <= limit, err[0]
+
+
 def test_a_hesitation_on_the_way_out_of_the_start_leaves_the_start_where_the_pen_did():
     # letter-ell seed 3: the pen slows to 43 % of its speed 0.3 s after leaving, then moves on; the fit over 75-95 %
     # of the way took the hesitation in and left 0.74 frame late (careful; 0.68 sloppy, 0.65 mouse)
@@ -558,6 +569,12 @@ def test_after_hesitation_finds_two_movements_and_not_one():
     i = _after_hesitation(t, two, two, 100.0, 1000.0)
     assert abs(t[i] - 0.5) <= 0.03
     assert _after_hesitation(t, two, two, 100.0, 3000.0) == 0  # (the second movement under 2 % of the size)
+    # a short first move out of the stop (the second in arrival order): 30 px of the 100, its peak 0.43 of the
+    # whole movement's, is a movement of its own; 15 px (0.18 of the peak) is a slow start, not a hesitation
+    for short, found in ((30.0, True), (15.0, False)):
+        way = np.where(t < 0.5, 100.0 - (100.0 - short) * s(t / 0.5), short - short * s((t - 0.5) / 0.5))
+        i = _after_hesitation(t, way, way, 100.0, 1000.0)
+        assert (abs(t[i] - 0.5) <= 0.03) if found else i == 0, (short, i)
 
 
 @pytest.mark.parametrize("preset, limit", [("careful", 0.5), ("sloppy", 1.5), ("mouse", 1.0)])
