@@ -593,11 +593,11 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
     # (at most ~150 samples over the way: a fast device's samples add no information the shake has not)
     D = np.abs(u_stop - np.interp(s_p, sg, ug))
     u_way = abs(u_stop - float(np.interp(s_other, sg, ug)))
-    if not arrive:  # (a pen that hesitates on its way out: the movement out of the stop is the one before it)
-        i_h = _after_hesitation(tt, D, way, seg, size)
-        if i_h > 0:
-            tt, P, way, D = tt[i_h:], P[i_h:], way[i_h:], D[i_h:]
-            seg, u_way = float(way[0]), float(D[0])
+    # a hesitation on the way out (in): the movement is the one before (after) it; on the way in a deep dip only
+    i_h = _after_hesitation(tt, D, way, seg, size, 0.3 if arrive else 0.5)
+    if i_h > 0:
+        tt, P, way, D = tt[i_h:], P[i_h:], way[i_h:], D[i_h:]
+        seg, u_way = float(way[0]), float(D[0])
     stride = max(1, int(np.ceil(np.count_nonzero(way <= 0.75 * seg) / 150.0)))
     if stride > 1:
         tt, P, way, D = tt[::stride], P[::stride], way[::stride], D[::stride]
@@ -628,14 +628,15 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
     return t1 if arrive else -t1
 
 
-def _after_hesitation(tt: np.ndarray, D: np.ndarray, way: np.ndarray, seg: float, size: float) -> int:
+def _after_hesitation(tt: np.ndarray, D: np.ndarray, way: np.ndarray, seg: float, size: float, depth: float) -> int:
     """The sample (in :func:`movement_stop`'s arrival order) of the last hesitation on the way to the stop, or 0.
 
     The pen's speed in the power law's coordinate (``D``: the way left in it at times ``tt``, seconds; ``way``:
     pixels of arc left, of ``seg``), smoothed over 20 ms: a local minimum with the pen over 0.9 of its peak over
-    the way before it, over 0.3 of it between it and the stop (a short first move out of the stop), under half
-    of both, and 2 % of the path's ``size`` still to go.  A minimum-jerk movement's speed rises and falls once;
-    a hand that hesitates on the way makes two.
+    the way before it, over 0.3 of it between it and the stop (a short first move out of the stop), under
+    ``depth`` of both, and 2 % of the path's ``size`` still to go.  A minimum-jerk movement's speed rises and falls once;
+    a hand that hesitates on the way makes two.  ``depth`` is 0.3 on the way in, where a sloppy hand's tremor
+    slows it by half (an ease into a hold), 0.5 on the way out.
     """
     from retime.smooth import gaussian_rows
 
@@ -652,7 +653,7 @@ def _after_hesitation(tt: np.ndarray, D: np.ndarray, way: np.ndarray, seg: float
     m = np.arange(fast[0] + 1, n - 1)
     after = np.maximum.accumulate(v[::-1])[::-1]  # (the fastest from each sample on to the stop)
     dip = m[(v[m] <= v[m - 1]) & (v[m] <= v[m + 1]) & on[m] & (way[m] >= 0.02 * size) & (after[m] >= 0.3 * peak)
-            & (v[m] < 0.5 * np.minimum(after[m], peak))]
+            & (v[m] < depth * np.minimum(after[m], peak))]
     return int(dip[-1]) if dip.size else 0
 
 

@@ -565,16 +565,42 @@ def test_after_hesitation_finds_two_movements_and_not_one():
     s = lambda x: 10 * x ** 3 - 15 * x ** 4 + 6 * x ** 5  # noqa: E731  (a minimum-jerk movement, 0 -> 1)
     one = 100.0 * (1.0 - s(t))  # the way left to the stop: one movement
     two = np.where(t < 0.5, 100.0 - 50.0 * s(t / 0.5), 50.0 - 50.0 * s((t - 0.5) / 0.5))  # two, a stop between
-    assert _after_hesitation(t, one, one, 100.0, 1000.0) == 0
-    i = _after_hesitation(t, two, two, 100.0, 1000.0)
+    assert _after_hesitation(t, one, one, 100.0, 1000.0, 0.5) == 0
+    i = _after_hesitation(t, two, two, 100.0, 1000.0, 0.5)
     assert abs(t[i] - 0.5) <= 0.03
-    assert _after_hesitation(t, two, two, 100.0, 3000.0) == 0  # (the second movement under 2 % of the size)
+    assert _after_hesitation(t, two, two, 100.0, 3000.0, 0.5) == 0  # (the second movement under 2 % of the size)
     # a short first move out of the stop (the second in arrival order): 30 px of the 100, its peak 0.43 of the
     # whole movement's, is a movement of its own; 15 px (0.18 of the peak) is a slow start, not a hesitation
     for short, found in ((30.0, True), (15.0, False)):
         way = np.where(t < 0.5, 100.0 - (100.0 - short) * s(t / 0.5), short - short * s((t - 0.5) / 0.5))
-        i = _after_hesitation(t, way, way, 100.0, 1000.0)
+        i = _after_hesitation(t, way, way, 100.0, 1000.0, 0.5)
         assert (abs(t[i] - 0.5) <= 0.03) if found else i == 0, (short, i)
+
+
+@pytest.mark.parametrize("name,seed,key,limit", [("mid-hold", 18, 2, 0.75), ("two-keys.json", 12, 1, 0.75),
+                                                 ("pendulum-decay", 9, 12, 0.75), ("turn-corner", 14, 4, 0.75)])
+def test_a_hesitation_on_the_way_into_a_stop_leaves_the_arrival_to_the_last_move(name, seed, key, limit):
+    # sloppy: the hand hesitates (its speed under 0.3 of the way's peak) on its way into a hold or the end and then
+    # moves on into it; one minimum-jerk fit over both moves put the stop 0.09-0.11 s off (was: +2.60, +2.16,
+    # +2.13, -2.39 frames)
+    fs = next(s for s in all_scenes() if s.name == name)
+    err, case = _errors(fs, "sloppy", seed)
+    assert case.take.key_kind[key] in ("arrive", "end") and case.take.hesitations.shape[0] >= 1
+    assert abs(err[key]) <= limit, err[key]
+
+
+def test_after_hesitation_on_the_way_in_asks_a_deeper_dip():
+    from retime.stops import _after_hesitation
+
+    t = np.linspace(0.0, 1.0, 401)
+    s = lambda x: 10 * x ** 3 - 15 * x ** 4 + 6 * x ** 5  # noqa: E731
+    # two moves whose speed between them falls to 0.4 of their peaks (the second begins before the first ends)
+    way = 100.0 - 50.0 * s(np.clip(t / 0.575, 0, 1)) - 50.0 * s(np.clip((t - 0.425) / 0.575, 0, 1))
+    v = -np.gradient(way, t)
+    m = (t > 0.3) & (t < 0.7)
+    assert 0.3 < v[m].min() / v.max() < 0.5
+    assert abs(t[_after_hesitation(t, way, way, 100.0, 1000.0, 0.5)] - 0.5) <= 0.03
+    assert _after_hesitation(t, way, way, 100.0, 1000.0, 0.3) == 0
 
 
 @pytest.mark.parametrize("preset, limit", [("careful", 0.5), ("sloppy", 1.5), ("mouse", 1.0)])
