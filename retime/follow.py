@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from retime.contour import row_norms
+from retime.follow_raw import crossings, raw_passes
 from retime.interp import interp_columns
 from retime.jit import compiled
 from retime.paths import MotionPath, TimingPath
@@ -427,33 +428,6 @@ def _run_above(g: np.ndarray, j: int, lev: float) -> tuple[int, int]:
     return left, right
 
 
-def crossings(g: np.ndarray, t: np.ndarray, level: float, up: bool) -> np.ndarray:
-    """Times (interpolated) at which ``g`` crosses ``level`` upwards (or downwards).
-
-    Parameters
-    ----------
-    g : ndarray, shape (n,)
-        Samples of a signal.
-    t : ndarray, shape (n,)
-        Their times, seconds, increasing.
-    level : float
-    up : bool
-        Upward crossings (below, then at or above ``level``), else downward.
-
-    Returns
-    -------
-    ndarray, shape (c,)
-        Seconds, in order.
-    """
-    a, b = g[:-1] - level, g[1:] - level
-    m = (a < 0) & (b >= 0) if up else (a >= 0) & (b < 0)
-    k = np.nonzero(m)[0]
-    if k.size == 0:
-        return np.zeros(0)
-    f = a[k] / (a[k] - b[k])
-    return t[k] + f * (t[k + 1] - t[k])
-
-
 def jitter_level(t: np.ndarray, points: np.ndarray, size: float, window: float = 0.04, factor: float = 3.0,
                  floor_rel: float = 1e-4, cap_rel: float = 0.01) -> float:
     """How far the pen shakes about its own smooth course: ``factor`` robust sigmas, pixels.
@@ -699,7 +673,8 @@ def follow_keys(
         xi = np.array([np.interp(T[q], tt, X[:, c]) for c in range(X.shape[1])])  # (the window holds T)
         dist[q] = float(np.linalg.norm(xi - P))
     if raw is not None:
-        _raw_passes(T, dist, kinds, raw, T_all, j_lo, j_hi, motion.screen[key_idx], t_in, t_out, level)
+        raw_passes(T, dist, np.array([c == PASS for c in kinds], dtype=bool), raw, T_all, j_lo, j_hi,
+                   motion.screen[key_idx], t_in, t_out, level)
     conf = 1.0 / (1.0 + (dist / (0.05 * size)) ** 2)
     # the order along the take decides: a reading that breaks the order of the keys around it by more than
     # ``order_slack`` (another pass of its line, further along the take) is left to the arc-length mapping
@@ -711,33 +686,6 @@ def follow_keys(
     if lead.any():
         T[lead] = T[~lead].min()
     return KeyTimes(T, conf, kinds, dist)
-
-
-def _raw_passes(T: np.ndarray, dist: np.ndarray, kinds: list[str], raw: np.ndarray, t: np.ndarray,
-                j_lo: np.ndarray, j_hi: np.ndarray, P: np.ndarray, t_in: np.ndarray, t_out: np.ndarray,
-                level: float, far: float = 1.0, near: float = 0.5) -> None:
-    """Passes the smoothing cut, read again on the raw take (``T`` and ``dist`` in place).
-
-    A pass read on the smoothed take ``dist`` more than ``far`` shakes (``level``, pixels) from its key's
-    point, where the raw take (shape (n, 2), pixels; times ``t``, s) crosses the point's line within
-    ``near`` shakes of it in the same window (samples ``j_lo[q]..j_hi[q]``): the pen went there and the
-    smoothing cut the corner it made (a quick flick, a small loop), so the raw crossing nearest the point
-    times the key.  ``P``, ``t_in``, ``t_out``: the keys' points and unit directions in and out, shape (k, 2).
-    """
-    for q in np.nonzero(dist > far * level)[0]:
-        d = _unit(t_in[q] + t_out[q])
-        if kinds[q] != PASS or not np.any(d):
-            continue
-        a, b = int(j_lo[q]), int(j_hi[q]) + 1
-        X, tt = raw[a:b], t[a:b]
-        cr = crossings((X - P[q]) @ d, tt, 0.0, True)
-        if cr.size == 0:
-            continue
-        xc = interp_columns(cr, tt, [X[:, c] for c in range(X.shape[1])])
-        dc = np.linalg.norm(xc - P[q], axis=1)
-        j = int(np.argmin(dc))
-        if dc[j] <= near * level:
-            T[q], dist[q] = cr[j], dc[j]
 
 
 def out_of_order(T: np.ndarray, slack: float) -> np.ndarray:

@@ -487,7 +487,7 @@ def test_a_real_pen_flick_the_smoothing_cuts_is_timed_on_the_raw_take():
 
 
 def test_raw_passes_reads_a_pass_again_only_where_the_raw_take_reaches_the_point():
-    from retime.follow import PASS, TURN, _raw_passes
+    from retime.follow_raw import raw_passes
 
     t = np.linspace(0.0, 1.0, 101)
     raw = np.column_stack([100.0 * t, 10.0 * np.exp(-(((t - 0.5) / 0.01) ** 2))])  # a flick up to (50, 10)
@@ -495,12 +495,12 @@ def test_raw_passes_reads_a_pass_again_only_where_the_raw_take_reaches_the_point
     d = np.array([[1.0, 0.0]] * 3)
     lo, hi = np.zeros(3, dtype=np.int64), np.full(3, 100, dtype=np.int64)
     T, dist = np.array([0.52, 0.52, 0.52]), np.array([6.0, 6.0, 26.0])
-    _raw_passes(T, dist, [PASS, TURN, PASS], raw, t, lo, hi, P, d, d, 1.0)
+    raw_passes(T, dist, np.array([True, False, True]), raw, t, lo, hi, P, d, d, 1.0)
     assert T[0] == pytest.approx(0.5, abs=1e-9) and dist[0] == pytest.approx(0.0, abs=1e-6)
     assert T[1] == 0.52 and dist[1] == 6.0  # (a turn is read on the raw take already)
     assert T[2] == 0.52 and dist[2] == 26.0  # (the raw take misses that point too: the smoothed reading stays)
     T, dist = np.array([0.52]), np.array([0.9])
-    _raw_passes(T, dist, [PASS], raw, t, lo[:1], hi[:1], P[:1], d[:1], d[:1], 1.0)
+    raw_passes(T, dist, np.array([True]), raw, t, lo[:1], hi[:1], P[:1], d[:1], d[:1], 1.0)
     assert T[0] == 0.52  # (the smoothed take passes within the shake: kept)
 
 
