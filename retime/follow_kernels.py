@@ -684,7 +684,16 @@ def follow_loop(key_idx, j_lo, j_hi, t_in, t_out, screen, marc, aligned, raw, T_
                 if gm[i] > gm[jt]:
                     jt = i
             past = gm[jt]
-            if past > _pmax(turn_near_rel * size, 0.5):
+            jg = np.argmax(g)  # (follow_keys: a peak at the edge of the samples, the pen as far just outside)
+            ge = np.empty(1)
+            edge = False
+            if jg == 0 and a + h0 > 0:
+                _project(raw[a + h0 - 1:a + h0], P, d, ge)
+                edge = ge[0] >= g[0] - 1e-9 * size
+            if jg == h1 - h0 - 1 and a + h1 < n:
+                _project(raw[a + h1:a + h1 + 1], P, d, ge)
+                edge = edge or ge[0] >= g[h1 - h0 - 1] - 1e-9 * size
+            if past > _pmax(turn_near_rel * size, 0.5) or edge:
                 gn = np.empty(h1 - h0)
                 for i in range(h1 - h0):
                     gn[i] = -dd[h0 + i]

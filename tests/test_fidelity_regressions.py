@@ -486,6 +486,23 @@ def test_a_real_pen_flick_the_smoothing_cuts_is_timed_on_the_raw_take():
     assert np.percentile(np.abs(err[inner]), 90) <= 1.0
 
 
+def test_a_real_pen_turn_is_not_read_at_the_edge_of_its_window():
+    # the PenPartner strokes: where the path turns on a sub-shake wiggle of its own (a Bezier through the sensor's
+    # noise), the direction into the turn can point where the pen never turns; its furthest reach that way was the
+    # last sample of the turn's window (stroke 0, key 9: 22 px from the point, 2.17 frames late, and key 10 after
+    # it dropped for its order, 1.50 late) or the first (stroke 1, key 37: 0.77 early).  The pen reached as far
+    # just outside the window, so it did not turn there: its closest approach to the point times the key
+    from benchmarks.real_strokes import all_strokes
+
+    short, long_ = sorted(all_strokes(("penpartner-pen",)), key=lambda s: s.t.shape[0])
+    err, case = _real(short)
+    assert list(case.kinds[9:11]) == ["corner", "corner"] and not case.revisited[9:11].any()
+    assert np.all(np.abs(err[9:11]) <= 0.25), err[9:11]
+    err, case = _real(long_)
+    assert case.kinds[37] == "corner" and not case.revisited[37]
+    assert abs(err[37]) <= 0.25, err[37]
+
+
 def test_raw_passes_reads_a_pass_again_only_where_the_raw_take_reaches_the_point():
     from retime.follow_raw import raw_passes
 
