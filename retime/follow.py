@@ -680,7 +680,7 @@ def follow_keys(
         dist[q] = float(np.linalg.norm(xi - P))
     if raw is not None:
         raw_passes(T, dist, np.array([c == PASS for c in kinds], dtype=bool), raw, T_all, j_lo, j_hi,
-                   motion.screen[key_idx], t_in, t_out, level)
+                   motion.screen[key_idx], t_in, t_out, level, smooth=aligned)
     conf = 1.0 / (1.0 + (dist / (0.05 * size)) ** 2)
     # the order along the take decides: a reading that breaks the order of the keys around it by more than
     # ``order_slack`` (another pass of its line, further along the take) is left to the arc-length mapping

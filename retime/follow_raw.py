@@ -45,15 +45,20 @@ def crossings(g: np.ndarray, t: np.ndarray, level: float, up: bool) -> np.ndarra
 
 def raw_passes(T: np.ndarray, dist: np.ndarray, is_pass: np.ndarray, raw: np.ndarray, t: np.ndarray,
                j_lo: np.ndarray, j_hi: np.ndarray, P: np.ndarray, t_in: np.ndarray, t_out: np.ndarray,
-               level: float, far: float = 1.0, near: float = 0.5) -> None:
+               level: float, far: float = 1.0, near: float = 0.5, smooth: np.ndarray | None = None) -> None:
     """Passes the smoothing cut, read again on the raw take (``T`` and ``dist`` in place).
 
     A pass (``is_pass``, shape (k,) bool) read on the smoothed take ``dist`` more than ``far`` shakes
     (``level``, pixels) from its key's point, where the raw take (shape (n, 2), pixels; times ``t``, s)
     crosses the point's line within ``near`` shakes of it in the same window (samples
     ``j_lo[q]..j_hi[q]``): the pen went there and the smoothing cut the corner it made (a quick flick, a
-    small loop), so the raw crossing nearest the point times the key.  ``P``, ``t_in``, ``t_out``: the keys'
-    points and unit directions in and out (the normal of a key's line is their sum), shape (k, 2).
+    small loop), so the raw crossing nearest the point times the key.  A flick that reaches the point and
+    turns back on the same side of its line crosses it nowhere near: where the raw take turns back along the
+    key's direction (:func:`turn_backs`) within ``near`` shakes of the point, at a sample the smoothing
+    (``smooth``, the smoothed take, shape (n, 2); without it, no such reading) moved by more than that, the
+    turn nearest the point times the key (a tremor's wobble along the way, which the smoothing hardly
+    moves, does not).  ``P``, ``t_in``, ``t_out``: the keys' points and unit directions in and out (the
+    normal of a key's line is their sum), shape (k, 2).
     """
     for q in np.nonzero((dist > far * level) & is_pass)[0]:
         d = _unit(t_in[q] + t_out[q])
@@ -62,13 +67,44 @@ def raw_passes(T: np.ndarray, dist: np.ndarray, is_pass: np.ndarray, raw: np.nda
         a, b = int(j_lo[q]), int(j_hi[q]) + 1
         X, tt = raw[a:b], t[a:b]
         cr = crossings((X - P[q]) @ d, tt, 0.0, True)
-        if cr.size == 0:
+        if cr.size:
+            xc = interp_columns(cr, tt, [X[:, c] for c in range(X.shape[1])])
+            dc = np.linalg.norm(xc - P[q], axis=1)
+            j = int(np.argmin(dc))
+            if dc[j] <= near * level:
+                T[q], dist[q] = cr[j], dc[j]
+                continue
+        if smooth is None:
             continue
-        xc = interp_columns(cr, tt, [X[:, c] for c in range(X.shape[1])])
-        dc = np.linalg.norm(xc - P[q], axis=1)
-        j = int(np.argmin(dc))
-        if dc[j] <= near * level:
-            T[q], dist[q] = cr[j], dc[j]
+        # (a flick that reaches the point and turns back on the same side of its line, a turn the smoothing moved
+        # by more than that: when it turned there)
+        j = turn_backs((X - P[q]) @ d)
+        r = np.linalg.norm(X[j] - P[q], axis=1)
+        ok = np.nonzero((r <= near * level) & (np.linalg.norm(X[j] - smooth[a + j], axis=1) > near * level))[0]
+        if ok.size:
+            m = int(ok[np.argmin(r[ok])])
+            T[q], dist[q] = tt[j[m]], r[m]
+
+
+def turn_backs(g: np.ndarray) -> np.ndarray:
+    """The inner samples of ``g`` (shape (n,)) where it turns back: stops rising and falls, or the reverse.
+
+    Flat steps are passed over (a device that reports whole pixels): every sample of a flat top or
+    bottom between a rise and a fall counts, a pause on the way does not.  Indices, increasing, shape (c,).
+    """
+    n = g.shape[0]
+    if n < 3:
+        return np.zeros(0, dtype=np.int64)
+    sg = np.sign(np.diff(g))  # (n - 1,): the step into sample i + 1
+    at = np.arange(n - 1)
+    last = np.maximum.accumulate(np.where(sg != 0, at, -1))  # the last moving step at or before each step
+    nxt = np.minimum.accumulate(np.where(sg != 0, at, n - 1)[::-1])[::-1]  # the first at or after
+    i = np.arange(1, n - 1)  # sample i: steps i - 1 (into it) and i (out of it)
+    before, after = last[i - 1], nxt[i]
+    ok = (before >= 0) & (after < n - 1)
+    turn = np.zeros(n - 2, dtype=bool)
+    turn[ok] = sg[before[ok]] != sg[after[ok]]
+    return i[turn]
 
 
 def _unit(v: np.ndarray) -> np.ndarray:

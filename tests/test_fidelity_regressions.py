@@ -503,6 +503,38 @@ def test_a_real_pen_turn_is_not_read_at_the_edge_of_its_window():
     assert abs(err[37]) <= 0.25, err[37]
 
 
+def test_a_real_pen_flick_that_touches_a_key_and_turns_back_is_timed_where_it_turned():
+    # the PenPartner hover stroke darts to a key's point and back on the same side of the key's line (keys 1 and
+    # 35: a V of the sensor's noise whose tip is the point): the raw take never crosses the line near the point,
+    # and the smoothed take crossed it 14-41 px away (was: key 1 0.95 frame early, key 35 1.40 late)
+    from benchmarks.real_strokes import all_strokes
+
+    stroke = [s for s in all_strokes(("penpartner-pen",)) if s.t.shape[0] > 400][0]
+    err, case = _real(stroke)
+    assert case.kinds[1] == case.kinds[35] == "corner" and not case.revisited[[1, 35]].any()
+    assert abs(err[1]) <= 0.25 and abs(err[35]) <= 0.25, (err[1], err[35])
+
+
+def test_raw_passes_takes_a_touch_only_where_the_smoothing_moved_it():
+    from retime.follow_raw import raw_passes, turn_backs
+
+    assert turn_backs(np.array([0.0, 1.0, 2.0, 1.0, 1.0, 3.0])).tolist() == [2, 3, 4]  # (a flat bottom: both)
+    assert turn_backs(np.array([0.0, 1.0, 1.0, 2.0, 2.0, 1.0])).tolist() == [3, 4]  # (a pause on the way is no turn)
+    t = np.linspace(0.0, 1.0, 101)
+    x = 100.0 * t
+    y = 30.0 - 19.8 * np.exp(-(((t - 0.5) / 0.01) ** 2))  # a dart down to (50, 10.2) and back
+    raw = np.column_stack([x, y])
+    P, d = np.array([[50.0, 10.0]]), np.array([[0.0, -1.0]])  # the key's line: y = 10, never reached
+    lo, hi = np.zeros(1, dtype=np.int64), np.full(1, 100, dtype=np.int64)
+    smooth = np.column_stack([x, np.full(101, 25.0)])  # (the smoothing cut the dart)
+    T, dist = np.array([0.7]), np.array([15.0])
+    raw_passes(T, dist, np.array([True]), raw, t, lo, hi, P, d, d, 1.0, smooth=smooth)
+    assert T[0] == pytest.approx(0.5) and dist[0] == pytest.approx(0.2)
+    T, dist = np.array([0.7]), np.array([15.0])
+    raw_passes(T, dist, np.array([True]), raw, t, lo, hi, P, d, d, 1.0, smooth=raw + 0.3)  # (a wobble: kept)
+    assert T[0] == 0.7 and dist[0] == 15.0
+
+
 def test_raw_passes_reads_a_pass_again_only_where_the_raw_take_reaches_the_point():
     from retime.follow_raw import raw_passes
 
