@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from retime.contour import row_norms
-from retime.follow_raw import crossings, raw_passes
+from retime.follow_raw import crossings, raw_passes, sided_passes
 from retime.interp import interp_columns
 from retime.jit import compiled
 from retime.paths import MotionPath, TimingPath
@@ -681,6 +681,8 @@ def follow_keys(
     if raw is not None:
         raw_passes(T, dist, np.array([c == PASS for c in kinds], dtype=bool), raw, T_all, j_lo, j_hi,
                    motion.screen[key_idx], t_in, t_out, level, smooth=aligned)
+        sided_passes(T, dist, np.array([c == TURN for c in kinds], dtype=bool), aligned, raw, T_all, j_lo, j_hi,
+                     motion.screen[key_idx], t_in, t_out, level)
     conf = 1.0 / (1.0 + (dist / (0.05 * size)) ** 2)
     # the order along the take decides: a reading that breaks the order of the keys around it by more than
     # ``order_slack`` (another pass of its line, further along the take) is left to the arc-length mapping

@@ -86,6 +86,43 @@ def raw_passes(T: np.ndarray, dist: np.ndarray, is_pass: np.ndarray, raw: np.nda
             T[q], dist[q] = tt[j[m]], r[m]
 
 
+def sided_passes(T: np.ndarray, dist: np.ndarray, is_turn: np.ndarray, smooth: np.ndarray, raw: np.ndarray,
+                 t: np.ndarray, j_lo: np.ndarray, j_hi: np.ndarray, P: np.ndarray, t_in: np.ndarray,
+                 t_out: np.ndarray, level: float, far: float = 1.0, near: float = 0.5) -> None:
+    """Passes read on the wrong side of a neighbouring turn, read again on their side (``T``, ``dist`` in place).
+
+    A pass (not ``is_turn``, shape (k,) bool) whose reading ``T`` (s) lies after the next key's, a turn, or
+    before the previous key's, a turn: where the pen shakes over keys closer together than its shake, a
+    pass's line can be crossed on the other side of a turn a few pixels away, and the turn, read at the
+    pen's own turning point, is surer.  Among the crossings of the key's line on its side of the turn (and in
+    its window, samples ``j_lo[q]..j_hi[q]``), the smoothed take's (``smooth``, shape (n, 2), pixels) within
+    ``far`` shakes (``level``, pixels) of the point, else the raw take's (``raw``) within ``near`` shakes,
+    the one nearest the point times the key; without any the reading stays.  ``t`` (shape (n,)): the
+    samples' times, s; ``P``, ``t_in``, ``t_out``: the keys' points and unit directions in and out, shape (k, 2).
+    """
+    k = T.shape[0]
+    for q in range(k):
+        if is_turn[q]:
+            continue
+        lo = float(T[q - 1]) if q > 0 and is_turn[q - 1] and T[q] < T[q - 1] else -np.inf
+        hi = float(T[q + 1]) if q + 1 < k and is_turn[q + 1] and T[q] > T[q + 1] else np.inf
+        d = _unit(t_in[q] + t_out[q])
+        if (lo == -np.inf and hi == np.inf) or not np.any(d):
+            continue
+        a, b = int(j_lo[q]), int(j_hi[q]) + 1
+        tt = t[a:b]
+        for X, tol in ((smooth[a:b], far * level), (raw[a:b], near * level)):
+            cr = crossings((X - P[q]) @ d, tt, 0.0, True)
+            cr = cr[(cr > lo) & (cr < hi)]
+            if cr.size == 0:
+                continue
+            dc = np.linalg.norm(interp_columns(cr, tt, [X[:, c] for c in range(X.shape[1])]) - P[q], axis=1)
+            j = int(np.argmin(dc))
+            if dc[j] <= tol:
+                T[q], dist[q] = cr[j], dc[j]
+                break
+
+
 def turn_backs(g: np.ndarray) -> np.ndarray:
     """The inner samples of ``g`` (shape (n,)) where it turns back: stops rising and falls, or the reverse.
 

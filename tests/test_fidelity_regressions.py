@@ -535,6 +535,37 @@ def test_raw_passes_takes_a_touch_only_where_the_smoothing_moved_it():
     assert T[0] == 0.7 and dist[0] == 15.0
 
 
+def test_a_real_pen_pass_beside_a_turn_is_read_on_its_side_of_the_turn():
+    # the PenPartner hover stroke turns at key 38 and passes key 39 4 px further on, inside its shake: the smoothed
+    # take crossed key 39's line only before the turn (24 ms before the turn's reading), and the running maximum
+    # then tied it to the turn (was: 1.24 frames late, mapped by arc length once the tie was dropped); the raw take
+    # crosses it, after the turn, within half a shake of the point
+    from benchmarks.real_strokes import all_strokes
+
+    stroke = [s for s in all_strokes(("penpartner-pen",)) if s.t.shape[0] > 400][0]
+    err, case = _real(stroke)
+    assert case.kinds[39] == "corner" and not case.revisited[39]
+    assert abs(err[39]) <= 0.5, err[39]
+
+
+def test_sided_passes_reads_a_pass_again_only_on_its_side_of_a_turn():
+    from retime.follow_raw import sided_passes
+
+    t = np.linspace(0.0, 1.0, 101)
+    smooth = np.column_stack([np.full(101, 50.0), 100.0 * t])  # up the line x = 50 ...
+    raw = smooth + np.column_stack([np.zeros(101), 3.0 * np.sin(2 * np.pi * 4 * t)])  # ... with a wobble
+    P = np.array([[50.0, 20.0], [50.0, 40.0], [50.0, 60.0]])  # a pass, a turn, a pass
+    d = np.array([[0.0, 1.0]] * 3)
+    lo, hi = np.zeros(3, dtype=np.int64), np.full(3, 100, dtype=np.int64)
+    T, dist = np.array([0.45, 0.40, 0.55]), np.array([0.0, 0.0, 0.0])
+    sided_passes(T, dist, np.array([False, True, False]), smooth, raw, t, lo, hi, P, d, d, 1.0)
+    # the first pass was read after the turn: the smoothed take's crossing before it times it; the last is in order
+    assert T[0] == pytest.approx(0.2) and T[1] == 0.40 and T[2] == 0.55
+    T = np.array([0.45, 0.10, 0.55])  # (no crossing of the first key's line before 0.10: the reading stays)
+    sided_passes(T, dist, np.array([False, True, False]), smooth, raw, t, lo, hi, P, d, d, 1.0)
+    assert T[0] == 0.45
+
+
 def test_raw_passes_reads_a_pass_again_only_where_the_raw_take_reaches_the_point():
     from retime.follow_raw import raw_passes
 
