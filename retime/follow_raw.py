@@ -96,8 +96,9 @@ def sided_passes(T: np.ndarray, dist: np.ndarray, is_turn: np.ndarray, smooth: n
     pass's line can be crossed on the other side of a turn a few pixels away, and the turn, read at the
     pen's own turning point, is surer.  Among the crossings of the key's line on its side of the turn (and in
     its window, samples ``j_lo[q]..j_hi[q]``), the smoothed take's (``smooth``, shape (n, 2), pixels) within
-    ``far`` shakes (``level``, pixels) of the point, else the raw take's (``raw``) within ``near`` shakes,
-    the one nearest the point times the key; without any the reading stays.  ``t`` (shape (n,)): the
+    ``far`` shakes (``level``, pixels) of the point, else the raw take's (``raw``) within ``near`` shakes
+    (or the raw samples where it turns back along the key's direction, :func:`turn_backs`, as near), the
+    one nearest the point times the key; without any the reading stays.  ``t`` (shape (n,)): the
     samples' times, s; ``P``, ``t_in``, ``t_out``: the keys' points and unit directions in and out, shape (k, 2).
     """
     k = T.shape[0]
@@ -111,8 +112,11 @@ def sided_passes(T: np.ndarray, dist: np.ndarray, is_turn: np.ndarray, smooth: n
             continue
         a, b = int(j_lo[q]), int(j_hi[q]) + 1
         tt = t[a:b]
-        for X, tol in ((smooth[a:b], far * level), (raw[a:b], near * level)):
-            cr = crossings((X - P[q]) @ d, tt, 0.0, True)
+        for X, tol, backs in ((smooth[a:b], far * level, False), (raw[a:b], near * level, True)):
+            g = (X - P[q]) @ d
+            cr = crossings(g, tt, 0.0, True)
+            if backs:  # (the raw take: also where it reaches the point and turns back, :func:`raw_passes`)
+                cr = np.concatenate([cr, tt[turn_backs(g)]])
             cr = cr[(cr > lo) & (cr < hi)]
             if cr.size == 0:
                 continue

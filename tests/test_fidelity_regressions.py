@@ -539,13 +539,15 @@ def test_a_real_pen_pass_beside_a_turn_is_read_on_its_side_of_the_turn():
     # the PenPartner hover stroke turns at key 38 and passes key 39 4 px further on, inside its shake: the smoothed
     # take crossed key 39's line only before the turn (24 ms before the turn's reading), and the running maximum
     # then tied it to the turn (was: 1.24 frames late, mapped by arc length once the tie was dropped); the raw take
-    # crosses it, after the turn, within half a shake of the point
+    # crosses it, after the turn, within half a shake of the point.  Key 52, a pass before the turn at key 53, was
+    # read on the smoothed take after that turn and lifted it through the running maximum (was: 52 1.76 frames
+    # late, 53 0.89); the raw take reaches 52's point and turns back before the turn, nowhere crossing near it
     from benchmarks.real_strokes import all_strokes
 
     stroke = [s for s in all_strokes(("penpartner-pen",)) if s.t.shape[0] > 400][0]
     err, case = _real(stroke)
-    assert case.kinds[39] == "corner" and not case.revisited[39]
-    assert abs(err[39]) <= 0.5, err[39]
+    assert case.kinds[39] == case.kinds[53] == "corner" and not case.revisited[[39, 53]].any()
+    assert abs(err[39]) <= 0.5 and abs(err[53]) <= 0.5 and abs(err[52]) <= 0.5, (err[39], err[52], err[53])
 
 
 def test_sided_passes_reads_a_pass_again_only_on_its_side_of_a_turn():
