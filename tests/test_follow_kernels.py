@@ -91,6 +91,34 @@ def test_the_kernel_reads_every_key_as_the_numpy_path(scene_class, preset, seed)
         assert dense_turns >= 5  # (the case tests the dense corners' window in both paths)
 
 
+def test_the_kernel_reads_the_real_pen_strokes_as_the_numpy_path():
+    # the PenPartner hover strokes: turns read at the pen's closest approach because their furthest reach into the
+    # corner is the edge of their window, where the pen reaches as far just outside (stroke 0 key 9, stroke 1 key 37)
+    from benchmarks.real_strokes import all_strokes, make_case
+
+    calls: list[tuple[tuple, dict]] = []
+    orig = F.follow_keys
+
+    def spy(*a, **k):
+        calls.append((a, k))
+        return orig(*a, **k)
+
+    F.follow_keys = spy
+    try:
+        for stroke in all_strokes(("penpartner-pen",)):
+            case = make_case(stroke)
+            retime_animation(case.scene, case.animation, case.target, Performance(case.take.t, case.take.xy),
+                             RetimeOptions(method="auto"), view_factory=case.view_factory(), measure=False)
+    finally:
+        F.follow_keys = orig
+    assert len(calls) == 2
+    for a, k in calls:
+        fast, slow = _both(a, k)
+        assert fast.kind == slow.kind
+        np.testing.assert_allclose(fast.T, slow.T, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(fast.distance, slow.distance, rtol=0, atol=1e-9)
+
+
 def _signals(rng: np.random.Generator):
     """Tops of turns as _peak_time sees them: sharp, smooth, lopsided, shaky, still dwells, noiseless."""
     for n in (5, 9, 14, 23, 40, 77, 150, 260):
