@@ -539,7 +539,9 @@ def follow_keys(
         this fraction of the path's size (at least 0.5 px) is not the tip
         of the turn: it is timed at the pen's closest approach to the point.
         So is a turn whose furthest reach into the corner is the first or
-        last sample looked at, where the pen reaches as far just outside.
+        last sample looked at, where the pen reaches as far just outside;
+        one where the pen stays within ``level`` of that reach over every
+        sample looked at and just outside them is timed by the coarse map.
 
     Returns
     -------
@@ -627,11 +629,16 @@ def follow_keys(
             i_hi = int(np.searchsorted(motion.arc, s_key[q] + 0.5 * (s_ext[q + 2] - s_key[q]), side="right"))
             gm = (motion.screen[i_lo : max(i_hi, i_lo + 1)] - P) @ d
             past = float(np.max(gm))
-            # (nor is a peak at the edge of the samples looked at, where the pen reaches further just outside)
+            # (nor is a peak at the edge of the samples looked at, where the pen reaches as far just outside; and
+            # where the pen stays within the shake of its furthest reach over all of them and just outside, the
+            # window, not the pen, would place the turn: the coarse map times it)
             jg, full, tol = int(np.argmax(g)), aligned if raw is None else raw, 1e-9 * size
-            edge = ((jg == 0 and a + h0 > 0 and ((full[a + h0 - 1 : a + h0] - P) @ d)[0] >= g[0] - tol)
-                    or (jg == h1 - h0 - 1 and a + h1 < n and ((full[a + h1 : a + h1 + 1] - P) @ d)[0] >= g[-1] - tol))
-            if past > max(turn_near_rel * size, 0.5) or edge:
+            g_l = ((full[a + h0 - 1 : a + h0] - P) @ d)[0] if a + h0 > 0 else -np.inf
+            g_r = ((full[a + h1 : a + h1 + 1] - P) @ d)[0] if a + h1 < n else -np.inf
+            edge = (jg == 0 and g_l >= g[0] - tol) or (jg == h1 - h0 - 1 and g_r >= g[jg] - tol)
+            if _run_above(g, jg, g[jg] - level) == (0, h1 - h0 - 1) and min(g_l, g_r) >= g[jg] - level:
+                T[q] = float(np.interp(sig[q], arc_t, T_all))
+            elif past > max(turn_near_rel * size, 0.5) or edge:
                 T[q] = _peak_time(th, -dd[h0:h1], level, size)
             else:
                 T[q] = _peak_time(th, g, level, size)

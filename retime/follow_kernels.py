@@ -684,16 +684,18 @@ def follow_loop(key_idx, j_lo, j_hi, t_in, t_out, screen, marc, aligned, raw, T_
                 if gm[i] > gm[jt]:
                     jt = i
             past = gm[jt]
-            jg = np.argmax(g)  # (follow_keys: a peak at the edge of the samples, the pen as far just outside)
-            ge = np.empty(1)
-            edge = False
-            if jg == 0 and a + h0 > 0:
-                _project(raw[a + h0 - 1:a + h0], P, d, ge)
-                edge = ge[0] >= g[0] - 1e-9 * size
-            if jg == h1 - h0 - 1 and a + h1 < n:
-                _project(raw[a + h1:a + h1 + 1], P, d, ge)
-                edge = edge or ge[0] >= g[h1 - h0 - 1] - 1e-9 * size
-            if past > _pmax(turn_near_rel * size, 0.5) or edge:
+            jg = np.argmax(g)  # (follow_keys: the edges of the samples looked at, and the pen just outside them)
+            gl = np.full(1, -np.inf)
+            gr = np.full(1, -np.inf)
+            if a + h0 > 0:
+                _project(raw[a + h0 - 1:a + h0], P, d, gl)
+            if a + h1 < n:
+                _project(raw[a + h1:a + h1 + 1], P, d, gr)
+            edge = (jg == 0 and gl[0] >= g[0] - 1e-9 * size) or (jg == h1 - h0 - 1 and gr[0] >= g[jg] - 1e-9 * size)
+            r0, r1 = _run_above(g, jg, g[jg] - level)
+            if r0 == 0 and r1 == h1 - h0 - 1 and min(gl[0], gr[0]) >= g[jg] - level:
+                t_q, st = _interp(sig[q], arc_t, T_all), OK
+            elif past > _pmax(turn_near_rel * size, 0.5) or edge:
                 gn = np.empty(h1 - h0)
                 for i in range(h1 - h0):
                     gn[i] = -dd[h0 + i]

@@ -568,6 +568,21 @@ def test_sided_passes_reads_a_pass_again_only_on_its_side_of_a_turn():
     assert T[0] == 0.45
 
 
+def test_a_real_pen_dwell_that_fills_a_turns_window_leaves_the_turn_to_the_coarse_map():
+    # the PenPartner hover stroke dwells 0.2 s within 4 px of keys 46 and 47, which share a point (the path makes a
+    # loop smaller than the pen's shake between them): over every sample of key 46's window and just outside it the
+    # pen stays within the shake of its furthest reach into the turn, and the middle of that run was the middle of
+    # the window, cut short by key 47 at the same place (was: 3.24 frames early, the stroke's worst inner key)
+    from benchmarks.real_strokes import all_strokes
+
+    stroke = [s for s in all_strokes(("penpartner-pen",)) if s.t.shape[0] > 400][0]
+    err, case = _real(stroke)
+    assert case.kinds[46] == "corner" and not case.revisited[46]
+    assert abs(err[46]) <= 1.0, err[46]
+    inner = np.isin(case.kinds, ["pass", "corner"]) & ~case.revisited
+    assert np.max(np.abs(err[inner])) <= 1.0, np.max(np.abs(err[inner]))
+
+
 def test_raw_passes_reads_a_pass_again_only_where_the_raw_take_reaches_the_point():
     from retime.follow_raw import raw_passes
 
