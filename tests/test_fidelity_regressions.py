@@ -486,8 +486,105 @@ def test_a_real_pen_flick_the_smoothing_cuts_is_timed_on_the_raw_take():
     assert np.percentile(np.abs(err[inner]), 90) <= 1.0
 
 
+def test_a_real_pen_turn_is_not_read_at_the_edge_of_its_window():
+    # the PenPartner strokes: where the path turns on a sub-shake wiggle of its own (a Bezier through the sensor's
+    # noise), the direction into the turn can point where the pen never turns; its furthest reach that way was the
+    # last sample of the turn's window (stroke 0, key 9: 22 px from the point, 2.17 frames late, and key 10 after
+    # it dropped for its order, 1.50 late) or the first (stroke 1, key 37: 0.77 early).  The pen reached as far
+    # just outside the window, so it did not turn there: its closest approach to the point times the key
+    from benchmarks.real_strokes import all_strokes
+
+    short, long_ = sorted(all_strokes(("penpartner-pen",)), key=lambda s: s.t.shape[0])
+    err, case = _real(short)
+    assert list(case.kinds[9:11]) == ["corner", "corner"] and not case.revisited[9:11].any()
+    assert np.all(np.abs(err[9:11]) <= 0.25), err[9:11]
+    err, case = _real(long_)
+    assert case.kinds[37] == "corner" and not case.revisited[37]
+    assert abs(err[37]) <= 0.25, err[37]
+
+
+def test_a_real_pen_flick_that_touches_a_key_and_turns_back_is_timed_where_it_turned():
+    # the PenPartner hover stroke darts to a key's point and back on the same side of the key's line (keys 1 and
+    # 35: a V of the sensor's noise whose tip is the point): the raw take never crosses the line near the point,
+    # and the smoothed take crossed it 14-41 px away (was: key 1 0.95 frame early, key 35 1.40 late)
+    from benchmarks.real_strokes import all_strokes
+
+    stroke = [s for s in all_strokes(("penpartner-pen",)) if s.t.shape[0] > 400][0]
+    err, case = _real(stroke)
+    assert case.kinds[1] == case.kinds[35] == "corner" and not case.revisited[[1, 35]].any()
+    assert abs(err[1]) <= 0.25 and abs(err[35]) <= 0.25, (err[1], err[35])
+
+
+def test_raw_passes_takes_a_touch_only_where_the_smoothing_moved_it():
+    from retime.follow_raw import raw_passes, turn_backs
+
+    assert turn_backs(np.array([0.0, 1.0, 2.0, 1.0, 1.0, 3.0])).tolist() == [2, 3, 4]  # (a flat bottom: both)
+    assert turn_backs(np.array([0.0, 1.0, 1.0, 2.0, 2.0, 1.0])).tolist() == [3, 4]  # (a pause on the way is no turn)
+    t = np.linspace(0.0, 1.0, 101)
+    x = 100.0 * t
+    y = 30.0 - 19.8 * np.exp(-(((t - 0.5) / 0.01) ** 2))  # a dart down to (50, 10.2) and back
+    raw = np.column_stack([x, y])
+    P, d = np.array([[50.0, 10.0]]), np.array([[0.0, -1.0]])  # the key's line: y = 10, never reached
+    lo, hi = np.zeros(1, dtype=np.int64), np.full(1, 100, dtype=np.int64)
+    smooth = np.column_stack([x, np.full(101, 25.0)])  # (the smoothing cut the dart)
+    T, dist = np.array([0.7]), np.array([15.0])
+    raw_passes(T, dist, np.array([True]), raw, t, lo, hi, P, d, d, 1.0, smooth=smooth)
+    assert T[0] == pytest.approx(0.5) and dist[0] == pytest.approx(0.2)
+    T, dist = np.array([0.7]), np.array([15.0])
+    raw_passes(T, dist, np.array([True]), raw, t, lo, hi, P, d, d, 1.0, smooth=raw + 0.3)  # (a wobble: kept)
+    assert T[0] == 0.7 and dist[0] == 15.0
+
+
+def test_a_real_pen_pass_beside_a_turn_is_read_on_its_side_of_the_turn():
+    # the PenPartner hover stroke turns at key 38 and passes key 39 4 px further on, inside its shake: the smoothed
+    # take crossed key 39's line only before the turn (24 ms before the turn's reading), and the running maximum
+    # then tied it to the turn (was: 1.24 frames late, mapped by arc length once the tie was dropped); the raw take
+    # crosses it, after the turn, within half a shake of the point.  Key 52, a pass before the turn at key 53, was
+    # read on the smoothed take after that turn and lifted it through the running maximum (was: 52 1.76 frames
+    # late, 53 0.89); the raw take reaches 52's point and turns back before the turn, nowhere crossing near it
+    from benchmarks.real_strokes import all_strokes
+
+    stroke = [s for s in all_strokes(("penpartner-pen",)) if s.t.shape[0] > 400][0]
+    err, case = _real(stroke)
+    assert case.kinds[39] == case.kinds[53] == "corner" and not case.revisited[[39, 53]].any()
+    assert abs(err[39]) <= 0.5 and abs(err[53]) <= 0.5 and abs(err[52]) <= 0.5, (err[39], err[52], err[53])
+
+
+def test_sided_passes_reads_a_pass_again_only_on_its_side_of_a_turn():
+    from retime.follow_raw import sided_passes
+
+    t = np.linspace(0.0, 1.0, 101)
+    smooth = np.column_stack([np.full(101, 50.0), 100.0 * t])  # up the line x = 50 ...
+    raw = smooth + np.column_stack([np.zeros(101), 3.0 * np.sin(2 * np.pi * 4 * t)])  # ... with a wobble
+    P = np.array([[50.0, 20.0], [50.0, 40.0], [50.0, 60.0]])  # a pass, a turn, a pass
+    d = np.array([[0.0, 1.0]] * 3)
+    lo, hi = np.zeros(3, dtype=np.int64), np.full(3, 100, dtype=np.int64)
+    T, dist = np.array([0.45, 0.40, 0.55]), np.array([0.0, 0.0, 0.0])
+    sided_passes(T, dist, np.array([False, True, False]), smooth, raw, t, lo, hi, P, d, d, 1.0)
+    # the first pass was read after the turn: the smoothed take's crossing before it times it; the last is in order
+    assert T[0] == pytest.approx(0.2) and T[1] == 0.40 and T[2] == 0.55
+    T = np.array([0.45, 0.10, 0.55])  # (no crossing of the first key's line before 0.10: the reading stays)
+    sided_passes(T, dist, np.array([False, True, False]), smooth, raw, t, lo, hi, P, d, d, 1.0)
+    assert T[0] == 0.45
+
+
+def test_a_real_pen_dwell_that_fills_a_turns_window_leaves_the_turn_to_the_coarse_map():
+    # the PenPartner hover stroke dwells 0.2 s within 4 px of keys 46 and 47, which share a point (the path makes a
+    # loop smaller than the pen's shake between them): over every sample of key 46's window and just outside it the
+    # pen stays within the shake of its furthest reach into the turn, and the middle of that run was the middle of
+    # the window, cut short by key 47 at the same place (was: 3.24 frames early, the stroke's worst inner key)
+    from benchmarks.real_strokes import all_strokes
+
+    stroke = [s for s in all_strokes(("penpartner-pen",)) if s.t.shape[0] > 400][0]
+    err, case = _real(stroke)
+    assert case.kinds[46] == "corner" and not case.revisited[46]
+    assert abs(err[46]) <= 1.0, err[46]
+    inner = np.isin(case.kinds, ["pass", "corner"]) & ~case.revisited
+    assert np.max(np.abs(err[inner])) <= 1.0, np.max(np.abs(err[inner]))
+
+
 def test_raw_passes_reads_a_pass_again_only_where_the_raw_take_reaches_the_point():
-    from retime.follow import PASS, TURN, _raw_passes
+    from retime.follow_raw import raw_passes
 
     t = np.linspace(0.0, 1.0, 101)
     raw = np.column_stack([100.0 * t, 10.0 * np.exp(-(((t - 0.5) / 0.01) ** 2))])  # a flick up to (50, 10)
@@ -495,12 +592,12 @@ def test_raw_passes_reads_a_pass_again_only_where_the_raw_take_reaches_the_point
     d = np.array([[1.0, 0.0]] * 3)
     lo, hi = np.zeros(3, dtype=np.int64), np.full(3, 100, dtype=np.int64)
     T, dist = np.array([0.52, 0.52, 0.52]), np.array([6.0, 6.0, 26.0])
-    _raw_passes(T, dist, [PASS, TURN, PASS], raw, t, lo, hi, P, d, d, 1.0)
+    raw_passes(T, dist, np.array([True, False, True]), raw, t, lo, hi, P, d, d, 1.0)
     assert T[0] == pytest.approx(0.5, abs=1e-9) and dist[0] == pytest.approx(0.0, abs=1e-6)
     assert T[1] == 0.52 and dist[1] == 6.0  # (a turn is read on the raw take already)
     assert T[2] == 0.52 and dist[2] == 26.0  # (the raw take misses that point too: the smoothed reading stays)
     T, dist = np.array([0.52]), np.array([0.9])
-    _raw_passes(T, dist, [PASS], raw, t, lo[:1], hi[:1], P[:1], d[:1], d[:1], 1.0)
+    raw_passes(T, dist, np.array([True]), raw, t, lo[:1], hi[:1], P[:1], d[:1], d[:1], 1.0)
     assert T[0] == 0.52  # (the smoothed take passes within the shake: kept)
 
 
