@@ -442,6 +442,13 @@ def _real(stroke):
     return (np.asarray(res.warp(case.knots), dtype=np.float64) - res.offset - case.truth) * FPS, case
 
 
+def _hover() -> tuple[np.ndarray, object]:
+    """:func:`_real` of the real PenPartner capture's slow, shaky hover stroke (the longer of its two)."""
+    from benchmarks.real_strokes import all_strokes
+
+    return _real([s for s in all_strokes(("penpartner-pen",)) if s.t.shape[0] > 400][0])
+
+
 def test_real_mouse_strokes_start_when_the_mouse_first_moves_after_a_hesitation():
     # real Omniglot strokes (a browser's mouse events) whose writer held still for more than 0.3 s after the
     # press: no events at all until the first move.  Read as a still pen (was: the take crept across the gap,
@@ -460,10 +467,7 @@ def test_a_real_slow_hover_stroke_keeps_its_keys_in_order():
     # femtosecond apart at a key read as a hold and were matched to a dwell 0.7 s off, and a key read on another
     # pass of its line lifted five keys after it (was: 13 keys up to 16 frames early; 6.3 after the first fix, 4.1
     # while the running maximum still went through the dropped reading)
-    from benchmarks.real_strokes import all_strokes
-
-    stroke = [s for s in all_strokes(("penpartner-pen",)) if s.t.shape[0] > 400][0]
-    err, case = _real(stroke)
+    err, case = _hover()
     inner = np.isin(case.kinds, ["pass", "corner"]) & ~case.revisited
     assert inner.sum() >= 40
     assert np.max(np.abs(err[inner])) <= 3.6, err[inner]
@@ -476,10 +480,7 @@ def test_a_real_pen_flick_the_smoothing_cuts_is_timed_on_the_raw_take():
     # the PenPartner hover stroke flicks up to a point and back within a few samples (key 26): the smoothed take
     # misses the point by 33 px and crossed its line 0.14 s later, on the way back; the raw take goes through it
     # (was: 3.26 frames late, and the turn after it dropped for its order)
-    from benchmarks.real_strokes import all_strokes
-
-    stroke = [s for s in all_strokes(("penpartner-pen",)) if s.t.shape[0] > 400][0]
-    err, case = _real(stroke)
+    err, case = _hover()
     assert case.kinds[26] == "corner" and not case.revisited[26]
     assert abs(err[26]) <= 0.5, err[26]
     inner = np.isin(case.kinds, ["pass", "corner"]) & ~case.revisited
@@ -507,10 +508,7 @@ def test_a_real_pen_flick_that_touches_a_key_and_turns_back_is_timed_where_it_tu
     # the PenPartner hover stroke darts to a key's point and back on the same side of the key's line (keys 1 and
     # 35: a V of the sensor's noise whose tip is the point): the raw take never crosses the line near the point,
     # and the smoothed take crossed it 14-41 px away (was: key 1 0.95 frame early, key 35 1.40 late)
-    from benchmarks.real_strokes import all_strokes
-
-    stroke = [s for s in all_strokes(("penpartner-pen",)) if s.t.shape[0] > 400][0]
-    err, case = _real(stroke)
+    err, case = _hover()
     assert case.kinds[1] == case.kinds[35] == "corner" and not case.revisited[[1, 35]].any()
     assert abs(err[1]) <= 0.25 and abs(err[35]) <= 0.25, (err[1], err[35])
 
@@ -542,10 +540,7 @@ def test_a_real_pen_pass_beside_a_turn_is_read_on_its_side_of_the_turn():
     # crosses it, after the turn, within half a shake of the point.  Key 52, a pass before the turn at key 53, was
     # read on the smoothed take after that turn and lifted it through the running maximum (was: 52 1.76 frames
     # late, 53 0.89); the raw take reaches 52's point and turns back before the turn, nowhere crossing near it
-    from benchmarks.real_strokes import all_strokes
-
-    stroke = [s for s in all_strokes(("penpartner-pen",)) if s.t.shape[0] > 400][0]
-    err, case = _real(stroke)
+    err, case = _hover()
     assert case.kinds[39] == case.kinds[53] == "corner" and not case.revisited[[39, 53]].any()
     assert abs(err[39]) <= 0.5 and abs(err[53]) <= 0.5 and abs(err[52]) <= 0.5, (err[39], err[52], err[53])
 
@@ -573,10 +568,7 @@ def test_a_real_pen_dwell_that_fills_a_turns_window_leaves_the_turn_to_the_coars
     # loop smaller than the pen's shake between them): over every sample of key 46's window and just outside it the
     # pen stays within the shake of its furthest reach into the turn, and the middle of that run was the middle of
     # the window, cut short by key 47 at the same place (was: 3.24 frames early, the stroke's worst inner key)
-    from benchmarks.real_strokes import all_strokes
-
-    stroke = [s for s in all_strokes(("penpartner-pen",)) if s.t.shape[0] > 400][0]
-    err, case = _real(stroke)
+    err, case = _hover()
     assert case.kinds[46] == "corner" and not case.revisited[46]
     assert abs(err[46]) <= 1.0, err[46]
     inner = np.isin(case.kinds, ["pass", "corner"]) & ~case.revisited

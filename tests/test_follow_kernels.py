@@ -24,8 +24,8 @@ from retime.performance import Performance  # noqa: E402
 from retime.retime import RetimeOptions, retime_animation  # noqa: E402
 
 
-def _calls(scene_class: str, preset: str, seed: int, limit: int = 2) -> list[tuple[tuple, dict]]:
-    """follow_keys' arguments in the retiming of the first ``limit`` scenes of a class by a performer."""
+def _recorded(cases) -> list[tuple[tuple, dict]]:
+    """follow_keys' arguments in the retiming of each ``(scene, animation, target, take, view_factory)``."""
     calls: list[tuple[tuple, dict]] = []
     orig = F.follow_keys
 
@@ -35,13 +35,22 @@ def _calls(scene_class: str, preset: str, seed: int, limit: int = 2) -> list[tup
 
     F.follow_keys = spy
     try:
-        for fs in all_scenes((scene_class,))[:limit]:
-            take = make_take(fs, preset, seed).take
-            retime_animation(fs.scene, fs.animation, fs.target, Performance(take.t, take.xy[:, :2]),
-                             RetimeOptions(method="auto"), view_factory=fs.view_factory(), measure=False)
+        for scene, animation, target, take, view_factory in cases:
+            retime_animation(scene, animation, target, take, RetimeOptions(method="auto"), view_factory=view_factory,
+                             measure=False)
     finally:
         F.follow_keys = orig
     return calls
+
+
+def _calls(scene_class: str, preset: str, seed: int, limit: int = 2) -> list[tuple[tuple, dict]]:
+    """follow_keys' arguments in the retiming of the first ``limit`` scenes of a class by a performer."""
+    def cases():
+        for fs in all_scenes((scene_class,))[:limit]:
+            take = make_take(fs, preset, seed).take
+            yield fs.scene, fs.animation, fs.target, Performance(take.t, take.xy[:, :2]), fs.view_factory()
+
+    return _recorded(cases())
 
 
 def _both(a: tuple, k: dict) -> tuple[F.KeyTimes, F.KeyTimes]:
@@ -96,21 +105,9 @@ def test_the_kernel_reads_the_real_pen_strokes_as_the_numpy_path():
     # corner is the edge of their window, where the pen reaches as far just outside (stroke 0 key 9, stroke 1 key 37)
     from benchmarks.real_strokes import all_strokes, make_case
 
-    calls: list[tuple[tuple, dict]] = []
-    orig = F.follow_keys
-
-    def spy(*a, **k):
-        calls.append((a, k))
-        return orig(*a, **k)
-
-    F.follow_keys = spy
-    try:
-        for stroke in all_strokes(("penpartner-pen",)):
-            case = make_case(stroke)
-            retime_animation(case.scene, case.animation, case.target, Performance(case.take.t, case.take.xy),
-                             RetimeOptions(method="auto"), view_factory=case.view_factory(), measure=False)
-    finally:
-        F.follow_keys = orig
+    cases = (make_case(stroke) for stroke in all_strokes(("penpartner-pen",)))
+    calls = _recorded((c.scene, c.animation, c.target, Performance(c.take.t, c.take.xy), c.view_factory())
+                      for c in cases)
     assert len(calls) == 2
     for a, k in calls:
         fast, slow = _both(a, k)
