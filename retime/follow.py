@@ -352,9 +352,10 @@ def _peak_time(tt: np.ndarray, g: np.ndarray, level: float, size: float, brief: 
     # does not stand still is read at its tip, however long it lingers near it
     quiet = _quiet_level(g[t0_ : t1_ + 1], level, size)
     if quiet is not None:
-        l2, r2 = _run_above(g, jm, g[jm] - quiet)
+        still = still_tolerance(g[t0_ : t1_ + 1], quiet, level)
+        l2, r2 = _run_above(g, jm, g[jm] - still)
         if r2 - l2 >= 6 and l2 > 0 and r2 < g.shape[0] - 1:
-            return 0.5 * sum(_run_edges(tt, g, l2, r2, g[jm] - quiet))
+            return 0.5 * sum(_run_edges(tt, g, l2, r2, g[jm] - still))
     # (fewer samples than that: a fit of the noise); and only where the pen did not linger, or on a quiet take:
     # a dwell is timed by its middle, however smooth (so no tip is fitted that could not be taken)
     if b1 - b0 >= 8 and 0 < jm < g.shape[0] - 1 and (tt[t1_] - tt[t0_] <= brief or quiet is not None):
@@ -377,6 +378,24 @@ def _peak_time(tt: np.ndarray, g: np.ndarray, level: float, size: float, brief: 
         return _vertex(tt[jm - 1 : jm + 2], g[jm - 1 : jm + 2])
     t0, t1 = _run_edges(tt, g, left, right, lev)
     return 0.5 * (t0 + t1)
+
+
+def still_tolerance(top: np.ndarray, quiet: float, level: float) -> float:
+    """How far below a noiseless turn's top (``top``: its samples within 2 px of it, pixels) the pen still rests.
+
+    ``quiet`` (:func:`_quiet_level`), unless the top shows a device's steps: at most half as many distinct
+    values as samples (a mouse's whole pixels).  Then a step sideways while the pen rests moves it by a fraction
+    of a step across the turn's direction, and the still samples reach down through every distinct value
+    within half ``level`` of the one above it: down to the first real step, plus ``quiet``.  (A mouse resting
+    in a bounce's lowest row with a pixel's flicker sideways was read at the middle of the part before it.)
+    """
+    s = np.sort(top)[::-1]
+    gaps = s[:-1] - s[1:]
+    if 1 + np.count_nonzero(gaps > 1e-9) > 0.5 * s.shape[0]:
+        return quiet
+    big = np.nonzero(gaps > 0.5 * level)[0]
+    end = s[big[0]] if big.size else s[-1]
+    return float(s[0] - end) + quiet
 
 
 def _run_edges(tt: np.ndarray, g: np.ndarray, left: int, right: int, lev: float) -> tuple[float, float]:

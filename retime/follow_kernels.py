@@ -34,9 +34,9 @@ import math
 import numpy as np
 
 from retime.jit import fused_multiply_add, njit_cached
+from retime.still_kernels import still_tolerance
 
-# a key's reading, as the kernel reports it
-OK, NUMPY = 0, 1  # read; left to the numpy path (an order of summation not reproduced here)
+OK, NUMPY = 0, 1  # a key's reading, as the kernel reports it: read; left to the numpy path (an order not reproduced)
 
 _SYRK_MAX = 384  # rows of A.T @ A that OpenBLAS sums in one block (one chain of multiply-adds)
 _GEMV_T_MAX = 2048  # columns of a (41, n) @ (n,) product that OpenBLAS's dgemv_t sums in one block
@@ -568,9 +568,10 @@ def _peak_time(tt, g, level, size, brief):  # pragma: no cover - compiled
     b0, b1 = max(0, t0_ - 2), min(n - 1, t1_ + 2)
     quiet = _quiet_level(g[t0_:t1_ + 1], level, size)
     if quiet >= 0.0:
-        l2, r2 = _run_above(g, jm, g[jm] - quiet)
+        still = still_tolerance(g[t0_:t1_ + 1], quiet, level)
+        l2, r2 = _run_above(g, jm, g[jm] - still)
         if r2 - l2 >= 6 and l2 > 0 and r2 < n - 1:
-            e0, e1 = _run_edges(tt, g, l2, r2, g[jm] - quiet)
+            e0, e1 = _run_edges(tt, g, l2, r2, g[jm] - still)
             return 0.5 * (e0 + e1), OK
     if b1 - b0 >= 8 and 0 < jm < n - 1:
         if b1 + 1 - b0 >= _GEMV_T_MAX:

@@ -730,3 +730,34 @@ def test_a_real_mouse_stepping_onto_the_end_is_not_an_overshoot():
     for s in strokes:
         err, _ = _real(s)
         assert abs(err[-1]) <= 0.25, (s.name, err[-1])
+
+
+def test_a_mouse_resting_at_a_bounce_with_a_sideways_flicker_turns_at_the_middle_of_its_rest():
+    # bounce.gltf, mouse, seed 6: the mouse rests 0.16 s in the bounce's lowest row and flickers a pixel sideways
+    # and back meanwhile; on its noiseless top the still samples were only those exactly at the highest value, the
+    # part before the flicker (the flicker moves the depth into the turn by 0.03 px), read at its middle (was: -1.11
+    # frames; the first key of every seed 12, 14, 17, 18 was -0.9 or so)
+    fs = next(s for s in all_scenes() if s.name == "bounce.gltf")
+    for seed in (6, 14):
+        err, case = _errors(fs, "mouse", seed)
+        assert case.take.key_kind[1] == "turn"
+        assert abs(err[1]) <= 0.35, (seed, err[1])
+
+
+def test_still_tolerance_reaches_down_through_a_devices_sideways_steps_only():
+    from retime.follow import still_tolerance
+
+    # a mouse's top: 10 samples at 0.344, 7 at 0.316 (a pixel sideways), 5 at -0.655 (a row up): the still
+    # samples reach down to 0.316, not to the next row
+    top = np.array([0.344] * 10 + [0.316] * 7 + [-0.655] * 5)
+    assert still_tolerance(top, 1e-6, 0.165) == pytest.approx(0.028 + 1e-6, abs=1e-12)
+    # a smooth, noiseless top (every sample its own value): the noise level only
+    smooth = -np.linspace(-1.0, 1.0, 41) ** 2
+    assert still_tolerance(smooth, 1e-6, 0.165) == 1e-6
+    from retime.jit import numba_available
+
+    if numba_available():
+        from retime.still_kernels import still_tolerance as kernel
+
+        for t in (top, smooth, np.array([0.344] * 4 + [0.2] * 4)):
+            assert kernel(t, 1e-6, 0.165) == still_tolerance(t, 1e-6, 0.165)
