@@ -540,12 +540,12 @@ def _hold_anchors(take: _PenOnPath, opts: RetimeOptions, ends: list[Anchor], j_f
                 e = _movement_stop(take, tb, keys + [ends[1]], False)
                 if e is not None:
                     T_leave = e
-            T_arrive = take.refine(float(T_p[j0]), i0, j_rest_arrive, jb_move, True, i_prev)
-            if i1 == len(t_m) - 1 and T_arrive == float(T_p[j0]):
+            e = take.edge(i0, j_rest_arrive, jb_move, True, i_prev)
+            if e is None and i1 == len(t_m) - 1:
                 # a take that ends soon after the pen came to rest (the pen lifted 70 ms after it stopped): a
                 # shorter rest, at the take's end, still shows the arrival, where the radius is crossed early
                 e = take.edge(i0, j_rest_arrive, jb_move, True, i_prev, min_rest=SHORT_END_REST)
-                T_arrive = T_arrive if e is None else e
+            T_arrive = float(T_p[j0]) if e is None else e
             if keys:
                 e = _movement_stop(take, ta, [ends[0]] + keys, True)
                 if e is not None:

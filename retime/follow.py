@@ -35,8 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from retime.contour import row_norms
-from retime.follow_raw import crossings, raw_passes, sided_passes
+from retime.follow_raw import crossings, raw_passes, sided_passes, unit
 from retime.interp import interp_columns
 from retime.jit import compiled
 from retime.paths import MotionPath, TimingPath
@@ -68,14 +67,6 @@ class KeyTimes:
     distance: np.ndarray
 
 
-def _unit(v: np.ndarray) -> np.ndarray:
-    if v.ndim == 2 and 0 < v.shape[1] <= 8:  # row_norms: np.linalg.norm's very sums, without its overhead
-        n = row_norms(v)[:, None]
-    else:
-        n = np.linalg.norm(v, axis=-1, keepdims=True)
-    return v / np.where(n > 0, n, 1.0)
-
-
 def key_directions(motion: MotionPath, idx: np.ndarray, reach: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Unit directions in which the path arrives at and leaves each key, on screen.
 
@@ -101,7 +92,7 @@ def key_directions(motion: MotionPath, idx: np.ndarray, reach: np.ndarray) -> tu
         return interp_columns(q, au, (px, py))
 
     p = motion.screen[idx]
-    return _unit(p - at(s - reach)), _unit(at(s + reach) - p)
+    return unit(p - at(s - reach)), unit(at(s + reach) - p)
 
 
 def key_direction(motion: MotionPath, i: int, reach: float, arrive: bool) -> np.ndarray:
@@ -249,7 +240,7 @@ def _sharpest_arc(au: np.ndarray, px: np.ndarray, py: np.ndarray, s_a: float, s_
         return interp_columns(x, au, (px, py))
 
     p = at(s)
-    c = np.sum(_unit(p - at(s - wide)) * _unit(at(s + wide) - p), axis=1)
+    c = np.sum(unit(p - at(s - wide)) * unit(at(s + wide) - p), axis=1)
     top = np.nonzero(c <= c.min() + 1e-12)[0]
     return float(s[int(round(0.5 * (top[0] + top[-1])))])
 
@@ -618,7 +609,7 @@ def follow_keys(
         moving_in, moving_out = bool(np.any(ti)), bool(np.any(to))
         if (moving_in and moving_out and float(ti @ to) < cos_turn and dense_side[q] == 0) or dense_turn[q]:
             kinds[q] = TURN
-            d = _unit(ti - to)
+            d = unit(ti - to)
             # only half the way to the neighbouring keys, around the pen's closest approach (the wider window
             # that allows for the coarse map's error would reach the next turn, further along the same way)
             dd = np.linalg.norm(Xr - P, axis=1)
@@ -673,7 +664,7 @@ def follow_keys(
                     T[q] = float(np.interp(s_tip + rate * ds, sh, th))
         else:
             kinds[q] = PASS
-            d = _unit(ti + to) if (moving_in or moving_out) else np.zeros(2)
+            d = unit(ti + to) if (moving_in or moving_out) else np.zeros(2)
             cr = crossings((X - P) @ d, tt, 0.0, True) if np.any(d) else np.zeros(0)
             if cr.size > 1 and dense_side[q] != 0:
                 # beside a dense corner: only crossings on this key's side of the corner's turn (when it has one)

@@ -226,7 +226,7 @@ def _dist(X, P, out):  # pragma: no cover - compiled
 
 @njit_cached
 def _unit2(v0, v1):  # pragma: no cover - compiled
-    # retime.follow._unit of one 2-vector
+    # retime.follow_raw.unit of one 2-vector
     n = math.sqrt(v0 * v0 + v1 * v1)
     if not n > 0:
         n = 1.0

@@ -6,13 +6,14 @@ point and back, or a small loop, lasts a few samples, and the smoothing
 cuts it: the smoothed take then crosses the key's line far from its point,
 while the pen itself went there.  :func:`raw_passes` reads such keys again
 on the raw samples.  :func:`crossings` (the crossings of a line, between
-samples) is shared with :mod:`retime.follow`.
+samples) and :func:`unit` are shared with :mod:`retime.follow`.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from retime.contour import row_norms
 from retime.interp import interp_columns
 
 
@@ -61,7 +62,7 @@ def raw_passes(T: np.ndarray, dist: np.ndarray, is_pass: np.ndarray, raw: np.nda
     normal of a key's line is their sum), shape (k, 2).
     """
     for q in np.nonzero((dist > far * level) & is_pass)[0]:
-        d = _unit(t_in[q] + t_out[q])
+        d = unit(t_in[q] + t_out[q])
         if not np.any(d):
             continue
         a, b = int(j_lo[q]), int(j_hi[q]) + 1
@@ -107,7 +108,7 @@ def sided_passes(T: np.ndarray, dist: np.ndarray, is_turn: np.ndarray, smooth: n
             continue
         lo = float(T[q - 1]) if q > 0 and is_turn[q - 1] and T[q] < T[q - 1] else -np.inf
         hi = float(T[q + 1]) if q + 1 < k and is_turn[q + 1] and T[q] > T[q + 1] else np.inf
-        d = _unit(t_in[q] + t_out[q])
+        d = unit(t_in[q] + t_out[q])
         if (lo == -np.inf and hi == np.inf) or not np.any(d):
             continue
         a, b = int(j_lo[q]), int(j_hi[q]) + 1
@@ -148,7 +149,10 @@ def turn_backs(g: np.ndarray) -> np.ndarray:
     return i[turn]
 
 
-def _unit(v: np.ndarray) -> np.ndarray:
-    """``v`` (shape (2,)) over its length (as it is where the length is 0)."""
-    n = np.linalg.norm(v, axis=-1, keepdims=True)
+def unit(v: np.ndarray) -> np.ndarray:
+    """``v`` (shape (d,) or (n, d)) over its length, row by row (as it is where the length is 0)."""
+    if v.ndim == 2 and 0 < v.shape[1] <= 8:  # row_norms: np.linalg.norm's very sums, without its overhead
+        n = row_norms(v)[:, None]
+    else:
+        n = np.linalg.norm(v, axis=-1, keepdims=True)
     return v / np.where(n > 0, n, 1.0)

@@ -256,7 +256,7 @@ def test_key_directions_takes_the_first_of_repeated_arc_samples_as_np_unique_doe
             return np.column_stack([np.interp(q, au, pts[:, 0]), np.interp(q, au, pts[:, 1])])
 
         p = screen[idx]
-        return F._unit(p - at(s - reach)), F._unit(at(s + reach) - p)
+        return F.unit(p - at(s - reach)), F.unit(at(s + reach) - p)
 
     for a in (arc, np.cumsum(rng.random(400)), arc[::-1].copy()):  # repeats, all distinct, not sorted
         got = F.key_directions(MotionPath(np.arange(400.0), np.zeros((400, 3)), screen, a, None), idx, reach)
