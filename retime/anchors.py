@@ -248,6 +248,7 @@ def follow_anchors(
     """
     from retime.contour import Similarity
     from retime.follow import follow_keys
+    from retime.follow_raw import device_step
 
     tr = corr.transform
     if not follows_keys(corr.method) or not isinstance(tr, Similarity) or timing.world is not None:
@@ -273,7 +274,7 @@ def follow_anchors(
     s_t = np.clip(s_t, timing.arc[first], timing.arc[last])
     raw, level = pen if pen is not None else pen_frame(motion, timing, corr)
     kts = follow_keys(motion, timing, tr(timing.smooth), idx, np.asarray(s_m, dtype=np.float64), s_t,
-                      raw=raw, level=level)
+                      raw=raw, level=level, quantum=device_step(timing.screen, raw))
     T0, T1 = float(timing.t[first]), float(timing.t[last])
     out = []
     for t, T, c in zip(t_m[idx].tolist(), kts.T.tolist(), kts.confidence.tolist()):  # (Python floats, as float() gave)
@@ -396,12 +397,9 @@ class _PenOnPath:
         A mouse reports whole pixels; where the take's raw positions are all whole numbers, the least
         non-zero step of ``X`` between samples (a pixel under the correspondence's normalisation).
         """
-        raw = self.timing.screen
-        if self.X is None or raw.shape[0] <= 2 or not bool(np.all(raw == np.round(raw))):
-            return 0.0
-        d = np.sqrt(np.sum(np.diff(self.X, axis=0) ** 2, axis=1))
-        d = d[d > 0]
-        return float(d.min()) if d.size else 0.0
+        from retime.follow_raw import device_step
+
+        return device_step(self.timing.screen, self.X)
 
     def reach_to(self, i: int, j: int) -> float:
         """Arc length between motion samples ``i`` and ``j`` (at least 0.1 % of the path), pixels."""

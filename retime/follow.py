@@ -310,7 +310,8 @@ def _tip_fit(x: np.ndarray, y: np.ndarray, jm: int) -> tuple[float, float]:
     return best
 
 
-def _peak_time(tt: np.ndarray, g: np.ndarray, level: float, size: float, brief: float = 0.025) -> float:
+def _peak_time(tt: np.ndarray, g: np.ndarray, level: float, size: float, brief: float = 0.025,
+               quantum: float = 0.0) -> float:
     """Time of the peak of ``g`` (samples at ``tt``): its vertex if sharp, else the middle of its plateau.
 
     A peak that the tip model of :func:`_tip_fit` fits to within 5 % of
@@ -326,9 +327,18 @@ def _peak_time(tt: np.ndarray, g: np.ndarray, level: float, size: float, brief: 
     to within that noise, read at their middle (there the pen stands
     still; the run within ``level`` leans to the side it approached or
     left more slowly), and a turn that does not stand still is read at
-    its fitted tip however long it lingers near it.
+    its fitted tip however long it lingers near it.  On a device that reports
+    whole steps (``quantum``, pixels: :func:`retime.follow_raw.device_step`),
+    a still dwell is first looked for among the top samples within a step of
+    the peak, steps under half of one merged (:func:`still_tolerance`).
     """
     jm = int(np.argmax(g))
+    if quantum > 0:
+        # (a step sideways at a turn oblique to the pixels' rows moves the depth by a fraction of a step; the
+        # samples within the level of the top are then only the part of the dwell before or after it)
+        t_q = _still_middle(tt, g, jm, min(max(level, quantum), 2.0), level, size, max(level, quantum))
+        if t_q is not None:
+            return t_q
     left, right = _run_above(g, jm, g[jm] - level)
     w = max(right - left, 2)
     a0, a1 = max(0, left - w), min(g.shape[0] - 1, right + w)
@@ -343,10 +353,9 @@ def _peak_time(tt: np.ndarray, g: np.ndarray, level: float, size: float, brief: 
     # does not stand still is read at its tip, however long it lingers near it
     quiet = _quiet_level(g[t0_ : t1_ + 1], level, size)
     if quiet is not None:
-        still = still_tolerance(g[t0_ : t1_ + 1], quiet, level)
-        l2, r2 = _run_above(g, jm, g[jm] - still)
-        if r2 - l2 >= 6 and l2 > 0 and r2 < g.shape[0] - 1:
-            return 0.5 * sum(_run_edges(tt, g, l2, r2, g[jm] - still))
+        t_s = _still_middle(tt, g, jm, min(level, 2.0), level, size, level)
+        if t_s is not None:
+            return t_s
     # (fewer samples than that: a fit of the noise); and only where the pen did not linger, or on a quiet take:
     # a dwell is timed by its middle, however smooth (so no tip is fitted that could not be taken)
     if b1 - b0 >= 8 and 0 < jm < g.shape[0] - 1 and (tt[t1_] - tt[t0_] <= brief or quiet is not None):
@@ -369,6 +378,25 @@ def _peak_time(tt: np.ndarray, g: np.ndarray, level: float, size: float, brief: 
         return _vertex(tt[jm - 1 : jm + 2], g[jm - 1 : jm + 2])
     t0, t1 = _run_edges(tt, g, left, right, lev)
     return 0.5 * (t0 + t1)
+
+
+def _still_middle(tt: np.ndarray, g: np.ndarray, jm: int, span: float, level: float, size: float,
+                  merge: float) -> float | None:
+    """The middle of a noiseless dwell at ``g``'s top ``g[jm]``, seconds, or None where the pen did not stand still.
+
+    The top is the run within ``span`` of it; its noise (:func:`_quiet_level` at ``level``) must be far below
+    ``level``, and the still samples (within :func:`still_tolerance` at ``merge`` of the top) seven or more,
+    with a sample either side of them.
+    """
+    t0_, t1_ = _run_above(g, jm, g[jm] - span)
+    quiet = _quiet_level(g[t0_ : t1_ + 1], level, size)
+    if quiet is None:
+        return None
+    still = still_tolerance(g[t0_ : t1_ + 1], quiet, merge)
+    l2, r2 = _run_above(g, jm, g[jm] - still)
+    if r2 - l2 >= 6 and l2 > 0 and r2 < g.shape[0] - 1:
+        return 0.5 * sum(_run_edges(tt, g, l2, r2, g[jm] - still))
+    return None
 
 
 def still_tolerance(top: np.ndarray, quiet: float, level: float) -> float:
@@ -495,6 +523,7 @@ def follow_keys(
     raw: np.ndarray | None = None,
     turn_angle: float = 50.0,
     level: float | None = None,
+    quantum: float = 0.0,
     reach_rel: float = 0.01,
     turn_near_rel: float = 0.002,
     window_rel: float = 0.06,
@@ -527,6 +556,11 @@ def follow_keys(
         ``level`` of a turn, pixels (default :func:`jitter_level` of the
         aligned take: just above its jitter and tremor, so a clean take's
         turn is read at its very tip and a shaky one's dwell is centred).
+    quantum : float
+        The device's position step, pixels (:func:`retime.follow_raw.device_step`;
+        0, the default, for a device that reports fractions): a noiseless
+        dwell at a turn is looked for among the samples within a step of its
+        top (see :func:`_peak_time`).
     reach_rel : float
         Arc over which the path's directions at a key are taken, fraction
         of the path's size (at most 0.45 of the arc to a neighbouring key).
@@ -592,7 +626,8 @@ def follow_keys(
         T, dist, turn, status = kernels.follow_loop(
             i(key_idx), i(j_lo), i(j_hi), f(t_in), f(t_out), f(motion.screen), f(motion.arc), al,
             al if raw is None else f(raw), f(T_all), f(arc_t), f(sig), f(sig_ext), f(s_key), f(s_ext), f(s_motion),
-            f(s_timing), cos_turn, float(level), float(size), float(turn_near_rel), dense_turn, dense_side, corner)
+            f(s_timing), cos_turn, float(level), float(size), float(turn_near_rel), dense_turn, dense_side, corner,
+            float(quantum))
         kinds, todo = [TURN if t else PASS for t in turn], [int(q) for q in np.nonzero(status)[0]]
     # a dense corner's turn first: the passes beside it are read on its side of the take
     left = set(todo)
@@ -649,9 +684,9 @@ def follow_keys(
             if _run_above(g, jg, g[jg] - level) == (0, h1 - h0 - 1) and min(g_l, g_r) >= g[jg] - level:
                 T[q] = float(np.interp(sig[q], arc_t, T_all))
             elif past > max(turn_near_rel * size, 0.5) or edge:
-                T[q] = _peak_time(th, -dd[h0:h1], level, size)
+                T[q] = _peak_time(th, -dd[h0:h1], level, size, quantum=quantum)
             else:
-                T[q] = _peak_time(th, g, level, size)
+                T[q] = _peak_time(th, g, level, size, quantum=quantum)
                 # the pen turns where the path does; a key a little beside the path's own tip (auto tangents
                 # between unequal neighbours) is passed that much arc from it
                 i_tip = i_lo + int(np.argmax(gm))

@@ -34,7 +34,7 @@ import math
 import numpy as np
 
 from retime.jit import fused_multiply_add, njit_cached
-from retime.still_kernels import still_tolerance
+from retime.still_kernels import quiet_level, run_above, run_edges, still_middle
 
 OK, NUMPY = 0, 1  # a key's reading, as the kernel reports it: read; left to the numpy path (an order not reproduced)
 
@@ -231,63 +231,6 @@ def _unit2(v0, v1):  # pragma: no cover - compiled
     if not n > 0:
         n = 1.0
     return v0 / n, v1 / n
-
-
-@njit_cached
-def _run_above(g, j, lev):  # pragma: no cover - compiled
-    left = 0
-    for i in range(j - 1, -1, -1):
-        if not g[i] >= lev:
-            left = i + 1
-            break
-    n = g.shape[0]
-    right = n - 1
-    for i in range(j + 1, n):
-        if not g[i] >= lev:
-            right = i - 1
-            break
-    return left, right
-
-
-@njit_cached
-def _run_edges(tt, g, left, right, lev):  # pragma: no cover - compiled
-    if left == 0:
-        t0 = tt[left]
-    else:
-        t0 = tt[left - 1] + (lev - g[left - 1]) / (g[left] - g[left - 1]) * (tt[left] - tt[left - 1])
-    if right == g.shape[0] - 1:
-        t1 = tt[right]
-    else:
-        t1 = tt[right] + (g[right] - lev) / (g[right] - g[right + 1]) * (tt[right + 1] - tt[right])
-    return t0, t1
-
-
-@njit_cached
-def _median(d):  # pragma: no cover - compiled
-    s = np.sort(d)
-    n = s.shape[0]
-    if n % 2 == 1:
-        return (0.0 + s[n // 2]) / 1.0
-    return ((0.0 + s[n // 2 - 1]) + s[n // 2]) / 2.0
-
-
-@njit_cached
-def _quiet_level(g, level, size):  # pragma: no cover - compiled
-    # retime.follow._quiet_level (third differences); -1.0 for None
-    n = g.shape[0]
-    if n < 7:
-        return -1.0
-    d = np.empty(n - 3)
-    for i in range(n - 3):
-        d1a = g[i + 1] - g[i]
-        d1b = g[i + 2] - g[i + 1]
-        d1c = g[i + 3] - g[i + 2]
-        d2a = d1b - d1a
-        d2b = d1c - d1b
-        d[i] = abs(d2b - d2a)
-    noise = 4.0 * _median(d) / (0.6745 * math.sqrt(20.0))
-    eps = _pmax(noise, 1e-12 * size)
-    return eps if eps < 0.1 * level else -1.0
 
 
 @njit_cached
@@ -553,26 +496,28 @@ def _shake(x, y):  # pragma: no cover - compiled
 
 
 @njit_cached
-def _peak_time(tt, g, level, size, brief):  # pragma: no cover - compiled
+def _peak_time(tt, g, level, size, brief, quantum):  # pragma: no cover - compiled
     # retime.follow._peak_time; the second value is OK or NUMPY
     n = g.shape[0]
     jm = 0
     for i in range(1, n):
         if g[i] > g[jm]:
             jm = i
-    left, right = _run_above(g, jm, g[jm] - level)
+    if quantum > 0.0:
+        t_q = still_middle(tt, g, jm, _pmin(_pmax(level, quantum), 2.0), level, size, _pmax(level, quantum))
+        if t_q == t_q:
+            return t_q, OK
+    left, right = run_above(g, jm, g[jm] - level)
     w = max(right - left, 2)
     a0, a1 = max(0, left - w), min(n - 1, right + w)
     lev = g[jm] - level
-    t0_, t1_ = _run_above(g, jm, g[jm] - _pmin(level, 2.0))
+    t0_, t1_ = run_above(g, jm, g[jm] - _pmin(level, 2.0))
     b0, b1 = max(0, t0_ - 2), min(n - 1, t1_ + 2)
-    quiet = _quiet_level(g[t0_:t1_ + 1], level, size)
+    quiet = quiet_level(g[t0_:t1_ + 1], level, size)
     if quiet >= 0.0:
-        still = still_tolerance(g[t0_:t1_ + 1], quiet, level)
-        l2, r2 = _run_above(g, jm, g[jm] - still)
-        if r2 - l2 >= 6 and l2 > 0 and r2 < n - 1:
-            e0, e1 = _run_edges(tt, g, l2, r2, g[jm] - still)
-            return 0.5 * (e0 + e1), OK
+        t_s = still_middle(tt, g, jm, _pmin(level, 2.0), level, size, level)
+        if t_s == t_s:
+            return t_s, OK
     if b1 - b0 >= 8 and 0 < jm < n - 1:
         if b1 + 1 - b0 >= _GEMV_T_MAX:
             return 0.0, NUMPY
@@ -585,18 +530,18 @@ def _peak_time(tt, g, level, size, brief):  # pragma: no cover - compiled
             return 0.0, NUMPY
         shake = _shake(tt[a0:a1 + 1] - tt[jm], g[a0:a1 + 1])
         lev_q = _pmin(level, _pmax(shake, 1e-4 * size))
-        left, right = _run_above(g, jm, g[jm] - lev_q)
+        left, right = run_above(g, jm, g[jm] - lev_q)
         lev = g[jm] - lev_q
     if right - left <= 4 and 0 < jm < n - 1:
         return _vertex(tt[jm - 1], tt[jm], tt[jm + 1], g[jm - 1], g[jm], g[jm + 1]), OK
-    e0, e1 = _run_edges(tt, g, left, right, lev)
+    e0, e1 = run_edges(tt, g, left, right, lev)
     return 0.5 * (e0 + e1), OK
 
 
 @njit_cached
 def follow_loop(key_idx, j_lo, j_hi, t_in, t_out, screen, marc, aligned, raw, T_all, arc_t, sig, sig_ext,
                 s_key, s_ext, s_motion, s_timing, cos_turn, level, size, turn_near_rel, dense_turn,
-                dense_side, corner):  # pragma: no cover
+                dense_side, corner, quantum):  # pragma: no cover
     """Every key's time and distance, as the loop of :func:`retime.follow.follow_keys` reads them.
 
     Arrays as that function names them (``raw`` is ``aligned`` when the take
@@ -693,16 +638,16 @@ def follow_loop(key_idx, j_lo, j_hi, t_in, t_out, screen, marc, aligned, raw, T_
             if a + h1 < n:
                 _project(raw[a + h1:a + h1 + 1], P, d, gr)
             edge = (jg == 0 and gl[0] >= g[0] - 1e-9 * size) or (jg == h1 - h0 - 1 and gr[0] >= g[jg] - 1e-9 * size)
-            r0, r1 = _run_above(g, jg, g[jg] - level)
+            r0, r1 = run_above(g, jg, g[jg] - level)
             if r0 == 0 and r1 == h1 - h0 - 1 and min(gl[0], gr[0]) >= g[jg] - level:
                 t_q, st = _interp(sig[q], arc_t, T_all), OK
             elif past > _pmax(turn_near_rel * size, 0.5) or edge:
                 gn = np.empty(h1 - h0)
                 for i in range(h1 - h0):
                     gn[i] = -dd[h0 + i]
-                t_q, st = _peak_time(th, gn, level, size, 0.025)
+                t_q, st = _peak_time(th, gn, level, size, 0.025, quantum)
             else:
-                t_q, st = _peak_time(th, g, level, size, 0.025)
+                t_q, st = _peak_time(th, g, level, size, 0.025, quantum)
                 if st == OK:
                     i_tip = i_lo + jt
                     ds = marc[key_idx[q]] - marc[i_tip]

@@ -6,7 +6,8 @@ point and back, or a small loop, lasts a few samples, and the smoothing
 cuts it: the smoothed take then crosses the key's line far from its point,
 while the pen itself went there.  :func:`raw_passes` reads such keys again
 on the raw samples.  :func:`crossings` (the crossings of a line, between
-samples) and :func:`unit` are shared with :mod:`retime.follow`.
+samples) and :func:`unit` are shared with :mod:`retime.follow`, and
+:func:`device_step` (a mouse's whole pixel) with :mod:`retime.anchors`.
 """
 
 from __future__ import annotations
@@ -15,6 +16,20 @@ import numpy as np
 
 from retime.contour import row_norms
 from retime.interp import interp_columns
+
+
+def device_step(screen: np.ndarray, X: np.ndarray | None) -> float:
+    """The device's position step on the motion path's screen, pixels: 0 unless every raw position is whole.
+
+    A mouse reports whole pixels; where the take's raw positions (``screen``, shape (n, 2), pixels as the
+    device gave them) are all whole numbers, the least non-zero step between samples of ``X`` (shape (n, 2):
+    the same samples under the correspondence's normalisation, pixels).  0 without ``X`` or with two samples.
+    """
+    if X is None or screen.shape[0] <= 2 or not bool(np.all(screen == np.round(screen))):
+        return 0.0
+    d = np.sqrt(np.sum(np.diff(X, axis=0) ** 2, axis=1))
+    d = d[d > 0]
+    return float(d.min()) if d.size else 0.0
 
 
 def crossings(g: np.ndarray, t: np.ndarray, level: float, up: bool) -> np.ndarray:

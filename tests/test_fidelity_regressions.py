@@ -761,3 +761,16 @@ def test_still_tolerance_reaches_down_through_a_devices_sideways_steps_only():
 
         for t in (top, smooth, np.array([0.344] * 4 + [0.2] * 4)):
             assert kernel(t, 1e-6, 0.165) == still_tolerance(t, 1e-6, 0.165)
+
+
+def test_a_mouse_resting_at_an_oblique_turn_turns_at_the_middle_of_its_rest():
+    # turn-bezier-flat, mouse: the turn runs oblique to the pixels' rows, so a step sideways while the mouse rests
+    # there moves its depth into the turn by 0.17 px, more than the noiseless take's level (0.11 px): only the
+    # samples of the highest value, a short part of the rest, were read as still (was: -1.02 frames on seed 3,
+    # -1.15 on 17, -0.9 to -1.4 on nine of 20 seeds); with the device's step the rest is the samples within a
+    # step of the top, sideways steps merged
+    fs = next(s for s in all_scenes() if s.name == "turn-bezier-flat")
+    for seed in (3, 17):
+        err, case = _errors(fs, "mouse", seed)
+        assert case.take.key_kind[4] == "turn"
+        assert abs(err[4]) <= 0.4, (seed, err[4])

@@ -18,6 +18,7 @@ pytest.importorskip("numba")
 
 import retime.follow as F  # noqa: E402
 import retime.follow_kernels as K  # noqa: E402
+import retime.still_kernels as SK  # noqa: E402
 from benchmarks.fidelity_scenes import all_scenes, make_take  # noqa: E402
 from retime.jit import without_numba  # noqa: E402
 from retime.performance import Performance  # noqa: E402
@@ -139,9 +140,26 @@ def test_peak_time_kernel_is_the_numpy_peak_time():
     for level in (0.4, 1.5, 3.0):
         for t, g in _signals(rng):
             want = F._peak_time(t, g, level, 500.0)
-            got, status = K._peak_time(t, g, level, 500.0, 0.025)
+            got, status = K._peak_time(t, g, level, 500.0, 0.025, 0.0)
             assert status == K.OK
             assert abs(got - want) <= 1e-9, (len(t), level)
+
+
+def test_peak_time_kernel_is_the_numpy_peak_time_on_whole_steps():
+    # a mouse's whole pixels seen along a turn's direction: steps of a pixel, and of a fraction of one where the
+    # pen steps sideways (``quantum``: the device's step, with which a still dwell is looked for a step deep)
+    rng = np.random.default_rng(8)
+    read = 0
+    for level in (0.1, 0.4, 1.5):
+        for t, g in _signals(rng):
+            for q in (0.0, 0.5, 1.0):
+                steps = np.round(g) + 0.17 * (rng.uniform(size=g.shape[0]) < 0.3)
+                want = F._peak_time(t, steps, level, 500.0, quantum=q)
+                got, status = K._peak_time(t, steps, level, 500.0, 0.025, q)
+                assert status == K.OK
+                assert abs(got - want) <= 1e-9, (len(t), level, q)
+                read += int(q > 0 and want != F._peak_time(t, steps, level, 500.0))
+    assert read > 0  # (the step changes some readings: the branch is exercised)
 
 
 def test_no_tip_is_fitted_where_none_could_be_taken(monkeypatch):
@@ -164,7 +182,7 @@ def test_no_tip_is_fitted_where_none_could_be_taken(monkeypatch):
             assert len(asked) <= int(can_fit and takeable)
             skipped += int(can_fit and not takeable)
             fitted += len(asked)
-            got, status = K._peak_time(t, g, level, 500.0, 0.025)
+            got, status = K._peak_time(t, g, level, 500.0, 0.025, 0.0)
             assert status == K.OK and abs(got - want) <= 1e-9
     assert skipped > 0 and fitted > 0
 
@@ -202,7 +220,7 @@ def test_sums_are_numpys_pairwise_sums():
     for n in (1, 7, 8, 9, 127, 128, 129, 300, 1000, 4099):
         a = rng.normal(size=n) * 10.0 ** rng.uniform(-8, 8, size=n)
         assert K._sum(a) == a.sum()
-        assert K._median(np.abs(a)) == np.median(np.abs(a))
+        assert SK.median(np.abs(a)) == np.median(np.abs(a))
 
 
 def test_a_key_the_kernel_cannot_sum_as_numpy_does_is_left_to_numpy():
@@ -210,7 +228,7 @@ def test_a_key_the_kernel_cannot_sum_as_numpy_does_is_left_to_numpy():
     t = np.arange(1200) / 200.0
     t = t - t[600]
     g = -np.maximum(np.abs(t) - 1.2, 0.0) * 50.0 + 0.1 * np.random.default_rng(7).normal(size=t.size)
-    _, status = K._peak_time(t, g, 1.0, 500.0, 0.025)
+    _, status = K._peak_time(t, g, 1.0, 500.0, 0.025, 0.0)
     assert status == K.NUMPY
 
 
