@@ -309,12 +309,13 @@ def _edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: f
           min_rest: float = 0.12) -> float | None:
     """When the pen leaves (``arrive=False``) or reaches motion sample ``i``'s point, resting at ``j_rest``.
 
-    ``by_speed``: read on the pen's speed (:func:`retime.stops.onset_by_speed`), else on its distance
+    ``by_speed``: read on the pen's speed (:func:`retime.onsets.onset_by_speed`), else on its distance
     from the rest (:func:`retime.stops.rest_edge`); either read again on the raw samples
-    (:func:`retime.stops.refine_onset`) except at the path's end.
+    (:func:`retime.onsets.refine_onset`) except at the path's end.
     """
     from retime.follow import crossings, key_direction
-    from retime.stops import onset_by_speed, refine_onset, rest_edge
+    from retime.onsets import onset_by_speed, refine_onset
+    from retime.stops import rest_edge
 
     if X is None:
         return None
@@ -681,7 +682,7 @@ def _stop_at_rest(take: _PenOnPath, au: np.ndarray, px: np.ndarray, py: np.ndarr
     on straight to it.  ``au``, ``px``, ``py``: :meth:`MotionPath.distinct_arc`, pixels; ``s_other`` (pixels of
     arc) and ``T_other`` (s): the key the movement comes from.  None where the take shows no such rest.
     """
-    from retime.stops import arc_of_points, movement_stop
+    from retime.stops import arc_of_points, movement_stop, rest_radius
 
     t, X, noise, size = take.timing.t, take.X, take.noise, take.motion.size
     if X is None:
@@ -690,7 +691,7 @@ def _stop_at_rest(take: _PenOnPath, au: np.ndarray, px: np.ndarray, py: np.ndarr
     if last.shape[0] < 5:
         return None
     R = median_columns(last)
-    lim = max(4.0 * noise, 1.5)
+    lim = rest_radius(noise)
     end = np.array([px[-1], py[-1]])
     dr = float(np.linalg.norm(R - end))
     tol = max(0.02 * size, 4.0 * noise)

@@ -14,22 +14,20 @@ a hand that leaves eases out over a fraction of a pixel first.
     on the pen's distance from the rest: the samples between twice its
     shake and a few per cent of the way to the next key, fitted by a power
     law in time and extrapolated to zero;
-:func:`onset_by_speed`
+:func:`retime.onsets.onset_by_speed`
     on its (smoothed) speed along the way out, for a hand that creeps while
     it rests (and the start, where the pen may land beside the point and
     glide onto it);
-:func:`refine_onset`
+:func:`retime.onsets.refine_onset`
     either estimate read again on the raw samples: a rest, then the cubic
     rise of a minimum-jerk movement, fitted by least squares;
-``_still_until``
+:func:`still_until`
     a take seen without noise: where the pen first moves, read directly.
 
 Every threshold scales with the pen's shake (:func:`retime.follow.jitter_level`).
 """
 
 from __future__ import annotations
-
-import itertools
 
 import numpy as np
 
@@ -49,7 +47,16 @@ QUANTUM_STEP = 0.05
 STRAIGHT_RADIUS = 2.0
 
 
-def _still_until(t: np.ndarray, X: np.ndarray, js: np.ndarray, rest_n: int, floor: float, reach: float,
+def rest_radius(noise: float) -> float:
+    """How far from a stop a pen at rest there may be: four shakes (``noise``, pixels), at least 1.5 px.
+
+    A resting hand's shake and creep stay within it, and so does a mouse a pixel or so beside its rest
+    (``retime.stops_kernels.stop_fit`` has the same figure).
+    """
+    return max(4.0 * noise, 1.5)
+
+
+def still_until(t: np.ndarray, X: np.ndarray, js: np.ndarray, rest_n: int, floor: float, reach: float,
                  least: int = 7, step_in: bool = False) -> float | None:
     """Where a pen seen without noise first moves from its rest at ``js[0]`` (samples ``js`` in search order).
 
@@ -81,7 +88,7 @@ def _still_until(t: np.ndarray, X: np.ndarray, js: np.ndarray, rest_n: int, floo
     return float(t[js[m - 1]] + f * (t[js[m]] - t[js[m - 1]]))
 
 
-def _power_onset(x: np.ndarray, y: np.ndarray, powers: tuple[float, ...], step: int) -> tuple[float, float] | None:
+def power_onset(x: np.ndarray, y: np.ndarray, powers: tuple[float, ...], step: int) -> tuple[float, float] | None:
     """Where ``y = a (x − x0)^p`` (``p`` among ``powers``, the best straight fit of ``y^(1/p)``) starts.
 
     ``step`` is +1 for a rise with ``x``, −1 for a rise against it.  Returns
@@ -98,238 +105,6 @@ def _power_onset(x: np.ndarray, y: np.ndarray, powers: tuple[float, ...], step: 
         if best is None or r < best[0]:
             best = (r, float(-coef[1] / coef[0]))
     return best
-
-
-def onset_by_speed(
-    t: np.ndarray,
-    X: np.ndarray,
-    direction: np.ndarray,
-    j_rest: int,
-    j_move: int,
-    reach: float,
-    noise: float,
-    min_rest: float = 0.1,
-    smooth: float = 0.015,
-    slide: float = 0.0,
-) -> float | None:
-    """When the pen leaves (or reaches) a point where it rests: the onset of its motion, extrapolated.
-
-    Read on the pen's speed along ``direction`` (smoothed over ``smooth``
-    seconds), not on its distance from the rest: a hand that has come to
-    rest still creeps and shakes, which moves it a few pixels but never
-    fast.  The pen eases out of a rest, its speed growing like
-    ``(t − t0)^q`` (``q = 2`` for a minimum-jerk start, 1 for a constant
-    push): over the rise from 5 % to 40 % of the first movement's peak
-    speed above the resting speed, ``(v − v_rest)^(1/q)`` is fitted by a
-    straight line in time for ``q`` in {1, 1.5, 2} (the best fit wins) and
-    extrapolated to the resting speed.
-
-    Parameters
-    ----------
-    t : ndarray, shape (n,)
-        Sample times, seconds.
-    X : ndarray, shape (n, d)
-        Pen positions, pixels.
-    direction : ndarray, shape (d,)
-        Unit direction the pen moves in as it leaves.
-    j_rest : int
-        A sample where the pen rests.
-    j_move : int
-        A later sample (earlier, to find an arrival) where it is well on its
-        way; the search runs from ``j_rest`` towards ``j_move``.
-    reach : float
-        Distance, pixels, of the first key along the way (unused beyond a
-        sanity bound: the pen must get 1 % of it away).
-    noise : float
-        The pen's shake, pixels (:func:`jitter_level`).
-    min_rest : float
-        Seconds of rest needed from ``j_rest`` on (else there is no onset
-        to find: the pen is already moving).
-    smooth : float
-        Gaussian smoothing of the positions before the speed, seconds.
-    slide : float
-        Seconds after ``j_rest`` (towards ``j_move``) within which the rest
-        may begin instead: a pen that lands beside the point and glides
-        onto it rests only after that (tried in steps of half
-        ``min_rest``, while the pen has covered under a tenth of
-        ``reach`` along ``direction``).
-
-    Returns
-    -------
-    float or None
-        Seconds; None when the samples do not show a rest and an onset.
-    """
-    out = _onset_from(t, X, direction, j_rest, j_move, reach, noise, min_rest, smooth)
-    if out is not None or not slide > 0:
-        return out
-    step = 1 if j_move >= j_rest else -1
-    js = np.arange(j_rest, j_move + step, step)
-    since = step * (t[js] - t[j_rest])  # seconds from the first candidate, in search order
-    g0 = float(X[j_rest] @ direction)
-    for k in itertools.count(1):
-        i = int(np.searchsorted(since, k * 0.5 * min_rest))
-        if i >= js.size or since[i] > slide:
-            return None
-        j = int(js[i])
-        if step * (float(X[j] @ direction) - g0) > 0.1 * reach:
-            return None
-        out = _onset_from(t, X, direction, j, j_move, reach, noise, min_rest, smooth)
-        if out is not None:
-            return out
-
-
-def _onset_from(t: np.ndarray, X: np.ndarray, direction: np.ndarray, j_rest: int, j_move: int, reach: float,
-                noise: float, min_rest: float, smooth: float) -> float | None:
-    """:func:`onset_by_speed` with the rest beginning at ``j_rest``."""
-    from retime.smooth import gaussian_rows
-
-    step = 1 if j_move >= j_rest else -1
-    js = np.arange(j_rest, j_move + step, step)
-    if js.size < 6:  # (a 30 Hz webcam gives 3 samples in 0.1 s)
-        return None
-    tt = t[js]
-    dt = median(np.abs(np.diff(tt)))
-    if not dt > 0:
-        return None
-    P = gaussian_rows(X[js].astype(np.float64), max(smooth / dt, 0.5))
-    g = P @ direction
-    v = np.gradient(g, tt * step)  # progress speed, positive away from the rest (in search order)
-    rest_n = int(np.searchsorted(step * (tt - tt[0]), min_rest))
-    if rest_n < 3 or rest_n >= js.size - 2:
-        return None
-    v_rest = median(np.abs(v[:rest_n]))
-    jp = rest_n + int(np.argmax(v[rest_n:]))
-    v_peak = float(v[jp])
-    if not v_peak > 5.0 * v_rest + 1e-12 or abs(g[jp] - g[0]) < max(0.01 * reach, 2.0 * noise):
-        return None
-    # the pen must really rest at first: no fast motion in the rest stretch, and no steady progress along the
-    # way out (a slow start that eases out of the first key is motion, not a rest)
-    if float(np.max(np.abs(v[:rest_n]))) > 0.25 * v_peak:
-        return None
-    if abs(float(g[rest_n] - g[0])) > max(3.0 * noise, 1.0):
-        return None
-    # a rest seen without noise: read directly where the pen first moves (as in :func:`rest_edge`)
-    still = _still_until(t, X, js, rest_n, max(2.0 * noise, 0.5), reach)
-    if still is not None:
-        return still
-
-    rise = v[: jp + 1] - v_rest
-    lo, hi = 0.05 * (v_peak - v_rest), 0.4 * (v_peak - v_rest)
-    above = np.nonzero(rise >= hi)[0]
-    jb = int(above[0]) if above.size else jp
-    below = np.nonzero(rise[:jb] <= lo)[0]
-    if below.size == 0:
-        return None
-    ja = int(below[-1])
-    sel = np.arange(ja, jb + 1)
-    sel = sel[rise[sel] > 0]
-    if sel.size < 3:
-        return float(tt[ja])
-    x = tt[sel]
-    best = _power_onset(x, rise[sel], (1.0, 1.5, 2.0), step)
-    if best is None:
-        return None
-    t0 = float(best[1])
-    # a pen easing out of the first sample (no rest at all) extrapolates, on its own speed, to that sample
-    raw = _power_onset(x, np.maximum(v[sel], 1e-12), (1.0, 1.5, 2.0), step)
-    if raw is not None and step * (raw[1] - float(tt[0])) < 2.5 * dt:
-        return None
-    lim_a, lim_b = float(tt[0]), float(tt[jb])
-    return float(np.clip(t0, min(lim_a, lim_b), max(lim_a, lim_b)))
-
-
-def refine_onset(t: np.ndarray, X: np.ndarray, direction: np.ndarray, t_est: float, j_rest: int, j_move: int,
-                 noise: float, reach: float, before: float = 0.1, search: float = 0.06, power: float = 3.0,
-                 clear: float = 6.0) -> float | None:
-    """An onset read again on the pen's raw progress: a rest, then a minimum-jerk rise, fitted by least squares.
-
-    Out of a rest, a minimum-jerk movement covers ``10 D τ³ − …`` of its
-    distance ``D`` (``τ`` its fraction of the movement's duration), so near
-    the onset the progress grows like ``a (t − t0)³``.  The estimates from
-    speed (:func:`onset_by_speed`, which smooths the positions first) and
-    from thresholds (:func:`rest_edge`, which waits for the pen to leave its
-    shake) are late or early by however long an abrupt or a slow rise takes
-    to show through the smoothing or the threshold.  Here the progress
-    ``g`` along ``direction`` of the raw samples, from ``before`` seconds
-    before ``t_est`` until the pen is ``clear`` times its shake (at least
-    1 px, at most a tenth of ``reach``) on its way, is fitted by
-    ``c + a max(t − t0, 0)^power`` for every ``t0`` within ``search``
-    seconds of ``t_est`` (steps of a tenth of a sample); the shake averages
-    out over the samples.  The search is a trust region: a correction of
-    the first estimate's bias, a few smoothing widths at most (a best fit
-    at its edge is taken there; measured on the performer model, letting
-    it range over 0.15 s gave worse stops).
-
-    Parameters
-    ----------
-    t : ndarray, shape (n,)
-        Sample times, seconds.
-    X : ndarray, shape (n, d)
-        Pen positions, pixels.
-    direction : ndarray, shape (d,)
-        Unit direction of the motion away from the rest, in search order
-        (for an arrival, the way back from the resting point).
-    t_est : float
-        The onset as estimated before, seconds.
-    j_rest, j_move : int
-        Samples where the pen rests and where it is well on its way (an
-        arrival: ``j_move < j_rest``, and the search runs backwards in time).
-    noise : float
-        The pen's shake, pixels (:func:`jitter_level`).
-    reach : float
-        Distance of the movement's first key, pixels.
-    before, search : float
-        Seconds of rest fitted, and how far from ``t_est`` the onset may move.
-    power : float
-        Exponent of the rise (3: minimum jerk).
-    clear : float
-        Where the fit ends: this many times ``noise`` from the rest.
-
-    Returns
-    -------
-    float or None
-        Seconds; None when the samples do not allow the fit (too few of
-        them, or no noise at all: the direct reading of
-        :func:`_still_until` is exact then).
-    """
-    step = 1 if j_move >= j_rest else -1
-    js = np.arange(j_rest, j_move + step, step)
-    if js.size < 8:
-        return None
-    tt = t[js]
-    u = step * (tt - t_est)  # seconds after the estimate, in search order
-    g = X[js] @ direction
-    rest = (u <= -0.02) & (u >= -before)
-    if int(np.sum(rest)) < 3:
-        return None
-    if float(np.ptp(g[rest])) <= 1e-9 * max(1.0, float(np.max(np.abs(g[rest])))):
-        return None
-    g0 = median(g[rest])
-    clear_px = min(max(clear * noise, 1.0), max(0.1 * reach, 1.0))
-    away = np.nonzero((u > 0) & (g - g0 > clear_px))[0]
-    if away.size == 0:
-        return None
-    sel = (u >= -before) & (np.arange(js.size) <= int(away[0]))
-    if int(np.sum(sel & (u > 0))) < 2:
-        return None
-    uu, gg = u[sel], g[sel] - g0
-    dt = median(np.abs(np.diff(tt)))
-    cand = np.arange(-search, search + 1e-12, max(dt / 10.0, 1e-4))
-    # gg = c + a B for each candidate onset, B = max(uu - t0, 0)^power: closed-form least squares per row
-    B = np.maximum(uu[None, :] - cand[:, None], 0.0) ** power  # (candidates, samples)
-    N = uu.shape[0]
-    sb, sbb = B.sum(axis=1), (B * B).sum(axis=1)
-    sg, sbg = float(gg.sum()), B @ gg
-    det = N * sbb - sb * sb
-    ok = det > 1e-300
-    a = np.where(ok, (N * sbg - sb * sg) / np.where(ok, det, 1.0), 0.0)
-    c = (sg - a * sb) / N
-    res = ((gg[None, :] - c[:, None] - a[:, None] * B) ** 2).sum(axis=1)
-    res = np.where(ok & (a > 0), res, np.inf)
-    k = int(np.argmin(res))
-    if not np.isfinite(res[k]):
-        return None
-    return float(t_est + step * cand[k])
 
 
 def rest_edge(
@@ -421,7 +196,7 @@ def rest_edge(
     # is read directly, at seven still samples or more
     # (at the end of the path, strict, a rest a mouse stepped into: its first report; the fit below, on the steps
     # of an approach that kept its speed to the last pixel, ran into the rest and was held where the search began)
-    still = _still_until(t, X, js, rest_n, lo, reach, step_in=strict)
+    still = still_until(t, X, js, rest_n, lo, reach, step_in=strict)
     if still is not None:
         return still
     above = np.nonzero(g > hi)[0]
@@ -445,7 +220,7 @@ def rest_edge(
         f = (lo - g[k]) / (g[k + 1] - g[k]) if g[k + 1] != g[k] else 0.0
         return float(t[js[k]] + f * (t[js[k + 1]] - t[js[k]]))
     tt = t[js[sel]]
-    best = _power_onset(tt, g[sel], (1.0, 1.5, 2.0, 2.5, 3.0), step)
+    best = power_onset(tt, g[sel], (1.0, 1.5, 2.0, 2.5, 3.0), step)
     if best is None:
         return None
     t0 = float(best[1])
@@ -568,7 +343,7 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
     # a take that does not rest at the stop for 0.1 s (it ends, or begins, about as the pen gets there) shows
     # no stop the fit could find (it needs rest samples beyond the stop): none, at no cost
     p0 = np.array([np.interp(s_stop, au, px), np.interp(s_stop, au, py)])
-    near = np.nonzero(np.sum((P - p0) ** 2, axis=1) <= max(4.0 * noise, 1.5) ** 2)[0]
+    near = np.nonzero(np.sum((P - p0) ** 2, axis=1) <= rest_radius(noise) ** 2)[0]
     if near.size == 0 or tt[-1] - tt[near[0]] < 0.1:
         return None
     h = size / 2000.0
@@ -679,7 +454,7 @@ def _window(tt: np.ndarray, P: np.ndarray, D: np.ndarray, way: np.ndarray, reach
     rest = P[kc:k1]
     # a pen that runs on past the point (a take drawn beyond the path's end) does not rest there: no stop
     # of a minimum-jerk movement to fit (the crossing of the point times it, :func:`retime.anchors._edge`)
-    if rest.shape[0] and float(np.max(np.sum((rest - p_stop) ** 2, axis=1))) > max(4.0 * noise, 1.5) ** 2:
+    if rest.shape[0] and float(np.max(np.sum((rest - p_stop) ** 2, axis=1))) > rest_radius(noise) ** 2:
         return None
     if rest.shape[0] >= 7:
         eps = difference_noise(rest, 2)

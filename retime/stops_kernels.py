@@ -203,7 +203,7 @@ def stop_fit(tt, P, D, way, seg, noise, p0, u_way, fracs, quantum_step, close_to
     # retime.stops.movement_stop's windows (_window) and fits (_fit_windows) in one pass: the same tests in
     # the same order.  Returns (status, estimates): status 1 for a pen seen still (no stop to fit), else 0.
     n = tt.shape[0]
-    run_lim = max(4.0 * noise, 1.5) ** 2
+    run_lim = max(4.0 * noise, 1.5) ** 2  # (retime.stops.rest_radius)
     still_lim = 0.1 * max(2.0 * noise, 0.5)
     wk0 = np.empty(fracs.shape[0], dtype=np.int64)
     wk1 = np.empty(fracs.shape[0], dtype=np.int64)

@@ -239,7 +239,7 @@ def test_a_slow_ease_into_a_hold_is_read_on_the_raw_samples():
 
 
 def test_refine_onset_finds_a_cubic_rise_in_noise():
-    from retime.stops import refine_onset
+    from retime.onsets import refine_onset
 
     rng = np.random.default_rng(3)
     t = np.arange(0.0, 0.6, 0.005)
