@@ -132,6 +132,9 @@ def _onset_from(t: np.ndarray, X: np.ndarray, direction: np.ndarray, j_rest: int
         return None
     if abs(float(g[rest_n] - g[0])) > max(3.0 * noise, 1.0):
         return None
+    # (nor across it: a pen that already runs where the path turns makes little progress along the way out)
+    if float(np.max(np.sum((P[:rest_n] - P[0]) ** 2, axis=1))) > max(3.0 * noise, 0.1 * reach, 1.0) ** 2:
+        return None
     # a rest seen without noise: read directly where the pen first moves (as in :func:`rest_edge`)
     still = still_until(t, X, js, rest_n, max(2.0 * noise, 0.5), reach)
     if still is not None:

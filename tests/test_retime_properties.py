@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from scipy.spatial.distance import directed_hausdorff
 
@@ -69,6 +69,10 @@ def test_path_unchanged_and_keys_increasing(seed, style, hierarchy, off_centre, 
 @settings(max_examples=30, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), style=st.sampled_from(["linear", "auto", "hermite", "bezier2d"]),
        hierarchy=st.booleans(), shared=st.booleans())
+# a take already moving fast at its first sample, where the path turns at once (the noiseless take's shake
+# estimate at its 1 % cap, 11 px): the start was read 23 ms late, at a "rest" that made little progress along
+# the way out while the pen ran across it
+@example(seed=29, style="bezier2d", hierarchy=True, shared=True)
 def test_performed_timing_is_recovered(seed, style, hierarchy, shared):
     """A performance that is the projected path itself, played at a chosen timing, gives that timing back."""
     rng = np.random.default_rng(seed)
