@@ -632,11 +632,11 @@ def _after_hesitation(tt: np.ndarray, D: np.ndarray, way: np.ndarray, seg: float
     """The sample (in :func:`movement_stop`'s arrival order) of the last hesitation on the way to the stop, or 0.
 
     The pen's speed in the power law's coordinate (``D``: the way left in it at times ``tt``, seconds; ``way``:
-    pixels of arc left, of ``seg``), smoothed over 20 ms: a local minimum with the pen over 0.9 of its peak over
-    the way before it, over 0.3 of it between it and the stop (a short first move out of the stop), under
-    ``depth`` of both, and 2 % of the path's ``size`` still to go.  A minimum-jerk movement's speed rises and falls once;
-    a hand that hesitates on the way makes two.  ``depth`` is 0.3 on the way in, where a sloppy hand's tremor
-    slows it by half (an ease into a hold), 0.5 on the way out.
+    pixels of arc left, of ``seg``), smoothed over 20 ms: a local minimum with the pen over 0.3 of its peak over
+    the way both before it and between it and the stop (a move of its own either side: the far one may be the
+    slower), under ``depth`` of the slower side's, and 2 % of the path's ``size`` still to go.  A minimum-jerk
+    movement's speed rises and falls once; a hand that hesitates on the way makes two.  ``depth`` is 0.3 on the
+    way in, where a sloppy hand's tremor slows it by half (an ease into a hold), 0.5 on the way out.
     """
     from retime.smooth import gaussian_rows
 
@@ -647,13 +647,13 @@ def _after_hesitation(tt: np.ndarray, D: np.ndarray, way: np.ndarray, seg: float
         return 0
     v = -np.gradient(gaussian_rows(D[:, None].astype(np.float64), max(0.02 / dt, 0.5))[:, 0], tt)
     peak = float(v[on].max())
-    fast = np.nonzero(on & (v > 0.9 * peak))[0]
-    if not (fast.size and peak > 0):
+    if not peak > 0:
         return 0
-    m = np.arange(fast[0] + 1, n - 1)
+    m = np.arange(1, n - 1)
+    before = np.maximum.accumulate(np.where(on, v, 0.0))  # (the fastest on the way up to each sample)
     after = np.maximum.accumulate(v[::-1])[::-1]  # (the fastest from each sample on to the stop)
     dip = m[(v[m] <= v[m - 1]) & (v[m] <= v[m + 1]) & on[m] & (way[m] >= 0.02 * size) & (after[m] >= 0.3 * peak)
-            & (v[m] < depth * np.minimum(after[m], peak))]
+            & (before[m] >= 0.3 * peak) & (v[m] < depth * np.minimum(after[m], before[m]))]
     return int(dip[-1]) if dip.size else 0
 
 

@@ -761,3 +761,31 @@ def test_still_tolerance_reaches_down_through_a_devices_sideways_steps_only():
 
         for t in (top, smooth, np.array([0.344] * 4 + [0.2] * 4)):
             assert kernel(t, 1e-6, 0.165) == still_tolerance(t, 1e-6, 0.165)
+
+
+def test_after_hesitation_finds_a_hesitation_whose_far_move_is_the_slower():
+    from retime.stops import _after_hesitation
+
+    t = np.linspace(0.0, 1.0, 401)
+    s = lambda x: 10 * x ** 3 - 15 * x ** 4 + 6 * x ** 5  # noqa: E731  (a minimum-jerk movement, 0 -> 1)
+    # two moves, a stop between (in arrival order: the far one first); 40 px then 60 px in the same time, so the
+    # far move's peak is 2/3 of the near one's: still a move of its own (was: none found, the far move under 0.9
+    # of the way's peak)
+    way = np.where(t < 0.5, 100.0 - 40.0 * s(t / 0.5), 60.0 - 60.0 * s((t - 0.5) / 0.5))
+    assert abs(t[_after_hesitation(t, way, way, 100.0, 1000.0, 0.5)] - 0.5) <= 0.03
+    # a far "move" of 5 px of the 100 (its peak under a tenth of the near move's) is a slow start, no hesitation
+    way = np.where(t < 0.5, 100.0 - 5.0 * s(t / 0.5), 95.0 - 95.0 * s((t - 0.5) / 0.5))
+    assert _after_hesitation(t, way, way, 100.0, 1000.0, 0.5) == 0
+
+
+@pytest.mark.parametrize("name,seed,key,limit", [("two-keys.json", 15, 0, 1.0), ("pendulum-decay", 10, 0, 0.5),
+                                                 ("turn-bezier-flat", 11, -1, 0.5), ("mid-hold", 16, 3, 0.5)])
+def test_a_hesitation_after_the_fastest_part_of_the_way_splits_the_movement(name, seed, key, limit):
+    # sloppy: the hand hesitates on its way between a stop (the start, a hold it leaves, the end) and the next key,
+    # but its move on the far side of the hesitation is slower than the one next to the stop (two-keys seed 15:
+    # 0.83 of it), so the rule that the far side reach 0.9 of the way's peak found no hesitation and the fit over
+    # both moves left the stop 0.05-0.11 s off (was: +2.69, +1.25, -1.23, +1.17 frames)
+    fs = next(s for s in all_scenes() if s.name == name)
+    err, case = _errors(fs, "sloppy", seed)
+    assert case.take.key_kind[key] in ("start", "leave", "end") and case.take.hesitations.shape[0] >= 1
+    assert abs(err[key]) <= limit, err[key]
