@@ -633,11 +633,53 @@ def _ends_on_pen(take: _PenOnPath, ends: list[Anchor], holds: list[Anchor], inne
         if e is not None and e < (inner_T[0] if inner_T else ends[1].T0) - gap:
             ends[0] = Anchor(ends[0].t0, ends[0].t1, e, e, "start", "where the pen leaves the start")
     if not pinned[1] and not any(h.t1 == t_m[-1] for h in holds):
-        e = _movement_stop(take, float(t_m[-1]), [ends[0]] + holds + [a for a in inner if a.kind == "key"], True)
+        keys = [a for a in inner if a.kind == "key"]
+        e = _movement_stop(take, float(t_m[-1]), [ends[0]] + holds + keys, True)
+        if e is None:
+            e = _end_at_keys_rate(take, keys, holds, float(t_m[-1]))
         if e is None:
             e = take.edge(n_m - 1, rest1, j_b, True, i_b, strict=True)
         if e is not None and e > (inner_T[-1] if inner_T else ends[0].T0) + gap:
             ends[1] = Anchor(ends[1].t0, ends[1].t1, e, e, "end", "where the pen comes to rest at the end")
+
+
+def _end_at_keys_rate(take: _PenOnPath, keys: list[Anchor], holds: list[Anchor], t_end: float,
+                      span: float = 0.1) -> float | None:
+    """The end's time from the rate at which the pen passed the keys before it, where the last key is too near.
+
+    A key less than 2 % of the path's size before the end leaves no movement to fit
+    (:func:`retime.stops.movement_stop`), and what the pen shows over the last few pixels is its run past the end
+    and settling back.  The old time from the last key ``k`` to the end then takes the performance time the keys
+    before took per old second: from ``k`` back to the latest key at least ``span`` seconds (and the gap to the
+    end) of old time before it, with no hold between.  Only where the pen shows that it got there about then:
+    within twice that time after ``k`` it comes within half the key's distance from the end (at least two
+    shakes); a pen that stands short of the end and jumps onto it later (a mouse's last report) has not.
+    ``keys``: followed key anchors (any order).  Returns seconds of performance time, or None.
+    """
+    motion, t, X = take.motion, take.timing.t, take.X
+    ks = sorted((a for a in keys if a.t0 < t_end), key=_old_start)
+    if not ks or X is None:
+        return None
+    k = ks[-1]
+    s_k, s_end = np.interp([k.t0, t_end], motion.t, motion.arc)
+    if s_end - s_k >= 0.02 * motion.size:
+        return None
+    least = max(span, t_end - k.t0)
+    before = [a for a in ks if a.t0 <= k.t0 - least]
+    if not before or any(h.t1 > before[-1].t0 for h in holds if h.t0 < t_end):
+        return None
+    j = before[-1]
+    rate = (k.T0 - j.T0) / (k.t0 - j.t0)
+    if not rate > 0:
+        return None
+    e = k.T0 + rate * (t_end - k.t0)
+    end = motion.screen[-1]
+    p_k = np.array([np.interp(k.t0, motion.t, motion.screen[:, c]) for c in range(2)])
+    near = max(0.5 * float(np.linalg.norm(p_k - end)), 2.0 * take.noise)
+    seen = X[(t > k.T0) & (t <= k.T0 + 2.0 * (e - k.T0))]
+    if seen.shape[0] == 0 or float(np.min(np.linalg.norm(seen - end, axis=1))) > near:
+        return None
+    return e
 
 
 def _movement_stop(take: _PenOnPath, t_stop: float, marks: list[Anchor], arrive: bool,

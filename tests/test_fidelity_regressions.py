@@ -789,3 +789,27 @@ def test_a_hesitation_after_the_fastest_part_of_the_way_splits_the_movement(name
     err, case = _errors(fs, "sloppy", seed)
     assert case.take.key_kind[key] in ("start", "leave", "end") and case.take.hesitations.shape[0] >= 1
     assert abs(err[key]) <= limit, err[key]
+
+
+@pytest.mark.parametrize("preset,seed,limit", [("sloppy", 15, 1.0), ("sloppy", 3, 0.5), ("careful", 17, 0.3)])
+def test_an_end_just_past_the_last_key_is_timed_at_the_rate_the_pen_passed_the_keys(preset, seed, limit):
+    # baked-1000keys: the last key is 6.6 px (0.1 % of the path) before the end, no movement to fit; the end was
+    # read on the pen's rest after it ran 3 px past the end and settled back (sloppy seed 15: 0.22 s late), or on
+    # the last fraction of a pixel of a careful hand's creep (early); the pen passes the keys before it at the
+    # rate of the intended timing, and the end's old time after the last key takes that rate (was: +5.39, +2.19,
+    # -0.50 frames)
+    fs = next(s for s in all_scenes() if s.name == "baked-1000keys")
+    err, case = _errors(fs, preset, seed)
+    assert case.take.key_kind[-1] == "end"
+    assert abs(err[-1]) <= limit, err[-1]
+
+
+def test_a_mouse_that_stands_short_of_the_end_and_jumps_onto_it_is_not_timed_at_the_keys_rate():
+    # Omniglot Latin/character18/0700_02 stroke 0: the mouse stands 16 px short of the end for 0.12 s after the last
+    # key and its last report jumps onto it; the end is that report (at the keys' rate it came 1.9 frames early)
+    from benchmarks import real_strokes as rs
+
+    stroke = next(s for s in rs.all_strokes() if s.name == "Latin/character18/0700_02.txt#0")
+    case = rs.make_case(stroke)
+    err = (case.retimed("auto") - case.truth) * FPS
+    assert abs(err[-1]) <= 0.5, err[-1]
