@@ -548,6 +548,7 @@ def _hold_anchors(take: _PenOnPath, opts: RetimeOptions, ends: list[Anchor], j_f
             T_arrive = float(T_p[j0]) if e is None else e
             if keys:
                 e = _movement_stop(take, ta, [ends[0]] + keys, True)
+                e = _arrival_at_keys_rate(take, keys, ta) if e is None else e
                 if e is not None:
                     T_arrive = e
             if not T_arrive < T_leave:
@@ -570,6 +571,7 @@ def _hold_anchors(take: _PenOnPath, opts: RetimeOptions, ends: list[Anchor], j_f
             Tb = take.neighbour_T(ta, True)
             j_move = int(np.searchsorted(T_p, Tb)) if Tb is not None else (j_first + j_last) // 2
             e = _movement_stop(take, ta, [ends[0]] + keys, True) if keys else None
+            e = _arrival_at_keys_rate(take, keys, ta) if e is None and keys else e
             if e is None:
                 e = take.edge(i0, j_last, j_move, True, i_prev)
             if e is not None and (Tb is None or e > Tb + gap) and e < ends[1].T0 - gap:
@@ -636,48 +638,48 @@ def _ends_on_pen(take: _PenOnPath, ends: list[Anchor], holds: list[Anchor], inne
         keys = [a for a in inner if a.kind == "key"]
         e = _movement_stop(take, float(t_m[-1]), [ends[0]] + holds + keys, True)
         if e is None:
-            e = _end_at_keys_rate(take, keys, holds, float(t_m[-1]))
+            e = _arrival_at_keys_rate(take, keys, float(t_m[-1]))
         if e is None:
             e = take.edge(n_m - 1, rest1, j_b, True, i_b, strict=True)
         if e is not None and e > (inner_T[-1] if inner_T else ends[0].T0) + gap:
             ends[1] = Anchor(ends[1].t0, ends[1].t1, e, e, "end", "where the pen comes to rest at the end")
 
 
-def _end_at_keys_rate(take: _PenOnPath, keys: list[Anchor], holds: list[Anchor], t_end: float,
-                      span: float = 0.1) -> float | None:
-    """The end's time from the rate at which the pen passed the keys before it, where the last key is too near.
+def _arrival_at_keys_rate(take: _PenOnPath, keys: list[Anchor], t_stop: float, span: float = 0.5) -> float | None:
+    """When the pen reaches the stop at old time ``t_stop`` (the end, a hold), from how it passed the keys before.
 
-    A key less than 2 % of the path's size before the end leaves no movement to fit
+    A key less than 2 % of the path's size before the stop leaves no movement to fit
     (:func:`retime.stops.movement_stop`), and what the pen shows over the last few pixels is its run past the end
-    and settling back.  The old time from the last key ``k`` to the end then takes the performance time the keys
-    before took per old second: from ``k`` back to the latest key at least ``span`` seconds (and the gap to the
-    end) of old time before it, with no hold between.  Only where the pen shows that it got there about then:
-    within twice that time after ``k`` it comes within half the key's distance from the end (at least two
-    shakes); a pen that stands short of the end and jumps onto it later (a mouse's last report) has not.
-    ``keys``: followed key anchors (any order).  Returns seconds of performance time, or None.
+    and settling back, or the last fraction of a pixel of its creep.  The old time from the last key ``k`` to the
+    stop then follows the keys' timing: the performance times of the keys over the last ``span`` seconds (at least
+    four times the gap to the stop) of old time up to ``k``, at least four of them and no hold among them, fitted
+    by a quadratic in old time (least squares: a smooth timing's rate and its change), extrapolated to the stop.
+    Only where the pen shows that it got there about then: within twice that time after ``k`` it comes within half
+    the key's distance from the stop (at least two shakes); a pen that stands short of the end and jumps onto it
+    later (a mouse's last report) has not.  ``keys``: followed key anchors (any order).  Returns seconds of
+    performance time, or None.
     """
     motion, t, X = take.motion, take.timing.t, take.X
-    ks = sorted((a for a in keys if a.t0 < t_end), key=_old_start)
+    ks = sorted((a for a in keys if a.t0 < t_stop), key=_old_start)
     if not ks or X is None:
         return None
     k = ks[-1]
-    s_k, s_end = np.interp([k.t0, t_end], motion.t, motion.arc)
-    if s_end - s_k >= 0.02 * motion.size:
+    s_k, s_stop = np.interp([k.t0, t_stop], motion.t, motion.arc)
+    sel = [a for a in ks if a.t0 >= k.t0 - max(span, 4.0 * (t_stop - k.t0))]
+    if s_stop - s_k >= 0.02 * motion.size or len(sel) < 4:
         return None
-    least = max(span, t_end - k.t0)
-    before = [a for a in ks if a.t0 <= k.t0 - least]
-    if not before or any(h.t1 > before[-1].t0 for h in holds if h.t0 < t_end):
+    if any(motion.t[i1] > sel[0].t0 and motion.t[i0] < t_stop for i0, i1 in motion.holds()):
         return None
-    j = before[-1]
-    rate = (k.T0 - j.T0) / (k.t0 - j.t0)
-    if not rate > 0:
+    x = np.array([a.t0 - k.t0 for a in sel])
+    c = np.polyfit(x, np.array([a.T0 for a in sel]), 2)
+    gap = t_stop - k.t0
+    e = k.T0 + float(np.polyval(c, gap) - np.polyval(c, 0.0))
+    if not (e > k.T0 and 2.0 * c[0] * gap + c[1] > 0 and 2.0 * c[0] * x[0] + c[1] > 0):
         return None
-    e = k.T0 + rate * (t_end - k.t0)
-    end = motion.screen[-1]
-    p_k = np.array([np.interp(k.t0, motion.t, motion.screen[:, c]) for c in range(2)])
-    near = max(0.5 * float(np.linalg.norm(p_k - end)), 2.0 * take.noise)
+    p_k, p_stop = (np.array([np.interp(q, motion.t, motion.screen[:, c]) for c in range(2)]) for q in (k.t0, t_stop))
+    near = max(0.5 * float(np.linalg.norm(p_k - p_stop)), 2.0 * take.noise)
     seen = X[(t > k.T0) & (t <= k.T0 + 2.0 * (e - k.T0))]
-    if seen.shape[0] == 0 or float(np.min(np.linalg.norm(seen - end, axis=1))) > near:
+    if seen.shape[0] == 0 or float(np.min(np.linalg.norm(seen - p_stop, axis=1))) > near:
         return None
     return e
 

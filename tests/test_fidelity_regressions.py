@@ -791,7 +791,7 @@ def test_a_hesitation_after_the_fastest_part_of_the_way_splits_the_movement(name
     assert abs(err[key]) <= limit, err[key]
 
 
-@pytest.mark.parametrize("preset,seed,limit", [("sloppy", 15, 1.0), ("sloppy", 3, 0.5), ("careful", 17, 0.3)])
+@pytest.mark.parametrize("preset,seed,limit", [("sloppy", 15, 1.0), ("sloppy", 3, 0.5), ("careful", 17, 0.2)])
 def test_an_end_just_past_the_last_key_is_timed_at_the_rate_the_pen_passed_the_keys(preset, seed, limit):
     # baked-1000keys: the last key is 6.6 px (0.1 % of the path) before the end, no movement to fit; the end was
     # read on the pen's rest after it ran 3 px past the end and settled back (sloppy seed 15: 0.22 s late), or on
@@ -813,3 +813,16 @@ def test_a_mouse_that_stands_short_of_the_end_and_jumps_onto_it_is_not_timed_at_
     case = rs.make_case(stroke)
     err = (case.retimed("auto") - case.truth) * FPS
     assert abs(err[-1]) <= 0.5, err[-1]
+
+
+@pytest.mark.parametrize("preset,seed,limit", [("sloppy", 9, 0.5), ("sloppy", 7, 0.6), ("careful", 19, 0.3),
+                                               ("mouse", 19, 0.4)])
+def test_a_final_hold_just_past_the_last_key_is_reached_as_the_keys_timing_runs_on(preset, seed, limit):
+    # head-fcurves-final-hold: the last key is 12.9 px (1 % of the path) before the final hold, too near for the
+    # movement's fit; the arrival was read on the pen's rest, late on every seed (careful +0.08..+0.67, sloppy up to
+    # +1.77); the keys' performance times over the last 0.5 s of old time, fitted by a quadratic, run on to the
+    # hold's old time (was: +1.77, +1.20, +0.67, -0.87 frames)
+    fs = next(s for s in all_scenes() if s.name == "head-fcurves-final-hold")
+    err, case = _errors(fs, preset, seed)
+    assert case.take.key_kind[38] == "arrive"
+    assert abs(err[38]) <= limit, err[38]
