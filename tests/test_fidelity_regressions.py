@@ -774,3 +774,68 @@ def test_a_mouse_resting_at_an_oblique_turn_turns_at_the_middle_of_its_rest():
         err, case = _errors(fs, "mouse", seed)
         assert case.take.key_kind[4] == "turn"
         assert abs(err[4]) <= 0.4, (seed, err[4])
+
+
+def test_after_hesitation_finds_a_hesitation_whose_far_move_is_the_slower():
+    from retime.stops import _after_hesitation
+
+    t = np.linspace(0.0, 1.0, 401)
+    s = lambda x: 10 * x ** 3 - 15 * x ** 4 + 6 * x ** 5  # noqa: E731  (a minimum-jerk movement, 0 -> 1)
+    # two moves, a stop between (in arrival order: the far one first); 40 px then 60 px in the same time, so the
+    # far move's peak is 2/3 of the near one's: still a move of its own (was: none found, the far move under 0.9
+    # of the way's peak)
+    way = np.where(t < 0.5, 100.0 - 40.0 * s(t / 0.5), 60.0 - 60.0 * s((t - 0.5) / 0.5))
+    assert abs(t[_after_hesitation(t, way, way, 100.0, 1000.0, 0.5)] - 0.5) <= 0.03
+    # a far "move" of 5 px of the 100 (its peak under a tenth of the near move's) is a slow start, no hesitation
+    way = np.where(t < 0.5, 100.0 - 5.0 * s(t / 0.5), 95.0 - 95.0 * s((t - 0.5) / 0.5))
+    assert _after_hesitation(t, way, way, 100.0, 1000.0, 0.5) == 0
+
+
+@pytest.mark.parametrize("name,seed,key,limit", [("two-keys.json", 15, 0, 1.0), ("pendulum-decay", 10, 0, 0.5),
+                                                 ("turn-bezier-flat", 11, -1, 0.5), ("mid-hold", 16, 3, 0.5)])
+def test_a_hesitation_after_the_fastest_part_of_the_way_splits_the_movement(name, seed, key, limit):
+    # sloppy: the hand hesitates on its way between a stop (the start, a hold it leaves, the end) and the next key,
+    # but its move on the far side of the hesitation is slower than the one next to the stop (two-keys seed 15:
+    # 0.83 of it), so the rule that the far side reach 0.9 of the way's peak found no hesitation and the fit over
+    # both moves left the stop 0.05-0.11 s off (was: +2.69, +1.25, -1.23, +1.17 frames)
+    fs = next(s for s in all_scenes() if s.name == name)
+    err, case = _errors(fs, "sloppy", seed)
+    assert case.take.key_kind[key] in ("start", "leave", "end") and case.take.hesitations.shape[0] >= 1
+    assert abs(err[key]) <= limit, err[key]
+
+
+@pytest.mark.parametrize("preset,seed,limit", [("sloppy", 15, 1.0), ("sloppy", 3, 0.5), ("careful", 17, 0.2)])
+def test_an_end_just_past_the_last_key_is_timed_at_the_rate_the_pen_passed_the_keys(preset, seed, limit):
+    # baked-1000keys: the last key is 6.6 px (0.1 % of the path) before the end, no movement to fit; the end was
+    # read on the pen's rest after it ran 3 px past the end and settled back (sloppy seed 15: 0.22 s late), or on
+    # the last fraction of a pixel of a careful hand's creep (early); the pen passes the keys before it at the
+    # rate of the intended timing, and the end's old time after the last key takes that rate (was: +5.39, +2.19,
+    # -0.50 frames)
+    fs = next(s for s in all_scenes() if s.name == "baked-1000keys")
+    err, case = _errors(fs, preset, seed)
+    assert case.take.key_kind[-1] == "end"
+    assert abs(err[-1]) <= limit, err[-1]
+
+
+def test_a_mouse_that_stands_short_of_the_end_and_jumps_onto_it_is_not_timed_at_the_keys_rate():
+    # Omniglot Latin/character18/0700_02 stroke 0: the mouse stands 16 px short of the end for 0.12 s after the last
+    # key and its last report jumps onto it; the end is that report (at the keys' rate it came 1.9 frames early)
+    from benchmarks import real_strokes as rs
+
+    stroke = next(s for s in rs.all_strokes() if s.name == "Latin/character18/0700_02.txt#0")
+    case = rs.make_case(stroke)
+    err = (case.retimed("auto") - case.truth) * FPS
+    assert abs(err[-1]) <= 0.5, err[-1]
+
+
+@pytest.mark.parametrize("preset,seed,limit", [("sloppy", 9, 0.5), ("sloppy", 7, 0.6), ("careful", 19, 0.3),
+                                               ("mouse", 19, 0.4)])
+def test_a_final_hold_just_past_the_last_key_is_reached_as_the_keys_timing_runs_on(preset, seed, limit):
+    # head-fcurves-final-hold: the last key is 12.9 px (1 % of the path) before the final hold, too near for the
+    # movement's fit; the arrival was read on the pen's rest, late on every seed (careful +0.08..+0.67, sloppy up to
+    # +1.77); the keys' performance times over the last 0.5 s of old time, fitted by a quadratic, run on to the
+    # hold's old time (was: +1.77, +1.20, +0.67, -0.87 frames)
+    fs = next(s for s in all_scenes() if s.name == "head-fcurves-final-hold")
+    err, case = _errors(fs, preset, seed)
+    assert case.take.key_kind[38] == "arrive"
+    assert abs(err[38]) <= limit, err[38]
