@@ -292,10 +292,10 @@ def pen_frame(motion: MotionPath, timing: TimingPath, corr: Correspondence) -> t
         ``timing.screen`` under the correspondence's normalisation, pixels
         (None for a 3-D take).
     noise : float
-        :func:`retime.follow.jitter_level` of ``X``, pixels (0 without ``X``).
+        :func:`retime.shake.jitter_level` of ``X``, pixels (0 without ``X``).
     """
     from retime.contour import Similarity
-    from retime.follow import jitter_level
+    from retime.shake import jitter_level
 
     if timing.world is not None:
         return None, 0.0

@@ -11,7 +11,7 @@ its distance from the rest:
     any estimate read again on the raw samples: a rest, then the cubic rise
     of a minimum-jerk movement, fitted by least squares.
 
-Every threshold scales with the pen's shake (:func:`retime.follow.jitter_level`).
+Every threshold scales with the pen's shake (:func:`retime.shake.jitter_level`).
 """
 
 from __future__ import annotations
@@ -65,7 +65,7 @@ def onset_by_speed(
         Distance, pixels, of the first key along the way (unused beyond a
         sanity bound: the pen must get 1 % of it away).
     noise : float
-        The pen's shake, pixels (:func:`jitter_level`).
+        The pen's shake, pixels (:func:`retime.shake.jitter_level`).
     min_rest : float
         Seconds of rest needed from ``j_rest`` on (else there is no onset
         to find: the pen is already moving).
@@ -202,7 +202,7 @@ def refine_onset(t: np.ndarray, X: np.ndarray, direction: np.ndarray, t_est: flo
         Samples where the pen rests and where it is well on its way (an
         arrival: ``j_move < j_rest``, and the search runs backwards in time).
     noise : float
-        The pen's shake, pixels (:func:`jitter_level`).
+        The pen's shake, pixels (:func:`retime.shake.jitter_level`).
     reach : float
         Distance of the movement's first key, pixels.
     before, search : float

@@ -24,14 +24,14 @@ a hand that leaves eases out over a fraction of a pixel first.
 :func:`still_until`
     a take seen without noise: where the pen first moves, read directly.
 
-Every threshold scales with the pen's shake (:func:`retime.follow.jitter_level`).
+Every threshold scales with the pen's shake (:func:`retime.shake.jitter_level`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from retime.follow import difference_noise
+from retime.shake import difference_noise
 from retime.jit import compiled
 from retime.quantiles import median, median_columns, percentile
 
@@ -147,7 +147,7 @@ def rest_edge(
         Distance, pixels, of the first key along the way (the scale of the
         movement).
     noise : float
-        The pen's shake, pixels (:func:`jitter_level`).
+        The pen's shake, pixels (:func:`retime.shake.jitter_level`).
     min_rest : float
         Seconds the pen must stay within the shake from ``j_rest`` on for
         a rest (else it is already moving and there is no onset to find).
@@ -311,7 +311,7 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
     t_other : float
         Seconds: when the pen passed that key (samples beyond it are not used).
     noise : float
-        The pen's shake, pixels (:func:`retime.follow.jitter_level`).
+        The pen's shake, pixels (:func:`retime.shake.jitter_level`).
     quantum : float
         The device's position step, pixels (a mouse's whole pixel; 0 for a device that does not round): the
         pen comes closest to the stop where it first comes within this of its closest approach, since such a

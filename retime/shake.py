@@ -1,0 +1,79 @@
+"""How much the pen shakes: the levels every reading of a take scales with.
+
+:func:`jitter_level`
+    how far the pen shakes about its own smooth course (jitter and tremor),
+    the level of :mod:`retime.follow`'s turns and of :mod:`retime.stops`'
+    and :mod:`retime.onsets`' rests;
+:func:`difference_noise`
+    the sampling noise alone, from a signal's second or third differences:
+    a take seen without noise shows a rest or a dwell as samples that agree
+    to within it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from retime.quantiles import median, median_columns, percentile
+
+
+def difference_noise(x: np.ndarray, order: int) -> float:
+    """Four robust sigmas of the sampling noise of ``x`` (n,) or (n, d), from its ``order``-th differences.
+
+    A smooth stroke sampled a few hundred times a second leaves its second
+    (at rest) or third (also through a turn) differences near zero, while
+    white noise of sigma ``s`` gives them a sigma of ``sqrt(C(2 order,
+    order)) s`` (6 for the second, 20 for the third, under the root); the
+    median absolute difference, over every axis, stands for it.  Units of
+    ``x``.
+    """
+    d = np.abs(np.diff(x, order, axis=0))
+    return 4.0 * float(np.median(d)) / (0.6745 * np.sqrt(float(math.comb(2 * order, order))))
+
+
+def jitter_level(t: np.ndarray, points: np.ndarray, size: float, window: float = 0.04, factor: float = 3.0,
+                 floor_rel: float = 1e-4, cap_rel: float = 0.01) -> float:
+    """How far the pen shakes about its own smooth course: ``factor`` robust sigmas, pixels.
+
+    The residual of the take against itself smoothed over ``window``
+    seconds holds jitter and tremor (8-12 Hz) but little of the stroke;
+    its median absolute deviation over the slowest fifth of the samples
+    (where the smoothing hardly bends the stroke), pooled over the axes,
+    is robust to the turns where the smoothing cuts a corner.  Between
+    ``floor_rel`` and ``cap_rel`` of the path's size.
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        Sample times, seconds.
+    points : ndarray, shape (n, d)
+        Positions, pixels.
+    size : float
+        The path's size, pixels; the result is at least ``floor_rel`` of it.
+    """
+    from retime.smooth import gaussian_rows
+
+    n = points.shape[0]
+    if n < 8:
+        return max(floor_rel * size, 1e-9)
+    dt = median(np.diff(t))
+    sig = window / dt if dt > 0 else 3.0
+    sm = gaussian_rows(points, max(sig, 1.0))
+    r = points - sm
+    # where the pen is slowest: there the smoothing barely bends the stroke (its error grows with the
+    # square of the speed), so what is left is the shake itself
+    # (squared speed from central differences a column at a time: the same slowest fifth, a third the time of
+    # np.gradient and a row norm over a long take)
+    sq = np.zeros(n)
+    for c in range(sm.shape[1]):
+        x = np.ascontiguousarray(sm[:, c])
+        gc = np.empty(n)
+        gc[1:-1] = (x[2:] - x[:-2]) / 2.0
+        gc[0], gc[-1] = x[1] - x[0], x[-1] - x[-2]
+        sq += gc * gc
+    slow = sq <= percentile(sq, 20)
+    rs = r[slow] if np.count_nonzero(slow) >= 8 else r
+    mad = median(np.abs(rs - median_columns(rs)))
+    return float(np.clip(factor * 1.4826 * mad, floor_rel * size, cap_rel * size))
