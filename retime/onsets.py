@@ -50,17 +50,10 @@ def onset_by_speed(
 
     Parameters
     ----------
-    t : ndarray, shape (n,)
-        Sample times, seconds.
-    X : ndarray, shape (n, d)
-        Pen positions, pixels.
-    direction : ndarray, shape (d,)
-        Unit direction the pen moves in as it leaves.
-    j_rest : int
-        A sample where the pen rests.
-    j_move : int
-        A later sample (earlier, to find an arrival) where it is well on its
-        way; the search runs from ``j_rest`` towards ``j_move``.
+    t, X, direction, j_rest, j_move
+        As for :func:`retime.stops.rest_edge`: sample times (n,), seconds;
+        pen positions (n, d), pixels; the unit direction (d,) it leaves in;
+        a sample where it rests, and one where it is well on its way.
     reach : float
         Distance, pixels, of the first key along the way (unused beyond a
         sanity bound: the pen must get 1 % of it away).
@@ -189,10 +182,9 @@ def refine_onset(t: np.ndarray, X: np.ndarray, direction: np.ndarray, t_est: flo
 
     Parameters
     ----------
-    t : ndarray, shape (n,)
-        Sample times, seconds.
-    X : ndarray, shape (n, d)
-        Pen positions, pixels.
+    t, X
+        Sample times (n,), seconds, and pen positions (n, d), pixels, as for
+        :func:`retime.stops.rest_edge`.
     direction : ndarray, shape (d,)
         Unit direction of the motion away from the rest, in search order
         (for an arrival, the way back from the resting point).

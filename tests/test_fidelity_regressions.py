@@ -732,16 +732,22 @@ def test_a_real_mouse_stepping_onto_the_end_is_not_an_overshoot():
         assert abs(err[-1]) <= 0.25, (s.name, err[-1])
 
 
-def test_a_mouse_resting_at_a_bounce_with_a_sideways_flicker_turns_at_the_middle_of_its_rest():
-    # bounce.gltf, mouse, seed 6: the mouse rests 0.16 s in the bounce's lowest row and flickers a pixel sideways
-    # and back meanwhile; on its noiseless top the still samples were only those exactly at the highest value, the
-    # part before the flicker (the flicker moves the depth into the turn by 0.03 px), read at its middle (was: -1.11
-    # frames; the first key of every seed 12, 14, 17, 18 was -0.9 or so)
-    fs = next(s for s in all_scenes() if s.name == "bounce.gltf")
-    for seed in (6, 14):
+# A mouse resting in a turn: its top shows no noise, so the still samples are those that agree exactly.
+# bounce.gltf, seeds 6 and 14: the mouse rests 0.16 s in the bounce's lowest row and flickers a pixel sideways
+# and back meanwhile, which moves the depth into the turn by 0.03 px; only the part before the flicker was read
+# as still, at its middle (was: -1.11 frames; the first key of every seed 12, 14, 17, 18 was -0.9 or so).
+# turn-bezier-flat, seeds 3 and 17: the turn runs oblique to the pixels' rows, so a step sideways moves the depth
+# by 0.17 px, more than the noiseless take's level (0.11 px): only the samples of the highest value, a short part
+# of the rest, were still (was: -1.02 and -1.15 frames, -0.9 to -1.4 on nine of 20 seeds); with the device's
+# step the rest is the samples within a step of the top, sideways steps merged
+@pytest.mark.parametrize("name, key, seeds, limit", [("bounce.gltf", 1, (6, 14), 0.35),
+                                                     ("turn-bezier-flat", 4, (3, 17), 0.4)])
+def test_a_mouse_resting_in_a_turn_turns_at_the_middle_of_its_rest(name, key, seeds, limit):
+    fs = next(s for s in all_scenes() if s.name == name)
+    for seed in seeds:
         err, case = _errors(fs, "mouse", seed)
-        assert case.take.key_kind[1] == "turn"
-        assert abs(err[1]) <= 0.35, (seed, err[1])
+        assert case.take.key_kind[key] == "turn"
+        assert abs(err[key]) <= limit, (seed, err[key])
 
 
 def test_still_tolerance_reaches_down_through_a_devices_sideways_steps_only():
@@ -761,19 +767,6 @@ def test_still_tolerance_reaches_down_through_a_devices_sideways_steps_only():
 
         for t in (top, smooth, np.array([0.344] * 4 + [0.2] * 4)):
             assert kernel(t, 1e-6, 0.165) == still_tolerance(t, 1e-6, 0.165)
-
-
-def test_a_mouse_resting_at_an_oblique_turn_turns_at_the_middle_of_its_rest():
-    # turn-bezier-flat, mouse: the turn runs oblique to the pixels' rows, so a step sideways while the mouse rests
-    # there moves its depth into the turn by 0.17 px, more than the noiseless take's level (0.11 px): only the
-    # samples of the highest value, a short part of the rest, were read as still (was: -1.02 frames on seed 3,
-    # -1.15 on 17, -0.9 to -1.4 on nine of 20 seeds); with the device's step the rest is the samples within a
-    # step of the top, sideways steps merged
-    fs = next(s for s in all_scenes() if s.name == "turn-bezier-flat")
-    for seed in (3, 17):
-        err, case = _errors(fs, "mouse", seed)
-        assert case.take.key_kind[4] == "turn"
-        assert abs(err[4]) <= 0.4, (seed, err[4])
 
 
 def test_after_hesitation_finds_a_hesitation_whose_far_move_is_the_slower():
