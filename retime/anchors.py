@@ -21,6 +21,7 @@ import numpy as np
 
 from retime.correspondence import Correspondence, follows_keys
 from retime.errors import RetimeError
+from retime.interp import interp_columns
 from retime.options import RetimeOptions
 from retime.pairs import Pair
 from retime.paths import MotionPath, TimingPath
@@ -675,7 +676,7 @@ def _arrival_at_keys_rate(take: _PenOnPath, keys: list[Anchor], t_stop: float, s
     e = k.T0 + float(np.polyval(c, gap) - np.polyval(c, 0.0))
     if not (e > k.T0 and 2.0 * c[0] * gap + c[1] > 0 and 2.0 * c[0] * x[0] + c[1] > 0):
         return None
-    p_k, p_stop = (np.array([np.interp(q, motion.t, motion.screen[:, c]) for c in range(2)]) for q in (k.t0, t_stop))
+    p_k, p_stop = interp_columns(np.array([k.t0, t_stop]), motion.t, (motion.screen[:, 0], motion.screen[:, 1]))
     near = max(0.5 * float(np.linalg.norm(p_k - p_stop)), 2.0 * take.noise)
     seen = X[(t > k.T0) & (t <= k.T0 + 2.0 * (e - k.T0))]
     if seen.shape[0] == 0 or float(np.min(np.linalg.norm(seen - p_stop, axis=1))) > near:

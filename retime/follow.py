@@ -336,7 +336,9 @@ def _peak_time(tt: np.ndarray, g: np.ndarray, level: float, size: float, brief: 
     if quantum > 0:
         # (a step sideways at a turn oblique to the pixels' rows moves the depth by a fraction of a step; the
         # samples within the level of the top are then only the part of the dwell before or after it)
-        t_q = _still_middle(tt, g, jm, min(max(level, quantum), 2.0), level, size, max(level, quantum))
+        q0, q1 = _run_above(g, jm, g[jm] - min(max(level, quantum), 2.0))
+        quiet_q = _quiet_level(g[q0 : q1 + 1], level, size)
+        t_q = None if quiet_q is None else _still_middle(tt, g, jm, g[q0 : q1 + 1], quiet_q, max(level, quantum))
         if t_q is not None:
             return t_q
     left, right = _run_above(g, jm, g[jm] - level)
@@ -353,7 +355,7 @@ def _peak_time(tt: np.ndarray, g: np.ndarray, level: float, size: float, brief: 
     # does not stand still is read at its tip, however long it lingers near it
     quiet = _quiet_level(g[t0_ : t1_ + 1], level, size)
     if quiet is not None:
-        t_s = _still_middle(tt, g, jm, min(level, 2.0), level, size, level)
+        t_s = _still_middle(tt, g, jm, g[t0_ : t1_ + 1], quiet, level)
         if t_s is not None:
             return t_s
     # (fewer samples than that: a fit of the noise); and only where the pen did not linger, or on a quiet take:
@@ -380,19 +382,15 @@ def _peak_time(tt: np.ndarray, g: np.ndarray, level: float, size: float, brief: 
     return 0.5 * (t0 + t1)
 
 
-def _still_middle(tt: np.ndarray, g: np.ndarray, jm: int, span: float, level: float, size: float,
+def _still_middle(tt: np.ndarray, g: np.ndarray, jm: int, top: np.ndarray, quiet: float,
                   merge: float) -> float | None:
     """The middle of a noiseless dwell at ``g``'s top ``g[jm]``, seconds, or None where the pen did not stand still.
 
-    The top is the run within ``span`` of it; its noise (:func:`_quiet_level` at ``level``) must be far below
-    ``level``, and the still samples (within :func:`still_tolerance` at ``merge`` of the top) seven or more,
-    with a sample either side of them.
+    ``top``: the run of samples about ``jm`` within some span of the top, whose noise ``quiet``
+    (:func:`_quiet_level`) is far below the level; the still samples (within :func:`still_tolerance` at
+    ``merge`` of the top) must be seven or more, with a sample either side of them.
     """
-    t0_, t1_ = _run_above(g, jm, g[jm] - span)
-    quiet = _quiet_level(g[t0_ : t1_ + 1], level, size)
-    if quiet is None:
-        return None
-    still = still_tolerance(g[t0_ : t1_ + 1], quiet, merge)
+    still = still_tolerance(top, quiet, merge)
     l2, r2 = _run_above(g, jm, g[jm] - still)
     if r2 - l2 >= 6 and l2 > 0 and r2 < g.shape[0] - 1:
         return 0.5 * sum(_run_edges(tt, g, l2, r2, g[jm] - still))

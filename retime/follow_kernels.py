@@ -504,9 +504,12 @@ def _peak_time(tt, g, level, size, brief, quantum):  # pragma: no cover - compil
         if g[i] > g[jm]:
             jm = i
     if quantum > 0.0:
-        t_q = still_middle(tt, g, jm, _pmin(_pmax(level, quantum), 2.0), level, size, _pmax(level, quantum))
-        if t_q == t_q:
-            return t_q, OK
+        q0, q1 = run_above(g, jm, g[jm] - _pmin(_pmax(level, quantum), 2.0))
+        quiet_q = quiet_level(g[q0:q1 + 1], level, size)
+        if quiet_q >= 0.0:
+            t_q = still_middle(tt, g, jm, g[q0:q1 + 1], quiet_q, _pmax(level, quantum))
+            if t_q == t_q:
+                return t_q, OK
     left, right = run_above(g, jm, g[jm] - level)
     w = max(right - left, 2)
     a0, a1 = max(0, left - w), min(n - 1, right + w)
@@ -515,7 +518,7 @@ def _peak_time(tt, g, level, size, brief, quantum):  # pragma: no cover - compil
     b0, b1 = max(0, t0_ - 2), min(n - 1, t1_ + 2)
     quiet = quiet_level(g[t0_:t1_ + 1], level, size)
     if quiet >= 0.0:
-        t_s = still_middle(tt, g, jm, _pmin(level, 2.0), level, size, level)
+        t_s = still_middle(tt, g, jm, g[t0_:t1_ + 1], quiet, level)
         if t_s == t_s:
             return t_s, OK
     if b1 - b0 >= 8 and 0 < jm < n - 1:

@@ -86,13 +86,9 @@ def quiet_level(g, level, size):  # pragma: no cover - compiled
 
 
 @njit_cached
-def still_middle(tt, g, jm, span, level, size, merge):  # pragma: no cover - compiled
+def still_middle(tt, g, jm, top, quiet, merge):  # pragma: no cover - compiled
     # retime.follow._still_middle; NaN for None
-    t0_, t1_ = run_above(g, jm, g[jm] - span)
-    quiet = quiet_level(g[t0_:t1_ + 1], level, size)
-    if quiet < 0.0:
-        return np.nan
-    still = still_tolerance(g[t0_:t1_ + 1], quiet, merge)
+    still = still_tolerance(top, quiet, merge)
     l2, r2 = run_above(g, jm, g[jm] - still)
     if r2 - l2 >= 6 and l2 > 0 and r2 < g.shape[0] - 1:
         e0, e1 = run_edges(tt, g, l2, r2, g[jm] - still)
