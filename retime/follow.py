@@ -347,8 +347,8 @@ def _peak_time(tt: np.ndarray, g: np.ndarray, level: float, size: float, brief: 
     lev = g[jm] - level
     # a clean tip (a corner or a reversal, faster on one side than the other): its own model fits the top of
     # it to a small fraction of the level, and the middle of the run would lean to the slow side
-    t0_, t1_ = _run_above(g, jm, g[jm] - min(level, 2.0))
-    b0, b1 = max(0, t0_ - 2), min(g.shape[0] - 1, t1_ + 2)
+    depth = min(level, 2.0)
+    t0_, t1_ = _run_above(g, jm, g[jm] - depth)
     # a take seen without noise (the top's third differences, which a smooth stroke leaves near zero, far
     # below the level): a dwell there is the pen standing still, read at the middle of its still samples
     # (the run within the level leans to the side it left or approached more slowly); a slow turn that
@@ -358,6 +358,16 @@ def _peak_time(tt: np.ndarray, g: np.ndarray, level: float, size: float, brief: 
         t_s = _still_middle(tt, g, jm, g[t0_ : t1_ + 1], quiet, level)
         if t_s is not None:
             return t_s
+    elif t1_ - t0_ < 6 and level < 2.0:
+        # (a take so steady that its level is a small fraction of a pixel, a path traced exactly: the top
+        # within the level is too few samples to judge their noise or fit a tip to; it is then the eleven
+        # highest samples about the top, and no dwell, which needs seven within a tenth of the level)
+        depth = min(top_depth(g, jm, 11), 2.0)
+        w0, w1 = _run_above(g, jm, g[jm] - depth)
+        quiet = _quiet_level(g[w0 : w1 + 1], level, size)
+        if quiet is not None:
+            t0_, t1_ = w0, w1
+    b0, b1 = max(0, t0_ - 2), min(g.shape[0] - 1, t1_ + 2)
     # (fewer samples than that: a fit of the noise); and only where the pen did not linger, or on a quiet take:
     # a dwell is timed by its middle, however smooth (so no tip is fitted that could not be taken)
     if b1 - b0 >= 8 and 0 < jm < g.shape[0] - 1 and (tt[t1_] - tt[t0_] <= brief or quiet is not None):
@@ -365,7 +375,7 @@ def _peak_time(tt: np.ndarray, g: np.ndarray, level: float, size: float, brief: 
         # (a slow turn of a noiseless take: its model must fit it to a hundredth of the level, which a
         # tremor's wobble about the top never does)
         if (rms_tip <= 0.05 * level and tt[t1_] - tt[t0_] <= brief) or (quiet is not None
-                                                                        and rms_tip <= 0.01 * level):
+                                                                        and rms_tip <= 0.01 * max(level, depth)):
             return float(tt[jm] + x_tip)
     if a1 - a0 >= 4:
         x = tt[a0 : a1 + 1] - tt[jm]
@@ -438,6 +448,19 @@ def _quiet_level(g: np.ndarray, level: float, size: float) -> float | None:
         return None
     eps = max(difference_noise(g, 3), 1e-12 * size)
     return eps if eps < 0.1 * level else None
+
+
+def top_depth(g: np.ndarray, j: int, count: int) -> float:
+    """How far below ``g[j]``, a top, its run of samples about ``j`` first holds ``count`` of them (all of ``g``'s
+    if fewer): the smallest depth ``d`` at which :func:`_run_above` at ``g[j] - d`` does.  Units of ``g``."""
+    left = right = j
+    n = g.shape[0]
+    while right - left + 1 < count and (left > 0 or right < n - 1):
+        if right == n - 1 or (left > 0 and g[left - 1] >= g[right + 1]):
+            left -= 1
+        else:
+            right += 1
+    return float(g[j] - np.min(g[left : right + 1]))
 
 
 def _run_above(g: np.ndarray, j: int, lev: float) -> tuple[int, int]:

@@ -34,7 +34,7 @@ import math
 import numpy as np
 
 from retime.jit import fused_multiply_add, njit_cached
-from retime.still_kernels import quiet_level, run_above, run_edges, still_middle
+from retime.still_kernels import quiet_level, run_above, run_edges, still_middle, top_depth
 
 OK, NUMPY = 0, 1  # a key's reading, as the kernel reports it: read; left to the numpy path (an order not reproduced)
 
@@ -514,19 +514,26 @@ def _peak_time(tt, g, level, size, brief, quantum):  # pragma: no cover - compil
     w = max(right - left, 2)
     a0, a1 = max(0, left - w), min(n - 1, right + w)
     lev = g[jm] - level
-    t0_, t1_ = run_above(g, jm, g[jm] - _pmin(level, 2.0))
-    b0, b1 = max(0, t0_ - 2), min(n - 1, t1_ + 2)
+    depth = _pmin(level, 2.0)
+    t0_, t1_ = run_above(g, jm, g[jm] - depth)
     quiet = quiet_level(g[t0_:t1_ + 1], level, size)
     if quiet >= 0.0:
         t_s = still_middle(tt, g, jm, g[t0_:t1_ + 1], quiet, level)
         if t_s == t_s:
             return t_s, OK
+    elif t1_ - t0_ < 6 and level < 2.0:
+        depth = _pmin(top_depth(g, jm, 11), 2.0)
+        w0, w1 = run_above(g, jm, g[jm] - depth)
+        quiet = quiet_level(g[w0:w1 + 1], level, size)
+        if quiet >= 0.0:
+            t0_, t1_ = w0, w1
+    b0, b1 = max(0, t0_ - 2), min(n - 1, t1_ + 2)
     if b1 - b0 >= 8 and 0 < jm < n - 1:
         if b1 + 1 - b0 >= _GEMV_T_MAX:
             return 0.0, NUMPY
         if tt[t1_] - tt[t0_] <= brief or quiet >= 0.0:  # (else no tip would be taken: none is fitted)
             x_tip, rms_tip = _tip_fit(tt[b0:b1 + 1] - tt[jm], g[b0:b1 + 1], jm - b0)
-            if (rms_tip <= 0.05 * level and tt[t1_] - tt[t0_] <= brief) or (quiet >= 0.0 and rms_tip <= 0.01 * level):
+            if (rms_tip <= 0.05 * level and tt[t1_] - tt[t0_] <= brief) or (quiet >= 0.0 and rms_tip <= 0.01 * _pmax(level, depth)):
                 return tt[jm] + x_tip, OK
     if a1 - a0 >= 4:
         if a1 + 1 - a0 > _SYRK_MAX:

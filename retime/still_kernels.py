@@ -45,6 +45,22 @@ def run_above(g, j, lev):  # pragma: no cover - compiled
 
 
 @njit_cached
+def top_depth(g, j, count):  # pragma: no cover - compiled
+    # retime.follow.top_depth
+    left, right, n = j, j, g.shape[0]
+    while right - left + 1 < count and (left > 0 or right < n - 1):
+        if right == n - 1 or (left > 0 and g[left - 1] >= g[right + 1]):
+            left -= 1
+        else:
+            right += 1
+    low = g[left]
+    for i in range(left + 1, right + 1):
+        if g[i] < low:
+            low = g[i]
+    return g[j] - low
+
+
+@njit_cached
 def run_edges(tt, g, left, right, lev):  # pragma: no cover - compiled
     if left == 0:
         t0 = tt[left]

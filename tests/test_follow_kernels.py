@@ -137,7 +137,7 @@ def _signals(rng: np.random.Generator):
 
 def test_peak_time_kernel_is_the_numpy_peak_time():
     rng = np.random.default_rng(3)
-    for level in (0.4, 1.5, 3.0):
+    for level in (0.02, 0.4, 1.5, 3.0):  # (0.02: a take traced exactly, whose top within it is a few samples)
         for t, g in _signals(rng):
             want = F._peak_time(t, g, level, 500.0)
             got, status = K._peak_time(t, g, level, 500.0, 0.025, 0.0)
@@ -174,6 +174,10 @@ def test_no_tip_is_fitted_where_none_could_be_taken(monkeypatch):
             jm = int(np.argmax(g))
             t0_, t1_ = F._run_above(g, jm, g[jm] - min(level, 2.0))
             quiet = F._quiet_level(g[t0_ : t1_ + 1], level, 500.0)
+            if quiet is None and t1_ - t0_ < 6 and level < 2.0:  # (too few top samples: the eleven highest)
+                w0, w1 = F._run_above(g, jm, g[jm] - min(F.top_depth(g, jm, 11), 2.0))
+                quiet = F._quiet_level(g[w0 : w1 + 1], level, 500.0)
+                t0_, t1_ = (w0, w1) if quiet is not None else (t0_, t1_)
             b0, b1 = max(0, t0_ - 2), min(g.shape[0] - 1, t1_ + 2)
             can_fit = b1 - b0 >= 8 and 0 < jm < g.shape[0] - 1
             takeable = t[t1_] - t[t0_] <= 0.025 or quiet is not None
@@ -185,6 +189,18 @@ def test_no_tip_is_fitted_where_none_could_be_taken(monkeypatch):
             got, status = K._peak_time(t, g, level, 500.0, 0.025, 0.0)
             assert status == K.OK and abs(got - want) <= 1e-9
     assert skipped > 0 and fitted > 0
+
+
+def test_top_depth_kernel_is_the_numpy_top_depth():
+    # the depth at which the run about a top first holds so many samples, whichever side falls faster, at
+    # either end of the signal and on a signal shorter than the count
+    rng = np.random.default_rng(5)
+    g = np.array([0.0, 1.0, 3.0, 2.5, 0.5])
+    assert F.top_depth(g, 2, 2) == 0.5 and F.top_depth(g, 2, 3) == 2.0 and F.top_depth(g, 2, 4) == 2.5 and F.top_depth(g, 2, 9) == 3.0
+    for t, g in _signals(rng):
+        for j in (0, int(np.argmax(g)), g.shape[0] - 1):
+            for count in (1, 7, 11, 300):
+                assert SK.top_depth(g, j, count) == F.top_depth(g, j, count)
 
 
 def test_tip_fit_kernel_is_the_numpy_tip_fit():
