@@ -41,8 +41,11 @@ def jitter_level(t: np.ndarray, points: np.ndarray, size: float, window: float =
     seconds holds jitter and tremor (8-12 Hz) but little of the stroke;
     its median absolute deviation over the slowest fifth of the samples
     (where the smoothing hardly bends the stroke), pooled over the axes,
-    is robust to the turns where the smoothing cuts a corner.  Between
-    ``floor_rel`` and ``cap_rel`` of the path's size.
+    is robust to the turns where the smoothing cuts a corner.  Where the
+    smoothing's own bias on the bending stroke, ``(σ² / 2) x''`` to second
+    order, is most of that residual (a path traced exactly, without any
+    shake), the spread of what is left of it.  Between ``floor_rel`` and
+    ``cap_rel`` of the path's size.
 
     Parameters
     ----------
@@ -67,13 +70,28 @@ def jitter_level(t: np.ndarray, points: np.ndarray, size: float, window: float =
     # (squared speed from central differences a column at a time: the same slowest fifth, a third the time of
     # np.gradient and a row norm over a long take)
     sq = np.zeros(n)
+    cols = []
     for c in range(sm.shape[1]):
         x = np.ascontiguousarray(sm[:, c])
+        cols.append(x)
         gc = np.empty(n)
         gc[1:-1] = (x[2:] - x[:-2]) / 2.0
         gc[0], gc[-1] = x[1] - x[0], x[-1] - x[-2]
         sq += gc * gc
     slow = sq <= percentile(sq, 20)
-    rs = r[slow] if np.count_nonzero(slow) >= 8 else r
+    few = np.count_nonzero(slow) < 8
+    js = np.arange(n) if few else np.nonzero(slow)[0]
+    rs = r if few else r[slow]
     mad = median(np.abs(rs - median_columns(rs)))
+    # a take without any shake (a path traced exactly): where the smoothing's own bias on the bending stroke,
+    # (σ² / 2) x'' (second differences; 0 at the ends), is most of the residual, what is left is the shake (a
+    # path traced exactly at speed around tight curves read 0.6-2.5 px that was not there); its robust spread
+    # only where its mean square is already under a twenty-fifth of the residual's
+    jc = np.minimum(np.maximum(js, 1), n - 2)
+    ends = (js == 0) | (js == n - 1)
+    bend = np.column_stack([np.where(ends, 0.0, x[jc + 1] - 2.0 * x[jc] + x[jc - 1]) for x in cols])
+    rc = rs + bend * (0.5 * max(sig, 1.0) ** 2)
+    if float(np.vdot(rc, rc)) < 0.04 * float(np.vdot(rs, rs)):
+        mad_c = median(np.abs(rc - median_columns(rc)))
+        mad = mad_c if mad_c < 0.2 * mad else mad
     return float(np.clip(factor * 1.4826 * mad, floor_rel * size, cap_rel * size))

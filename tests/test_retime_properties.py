@@ -73,6 +73,10 @@ def test_path_unchanged_and_keys_increasing(seed, style, hierarchy, off_centre, 
 # estimate at its 1 % cap, 11 px): the start was read 23 ms late, at a "rest" that made little progress along
 # the way out while the pen ran across it
 @example(seed=29, style="bezier2d", hierarchy=True, shared=True)
+# the same path traced exactly, easing out of its start: the smoothing's bias where the path bends read as
+# 0.6 px (2.5 px on seed 929) of shake, and the start 62 ms (55 ms) late, where the pen got that far from it
+@example(seed=49, style="auto", hierarchy=True, shared=True)
+@example(seed=929, style="auto", hierarchy=True, shared=True)
 def test_performed_timing_is_recovered(seed, style, hierarchy, shared):
     """A performance that is the projected path itself, played at a chosen timing, gives that timing back."""
     rng = np.random.default_rng(seed)
