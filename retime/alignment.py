@@ -373,6 +373,11 @@ def refine_end(X: np.ndarray, p: np.ndarray, tangent: np.ndarray, j0: float, win
     g = (X - p) @ tau
     lo, hi = max(0, int(j0) - window), min(m - 1, int(np.ceil(j0)) + window)
     gg = g[lo : hi + 1]
+    # the sketch's own end where it starts past the start already heading on / stops short of the end still
+    # heading there: a candidate beside the crossings (a path that comes back past its start crossed its normal
+    # again a few samples on, and a take that began right on the start was cut there)
+    own_start = lo == 0 and g[0] >= 0 and tau @ (X[min(m - 1, 2)] - X[0]) > 0
+    own_end = hi == m - 1 and g[-1] < 0 and tau @ (X[-1] - X[max(0, m - 3)]) > 0
     k = np.nonzero((gg[:-1] < 0) & (gg[1:] >= 0))[0]
     if k.size:
         jj = lo + k
@@ -384,6 +389,9 @@ def refine_end(X: np.ndarray, p: np.ndarray, tangent: np.ndarray, j0: float, win
         if np.any(near):
             cand = cand[near]
             c = float(cand[np.argmin(np.abs(cand - j0))])
+            for own, j_own in ((own_start, 0.0), (own_end, float(m - 1))):
+                if own and abs(j_own - j0) < abs(c - j0) and np.linalg.norm(X[int(j_own)] - p) <= 0.1 * size:
+                    return j_own
             # within noise of the sketch's own end: do not cut (the performer started/stopped right there)
             ci = int(round(c))
             if np.linalg.norm(X[ci] - X[0]) <= dead_zone * size and ci < m // 2:
@@ -391,9 +399,9 @@ def refine_end(X: np.ndarray, p: np.ndarray, tangent: np.ndarray, j0: float, win
             if np.linalg.norm(X[ci] - X[-1]) <= dead_zone * size and ci >= m // 2:
                 return float(m - 1)
             return c
-    if hi == m - 1 and g[-1] < 0 and tau @ (X[-1] - X[max(0, m - 3)]) > 0:
+    if own_end:
         return float(m - 1)  # stops short of the end, still heading there
-    if lo == 0 and g[0] >= 0 and tau @ (X[min(m - 1, 2)] - X[0]) > 0:
+    if own_start:
         return 0.0  # starts past the start, already heading on
     return j0
 

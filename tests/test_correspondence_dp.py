@@ -230,3 +230,26 @@ def test_slope_dp_points_is_slope_dp_over_the_cost_table_exactly():
             assert c1 == c2
             np.testing.assert_array_equal(p1, p2)
     assert found > 100
+
+
+def test_refine_end_keeps_a_take_that_begins_on_the_start_where_the_path_comes_back_past_it():
+    # a path that starts at the origin heading +x, loops back and passes 13 px beside its start heading +x again
+    # (Hypothesis, test_performed_timing_is_recovered seed 13361): a take traced exactly starts on the start's
+    # normal line, not before it, so its first crossing of that line is the return pass; the match was cut
+    # there, and every key came out 265 ms early
+    from retime.alignment import refine_end
+
+    s = np.linspace(0.0, 2.0 * np.pi, 30)
+    X = np.column_stack([10.0 * np.sin(s) - 3.0 * s, 6.5 * (1.0 - np.cos(0.5 * s))])  # out +x, back, 13 px aside
+    X = np.vstack([X, X[-1] + np.outer(np.arange(1, 400), [3.0, 0.0])])               # then on along +x
+    size = 600.0
+    tangent = X[4] - X[0]
+    assert refine_end(X, X[0], tangent, 0.0, 40, size) == 0.0
+    # a take that starts a little before the start does cross it, and is cut where it does
+    lead = np.vstack([X[0] - np.outer(np.arange(5, 0, -1), [2.0, 0.0]), X])
+    assert refine_end(lead, X[0], tangent, 0.0, 40, size) == pytest.approx(5.0)
+    # the same at the end, reversed: a take that stops on the end, whose path passed the end's normal line
+    # just before, keeps its own end
+    R = X[::-1].copy()
+    m = R.shape[0]
+    assert refine_end(R, R[-1], R[-1] - R[-5], float(m - 1), 40, size) == float(m - 1)

@@ -77,6 +77,9 @@ def test_path_unchanged_and_keys_increasing(seed, style, hierarchy, off_centre, 
 # 0.6 px (2.5 px on seed 929) of shake, and the start 62 ms (55 ms) late, where the pen got that far from it
 @example(seed=49, style="auto", hierarchy=True, shared=True)
 @example(seed=929, style="auto", hierarchy=True, shared=True)
+# a take that begins right on the path's start, whose path loops back past its start 0.39 s on: the match began
+# where the take crossed the start's normal line again, 13 px on, and every key came out 265 ms early
+@example(seed=13361, style="auto", hierarchy=True, shared=True)
 def test_performed_timing_is_recovered(seed, style, hierarchy, shared):
     """A performance that is the projected path itself, played at a chosen timing, gives that timing back."""
     rng = np.random.default_rng(seed)
