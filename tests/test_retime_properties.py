@@ -80,6 +80,10 @@ def test_path_unchanged_and_keys_increasing(seed, style, hierarchy, off_centre, 
 # a take that begins right on the path's start, whose path loops back past its start 0.39 s on: the match began
 # where the take crossed the start's normal line again, 13 px on, and every key came out 265 ms early
 @example(seed=13361, style="auto", hierarchy=True, shared=True)
+# a path traced exactly, with a cusp where the smoothing's bias is not second order: a few samples there kept
+# the mean square of what the bend correction leaves at a quarter of the residual's, so no correction, 2.6 px of
+# shake, and a 78 ms "rest" at the start (every key 78-95 ms early)
+@example(seed=13362, style="auto", hierarchy=True, shared=True)
 def test_performed_timing_is_recovered(seed, style, hierarchy, shared):
     """A performance that is the projected path itself, played at a chosen timing, gives that timing back."""
     rng = np.random.default_rng(seed)
