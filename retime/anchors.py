@@ -290,19 +290,25 @@ def pen_frame(motion: MotionPath, timing: TimingPath, corr: Correspondence) -> t
     Returns
     -------
     X : ndarray, shape (n, 2), or None
-        ``timing.screen`` under the correspondence's normalisation, pixels
-        (None for a 3-D take).
+        ``timing.screen`` under the correspondence's normalisation, pixels (None for a 3-D take).
     noise : float
-        :func:`retime.shake.jitter_level` of ``X``, pixels (0 without ``X``).
+        :func:`retime.shake.jitter_level` of ``X``, pixels (0 without ``X``), at most
+        :func:`retime.shake.stray_level` from the path points the dense match pairs its samples with.
     """
     from retime.contour import Similarity
-    from retime.shake import jitter_level
+    from retime.interp import interp_columns
+    from retime.shake import jitter_level, stray_level
 
     if timing.world is not None:
         return None, 0.0
     tr = corr.transform
     X = tr(timing.screen) if isinstance(tr, Similarity) else timing.screen
-    return X, jitter_level(timing.t, X, max(motion.size, 1e-300))
+    level = jitter_level(timing.t, X, max(motion.size, 1e-300))
+    if corr.dense is not None and motion.screen.shape[0] >= 2:  # (a path traced exactly does not shake)
+        s = np.interp(timing.arc, np.maximum.accumulate(np.asarray(corr.dense[1], float)), corr.dense[0])
+        P = interp_columns(s, motion.arc, (motion.screen[:, 0], motion.screen[:, 1]))
+        level = min(level, stray_level(X, P, max(motion.size, 1e-300)))
+    return X, level
 
 
 def _edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: float, i: int, j_rest: int,

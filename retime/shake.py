@@ -4,6 +4,9 @@
     how far the pen shakes about its own smooth course (jitter and tremor),
     the level of :mod:`retime.follow`'s turns and of :mod:`retime.stops`'
     and :mod:`retime.onsets`' rests;
+:func:`stray_level`
+    the most it can shake, given how far it strays from the path (a path
+    traced exactly does not shake);
 :func:`difference_noise`
     the sampling noise alone, from a signal's second or third differences:
     a take seen without noise shows a rest or a dwell as samples that agree
@@ -31,6 +34,29 @@ def difference_noise(x: np.ndarray, order: int) -> float:
     """
     d = np.abs(np.diff(x, order, axis=0))
     return 4.0 * float(np.median(d)) / (0.6745 * np.sqrt(float(math.comb(2 * order, order))))
+
+
+def stray_level(X: np.ndarray, P: np.ndarray, size: float, factor: float = 3.0, floor_rel: float = 1e-4) -> float:
+    """The most a pen at ``X`` can shake, given how far it strays from the path: pixels.
+
+    A pen that shakes by ``s`` about a course on the path lies about that far
+    from it, so ``factor`` robust sigmas of its distance from its matched
+    points ``P`` (the median distance over 0.6745) bound its shake: a take
+    within a hundredth of a pixel of the path everywhere (a path traced
+    exactly) does not shake by pixels, whatever :func:`jitter_level` reads
+    where the stroke bends faster than its smoothing.  A hand that strays
+    from the path (drift, a loose trace) only raises the bound.  At least
+    ``floor_rel`` of ``size``.
+
+    Parameters
+    ----------
+    X, P : ndarray, shape (n, d)
+        The take's samples and the path's points matched with them, pixels.
+    size : float
+        The path's size, pixels.
+    """
+    d = np.sqrt(np.einsum("ij,ij->i", X - P, X - P))
+    return float(max(factor / 0.6745 * median(d), floor_rel * size))
 
 
 def jitter_level(t: np.ndarray, points: np.ndarray, size: float, window: float = 0.04, factor: float = 3.0,

@@ -84,6 +84,9 @@ def test_path_unchanged_and_keys_increasing(seed, style, hierarchy, off_centre, 
 # the mean square of what the bend correction leaves at a quarter of the residual's, so no correction, 2.6 px of
 # shake, and a 78 ms "rest" at the start (every key 78-95 ms early)
 @example(seed=13362, style="auto", hierarchy=True, shared=True)
+# a path traced exactly whose slowest fifth bends too fast for the bend correction: 8.4 px of shake (the 1 % cap)
+# and its end 38 ms early, at a "rest" that far from it; a take on the path does not stray from it (stray_level)
+@example(seed=1, style="bezier2d", hierarchy=True, shared=False)
 def test_performed_timing_is_recovered(seed, style, hierarchy, shared):
     """A performance that is the projected path itself, played at a chosen timing, gives that timing back."""
     rng = np.random.default_rng(seed)
