@@ -489,7 +489,7 @@ def refine_match(dm: DenseMatch, motion_screen: np.ndarray, motion_arc: np.ndarr
                  sketch_arc: np.ndarray, *, n: int, open_start: bool = True, open_end: bool = True,
                  end_radius: tuple[float, float] | None = None, rounds: int = 3, trim: float = 0.02,
                  raw: np.ndarray | None = None, in_place_tol: float = 0.002, improve: float = 0.5,
-                 _prep: _Prepared | None = None) -> DenseMatch:
+                 end_tol: float = 0.01, min_chord: float = 0.25, _prep: _Prepared | None = None) -> DenseMatch:
     """A match refitted point to point: the similarity from matched pairs, then aligned again at ``n`` samples.
 
     The fit rounds of :func:`robust_match` pair the path with the sketch by
@@ -523,6 +523,14 @@ def refine_match(dm: DenseMatch, motion_screen: np.ndarray, motion_arc: np.ndarr
         The take as drawn (no normalisation) is kept when its residual's
         median and 95th percentile are within this fraction of the path's
         size of the refitted match's.
+    end_tol, min_chord : float
+        The take as drawn is also kept when its first and last samples lie
+        within ``end_tol`` of the path's first and last points, the path's
+        ends at least ``min_chord`` apart (fractions of the path's size),
+        the refitted match moves one of them further than ``end_tol`` from
+        the path's, and the take's residual's median and 95th percentile
+        are within ``end_tol`` of the refitted match's
+        (:func:`ends_as_drawn`).
 
     Returns
     -------
@@ -582,9 +590,57 @@ def refine_match(dm: DenseMatch, motion_screen: np.ndarray, motion_arc: np.ndarr
             ident = None
         if ident is not None:
             a, b = score(ident), score(best)
-            if a[0] <= b[0] + in_place_tol and a[1] <= b[1] + in_place_tol:
+            tol = in_place_tol
+            # (a take resting on both of the path's ends, which the refit moves off one of them: the wobble)
+            if (best is not ident and ends_as_drawn(sk, M, prep.size, end_tol, min_chord)
+                    and not ends_as_drawn(best.transform(sk[[0, -1]]), M, prep.size, end_tol, min_chord)):
+                tol = max(tol, end_tol)
+            if a[0] <= b[0] + tol and a[1] <= b[1] + tol:
                 best = ident
     return best
+
+
+def ends_as_drawn(sketch: np.ndarray, path: np.ndarray, size: float, end_tol: float = 0.01,
+                  min_chord: float = 0.25) -> bool:
+    """Whether a take, as drawn, starts and ends where the path does, and so fixes its own normalisation.
+
+    A similarity is fixed by two points.  A hand that rests on the path's
+    start and end puts the take's first and last samples there to within
+    its landing and settling (a few pixels), while it may wobble sideways by
+    as much in between; a rotation, scale and shift that fits that wobble a
+    little better must move an end off the point the pen rested on, and
+    along a straight or gently curved path it slides every key in time.  So
+    when both ends lie on the path's ends and a refit moves one of them off
+    (this test on the refit's ends fails), the take as drawn is its own
+    normalisation, unless the refit fits far better (the caller's test,
+    :func:`refine_match`).  The path's ends must lie apart (``min_chord``):
+    two ends at one point (a closed path) fix no rotation or scale.
+
+    Parameters
+    ----------
+    sketch : ndarray, shape (l, 2)
+        The take's positions (as drawn, or normalised), pixels, in order;
+        only the first and the last are used.
+    path : ndarray, shape (k, 2)
+        The motion path on screen, pixels, from its start to its end.
+    size : float
+        The path's size (diagonal of its extent), pixels.
+    end_tol : float
+        Largest distance of each of the take's ends from the path's, fraction of ``size``.
+    min_chord : float
+        Smallest distance between the path's two ends, fraction of ``size``.
+
+    Returns
+    -------
+    bool
+    """
+    size = max(float(size), 1e-300)
+    if np.shape(sketch)[0] < 2 or np.shape(path)[0] < 2:
+        return False
+    if float(np.linalg.norm(path[-1] - path[0])) < min_chord * size:
+        return False
+    return (float(np.linalg.norm(sketch[0] - path[0])) <= end_tol * size
+            and float(np.linalg.norm(sketch[-1] - path[-1])) <= end_tol * size)
 
 
 def _score(d: DenseMatch) -> tuple[float, float]:

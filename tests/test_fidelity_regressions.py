@@ -832,3 +832,38 @@ def test_a_final_hold_just_past_the_last_key_is_reached_as_the_keys_timing_runs_
     err, case = _errors(fs, preset, seed)
     assert case.take.key_kind[38] == "arrive"
     assert abs(err[38]) <= limit, err[38]
+
+
+def test_a_take_resting_on_both_ends_of_the_path_is_kept_where_it_was_drawn():
+    # two-keys sloppy seed 19: the take starts and ends on the path's ends (3 and 0.7 px off, of a 1066 px path) and
+    # wobbles 3 px sideways between them; the refit normalisation (scale 1.025, rotation -0.63 deg, a 16 px shift)
+    # fitted that wobble better and moved the take's rest at the end 20 px (1.8 % of the size) past the path's end,
+    # along a nearly straight path, so the end came 3.12 frames late; a similarity is fixed by two points, and the
+    # only one that leaves both of the pen's rests where they were is the take as drawn (the end: +1.17 frames, the
+    # start -0.64, was +0.03)
+    fs = next(s for s in all_scenes() if s.name == "two-keys.json")
+    err, case = _errors(fs, "sloppy", 19)
+    assert case.take.key_kind[-1] == "end"
+    assert abs(err[-1]) <= 1.5, err[-1]
+    assert abs(err[0]) <= 1.0, err[0]
+    from retime.robust import ends_as_drawn
+
+    M = case.motion.screen
+    assert ends_as_drawn(case.take.xy[:, :2], M, float(np.linalg.norm(np.ptp(M, axis=0))))
+
+
+def test_ends_as_drawn_needs_both_ends_on_the_path_and_the_ends_apart():
+    from retime.robust import ends_as_drawn
+
+    s = np.linspace(0.0, 1.0, 200)
+    path = np.column_stack([1000.0 * s, 100.0 * np.sin(np.pi * s)])
+    size = float(np.linalg.norm(np.ptp(path, axis=0)))
+    wobble = path + np.column_stack([np.zeros_like(s), 4.0 * np.sin(3 * np.pi * s)])
+    assert ends_as_drawn(wobble, path, size)
+    shifted = wobble + np.array([0.0, 0.02 * size])  # drawn beside the path: its ends off both of the path's
+    assert not ends_as_drawn(shifted, path, size)
+    lead_in = np.vstack([path[:1] - np.array([[30.0, 0.0]]), wobble])  # a lead-in before the start
+    assert not ends_as_drawn(lead_in, path, size)
+    a = np.linspace(0.0, 2.0 * np.pi, 200)
+    loop = np.column_stack([300.0 * np.cos(a), 300.0 * np.sin(a)])  # a closed path: its ends fix no rotation
+    assert not ends_as_drawn(loop, loop, float(np.linalg.norm(np.ptp(loop, axis=0))))
