@@ -346,6 +346,7 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
     near = np.nonzero(np.sum((P - p0) ** 2, axis=1) <= rest_radius(noise) ** 2)[0]
     if near.size == 0 or tt[-1] - tt[near[0]] < 0.1:
         return None
+    t_near = float(tt[near[0]])
     h = size / 2000.0
     # the power-law coordinate on a grid running a little past both ends where the path goes on (its
     # smoothing would otherwise bend the curvature at the stop), then cut at the stop
@@ -386,7 +387,7 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
         if still or found.shape[0] < 3:
             return None
         t1 = float(np.median(found))
-        return t1 if arrive else -t1
+        return _came_near(t1, t_near, arrive)
     wins = []
     for frac in fracs:
         w = _window(tt, P, D, way, frac * seg, noise, p0, float(quantum))
@@ -399,7 +400,20 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
     ests = _fit_windows(tt, D, wins, u_way)
     if len(ests) < 3:
         return None
-    t1 = float(np.median(ests))
+    return _came_near(float(np.median(ests)), t_near, arrive)
+
+
+def _came_near(t1: float, t_near: float, arrive: bool) -> float | None:
+    """:func:`movement_stop`'s stop ``t1`` (arrival order, seconds), or None before the pen came near the point.
+
+    A pen still further from the stop than its rest radius (:func:`rest_radius`), first within it at ``t_near``,
+    has not stopped there: a fit that puts the stop before (a take whose way in ends in a steady deceleration,
+    not the quintic's, such as a path traced exactly with a Bézier ease into its end: 163 ms early, 3.5 px from
+    it at 46 px/s) describes no movement of the pen's.  Returned in the take's own time (negated back for a
+    departure).
+    """
+    if t1 < t_near:
+        return None
     return t1 if arrive else -t1
 
 

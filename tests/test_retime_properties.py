@@ -87,6 +87,9 @@ def test_path_unchanged_and_keys_increasing(seed, style, hierarchy, off_centre, 
 # a path traced exactly whose slowest fifth bends too fast for the bend correction: 8.4 px of shake (the 1 % cap)
 # and its end 38 ms early, at a "rest" that far from it; a take on the path does not stray from it (stray_level)
 @example(seed=1, style="bezier2d", hierarchy=True, shared=False)
+# a path traced exactly that eases into its end by a steady deceleration, not a minimum-jerk one: the stop's
+# quintic fit put the end 163 ms early, where the pen was still 3.5 px from it at 46 px/s
+@example(seed=1815, style="auto", hierarchy=False, shared=False)
 def test_performed_timing_is_recovered(seed, style, hierarchy, shared):
     """A performance that is the projected path itself, played at a chosen timing, gives that timing back."""
     rng = np.random.default_rng(seed)
