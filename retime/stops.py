@@ -446,6 +446,32 @@ def _after_hesitation(tt: np.ndarray, D: np.ndarray, way: np.ndarray, seg: float
     return int(dip[-1]) if dip.size else 0
 
 
+def settles_back(tt: np.ndarray, P: np.ndarray, p: np.ndarray, k: int, radius: float, bound: float,
+                 within: float = 0.5, hold: float = 0.1) -> bool:
+    """Whether the pen, past the point ``p`` (shape (2,)) at sample ``k``, comes back to rest on it: an overshoot.
+
+    Within ``within`` seconds of sample ``k`` the pen is back within ``radius`` of ``p`` and stays there for
+    ``hold`` seconds, having gone no further than ``bound`` from it meanwhile (pixels; ``tt``, ``P`` as
+    :func:`_window` has them).  A hand overshoots a stop by a few pixels and settles back; a take drawn on past
+    the end of the path does not come back.
+    """
+    d2 = np.sum((P[k:] - p) ** 2, axis=1)
+    tk = tt[k:]
+    inside = d2 <= radius * radius
+    gone = np.nonzero(~inside)[0]
+    if gone.size == 0:
+        return True
+    # (back after it went beyond the radius: a pen that rests a moment and then runs on does not settle)
+    for j in np.nonzero(inside & (tk - tk[0] <= within) & (np.arange(tk.shape[0]) > gone[0]))[0]:
+        if float(d2[:j].max()) > bound * bound:
+            return False
+        out = np.nonzero(~inside[j:])[0]
+        last = tk[-1] if out.size == 0 else tk[j + int(out[0]) - 1]
+        if last - tk[j] >= hold:
+            return True
+    return False
+
+
 def _window(tt: np.ndarray, P: np.ndarray, D: np.ndarray, way: np.ndarray, reach: float, noise: float,
             p_stop: np.ndarray, close_tol: float = 0.0) -> tuple[int, int] | str | None:
     """The samples ``[k0, k1)`` (arrival order) that :func:`movement_stop` fits over ``reach`` pixels of arc.
@@ -467,8 +493,11 @@ def _window(tt: np.ndarray, P: np.ndarray, D: np.ndarray, way: np.ndarray, reach
     k1 = int(np.searchsorted(tt, t_close + max(0.12, 0.25 * (t_close - float(tt[k0]))), side="right"))
     rest = P[kc:k1]
     # a pen that runs on past the point (a take drawn beyond the path's end) does not rest there: no stop
-    # of a minimum-jerk movement to fit (the crossing of the point times it, :func:`retime.anchors._edge`)
-    if rest.shape[0] and float(np.max(np.sum((rest - p_stop) ** 2, axis=1))) > rest_radius(noise) ** 2:
+    # of a minimum-jerk movement to fit (the crossing of the point times it, :func:`retime.anchors._edge`);
+    # one that overshoots it a little and settles back on it does (a hand without tremor, or smoothed by its
+    # driver, whose shake gives a rest radius smaller than the overshoot)
+    if (rest.shape[0] and float(np.max(np.sum((rest - p_stop) ** 2, axis=1))) > rest_radius(noise) ** 2
+            and not settles_back(tt, P, p_stop, kc, rest_radius(noise), 0.1 * reach)):
         return None
     if rest.shape[0] >= 7:
         eps = difference_noise(rest, 2)

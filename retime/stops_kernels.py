@@ -8,6 +8,8 @@ pairwise reductions, so the same fits to rounding (the tests compare them).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from retime.jit import njit_cached
@@ -199,6 +201,36 @@ def _arange(start, stop, step):  # pragma: no cover - compiled
 
 
 @njit_cached
+def settles_back(tt, P, p, k, radius, bound, within, hold):  # pragma: no cover - compiled
+    # retime.stops.settles_back
+    n = tt.shape[0]
+    r2, b2 = radius * radius, bound * bound
+    far = 0.0
+    gone = False
+    for j in range(k, n):
+        dx = P[j, 0] - p[0]
+        dy = P[j, 1] - p[1]
+        d2 = dx * dx + dy * dy
+        if d2 <= r2 and gone and tt[j] - tt[k] <= within:
+            if far > b2:
+                return False
+            last = tt[n - 1]
+            for i in range(j + 1, n):
+                ex = P[i, 0] - p[0]
+                ey = P[i, 1] - p[1]
+                if ex * ex + ey * ey > r2:
+                    last = tt[i - 1]
+                    break
+            if last - tt[j] >= hold:
+                return True
+        far = max(far, d2)
+        gone = gone or d2 > r2
+        if gone and tt[j] - tt[k] > within:
+            return False
+    return not gone
+
+
+@njit_cached
 def stop_fit(tt, P, D, way, seg, noise, p0, u_way, fracs, quantum_step, close_tol):  # pragma: no cover - compiled
     # retime.stops.movement_stop's windows (_window) and fits (_fit_windows) in one pass: the same tests in
     # the same order.  Returns (status, estimates): status 1 for a pen seen still (no stop to fit), else 0.
@@ -236,7 +268,7 @@ def stop_fit(tt, P, D, way, seg, noise, p0, u_way, fracs, quantum_step, close_to
             dy = P[j, 1] - p0[1]
             if dx * dx + dy * dy > run_lim:
                 runs = True
-        if k1 > kc and runs:
+        if k1 > kc and runs and not settles_back(tt, P, p0, kc, math.sqrt(run_lim), 0.1 * reach, 0.5, 0.1):
             continue
         if k1 - kc >= 7:
             m = k1 - kc - 2

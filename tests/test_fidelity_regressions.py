@@ -867,3 +867,21 @@ def test_ends_as_drawn_needs_both_ends_on_the_path_and_the_ends_apart():
     a = np.linspace(0.0, 2.0 * np.pi, 200)
     loop = np.column_stack([300.0 * np.cos(a), 300.0 * np.sin(a)])  # a closed path: its ends fix no rotation
     assert not ends_as_drawn(loop, loop, float(np.linalg.norm(np.ptp(loop, axis=0))))
+
+
+@pytest.mark.parametrize("seed", [0, 3, 5])
+def test_a_hand_without_tremor_that_overshoots_the_end_and_settles_back_is_timed_by_its_movement(seed, monkeypatch):
+    # the sloppy hand with its tremor off (a tablet driver's smoothing takes it out) still overshoots the end by
+    # ~3 px and settles back on it: its shake reads 0.1 px, so the rest radius is 1.5 px, under the overshoot, and
+    # every window of the end's fit was taken for a take drawn on past the end; the end was read where the pen
+    # came to rest after settling, 5.8 frames late on every seed (now -0.65, +0.76, -1.68)
+    from dataclasses import replace
+
+    import benchmarks.fidelity_scenes as fsm
+
+    orig = fsm.performer_params
+    monkeypatch.setattr(fsm, "performer_params", lambda name: replace(orig(name), tremor=0.0))
+    fs = next(s for s in all_scenes() if s.name == "two-keys.json")
+    err, case = _errors(fs, "sloppy", seed)
+    assert case.take.key_kind[-1] == "end"
+    assert abs(err[-1]) <= 2.0, err[-1]

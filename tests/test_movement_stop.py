@@ -176,3 +176,25 @@ def test_a_take_drawn_on_past_the_ends_is_not_fitted_as_stopping_there():
     for shape, cond in (("zigzag", "all"), ("wave", "overshoot"), ("bounce", "overshoot")):
         e = key_errors(make_case(shape, cond, 0), "auto")
         assert max(e[0], e[-1]) <= 0.5, (shape, cond, e[0], e[-1])
+
+
+def test_an_overshoot_that_settles_back_is_told_from_a_take_drawn_on_past_the_point():
+    # settles_back, in the kernel as in numpy: 3 px past the point and back within 0.2 s, then still (a hand
+    # overshooting its stop); 3 px past and staying there, or 30 px past (bound 10 px) and back, is not
+    from retime.stops_kernels import settles_back as settles_back_kernel
+    from retime.stops import settles_back
+
+    t = np.arange(0.0, 1.0, 0.005)
+    p = np.array([400.0, 300.0])
+    bump = np.clip(np.sin(np.pi * t / 0.3), 0.0, None) * (t < 0.3)
+
+    def along(x):
+        return np.column_stack([400.0 + x, 300.0 + 0.0 * x])
+
+    cases = {"back": (along(3.0 * bump), True), "stays": (along(3.0 * np.minimum(t / 0.15, 1.0)), False),
+             "far": (along(30.0 * bump), False), "late": (along(3.0 * np.clip(np.sin(np.pi * t / 1.2), 0, None)), False),
+             "never leaves": (along(1.0 * bump), True)}
+    for name, (P, want) in cases.items():
+        got = settles_back(t, P, p, 0, 1.5, 10.0)
+        assert got is want, name
+        assert bool(settles_back_kernel(t, np.ascontiguousarray(P), p, 0, 1.5, 10.0, 0.5, 0.1)) is got, name
