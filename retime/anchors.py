@@ -725,22 +725,20 @@ def _stop_at_rest(take: _PenOnPath, au: np.ndarray, px: np.ndarray, py: np.ndarr
                   T_other: float, rest: float = 0.1) -> float | None:
     """The end's movement stop (:func:`retime.stops.movement_stop`) at where the pen comes to rest beside the end.
 
-    The correspondence's normalisation is never exact, and a hand stops a little short of the path's end or runs
-    past it and settles: a rest more than four shakes from the end shows no rest *at* the end, and every window of
-    the fit fails its run-past check.  Where the take's last ``rest`` seconds are still (every sample within four
-    shakes, at least 1.5 px, of their median) and that rest is within 2 % of the path's size (or four shakes) of
-    the end, the rest is the stop: its projection onto the path if it lies short of the end, else the path carried
-    on straight to it.  ``au``, ``px``, ``py``: :meth:`MotionPath.distinct_arc`, pixels; ``s_other`` (pixels of
-    arc) and ``T_other`` (s): the key the movement comes from.  None where the take shows no such rest.
+    The normalisation is never exact: a hand that stops a little short of, beside or past the path's end, or runs
+    past it and settles, shows no rest *at* it, and every window of the fit fails its run-past check.  Where the
+    take's last ``rest`` seconds are still (within four shakes, at least 1.5 px, of their median) and within 2 % of
+    the size (or four shakes) of the end, the rest is the stop: its projection onto the path short of the end (the
+    pen shifted by the rest's offset where that is further beside the path), else the path carried on straight to
+    it.  ``au``, ``px``, ``py``: :meth:`MotionPath.distinct_arc`; ``s_other`` (pixels of arc) and ``T_other`` (s):
+    the key the movement comes from.  None where the take shows no such rest.
     """
     from retime.stops import arc_of_points, movement_stop, rest_radius
 
     t, X, noise, size = take.timing.t, take.X, take.noise, take.motion.size
-    if X is None:
+    if X is None or np.count_nonzero(t >= t[-1] - rest) < 5:
         return None
     last = X[t >= t[-1] - rest]
-    if last.shape[0] < 5:
-        return None
     R = median_columns(last)
     lim = rest_radius(noise)
     end = np.array([px[-1], py[-1]])
@@ -749,9 +747,8 @@ def _stop_at_rest(take: _PenOnPath, au: np.ndarray, px: np.ndarray, py: np.ndarr
     if not (float(np.max(np.linalg.norm(last - R, axis=1))) <= lim and 1e-9 * size < dr <= tol):
         return None
     if dr <= lim:
-        # a rest within four shakes of the end that the fit did not take: only a pen that ran on past the end by
-        # more than that (a hand's overshoot) and settled back; a pen that never got further from the end once it
-        # reached it (a mouse whose last report is a step onto the end) is no such rest
+        # a rest within four shakes of the end the fit did not take: only a pen that ran on past it by more (a hand's
+        # overshoot) and settled back; not one that never got further once there (a mouse's last step onto it)
         d_end = np.linalg.norm(X[int(np.searchsorted(t, T_other)):] - end, axis=1)
         reached = np.nonzero(d_end <= lim)[0]
         if reached.size == 0 or not float(d_end[reached[0]:].max()) > lim:
@@ -760,7 +757,10 @@ def _stop_at_rest(take: _PenOnPath, au: np.ndarray, px: np.ndarray, py: np.ndarr
     k = min(int(np.searchsorted(au, float(au[-1]) - 2.0 * tol)), au.shape[0] - 2)
     s_r = float(arc_of_points(R[None, :], np.column_stack([px[k:], py[k:]]), au[k:])[0])
     if s_r < float(au[-1]):  # short of the end: the stop is on the path
-        return movement_stop(t, X, au, px, py, s_r, s_other, size, T_other, noise, take.quantum)
+        if float(np.linalg.norm(R - [np.interp(s_r, au, px), np.interp(s_r, au, py)])) <= lim:
+            return movement_stop(t, X, au, px, py, s_r, s_other, size, T_other, noise, take.quantum)
+        # (beside it beyond that radius: the normalisation's error, as a hand without tremor shows it; taken off)
+        return movement_stop(t, X + (end - R), au, px, py, float(au[-1]), s_other, size, T_other, noise, take.quantum)
     au2 = np.append(au, float(au[-1]) + dr)  # past it (or beside it): the path carried on to the rest
     return movement_stop(t, X, au2, np.append(px, R[0]), np.append(py, R[1]), float(au2[-1]), s_other, size,
                          T_other, noise, take.quantum)

@@ -869,19 +869,23 @@ def test_ends_as_drawn_needs_both_ends_on_the_path_and_the_ends_apart():
     assert not ends_as_drawn(loop, loop, float(np.linalg.norm(np.ptp(loop, axis=0))))
 
 
-@pytest.mark.parametrize("seed", [0, 3, 5])
-def test_a_hand_without_tremor_that_overshoots_the_end_and_settles_back_is_timed_by_its_movement(seed, monkeypatch):
+@pytest.mark.parametrize("name, seed", [("two-keys.json", 0), ("two-keys.json", 3), ("two-keys.json", 5),
+                                        ("pendulum.gltf", 0), ("turn-cubicspline", 1), ("mid-hold", 3)])
+def test_a_hand_without_tremor_that_overshoots_the_end_and_settles_back_is_timed_by_its_movement(name, seed,
+                                                                                                 monkeypatch):
     # the sloppy hand with its tremor off (a tablet driver's smoothing takes it out) still overshoots the end by
     # ~3 px and settles back on it: its shake reads 0.1 px, so the rest radius is 1.5 px, under the overshoot, and
     # every window of the end's fit was taken for a take drawn on past the end; the end was read where the pen
-    # came to rest after settling, 5.8 frames late on every seed (now -0.65, +0.76, -1.68)
+    # came to rest after settling, 5.8 frames late (two-keys, now -0.65, +0.76, -1.68: stops.settles_back); on the
+    # other three the normalisation also left the rest 1.5-3 px beside the path's end, short of it, where the
+    # still pen was read directly (now +0.02, +0.03, +0.14: the rest's offset taken off, anchors._stop_at_rest)
     from dataclasses import replace
 
     import benchmarks.fidelity_scenes as fsm
 
     orig = fsm.performer_params
     monkeypatch.setattr(fsm, "performer_params", lambda name: replace(orig(name), tremor=0.0))
-    fs = next(s for s in all_scenes() if s.name == "two-keys.json")
+    fs = next(s for s in all_scenes() if s.name == name)
     err, case = _errors(fs, "sloppy", seed)
     assert case.take.key_kind[-1] == "end"
     assert abs(err[-1]) <= 2.0, err[-1]
