@@ -115,7 +115,7 @@ def _onset_from(t: np.ndarray, X: np.ndarray, direction: np.ndarray, j_rest: int
     if rest_n < 3 or rest_n >= js.size - 2:
         return None
     v_rest = median(np.abs(v[:rest_n]))
-    jp = rest_n + int(np.argmax(v[rest_n:]))
+    jp = rest_n + first_peak(v[rest_n:])
     v_peak = float(v[jp])
     if not v_peak > 5.0 * v_rest + 1e-12 or abs(g[jp] - g[0]) < max(0.01 * reach, 2.0 * noise):
         return None
@@ -156,6 +156,17 @@ def _onset_from(t: np.ndarray, X: np.ndarray, direction: np.ndarray, j_rest: int
         return None
     lim_a, lim_b = float(tt[0]), float(tt[jb])
     return float(np.clip(t0, min(lim_a, lim_b), max(lim_a, lim_b)))
+
+
+def first_peak(v: np.ndarray, least: float = 0.25, drop: float = 0.5) -> int:
+    """Index of the first movement's peak in the speeds ``v`` (n,): the fastest sample before the speed, having
+    reached ``least`` of its overall peak, falls below ``drop`` of the fastest so far (a second movement, or the
+    slowing into the next key, follows); the overall peak where it never does."""
+    top = float(np.max(v))
+    run = np.maximum.accumulate(v)
+    ended = np.nonzero((run >= least * top) & (v < drop * run))[0]
+    end = int(ended[0]) if ended.size else v.shape[0]
+    return int(np.argmax(v[:end]))
 
 
 def refine_onset(t: np.ndarray, X: np.ndarray, direction: np.ndarray, t_est: float, j_rest: int, j_move: int,

@@ -889,3 +889,37 @@ def test_a_hand_without_tremor_that_overshoots_the_end_and_settles_back_is_timed
     err, case = _errors(fs, "sloppy", seed)
     assert case.take.key_kind[-1] == "end"
     assert abs(err[-1]) <= 2.0, err[-1]
+
+
+def test_a_start_is_read_on_the_first_movement_not_on_the_fastest_one(monkeypatch):
+    # 400-key bounce, sloppy without tremor, seed 3: the pen lands, glides 3 px onto the start, rests 0.27 s and
+    # sets off on a first bounce that peaks at 1150 px/s and slows into its key, before a later one at 2700 px/s;
+    # the onset's rise (5 to 40 % of the peak above the rest) was taken of the fastest, and spanned the first
+    # bounce and its slowing, the fit extrapolated to before the take, and the start fell back to the take's
+    # first sample, 12.4 frames early (now +0.23: onsets.first_peak)
+    from dataclasses import replace
+
+    import benchmarks.fidelity_scenes as fsm
+
+    orig = fsm.performer_params
+    monkeypatch.setattr(fsm, "performer_params", lambda name: replace(orig(name), tremor=0.0))
+    err, case = _errors(_by_name("bounce-400keys"), "sloppy", 3)
+    assert case.take.key_kind[0] == "start"
+    assert abs(err[0]) <= 1.0, err[0]
+
+
+def test_first_peak_is_the_first_movements():
+    from retime.onsets import first_peak
+
+    t = np.linspace(0.0, 1.0, 201)
+    one = np.exp(-(((t - 0.2) / 0.05) ** 2))  # a movement peaking at 0.2 s
+    two = one + 2.5 * np.exp(-(((t - 0.7) / 0.05) ** 2))  # and a faster one after it
+    assert t[first_peak(one)] == pytest.approx(0.2)
+    assert t[first_peak(two)] == pytest.approx(0.2)
+    # a speed that keeps rising, or one that only eases a little before rising on, has its overall peak
+    assert first_peak(t) == 200
+    ramp = t + 0.1 * np.sin(20 * t)
+    assert first_peak(ramp) == int(np.argmax(ramp))
+    # a first bump under a quarter of the peak is no movement of its own
+    small = 0.2 * one + 2.5 * np.exp(-(((t - 0.7) / 0.05) ** 2))
+    assert t[first_peak(small)] == pytest.approx(0.7)
