@@ -69,10 +69,10 @@ def jitter_level(t: np.ndarray, points: np.ndarray, size: float, window: float =
     (where the smoothing hardly bends the stroke), pooled over the axes,
     is robust to the turns where the smoothing cuts a corner.  Where the
     smoothing's own bias on the bending stroke, ``(σ² / 2) x''`` to second
-    order, is most of that residual (what is left of it has under a fifth
-    of its robust spread: a path traced exactly, without any shake), the
-    spread of what is left.  Between ``floor_rel`` and
-    ``cap_rel`` of the path's size.
+    order, is most of that residual (what is left of it has under a
+    twenty-fifth of its mean square and a fifth of its robust spread: a
+    path traced exactly, without any shake), the spread of what is left.
+    Between ``floor_rel`` and ``cap_rel`` of the path's size.
 
     Parameters
     ----------
@@ -112,13 +112,15 @@ def jitter_level(t: np.ndarray, points: np.ndarray, size: float, window: float =
     mad = median(np.abs(rs - median_columns(rs)))
     # a take without any shake (a path traced exactly): where the smoothing's own bias on the bending stroke,
     # (σ² / 2) x'' (second differences; 0 at the ends), is most of the residual, what is left is the shake (a
-    # path traced exactly at speed around tight curves read 0.6-2.5 px that was not there), where its robust
-    # spread is under a fifth of the residual's (a tremor's wobble or a hand's jitter is not a bend, and stays;
-    # a mean-square gate was undone by the few samples at a cusp, where the bias is not second order)
+    # path traced exactly at speed around tight curves read 0.6-2.5 px that was not there), where its mean square
+    # is under a twenty-fifth of the residual's and its robust spread under a fifth (a tremor's wobble or a hand's
+    # jitter is not a bend, and stays; without the mean-square gate a careful hand without tremor read its baked
+    # corners 1.1-1.7 frames early; a path traced exactly with a cusp that fails it is left to stray_level)
     jc = np.minimum(np.maximum(js, 1), n - 2)
     ends = (js == 0) | (js == n - 1)
     bend = np.column_stack([np.where(ends, 0.0, x[jc + 1] - 2.0 * x[jc] + x[jc - 1]) for x in cols])
     rc = rs + bend * (0.5 * max(sig, 1.0) ** 2)
-    mad_c = median(np.abs(rc - median_columns(rc)))
-    mad = mad_c if mad_c < 0.2 * mad else mad
+    if float(np.vdot(rc, rc)) < 0.04 * float(np.vdot(rs, rs)):
+        mad_c = median(np.abs(rc - median_columns(rc)))
+        mad = mad_c if mad_c < 0.2 * mad else mad
     return float(np.clip(factor * 1.4826 * mad, floor_rel * size, cap_rel * size))

@@ -923,3 +923,18 @@ def test_first_peak_is_the_first_movements():
     # a first bump under a quarter of the peak is no movement of its own
     small = 0.2 * one + 2.5 * np.exp(-(((t - 0.7) / 0.05) ** 2))
     assert t[first_peak(small)] == pytest.approx(0.7)
+
+
+def test_a_careful_hand_without_tremor_reads_baked_corners_at_their_keys(monkeypatch):
+    # the bend correction of jitter_level without its mean-square gate took the shake of a careful hand without
+    # tremor for a bend, and its level fell to where the dense corners of baked keys read 1.1-1.7 frames early
+    # (seeds 0-2; 0.12 at most with the gate)
+    from dataclasses import replace
+
+    import benchmarks.fidelity_scenes as fsm
+
+    orig = fsm.performer_params
+    monkeypatch.setattr(fsm, "performer_params", lambda name: replace(orig(name), tremor=0.0))
+    err, case = _errors(_by_name("baked-1000keys"), "careful", 0)
+    turns = np.array([k == "turn" for k in case.take.key_kind])
+    assert turns.any() and np.max(np.abs(err[turns])) <= 0.5, np.max(np.abs(err[turns]))
