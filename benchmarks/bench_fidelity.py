@@ -7,6 +7,7 @@ Run::
     python benchmarks/bench_fidelity.py --method auto  # one method (plus the DTW baseline)
     python benchmarks/bench_fidelity.py --scene bounce400 --by-scene   # one class (or a name part), per scene
     python benchmarks/bench_fidelity.py --json errors.json             # every key's error, for diffs
+    python benchmarks/bench_fidelity.py --method auto --steady         # also the hands without tremor
 
 For every scene of :mod:`benchmarks.fidelity_scenes` (the bundled scenes and
 generated ones: zero-tangent turnarounds, eases into holds, a 400-key bounce,
@@ -18,7 +19,10 @@ retimes the scene to the take through :func:`retime.retime.retime_animation`.
 Turnaround scenes are also performed without tremor, wobble, hooks or
 sample jitter (``careful-jitterfree``).  The ``mouse`` preset is a careful
 hand on a mouse: whole pixels, reported (at 125 Hz) only when they change,
-so a still pen leaves no samples at all.
+so a still pen leaves no samples at all.  ``--steady`` adds the careful and
+sloppy hands without tremor (``careful-steady``, ``sloppy-steady``), as a
+tablet driver's smoothing gives them: their shake reads a tenth of a pixel,
+which the readings of rests and turns scale with.
 
 Error of key ``i`` (a free knot of the warp), in frames @24 fps::
 
@@ -67,7 +71,7 @@ import numpy as np
 if __name__ == "__main__":  # runnable from anywhere in the checkout
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks.fidelity_scenes import CLASSES, FPS, Case, all_scenes, make_take  # noqa: E402
+from benchmarks.fidelity_scenes import CLASSES, FPS, STEADY_PRESETS, Case, all_scenes, make_take  # noqa: E402
 from capture.performer import ONSET_FRACTION  # noqa: E402
 
 BASELINE = "dtw"
@@ -286,7 +290,9 @@ def _verdict(ok: bool) -> str:
 
 
 # --------------------------------------------------------------------------- main
-def build_cases(quick: bool, seeds: int, scene_filter: str | None = None) -> list[Case]:
+def build_cases(quick: bool, seeds: int, scene_filter: str | None = None, extra: tuple[str, ...] = ()) -> list[Case]:
+    """The takes: every scene by :data:`PRESETS` and ``extra`` presets, ``seeds`` each, and turning scenes once
+    ``careful-jitterfree``."""
     scenes = all_scenes()
     if quick:
         scenes = [s for s in scenes if s.name in QUICK_SCENES]
@@ -294,7 +300,7 @@ def build_cases(quick: bool, seeds: int, scene_filter: str | None = None) -> lis
         scenes = [s for s in scenes if scene_filter in s.name or scene_filter == s.cls]
     cases = []
     for fs in scenes:
-        for p in PRESETS:
+        for p in PRESETS + extra:
             for seed in range(seeds):
                 cases.append(make_take(fs, p, seed))
         if fs.cls == "turnaround" or fs.turn_times or fs.final_hold_time is not None:
@@ -313,6 +319,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-baseline", action="store_true", help="skip the DTW baseline")
     ap.add_argument("--verbose", action="store_true", help="print a line per case and method")
     ap.add_argument("--by-scene", action="store_true", help="also print median/p90/worst per scene and method")
+    ap.add_argument("--steady", action="store_true",
+                    help="also the careful and sloppy hands without tremor (careful-steady, sloppy-steady: a tablet "
+                         "driver's smoothing takes it out), on every scene and seed; not in the must-show rows")
     ap.add_argument("--json", metavar="FILE", default=None,
                     help="also write every key's error (frames) per case and method, and the must-show rows, as JSON")
     args = ap.parse_args(argv)
@@ -325,7 +334,9 @@ def main(argv: list[str] | None = None) -> int:
     default = DEFAULT_METHOD if DEFAULT_METHOD in methods else methods[0]
 
     t_start = time.perf_counter()
-    cases = build_cases(args.quick, seeds, args.scene)
+    extra = STEADY_PRESETS if args.steady else ()
+    shown = PRESETS + extra + ("careful-jitterfree",)
+    cases = build_cases(args.quick, seeds, args.scene, extra)
     if not cases:
         print("no scene matches", file=sys.stderr)
         return 2
@@ -356,10 +367,10 @@ def main(argv: list[str] | None = None) -> int:
     classes = [c for c in CLASSES if any(o.case.fs.cls == c for o in outcomes)]
     n_keys = sum(o.err.shape[0] for o in outcomes if o.method == methods[0])
     print(f"bench_fidelity: {len(cases)} takes ({len({c.fs.name for c in cases})} scenes; presets "
-          f"{', '.join(PRESETS)} x {seeds} seed(s), + careful-jitterfree on turning scenes), {n_keys} keys per method, "
+          f"{', '.join(PRESETS + extra)} x {seeds} seed(s), + careful-jitterfree on turning scenes), {n_keys} keys per method, "
           f"{elapsed:.0f} s")
     print("key time error |new - truth|, frames @24 fps: median/p90/worst\n")
-    for preset in PRESETS + ("careful-jitterfree",):
+    for preset in shown:
         if not any(o.case.preset == preset for o in outcomes):
             continue
         cols = ["all"] + [c for c in classes if sel(methods[0], preset, c)]
@@ -376,7 +387,7 @@ def main(argv: list[str] | None = None) -> int:
 
     if args.by_scene:
         w = 19
-        for preset in PRESETS + ("careful-jitterfree",):
+        for preset in shown:
             scenes = list(dict.fromkeys(o.case.fs.name for o in outcomes if o.case.preset == preset))
             if not scenes:
                 continue
@@ -390,7 +401,7 @@ def main(argv: list[str] | None = None) -> int:
     print("the same by what the pen does at the key (start: leaves the start after the lag; turn: dwell and "
           "hook at a cusp or reversal; arrive/leave: a hold; end: reaches the end, then rests; not shown: "
           "rest-start/rest-end, an animation that starts/ends with a hold, timed by the take's first/last sample)\n")
-    for preset in PRESETS + ("careful-jitterfree",):
+    for preset in shown:
         if not any(o.case.preset == preset for o in outcomes):
             continue
         w = 19
@@ -409,7 +420,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"stops measured instead against the movement onset / offset (speed at "
           f"{ONSET_FRACTION:.0%} of the submovement's peak, the motor-control convention; "
           "the exact truth is when the pen's minimum-jerk stop ends)\n")
-    for preset in PRESETS + ("careful-jitterfree",):
+    for preset in shown:
         if not any(o.case.preset == preset for o in outcomes):
             continue
         w = 19

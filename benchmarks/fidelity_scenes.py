@@ -27,7 +27,7 @@ smooth monotone warp) and a :class:`~capture.performer.PerformedTake`.
 from __future__ import annotations
 
 import sys
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Callable
 
@@ -386,10 +386,17 @@ def random_warp(old: np.ndarray, rng: np.random.Generator, strength: float = 0.3
 PRESET_RATES = {"mouse": 125.0}
 
 
+#: presets of a hand without tremor (as a tablet driver's smoothing gives it): the preset, ``tremor`` 0
+STEADY_PRESETS = ("careful-steady", "sloppy-steady")
+
+
 def performer_params(name: str) -> PerformerParams:
-    """``careful``, ``sloppy``, ``mouse`` or ``careful-jitterfree`` (careful without tremor, wobble, hooks or jitter)."""
+    """``careful``, ``sloppy``, ``mouse``, ``careful-jitterfree`` (careful without tremor, wobble, hooks or jitter),
+    or ``careful-steady`` / ``sloppy-steady`` (the preset without tremor only: :data:`STEADY_PRESETS`)."""
     if name == "careful-jitterfree":
         return noiseless(preset("careful"))
+    if name in STEADY_PRESETS:
+        return replace(preset(name.removesuffix("-steady")), tremor=0.0)
     return preset(name)
 
 
@@ -416,6 +423,6 @@ def make_take(fs: FidelityScene, preset_name: str, seed: int, rate: float | None
     return Case(fs, preset_name, seed, motion, knots, desired, take)
 
 
-__all__ = ["FidelityScene", "Case", "CLASSES", "FPS", "W", "H", "PRESET_RATES", "all_scenes", "make_take", "random_warp",
+__all__ = ["FidelityScene", "Case", "CLASSES", "FPS", "W", "H", "PRESET_RATES", "STEADY_PRESETS", "all_scenes", "make_take", "random_warp",
            "performer_params", "retimed_knots", "bundled_scenes", "turnaround_scenes", "hold_scenes", "bounce400_scene",
            "baked1000_scene", "pendulum_scenes", "loop_scenes", "letter_scenes"]

@@ -19,6 +19,19 @@ def test_bench_fidelity_runs_on_one_scene_and_prints_its_tables(capsys):
         assert label in out, label
 
 
+def test_bench_fidelity_steady_adds_the_hands_without_tremor(capsys):
+    from benchmarks import bench_fidelity
+    from benchmarks.fidelity_scenes import performer_params
+
+    assert performer_params("sloppy-steady").tremor == 0.0 and performer_params("sloppy").tremor > 0.0
+    assert performer_params("sloppy-steady").wobble == performer_params("sloppy").wobble
+    assert bench_fidelity.main(["--quick", "--scene", "turn-cubicspline", "--method", "auto", "--no-baseline",
+                                "--steady"]) == 0
+    out = capsys.readouterr().out
+    for label in ("[careful-steady]", "[sloppy-steady]", "careful-steady, sloppy-steady"):
+        assert label in out, label
+
+
 def test_the_dtw_baseline_recovers_an_exact_trace():
     from benchmarks.bench_fidelity import dtw_key_times
     from benchmarks.fidelity_scenes import make_take, turnaround_scenes
