@@ -296,7 +296,6 @@ def pen_frame(motion: MotionPath, timing: TimingPath, corr: Correspondence) -> t
         :func:`retime.shake.stray_level` from the path points the dense match pairs its samples with.
     """
     from retime.contour import Similarity
-    from retime.interp import interp_columns
     from retime.shake import jitter_level, stray_level
 
     if timing.world is not None:
@@ -736,9 +735,11 @@ def _stop_at_rest(take: _PenOnPath, au: np.ndarray, px: np.ndarray, py: np.ndarr
     from retime.stops import arc_of_points, movement_stop, rest_radius
 
     t, X, noise, size = take.timing.t, take.X, take.noise, take.motion.size
-    if X is None or np.count_nonzero(t >= t[-1] - rest) < 5:
+    if X is None:
         return None
     last = X[t >= t[-1] - rest]
+    if last.shape[0] < 5:
+        return None
     R = median_columns(last)
     lim = rest_radius(noise)
     end = np.array([px[-1], py[-1]])
