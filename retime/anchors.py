@@ -13,9 +13,7 @@ from __future__ import annotations
 
 from bisect import bisect_left
 from dataclasses import dataclass
-from functools import cached_property
 from operator import attrgetter
-from typing import Any
 
 import numpy as np
 
@@ -25,7 +23,7 @@ from retime.interp import interp_columns
 from retime.options import RetimeOptions
 from retime.pairs import Pair
 from retime.paths import MotionPath, TimingPath
-from retime.quantiles import median_columns
+from retime.pen_rest import PenOnPath, arrival_at_keys_rate, movement_stop_at
 
 _EPS = 1e-7
 # seconds: the least rest at the take's very end that times a final hold's arrival when the usual rest (0.12 s)
@@ -310,53 +308,6 @@ def pen_frame(motion: MotionPath, timing: TimingPath, corr: Correspondence) -> t
     return X, level
 
 
-def _edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: float, i: int, j_rest: int,
-          j_move: int, arrive: bool, reach: float, by_speed: bool = False, strict: bool = False,
-          min_rest: float = 0.12) -> float | None:
-    """When the pen leaves (``arrive=False``) or reaches motion sample ``i``'s point, resting at ``j_rest``.
-
-    ``by_speed``: read on the pen's speed (:func:`retime.onsets.onset_by_speed`), else on its distance
-    from the rest (:func:`retime.stops.rest_edge`); either read again on the raw samples
-    (:func:`retime.onsets.refine_onset`) except at the path's end.
-    """
-    from retime.follow import crossings, key_direction
-    from retime.onsets import onset_by_speed, refine_onset
-    from retime.stops import rest_edge
-
-    if X is None:
-        return None
-    # the way the path comes in (an arrival) or goes out, one side only
-    t_dir = key_direction(motion, i, max(min(0.01 * motion.size, reach), 1e-9), arrive)
-    d = -t_dir if arrive else t_dir
-    if not np.any(d):
-        return None
-    n = len(timing.t)
-    j_rest, j_move = min(max(int(j_rest), 0), n - 1), min(max(int(j_move), 0), n - 1)  # (np.clip, without its cost)
-    if arrive and j_move < j_rest:
-        # a pen that runs on past the point before settling back reached it where it first crossed the
-        # line through the point across the path (its rest is then no sign of when it arrived)
-        g = (X[j_move : j_rest + 1] - motion.screen[i]) @ t_dir
-        tt = timing.t[j_move : j_rest + 1]
-        up = crossings(g, tt, 0.0, True)
-        if up.size and float(g[tt >= up[0]].max()) > max(3.0 * noise, 0.003 * motion.size):
-            return float(up[0])
-    if by_speed:  # (the start: a pen may land beside the point and glide onto it before it rests)
-        e = onset_by_speed(timing.t, X, d, j_rest, j_move, reach, noise, slide=0.3)
-        if e is None:
-            e = rest_edge(timing.t, X, d, j_rest, j_move, reach, noise)
-    else:
-        e = rest_edge(timing.t, X, d, j_rest, j_move, reach, noise, min_rest, strict)
-        # a hand that creeps while it rests shows no still stretch; its speed still shows the onset
-        if e is None and not strict:  # (strict: an end, where a slow target traced exactly looks like a creeping pen)
-            e = onset_by_speed(timing.t, X, d, j_rest, j_move, reach, noise, min(min_rest, 0.1))
-    # read again on the raw samples, a minimum-jerk rise out of the rest; not at the end of the path, where the
-    # pen runs on past the point and settles back, so what follows the arrival is no rest at its level
-    if e is not None and not strict:
-        r = refine_onset(timing.t, X, d, e, j_rest, j_move, noise, reach)
-        e = e if r is None else r
-    return e
-
-
 def pairs_on_keys(motion: MotionPath, timing: TimingPath, corr: Correspondence, keys: list[Anchor]) -> None:
     """Move the correspondences that sit on keys to the take sample nearest each key's followed time.
 
@@ -382,53 +333,6 @@ def pairs_on_keys(motion: MotionPath, timing: TimingPath, corr: Correspondence, 
         if pairs[k - 1].timing < jk < pairs[k + 1].timing:
             p = pairs[k]
             pairs[k] = Pair(p.motion, jk, p.kind, p.confidence, p.pinned)  # (dataclasses.replace, without its cost)
-
-
-@dataclass
-class _PenOnPath:
-    """The take seen on the motion path's screen, for reading when the pen came to rest or left a point.
-
-    ``X``, ``noise``: :func:`pen_frame`; ``prov``: the provisional anchors (ends, pins, correspondences).
-    """
-
-    motion: MotionPath
-    timing: TimingPath
-    X: np.ndarray | None
-    noise: float
-    prov: list[Anchor]
-
-    @cached_property
-    def quantum(self) -> float:
-        """The device's position step on this screen, pixels: 0 unless every raw position is a whole number.
-
-        A mouse reports whole pixels; where the take's raw positions are all whole numbers, the least
-        non-zero step of ``X`` between samples (a pixel under the correspondence's normalisation).
-        """
-        from retime.follow_raw import device_step
-
-        return device_step(self.timing.screen, self.X)
-
-    def reach_to(self, i: int, j: int) -> float:
-        """Arc length between motion samples ``i`` and ``j`` (at least 0.1 % of the path), pixels."""
-        return max(abs(float(self.motion.arc[j] - self.motion.arc[i])), 1e-3 * float(self.motion.arc[-1]))
-
-    def edge(self, i: int, j_rest: int, j_move: int, arrive: bool, i_other: int, **kw: Any) -> float | None:
-        """:func:`_edge` at motion sample ``i``, the movement's scale the way to ``i_other``."""
-        return _edge(self.motion, self.timing, self.X, self.noise, i, j_rest, j_move, arrive,
-                     self.reach_to(i, i_other), **kw)
-
-    def refine(self, T_old: float, i: int, j_rest: int, j_move: int, arrive: bool, i_other: int) -> float:
-        """:meth:`edge`, or ``T_old`` where the pen shows none."""
-        e = self.edge(i, j_rest, j_move, arrive, i_other)
-        return T_old if e is None else e
-
-    def neighbour_T(self, t_old: float, before: bool) -> float | None:
-        """The performance time of the nearest provisional anchor before (after) old time ``t_old``."""
-        prov = self.prov
-        cands = [a.T1 for a in prov if a.t1 < t_old] if before else [a.T0 for a in prov if a.t0 > t_old]
-        if not cands:
-            return None
-        return max(cands) if before else min(cands)
 
 
 def build_anchors(
@@ -458,7 +362,7 @@ def build_anchors(
     for a in pins + feats:
         _insert(prov, a, gap)
     X, noise = pen if pen is not None else pen_frame(motion, timing, corr)
-    take = _PenOnPath(motion, timing, X, noise, prov)
+    take = PenOnPath(motion, timing, X, noise, prov)
     j_first, j_last = corr.pairs[0].timing, corr.pairs[-1].timing
     holds = _hold_anchors(take, opts, ends, j_first, j_last, gap, notes, keys or [])
     if follows_keys(corr.method) and X is not None:
@@ -494,7 +398,7 @@ def _match_anchors(motion: MotionPath, timing: TimingPath, corr: Correspondence,
     return ends, pins, feats
 
 
-def _hold_anchors(take: _PenOnPath, opts: RetimeOptions, ends: list[Anchor], j_first: int, j_last: int,
+def _hold_anchors(take: PenOnPath, opts: RetimeOptions, ends: list[Anchor], j_first: int, j_last: int,
                   gap: float, notes: list[str], keys: list[Anchor] | None = None) -> list[Anchor]:
     """Each hold of the target (it stands still) matched to the performer's dwell nearest where it is expected.
 
@@ -542,7 +446,7 @@ def _hold_anchors(take: _PenOnPath, opts: RetimeOptions, ends: list[Anchor], j_f
             j_rest_arrive = j1 if i1 == len(t_m) - 1 else jm
             T_leave = take.refine(float(T_p[j1]), i1, j_rest_leave, ja_move, False, i_next)
             if keys and i0 > 0:
-                e = _movement_stop(take, tb, keys + [ends[1]], False)
+                e = movement_stop_at(take, tb, keys + [ends[1]], False)
                 if e is not None:
                     T_leave = e
             e = take.edge(i0, j_rest_arrive, jb_move, True, i_prev)
@@ -552,8 +456,8 @@ def _hold_anchors(take: _PenOnPath, opts: RetimeOptions, ends: list[Anchor], j_f
                 e = take.edge(i0, j_rest_arrive, jb_move, True, i_prev, min_rest=SHORT_END_REST)
             T_arrive = float(T_p[j0]) if e is None else e
             if keys:
-                e = _movement_stop(take, ta, [ends[0]] + keys, True)
-                e = _arrival_at_keys_rate(take, keys, ta) if e is None else e
+                e = movement_stop_at(take, ta, [ends[0]] + keys, True)
+                e = arrival_at_keys_rate(take, keys, ta) if e is None else e
                 if e is not None:
                     T_arrive = e
             if not T_arrive < T_leave:
@@ -575,8 +479,8 @@ def _hold_anchors(take: _PenOnPath, opts: RetimeOptions, ends: list[Anchor], j_f
             # a hand that creeps while it rests stays within no radius: when it came to rest, from its motion
             Tb = take.neighbour_T(ta, True)
             j_move = int(np.searchsorted(T_p, Tb)) if Tb is not None else (j_first + j_last) // 2
-            e = _movement_stop(take, ta, [ends[0]] + keys, True) if keys else None
-            e = _arrival_at_keys_rate(take, keys, ta) if e is None and keys else e
+            e = movement_stop_at(take, ta, [ends[0]] + keys, True) if keys else None
+            e = arrival_at_keys_rate(take, keys, ta) if e is None and keys else e
             if e is None:
                 e = take.edge(i0, j_last, j_move, True, i_prev)
             if e is not None and (Tb is None or e > Tb + gap) and e < ends[1].T0 - gap:
@@ -597,7 +501,7 @@ def _hold_anchors(take: _PenOnPath, opts: RetimeOptions, ends: list[Anchor], j_f
     return holds
 
 
-def _ends_on_pen(take: _PenOnPath, ends: list[Anchor], holds: list[Anchor], inner: list[Anchor], j_first: int,
+def _ends_on_pen(take: PenOnPath, ends: list[Anchor], holds: list[Anchor], inner: list[Anchor], j_first: int,
                  j_last: int, gap: float, pinned: tuple[bool, bool] = (False, False)) -> None:
     """Move the ends (in place) to where the pen leaves the start and comes to rest at the end.
 
@@ -612,7 +516,7 @@ def _ends_on_pen(take: _PenOnPath, ends: list[Anchor], holds: list[Anchor], inne
     inner_T = sorted(a.T0 for a in inner)
     inner_t = sorted(a.t0 for a in inner)
     # the pen resting at an end of the path before (after) the matched part: an onset there is the end
-    tol_end = max(0.02 * motion.size, 4.0 * take.noise)
+    tol_end = take.end_tol
     n_t = len(T_p)
     # (the part of the take cut off before the match is a rest, not overshoot, when the pen hardly moves)
     rest0 = 0 if float(np.ptp(X[: j_first + 1], axis=0).max()) <= tol_end else j_first
@@ -633,7 +537,7 @@ def _ends_on_pen(take: _PenOnPath, ends: list[Anchor], holds: list[Anchor], inne
     if not pinned[0] and not any(h.t0 == t_m[0] for h in holds):
         # (from a key at least 2 % of the size away, for a device that reports whole pixels: a baked first key a
         # pixel or two off leaves the start to the reading on the speed, which such a device shows as steps)
-        e = _movement_stop(take, float(t_m[0]), [a for a in inner if a.kind == "key"] + holds + [ends[1]], False,
+        e = movement_stop_at(take, float(t_m[0]), [a for a in inner if a.kind == "key"] + holds + [ends[1]], False,
                            0.02 * motion.size if take.quantum > 0 else 0.0)
         if e is None:
             e = take.edge(0, rest0, j_a, False, i_a, by_speed=True)
@@ -641,130 +545,13 @@ def _ends_on_pen(take: _PenOnPath, ends: list[Anchor], holds: list[Anchor], inne
             ends[0] = Anchor(ends[0].t0, ends[0].t1, e, e, "start", "where the pen leaves the start")
     if not pinned[1] and not any(h.t1 == t_m[-1] for h in holds):
         keys = [a for a in inner if a.kind == "key"]
-        e = _movement_stop(take, float(t_m[-1]), [ends[0]] + holds + keys, True)
+        e = movement_stop_at(take, float(t_m[-1]), [ends[0]] + holds + keys, True)
         if e is None:
-            e = _arrival_at_keys_rate(take, keys, float(t_m[-1]))
+            e = arrival_at_keys_rate(take, keys, float(t_m[-1]))
         if e is None:
             e = take.edge(n_m - 1, rest1, j_b, True, i_b, strict=True)
         if e is not None and e > (inner_T[-1] if inner_T else ends[0].T0) + gap:
             ends[1] = Anchor(ends[1].t0, ends[1].t1, e, e, "end", "where the pen comes to rest at the end")
-
-
-def _arrival_at_keys_rate(take: _PenOnPath, keys: list[Anchor], t_stop: float, span: float = 0.5) -> float | None:
-    """When the pen reaches the stop at old time ``t_stop`` (the end, a hold), from how it passed the keys before.
-
-    A key less than 2 % of the path's size before the stop leaves no movement to fit
-    (:func:`retime.stops.movement_stop`), and what the pen shows over the last few pixels is its run past the end
-    and settling back, or the last fraction of a pixel of its creep.  The old time from the last key ``k`` to the
-    stop then follows the keys' timing: the performance times of the keys over the last ``span`` seconds (at least
-    four times the gap to the stop) of old time up to ``k``, at least four of them and no hold among them, fitted
-    by a quadratic in old time (least squares: a smooth timing's rate and its change), extrapolated to the stop.
-    Only where the pen shows that it got there about then: within twice that time after ``k`` it comes within half
-    the key's distance from the stop (at least two shakes); a pen that stands short of the end and jumps onto it
-    later (a mouse's last report) has not.  ``keys``: followed key anchors (any order).  Returns seconds of
-    performance time, or None.
-    """
-    motion, t, X = take.motion, take.timing.t, take.X
-    ks = sorted((a for a in keys if a.t0 < t_stop), key=_old_start)
-    if not ks or X is None:
-        return None
-    k = ks[-1]
-    s_k, s_stop = np.interp([k.t0, t_stop], motion.t, motion.arc)
-    sel = [a for a in ks if a.t0 >= k.t0 - max(span, 4.0 * (t_stop - k.t0))]
-    if s_stop - s_k >= 0.02 * motion.size or len(sel) < 4:
-        return None
-    if any(motion.t[i1] > sel[0].t0 and motion.t[i0] < t_stop for i0, i1 in motion.holds()):
-        return None
-    x = np.array([a.t0 - k.t0 for a in sel])
-    c = np.polyfit(x, np.array([a.T0 for a in sel]), 2)
-    gap = t_stop - k.t0
-    e = k.T0 + float(np.polyval(c, gap) - np.polyval(c, 0.0))
-    if not (e > k.T0 and 2.0 * c[0] * gap + c[1] > 0 and 2.0 * c[0] * x[0] + c[1] > 0):
-        return None
-    p_k, p_stop = interp_columns(np.array([k.t0, t_stop]), motion.t, (motion.screen[:, 0], motion.screen[:, 1]))
-    near = max(0.5 * float(np.linalg.norm(p_k - p_stop)), 2.0 * take.noise)
-    seen = X[(t > k.T0) & (t <= k.T0 + 2.0 * (e - k.T0))]
-    if seen.shape[0] == 0 or float(np.min(np.linalg.norm(seen - p_stop, axis=1))) > near:
-        return None
-    return e
-
-
-def _movement_stop(take: _PenOnPath, t_stop: float, marks: list[Anchor], arrive: bool,
-                   least_way: float = 0.0) -> float | None:
-    """:func:`retime.stops.movement_stop` at old time ``t_stop``: the arrival from the last mark before it, or
-    the departure to the first after it (the nearest at least ``least_way`` pixels of arc away, where one is).
-
-    ``marks`` are anchors already timed (keys the pen passed, the ends, holds): an arrival comes from where
-    one ends (``t1``, ``T1``), a departure goes to where one begins (``t0``, ``T0``).
-    """
-    from retime.stops import movement_stop
-
-    ends = [(a.t1, a.T1) if arrive else (a.t0, a.T0) for a in marks]
-    cands = [m for m in ends if (m[0] < t_stop if arrive else m[0] > t_stop)]
-    if not cands or take.X is None:
-        return None
-    t_old, T_other = max(cands) if arrive else min(cands)
-    motion = take.motion
-    au, px, py = motion.distinct_arc()
-    s_stop, s_other = np.interp([t_stop, t_old], motion.t, motion.arc)
-    if least_way > 0 and abs(s_other - s_stop) < least_way:  # (the nearest mark too near: the next far enough)
-        cands.sort(reverse=arrive)
-        s_c = np.interp([m[0] for m in cands], motion.t, motion.arc)
-        far = np.nonzero(np.abs(s_c - s_stop) >= least_way)[0]
-        if far.size:
-            (t_old, T_other), s_other = cands[int(far[0])], s_c[far[0]]
-    e = movement_stop(take.timing.t, take.X, au, px, py, float(s_stop), float(s_other), motion.size, T_other,
-                      take.noise, take.quantum)
-    if e is None and arrive and s_stop >= float(au[-1]):
-        e = _stop_at_rest(take, au, px, py, float(s_other), T_other)
-    return e
-
-
-def _stop_at_rest(take: _PenOnPath, au: np.ndarray, px: np.ndarray, py: np.ndarray, s_other: float,
-                  T_other: float, rest: float = 0.1) -> float | None:
-    """The end's movement stop (:func:`retime.stops.movement_stop`) at where the pen comes to rest beside the end.
-
-    The normalisation is never exact: a hand that stops a little short of, beside or past the path's end, or runs
-    past it and settles, shows no rest *at* it, and every window of the fit fails its run-past check.  Where the
-    take's last ``rest`` seconds are still (within four shakes, at least 1.5 px, of their median) and within 2 % of
-    the size (or four shakes) of the end, the rest is the stop: its projection onto the path short of the end (the
-    pen shifted by the rest's offset where that is further beside the path), else the path carried on straight to
-    it.  ``au``, ``px``, ``py``: :meth:`MotionPath.distinct_arc`; ``s_other`` (pixels of arc) and ``T_other`` (s):
-    the key the movement comes from.  None where the take shows no such rest.
-    """
-    from retime.stops import arc_of_points, movement_stop, rest_radius
-
-    t, X, noise, size = take.timing.t, take.X, take.noise, take.motion.size
-    if X is None:
-        return None
-    last = X[t >= t[-1] - rest]
-    if last.shape[0] < 5:
-        return None
-    R = median_columns(last)
-    lim = rest_radius(noise)
-    end = np.array([px[-1], py[-1]])
-    dr = float(np.linalg.norm(R - end))
-    tol = max(0.02 * size, 4.0 * noise)
-    if not (float(np.max(np.linalg.norm(last - R, axis=1))) <= lim and 1e-9 * size < dr <= tol):
-        return None
-    if dr <= lim:
-        # a rest within four shakes of the end the fit did not take: only a pen that ran on past it by more (a hand's
-        # overshoot) and settled back; not one that never got further once there (a mouse's last step onto it)
-        d_end = np.linalg.norm(X[int(np.searchsorted(t, T_other)):] - end, axis=1)
-        reached = np.nonzero(d_end <= lim)[0]
-        if reached.size == 0 or not float(d_end[reached[0]:].max()) > lim:
-            return None
-    # (onto the path's last stretch only: a path that retraces itself passes the end's place earlier too)
-    k = min(int(np.searchsorted(au, float(au[-1]) - 2.0 * tol)), au.shape[0] - 2)
-    s_r = float(arc_of_points(R[None, :], np.column_stack([px[k:], py[k:]]), au[k:])[0])
-    if s_r < float(au[-1]):  # short of the end: the stop is on the path
-        if float(np.linalg.norm(R - [np.interp(s_r, au, px), np.interp(s_r, au, py)])) <= lim:
-            return movement_stop(t, X, au, px, py, s_r, s_other, size, T_other, noise, take.quantum)
-        # (beside it beyond that radius: the normalisation's error, as a hand without tremor shows it; taken off)
-        return movement_stop(t, X + (end - R), au, px, py, float(au[-1]), s_other, size, T_other, noise, take.quantum)
-    au2 = np.append(au, float(au[-1]) + dr)  # past it (or beside it): the path carried on to the rest
-    return movement_stop(t, X, au2, np.append(px, R[0]), np.append(py, R[1]), float(au2[-1]), s_other, size,
-                         T_other, noise, take.quantum)
 
 
 def _in_order(ends: list[Anchor], holds: list[Anchor], pins: list[Anchor], keys: list[Anchor],

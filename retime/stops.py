@@ -493,7 +493,7 @@ def _window(tt: np.ndarray, P: np.ndarray, D: np.ndarray, way: np.ndarray, reach
     k1 = int(np.searchsorted(tt, t_close + max(0.12, 0.25 * (t_close - float(tt[k0]))), side="right"))
     rest = P[kc:k1]
     # a pen that runs on past the point (a take drawn beyond the path's end) does not rest there: no stop
-    # of a minimum-jerk movement to fit (the crossing of the point times it, :func:`retime.anchors._edge`);
+    # of a minimum-jerk movement to fit (the crossing of the point times it, :func:`retime.pen_rest.edge`);
     # one that overshoots it a little and settles back on it does (a hand without tremor, or smoothed by its
     # driver, whose shake gives a rest radius smaller than the overshoot)
     if (rest.shape[0] and float(np.max(np.sum((rest - p_stop) ** 2, axis=1))) > rest_radius(noise) ** 2

@@ -878,7 +878,7 @@ def test_a_hand_without_tremor_that_overshoots_the_end_and_settles_back_is_timed
     # every window of the end's fit was taken for a take drawn on past the end; the end was read where the pen
     # came to rest after settling, 5.8 frames late (two-keys, now -0.65, +0.76, -1.68: stops.settles_back); on the
     # other three the normalisation also left the rest 1.5-3 px beside the path's end, short of it, where the
-    # still pen was read directly (now +0.02, +0.03, +0.14: the rest's offset taken off, anchors._stop_at_rest)
+    # still pen was read directly (now +0.02, +0.03, +0.14: the rest's offset taken off, pen_rest.stop_at_rest)
     from dataclasses import replace
 
     import benchmarks.fidelity_scenes as fsm
