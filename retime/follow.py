@@ -642,9 +642,17 @@ def follow_keys(
             g_l = ((full[a + h0 - 1 : a + h0] - P) @ d)[0] if a + h0 > 0 else -np.inf
             g_r = ((full[a + h1 : a + h1 + 1] - P) @ d)[0] if a + h1 < n else -np.inf
             edge = (jg == 0 and g_l >= g[0] - tol) or (jg == h1 - h0 - 1 and g_r >= g[jg] - tol)
+            # (nor where the pen runs through the key's point, within its shake, on one side of its turn only, and
+            # turns further from it than four shakes: the path turns beside its key, as the pen does; its samples
+            # either side of that pass nearer the point than half the turn's distance, so the pass is resolved)
+            jc, d_tip = int(np.argmin(dd[h0:h1])), float(dd[h0 + jg])
+            other = dd[h0 : h0 + jg] if jc > jg else dd[h0 + jg + 1 : h1]
+            through = (float(dd[h0 + jc]) <= level < 0.25 * d_tip
+                       and (other.size == 0 or float(other.min()) > 0.5 * d_tip)
+                       and float(dd[max(h0 + jc - 1, 0) : h0 + jc + 2].max()) <= 0.5 * d_tip)
             if _run_above(g, jg, g[jg] - level) == (0, h1 - h0 - 1) and min(g_l, g_r) >= g[jg] - level:
                 T[q] = float(np.interp(sig[q], arc_t, T_all))
-            elif past > max(turn_near_rel * size, 0.5) or edge:
+            elif past > max(turn_near_rel * size, 0.5) or edge or through:
                 T[q] = _peak_time(th, -dd[h0:h1], level, size, quantum=quantum)
             else:
                 T[q] = _peak_time(th, g, level, size, quantum=quantum)

@@ -649,9 +649,20 @@ def follow_loop(key_idx, j_lo, j_hi, t_in, t_out, screen, marc, aligned, raw, T_
                 _project(raw[a + h1:a + h1 + 1], P, d, gr)
             edge = (jg == 0 and gl[0] >= g[0] - 1e-9 * size) or (jg == h1 - h0 - 1 and gr[0] >= g[jg] - 1e-9 * size)
             r0, r1 = run_above(g, jg, g[jg] - level)
+            # (follow_keys: the pen runs through the key's point on one side of its turn only)
+            jc = h0 + np.argmin(dd[h0:h1])
+            through = dd[jc] <= level and level < 0.25 * dd[h0 + jg]
+            for i in range(max(jc - 1, 0), min(jc + 2, m)):
+                if dd[i] > 0.5 * dd[h0 + jg]:
+                    through = False
+            if through:
+                o0, o1 = (h0, h0 + jg) if jc > h0 + jg else (h0 + jg + 1, h1)
+                for i in range(o0, o1):
+                    if dd[i] <= 0.5 * dd[h0 + jg]:
+                        through = False
             if r0 == 0 and r1 == h1 - h0 - 1 and min(gl[0], gr[0]) >= g[jg] - level:
                 t_q, st = _interp(sig[q], arc_t, T_all), OK
-            elif past > _pmax(turn_near_rel * size, 0.5) or edge:
+            elif past > _pmax(turn_near_rel * size, 0.5) or edge or through:
                 gn = np.empty(h1 - h0)
                 for i in range(h1 - h0):
                     gn[i] = -dd[h0 + i]

@@ -95,3 +95,35 @@ def bouncing_ball(n_bounces: int = 5, spacing: float = 0.5) -> tuple[Scene, Targ
     vals = np.column_stack([np.linspace(-3, 3, n), np.array(heights) + 0.25, np.zeros(n)])
     c = Curve.from_keys(t, vals, Interp.BEZIER)
     return Scene(nodes=[Node("Ball")], animations=[Animation("bounce", [Channel(0, "translation", c)])]), Target(0)
+
+
+def traced_exactly(seed: int, style: str, *, hierarchy: bool, shared_times: bool, width: int = 1280,
+                   height: int = 720):
+    """A random scene (:func:`random_scene`, off centre) and a take that is its projected path played at a timing.
+
+    The timing is a random monotone warp with knots where the channels allow, sampled at 1 kHz; the take is
+    drawn in the front view, framed on the path.  Returns ``(scene, animation, target, T, xy, view, true)``:
+    the take's times (n,), seconds, and positions (n, 2), pixels, the view, and the true warp (old time to
+    the take's time, :class:`retime.warp.TimeWarp`).
+    """
+    from dataclasses import replace
+
+    from retime.camera import make_view
+    from retime.paths import motion_path
+    from retime.retime import knot_mask
+    from retime.warp import TimeWarp
+
+    rng = np.random.default_rng(seed)
+    scene, target = random_scene(rng, style, hierarchy=hierarchy, off_centre=True, shared_times=shared_times)
+    anim = scene.animations[0]
+    keys = np.unique(np.concatenate([c.curve.times for c in scene.target_channels(target, anim)]))
+    knots = keys[knot_mask(keys, scene.driving_channels(target, anim))]
+    new = np.concatenate([[0.0], np.cumsum(rng.uniform(0.3, 3.0, knots.shape[0] - 1))])
+    new = new / new[-1] * rng.uniform(1.0, 4.0)
+    true = TimeWarp(knots, new + knots[0])
+    performed = Animation("performed", [replace(c, curve=c.curve.retimed(true(c.curve.times))[0])
+                                        for c in anim.channels])
+    T = np.append(np.arange(true.new[0], true.new[-1], 1e-3), true.new[-1])
+    view = motion_path(scene, anim, target, lambda w: make_view(scene, "front", w, width, height), 800).view
+    xy = view.project(scene.world_points(target, T, performed))
+    return scene, anim, target, T, xy, view, true

@@ -938,3 +938,20 @@ def test_a_careful_hand_without_tremor_reads_baked_corners_at_their_keys(monkeyp
     err, case = _errors(_by_name("baked-1000keys"), "careful", 0)
     turns = np.array([k == "turn" for k in case.take.key_kind])
     assert turns.any() and np.max(np.abs(err[turns])) <= 0.5, np.max(np.abs(err[turns]))
+
+
+def test_a_key_beside_the_paths_tip_that_the_pen_runs_through_is_timed_where_it_passed():
+    # test_retime_properties' performed timing, seed 1815 (auto tangents, a hierarchy, shared key times): the
+    # path turns 151 degrees 2.2 px of arc before its middle key, slowly, and the take traces it exactly at 1 kHz.
+    # The turn was read at the pen's tip and moved on to the key by the coarse map's rate there, 0.03 where the
+    # dense match jumps the corner: the key came 59 ms early.  The pen runs through the key's point on the way
+    # out of its turn only, sampled finely about it: its closest approach times the key.
+    from tests.scenes import traced_exactly
+
+    scene, anim, target, T, xy, view, true = traced_exactly(1815, "auto", hierarchy=True, shared_times=True)
+    res = retime_animation(scene, anim, target, Performance(T, xy), RetimeOptions(samples=4000, smoothing=0),
+                           view_factory=lambda w: view)
+    followed = [a for a in res.anchors if a.kind == "key"]
+    assert len(followed) == 1
+    a = followed[0]
+    assert abs(a.T0 - float(true(np.array([a.t0]))[0])) <= 0.002, (a, float(true(np.array([a.t0]))[0]))

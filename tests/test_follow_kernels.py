@@ -117,6 +117,28 @@ def test_the_kernel_reads_the_real_pen_strokes_as_the_numpy_path():
         np.testing.assert_allclose(fast.distance, slow.distance, rtol=0, atol=1e-9)
 
 
+
+def test_the_kernel_reads_a_pass_through_beside_a_tip_as_the_numpy_path():
+    # a path traced exactly whose middle key lies 2.2 px of arc past its tip, on the pen's way out (tests/
+    # test_fidelity_regressions.py), and the real mouse strokes whose corner keys the pen runs through so
+    # (Omniglot Greek 0414_12 stroke 0 key 7, Sanskrit 0890_19 stroke 2 key 3): closest approach, both paths
+    from benchmarks.real_strokes import all_strokes, make_case
+    from tests.scenes import traced_exactly
+
+    scene, anim, target, T, xy, view, _ = traced_exactly(1815, "auto", hierarchy=True, shared_times=True)
+    names = {"Greek/character21/0414_12.txt#0", "Sanskrit/character40/0890_19.txt#2"}
+    strokes = [make_case(s) for s in all_strokes(("omniglot-mouse",)) if s.name in names]
+    assert len(strokes) == 2
+    calls = _recorded([(scene, anim, target, Performance(T, xy), lambda w: view)]
+                      + [(c.scene, c.animation, c.target, Performance(c.take.t, c.take.xy), c.view_factory())
+                         for c in strokes])
+    assert len(calls) == 3
+    for a, k in calls:
+        fast, slow = _both(a, k)
+        assert fast.kind == slow.kind
+        np.testing.assert_allclose(fast.T, slow.T, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(fast.distance, slow.distance, rtol=0, atol=1e-9)
+
 def _signals(rng: np.random.Generator):
     """Tops of turns as _peak_time sees them: sharp, smooth, lopsided, shaky, still dwells, noiseless."""
     for n in (5, 9, 14, 23, 40, 77, 150, 260):

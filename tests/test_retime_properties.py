@@ -9,10 +9,9 @@ from hypothesis import strategies as st
 from scipy.spatial.distance import directed_hausdorff
 
 from retime.camera import make_view
-from retime.retime import RetimeOptions, knot_mask, retime_animation
+from retime.retime import RetimeOptions, retime_animation
 from retime.performance import Performance
-from retime.warp import TimeWarp
-from tests.scenes import STYLES, bouncing_ball, random_scene
+from tests.scenes import STYLES, bouncing_ball, random_scene, traced_exactly
 
 W, H = 1280, 720
 
@@ -92,31 +91,8 @@ def test_path_unchanged_and_keys_increasing(seed, style, hierarchy, off_centre, 
 @example(seed=1815, style="auto", hierarchy=False, shared=False)
 def test_performed_timing_is_recovered(seed, style, hierarchy, shared):
     """A performance that is the projected path itself, played at a chosen timing, gives that timing back."""
-    rng = np.random.default_rng(seed)
-    scene, target = random_scene(rng, style, hierarchy=hierarchy, off_centre=True, shared_times=shared)
-    anim = scene.animations[0]
-    chans = scene.target_channels(target, anim)
-    keys = np.unique(np.concatenate([c.curve.times for c in chans]))
-    driving = scene.driving_channels(target, anim)
-    knots = keys[knot_mask(keys, driving)]
-    # the chosen timing: a random monotone warp with knots where the channels allow
-    new = np.concatenate([[0.0], np.cumsum(rng.uniform(0.3, 3.0, knots.shape[0] - 1))])
-    new = new / new[-1] * rng.uniform(1.0, 4.0)
-    true = TimeWarp(knots, new + knots[0])
-    from dataclasses import replace
-
-    from retime.scene import Animation
-
-    performed = Animation("performed", [replace(c, curve=c.curve.retimed(true(c.curve.times))[0]) for c in anim.channels])
-    T = np.arange(true.new[0], true.new[-1], 1e-3)
-    T = np.append(T, true.new[-1])
     # the performer draws in the same view, framed on the same path
-    vf = view_factory(scene)
-    from retime.paths import motion_path
-
-    view = motion_path(scene, anim, target, vf, 800).view
-    world = scene.world_points(target, T, performed)
-    xy = view.project(world)
+    scene, anim, target, T, xy, view, true = traced_exactly(seed, style, hierarchy=hierarchy, shared_times=shared)
     if np.ptp(xy, axis=0).max() < 1.0:
         return
     try:
