@@ -214,8 +214,9 @@ def rest_edge(
     ja = int(below[-1])
     sel = np.arange(ja + 1, jb + 1)
     sel = sel[g[sel] > lo]
-    if sel.size < 3:
-        # too few samples between the shake and the reach: where the pen crossed the shake
+    if sel.size < 3 or np.unique(g[sel]).size < 3:
+        # too few samples between the shake and the reach (or a rounding device's one or two steps there, which
+        # no power fits: a mouse's last pixel before its rest): where the pen crossed the shake
         k = ja
         f = (lo - g[k]) / (g[k + 1] - g[k]) if g[k + 1] != g[k] else 0.0
         return float(t[js[k]] + f * (t[js[k + 1]] - t[js[k]]))
