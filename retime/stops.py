@@ -88,6 +88,36 @@ def still_until(t: np.ndarray, X: np.ndarray, js: np.ndarray, rest_n: int, floor
     return float(t[js[m - 1]] + f * (t[js[m]] - t[js[m - 1]]))
 
 
+def shivers(X: np.ndarray) -> bool:
+    """Whether the pen's samples ``X`` (shape (n, d), pixels) shiver: its velocity turns back three times or more.
+
+    A resting hand shivers (its tremor, a sensor's noise turn it back and forth on each axis); a slowly moving
+    target traced exactly turns a time or two at most.
+    """
+    dv = np.diff(X, axis=0)
+    return int(np.sum(np.abs(np.diff(np.sign(dv), axis=0)) > 1)) >= 3
+
+
+def stands_still(t: np.ndarray, X: np.ndarray, least: float = 0.03) -> bool:
+    """Whether the pen's samples ``X`` (shape (n, d), pixels) agree to within their noise for ``least`` seconds.
+
+    Three samples or more in a row, spanning at least ``least`` seconds of ``t`` (shape (n,), either order),
+    each within the sampling noise of the one before (:func:`retime.shake.difference_noise` of the second
+    differences, at least 1e-9 of the samples' spread): a pen at rest without noise (a device that rounds, a
+    driver that smooths, an event-driven device's silence filled in as a held position) stands so; a path
+    traced exactly, however slowly, never does.
+    """
+    if X.shape[0] < 3:
+        return False
+    eps = max(difference_noise(X, 2), 1e-9 * max(float(np.ptp(X, axis=0).max()), 1.0))
+    still = np.linalg.norm(np.diff(X, axis=0), axis=1) <= eps
+    edges = np.diff(np.concatenate([[0], still.astype(np.int8), [0]]))
+    for i, j in zip(np.nonzero(edges == 1)[0].tolist(), np.nonzero(edges == -1)[0].tolist()):
+        if j - i >= 2 and abs(float(t[j] - t[i])) >= least:  # (steps i..j-1: samples i..j)
+            return True
+    return False
+
+
 def power_onset(x: np.ndarray, y: np.ndarray, powers: tuple[float, ...], step: int) -> tuple[float, float] | None:
     """Where ``y = a (x − x0)^p`` (``p`` among ``powers``, the best straight fit of ``y^(1/p)``) starts.
 
@@ -179,16 +209,14 @@ def rest_edge(
     g = (X[js] - base) @ direction
     lo = max(2.0 * noise, 0.5)  # pixels: sub-pixel motion is a rest for any pointing device
     hi = max(0.05 * reach, 3.0 * lo)
-    # a resting hand shivers: its velocity turns back and forth on each axis; a slowly moving target traced
-    # exactly turns a time or two at most
-    dv = np.diff(X[js[: rest_n + 1]], axis=0)
-    turns = int(np.sum(np.abs(np.diff(np.sign(dv), axis=0)) > 1))
-    shivers = turns >= 3
-    if float(np.ptp(g[:rest_n])) > (min(lo, 1.0) if strict and not shivers else lo):
+    shaking = shivers(X[js[: rest_n + 1]])
+    if not shaking and not stands_still(t[js], X[js]):
+        return None  # (a pen gliding smoothly all the way, as a path traced exactly that never stops, never rests)
+    if float(np.ptp(g[:rest_n])) > (min(lo, 1.0) if strict and not shaking else lo):
         return None  # (the pen is moving from the first sample on; strict: a creeping hand is onset_by_speed's)
     # a rest is slow next to the movement out of it (a pen tracing on at speed, however little it covers, is none)
     sp = np.linalg.norm(np.diff(X[js], axis=0), axis=1) / np.maximum(np.abs(np.diff(t[js])), 1e-12)
-    if (strict and not shivers and sp.size > rest_n
+    if (strict and not shaking and sp.size > rest_n
             and median(sp[:rest_n]) > 0.1 * percentile(sp, 90)):
         return None
     # a rest seen without noise (its samples agree to a few sigmas of the sampling noise, from second

@@ -9,20 +9,15 @@ well as the take does) and so mismatch the reversal between them.
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 import pytest
 
-from retime.camera import make_view
 from retime.correspondence import METHODS, correspond
 from retime.paths import TimingPath, motion_path
-from retime.retime import RetimeOptions, knot_mask, retime_animation
+from retime.retime import RetimeOptions, retime_animation
 from retime.performance import Performance
 from retime.robust import robust_match
-from retime.scene import Animation
-from retime.warp import TimeWarp
-from tests.scenes import random_scene
+from tests.scenes import traced_exactly
 
 W, H = 1280, 720
 
@@ -52,19 +47,8 @@ def clean_take(seed: int, style: str, hierarchy: bool, shared: bool):
     scene, anim, target, view, t, xy, true
         ``true`` maps old animation time to the take's time.
     """
-    rng = np.random.default_rng(seed)
-    scene, target = random_scene(rng, style, hierarchy=hierarchy, off_centre=True, shared_times=shared)
-    anim = scene.animations[0]
-    keys = np.unique(np.concatenate([c.curve.times for c in scene.target_channels(target, anim)]))
-    knots = keys[knot_mask(keys, scene.driving_channels(target, anim))]
-    new = np.concatenate([[0.0], np.cumsum(rng.uniform(0.3, 3.0, knots.shape[0] - 1))])
-    new = new / new[-1] * rng.uniform(1.0, 4.0)
-    true = TimeWarp(knots, new + knots[0])
-    performed = Animation("performed", [replace(c, curve=c.curve.retimed(true(c.curve.times))[0])
-                                        for c in anim.channels])
-    t = np.append(np.arange(true.new[0], true.new[-1], 1e-3), true.new[-1])
-    view = motion_path(scene, anim, target, lambda w: make_view(scene, "front", w, W, H), 800).view
-    xy = view.project(scene.world_points(target, t, performed))
+    scene, anim, target, t, xy, view, true = traced_exactly(seed, style, hierarchy=hierarchy, shared_times=shared,
+                                                            width=W, height=H)
     return scene, anim, target, view, t, xy, true
 
 

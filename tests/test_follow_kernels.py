@@ -110,12 +110,16 @@ def test_the_kernel_reads_the_real_pen_strokes_as_the_numpy_path():
     calls = _recorded((c.scene, c.animation, c.target, Performance(c.take.t, c.take.xy), c.view_factory())
                       for c in cases)
     assert len(calls) == 2
+    _assert_same(calls)
+
+
+def _assert_same(calls: list[tuple[tuple, dict]]) -> None:
+    """Both paths read every recorded call's keys alike (kinds, times, distances)."""
     for a, k in calls:
         fast, slow = _both(a, k)
         assert fast.kind == slow.kind
         np.testing.assert_allclose(fast.T, slow.T, rtol=0, atol=1e-9)
         np.testing.assert_allclose(fast.distance, slow.distance, rtol=0, atol=1e-9)
-
 
 
 def test_the_kernel_reads_a_pass_through_beside_a_tip_as_the_numpy_path():
@@ -133,11 +137,8 @@ def test_the_kernel_reads_a_pass_through_beside_a_tip_as_the_numpy_path():
                       + [(c.scene, c.animation, c.target, Performance(c.take.t, c.take.xy), c.view_factory())
                          for c in strokes])
     assert len(calls) == 3
-    for a, k in calls:
-        fast, slow = _both(a, k)
-        assert fast.kind == slow.kind
-        np.testing.assert_allclose(fast.T, slow.T, rtol=0, atol=1e-9)
-        np.testing.assert_allclose(fast.distance, slow.distance, rtol=0, atol=1e-9)
+    _assert_same(calls)
+
 
 def _signals(rng: np.random.Generator):
     """Tops of turns as _peak_time sees them: sharp, smooth, lopsided, shaky, still dwells, noiseless."""

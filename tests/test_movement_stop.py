@@ -198,3 +198,20 @@ def test_an_overshoot_that_settles_back_is_told_from_a_take_drawn_on_past_the_po
         got = settles_back(t, P, p, 0, 1.5, 10.0)
         assert got is want, name
         assert bool(settles_back_kernel(t, np.ascontiguousarray(P), p, 0, 1.5, 10.0, 0.5, 0.1)) is got, name
+
+
+def test_a_rest_shivers_or_stands_still_and_a_slow_glide_does_neither():
+    from retime.stops import shivers, stands_still
+
+    rng = np.random.default_rng(3)
+    t = np.arange(0.0, 0.2, 0.005)
+    glide = np.column_stack([20.0 * t + 3.0 * t ** 2, 5.0 * t])  # a path traced exactly, 5-21 px/s
+    assert not shivers(glide) and not stands_still(t, glide)
+    shaky = 100.0 + rng.normal(0.0, 0.3, (t.shape[0], 2))  # a resting hand's tremor
+    assert shivers(shaky)
+    held = np.vstack([glide[:10], np.repeat(glide[9:10], 30, axis=0)])  # a glide onto the point, then still
+    assert not shivers(held) and stands_still(t, held)
+    # an event-driven device's silence filled in as a held position: four reports over a quarter second
+    tf = np.array([0.0, 0.119, 0.182, 0.245, 0.308, 0.334, 0.351])
+    xf = np.array([[475.45, 318.66]] * 4 + [[475.45, 310.22], [475.45, 301.79], [475.45, 293.35]])
+    assert stands_still(tf, xf) and not stands_still(tf[3:], xf[3:])

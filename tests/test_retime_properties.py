@@ -89,6 +89,11 @@ def test_path_unchanged_and_keys_increasing(seed, style, hierarchy, off_centre, 
 # a path traced exactly that eases into its end by a steady deceleration, not a minimum-jerk one: the stop's
 # quintic fit put the end 163 ms early, where the pen was still 3.5 px from it at 46 px/s
 @example(seed=1815, style="auto", hierarchy=False, shared=False)
+# a path traced exactly whose take begins as the target moves, slowly (5-22 px/s, easing down and up again
+# within 0.1 s): the start's onset read it as a rest 0.75 px across and put the start 39 ms late, every key with
+# it; a rest shivers or stands still (retime.stops.shivers, stands_still), a path traced exactly does neither
+@example(seed=1815, style="auto", hierarchy=True, shared=True)
+@example(seed=193841, style="auto", hierarchy=True, shared=True)
 def test_performed_timing_is_recovered(seed, style, hierarchy, shared):
     """A performance that is the projected path itself, played at a chosen timing, gives that timing back."""
     # the performer draws in the same view, framed on the same path
