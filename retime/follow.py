@@ -588,7 +588,7 @@ def follow_keys(
             i(key_idx), i(j_lo), i(j_hi), f(t_in), f(t_out), f(motion.screen), f(motion.arc), al,
             al if raw is None else f(raw), f(T_all), f(arc_t), f(sig), f(sig_ext), f(s_key), f(s_ext), f(s_motion),
             f(s_timing), cos_turn, float(level), float(size), float(turn_near_rel), dense_turn, dense_side, corner,
-            float(quantum))
+            float(quantum), float(reach_rel * size))
         kinds, todo = [TURN if t else PASS for t in turn], [int(q) for q in np.nonzero(status)[0]]
     # a dense corner's turn first: the passes beside it are read on its side of the take
     left = set(todo)
@@ -621,8 +621,11 @@ def follow_keys(
                 jn = int(np.argmin(dd))
                 r_dw = 3.0 * level
                 if dd[jn] <= r_dw:
-                    out_lo = np.nonzero(dd[:jn] > r_dw)[0]
-                    out_hi = np.nonzero(dd[jn:] > r_dw)[0]
+                    # (and every sample further into the corner than the key's point, within the hand's scale:
+                    # the pen's overshoot and hook there are its hand's turning, however little it shakes)
+                    away = (dd > r_dw) & (((Xr - P) @ d < 0.0) | (dd > reach_rel * size))
+                    out_lo = np.nonzero(away[:jn])[0]
+                    out_hi = np.nonzero(away[jn:])[0]
                     h0 = min(h0, int(out_lo[-1]) + 1 if out_lo.size else 0)
                     h1 = max(h1, jn + int(out_hi[0]) if out_hi.size else len(dd))
             if h1 - h0 < 5:

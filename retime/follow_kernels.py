@@ -551,14 +551,15 @@ def _peak_time(tt, g, level, size, brief, quantum):  # pragma: no cover - compil
 @njit_cached
 def follow_loop(key_idx, j_lo, j_hi, t_in, t_out, screen, marc, aligned, raw, T_all, arc_t, sig, sig_ext,
                 s_key, s_ext, s_motion, s_timing, cos_turn, level, size, turn_near_rel, dense_turn,
-                dense_side, corner, quantum):  # pragma: no cover
+                dense_side, corner, quantum, corner_reach):  # pragma: no cover
     """Every key's time and distance, as the loop of :func:`retime.follow.follow_keys` reads them.
 
     Arrays as that function names them (``raw`` is ``aligned`` when the take
     has no raw positions), all float64 and C-contiguous but the int64
     ``key_idx``, ``j_lo``, ``j_hi`` and ``corner`` (the dense corner's turn
     that a pass beside it belongs to, -1 elsewhere: :func:`retime.follow._corner_of`),
-    the bool ``dense_turn`` and the int8 ``dense_side``.
+    the bool ``dense_turn`` and the int8 ``dense_side``; ``corner_reach`` is the hand's corner scale, pixels
+    (``reach_rel`` of the path's size).
 
     Returns
     -------
@@ -615,11 +616,13 @@ def follow_loop(key_idx, j_lo, j_hi, t_in, t_out, screen, marc, aligned, raw, T_
             if h0 < 0:
                 status[q] = NUMPY
                 continue
-            if dense_turn[q] and dd[jn] <= 3.0 * level:  # (follow_keys: a corner over dense keys, its whole dwell)
+            if dense_turn[q] and dd[jn] <= 3.0 * level:  # (follow_keys: a corner over dense keys, its whole dwell
+                gw = np.empty(m)  # and every sample further into the corner than the key's point, within its scale)
+                _project(Xr, P, d, gw)
                 d0, d1 = jn, jn + 1
-                while d0 > 0 and dd[d0 - 1] <= 3.0 * level:
+                while d0 > 0 and (dd[d0 - 1] <= 3.0 * level or not (gw[d0 - 1] < 0.0 or dd[d0 - 1] > corner_reach)):
                     d0 -= 1
-                while d1 < m and dd[d1] <= 3.0 * level:
+                while d1 < m and (dd[d1] <= 3.0 * level or not (gw[d1] < 0.0 or dd[d1] > corner_reach)):
                     d1 += 1
                 h0, h1 = min(h0, d0), max(h1, d1)
             if h1 - h0 < 5:

@@ -284,6 +284,17 @@ def test_keys_beside_a_dense_corner_are_passed_on_the_way_in_and_out(preset):
     assert np.max(np.abs(err[q])) <= (0.5 if preset == "careful" else 1.0), err[q]
 
 
+def test_a_dense_corner_is_turned_at_the_tip_of_an_overshoot_wider_than_the_shake():
+    # a loose hand without tremor (a tablet driver's smoothing): it still runs 3 px past a corner over baked
+    # keys and curls back, but its shake reads 0.8 px, and the dwell (every sample within three shakes of the
+    # key) stopped where the overshoot left that radius; the furthest reach was then the window's edge, and the
+    # closest approach on the way in timed the turn (was: every one of the 11 turns 1.7-4.1 frames early)
+    err, case = _errors(_by_name("baked-1000keys"), "sloppy-steady", 0)
+    q = np.nonzero(np.asarray(case.take.key_kind) == "turn")[0]
+    assert q.size >= 10
+    assert np.max(np.abs(err[q])) <= 0.5, err[q]
+
+
 def test_a_pass_beside_a_dense_corner_is_read_on_its_side_of_the_turn():
     # a loose hand lingers 0.6 s within a few pixels of a reversal over baked keys, and the coarse map runs
     # 0.35 s late there: the key three before the turn is crossed again on the way out, nearer where the map

@@ -80,6 +80,7 @@ CASES = [
     ("loops", "careful-jitterfree", 1),
     ("baked1000", "careful", 0),  # corners over dense keys (follow._dense_corners): a turn read over its dwell
     ("baked1000", "sloppy", 5),  # a pass beside such a corner crossed again on the way out (read on its side)
+    ("baked1000", "sloppy-steady", 0),  # such a corner's overshoot beyond three shakes, in its dwell
 ]
 
 
