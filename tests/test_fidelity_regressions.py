@@ -295,6 +295,47 @@ def test_a_dense_corner_is_turned_at_the_tip_of_an_overshoot_wider_than_the_shak
     assert np.max(np.abs(err[q])) <= 0.5, err[q]
 
 
+def test_a_pass_read_beyond_the_centre_of_a_tight_bend_is_timed_between_its_neighbours():
+    # baked keys 1.6-2.2 px apart round a bend of radius 1.4-2.2 px; a loose hand's wobble takes the pen 4 px inside
+    # it, where it lingers about the bend's centre of curvature: there the normal lines of the three keys in the bend
+    # all meet, and their crossings came 0.74, 1.52 and 2.29 frames early (the running maximum held two of them at the
+    # key before).  Read that far inside, they are timed by arc length between the keys read either side of them
+    err, case = _errors(_by_name("baked-1000keys"), "sloppy-steady", 2)
+    assert set(np.asarray(case.take.key_kind)[48:55]) == {"pass"}
+    assert np.max(np.abs(err[48:55])) <= 0.6, err[48:55]
+
+
+def test_bend_passes_times_only_a_pass_read_beyond_its_bend_centre():
+    from retime.follow_bends import bend_passes
+
+    # five keys 1 px apart round a quarter circle of radius 3 px (centre at the origin), each turning by 1/3 rad
+    ang = np.pi / 2 + np.arange(5) / 3.0
+    P = 3.0 * np.column_stack([np.cos(ang), np.sin(ang)])
+    s_ext = np.concatenate([[0.0], 1.0 + np.arange(5.0), [6.0]])
+    tang = np.column_stack([-np.sin(ang), np.cos(ang)])
+    t_in = np.array([[np.cos(a + np.pi / 2 - 1 / 6), np.sin(a + np.pi / 2 - 1 / 6)] for a in ang])
+    t_out = np.array([[np.cos(a + np.pi / 2 + 1 / 6), np.sin(a + np.pi / 2 + 1 / 6)] for a in ang])
+    assert np.allclose(np.sum(tang * t_in, axis=1), np.cos(1 / 6))
+    reach = np.full(5, 0.5)  # (radius 0.5 / (1/3) = 1.5 px)
+    t = np.linspace(0.0, 1.0, 101)
+    aligned = np.zeros((101, 2))
+    aligned[:50] = P[1]  # the pen on key 1's point until 0.5 s ...
+    aligned[50:] = 0.2 * P[2]  # ... then beside the bend's centre (2.4 px inside key 2, more than its 1.5 px radius)
+    T = np.array([0.1, 0.2, 0.9, 0.4, 0.5])
+    yes = np.ones(5, dtype=bool)
+    done = bend_passes(T, yes, yes, yes, aligned, t, P, s_ext, t_in, t_out, reach, 10.0)
+    assert done.tolist() == [False, False, True, False, False]
+    assert T[2] == pytest.approx(0.3)  # (half way along the arc between keys 1 and 3)
+    # a neighbour that is a turn (its reading the middle of a dwell) times nothing
+    T = np.array([0.1, 0.2, 0.9, 0.4, 0.5])
+    done = bend_passes(T, np.array([True, True, True, False, True]), yes, yes, aligned, t, P, s_ext, t_in, t_out,
+                       reach, 10.0)
+    assert not done.any() and T[2] == 0.9
+    # keys further apart than the hand's corner scale are left to their crossings
+    T = np.array([0.1, 0.2, 0.9, 0.4, 0.5])
+    assert not bend_passes(T, yes, yes, yes, aligned, t, P, s_ext, t_in, t_out, reach, 0.9).any()
+
+
 def test_a_pass_beside_a_dense_corner_is_read_on_its_side_of_the_turn():
     # a loose hand lingers 0.6 s within a few pixels of a reversal over baked keys, and the coarse map runs
     # 0.35 s late there: the key three before the turn is crossed again on the way out, nearer where the map
