@@ -35,6 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from retime.follow_bends import bend_passes
 from retime.follow_raw import crossings, raw_passes, sided_passes, unit
 from retime.interp import interp_columns
 from retime.jit import compiled
@@ -588,7 +589,7 @@ def follow_keys(
             i(key_idx), i(j_lo), i(j_hi), f(t_in), f(t_out), f(motion.screen), f(motion.arc), al,
             al if raw is None else f(raw), f(T_all), f(arc_t), f(sig), f(sig_ext), f(s_key), f(s_ext), f(s_motion),
             f(s_timing), cos_turn, float(level), float(size), float(turn_near_rel), dense_turn, dense_side, corner,
-            float(quantum))
+            float(quantum), float(reach_rel * size))
         kinds, todo = [TURN if t else PASS for t in turn], [int(q) for q in np.nonzero(status)[0]]
     # a dense corner's turn first: the passes beside it are read on its side of the take
     left = set(todo)
@@ -621,8 +622,11 @@ def follow_keys(
                 jn = int(np.argmin(dd))
                 r_dw = 3.0 * level
                 if dd[jn] <= r_dw:
-                    out_lo = np.nonzero(dd[:jn] > r_dw)[0]
-                    out_hi = np.nonzero(dd[jn:] > r_dw)[0]
+                    # (and every sample further into the corner than the key's point, within the hand's scale:
+                    # the pen's overshoot and hook there are its hand's turning, however little it shakes)
+                    away = (dd > r_dw) & (((Xr - P) @ d < 0.0) | (dd > reach_rel * size))
+                    out_lo = np.nonzero(away[:jn])[0]
+                    out_hi = np.nonzero(away[jn:])[0]
                     h0 = min(h0, int(out_lo[-1]) + 1 if out_lo.size else 0)
                     h1 = max(h1, jn + int(out_hi[0]) if out_hi.size else len(dd))
             if h1 - h0 < 5:
@@ -704,11 +708,18 @@ def follow_keys(
                    motion.screen[key_idx], t_in, t_out, level, smooth=aligned)
         sided_passes(T, dist, np.array([c == TURN for c in kinds], dtype=bool), aligned, raw, T_all, j_lo, j_hi,
                      motion.screen[key_idx], t_in, t_out, level)
-    conf = 1.0 / (1.0 + (dist / (0.05 * size)) ** 2)
     # the order along the take decides: a reading that breaks the order of the keys around it by more than
     # ``order_slack`` (another pass of its line, further along the take) is left to the arc-length mapping
     # between its neighbours, instead of carrying every key after it up to it through the running maximum
     drop = out_of_order(T, order_slack)
+    # (a pass crossed beyond the centre of its bend, between dense keys: timed by arc between its neighbours)
+    is_pass = np.array([c == PASS for c in kinds], dtype=bool)
+    bent = bend_passes(T, is_pass, is_pass & (dense_side == 0), ~drop, aligned, T_all, motion.screen[key_idx],
+                       s_ext, t_in, t_out, reach, reach_rel * size)
+    if bent.any():
+        xb = interp_columns(T[bent], T_all, (aligned[:, 0], aligned[:, 1]))
+        dist[bent] = np.sqrt(np.sum((xb - motion.screen[key_idx[bent]]) ** 2, axis=1))
+    conf = 1.0 / (1.0 + (dist / (0.05 * size)) ** 2)
     conf[drop] = 0.0
     T = np.maximum.accumulate(np.where(drop, -np.inf, T))  # (the running maximum passes them by)
     lead = np.isneginf(T)  # (dropped keys before the first kept one: it is never dropped, being in the run)
