@@ -312,7 +312,6 @@ def curvature_features(
         return Features(np.zeros(0, dtype=int), np.zeros(0, dtype=int))
     edges = np.diff(np.concatenate([[0], cand.astype(np.int8), [0]]))
     starts = np.nonzero(edges == 1)[0]
-    ends = np.nonzero(edges == -1)[0]
     idx = _first_argmin_per_run(ang, cand, starts)
     ok = (s[idx] >= theta_d) & (s[idx] <= s[-1] - theta_d) & (idx > 0) & (idx < p.shape[0] - 1)
     idx = idx[ok]

@@ -271,7 +271,6 @@ def _tip_fit(x, y, jm):  # pragma: no cover - compiled
         yc[i] = y[i] - mean
     u = np.empty(n)
     v = np.empty(n)
-    r = np.empty(n)
     rms = np.empty(41)
     NB = n & -4
     m3 = n - NB
