@@ -107,6 +107,13 @@ class PenOnPath:
 
         return device_step(self.timing.screen, self.X)
 
+    @cached_property
+    def reports(self) -> tuple[np.ndarray, np.ndarray]:
+        """:func:`retime.stops.reports` of the take on this screen: times (m,), s, and positions (m, 2), pixels."""
+        from retime.stops import reports
+
+        return reports(self.timing.t, self.X)
+
     @property
     def end_tol(self) -> float:
         """How far from an end of the path the pen still rests on it: 2 % of the size or four shakes, pixels."""
@@ -201,6 +208,10 @@ def movement_stop_at(take: PenOnPath, t_stop: float, marks: list[Timed], arrive:
             (t_old, T_other), s_other = cands[int(far[0])], s_c[far[0]]
     e = movement_stop(take.timing.t, take.X, au, px, py, float(s_stop), float(s_other), motion.size, T_other,
                       take.noise, take.quantum)
+    if e is None and take.quantum > 0:  # (a rounding device's steps: read on the moments its reports changed)
+        tr, Xr = take.reports
+        e = movement_stop(tr, Xr, au, px, py, float(s_stop), float(s_other), motion.size, T_other, take.noise,
+                          take.quantum)
     if e is None and arrive and s_stop >= float(au[-1]):
         e = stop_at_rest(take, au, px, py, float(s_other), T_other)
     return e

@@ -432,6 +432,31 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
     return _came_near(float(np.median(ests)), t_near, arrive)
 
 
+def reports(t: np.ndarray, X: np.ndarray, least_rest: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
+    """A rounding device's take as the moments its reported position changed, and its rests.
+
+    Such a device (a mouse's whole pixels) reports a new position when the pen crosses the boundary half way
+    to it: at each change the pen is at the middle of the two positions, while a report that stands says
+    nothing of where in it the pen is, unless it stands for ``least_rest`` seconds or more (a rest, kept).
+    ``t`` (n,), seconds; ``X`` (n, 2), pixels.  Returns the changes at those middles and the rests' samples, in
+    time order (the arrays themselves where nothing changes).
+    """
+    if X.shape[0] < 3:
+        return t, X
+    same = np.concatenate([[False], np.all(X[1:] == X[:-1], axis=1)])
+    ch = np.nonzero(~same)[0]  # (each report's first sample: the first sample, then every change)
+    if ch.shape[0] < 2:
+        return t, X
+    keep = ~same
+    ends = np.append(ch[1:], X.shape[0])  # (each report's samples are ch[i]..ends[i]-1)
+    for a, b in zip(ch.tolist(), ends.tolist()):
+        if float(t[b - 1] - t[a]) >= least_rest:
+            keep[a:b] = True
+    P = X.astype(np.float64).copy()
+    P[ch[1:]] = 0.5 * (X[ch[1:] - 1] + X[ch[1:]])
+    return t[keep], P[keep]
+
+
 def _came_near(t1: float, t_near: float, arrive: bool) -> float | None:
     """:func:`movement_stop`'s stop ``t1`` (arrival order, seconds), or None before the pen came near the point.
 

@@ -1009,12 +1009,14 @@ def test_a_key_beside_the_paths_tip_that_the_pen_runs_through_is_timed_where_it_
     assert abs(a.T0 - float(true(np.array([a.t0]))[0])) <= 0.002, (a, float(true(np.array([a.t0]))[0]))
 
 
-def test_a_mouse_whose_last_pixel_before_a_hold_is_one_report_arrives_at_that_report_not_in_the_gap():
+def test_a_mouse_whose_last_pixel_before_a_hold_is_one_report_arrives_where_its_reports_slow_to_a_stop():
     # ease-final-hold, mouse, seed 18: the mouse reports its last pixel 130 ms before the pen stops (the last
-    # fraction of a pixel creeps unseen) and nothing more until the take ends 0.95 s later; the movement's fit
-    # shows no rest beyond its stop, and the arrival fell to the distance from the rest, whose power fit ran over
-    # the one report between the shake and the reach and put it 7.9 frames late, in the silent gap.  One or two
-    # steps of a rounding device fit no power: where the pen crossed the shake (its last report) times it.
+    # fraction of a pixel creeps unseen) and nothing more until the take ends 0.95 s later.  The movement's fit
+    # on the held reports found no rest beyond its stop, and the arrival fell to the distance from the rest,
+    # whose power fit ran over the one report between the shake and the reach: 7.9 frames late, in the silent
+    # gap (rest_edge now reads one or two steps where the pen crossed the shake: 3.2 frames early).  Fitted
+    # on the moments the reports changed, the pen half way between two pixels then (stops.reports), the
+    # movement shows its stop: within half a frame.
     err, case = _errors(_by_name("ease-final-hold"), "mouse", 18)
     k = list(case.take.key_kind).index("arrive")
-    assert -3.5 <= err[k] <= 1.0, err[k]
+    assert abs(err[k]) <= 1.0, err[k]

@@ -215,3 +215,17 @@ def test_a_rest_shivers_or_stands_still_and_a_slow_glide_does_neither():
     tf = np.array([0.0, 0.119, 0.182, 0.245, 0.308, 0.334, 0.351])
     xf = np.array([[475.45, 318.66]] * 4 + [[475.45, 310.22], [475.45, 301.79], [475.45, 293.35]])
     assert stands_still(tf, xf) and not stands_still(tf[3:], xf[3:])
+
+
+def test_reports_are_the_changes_at_their_middles_and_the_rests():
+    from retime.stops import reports
+
+    t = np.arange(14) * 0.02
+    X = np.array([[0, 0], [0, 0], [1, 0], [1, 0], [2, 0], [3, 0], [3, 0]] + [[4, 0]] * 7, dtype=float)
+    tr, Xr = reports(t, X)
+    # the first sample, each change at the middle of the two positions, and the last report's 0.12 s rest whole
+    # (the change into it at its middle); reports standing for less than 0.1 s say nothing more
+    np.testing.assert_allclose(tr, t[[0, 2, 4, 5, 7, 8, 9, 10, 11, 12, 13]])
+    np.testing.assert_allclose(Xr[:, 0], [0, 0.5, 1.5, 2.5, 3.5, 4, 4, 4, 4, 4, 4])
+    t5, same = t[:5], np.zeros((5, 2))  # (no change: the take as it is)
+    assert reports(t5, same)[0] is t5
