@@ -538,7 +538,7 @@ def _ends_on_pen(take: PenOnPath, ends: list[Anchor], holds: list[Anchor], inner
         # (from a key at least 2 % of the size away, for a device that reports whole pixels: a baked first key a
         # pixel or two off leaves the start to the reading on the speed, which such a device shows as steps)
         e = movement_stop_at(take, float(t_m[0]), [a for a in inner if a.kind == "key"] + holds + [ends[1]], False,
-                           0.02 * motion.size if take.quantum > 0 else 0.0)
+                             0.02 * motion.size if take.quantum > 0 else 0.0)
         if e is None:
             e = take.edge(0, rest0, j_a, False, i_a, by_speed=True)
         if e is not None and e < (inner_T[0] if inner_T else ends[1].T0) - gap:

@@ -32,12 +32,13 @@ class Timed(Protocol):
     T0: float
     T1: float
 
+
 _old_start = attrgetter("t0")  # an anchor's old start time
 
 
 def edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: float, i: int, j_rest: int,
-          j_move: int, arrive: bool, reach: float, by_speed: bool = False, strict: bool = False,
-          min_rest: float = 0.12) -> float | None:
+         j_move: int, arrive: bool, reach: float, by_speed: bool = False, strict: bool = False,
+         min_rest: float = 0.12) -> float | None:
     """When the pen leaves (``arrive=False``) or reaches motion sample ``i``'s point, resting at ``j_rest``.
 
     ``by_speed``: read on the pen's speed (:func:`retime.onsets.onset_by_speed`), else on its distance
@@ -80,7 +81,6 @@ def edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: fl
         r = refine_onset(timing.t, X, d, e, j_rest, j_move, noise, reach)
         e = e if r is None else r
     return e
-
 
 
 @dataclass
@@ -126,7 +126,7 @@ class PenOnPath:
     def edge(self, i: int, j_rest: int, j_move: int, arrive: bool, i_other: int, **kw: Any) -> float | None:
         """:func:`edge` at motion sample ``i``, the movement's scale the way to ``i_other``."""
         return edge(self.motion, self.timing, self.X, self.noise, i, j_rest, j_move, arrive,
-                     self.reach_to(i, i_other), **kw)
+                    self.reach_to(i, i_other), **kw)
 
     def refine(self, T_old: float, i: int, j_rest: int, j_move: int, arrive: bool, i_other: int) -> float:
         """:meth:`edge`, or ``T_old`` where the pen shows none."""
@@ -140,7 +140,6 @@ class PenOnPath:
         if not cands:
             return None
         return max(cands) if before else min(cands)
-
 
 
 def arrival_at_keys_rate(take: PenOnPath, keys: list[Timed], t_stop: float, span: float = 0.5) -> float | None:
@@ -183,7 +182,7 @@ def arrival_at_keys_rate(take: PenOnPath, keys: list[Timed], t_stop: float, span
 
 
 def movement_stop_at(take: PenOnPath, t_stop: float, marks: list[Timed], arrive: bool,
-                   least_way: float = 0.0) -> float | None:
+                     least_way: float = 0.0) -> float | None:
     """:func:`retime.stops.movement_stop` at old time ``t_stop``: the arrival from the last mark before it, or
     the departure to the first after it (the nearest at least ``least_way`` pixels of arc away, where one is).
 
@@ -218,7 +217,7 @@ def movement_stop_at(take: PenOnPath, t_stop: float, marks: list[Timed], arrive:
 
 
 def stop_at_rest(take: PenOnPath, au: np.ndarray, px: np.ndarray, py: np.ndarray, s_other: float,
-                  T_other: float, rest: float = 0.1) -> float | None:
+                 T_other: float, rest: float = 0.1) -> float | None:
     """The end's movement stop (:func:`retime.stops.movement_stop`) at where the pen comes to rest beside the end.
 
     The normalisation is never exact: a hand that stops a little short of, beside or past the path's end, or runs
