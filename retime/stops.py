@@ -375,6 +375,10 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
     near = np.nonzero(np.sum((P - p0) ** 2, axis=1) <= rest_radius(noise) ** 2)[0]
     if near.size == 0 or tt[-1] - tt[near[0]] < 0.1:
         return None
+    # (nor one that neither shivers nor stands still there: a path traced exactly through its end, or out of a
+    # start where the target already moves, never rests, and a fit that assumes a rest puts the stop late)
+    if not shivers(P[near[0]:]) and not stands_still(tt[near[0]:], P[near[0]:]):
+        return None
     t_near = float(tt[near[0]])
     h = size / 2000.0
     # the power-law coordinate on a grid running a little past both ends where the path goes on (its

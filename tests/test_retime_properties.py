@@ -94,6 +94,13 @@ def test_path_unchanged_and_keys_increasing(seed, style, hierarchy, off_centre, 
 # it; a rest shivers or stands still (retime.stops.shivers, stands_still), a path traced exactly does neither
 @example(seed=1815, style="auto", hierarchy=True, shared=True)
 @example(seed=193841, style="auto", hierarchy=True, shared=True)
+# the same start, read by the fit of the movement out of it (retime.stops.movement_stop), which assumes a rest
+# before it: 32 ms late; a pen that neither shivers nor stands still within its rest radius shows no such rest
+@example(seed=345, style="auto", hierarchy=True, shared=True)
+# a path whose end is a hook (it runs 3.3 px past its end's place and comes back to it), traced exactly: the end
+# was read where the pen first crossed the end's line, as a hand's overshoot is, 200 ms early; the path's own
+# run past its point is no overshoot (retime.pen_rest.edge)
+@example(seed=20046, style="auto", hierarchy=True, shared=False)
 def test_performed_timing_is_recovered(seed, style, hierarchy, shared):
     """A performance that is the projected path itself, played at a chosen timing, gives that timing back."""
     # the performer draws in the same view, framed on the same path
