@@ -60,11 +60,13 @@ def edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: fl
     j_rest, j_move = min(max(int(j_rest), 0), n - 1), min(max(int(j_move), 0), n - 1)  # (np.clip, without its cost)
     if arrive and j_move < j_rest:
         # a pen that runs on past the point before settling back reached it where it first crossed the
-        # line through the point across the path (its rest is then no sign of when it arrived)
+        # line through the point across the path (its rest is then no sign of when it arrived); not where the
+        # path itself runs past its point and comes back to it (a hook into the end), as the pen then does
+        past = max(3.0 * noise, 0.003 * motion.size)
         g = (X[j_move : j_rest + 1] - motion.screen[i]) @ t_dir
         tt = timing.t[j_move : j_rest + 1]
         up = crossings(g, tt, 0.0, True)
-        if up.size and float(g[tt >= up[0]].max()) > max(3.0 * noise, 0.003 * motion.size):
+        if up.size and float(g[tt >= up[0]].max()) > past and not _runs_past(motion, i, t_dir, reach, past):
             return float(up[0])
     if by_speed:  # (the start: a pen may land beside the point and glide onto it before it rests)
         e = onset_by_speed(timing.t, X, d, j_rest, j_move, reach, noise, slide=0.3)
@@ -81,6 +83,17 @@ def edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: fl
         r = refine_onset(timing.t, X, d, e, j_rest, j_move, noise, reach)
         e = e if r is None else r
     return e
+
+
+def _runs_past(motion: MotionPath, i: int, t_dir: np.ndarray, reach: float, past: float) -> bool:
+    """Whether the path, over the ``reach`` pixels of arc before sample ``i``, crosses the line through its point
+    across ``t_dir`` (shape (2,)) and runs on beyond it by more than ``past`` pixels before coming back."""
+    from retime.follow import crossings
+
+    k0 = int(np.searchsorted(motion.arc, float(motion.arc[i]) - reach, side="left"))
+    gp = (motion.screen[k0 : i + 1] - motion.screen[i]) @ t_dir
+    up = crossings(gp, motion.t[k0 : i + 1], 0.0, True)
+    return bool(up.size) and float(gp[motion.t[k0 : i + 1] >= up[0]].max()) > past
 
 
 @dataclass
