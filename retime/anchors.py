@@ -561,6 +561,8 @@ def _in_order(ends: list[Anchor], holds: list[Anchor], pins: list[Anchor], keys:
     # ends first; a hold touching an end replaces that end
     start_hold = next((h for h in holds if h.t0 == ends[0].t0), None)
     end_hold = next((h for h in holds if h.t1 == ends[1].t1), None)
+    at_ends = (start_hold, end_hold)
+    start_hold, end_hold = _make_room(start_hold, end_hold, pins, gap, notes)
     anchors.append(start_hold or ends[0])
     anchors.append(end_hold or ends[1])
     if anchors[0].T1 + gap > anchors[1].T0:
@@ -572,7 +574,7 @@ def _in_order(ends: list[Anchor], holds: list[Anchor], pins: list[Anchor], keys:
                 f"pin {a.t0:.3f} s -> {a.T0:.3f} s crosses another pin or a hold at an end; pins must keep the order"
             )
     for h in holds:
-        if h is start_hold or h is end_hold:
+        if any(h is e for e in at_ends):
             continue
         if not _insert(anchors, h, gap):
             notes.append(f"hold {h.t0:.3f}-{h.t1:.3f} s could not be placed in order; it follows the arc mapping")
@@ -585,3 +587,28 @@ def _in_order(ends: list[Anchor], holds: list[Anchor], pins: list[Anchor], keys:
     if dropped:
         notes.append(f"{dropped} correspondence(s) dropped: they fell inside a hold or out of order")
     return anchors
+
+
+def _make_room(start_hold: Anchor | None, end_hold: Anchor | None, pins: list[Anchor], gap: float,
+               notes: list[str]) -> tuple[Anchor | None, Anchor | None]:
+    """The holds at the ends shortened (to at least ``gap`` seconds) to end before the first pin, begin after the last.
+
+    A pin is the user's (or the correspondence's): a performer who dwelt at an end past the moment a pin puts
+    on the path had not yet left it, so the hold gives way, with a note; a pin within ``gap`` of the take's
+    ends still crosses it.
+    """
+    if not pins:
+        return start_hold, end_hold
+    first = min(a.T0 for a in pins)
+    last = max(a.T1 for a in pins)
+    if start_hold is not None and start_hold.T1 + gap > first:
+        T1 = max(start_hold.T0 + gap, first - gap)
+        notes.append(f"hold {start_hold.t0:.3f}-{start_hold.t1:.3f} s at the start shortened to end at {T1:.3f} s, "
+                     f"before the pin at {first:.3f} s")
+        start_hold = Anchor(start_hold.t0, start_hold.t1, start_hold.T0, T1, "hold", start_hold.note)
+    if end_hold is not None and end_hold.T0 < last + gap:
+        T0 = min(end_hold.T1 - gap, last + gap)
+        notes.append(f"hold {end_hold.t0:.3f}-{end_hold.t1:.3f} s at the end shortened to begin at {T0:.3f} s, "
+                     f"after the pin at {last:.3f} s")
+        end_hold = Anchor(end_hold.t0, end_hold.t1, T0, end_hold.T1, "hold", end_hold.note)
+    return start_hold, end_hold

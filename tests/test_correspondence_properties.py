@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -74,3 +75,13 @@ def test_keys_strictly_increasing_whatever_the_match(seed, style, method, kind, 
     for old, new in zip(scene.target_channels(target, anim), res.channels):
         assert new.curve.n_keys == old.curve.n_keys
         assert np.all(np.diff(new.curve.times) > 0)
+
+
+@pytest.mark.parametrize("seed,style,method,kind", [(353, "mixed", "minmax", "dot"), (1006, "hermite", "auto", "partial")])
+def test_a_pin_inside_a_dwell_at_an_end_shortens_the_hold_instead_of_refusing(seed, style, method, kind):
+    # Hypothesis (--hypothesis-seed 3016 and 3008): a take that dwells at an end (a dot of jitter; a piece of
+    # the path) with the middle of the path pinned inside that dwell.  The hold at the end ran past the pin and
+    # the retiming was refused ("pin ... crosses another pin or a hold at an end"); the pin is the user's, so
+    # the hold now ends a least key gap before it (and a note says so).
+    test_keys_strictly_increasing_whatever_the_match.hypothesis.inner_test(seed=seed, style=style, method=method,
+                                                                           kind=kind, pin=True)
