@@ -35,6 +35,7 @@ def onset_by_speed(
     min_rest: float = 0.1,
     smooth: float = 0.015,
     slide: float = 0.0,
+    path: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> float | None:
     """When the pen leaves (or reaches) a point where it rests: the onset of its motion, extrapolated.
 
@@ -70,6 +71,13 @@ def onset_by_speed(
         onto it rests only after that (tried in steps of half
         ``min_rest``, while the pen has covered under a tenth of
         ``reach`` along ``direction``).
+    path : (ndarray, ndarray), optional
+        The path's points from the point on, shape (m, d), pixels, and
+        their arc positions, shape (m,): a pen that has so far run along
+        it (within two shakes, at least half a pixel) and moved forward on
+        it by more than that is tracing it, not gliding onto the point (a
+        path that sets off and turns back at once, traced exactly), so no
+        later rest is looked for.
 
     Returns
     -------
@@ -90,9 +98,25 @@ def onset_by_speed(
         j = int(js[i])
         if step * (float(X[j] @ direction) - g0) > 0.1 * reach:
             return None
+        if path is not None and _traces(X[js[: i + 1]], path, max(2.0 * noise, 0.5)):
+            return None
         out = _onset_from(t, X, direction, j, j_move, reach, noise, min_rest, smooth)
         if out is not None:
             return out
+
+
+def _traces(P: np.ndarray, path: tuple[np.ndarray, np.ndarray], tol: float) -> bool:
+    """Whether pen samples ``P`` (n, 2) lie within ``tol`` pixels of ``path`` (points (m, 2), arcs (m,)) and
+    move forward along it by more than ``tol``."""
+    from retime.interp import interp_columns
+    from retime.stops import arc_of_points
+
+    pts, arc = path
+    if P.shape[0] < 2 or pts.shape[0] < 2 or P.shape[1] != 2:
+        return False
+    s = arc_of_points(P, pts, arc)
+    on = interp_columns(s, arc, (pts[:, 0], pts[:, 1]))
+    return float(np.max(np.linalg.norm(P - on, axis=1))) <= tol and float(s[-1] - s[0]) > tol
 
 
 def _onset_from(t: np.ndarray, X: np.ndarray, direction: np.ndarray, j_rest: int, j_move: int, reach: float,

@@ -69,7 +69,9 @@ def edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: fl
         if up.size and float(g[tt >= up[0]].max()) > past and not _runs_past(motion, i, t_dir, reach, past):
             return float(up[0])
     if by_speed:  # (the start: a pen may land beside the point and glide onto it before it rests)
-        e = onset_by_speed(timing.t, X, d, j_rest, j_move, reach, noise, slide=0.3)
+        k = int(np.searchsorted(motion.arc, float(motion.arc[i]) + reach, side="right"))  # (the way out)
+        e = onset_by_speed(timing.t, X, d, j_rest, j_move, reach, noise, slide=0.3,
+                           path=(motion.screen[i : max(k, i + 2)], motion.arc[i : max(k, i + 2)]))
         if e is None:
             e = rest_edge(timing.t, X, d, j_rest, j_move, reach, noise)
     else:

@@ -101,6 +101,10 @@ def test_path_unchanged_and_keys_increasing(seed, style, hierarchy, off_centre, 
 # was read where the pen first crossed the end's line, as a hand's overshoot is, 200 ms early; the path's own
 # run past its point is no overshoot (retime.pen_rest.edge)
 @example(seed=20046, style="auto", hierarchy=True, shared=False)
+# a path that sets off at 110 px/s, stops 4.7 px on and turns back at once, traced exactly: the start's reading
+# slid past that "glide" to the stop and timed the start 207 ms late; a pen running along the path from its
+# start traces it, it does not glide onto it (retime.onsets.onset_by_speed)
+@example(seed=1544, style="hermite", hierarchy=True, shared=True)
 def test_performed_timing_is_recovered(seed, style, hierarchy, shared):
     """A performance that is the projected path itself, played at a chosen timing, gives that timing back."""
     # the performer draws in the same view, framed on the same path
