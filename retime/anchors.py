@@ -566,7 +566,7 @@ def _in_order(ends: list[Anchor], holds: list[Anchor], pins: list[Anchor], keys:
     anchors.append(start_hold or ends[0])
     anchors.append(end_hold or ends[1])
     if anchors[0].T1 + gap > anchors[1].T0:
-        raise RetimeError("the performance is too short for the holds at its ends")
+        anchors[0], anchors[1] = _split_holds(anchors[0], anchors[1], gap, notes)
     # pins before holds: a hold whose pause lands on the wrong side of a pin gives way to the pin
     for a in pins:
         if not _insert(anchors, a, gap):
@@ -612,3 +612,30 @@ def _make_room(start_hold: Anchor | None, end_hold: Anchor | None, pins: list[An
                      f"after the pin at {last:.3f} s")
         end_hold = Anchor(end_hold.t0, end_hold.t1, T0, end_hold.T1, "hold", end_hold.note)
     return start_hold, end_hold
+
+
+def _split_holds(first: Anchor, last: Anchor, gap: float, notes: list[str]) -> tuple[Anchor, Anchor]:
+    """The anchors at the take's ends (a hold or an end each) when the holds among them overlap in the take.
+
+    Two dwells read at the ends that run into each other (a take that hardly leaves either end) meet half way
+    through their overlap, a least key gap ``gap`` (seconds) apart, each lasting at least ``gap``; a hold
+    against a plain end stops ``gap`` short of it; with a note.  Raises :class:`RetimeError` where the take
+    between its ends is too short even for that.
+    """
+    hold0, hold1 = first.kind == "hold", last.kind == "hold"
+    T1, T0 = first.T1, last.T0
+    if hold0 and hold1:
+        mid = 0.5 * (first.T1 + last.T0)
+        T1 = max(first.T0 + gap, mid - 0.5 * gap)
+        T0 = min(last.T1 - gap, max(mid + 0.5 * gap, T1 + gap))
+    elif hold0:
+        T1 = last.T0 - gap
+    elif hold1:
+        T0 = first.T1 + gap
+    if not (hold0 or hold1) or T1 < first.T0 + (gap if hold0 else 0.0) or T0 > last.T1 - (gap if hold1 else 0.0) \
+            or T1 + gap > T0 + 1e-12:
+        raise RetimeError("the performance is too short for the holds at its ends")
+    notes.append(f"the holds at the start and the end ran into each other in the performance: the one at the start "
+                 f"now ends at {T1:.3f} s, the one at the end begins at {T0:.3f} s")
+    return (Anchor(first.t0, first.t1, first.T0, T1, first.kind, first.note),
+            Anchor(last.t0, last.t1, T0, last.T1, last.kind, last.note))

@@ -41,6 +41,9 @@ def hausdorff(a, b):
     shared=st.booleans(),
     view=st.sampled_from(["front", "side", "top"]),
 )
+# a stepped animation (a hold at either end) and a scribble whose dwells at the two ends ran into each other:
+# refused, "too short for the holds at its ends"; they now meet half way (retime.anchors._split_holds)
+@example(seed=7401106, style="step", hierarchy=False, off_centre=False, shared=False, view="front")
 def test_path_unchanged_and_keys_increasing(seed, style, hierarchy, off_centre, shared, view):
     rng = np.random.default_rng(seed)
     scene, target = random_scene(rng, style, hierarchy=hierarchy, off_centre=off_centre, shared_times=shared)
@@ -224,3 +227,16 @@ def test_start_option_moves_the_first_key():
     res = retime_animation(scene, scene.animations[0], target, Performance(t, xy),
                            RetimeOptions(start=2.5), view_factory=view_factory(scene))
     assert res.keys[0].new == pytest.approx(2.5)
+
+
+def test_holds_at_the_ends_that_run_into_each_other_meet_half_way():
+    from retime.anchors import Anchor, _split_holds
+    from retime.errors import RetimeError
+
+    notes: list[str] = []
+    a, b = _split_holds(Anchor(0, 1, 0.0, 2.0, "hold"), Anchor(2, 3, 1.5, 3.0, "hold"), 0.1, notes)
+    assert (a.T0, b.T1) == (0.0, 3.0) and abs(a.T1 - 1.7) < 1e-12 and abs(b.T0 - 1.8) < 1e-12 and notes
+    a, b = _split_holds(Anchor(0, 1, 0.0, 2.0, "hold"), Anchor(3, 3, 2.05, 2.05, "end"), 0.1, [])
+    assert abs(a.T1 - 1.95) < 1e-12 and b.T0 == 2.05  # (a plain end stays; the hold stops a gap short of it)
+    with pytest.raises(RetimeError, match="too short for the holds"):
+        _split_holds(Anchor(0, 1, 0.0, 0.2, "hold"), Anchor(2, 3, 0.1, 0.25, "hold"), 0.1, [])
