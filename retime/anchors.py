@@ -12,7 +12,7 @@ calls it is :mod:`retime.retime`.
 from __future__ import annotations
 
 from bisect import bisect_left
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from operator import attrgetter
 
 import numpy as np
@@ -605,12 +605,12 @@ def _make_room(start_hold: Anchor | None, end_hold: Anchor | None, pins: list[An
         T1 = max(start_hold.T0 + gap, first - gap)
         notes.append(f"hold {start_hold.t0:.3f}-{start_hold.t1:.3f} s at the start shortened to end at {T1:.3f} s, "
                      f"before the pin at {first:.3f} s")
-        start_hold = Anchor(start_hold.t0, start_hold.t1, start_hold.T0, T1, "hold", start_hold.note)
+        start_hold = replace(start_hold, T1=T1)
     if end_hold is not None and end_hold.T0 < last + gap:
         T0 = min(end_hold.T1 - gap, last + gap)
         notes.append(f"hold {end_hold.t0:.3f}-{end_hold.t1:.3f} s at the end shortened to begin at {T0:.3f} s, "
                      f"after the pin at {last:.3f} s")
-        end_hold = Anchor(end_hold.t0, end_hold.t1, T0, end_hold.T1, "hold", end_hold.note)
+        end_hold = replace(end_hold, T0=T0)
     return start_hold, end_hold
 
 
@@ -627,7 +627,7 @@ def _split_holds(first: Anchor, last: Anchor, gap: float, notes: list[str]) -> t
     if hold0 and hold1:
         mid = 0.5 * (first.T1 + last.T0)
         T1 = max(first.T0 + gap, mid - 0.5 * gap)
-        T0 = min(last.T1 - gap, max(mid + 0.5 * gap, T1 + gap))
+        T0 = min(last.T1 - gap, T1 + gap)  # (T1 >= mid - gap / 2: they meet half way)
     elif hold0:
         T1 = last.T0 - gap
     elif hold1:
@@ -637,5 +637,4 @@ def _split_holds(first: Anchor, last: Anchor, gap: float, notes: list[str]) -> t
         raise RetimeError("the performance is too short for the holds at its ends")
     notes.append(f"the holds at the start and the end ran into each other in the performance: the one at the start "
                  f"now ends at {T1:.3f} s, the one at the end begins at {T0:.3f} s")
-    return (Anchor(first.t0, first.t1, first.T0, T1, first.kind, first.note),
-            Anchor(last.t0, last.t1, T0, last.T1, last.kind, last.note))
+    return replace(first, T1=T1), replace(last, T0=T0)

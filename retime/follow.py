@@ -703,22 +703,21 @@ def follow_keys(
                 T[q] = tt[int(np.argmin(dd))]
         xi = np.array([np.interp(T[q], tt, X[:, c]) for c in range(X.shape[1])])  # (the window holds T)
         dist[q] = float(np.linalg.norm(xi - P))
+    is_pass = np.array([c == PASS for c in kinds], dtype=bool)  # (every other key is a turn)
+    P_keys = motion.screen[key_idx]
     if raw is not None:
-        raw_passes(T, dist, np.array([c == PASS for c in kinds], dtype=bool), raw, T_all, j_lo, j_hi,
-                   motion.screen[key_idx], t_in, t_out, level, smooth=aligned)
-        sided_passes(T, dist, np.array([c == TURN for c in kinds], dtype=bool), aligned, raw, T_all, j_lo, j_hi,
-                     motion.screen[key_idx], t_in, t_out, level)
+        raw_passes(T, dist, is_pass, raw, T_all, j_lo, j_hi, P_keys, t_in, t_out, level, smooth=aligned)
+        sided_passes(T, dist, ~is_pass, aligned, raw, T_all, j_lo, j_hi, P_keys, t_in, t_out, level)
     # the order along the take decides: a reading that breaks the order of the keys around it by more than
     # ``order_slack`` (another pass of its line, further along the take) is left to the arc-length mapping
     # between its neighbours, instead of carrying every key after it up to it through the running maximum
     drop = out_of_order(T, order_slack)
     # (a pass crossed beyond the centre of its bend, between dense keys: timed by arc between its neighbours)
-    is_pass = np.array([c == PASS for c in kinds], dtype=bool)
-    bent = bend_passes(T, is_pass, is_pass & (dense_side == 0), ~drop, aligned, T_all, motion.screen[key_idx],
-                       s_ext, t_in, t_out, reach, reach_rel * size)
+    bent = bend_passes(T, is_pass, is_pass & (dense_side == 0), ~drop, aligned, T_all, P_keys, s_ext, t_in, t_out,
+                       reach, reach_rel * size)
     if bent.any():
         xb = interp_columns(T[bent], T_all, (aligned[:, 0], aligned[:, 1]))
-        dist[bent] = np.sqrt(np.sum((xb - motion.screen[key_idx[bent]]) ** 2, axis=1))
+        dist[bent] = np.sqrt(np.sum((xb - P_keys[bent]) ** 2, axis=1))
     conf = 1.0 / (1.0 + (dist / (0.05 * size)) ** 2)
     conf[drop] = 0.0
     T = np.maximum.accumulate(np.where(drop, -np.inf, T))  # (the running maximum passes them by)

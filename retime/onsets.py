@@ -21,7 +21,7 @@ import itertools
 import numpy as np
 
 from retime.quantiles import median
-from retime.stops import power_onset, shivers, stands_still, still_until
+from retime.stops import power_onset, shows_rest, still_until
 
 
 def onset_by_speed(
@@ -149,7 +149,7 @@ def _onset_from(t: np.ndarray, X: np.ndarray, direction: np.ndarray, j_rest: int
         return None
     # (and it shivers there, or stands still before it sets off: a pen gliding smoothly from its first sample to
     # the movement's peak, as a path traced exactly from a moving start, never rested)
-    if not shivers(X[js[: jp + 1]]) and not stands_still(t[js[: jp + 1]], X[js[: jp + 1]]):
+    if not shows_rest(t[js[: jp + 1]], X[js[: jp + 1]]):
         return None
     if abs(float(g[rest_n] - g[0])) > max(3.0 * noise, 1.0):
         return None

@@ -19,6 +19,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from retime.follow_raw import crossings
 from retime.interp import interp_columns
 from retime.paths import MotionPath, TimingPath
 from retime.quantiles import median_columns
@@ -45,7 +46,7 @@ def edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: fl
     from the rest (:func:`retime.stops.rest_edge`); either read again on the raw samples
     (:func:`retime.onsets.refine_onset`) except at the path's end.
     """
-    from retime.follow import crossings, key_direction
+    from retime.follow import key_direction
     from retime.onsets import onset_by_speed, refine_onset
     from retime.stops import rest_edge
 
@@ -90,8 +91,6 @@ def edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: fl
 def _runs_past(motion: MotionPath, i: int, t_dir: np.ndarray, reach: float, past: float) -> bool:
     """Whether the path, over the ``reach`` pixels of arc before sample ``i``, crosses the line through its point
     across ``t_dir`` (shape (2,)) and runs on beyond it by more than ``past`` pixels before coming back."""
-    from retime.follow import crossings
-
     k0 = int(np.searchsorted(motion.arc, float(motion.arc[i]) - reach, side="left"))
     gp = (motion.screen[k0 : i + 1] - motion.screen[i]) @ t_dir
     up = crossings(gp, motion.t[k0 : i + 1], 0.0, True)

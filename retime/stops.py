@@ -112,10 +112,14 @@ def stands_still(t: np.ndarray, X: np.ndarray, least: float = 0.03) -> bool:
     eps = max(difference_noise(X, 2), 1e-9 * max(float(np.ptp(X, axis=0).max()), 1.0))
     still = np.linalg.norm(np.diff(X, axis=0), axis=1) <= eps
     edges = np.diff(np.concatenate([[0], still.astype(np.int8), [0]]))
-    for i, j in zip(np.nonzero(edges == 1)[0].tolist(), np.nonzero(edges == -1)[0].tolist()):
-        if j - i >= 2 and abs(float(t[j] - t[i])) >= least:  # (steps i..j-1: samples i..j)
-            return True
-    return False
+    i, j = np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0]  # (runs of still steps i..j-1: samples i..j)
+    return bool(np.any((j - i >= 2) & (np.abs(t[j] - t[i]) >= least)))
+
+
+def shows_rest(t: np.ndarray, X: np.ndarray) -> bool:
+    """Whether the pen's samples ``X`` (n, d) at times ``t`` (n,) show a rest: they :func:`shivers` or
+    :func:`stands_still`.  A pen that does neither (a path traced exactly, moving all along) never rested."""
+    return shivers(X) or stands_still(t, X)
 
 
 def power_onset(x: np.ndarray, y: np.ndarray, powers: tuple[float, ...], step: int) -> tuple[float, float] | None:
@@ -377,7 +381,7 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
         return None
     # (nor one that neither shivers nor stands still there: a path traced exactly through its end, or out of a
     # start where the target already moves, never rests, and a fit that assumes a rest puts the stop late)
-    if not shivers(P[near[0]:]) and not stands_still(tt[near[0]:], P[near[0]:]):
+    if not shows_rest(tt[near[0]:], P[near[0]:]):
         return None
     t_near = float(tt[near[0]])
     h = size / 2000.0
@@ -451,11 +455,8 @@ def reports(t: np.ndarray, X: np.ndarray, least_rest: float = 0.1) -> tuple[np.n
     ch = np.nonzero(~same)[0]  # (each report's first sample: the first sample, then every change)
     if ch.shape[0] < 2:
         return t, X
-    keep = ~same
     ends = np.append(ch[1:], X.shape[0])  # (each report's samples are ch[i]..ends[i]-1)
-    for a, b in zip(ch.tolist(), ends.tolist()):
-        if float(t[b - 1] - t[a]) >= least_rest:
-            keep[a:b] = True
+    keep = ~same | np.repeat(t[ends - 1] - t[ch] >= least_rest, ends - ch)  # (every sample of a rest)
     P = X.astype(np.float64).copy()
     P[ch[1:]] = 0.5 * (X[ch[1:] - 1] + X[ch[1:]])
     return t[keep], P[keep]
