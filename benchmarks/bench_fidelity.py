@@ -21,8 +21,9 @@ sample jitter (``careful-jitterfree``).  The ``mouse`` preset is a careful
 hand on a mouse: whole pixels, reported (at 125 Hz) only when they change,
 so a still pen leaves no samples at all.  ``--steady`` adds the careful and
 sloppy hands without tremor (``careful-steady``, ``sloppy-steady``), as a
-tablet driver's smoothing gives them: their shake reads a tenth of a pixel,
-which the readings of rests and turns scale with.
+tablet driver's smoothing gives them: their shake can read a tenth of a
+pixel (two-keys' ends; their wobble still reads 0.8 px over baked corners),
+and the readings of rests and turns scale with it.
 
 Error of key ``i`` (a free knot of the warp), in frames @24 fps::
 
