@@ -98,14 +98,14 @@ def onset_by_speed(
         j = int(js[i])
         if step * (float(X[j] @ direction) - g0) > 0.1 * reach:
             return None
-        if path is not None and _traces(X[js[: i + 1]], path, max(2.0 * noise, 0.5)):
+        if path is not None and traces(X[js[: i + 1]], path, max(2.0 * noise, 0.5)):
             return None
         out = _onset_from(t, X, direction, j, j_move, reach, noise, min_rest, smooth)
         if out is not None:
             return out
 
 
-def _traces(P: np.ndarray, path: tuple[np.ndarray, np.ndarray], tol: float) -> bool:
+def traces(P: np.ndarray, path: tuple[np.ndarray, np.ndarray], tol: float) -> bool:
     """Whether pen samples ``P`` (n, 2) lie within ``tol`` pixels of ``path`` (points (m, 2), arcs (m,)) and
     move forward along it by more than ``tol``."""
     from retime.interp import interp_columns

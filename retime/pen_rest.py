@@ -44,7 +44,9 @@ def edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: fl
 
     ``by_speed``: read on the pen's speed (:func:`retime.onsets.onset_by_speed`), else on its distance
     from the rest (:func:`retime.stops.rest_edge`); either read again on the raw samples
-    (:func:`retime.onsets.refine_onset`) except at the path's end.
+    (:func:`retime.onsets.refine_onset`) except at the path's end.  ``strict`` (the path's end): a pen that over
+    ``min_rest`` seconds up to ``j_rest`` runs on along the path into the point is tracing it, not resting (a
+    path that creeps into its end, traced exactly, curls enough to shiver), and None is returned.
     """
     from retime.follow import key_direction
     from retime.onsets import onset_by_speed, refine_onset
@@ -76,6 +78,8 @@ def edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: fl
         if e is None:
             e = rest_edge(timing.t, X, d, j_rest, j_move, reach, noise)
     else:
+        if strict and arrive and _traces_in(motion, timing, X, noise, i, j_rest, reach, min_rest):
+            return None
         e = rest_edge(timing.t, X, d, j_rest, j_move, reach, noise, min_rest, strict)
         # a hand that creeps while it rests shows no still stretch; its speed still shows the onset
         if e is None and not strict:  # (strict: an end, where a slow target traced exactly looks like a creeping pen)
@@ -86,6 +90,19 @@ def edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: fl
         r = refine_onset(timing.t, X, d, e, j_rest, j_move, noise, reach)
         e = e if r is None else r
     return e
+
+
+def _traces_in(motion: MotionPath, timing: TimingPath, X: np.ndarray, noise: float, i: int, j_rest: int,
+               reach: float, min_rest: float) -> bool:
+    """Whether the pen, over the ``min_rest`` seconds up to ``j_rest``, runs on along the path into sample ``i``'s
+    point (:func:`retime.onsets.traces`, over the ``reach`` pixels of arc before it): tracing, not resting."""
+    from retime.onsets import traces
+
+    k = int(np.searchsorted(motion.arc, float(motion.arc[i]) - reach, side="left"))
+    j0 = int(np.searchsorted(timing.t, float(timing.t[j_rest]) - min_rest, side="left"))
+    if i - k < 1 or j_rest - j0 < 2:
+        return False
+    return traces(X[j0 : j_rest + 1], (motion.screen[k : i + 1], motion.arc[k : i + 1]), max(2.0 * noise, 0.5))
 
 
 def _runs_past(motion: MotionPath, i: int, t_dir: np.ndarray, reach: float, past: float) -> bool:

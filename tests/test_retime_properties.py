@@ -108,6 +108,11 @@ def test_path_unchanged_and_keys_increasing(seed, style, hierarchy, off_centre, 
 # slid past that "glide" to the stop and timed the start 207 ms late; a pen running along the path from its
 # start traces it, it does not glide onto it (retime.onsets.onset_by_speed)
 @example(seed=1544, style="hermite", hierarchy=True, shared=True)
+# a path that eases almost to a stop 0.85 px before its end and creeps the rest of the way (10 px/s for 0.1 s),
+# traced exactly: the creep's velocity turns three times as the path curls, so the end's reading took it for a
+# shivering rest and put the end 85 ms early; a pen running on along the path into its end is tracing it, not
+# resting (retime.pen_rest.edge)
+@example(seed=274962, style="auto", hierarchy=True, shared=False)
 def test_performed_timing_is_recovered(seed, style, hierarchy, shared):
     """A performance that is the projected path itself, played at a chosen timing, gives that timing back."""
     # the performer draws in the same view, framed on the same path
