@@ -50,7 +50,7 @@ def edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: fl
     """
     from retime.follow import key_direction
     from retime.onsets import onset_by_speed, refine_onset
-    from retime.stops import rest_edge
+    from retime.stops import rest_edge, rest_radius
 
     if X is None:
         return None
@@ -65,12 +65,18 @@ def edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: fl
         # a pen that runs on past the point before settling back reached it where it first crossed the
         # line through the point across the path (its rest is then no sign of when it arrived); not where the
         # path itself runs past its point and comes back to it (a hook into the end), as the pen then does
+        # (past by 0.3 % of the size, or by a rest radius more than where it rests: a hand's wobble may hold it a
+        # few pixels beyond the point, where it has not run past and come back)
         past = max(3.0 * noise, 0.003 * motion.size)
+        back = max(3.0 * noise, min(0.003 * motion.size, rest_radius(noise)))
         g = (X[j_move : j_rest + 1] - motion.screen[i]) @ t_dir
         tt = timing.t[j_move : j_rest + 1]
         up = crossings(g, tt, 0.0, True)
-        if up.size and float(g[tt >= up[0]].max()) > past and not _runs_past(motion, i, t_dir, reach, past):
-            return float(up[0])
+        if up.size:
+            beyond = float(g[tt >= up[0]].max())
+            if ((beyond > past or beyond - max(float(g[-1]), 0.0) > back)
+                    and not _runs_past(motion, i, t_dir, reach, min(past, back))):
+                return float(up[0])
     if by_speed:  # (the start: a pen may land beside the point and glide onto it before it rests)
         k = int(np.searchsorted(motion.arc, float(motion.arc[i]) + reach, side="right"))  # (the way out)
         e = onset_by_speed(timing.t, X, d, j_rest, j_move, reach, noise, slide=0.3,

@@ -1020,3 +1020,23 @@ def test_a_mouse_whose_last_pixel_before_a_hold_is_one_report_arrives_where_its_
     err, case = _errors(_by_name("ease-final-hold"), "mouse", 18)
     k = list(case.take.key_kind).index("arrive")
     assert abs(err[k]) <= 1.0, err[k]
+
+
+@pytest.mark.parametrize("name,seed", [("bounce.gltf", 6), ("letter-m", 16)])
+def test_a_steady_hand_that_runs_3_px_past_the_end_and_settles_back_arrived_where_it_crossed(name, seed):
+    # a hand without tremor (sloppy-steady) overshoots the path's end by 2.9-3 px and settles back onto it 0.25 s
+    # later: under 0.3 % of the path's size past it, so not read as a run past, and the distance reading timed the
+    # arrival where the pen came to rest after settling back (was: +5.87 and +5.82 frames); a pen that comes back
+    # from beyond the point by more than a rest radius ran past it, wherever its wobble holds it at rest
+    err, case = _errors(_by_name(name), "sloppy-steady", seed)
+    assert case.take.key_kind[-1] == "end"
+    assert abs(err[-1]) <= 1.25, err[-1]
+
+
+def test_a_steady_hand_resting_beside_a_hold_beyond_its_point_has_not_run_past_it():
+    # mid-hold seed 16 (sloppy-steady): the hand's wobble holds it at rest 1.5-2 px beyond the hold's point along the
+    # path; it came straight in and never came back, so the arrival is not the crossing of the point's line (a first
+    # version of the rule above, on how far beyond the point the pen got alone, read it there: -1.96 frames)
+    err, case = _errors(_by_name("mid-hold"), "sloppy-steady", 16)
+    assert case.take.key_kind[2] == "arrive"
+    assert abs(err[2]) <= 0.25, err[2]
