@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from retime.interp import interp_columns
 from retime.shake import difference_noise
 from retime.jit import compiled
 from retime.quantiles import median, median_columns, percentile
@@ -116,10 +117,31 @@ def stands_still(t: np.ndarray, X: np.ndarray, least: float = 0.03) -> bool:
     return bool(np.any((j - i >= 2) & (np.abs(t[j] - t[i]) >= least)))
 
 
-def shows_rest(t: np.ndarray, X: np.ndarray) -> bool:
+def shows_rest(t: np.ndarray, X: np.ndarray, path: tuple[np.ndarray, np.ndarray] | None = None) -> bool:
     """Whether the pen's samples ``X`` (n, d) at times ``t`` (n,) show a rest: they :func:`shivers` or
-    :func:`stands_still`.  A pen that does neither (a path traced exactly, moving all along) never rested."""
-    return shivers(X) or stands_still(t, X)
+    :func:`stands_still`.  A pen that does neither (a path traced exactly, moving all along) never rested.
+
+    ``path`` (its points (m, 2), pixels, and their arcs (m,)): a pen on it exactly (:func:`on_path`) does not
+    shiver, whatever its velocity does; its turns are the path's own (a hook out of a start, traced exactly).
+    """
+    if stands_still(t, X):
+        return True
+    return shivers(X) and not (path is not None and on_path(X, path))
+
+
+def on_path(P: np.ndarray, path: tuple[np.ndarray, np.ndarray], tol: float = 1e-3) -> bool:
+    """Whether pen samples ``P`` (n, 2) lie on the polyline ``path`` (points (m, 2), arcs (m,)) to ``tol`` pixels.
+
+    A thousandth of a pixel: no hand, and no device that senses one, stays that close to a path; a take that is
+    the path itself, played at some timing (an animation's projection, a replay of one), does (its samples lie
+    on the curve the polyline's chords cut, 1e-4 px from them where it bends).
+    """
+    pts, arc = path
+    if P.shape[0] < 1 or pts.shape[0] < 2 or P.shape[1] != 2:
+        return False
+    s = arc_of_points(P, pts, arc)
+    on = interp_columns(s, arc, (pts[:, 0], pts[:, 1]))
+    return float(np.max(np.sum((P - on) ** 2, axis=1))) <= tol * tol
 
 
 def power_onset(x: np.ndarray, y: np.ndarray, powers: tuple[float, ...], step: int) -> tuple[float, float] | None:

@@ -217,6 +217,26 @@ def test_a_rest_shivers_or_stands_still_and_a_slow_glide_does_neither():
     assert stands_still(tf, xf) and not stands_still(tf[3:], xf[3:])
 
 
+def test_a_pen_on_the_path_exactly_turns_where_the_path_does_and_does_not_shiver():
+    from retime.stops import on_path, shivers, shows_rest
+
+    # a path that hooks out of its start (0.1 px out and back) and then bends: its velocity turns three times
+    t = np.arange(0.0, 0.3, 0.001)
+    u = 0.1 * np.sin(np.pi * t / 0.03) * (t < 0.03) + 40.0 * np.clip(t - 0.03, 0.0, None) ** 2 * 10.0
+    curve = np.column_stack([u, 0.5 * u ** 1.5 - 0.4 * u ** 2 / 10.0])
+    fine = np.linspace(0.0, 1.0, 4001) ** 2 * float(u.max()) * 1.05  # the path, finely sampled (not at the take's times)
+    pts = np.column_stack([fine, 0.5 * fine ** 1.5 - 0.4 * fine ** 2 / 10.0])
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+    X = curve
+    assert shivers(X)
+    assert on_path(X, (pts, arc))
+    assert shows_rest(t, X) and not shows_rest(t, X, (pts, arc))
+    # a hand at rest on the path's start shivers across it, a hundredth of a pixel or more: it rests
+    rng = np.random.default_rng(5)
+    shaky = pts[0] + rng.normal(0.0, 0.05, (t.shape[0], 2))
+    assert not on_path(shaky, (pts, arc)) and shows_rest(t, shaky, (pts, arc))
+
+
 def test_reports_are_the_changes_at_their_middles_and_the_rests():
     from retime.stops import reports
 

@@ -113,6 +113,10 @@ def test_path_unchanged_and_keys_increasing(seed, style, hierarchy, off_centre, 
 # shivering rest and put the end 85 ms early; a pen running on along the path into its end is tracing it, not
 # resting (retime.pen_rest.edge)
 @example(seed=274962, style="auto", hierarchy=True, shared=False)
+# a path that sets off at 14 px/s, stops 0.11 px on and turns back, then bends away, traced exactly: its velocity
+# turned three times before the first movement's peak, which stops.shivers took for a resting hand, and the start
+# was read 124 ms late; a pen on the path exactly turns where the path does (retime.stops.shows_rest)
+@example(seed=17537, style="hermite", hierarchy=False, shared=False)
 def test_performed_timing_is_recovered(seed, style, hierarchy, shared):
     """A performance that is the projected path itself, played at a chosen timing, gives that timing back."""
     # the performer draws in the same view, framed on the same path
