@@ -366,7 +366,8 @@ def build_anchors(
     j_first, j_last = corr.pairs[0].timing, corr.pairs[-1].timing
     holds = _hold_anchors(take, opts, ends, j_first, j_last, gap, notes, keys or [])
     if follows_keys(corr.method) and X is not None:
-        _ends_on_pen(take, ends, holds, (keys or []) + feats, j_first, j_last, gap,
+        # (the pins among the inner anchors: an end read on the pen stays outside them, as the user put them)
+        _ends_on_pen(take, ends, holds, (keys or []) + feats + pins, j_first, j_last, gap,
                      (corr.pairs[0].pinned, corr.pairs[-1].pinned))
     return _in_order(ends, holds, pins, keys or [], feats, gap, notes)
 
@@ -508,7 +509,7 @@ def _ends_on_pen(take: PenOnPath, ends: list[Anchor], holds: list[Anchor], inner
     A reaction lag and the rest after the stroke are not part of the
     timing; an end that a hold already holds, or that the user pinned
     (``pinned``: the start's, the end's), stays.  ``inner`` are the
-    anchors between the ends (keys and correspondences).
+    anchors between the ends (keys, correspondences and pins).
     """
     motion, timing, X = take.motion, take.timing, take.X
     t_m, T_p = motion.t, timing.t

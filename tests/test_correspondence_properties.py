@@ -85,3 +85,12 @@ def test_a_pin_inside_a_dwell_at_an_end_shortens_the_hold_instead_of_refusing(se
     # the hold now ends a least key gap before it (and a note says so).
     test_keys_strictly_increasing_whatever_the_match.hypothesis.inner_test(seed=seed, style=style, method=method,
                                                                            kind=kind, pin=True)
+
+
+def test_an_end_read_on_the_pen_stays_after_the_last_pin():
+    # Hypothesis (--hypothesis-seed 5118): a stroke drawn the wrong way round, the middle of the path pinned 0.38 s
+    # into it; the end's reading on the pen (where it came to rest at the end) put the end at 0.36 s, before the
+    # pin, and the retiming was refused ("pin ... crosses another pin or a hold at an end"); the end now stays
+    # outside the pins, as it stays outside the keys and correspondences
+    test_keys_strictly_increasing_whatever_the_match.hypothesis.inner_test(seed=152719, style="linear", method="auto",
+                                                                           kind="backwards", pin=True)
