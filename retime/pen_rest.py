@@ -22,7 +22,7 @@ import numpy as np
 from retime.follow_raw import crossings
 from retime.interp import interp_columns
 from retime.paths import MotionPath, TimingPath
-from retime.quantiles import median_columns
+from retime.quantiles import median, median_columns
 
 
 class Timed(Protocol):
@@ -62,20 +62,24 @@ def edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: fl
     n = len(timing.t)
     j_rest, j_move = min(max(int(j_rest), 0), n - 1), min(max(int(j_move), 0), n - 1)  # (np.clip, without its cost)
     if arrive and j_move < j_rest:
-        # a pen that runs on past the point before settling back reached it where it first crossed the
-        # line through the point across the path (its rest is then no sign of when it arrived); not where the
-        # path itself runs past its point and comes back to it (a hook into the end), as the pen then does
-        # (past by 0.3 % of the size, or by a rest radius more than where it rests: a hand's wobble may hold it a
-        # few pixels beyond the point, where it has not run past and come back)
+        # a pen that runs on past the point before settling back reached it where it first crossed the line
+        # through the point across the path (its rest is then no sign of when it arrived), if it got 0.3 % of the
+        # size past it; and one that runs on past where it comes to rest, by a rest radius, and settles back
+        # reached its rest where it first crossed the rest's line (a hand's wobble, or the take's normalisation
+        # onto the path, may hold its rest a few pixels before or beyond the point); not where the path itself
+        # runs past its point and comes back to it (a hook into the end), as the pen then does
         past = max(3.0 * noise, 0.003 * motion.size)
-        back = max(3.0 * noise, min(0.003 * motion.size, rest_radius(noise)))
+        back = max(3.0 * noise, min(past, rest_radius(noise)))
         g = (X[j_move : j_rest + 1] - motion.screen[i]) @ t_dir
         tt = timing.t[j_move : j_rest + 1]
-        up = crossings(g, tt, 0.0, True)
-        if up.size:
-            beyond = float(g[tt >= up[0]].max())
-            if ((beyond > past or beyond - max(float(g[-1]), 0.0) > back)
-                    and not _runs_past(motion, i, t_dir, reach, min(past, back))):
+        levels = [(0.0, past)]
+        rest = g[-min(5, g.shape[0]):]  # (the rest: its last samples, still within a shake)
+        if float(np.ptp(rest)) <= max(2.0 * noise, 0.5) and int(np.argmax(g)) < g.shape[0] - rest.shape[0]:
+            levels.append((median(rest), back))
+        for level, by in levels:
+            up = crossings(g, tt, level, True)
+            if (up.size and float(g[tt >= up[0]].max()) - level > by
+                    and not _runs_past(motion, i, t_dir, reach, back)):
                 return float(up[0])
     if by_speed:  # (the start: a pen may land beside the point and glide onto it before it rests)
         k = int(np.searchsorted(motion.arc, float(motion.arc[i]) + reach, side="right"))  # (the way out)

@@ -1022,12 +1022,14 @@ def test_a_mouse_whose_last_pixel_before_a_hold_is_one_report_arrives_where_its_
     assert abs(err[k]) <= 1.0, err[k]
 
 
-@pytest.mark.parametrize("name,seed", [("bounce.gltf", 6), ("letter-m", 16)])
+@pytest.mark.parametrize("name,seed", [("bounce.gltf", 6), ("letter-m", 16), ("mid-hold", 25)])
 def test_a_steady_hand_that_runs_3_px_past_the_end_and_settles_back_arrived_where_it_crossed(name, seed):
     # a hand without tremor (sloppy-steady) overshoots the path's end by 2.9-3 px and settles back onto it 0.25 s
     # later: under 0.3 % of the path's size past it, so not read as a run past, and the distance reading timed the
-    # arrival where the pen came to rest after settling back (was: +5.87 and +5.82 frames); a pen that comes back
-    # from beyond the point by more than a rest radius ran past it, wherever its wobble holds it at rest
+    # arrival where the pen came to rest after settling back (was: +5.87, +5.82 and +5.88 frames); a pen that comes
+    # back from beyond where it rests by more than a rest radius ran past it, and reached its rest where it first
+    # crossed the rest's line (mid-hold seed 25: the take's normalisation onto the path puts that rest 6.3 px short
+    # of the path's end, so the pen never crosses the end's own line)
     err, case = _errors(_by_name(name), "sloppy-steady", seed)
     assert case.take.key_kind[-1] == "end"
     assert abs(err[-1]) <= 1.25, err[-1]
