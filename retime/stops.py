@@ -129,19 +129,25 @@ def shows_rest(t: np.ndarray, X: np.ndarray, path: tuple[np.ndarray, np.ndarray]
     return shivers(X) and not (path is not None and on_path(X, path))
 
 
-def on_path(P: np.ndarray, path: tuple[np.ndarray, np.ndarray], tol: float = 1e-3) -> bool:
+def on_path(P: np.ndarray, path: tuple[np.ndarray, np.ndarray], tol: float = 0.02) -> bool:
     """Whether pen samples ``P`` (n, 2) lie on the polyline ``path`` (points (m, 2), arcs (m,)) to ``tol`` pixels.
 
-    A thousandth of a pixel: no hand, and no device that senses one, stays that close to a path; a take that is
-    the path itself, played at some timing (an animation's projection, a replay of one), does (its samples lie
-    on the curve the polyline's chords cut, 1e-4 px from them where it bends).
+    A fiftieth of a pixel: a take that is the path itself, played at some timing (an animation's projection, a
+    replay of one), lies that close to a finely sampled path (1e-4 px from its chords where it bends, 0.007 px
+    about a hook finer than a step); no hand, and no device that senses one, stays that close (a tablet's shake
+    and a smoothed hand's wobble are tenths of a pixel, a mouse's step a whole one; a careful hand's tremor
+    strays 0.2 px from it within 0.2 s).  Samples beyond the polyline's far end (a piece of the path, which the
+    pen runs on past) are not judged; three or more must be on it.
     """
     pts, arc = path
-    if P.shape[0] < 1 or pts.shape[0] < 2 or P.shape[1] != 2:
+    if P.shape[0] < 3 or pts.shape[0] < 2 or P.shape[1] != 2:
         return False
     s = arc_of_points(P, pts, arc)
-    on = interp_columns(s, arc, (pts[:, 0], pts[:, 1]))
-    return float(np.max(np.sum((P - on) ** 2, axis=1))) <= tol * tol
+    inside = s < arc[-1]
+    if np.count_nonzero(inside) < 3:
+        return False
+    on = interp_columns(s[inside], arc, (pts[:, 0], pts[:, 1]))
+    return float(np.max(np.sum((P[inside] - on) ** 2, axis=1))) <= tol * tol
 
 
 def power_onset(x: np.ndarray, y: np.ndarray, powers: tuple[float, ...], step: int) -> tuple[float, float] | None:

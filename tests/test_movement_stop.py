@@ -231,6 +231,9 @@ def test_a_pen_on_the_path_exactly_turns_where_the_path_does_and_does_not_shiver
     assert shivers(X)
     assert on_path(X, (pts, arc))
     assert shows_rest(t, X) and not shows_rest(t, X, (pts, arc))
+    # a piece of the path that the pen runs on past: the samples beyond its far end are not judged
+    half = int(np.searchsorted(arc, 0.5 * arc[-1]))
+    assert on_path(X, (pts[:half], arc[:half])) and not shows_rest(t, X, (pts[:half], arc[:half]))
     # a hand at rest on the path's start shivers across it, a hundredth of a pixel or more: it rests
     rng = np.random.default_rng(5)
     shaky = pts[0] + rng.normal(0.0, 0.05, (t.shape[0], 2))

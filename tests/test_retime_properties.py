@@ -117,6 +117,9 @@ def test_path_unchanged_and_keys_increasing(seed, style, hierarchy, off_centre, 
 # turned three times before the first movement's peak, which stops.shivers took for a resting hand, and the start
 # was read 124 ms late; a pen on the path exactly turns where the path does (retime.stops.shows_rest)
 @example(seed=17537, style="hermite", hierarchy=False, shared=False)
+# the same with a hook of 0.013 px, finer than the path's 0.03 px steps: the pen strays 0.007 px from their chords
+# there, which a test of a thousandth of a pixel took for a hand (start 300 ms late; stops.on_path)
+@example(seed=196909, style="auto", hierarchy=True, shared=True)
 def test_performed_timing_is_recovered(seed, style, hierarchy, shared):
     """A performance that is the projected path itself, played at a chosen timing, gives that timing back."""
     # the performer draws in the same view, framed on the same path
