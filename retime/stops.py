@@ -258,7 +258,7 @@ def rest_edge(
     # of an approach that kept its speed to the last pixel, ran into the rest and was held where the search began)
     still = still_until(t, X, js, rest_n, lo, reach, step_in=strict)
     if still is not None:
-        return still
+        return _before_settling(t[js], g, still) if step < 0 else still
     above = np.nonzero(g > hi)[0]
     if above.size == 0:
         # a way into (out of) the point shorter than the reach, as where a path curls into its end: up to
@@ -288,6 +288,25 @@ def rest_edge(
     # never before the rest's own samples nor past the first clear sample of motion
     lim_a, lim_b = float(t[js[0]]), float(t[js[sel[0]]])
     return float(np.clip(t0, min(lim_a, lim_b), max(lim_a, lim_b)))
+
+
+def _before_settling(tt: np.ndarray, g: np.ndarray, still: float) -> float:
+    """Where a pen seen still without noise from ``still`` (seconds) on first reached its rest, searched back in time.
+
+    ``tt`` (n,), seconds, and ``g`` (n,), pixels along the way in from the rest (positive towards where the pen
+    came from), in search order from the rest.  A pen that stood still only after settling back from beyond the
+    point (``g`` below zero where it last moved) arrived where it first crossed the rest's line on the way in, not
+    where it came to rest after the overshoot: that crossing, or ``still`` where the pen came straight in.
+    """
+    k = int(np.searchsorted(-tt, -still, side="right"))  # (the first sample before the still stretch)
+    if k >= g.shape[0] or not g[k] < 0.0:
+        return still
+    ins = np.nonzero(g[k:] > 0.0)[0]
+    if ins.size == 0:
+        return still
+    b = k + int(ins[0])
+    f = g[b - 1] / (g[b - 1] - g[b])
+    return float(tt[b - 1] + f * (tt[b] - tt[b - 1]))
 
 
 def power_law_coordinate(points: np.ndarray, step: float, size: float,

@@ -1042,3 +1042,14 @@ def test_a_steady_hand_resting_beside_a_hold_beyond_its_point_has_not_run_past_i
     err, case = _errors(_by_name("mid-hold"), "sloppy-steady", 16)
     assert case.take.key_kind[2] == "arrive"
     assert abs(err[2]) <= 0.25, err[2]
+
+
+@pytest.mark.parametrize("preset,limit", [("careful-steady", 1.0), ("mouse", 1.5)])
+def test_a_pen_seen_still_only_after_settling_back_from_its_overshoot_arrived_before(preset, limit):
+    # bounce-400keys seed 20: the hand runs 0.5 px past the path's end (well inside a rest radius) and settles
+    # back over 0.18 s; seen without noise (a hand without tremor; a mouse's silence), the distance reading timed
+    # the arrival where the pen stood still, after the settling (was: +3.66 and +3.45 frames); it came from beyond
+    # the point there, so it arrived where it first crossed the rest's line on the way in
+    err, case = _errors(_by_name("bounce-400keys"), preset, 20)
+    assert case.take.key_kind[-1] == "end"
+    assert abs(err[-1]) <= limit, err[-1]
