@@ -50,7 +50,7 @@ def edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: fl
     """
     from retime.follow import key_direction
     from retime.onsets import onset_by_speed, refine_onset
-    from retime.stops import rest_edge, rest_radius
+    from retime.stops import rest_edge, rest_radius, still_from
 
     if X is None:
         return None
@@ -87,6 +87,19 @@ def edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: fl
                            path=(motion.screen[i : max(k, i + 2)], motion.arc[i : max(k, i + 2)]))
         if e is None:
             e = rest_edge(timing.t, X, d, j_rest, j_move, reach, noise)
+        if e is None and j_move > j_rest:
+            # a pen seen still (without noise) for less than a rest's 0.12 s, from the first sample or after gliding
+            # onto the point (as before a start at speed after a short reaction lag): read from where it stands
+            # still, if that is within the glide's 0.3 s (as onset_by_speed's slide) and the glide is seen over five
+            # samples or more (a pen that jumps off in a report or two, as a mouse does, and then stands still
+            # has left, not landed: real mouse strokes 8-60 px off, a reading 0.5-8.7 frames late)
+            # (still exactly, its positions repeated: a noisy take's few samples that happen to agree within their
+            # noise are no rest, and read as one put keys of the accuracy suite's noisy takes off)
+            js = np.arange(j_rest, j_move + 1)
+            k_still = still_from(timing.t[js], X[js], exact=True)
+            if (k_still is not None and (k_still == 0 or k_still >= 5)
+                    and timing.t[js[k_still]] - timing.t[j_rest] <= 0.3):
+                e = rest_edge(timing.t, X, d, int(js[k_still]), j_move, reach, noise, min_rest=0.03)
     else:
         if strict and arrive and _traces_in(motion, timing, X, noise, i, j_rest, reach, min_rest):
             return None

@@ -108,13 +108,23 @@ def stands_still(t: np.ndarray, X: np.ndarray, least: float = 0.03) -> bool:
     driver that smooths, an event-driven device's silence filled in as a held position) stands so; a path
     traced exactly, however slowly, never does.
     """
+    return still_from(t, X, least) is not None
+
+
+def still_from(t: np.ndarray, X: np.ndarray, least: float = 0.03, exact: bool = False) -> int | None:
+    """The first sample of the first run of samples that :func:`stands_still` for ``least`` seconds, or None.
+
+    ``exact``: the run's positions repeat (to 1e-9 of the samples' spread), not only agree within their noise.
+    """
     if X.shape[0] < 3:
-        return False
-    eps = max(difference_noise(X, 2), 1e-9 * max(float(np.ptp(X, axis=0).max()), 1.0))
+        return None
+    tiny = 1e-9 * max(float(np.ptp(X, axis=0).max()), 1.0)
+    eps = tiny if exact else max(difference_noise(X, 2), tiny)
     still = np.linalg.norm(np.diff(X, axis=0), axis=1) <= eps
     edges = np.diff(np.concatenate([[0], still.astype(np.int8), [0]]))
     i, j = np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0]  # (runs of still steps i..j-1: samples i..j)
-    return bool(np.any((j - i >= 2) & (np.abs(t[j] - t[i]) >= least)))
+    ok = np.nonzero((j - i >= 2) & (np.abs(t[j] - t[i]) >= least))[0]
+    return int(i[ok[0]]) if ok.size else None
 
 
 def shows_rest(t: np.ndarray, X: np.ndarray, path: tuple[np.ndarray, np.ndarray] | None = None) -> bool:

@@ -1053,3 +1053,32 @@ def test_a_pen_seen_still_only_after_settling_back_from_its_overshoot_arrived_be
     err, case = _errors(_by_name("bounce-400keys"), preset, 20)
     assert case.take.key_kind[-1] == "end"
     assert abs(err[-1]) <= limit, err[-1]
+
+
+@pytest.mark.parametrize("preset,seed", [("careful-steady", 25), ("sloppy-steady", 24)])
+def test_a_pen_still_for_a_short_reaction_lag_leaves_where_it_first_moves(preset, seed):
+    # baked-1000keys: the hand lands beside the start, glides onto it and stands still for 50 ms (a reaction lag of
+    # 0.10 s; 0.3 s after a 3 px glide, sloppy-steady), then sets off at the baked curve's full speed: a rest too
+    # short for the 0.12 s of the distance reading, whose onset the speed's smoothing smears into it, and the start
+    # stayed at the take's first sample (was: -2.48 and -7.30 frames); a pen that stands exactly still there is
+    # read where it first moves
+    err, case = _errors(_by_name("baked-1000keys"), preset, seed)
+    assert case.take.key_kind[0] == "start"
+    assert abs(err[0]) <= 0.25, err[0]
+
+
+def test_real_mouse_strokes_held_still_briefly_after_the_press_start_when_the_mouse_moves():
+    # real Omniglot strokes whose first move comes 0.03-0.12 s after the press (88 of them): the mouse's repeated
+    # position is a rest too short for the distance reading, and the start stayed at the first sample (median
+    # 0.95 frame early); read where the still mouse first moves: median 0.43 (a mouse that jumps off in a report or
+    # two and then stands still has left: those are not read so)
+    from benchmarks.real_strokes import all_strokes
+
+    strokes = []
+    for s in all_strokes(("omniglot-mouse",)):
+        moved = np.nonzero(np.any(s.xy != s.xy[0], axis=1))[0]
+        if moved.size and 0.03 <= s.t[moved[0]] - s.t[0] < 0.12:
+            strokes.append(s)
+    assert len(strokes) >= 50
+    err = np.array([_real(s)[0][0] for s in strokes])
+    assert np.median(np.abs(err)) <= 0.6, np.median(np.abs(err))
