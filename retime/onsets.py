@@ -36,6 +36,7 @@ def onset_by_speed(
     smooth: float = 0.015,
     slide: float = 0.0,
     path: tuple[np.ndarray, np.ndarray] | None = None,
+    exact: bool = False,
 ) -> float | None:
     """When the pen leaves (or reaches) a point where it rests: the onset of its motion, extrapolated.
 
@@ -77,7 +78,9 @@ def onset_by_speed(
         it (within two shakes, at least half a pixel) and moved forward on
         it by more than that is tracing it, not gliding onto the point (a
         path that sets off and turns back at once, traced exactly), so no
-        later rest is looked for; and a pen on it exactly does not shiver
+        later rest is looked for.
+    exact : bool
+        The take is the path itself: its velocity's turns are no shiver
         (:func:`retime.stops.shows_rest`).
 
     Returns
@@ -85,7 +88,7 @@ def onset_by_speed(
     float or None
         Seconds; None when the samples do not show a rest and an onset.
     """
-    out = _onset_from(t, X, direction, j_rest, j_move, reach, noise, min_rest, smooth, path)
+    out = _onset_from(t, X, direction, j_rest, j_move, reach, noise, min_rest, smooth, exact)
     if out is not None or not slide > 0:
         return out
     step = 1 if j_move >= j_rest else -1
@@ -101,7 +104,7 @@ def onset_by_speed(
             return None
         if path is not None and traces(X[js[: i + 1]], path, max(2.0 * noise, 0.5)):
             return None
-        out = _onset_from(t, X, direction, j, j_move, reach, noise, min_rest, smooth, path)
+        out = _onset_from(t, X, direction, j, j_move, reach, noise, min_rest, smooth, exact)
         if out is not None:
             return out
 
@@ -121,8 +124,7 @@ def traces(P: np.ndarray, path: tuple[np.ndarray, np.ndarray], tol: float) -> bo
 
 
 def _onset_from(t: np.ndarray, X: np.ndarray, direction: np.ndarray, j_rest: int, j_move: int, reach: float,
-                noise: float, min_rest: float, smooth: float,
-                path: tuple[np.ndarray, np.ndarray] | None = None) -> float | None:
+                noise: float, min_rest: float, smooth: float, exact: bool = False) -> float | None:
     """:func:`onset_by_speed` with the rest beginning at ``j_rest``."""
     from retime.smooth import gaussian_rows
 
@@ -151,8 +153,8 @@ def _onset_from(t: np.ndarray, X: np.ndarray, direction: np.ndarray, j_rest: int
         return None
     # (and it shivers there, or stands still before it sets off: a pen gliding smoothly from its first sample to
     # the movement's peak, as a path traced exactly from a moving start, never rested; nor one that turns only
-    # where the path does, on it exactly)
-    if not shows_rest(t[js[: jp + 1]], X[js[: jp + 1]], path):
+    # where the path does, the take being the path itself)
+    if not shows_rest(t[js[: jp + 1]], X[js[: jp + 1]], exact):
         return None
     if abs(float(g[rest_n] - g[0])) > max(3.0 * noise, 1.0):
         return None

@@ -39,14 +39,15 @@ _old_start = attrgetter("t0")  # an anchor's old start time
 
 def edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: float, i: int, j_rest: int,
          j_move: int, arrive: bool, reach: float, by_speed: bool = False, strict: bool = False,
-         min_rest: float = 0.12) -> float | None:
+         min_rest: float = 0.12, exact: bool = False) -> float | None:
     """When the pen leaves (``arrive=False``) or reaches motion sample ``i``'s point, resting at ``j_rest``.
 
     ``by_speed``: read on the pen's speed (:func:`retime.onsets.onset_by_speed`), else on its distance
     from the rest (:func:`retime.stops.rest_edge`); either read again on the raw samples
     (:func:`retime.onsets.refine_onset`) except at the path's end.  ``strict`` (the path's end): a pen that over
     ``min_rest`` seconds up to ``j_rest`` runs on along the path into the point is tracing it, not resting (a
-    path that creeps into its end, traced exactly, curls enough to shiver), and None is returned.
+    path that creeps into its end, traced exactly, curls enough to shiver), and None is returned.  ``exact``: the
+    take is the path itself (:attr:`PenOnPath.exact`).
     """
     from retime.follow import key_direction
     from retime.onsets import onset_by_speed, refine_onset
@@ -84,7 +85,7 @@ def edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: fl
     if by_speed:  # (the start: a pen may land beside the point and glide onto it before it rests)
         k = int(np.searchsorted(motion.arc, float(motion.arc[i]) + reach, side="right"))  # (the way out)
         e = onset_by_speed(timing.t, X, d, j_rest, j_move, reach, noise, slide=0.3,
-                           path=(motion.screen[i : max(k, i + 2)], motion.arc[i : max(k, i + 2)]))
+                           path=(motion.screen[i : max(k, i + 2)], motion.arc[i : max(k, i + 2)]), exact=exact)
         if e is None:
             e = rest_edge(timing.t, X, d, j_rest, j_move, reach, noise)
         if e is None and j_move > j_rest:
@@ -162,6 +163,19 @@ class PenOnPath:
         return device_step(self.timing.screen, self.X)
 
     @cached_property
+    def exact(self) -> bool:
+        """Whether the take is the path itself, played at some timing (:func:`retime.stops.on_path`).
+
+        Judged on the raw take (the normalisation onto the path moves a take by hundredths of a pixel), at most
+        400 of its samples.  Such a take's velocity turns where the path does, which is no resting pen's shiver.
+        """
+        from retime.stops import on_path
+
+        P = self.timing.screen
+        step = max(1, P.shape[0] // 400)
+        return bool(on_path(P[::step], (self.motion.screen, self.motion.arc)))
+
+    @cached_property
     def reports(self) -> tuple[np.ndarray, np.ndarray]:
         """:func:`retime.stops.reports` of the take on this screen: times (m,), s, and positions (m, 2), pixels."""
         from retime.stops import reports
@@ -180,7 +194,7 @@ class PenOnPath:
     def edge(self, i: int, j_rest: int, j_move: int, arrive: bool, i_other: int, **kw: Any) -> float | None:
         """:func:`edge` at motion sample ``i``, the movement's scale the way to ``i_other``."""
         return edge(self.motion, self.timing, self.X, self.noise, i, j_rest, j_move, arrive,
-                    self.reach_to(i, i_other), **kw)
+                    self.reach_to(i, i_other), exact=self.exact, **kw)
 
     def refine(self, T_old: float, i: int, j_rest: int, j_move: int, arrive: bool, i_other: int) -> float:
         """:meth:`edge`, or ``T_old`` where the pen shows none."""
@@ -260,7 +274,7 @@ def movement_stop_at(take: PenOnPath, t_stop: float, marks: list[Timed], arrive:
         if far.size:
             (t_old, T_other), s_other = cands[int(far[0])], s_c[far[0]]
     e = movement_stop(take.timing.t, take.X, au, px, py, float(s_stop), float(s_other), motion.size, T_other,
-                      take.noise, take.quantum)
+                      take.noise, take.quantum, take.exact)
     if e is None and take.quantum > 0:  # (a rounding device's steps: read on the moments its reports changed)
         tr, Xr = take.reports
         e = movement_stop(tr, Xr, au, px, py, float(s_stop), float(s_other), motion.size, T_other, take.noise,
@@ -309,9 +323,10 @@ def stop_at_rest(take: PenOnPath, au: np.ndarray, px: np.ndarray, py: np.ndarray
     s_r = float(arc_of_points(R[None, :], np.column_stack([px[k:], py[k:]]), au[k:])[0])
     if s_r < float(au[-1]):  # short of the end: the stop is on the path
         if float(np.linalg.norm(R - [np.interp(s_r, au, px), np.interp(s_r, au, py)])) <= lim:
-            return movement_stop(t, X, au, px, py, s_r, s_other, size, T_other, noise, take.quantum)
+            return movement_stop(t, X, au, px, py, s_r, s_other, size, T_other, noise, take.quantum, take.exact)
         # (beside it beyond that radius: the normalisation's error, as a hand without tremor shows it; taken off)
-        return movement_stop(t, X + (end - R), au, px, py, float(au[-1]), s_other, size, T_other, noise, take.quantum)
+        return movement_stop(t, X + (end - R), au, px, py, float(au[-1]), s_other, size, T_other, noise,
+                             take.quantum, take.exact)
     au2 = np.append(au, float(au[-1]) + dr)  # past it (or beside it): the path carried on to the rest
     return movement_stop(t, X, au2, np.append(px, R[0]), np.append(py, R[1]), float(au2[-1]), s_other, size,
-                         T_other, noise, take.quantum)
+                         T_other, noise, take.quantum, take.exact)

@@ -127,37 +127,33 @@ def still_from(t: np.ndarray, X: np.ndarray, least: float = 0.03, exact: bool = 
     return int(i[ok[0]]) if ok.size else None
 
 
-def shows_rest(t: np.ndarray, X: np.ndarray, path: tuple[np.ndarray, np.ndarray] | None = None) -> bool:
+def shows_rest(t: np.ndarray, X: np.ndarray, exact: bool = False) -> bool:
     """Whether the pen's samples ``X`` (n, d) at times ``t`` (n,) show a rest: they :func:`shivers` or
     :func:`stands_still`.  A pen that does neither (a path traced exactly, moving all along) never rested.
 
-    ``path`` (its points (m, 2), pixels, and their arcs (m,)): a pen on it exactly (:func:`on_path`) does not
-    shiver, whatever its velocity does; its turns are the path's own (a hook out of a start, traced exactly).
+    ``exact``: the take is the path itself (:func:`on_path`, :attr:`retime.pen_rest.PenOnPath.exact`), whose
+    velocity turns only where the path does (a hook out of a start, a bend): those turns are no shiver.
     """
     if stands_still(t, X):
         return True
-    return shivers(X) and not (path is not None and on_path(X, path))
+    return shivers(X) and not exact
 
 
 def on_path(P: np.ndarray, path: tuple[np.ndarray, np.ndarray], tol: float = 0.02) -> bool:
-    """Whether pen samples ``P`` (n, 2) lie on the polyline ``path`` (points (m, 2), arcs (m,)) to ``tol`` pixels.
+    """Whether pen samples ``P`` (n, 2) lie on the polyline ``path`` (points (m, 2), arcs (m,)) as the path does.
 
-    A fiftieth of a pixel: a take that is the path itself, played at some timing (an animation's projection, a
-    replay of one), lies that close to a finely sampled path (1e-4 px from its chords where it bends, 0.007 px
-    about a hook finer than a step); no hand, and no device that senses one, stays that close (a tablet's shake
-    and a smoothed hand's wobble are tenths of a pixel, a mouse's step a whole one; a careful hand's tremor
-    strays 0.2 px from it within 0.2 s).  Samples beyond the polyline's far end (a piece of the path, which the
-    pen runs on past) are not judged; three or more must be on it.
+    Nine in ten of them within ``tol``, a fiftieth of a pixel: a take that is the path itself, played at some
+    timing (an animation's projection, a replay of one), lies that close to a finely sampled path (1e-4 px from
+    its chords where it bends gently, 0.007 px about a hook finer than a step), but for the few samples where a
+    sharp bend bows the curve away from a chord (0.44 px); no hand, and no device that senses one, stays that
+    close (a tablet's shake and a smoothed hand's wobble are tenths of a pixel, a mouse's step a whole one).
     """
     pts, arc = path
     if P.shape[0] < 3 or pts.shape[0] < 2 or P.shape[1] != 2:
         return False
     s = arc_of_points(P, pts, arc)
-    inside = s < arc[-1]
-    if np.count_nonzero(inside) < 3:
-        return False
-    on = interp_columns(s[inside], arc, (pts[:, 0], pts[:, 1]))
-    return float(np.max(np.sum((P[inside] - on) ** 2, axis=1))) <= tol * tol
+    on = interp_columns(s, arc, (pts[:, 0], pts[:, 1]))
+    return percentile(np.sum((P - on) ** 2, axis=1), 90) <= tol * tol
 
 
 def power_onset(x: np.ndarray, y: np.ndarray, powers: tuple[float, ...], step: int) -> tuple[float, float] | None:
@@ -366,7 +362,7 @@ def power_law_coordinate(points: np.ndarray, step: float, size: float,
 
 def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, py: np.ndarray, s_stop: float,
                   s_other: float, size: float, t_other: float, noise: float = 0.0,
-                  quantum: float = 0.0) -> float | None:
+                  quantum: float = 0.0, exact: bool = False) -> float | None:
     """When the pen's movement along the path between a stop and a key stops there (or starts from there).
 
     A minimum-jerk movement starts and ends with zero velocity and
@@ -406,6 +402,8 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
         The device's position step, pixels (a mouse's whole pixel; 0 for a device that does not round): the
         pen comes closest to the stop where it first comes within this of its closest approach, since such a
         pen may sit a pixel nearer or further while it rests.
+    exact : bool
+        The take is the path itself (:func:`shows_rest`): its turns are no shiver of a resting pen.
 
     Returns
     -------
@@ -438,7 +436,7 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
         return None
     # (nor one that neither shivers nor stands still there: a path traced exactly through its end, or out of a
     # start where the target already moves, never rests, and a fit that assumes a rest puts the stop late)
-    if not shows_rest(tt[near[0]:], P[near[0]:]):
+    if not shows_rest(tt[near[0]:], P[near[0]:], exact):
         return None
     t_near = float(tt[near[0]])
     h = size / 2000.0

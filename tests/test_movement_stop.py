@@ -222,22 +222,22 @@ def test_a_pen_on_the_path_exactly_turns_where_the_path_does_and_does_not_shiver
 
     # a path that hooks out of its start (0.1 px out and back) and then bends: its velocity turns three times
     t = np.arange(0.0, 0.3, 0.001)
-    u = 0.1 * np.sin(np.pi * t / 0.03) * (t < 0.03) + 40.0 * np.clip(t - 0.03, 0.0, None) ** 2 * 10.0
-    curve = np.column_stack([u, 0.5 * u ** 1.5 - 0.4 * u ** 2 / 10.0])
+    u = 0.1 * np.sin(np.pi * t / 0.03) * (t < 0.03) + 400.0 * np.clip(t - 0.03, 0.0, None) ** 2
+    X = np.column_stack([u, 0.5 * u ** 1.5 - 0.04 * u ** 2])
     fine = np.linspace(0.0, 1.0, 4001) ** 2 * float(u.max()) * 1.05  # the path, finely sampled (not at the take's times)
-    pts = np.column_stack([fine, 0.5 * fine ** 1.5 - 0.4 * fine ** 2 / 10.0])
+    pts = np.column_stack([fine, 0.5 * fine ** 1.5 - 0.04 * fine ** 2])
     arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
-    X = curve
     assert shivers(X)
     assert on_path(X, (pts, arc))
-    assert shows_rest(t, X) and not shows_rest(t, X, (pts, arc))
-    # a piece of the path that the pen runs on past: the samples beyond its far end are not judged
-    half = int(np.searchsorted(arc, 0.5 * arc[-1]))
-    assert on_path(X, (pts[:half], arc[:half])) and not shows_rest(t, X, (pts[:half], arc[:half]))
-    # a hand at rest on the path's start shivers across it, a hundredth of a pixel or more: it rests
+    assert shows_rest(t, X) and not shows_rest(t, X, exact=True)
+    # a few samples where a sharp bend bows the curve from a chord do not matter; a hand's shake across it does
+    bowed = X.copy()
+    bowed[100:120] += [0.0, 0.4]
+    assert on_path(bowed, (pts, arc))
     rng = np.random.default_rng(5)
-    shaky = pts[0] + rng.normal(0.0, 0.05, (t.shape[0], 2))
-    assert not on_path(shaky, (pts, arc)) and shows_rest(t, shaky, (pts, arc))
+    assert not on_path(X + rng.normal(0.0, 0.05, X.shape), (pts, arc))
+    shaky = pts[0] + rng.normal(0.0, 0.05, (t.shape[0], 2))  # a hand at rest on the path's start
+    assert not on_path(shaky, (pts, arc)) and shows_rest(t, shaky)
 
 
 def test_reports_are_the_changes_at_their_middles_and_the_rests():

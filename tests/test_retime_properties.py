@@ -120,6 +120,11 @@ def test_path_unchanged_and_keys_increasing(seed, style, hierarchy, off_centre, 
 # the same with a hook of 0.013 px, finer than the path's 0.03 px steps: the pen strays 0.007 px from their chords
 # there, which a test of a thousandth of a pixel took for a hand (start 300 ms late; stops.on_path)
 @example(seed=196909, style="auto", hierarchy=True, shared=True)
+# a path traced exactly out of a start where it already moves, at 11 px/s, and bends: the fit of the movement out of
+# it read the bends' velocity turns as a rest's shiver (starts 126 and 130 ms late); judged on the raw take, which
+# the normalisation onto the path does not move by hundredths of a pixel (retime.pen_rest.PenOnPath.exact)
+@example(seed=184, style="auto", hierarchy=True, shared=False)
+@example(seed=1958, style="auto", hierarchy=True, shared=False)
 def test_performed_timing_is_recovered(seed, style, hierarchy, shared):
     """A performance that is the projected path itself, played at a chosen timing, gives that timing back."""
     # the performer draws in the same view, framed on the same path
