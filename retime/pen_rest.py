@@ -83,24 +83,30 @@ def edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: fl
                     and not _runs_past(motion, i, t_dir, reach, back)):
                 return float(up[0])
     if by_speed:  # (the start: a pen may land beside the point and glide onto it before it rests)
+        # a pen seen still (without noise: its positions repeated) within 0.3 s (onset_by_speed's slide), from the
+        # first sample or after a glide onto the point seen over five samples or more, is read directly where it
+        # first moves from there (rest_edge): after a glide at once, as the slide's reading on the speed can put the
+        # onset in the still stretch; from the first sample where the speed shows none (a rest shorter than 0.12 s
+        # before a start at speed, whose onset the speed's smoothing smears into it).  (Not a pen that jumps off in
+        # a report or two, as a mouse does, and then stands still: it has left, not landed; real mouse strokes
+        # 8-60 px off, read 0.5-8.7 frames late.  Nor samples that only agree within their noise: read as a rest,
+        # they put keys of the accuracy suite's noisy takes off.)
+        js = np.arange(j_rest, max(j_move, j_rest) + 1)
+        k_still = still_from(timing.t[js], X[js], exact=True) if j_move > j_rest else None
+        if k_still is not None and not ((k_still == 0 or k_still >= 5)
+                                        and timing.t[js[k_still]] - timing.t[j_rest] <= 0.3):
+            k_still = None
+        e = None
+        if k_still is not None and k_still > 0:
+            e = rest_edge(timing.t, X, d, int(js[k_still]), j_move, reach, noise, min_rest=0.03)
         k = int(np.searchsorted(motion.arc, float(motion.arc[i]) + reach, side="right"))  # (the way out)
-        e = onset_by_speed(timing.t, X, d, j_rest, j_move, reach, noise, slide=0.3,
-                           path=(motion.screen[i : max(k, i + 2)], motion.arc[i : max(k, i + 2)]), exact=exact)
+        if e is None:
+            e = onset_by_speed(timing.t, X, d, j_rest, j_move, reach, noise, slide=0.3,
+                               path=(motion.screen[i : max(k, i + 2)], motion.arc[i : max(k, i + 2)]), exact=exact)
         if e is None:
             e = rest_edge(timing.t, X, d, j_rest, j_move, reach, noise)
-        if e is None and j_move > j_rest:
-            # a pen seen still (without noise) for less than a rest's 0.12 s, from the first sample or after gliding
-            # onto the point (as before a start at speed after a short reaction lag): read from where it stands
-            # still, if that is within the glide's 0.3 s (as onset_by_speed's slide) and the glide is seen over five
-            # samples or more (a pen that jumps off in a report or two, as a mouse does, and then stands still
-            # has left, not landed: real mouse strokes 8-60 px off, a reading 0.5-8.7 frames late)
-            # (still exactly, its positions repeated: a noisy take's few samples that happen to agree within their
-            # noise are no rest, and read as one put keys of the accuracy suite's noisy takes off)
-            js = np.arange(j_rest, j_move + 1)
-            k_still = still_from(timing.t[js], X[js], exact=True)
-            if (k_still is not None and (k_still == 0 or k_still >= 5)
-                    and timing.t[js[k_still]] - timing.t[j_rest] <= 0.3):
-                e = rest_edge(timing.t, X, d, int(js[k_still]), j_move, reach, noise, min_rest=0.03)
+        if e is None and k_still == 0:
+            e = rest_edge(timing.t, X, d, j_rest, j_move, reach, noise, min_rest=0.03)
     else:
         if strict and arrive and _traces_in(motion, timing, X, noise, i, j_rest, reach, min_rest):
             return None

@@ -1082,3 +1082,13 @@ def test_real_mouse_strokes_held_still_briefly_after_the_press_start_when_the_mo
     assert len(strokes) >= 50
     err = np.array([_real(s)[0][0] for s in strokes])
     assert np.median(np.abs(err)) <= 0.6, np.median(np.abs(err))
+
+
+def test_a_pen_still_after_gliding_onto_the_start_leaves_where_it_first_moves_from_there():
+    # letter-ell seed 28 (sloppy-steady): the hand lands 3 px beside the start, glides onto it in 0.24 s, stands still
+    # for 0.24 s and makes a short move into a hesitation; the slide's reading on the speed fitted the short move's
+    # rise back into the still stretch (was: -3.10 frames); a pen seen still after a glide is read where it first
+    # moves from its still stretch
+    err, case = _errors(_by_name("letter-ell"), "sloppy-steady", 28)
+    assert case.take.key_kind[0] == "start"
+    assert abs(err[0]) <= 0.25, err[0]
