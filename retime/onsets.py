@@ -21,7 +21,7 @@ import itertools
 import numpy as np
 
 from retime.quantiles import median
-from retime.stops import power_onset, shows_rest, still_until
+from retime.stops import path_offsets, power_onset, shows_rest, still_until
 
 
 def onset_by_speed(
@@ -112,15 +112,10 @@ def onset_by_speed(
 def traces(P: np.ndarray, path: tuple[np.ndarray, np.ndarray], tol: float) -> bool:
     """Whether pen samples ``P`` (n, 2) lie within ``tol`` pixels of ``path`` (points (m, 2), arcs (m,)) and
     move forward along it by more than ``tol``."""
-    from retime.interp import interp_columns
-    from retime.stops import arc_of_points
-
-    pts, arc = path
-    if P.shape[0] < 2 or pts.shape[0] < 2 or P.shape[1] != 2:
+    if P.shape[0] < 2 or path[0].shape[0] < 2 or P.shape[1] != 2:
         return False
-    s = arc_of_points(P, pts, arc)
-    on = interp_columns(s, arc, (pts[:, 0], pts[:, 1]))
-    return float(np.max(np.linalg.norm(P - on, axis=1))) <= tol and float(s[-1] - s[0]) > tol
+    s, d2 = path_offsets(P, path)
+    return float(np.sqrt(np.max(d2))) <= tol and float(s[-1] - s[0]) > tol
 
 
 def _onset_from(t: np.ndarray, X: np.ndarray, direction: np.ndarray, j_rest: int, j_move: int, reach: float,

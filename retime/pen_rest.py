@@ -79,8 +79,9 @@ def edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: fl
             levels.append((median(rest), back))
         for level, by in levels:
             up = crossings(g, tt, level, True)
-            if (up.size and float(g[tt >= up[0]].max()) - level > by
-                    and not _runs_past(motion, i, t_dir, reach, back)):
+            if up.size and float(g[tt >= up[0]].max()) - level > by:
+                if _runs_past(motion, i, t_dir, reach, back):
+                    break  # (the path's own run past, whichever line the pen crossed)
                 return float(up[0])
     if by_speed:  # (the start: a pen may land beside the point and glide onto it before it rests)
         # a pen seen still (without noise: its positions repeated) within 0.3 s (onset_by_speed's slide), from the
@@ -91,18 +92,18 @@ def edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: fl
         # a report or two, as a mouse does, and then stands still: it has left, not landed; real mouse strokes
         # 8-60 px off, read 0.5-8.7 frames late.  Nor samples that only agree within their noise: read as a rest,
         # they put keys of the accuracy suite's noisy takes off.)
-        js = np.arange(j_rest, max(j_move, j_rest) + 1)
-        k_still = still_from(timing.t[js], X[js], exact=True) if j_move > j_rest else None
-        if k_still is not None and not ((k_still == 0 or k_still >= 5)
-                                        and timing.t[js[k_still]] - timing.t[j_rest] <= 0.3):
-            k_still = None
+        k_still = None  # (samples after j_rest)
+        if j_move > j_rest:
+            k = still_from(timing.t[j_rest : j_move + 1], X[j_rest : j_move + 1], exact=True)
+            if k is not None and (k == 0 or k >= 5) and timing.t[j_rest + k] - timing.t[j_rest] <= 0.3:
+                k_still = k
         e = None
-        if k_still is not None and k_still > 0:
-            e = rest_edge(timing.t, X, d, int(js[k_still]), j_move, reach, noise, min_rest=0.03)
-        k = int(np.searchsorted(motion.arc, float(motion.arc[i]) + reach, side="right"))  # (the way out)
+        if k_still:
+            e = rest_edge(timing.t, X, d, j_rest + k_still, j_move, reach, noise, min_rest=0.03)
         if e is None:
-            e = onset_by_speed(timing.t, X, d, j_rest, j_move, reach, noise, slide=0.3,
-                               path=(motion.screen[i : max(k, i + 2)], motion.arc[i : max(k, i + 2)]), exact=exact)
+            k_out = int(np.searchsorted(motion.arc, float(motion.arc[i]) + reach, side="right"))  # (the way out)
+            way_out = (motion.screen[i : max(k_out, i + 2)], motion.arc[i : max(k_out, i + 2)])
+            e = onset_by_speed(timing.t, X, d, j_rest, j_move, reach, noise, slide=0.3, path=way_out, exact=exact)
         if e is None:
             e = rest_edge(timing.t, X, d, j_rest, j_move, reach, noise)
         if e is None and k_still == 0:

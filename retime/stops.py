@@ -148,12 +148,18 @@ def on_path(P: np.ndarray, path: tuple[np.ndarray, np.ndarray], tol: float = 0.0
     sharp bend bows the curve away from a chord (0.44 px); no hand, and no device that senses one, stays that
     close (a tablet's shake and a smoothed hand's wobble are tenths of a pixel, a mouse's step a whole one).
     """
-    pts, arc = path
-    if P.shape[0] < 3 or pts.shape[0] < 2 or P.shape[1] != 2:
+    if P.shape[0] < 3 or path[0].shape[0] < 2 or P.shape[1] != 2:
         return False
+    return percentile(path_offsets(P, path)[1], 90) <= tol * tol
+
+
+def path_offsets(P: np.ndarray, path: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Pen samples ``P`` (n, 2) projected onto the polyline ``path`` (points (m, 2), arcs (m,), m >= 2, pixels):
+    their arc positions (n,), pixels, and their squared distances from it (n,), pixels²."""
+    pts, arc = path
     s = arc_of_points(P, pts, arc)
     on = interp_columns(s, arc, (pts[:, 0], pts[:, 1]))
-    return percentile(np.sum((P - on) ** 2, axis=1), 90) <= tol * tol
+    return s, np.sum((P - on) ** 2, axis=1)
 
 
 def power_onset(x: np.ndarray, y: np.ndarray, powers: tuple[float, ...], step: int) -> tuple[float, float] | None:
