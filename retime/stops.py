@@ -47,6 +47,10 @@ QUANTUM_STEP = 0.05
 #: stop on a curve read early into it and late out of it (mid-hold careful, 9 seeds: -0.22..+0.19 frame, now 0.07)
 STRAIGHT_RADIUS = 2.0
 
+#: seconds: :func:`movement_stop`'s fit may put the stop this much later (in arrival order) than the pen's own way
+#: between four and one rest radius allows (:func:`latest_stop`); a fit any later is of another movement
+LATE_FIT = 0.02
+
 
 def rest_radius(noise: float) -> float:
     """How far from a stop a pen at rest there may be: four shakes (``noise``, pixels), at least 1.5 px.
@@ -417,7 +421,9 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
         Seconds; None when the take does not show such a movement (a way
         shorter than 2 % of the path's size, too few samples, the pen
         within four shakes of the stop for less than 0.1 s, no samples at
-        rest beyond the stop, or a fit that is not a steady movement), or
+        rest beyond the stop, a fit that is not a steady movement, or one
+        that leaves a rest earlier than the pen's way out of its last rest
+        radii allows: :func:`latest_stop`), or
         when its rest is seen without noise (:func:`rest_edge` reads where
         such a pen first moves directly, exactly).
     """
@@ -467,6 +473,10 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
     # (at most ~150 samples over the way: a fast device's samples add no information the shake has not)
     D = np.abs(u_stop - np.interp(s_p, sg, ug))
     u_way = abs(u_stop - float(np.interp(s_other, sg, ug)))
+    # (out of a rest only: on the way in a hand runs past the point and settles back, faster than the movement;
+    # from four of a rounding device's steps at least, where its half-step errors no longer time the way)
+    lv = max(rest_radius(noise), 4.0 * quantum)
+    t_latest = None if arrive else latest_stop(tt, D, abs(u_stop - float(np.interp(s_stop + lv, sg, ug))))
     # a hesitation on the way out (in): the movement is the one before (after) it; on the way in a deep dip only
     i_h = _after_hesitation(tt, D, way, seg, size, 0.3 if arrive else 0.5)
     if i_h > 0:
@@ -485,7 +495,7 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
         if still or found.shape[0] < 3:
             return None
         t1 = float(np.median(found))
-        return _came_near(t1, t_near, arrive)
+        return _came_near(t1, t_near, arrive, t_latest)
     wins = []
     for frac in fracs:
         w = _window(tt, P, D, way, frac * seg, noise, p0, float(quantum))
@@ -498,7 +508,7 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
     ests = _fit_windows(tt, D, wins, u_way)
     if len(ests) < 3:
         return None
-    return _came_near(float(np.median(ests)), t_near, arrive)
+    return _came_near(float(np.median(ests)), t_near, arrive, t_latest)
 
 
 def reports(t: np.ndarray, X: np.ndarray, least_rest: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
@@ -523,18 +533,50 @@ def reports(t: np.ndarray, X: np.ndarray, least_rest: float = 0.1) -> tuple[np.n
     return t[keep], P[keep]
 
 
-def _came_near(t1: float, t_near: float, arrive: bool) -> float | None:
-    """:func:`movement_stop`'s stop ``t1`` (arrival order, seconds), or None before the pen came near the point.
+def _came_near(t1: float, t_near: float, arrive: bool, t_latest: float | None = None) -> float | None:
+    """:func:`movement_stop`'s stop ``t1`` (arrival order, seconds), or None where the pen's way shows no such stop.
 
     A pen still further from the stop than its rest radius (:func:`rest_radius`), first within it at ``t_near``,
     has not stopped there: a fit that puts the stop before (a take whose way in ends in a steady deceleration,
     not the quintic's, such as a path traced exactly with a Bézier ease into its end: 163 ms early, 3.5 px from
-    it at 46 px/s) describes no movement of the pen's.  Returned in the take's own time (negated back for a
+    it at 46 px/s) describes no movement of the pen's.  Nor one that puts it more than :data:`LATE_FIT` after
+    ``t_latest`` (:func:`latest_stop`; None: not known).  Returned in the take's own time (negated back for a
     departure).
     """
-    if t1 < t_near:
+    if t1 < t_near or (t_latest is not None and t1 > t_latest + LATE_FIT):
         return None
     return t1 if arrive else -t1
+
+
+def latest_stop(tt: np.ndarray, D: np.ndarray, level: float, k: float = 4.0) -> float | None:
+    """The latest stop a minimum-jerk movement allows, from the pen's way from ``k`` times ``level`` to it, seconds.
+
+    Near its stop such a movement's way left grows as the cube of the time to it (``10 W (x / T)³``, and
+    less beyond: the quintic's next terms are negative), so the pen that took ``Δ`` seconds from ``k``
+    levels to one has at most ``Δ / (k^(1/3) − 1)`` seconds left.  A fit of the whole movement that stops
+    later (a hesitation on the way, which the quintic cannot bend to, makes it longer) is of another
+    movement: the pen out of a start that hesitates on its way to the first key was read 90-100 ms before it
+    left (turn-cubicspline careful s52, turn-corner s44).
+
+    ``tt`` (n,), seconds, and ``D`` (n,), the way left in the power law's coordinate (where the movement is
+    minimum-jerk; pixels), in :func:`movement_stop`'s arrival order; ``level``: the way of one rest radius
+    (:func:`rest_radius`) there.  Crossings are interpolated between samples: the first within ``level``,
+    the last beyond ``k`` levels before it.  None if the way does not run from ``k`` levels into one.
+    """
+    inside = np.nonzero(D <= level)[0]
+    if inside.size == 0 or inside[0] == 0 or not level > 0:
+        return None
+    n = int(inside[0]) + 1
+    far = np.nonzero(D[: n - 1] > k * level)[0]
+    if far.size == 0:
+        return None
+    j = int(far[-1])
+
+    def crossing(i: int, lv: float) -> float:
+        return float(tt[i] + (tt[i + 1] - tt[i]) * (D[i] - lv) / max(float(D[i] - D[i + 1]), 1e-300))
+
+    t_in, t_far = crossing(n - 2, level), crossing(j, k * level)
+    return t_in + (t_in - t_far) / (k ** (1.0 / 3.0) - 1.0)
 
 
 def _after_hesitation(tt: np.ndarray, D: np.ndarray, way: np.ndarray, seg: float, size: float, depth: float) -> int:

@@ -1092,3 +1092,17 @@ def test_a_pen_still_after_gliding_onto_the_start_leaves_where_it_first_moves_fr
     err, case = _errors(_by_name("letter-ell"), "sloppy-steady", 28)
     assert case.take.key_kind[0] == "start"
     assert abs(err[0]) <= 0.25, err[0]
+
+
+@pytest.mark.parametrize("name,preset,seed", [("turn-cubicspline", "careful", 52), ("turn-cubicspline", "careful-steady", 52),
+                                              ("turn-corner", "careful", 44), ("turn-corner", "sloppy-steady", 44),
+                                              ("bounce.gltf", "careful-steady", 21)])
+def test_a_start_that_hesitates_on_its_way_out_is_not_fitted_back_into_the_rest(name, preset, seed):
+    # the pen leaves the start and hesitates a quarter of the way to the first key, too shallow a dip for the
+    # movement's fit to cut there; one quintic over the whole way bent to it by starting 0.09-0.12 s early, while
+    # the pen still rested (was: -2.86, -2.78, -2.28, -2.97, -2.16 frames); the pen's way from four rest radii to
+    # one allows no start so early, and the speed's reading times it
+    err, case = _errors(_by_name(name), preset, seed)
+    assert case.take.key_kind[0] == "start"
+    assert case.take.hesitations.shape[0] >= 1
+    assert abs(err[0]) <= 0.5, err[0]

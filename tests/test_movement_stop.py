@@ -252,3 +252,43 @@ def test_reports_are_the_changes_at_their_middles_and_the_rests():
     np.testing.assert_allclose(Xr[:, 0], [0, 0.5, 1.5, 2.5, 3.5, 4, 4, 4, 4, 4, 4])
     t5, same = t[:5], np.zeros((5, 2))  # (no change: the take as it is)
     assert reports(t5, same)[0] is t5
+
+
+@pytest.mark.parametrize("way", [60.0, 300.0, 2000.0])
+def test_latest_stop_bounds_a_minimum_jerk_stop_from_above_and_closely(way):
+    # D = way * s((t1 - t) / T): the way left in arrival order; from four levels to one it bounds t1 from above
+    # (the quintic's next terms are negative) by less than the time from one level to the stop
+    from retime.stops import latest_stop
+
+    T, t1, level = 0.6, 1.0, 1.5
+    t = np.arange(0.0, 1.3, 0.005)
+    D = way * _quintic((t1 - t) / T)
+    late = latest_stop(t, D, level)
+    assert late is not None
+    t_in = float(t[np.nonzero(D <= level)[0][0]])
+    assert t1 - 1e-9 <= late <= t1 + 0.5 * (t1 - t_in), (late, t1, t_in)
+    # a way that never ran from four levels (a pen that starts beside the point) bounds nothing
+    assert latest_stop(t, np.minimum(D, 3.0 * level), level) is None
+
+
+def test_a_start_fitted_before_the_pen_left_its_rest_is_no_movement_of_the_pens(monkeypatch):
+    # the pen rests at the start until 0.3 s, leaves as a minimum-jerk movement and hesitates on the way (its clock
+    # slows by half about 0.6 s): one quintic over the whole way bends to the hesitation by starting 83 ms early,
+    # while the pen still rests, which its way from four rest radii to one does not allow: the fit is refused
+    # (the speed's reading times such a start instead)
+    import retime.stops as stops
+
+    au, px, py = _line()
+    t = np.arange(0.0, 1.6, 0.005)
+    t0, T = 0.3, 0.9
+    rate = 1.0 - 0.5 * np.exp(-0.5 * ((t - 0.6) / 0.03) ** 2)
+    clock = np.concatenate([[0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(t))])
+    clock = np.where(t < t0, t, t0 + (clock - np.interp(t0, t, clock)))
+    s = 300.0 * _quintic((clock - t0) / T)
+    X = np.column_stack([100.0 + s, 300.0 + 0.0 * s]) + np.random.default_rng(1).normal(0, 0.3, (t.size, 2))
+    e = movement_stop(t, X, au, px, py, 0.0, 300.0, 400.0, float(t[-1]), noise=0.3)
+    assert e is None or abs(e - t0) <= 0.02, e
+    # (the trap is real: without the bound the fit starts the movement while the pen rests)
+    monkeypatch.setattr(stops, "LATE_FIT", np.inf)
+    e = movement_stop(t, X, au, px, py, 0.0, 300.0, 400.0, float(t[-1]), noise=0.3)
+    assert e is not None and e < t0 - 0.05, e
