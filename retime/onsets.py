@@ -169,6 +169,13 @@ def _onset_from(t: np.ndarray, X: np.ndarray, direction: np.ndarray, j_rest: int
     if below.size == 0:
         return None
     ja = int(below[-1])
+    # (one movement's rise: where its speed first falls back by a quarter, a hesitation on the way that the first
+    # movement's peak, which only a fall by half ends, runs over, the rise is read up to 40 % of its own top)
+    run = np.maximum.accumulate(rise[ja : jb + 1])
+    fell = np.nonzero((rise[ja : jb + 1] < 0.75 * run) & (run > lo))[0]
+    if fell.size:
+        top = float(run[int(fell[0])])
+        jb = ja + int(np.argmax(rise[ja : jb + 1] >= 0.4 * top))
     sel = np.arange(ja, jb + 1)
     sel = sel[rise[sel] > 0]
     if sel.size < 3:

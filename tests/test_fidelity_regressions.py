@@ -1106,3 +1106,25 @@ def test_a_start_that_hesitates_on_its_way_out_is_not_fitted_back_into_the_rest(
     assert case.take.key_kind[0] == "start"
     assert case.take.hesitations.shape[0] >= 1
     assert abs(err[0]) <= 0.5, err[0]
+
+
+def test_onset_by_speed_fits_the_rise_up_to_a_hesitation_not_through_it():
+    # a rest with tremor, then a minimum-jerk rise to 500 px/s that hesitates (its speed falls to 200) before the
+    # stroke's movement at 1,500: the rise from 5 % to 40 % of that later peak ran through the dip, and the power
+    # fit over it put the onset 0.22 s early, in the rest (bounce-400keys careful seed 41: -1.86 frames); one
+    # movement's rise ends where its speed first falls back by a quarter, and is read to 40 % of its own top
+    from retime.onsets import onset_by_speed
+
+    rng = np.random.default_rng(5)
+    t = np.arange(0.0, 1.2, 0.005)
+    t0 = 0.3
+    v = np.where(t < t0, 0.0, 500.0 * np.clip((t - t0) / 0.1, 0, 1) ** 2)
+    v = np.where(t > t0 + 0.1, 500.0 - 300.0 * np.sin(np.pi * np.clip((t - t0 - 0.1) / 0.1, 0, 1)), v)
+    v = np.where(t > t0 + 0.2, 500.0 + 1000.0 * np.sin(0.5 * np.pi * np.clip((t - t0 - 0.2) / 0.15, 0, 1)), v)
+    g = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t))])
+    X = np.column_stack([g, 0 * g]) + rng.normal(0, 0.15, (t.size, 2))
+    got = onset_by_speed(t, X, np.array([1.0, 0.0]), 0, t.size - 1, 400.0, 0.15)
+    assert got is not None and abs(got - t0) <= 0.015, got
+    err, case = _errors(_by_name("bounce-400keys"), "careful", 41)
+    assert case.take.key_kind[0] == "start"
+    assert abs(err[0]) <= 0.5, err[0]
