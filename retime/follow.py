@@ -621,7 +621,9 @@ def follow_keys(
                 # turn, every sample within a few shakes of the key's point, count
                 jn = int(np.argmin(dd))
                 r_dw = 3.0 * level
-                if dd[jn] <= r_dw:
+                # (a pen that comes no nearer than that but is, at its closest, no nearer the corner's inside than the
+                # point has reached it: a steady hand's hook beside the point, further than its few shakes)
+                if dd[jn] <= r_dw or float((Xr[jn] - P) @ d) >= 0.0:
                     # (and every sample further into the corner than the key's point, within the hand's scale:
                     # the pen's overshoot and hook there are its hand's turning, however little it shakes)
                     away = (dd > r_dw) & (((Xr - P) @ d < 0.0) | (dd > reach_rel * size))

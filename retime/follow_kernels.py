@@ -615,9 +615,10 @@ def follow_loop(key_idx, j_lo, j_hi, t_in, t_out, screen, marc, aligned, raw, T_
             if h0 < 0:
                 status[q] = NUMPY
                 continue
-            if dense_turn[q] and dd[jn] <= 3.0 * level:  # (follow_keys: a corner over dense keys, its whole dwell
-                gw = np.empty(m)  # and every sample further into the corner than the key's point, within its scale)
+            gw = np.empty(m if dense_turn[q] else 0)  # (follow_keys: a corner over dense keys, its whole dwell
+            if dense_turn[q]:  # and every sample further into the corner than the key's point, within its scale)
                 _project(Xr, P, d, gw)
+            if dense_turn[q] and (dd[jn] <= 3.0 * level or gw[jn] >= 0.0):
                 d0, d1 = jn, jn + 1
                 while d0 > 0 and (dd[d0 - 1] <= 3.0 * level or not (gw[d0 - 1] < 0.0 or dd[d0 - 1] > corner_reach)):
                     d0 -= 1

@@ -1128,3 +1128,15 @@ def test_onset_by_speed_fits_the_rise_up_to_a_hesitation_not_through_it():
     err, case = _errors(_by_name("bounce-400keys"), "careful", 41)
     assert case.take.key_kind[0] == "start"
     assert abs(err[0]) <= 0.5, err[0]
+
+
+@pytest.mark.parametrize("seed,key", [(47, 752), (39, 661), (35, 752)])
+def test_a_steady_hands_hook_beside_a_baked_corner_is_its_turn(seed, key):
+    # baked-1000keys without tremor: the hand dwells at the corner and hooks 0.8 px further into it, coming no
+    # nearer the key's point than 0.3 px, over twice its three shakes; the dwell's reading needed the pen within
+    # those, so the turn was read in a window half way to keys 0.6 px away, which cut the hook, at the pen's closest
+    # approach (was: -1.10, -1.04, +1.11 frames); a pen whose closest sample is no nearer the corner's inside than
+    # the point has reached it
+    err, case = _errors(_by_name("baked-1000keys"), "careful-steady", seed)
+    assert case.take.key_kind[key] == "turn"
+    assert abs(err[key]) <= 0.3, err[key]
