@@ -615,16 +615,16 @@ def follow_loop(key_idx, j_lo, j_hi, t_in, t_out, screen, marc, aligned, raw, T_
             if h0 < 0:
                 status[q] = NUMPY
                 continue
-            gw = np.empty(m if dense_turn[q] else 0)  # (follow_keys: a corner over dense keys, its whole dwell
-            if dense_turn[q]:  # and every sample further into the corner than the key's point, within its scale)
+            if dense_turn[q]:  # (follow_keys: a corner over dense keys, its whole dwell and every sample further
+                gw = np.empty(m)  # into the corner than the key's point, within its scale, where the pen reached it)
                 _project(Xr, P, d, gw)
-            if dense_turn[q] and (dd[jn] <= 3.0 * level or gw[jn] >= 0.0):
-                d0, d1 = jn, jn + 1
-                while d0 > 0 and (dd[d0 - 1] <= 3.0 * level or not (gw[d0 - 1] < 0.0 or dd[d0 - 1] > corner_reach)):
-                    d0 -= 1
-                while d1 < m and (dd[d1] <= 3.0 * level or not (gw[d1] < 0.0 or dd[d1] > corner_reach)):
-                    d1 += 1
-                h0, h1 = min(h0, d0), max(h1, d1)
+                if dd[jn] <= 3.0 * level or gw[jn] >= 0.0:
+                    d0, d1 = jn, jn + 1
+                    while d0 > 0 and (dd[d0 - 1] <= 3.0 * level or not (gw[d0 - 1] < 0.0 or dd[d0 - 1] > corner_reach)):
+                        d0 -= 1
+                    while d1 < m and (dd[d1] <= 3.0 * level or not (gw[d1] < 0.0 or dd[d1] > corner_reach)):
+                        d1 += 1
+                    h0, h1 = min(h0, d0), max(h1, d1)
             if h1 - h0 < 5:
                 h0, h1 = max(0, h0 - 2), min(m, h1 + 2)
             th = tt[h0:h1]
