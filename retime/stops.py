@@ -48,7 +48,8 @@ QUANTUM_STEP = 0.05
 STRAIGHT_RADIUS = 2.0
 
 #: seconds: :func:`movement_stop`'s fit may put the stop this much later (in arrival order) than the pen's own way
-#: between four and one rest radius allows (:func:`latest_stop`); a fit any later is of another movement
+#: between four and one rest radius allows (:func:`latest_stop`; twice this into a rest); a fit any later is of
+#: another movement
 LATE_FIT = 0.02
 
 
@@ -422,8 +423,8 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
         shorter than 2 % of the path's size, too few samples, the pen
         within four shakes of the stop for less than 0.1 s, no samples at
         rest beyond the stop, a fit that is not a steady movement, or one
-        that leaves a rest earlier than the pen's way out of its last rest
-        radii allows: :func:`latest_stop`), or
+        that leaves a rest earlier, or reaches one later, than the pen's
+        way through its last rest radii allows: :func:`latest_stop`), or
         when its rest is seen without noise (:func:`rest_edge` reads where
         such a pen first moves directly, exactly).
     """
@@ -473,10 +474,17 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
     # (at most ~150 samples over the way: a fast device's samples add no information the shake has not)
     D = np.abs(u_stop - np.interp(s_p, sg, ug))
     u_way = abs(u_stop - float(np.interp(s_other, sg, ug)))
-    # (out of a rest only: on the way in a hand runs past the point and settles back, faster than the movement;
-    # from four of a rounding device's steps at least, where its half-step errors no longer time the way)
+    # the latest stop the pen's own way into (out of) its last rest radii allows, from four of a rounding device's
+    # steps at least, where its half-step errors no longer time the way; into a rest only where the pen's shake does
+    # not set the radius (its first crossing would come early) nor does it run past the point by half the radius
+    # (an overshoot speeds the way in), with twice the slack
     lv = max(rest_radius(noise), 4.0 * quantum)
-    t_latest = None if arrive else latest_stop(tt, D, abs(u_stop - float(np.interp(s_stop + lv, sg, ug))))
+    t_latest = None
+    if not arrive or (4.0 * noise <= rest_radius(0.0) and _past(P[near[0]:], p0, au, px, py, s_stop - lv)
+                      <= 0.5 * rest_radius(noise)):
+        t_latest = latest_stop(tt, D, abs(u_stop - float(np.interp(s_stop - lv if arrive else s_stop + lv, sg, ug))))
+        if t_latest is not None and arrive:
+            t_latest += LATE_FIT
     # a hesitation on the way out (in): the movement is the one before (after) it; on the way in a deep dip only
     i_h = _after_hesitation(tt, D, way, seg, size, 0.3 if arrive else 0.5)
     if i_h > 0:
@@ -548,6 +556,14 @@ def _came_near(t1: float, t_near: float, arrive: bool, t_latest: float | None = 
     return t1 if arrive else -t1
 
 
+def _past(P: np.ndarray, p: np.ndarray, au: np.ndarray, px: np.ndarray, py: np.ndarray, s_from: float) -> float:
+    """How far the pen samples ``P`` (n, 2) get beyond the point ``p`` (2,), along the path's way into it from arc
+    ``s_from`` (``au``, ``px``, ``py`` as :func:`movement_stop` has them), pixels (negative: never as far)."""
+    e = p - np.array([np.interp(s_from, au, px), np.interp(s_from, au, py)])
+    e = e / max(float(np.linalg.norm(e)), 1e-300)
+    return float(np.max((P - p) @ e)) if P.shape[0] else -np.inf
+
+
 def latest_stop(tt: np.ndarray, D: np.ndarray, level: float, k: float = 4.0) -> float | None:
     """The latest stop a minimum-jerk movement allows, from the pen's way from ``k`` times ``level`` to it, seconds.
 
@@ -556,7 +572,8 @@ def latest_stop(tt: np.ndarray, D: np.ndarray, level: float, k: float = 4.0) -> 
     levels to one has at most ``Δ / (k^(1/3) − 1)`` seconds left.  A fit of the whole movement that stops
     later (a hesitation on the way, which the quintic cannot bend to, makes it longer) is of another
     movement: the pen out of a start that hesitates on its way to the first key was read 90-100 ms before it
-    left (turn-cubicspline careful s52, turn-corner s44).
+    left (turn-cubicspline careful s52, turn-corner s44), and into the end of two-keys after a hesitation
+    and a slow stretch 0.12 s after it stopped (careful s42).
 
     ``tt`` (n,), seconds, and ``D`` (n,), the way left in the power law's coordinate (where the movement is
     minimum-jerk; pixels), in :func:`movement_stop`'s arrival order; ``level``: the way of one rest radius

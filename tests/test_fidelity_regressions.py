@@ -1140,3 +1140,27 @@ def test_a_steady_hands_hook_beside_a_baked_corner_is_its_turn(seed, key):
     err, case = _errors(_by_name("baked-1000keys"), "careful-steady", seed)
     assert case.take.key_kind[key] == "turn"
     assert abs(err[key]) <= 0.3, err[key]
+
+
+@pytest.mark.parametrize("name,preset,seed,limit", [("two-keys.json", "careful", 42, 1.0),
+                                                    ("two-keys.json", "careful-steady", 42, 1.0),
+                                                    ("two-keys.json", "mouse", 42, 2.0),
+                                                    ("turn-bezier-flat", "careful-steady", 30, 1.0)])
+def test_an_end_fitted_after_the_pen_came_to_rest_is_no_movement_of_the_pens(name, preset, seed, limit):
+    # two-keys seed 42: a hesitation 0.4 s before the end, then a slow 70 px/s stretch into it; one quintic over the
+    # way in bent to that by stopping 0.12-0.16 s after the pen did (was: +2.81, +2.83, +3.86 frames; turn-bezier-flat
+    # +1.72); the pen's way from four rest radii to one allows no stop so late, and the other readings time it
+    err, case = _errors(_by_name(name), preset, seed)
+    assert case.take.key_kind[-1] == "end"
+    assert abs(err[-1]) <= limit, err[-1]
+
+
+@pytest.mark.parametrize("name,preset,seed,limit", [("ease-final-hold", "sloppy", 28, 3.0),
+                                                    ("two-keys.json", "sloppy-steady", 10, 1.0)])
+def test_a_shaking_or_overshooting_hand_keeps_its_fitted_arrival(name, preset, seed, limit):
+    # the bound on a late arrival holds only for a pen whose shake does not set its rest radius (a shake of its own
+    # crosses the radius early: ease-final-hold sloppy seed 28 went +2.22 -> +6.92 frames) and that does not run past
+    # the point by half the radius (an overshoot speeds the way in: two-keys sloppy-steady seed 10, -0.41 -> -2.50)
+    err, case = _errors(_by_name(name), preset, seed)
+    k = list(case.take.key_kind).index("arrive") if "arrive" in list(case.take.key_kind) else len(err) - 1
+    assert abs(err[k]) <= limit, err[k]
