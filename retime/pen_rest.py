@@ -104,7 +104,7 @@ def edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: fl
             k_out = int(np.searchsorted(motion.arc, float(motion.arc[i]) + reach, side="right"))  # (the way out)
             way_out = (motion.screen[i : max(k_out, i + 2)], motion.arc[i : max(k_out, i + 2)])
             e = onset_by_speed(timing.t, X, d, j_rest, j_move, reach, noise, slide=0.3, path=way_out, exact=exact)
-        if e is None:
+        if e is None and not exact:  # (the path itself rests only where its positions repeat: k_still)
             e = rest_edge(timing.t, X, d, j_rest, j_move, reach, noise)
         if e is None and k_still == 0:
             e = rest_edge(timing.t, X, d, j_rest, j_move, reach, noise, min_rest=0.03)

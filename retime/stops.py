@@ -137,9 +137,11 @@ def shows_rest(t: np.ndarray, X: np.ndarray, exact: bool = False) -> bool:
     :func:`stands_still`.  A pen that does neither (a path traced exactly, moving all along) never rested.
 
     ``exact``: the take is the path itself (:func:`on_path`, :attr:`retime.pen_rest.PenOnPath.exact`), whose
-    velocity turns only where the path does (a hook out of a start, a bend): those turns are no shiver.
+    velocity turns only where the path does (a hook out of a start, a bend): those turns are no shiver; and it
+    rests only where its positions repeat (a target creeping out of its first key at 1 px/s, sampled at 1 kHz,
+    steps as finely as its second differences' noise: it stood still for 0.1 s, its start 83 ms late).
     """
-    if stands_still(t, X):
+    if still_from(t, X, exact=exact) is not None:
         return True
     return shivers(X) and not exact
 

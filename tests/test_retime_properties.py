@@ -125,6 +125,10 @@ def test_path_unchanged_and_keys_increasing(seed, style, hierarchy, off_centre, 
 # the normalisation onto the path does not move by hundredths of a pixel (retime.pen_rest.PenOnPath.exact)
 @example(seed=184, style="auto", hierarchy=True, shared=False)
 @example(seed=1958, style="auto", hierarchy=True, shared=False)
+# a target that creeps out of its first key at 1 px/s for 0.1 s, traced exactly at 1 kHz: steps of a thousandth of a
+# pixel, as fine as their second differences' noise, stood still, and the start was read 83 ms late; the path itself
+# rests only where its positions repeat (retime.stops.shows_rest, retime.pen_rest.edge)
+@example(seed=5731622, style="auto", hierarchy=False, shared=True)
 def test_performed_timing_is_recovered(seed, style, hierarchy, shared):
     """A performance that is the projected path itself, played at a chosen timing, gives that timing back."""
     # the performer draws in the same view, framed on the same path
