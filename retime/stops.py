@@ -111,7 +111,7 @@ def stands_still(t: np.ndarray, X: np.ndarray, least: float = 0.03) -> bool:
     each within the sampling noise of the one before (:func:`retime.shake.difference_noise` of the second
     differences, at least 1e-9 of the samples' spread): a pen at rest without noise (a device that rounds, a
     driver that smooths, an event-driven device's silence filled in as a held position) stands so; a path
-    traced exactly, however slowly, never does.
+    traced exactly does not, but where it creeps by steps as fine as their noise (:func:`shows_rest`).
     """
     return still_from(t, X, least) is not None
 
@@ -485,8 +485,8 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
     if not arrive or (4.0 * noise <= rest_radius(0.0) and _past(P[near[0]:], p0, au, px, py, s_stop - lv)
                       <= 0.5 * rest_radius(noise)):
         t_latest = latest_stop(tt, D, abs(u_stop - float(np.interp(s_stop - lv if arrive else s_stop + lv, sg, ug))))
-        if t_latest is not None and arrive:
-            t_latest += LATE_FIT
+        if t_latest is not None:
+            t_latest += (2.0 if arrive else 1.0) * LATE_FIT
     # a hesitation on the way out (in): the movement is the one before (after) it; on the way in a deep dip only
     i_h = _after_hesitation(tt, D, way, seg, size, 0.3 if arrive else 0.5)
     if i_h > 0:
@@ -549,11 +549,11 @@ def _came_near(t1: float, t_near: float, arrive: bool, t_latest: float | None = 
     A pen still further from the stop than its rest radius (:func:`rest_radius`), first within it at ``t_near``,
     has not stopped there: a fit that puts the stop before (a take whose way in ends in a steady deceleration,
     not the quintic's, such as a path traced exactly with a Bézier ease into its end: 163 ms early, 3.5 px from
-    it at 46 px/s) describes no movement of the pen's.  Nor one that puts it more than :data:`LATE_FIT` after
-    ``t_latest`` (:func:`latest_stop`; None: not known).  Returned in the take's own time (negated back for a
+    it at 46 px/s) describes no movement of the pen's.  Nor one that puts it after ``t_latest`` (:func:`latest_stop`
+    with its slack, :data:`LATE_FIT`; None: not known).  Returned in the take's own time (negated back for a
     departure).
     """
-    if t1 < t_near or (t_latest is not None and t1 > t_latest + LATE_FIT):
+    if t1 < t_near or (t_latest is not None and t1 > t_latest):
         return None
     return t1 if arrive else -t1
 
