@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from retime.follow_bends import bend_passes
-from retime.follow_raw import crossings, raw_passes, sided_passes, unit
+from retime.follow_raw import crossings, raw_passes, rest_middles, sided_passes, unit
 from retime.interp import interp_columns
 from retime.jit import compiled
 from retime.paths import MotionPath, TimingPath
@@ -710,6 +710,7 @@ def follow_keys(
     if raw is not None:
         raw_passes(T, dist, is_pass, raw, T_all, j_lo, j_hi, P_keys, t_in, t_out, level, smooth=aligned)
         sided_passes(T, dist, ~is_pass, aligned, raw, T_all, j_lo, j_hi, P_keys, t_in, t_out, level)
+        rest_middles(T, dist, raw, T_all, j_lo, j_hi, P_keys, ~is_pass, unit(t_in - t_out))
     # the order along the take decides: a reading that breaks the order of the keys around it by more than
     # ``order_slack`` (another pass of its line, further along the take) is left to the arc-length mapping
     # between its neighbours, instead of carrying every key after it up to it through the running maximum

@@ -8,6 +8,12 @@ while the pen itself went there.  :func:`raw_passes` reads such keys again
 on the raw samples.  :func:`crossings` (the crossings of a line, between
 samples) and :func:`unit` are shared with :mod:`retime.follow`, and
 :func:`device_step` (a mouse's whole pixel) with :mod:`retime.anchors`.
+
+A pen that rests at a key's point (a mouse held still at a corner, as
+people drawing with one do for a quarter of a second or more) is read
+where it crossed the key's line or turned, which is the rest's first or
+last moment.  :func:`rest_middles` reads such keys at the middle of the
+visit instead.
 """
 
 from __future__ import annotations
@@ -16,6 +22,13 @@ import numpy as np
 
 from retime.contour import row_norms
 from retime.interp import interp_columns
+from retime.performance import STILL_GAP
+
+#: A visit to a key's point: the samples within this many of the take's least position steps of it
+VISIT_STEPS = 1.01
+#: A rest holds its position at least this many times as long as the pen held the positions either side
+#: (a mouse creeping a pixel at a time holds each about as long as the last)
+REST_OVER_STEPS = 2.0
 
 
 def device_step(screen: np.ndarray, X: np.ndarray | None) -> float:
@@ -141,6 +154,82 @@ def sided_passes(T: np.ndarray, dist: np.ndarray, is_turn: np.ndarray, smooth: n
             if dc[j] <= tol:
                 T[q], dist[q] = cr[j], dc[j]
                 break
+
+
+def rest_middles(T: np.ndarray, dist: np.ndarray, raw: np.ndarray, t: np.ndarray, j_lo: np.ndarray,
+                 j_hi: np.ndarray, P: np.ndarray, is_turn: np.ndarray, d_turn: np.ndarray) -> None:
+    """Keys read in a visit to their point that holds a rest, timed at the rest's middle (``T``, ``dist`` in place).
+
+    A pen held still at a key's point for a while is there the whole time, and a crossing of the key's line (or
+    its closest approach, or a turn just beyond it) is the rest's first or last moment.  The *visit* is the run
+    of raw samples (``raw``, shape (n, 2), pixels; times ``t``, s) about the reading ``T[q]`` within
+    :data:`VISIT_STEPS` of the take's least non-zero position step of the point ``P[q]`` (shape (k, 2)): the
+    point, to the device's resolution (a mouse's pixel; a device that reports fractions steps far below its
+    shake, and its visits are its exact repeats).  Its *rest* samples repeat one position for at least
+    :data:`retime.performance.STILL_GAP` seconds and :data:`REST_OVER_STEPS` times as long as the pen held
+    the positions before and after it (a mouse's pause, filled in by :func:`retime.performance.fill_still_gaps`,
+    or a still pen that streams; a mouse creeping a pixel at a time holds each about as long as the last).
+    A pass whose visit holds any is timed at the middle of its first and last.
+    A turn (``is_turn``, shape (k,) bool; ``d_turn``, shape (k, 2), the unit direction into it) only where the
+    pen rests at its furthest reach into the turn over the key's window, and then at the middle of every
+    visit sample at that reach: a mouse that creeps into the tip of its hook rests on the way, and the tip
+    times the turn.  A rest that is nearer a neighbouring key's point than this key's (keys baked a pixel
+    apart) is that key's; a visit that reaches the edge of the key's window (samples ``j_lo[q]..j_hi[q]``)
+    cannot be seen whole.  Both are left as read.  ``dist[q]``: the visit's least distance from the point,
+    pixels.
+    """
+    n = raw.shape[0]
+    if n < 3 or T.shape[0] == 0:
+        return
+    moved = np.any(raw[1:] != raw[:-1], axis=1)  # (n - 1,): sample i + 1 is elsewhere than sample i
+    if moved.all():
+        return
+    s_run = np.concatenate([[0], np.nonzero(moved)[0] + 1])  # (each position's first sample, and last below)
+    e_run = np.concatenate([s_run[1:] - 1, [n - 1]])
+    held = np.diff(np.concatenate([t[s_run], t[-1:]]))  # (from its first report to the next position's)
+    nb = np.maximum(np.concatenate([[0.0], held[:-1]]), np.concatenate([held[1:], [0.0]]))
+    long = (t[e_run] - t[s_run] >= STILL_GAP) & (held >= REST_OVER_STEPS * nb)
+    if not long.any():
+        return
+    s_run, e_run = s_run[long], e_run[long]
+    rest = np.zeros(n + 1, dtype=np.int64)  # (cumulative count of rest samples, for any span's test)
+    np.add.at(rest, s_run, 1)
+    np.add.at(rest, e_run + 1, -1)
+    rest = np.cumsum(rest)[:n] > 0
+    step = np.sqrt(np.sum(np.diff(raw, axis=0) ** 2, axis=1))
+    near = VISIT_STEPS * float(step[step > 0].min())
+    R, k = raw[s_run], T.shape[0]
+    cand = np.nonzero(np.any(np.sum((P[:, None, :] - R[None, :, :]) ** 2, axis=2) <= near * near, axis=1))[0]
+    for q in cand.tolist():
+        a, b = int(j_lo[q]), int(j_hi[q]) + 1
+        X, tt = raw[a:b], t[a:b]
+        dd = np.sqrt(np.sum((X - P[q]) ** 2, axis=1))
+        j = min(max(int(np.searchsorted(tt, T[q], side="right")) - 1, 0), b - a - 1)
+        if j + 1 < b - a and dd[j + 1] < dd[j]:
+            j += 1
+        if dd[j] > near:
+            continue
+        out = dd > near
+        lo, hi = np.nonzero(out[:j])[0], np.nonzero(out[j:])[0]
+        if not (lo.size and hi.size):
+            continue
+        i0, i1 = int(lo[-1]) + 1, j + int(hi[0]) - 1
+        still = rest[a + i0 : a + i1 + 1]
+        if not still.any():
+            continue
+        if is_turn[q]:  # (the pen's furthest reach into the turn over the window, at rest there: every sample there)
+            g = (X - P[q]) @ d_turn[q]
+            tip = g[i0 : i1 + 1] >= float(g.max()) - 1e-9 * near
+            if not (still & tip).any():
+                continue
+            still = tip
+        r = np.nonzero(still)[0]
+        # (the rest is this key's: no neighbouring key's point is nearer it, as on keys baked a pixel apart)
+        Rq = X[i0 + r]
+        d_own = np.sqrt(np.sum((Rq - P[q]) ** 2, axis=1))
+        if any(np.any(np.sqrt(np.sum((Rq - P[o]) ** 2, axis=1)) < d_own) for o in (q - 1, q + 1) if 0 <= o < k):
+            continue
+        T[q], dist[q] = 0.5 * (tt[i0 + r[0]] + tt[i0 + r[-1]]), float(dd[i0 : i1 + 1].min())
 
 
 def turn_backs(g: np.ndarray) -> np.ndarray:
