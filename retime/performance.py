@@ -276,6 +276,33 @@ STILL_GAP_STEPS = 3.0
 #: steps, is a held position then a step (one sample at the earlier position one interval before the next report)
 HOLD_INTERVALS = 2.5
 HOLD_STEPS = 1.5
+#: A pause of STILL_GAP or more across which the pen moved by under this fraction of what it covers at its pace
+#: either side is read as a still pen too, however long the step that ends it
+PAUSE_FRACTION = 0.25
+
+
+def _before_a_quick_step(t: np.ndarray, step: np.ndarray, gap: np.ndarray, reports: int = 3) -> np.ndarray:
+    """Which of the intervals ``gap`` (shape (n - 1,) bool) the pen crossed by under :data:`PAUSE_FRACTION` of its pace.
+
+    Its pace is the faster of its speeds over the ``reports`` steps just before and just after the interval
+    (``step``, shape (n - 1,), any unit; times ``t``, shape (n,), s): a pen that covers that little of the
+    way it would have gone held still for most of the gap, then moved (a mouse held still reports nothing,
+    and a browser that coalesces its events reports the first movement late, as one long step).  A report
+    dropped while the pen moved leaves a step as long as its pace makes it.  Shape (n - 1,) bool.
+    """
+    m = step.shape[0]
+    out = np.zeros(m, dtype=bool)
+    g = np.nonzero(gap)[0]
+    if g.size == 0:
+        return out
+    cs = np.concatenate([[0.0], np.cumsum(step)])  # (way to sample i)
+    pace = np.zeros(g.shape[0])
+    for lo, hi in ((g + 1, np.minimum(g + 1 + reports, m)), (np.maximum(g - reports, 0), g)):
+        span = t[hi] - t[lo]
+        ok = (hi > lo) & (span > 0)
+        pace[ok] = np.maximum(pace[ok], (cs[hi[ok]] - cs[lo[ok]]) / span[ok])
+    out[g] = step[g] < PAUSE_FRACTION * pace * (t[g + 1] - t[g])
+    return out
 
 
 def fill_still_gaps(t: np.ndarray, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
@@ -296,6 +323,10 @@ def fill_still_gaps(t: np.ndarray, xy: np.ndarray) -> tuple[np.ndarray, np.ndarr
     moving slowly reports each pixel when it reaches it, so its position
     holds, then steps (a straight line between the reports would put the
     pen's arrival at a turn's last pixel early and its departure late).
+    So is a pause of :data:`STILL_GAP` or more across which the pen moved
+    by under :data:`PAUSE_FRACTION` of what it covers at its pace either
+    side, however long that step (a browser that coalesces its events
+    reports a quick start from rest as one long step, after the pause).
     A gap the pen crossed with a longer jump (a tablet's pen lifted out of
     range and brought back elsewhere, a dropped report while it moved) is
     left as it is, and so is a device that reports evenly (it has no such
@@ -327,7 +358,8 @@ def fill_still_gaps(t: np.ndarray, xy: np.ndarray) -> tuple[np.ndarray, np.ndarr
     if not np.any(moving):
         return t, xy, 0
     typ_dt, typ_step = float(np.median(dt[dt > 0])), float(np.median(step[moving]))
-    gaps = np.nonzero(((dt > max(STILL_GAP, STILL_GAP_INTERVALS * typ_dt)) & (step <= STILL_GAP_STEPS * typ_step))
+    long_gap = dt > max(STILL_GAP, STILL_GAP_INTERVALS * typ_dt)
+    gaps = np.nonzero((long_gap & ((step <= STILL_GAP_STEPS * typ_step) | _before_a_quick_step(t, step, long_gap)))
                       | ((dt > HOLD_INTERVALS * typ_dt) & (step <= HOLD_STEPS * typ_step)))[0]
     if gaps.size == 0 or not typ_dt > 0:
         return t, xy, 0

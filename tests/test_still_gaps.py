@@ -46,6 +46,21 @@ def test_a_jump_across_a_gap_and_a_continuous_stream_are_left_alone():
     assert n == 0 and np.array_equal(tf, tc)
 
 
+def test_a_pause_that_ends_in_one_long_quick_step_is_a_still_pen_too():
+    # the mousedown, nothing for 0.22 s, then a quick stroke whose first report is already five steps on (a browser
+    # coalesces its events: Omniglot's Korean/character11/0653_18 stroke 4 starts so)
+    t = np.concatenate([[0.0], 0.229 + np.arange(20) * 0.008])
+    x = np.concatenate([[0.0], 100.0 + 20.0 * np.arange(20)])
+    xy = np.column_stack([x, np.zeros_like(x)])
+    tf, xf, n = fill_still_gaps(t, xy)
+    assert n == 1 and np.all(xf[tf < t[1]] == xy[0]) and tf[tf < t[1]].max() == pytest.approx(t[1] - 0.008)
+    # a report dropped while the pen moved at that pace: its step is as long as the pace makes it
+    t = np.concatenate([np.arange(10) * 0.008, 0.072 + 0.12 + np.arange(10) * 0.008])
+    x = 20.0 * t / 0.008
+    tf, xf, n = fill_still_gaps(t, np.column_stack([x, np.zeros_like(x)]))
+    assert n == 0 and np.array_equal(tf, t)
+
+
 def test_a_slow_mouse_holds_each_pixel_then_steps():
     # fast reports every 8 ms, then a slow stretch: a pixel every 40 ms (a mouse reports each pixel when it gets
     # there), then fast again
@@ -88,3 +103,19 @@ def test_the_mouse_performer_reports_only_changes_of_whole_pixels():
     assert np.all(np.isin(ev.t, polled.t)) and ev.t.shape[0] < 0.8 * polled.t.shape[0]
     # the rest at the start (the reaction lag) leaves no reports after the press
     assert ev.t[1] - ev.t[0] > 0.5 * ev.lag
+
+
+@pytest.mark.parametrize("name,before", [("Korean/character11/0653_18.txt#4", -5.21),
+                                         ("Sanskrit/character07/0857_14.txt#0", -5.16)])
+def test_a_real_mouse_that_rests_then_starts_quickly_starts_when_it_moved(name, before):
+    """Omniglot strokes whose first move report comes 0.22 s after the mousedown, several steps on."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    from benchmarks import real_strokes as rs
+    from benchmarks.fidelity_scenes import FPS
+
+    c = rs.make_case(rs.clean(next(s for s in rs.load_omniglot() if s.name == name)))
+    err = (c.retimed("auto")[0] - c.truth[0]) * FPS
+    assert abs(err) <= 1.5, (name, before, err)  # (read at the first sample before: the take crept across the pause)
