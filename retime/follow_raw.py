@@ -7,7 +7,7 @@ cuts it: the smoothed take then crosses the key's line far from its point,
 while the pen itself went there.  :func:`raw_passes` reads such keys again
 on the raw samples.  :func:`crossings` (the crossings of a line, between
 samples) and :func:`unit` are shared with :mod:`retime.follow`, and
-:func:`device_step` (a mouse's whole pixel) with :mod:`retime.anchors`.
+:func:`device_step` (a mouse's pixel, on the grid :func:`grid_step` finds) with :mod:`retime.anchors`.
 
 A pen that rests at a key's point (a mouse held still at a corner, as
 people drawing with one do for a quarter of a second or more) is read
@@ -32,17 +32,54 @@ REST_OVER_STEPS = 2.0
 
 
 def device_step(screen: np.ndarray, X: np.ndarray | None) -> float:
-    """The device's position step on the motion path's screen, pixels: 0 unless every raw position is whole.
+    """The device's position step on the motion path's screen, pixels: 0 unless the raw positions lie on a grid.
 
-    A mouse reports whole pixels; where the take's raw positions (``screen``, shape (n, 2), pixels as the
-    device gave them) are all whole numbers, the least non-zero step between samples of ``X`` (shape (n, 2):
-    the same samples under the correspondence's normalisation, pixels).  0 without ``X`` or with two samples.
+    A mouse reports whole pixels of its window, and the studio scales them into the viewport: the take's raw
+    positions (``screen``, shape (n, 2), pixels as the take gives them) then lie on a square grid
+    (:func:`grid_step`) of step 1 / scale.  Where they lie on one of at least :data:`COARSE_GRID` pixels, the
+    least non-zero step between samples of ``X`` (shape (n, 2): the same samples under the correspondence's
+    normalisation, pixels).  0 without ``X``, with two samples, or off such a grid (a device that reports
+    fractions, or a pen tablet's counts, finer than that: its readings are those of a continuous pen).
     """
-    if X is None or screen.shape[0] <= 2 or not bool(np.all(screen == np.round(screen))):
+    if X is None or screen.shape[0] <= 2:
+        return 0.0
+    if not grid_step(screen) >= COARSE_GRID:
         return 0.0
     d = np.sqrt(np.sum(np.diff(X, axis=0) ** 2, axis=1))
     d = d[d > 0]
     return float(d.min()) if d.size else 0.0
+
+
+#: least step, pixels of the take, of a grid whose device is read as one that rounds (:func:`device_step`)
+COARSE_GRID = 0.5
+#: tolerance, as a fraction of the step (of the position's count of steps, if more), of a position's place on a grid
+GRID_TOL = 1e-6
+#: relative tolerance of a grid's steps along the two axes agreeing (square pixels)
+SQUARE_TOL = 1e-3
+
+
+def grid_step(xy: np.ndarray) -> float:
+    """The step of the square grid that positions ``xy`` (shape (n, 2), n >= 2) lie on, or 0 where there is none.
+
+    Along each axis that moves, every position less the first is a whole number (to :data:`GRID_TOL`) of
+    the least non-zero difference between consecutive samples; that step is the same on both axes (square
+    pixels, to :data:`SQUARE_TOL`).  Whole pixels, whole counts and anything scaled and shifted from them
+    give a grid; a device that reports fractions gives none.  The step, in the unit of ``xy``.
+    """
+    steps = []
+    for c in range(xy.shape[1]):
+        dv = np.abs(np.diff(xy[:, c]))
+        nz = dv[dv > 0]
+        if nz.size == 0:
+            continue
+        m = float(nz.min())
+        r = (xy[:, c] - xy[0, c]) / m
+        if not float(np.max(np.abs(r - np.round(r)))) <= GRID_TOL * max(1.0, float(np.max(np.abs(r)))):
+            return 0.0
+        steps.append(m)
+    if not steps or (len(steps) == 2 and abs(steps[0] - steps[1]) > SQUARE_TOL * max(steps)):
+        return 0.0
+    return float(min(steps))
 
 
 def crossings(g: np.ndarray, t: np.ndarray, level: float, up: bool) -> np.ndarray:

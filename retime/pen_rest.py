@@ -160,10 +160,11 @@ class PenOnPath:
 
     @cached_property
     def quantum(self) -> float:
-        """The device's position step on this screen, pixels: 0 unless every raw position is a whole number.
+        """The device's position step on this screen, pixels: 0 unless the raw positions lie on a grid.
 
-        A mouse reports whole pixels; where the take's raw positions are all whole numbers, the least
-        non-zero step of ``X`` between samples (a pixel under the correspondence's normalisation).
+        A mouse reports whole pixels of its window (the studio scales them into the viewport); where the take's
+        raw positions lie on such a grid, the least non-zero step of ``X`` between samples (a pixel under the
+        correspondence's normalisation): :func:`retime.follow_raw.device_step`.
         """
         from retime.follow_raw import device_step
 

@@ -1,0 +1,58 @@
+"""A mouse in the studio: its window's whole pixels, scaled into the viewport (retime.follow_raw.grid_step).
+
+The studio fits the 1280 x 720 viewport into its canvas, at a scale under 1 for any window smaller
+than about 1600 x 900: a take drawn with the mouse lies on a grid of 1 / scale viewport pixels, not
+on whole pixels.  The readings meant for a device that rounds its positions (a rest entered by a
+pixel's step, the moments its reports changed) were switched on only for whole pixels, so every
+studio mouse take went without them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+import benchmarks.fidelity_scenes as FS
+from retime.follow_raw import COARSE_GRID, device_step, grid_step
+
+
+def _walk(n: int = 400, seed: int = 0) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    return 400.0 + np.cumsum(rng.integers(-3, 4, (n, 2)), axis=0).astype(np.float64)
+
+
+def test_whole_pixels_and_any_scaled_and_shifted_copy_lie_on_a_grid() -> None:
+    win = _walk()
+    assert grid_step(win) == 1.0
+    for scale, (ox, oy) in ((0.7, (0.0, 30.0)), (0.8125, (117.5, 44.0)), (1.37, (-3.3, 0.25))):
+        view = np.column_stack([(win[:, 0] - ox) / scale, (win[:, 1] - oy) / scale])  # (Layout.to_view)
+        assert grid_step(view) == pytest.approx(1.0 / scale, rel=1e-9)
+        assert device_step(view, 2.0 * view) == pytest.approx(2.0 / scale, rel=1e-9)  # (on X's scale)
+    assert grid_step(np.column_stack([win[:, 0], np.full(win.shape[0], 7.5)])) == 1.0  # (one axis moving)
+
+
+def test_fractions_a_fine_grid_and_unequal_axes_are_no_rounding_device() -> None:
+    win = _walk()
+    rng = np.random.default_rng(1)
+    assert grid_step(win + rng.normal(0.0, 0.01, win.shape)) == 0.0  # (a device that reports fractions)
+    counts = 0.05 * win  # (a pen tablet's counts, a twentieth of a pixel each)
+    assert grid_step(counts) == pytest.approx(0.05) and device_step(counts, counts) == 0.0 < COARSE_GRID
+    assert grid_step(np.column_stack([win[:, 0], 1.5 * win[:, 1]])) == 0.0  # (pixels that are not square)
+    assert grid_step(np.zeros((5, 2))) == 0.0 and device_step(win[:2], win[:2]) == 0.0
+
+
+@pytest.mark.parametrize("seed,before", [(8, -2.58), (3, -2.30), (5, -1.96)])
+def test_a_studio_mouse_arrives_at_a_hold_when_it_stops(monkeypatch, seed, before) -> None:
+    """mid-hold, the performer model's mouse on the grid of a studio canvas at scale 0.7 (1.43 px)."""
+    orig = FS.performer_params
+    monkeypatch.setattr(FS, "performer_params",
+                        lambda name: replace(orig(name), quantum=1.0 / 0.7) if name == "mouse" else orig(name))
+    fs = next(s for s in FS.all_scenes() if s.name == "mid-hold")
+    c = FS.make_take(fs, "mouse", seed)
+    assert grid_step(c.take.xy[:, :2]) == pytest.approx(1.0 / 0.7)
+    err = (c.retimed("auto") - c.truth) * FS.FPS
+    # key 2 is where the pen arrives at the hold: read without the grid it was `before` frames early
+    assert abs(err[2]) <= 0.5, (seed, before, err[2])
+    assert np.max(np.abs(err)) <= 1.0, err
