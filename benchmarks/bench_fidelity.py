@@ -8,6 +8,7 @@ Run::
     python benchmarks/bench_fidelity.py --scene bounce400 --by-scene   # one class (or a name part), per scene
     python benchmarks/bench_fidelity.py --json errors.json             # every key's error, for diffs
     python benchmarks/bench_fidelity.py --method auto --steady         # also the hands without tremor
+    python benchmarks/bench_fidelity.py --method auto --studio         # also the mouse as the studio records it
 
 For every scene of :mod:`benchmarks.fidelity_scenes` (the bundled scenes and
 generated ones: zero-tangent turnarounds, eases into holds, a 400-key bounce,
@@ -23,7 +24,10 @@ so a still pen leaves no samples at all.  ``--steady`` adds the careful and
 sloppy hands without tremor (``careful-steady``, ``sloppy-steady``), as a
 tablet driver's smoothing gives them: their shake can read a tenth of a
 pixel (two-keys' ends; their wobble still reads 0.8 px over baked corners),
-and the readings of rests and turns scale with it.
+and the readings of rests and turns scale with it.  ``--studio`` adds the mouse
+as the studio records it (``mouse-studio``): the studio shows the viewport at a
+scale under 1 and maps the mouse's window pixels into it, so the take lies on
+a grid of 1 / 0.7 = 1.43 viewport pixels instead of whole pixels.
 
 Error of key ``i`` (a free knot of the warp), in frames @24 fps::
 
@@ -72,7 +76,7 @@ import numpy as np
 if __name__ == "__main__":  # runnable from anywhere in the checkout
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks.fidelity_scenes import CLASSES, FPS, STEADY_PRESETS, Case, all_scenes, make_take  # noqa: E402
+from benchmarks.fidelity_scenes import CLASSES, FPS, STEADY_PRESETS, STUDIO_PRESETS, Case, all_scenes, make_take  # noqa: E402
 from capture.performer import ONSET_FRACTION  # noqa: E402
 
 BASELINE = "dtw"
@@ -323,6 +327,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--steady", action="store_true",
                     help="also the careful and sloppy hands without tremor (careful-steady, sloppy-steady: a tablet "
                          "driver's smoothing takes it out), on every scene and seed; not in the must-show rows")
+    ap.add_argument("--studio", action="store_true",
+                    help="also the mouse as the studio records it (mouse-studio: its window pixels scaled into the "
+                         "viewport, a grid of 1.43 px), on every scene and seed; not in the must-show rows")
     ap.add_argument("--json", metavar="FILE", default=None,
                     help="also write every key's error (frames) per case and method, and the must-show rows, as JSON")
     args = ap.parse_args(argv)
@@ -335,7 +342,7 @@ def main(argv: list[str] | None = None) -> int:
     default = DEFAULT_METHOD if DEFAULT_METHOD in methods else methods[0]
 
     t_start = time.perf_counter()
-    extra = STEADY_PRESETS if args.steady else ()
+    extra = (STEADY_PRESETS if args.steady else ()) + (STUDIO_PRESETS if args.studio else ())
     shown = PRESETS + extra + ("careful-jitterfree",)
     cases = build_cases(args.quick, seeds, args.scene, extra)
     if not cases:

@@ -383,7 +383,13 @@ def random_warp(old: np.ndarray, rng: np.random.Generator, strength: float = 0.3
 
 
 #: sample rate of each preset's device, Hz (a tablet's 200 Hz unless listed): the ``mouse`` preset is a USB mouse
-PRESET_RATES = {"mouse": 125.0}
+PRESET_RATES = {"mouse": 125.0, "mouse-studio": 125.0}
+
+#: the studio's canvas shows the 1280 x 720 viewport at this scale in a window of about 1100 x 750 (the scale is
+#: under 1 in any window smaller than about 1600 x 900), so a mouse's window pixel is 1 / STUDIO_SCALE viewport px
+STUDIO_SCALE = 0.7
+#: the mouse in the studio (``mouse-studio``: the ``mouse`` preset on that grid of 1.43 px)
+STUDIO_PRESETS = ("mouse-studio",)
 
 
 #: presets of a hand without tremor (as a tablet driver's smoothing gives it): the preset, ``tremor`` 0
@@ -392,9 +398,12 @@ STEADY_PRESETS = ("careful-steady", "sloppy-steady")
 
 def performer_params(name: str) -> PerformerParams:
     """``careful``, ``sloppy``, ``mouse``, ``careful-jitterfree`` (careful without tremor, wobble, hooks or jitter),
-    or ``careful-steady`` / ``sloppy-steady`` (the preset without tremor only: :data:`STEADY_PRESETS`)."""
+    or ``careful-steady`` / ``sloppy-steady`` (the preset without tremor only: :data:`STEADY_PRESETS`), or
+    ``mouse-studio`` (the mouse on the studio's grid of ``1 / STUDIO_SCALE`` viewport pixels: :data:`STUDIO_PRESETS`)."""
     if name == "careful-jitterfree":
         return noiseless(preset("careful"))
+    if name in STUDIO_PRESETS:
+        return replace(preset("mouse"), quantum=1.0 / STUDIO_SCALE)
     if name in STEADY_PRESETS:
         return replace(preset(name.removesuffix("-steady")), tremor=0.0)
     return preset(name)
@@ -423,6 +432,6 @@ def make_take(fs: FidelityScene, preset_name: str, seed: int, rate: float | None
     return Case(fs, preset_name, seed, motion, knots, desired, take)
 
 
-__all__ = ["FidelityScene", "Case", "CLASSES", "FPS", "W", "H", "PRESET_RATES", "STEADY_PRESETS", "all_scenes", "make_take", "random_warp",
+__all__ = ["FidelityScene", "Case", "CLASSES", "FPS", "W", "H", "PRESET_RATES", "STEADY_PRESETS", "STUDIO_PRESETS", "STUDIO_SCALE", "all_scenes", "make_take", "random_warp",
            "performer_params", "retimed_knots", "bundled_scenes", "turnaround_scenes", "hold_scenes", "bounce400_scene",
            "baked1000_scene", "pendulum_scenes", "loop_scenes", "letter_scenes"]

@@ -32,6 +32,20 @@ def test_bench_fidelity_steady_adds_the_hands_without_tremor(capsys):
         assert label in out, label
 
 
+def test_bench_fidelity_studio_adds_the_mouse_on_the_studio_s_grid(capsys):
+    from benchmarks import bench_fidelity
+    from benchmarks.fidelity_scenes import all_scenes, make_take, performer_params
+    from retime.follow_raw import grid_step
+
+    p, m = performer_params("mouse-studio"), performer_params("mouse")
+    assert p.quantum == pytest.approx(1 / 0.7) and m.quantum == 1.0 and p.event_driven and p.tremor == m.tremor
+    c = make_take(next(s for s in all_scenes() if s.name == "turn-cubicspline"), "mouse-studio", 0)
+    assert grid_step(c.take.xy[:, :2]) == pytest.approx(1 / 0.7)
+    assert bench_fidelity.main(["--quick", "--scene", "turn-cubicspline", "--method", "auto", "--no-baseline",
+                                "--studio"]) == 0
+    assert "[mouse-studio]" in capsys.readouterr().out
+
+
 def test_the_dtw_baseline_recovers_an_exact_trace():
     from benchmarks.bench_fidelity import dtw_key_times
     from benchmarks.fidelity_scenes import make_take, turnaround_scenes
