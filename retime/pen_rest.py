@@ -185,9 +185,7 @@ class PenOnPath:
 
     @cached_property
     def reports(self) -> tuple[np.ndarray, np.ndarray]:
-        """:func:`retime.stops.reports` of the take on this screen: times (m,), s, and positions (m, 2), pixels."""
-        from retime.stops import reports
-
+        """:func:`reports` of the take on this screen: times (m,), s, and positions (m, 2), pixels."""
         return reports(self.timing.t, self.X)
 
     @property
@@ -338,3 +336,25 @@ def stop_at_rest(take: PenOnPath, au: np.ndarray, px: np.ndarray, py: np.ndarray
     au2 = np.append(au, float(au[-1]) + dr)  # past it (or beside it): the path carried on to the rest
     return movement_stop(t, X, au2, np.append(px, R[0]), np.append(py, R[1]), float(au2[-1]), s_other, size,
                          T_other, noise, take.quantum, take.exact)
+
+
+def reports(t: np.ndarray, X: np.ndarray, least_rest: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
+    """A rounding device's take as the moments its reported position changed, and its rests.
+
+    Such a device (a mouse's whole pixels) reports a new position when the pen crosses the boundary half way
+    to it: at each change the pen is at the middle of the two positions, while a report that stands says
+    nothing of where in it the pen is, unless it stands for ``least_rest`` seconds or more (a rest, kept).
+    ``t`` (n,), seconds; ``X`` (n, 2), pixels.  Returns the changes at those middles and the rests' samples, in
+    time order (the arrays themselves where nothing changes).
+    """
+    if X.shape[0] < 3:
+        return t, X
+    same = np.concatenate([[False], np.all(X[1:] == X[:-1], axis=1)])
+    ch = np.nonzero(~same)[0]  # (each report's first sample: the first sample, then every change)
+    if ch.shape[0] < 2:
+        return t, X
+    ends = np.append(ch[1:], X.shape[0])  # (each report's samples are ch[i]..ends[i]-1)
+    keep = ~same | np.repeat(t[ends - 1] - t[ch] >= least_rest, ends - ch)  # (every sample of a rest)
+    P = X.astype(np.float64).copy()
+    P[ch[1:]] = 0.5 * (X[ch[1:] - 1] + X[ch[1:]])
+    return t[keep], P[keep]

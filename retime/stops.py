@@ -41,6 +41,12 @@ from retime.quantiles import median, median_columns, percentile
 #: device that rounds its positions (a mouse's whole pixels), not moving by a movement's first fraction of a
 #: pixel; an absolute figure, since the shake measured on such a take says nothing about it
 QUANTUM_STEP = 0.05
+#: seconds: :func:`movement_stop` looks this much further past the closest report of such a device for the stop,
+#: where its step is under FINE_GRID of the path's size and it reports nothing more: its last report into a rest
+#: comes as the pen crosses half way to it, and a pen easing in goes on unseen (a coarser grid's few reports say
+#: too little of that)
+QUANTUM_TAIL = 0.1
+FINE_GRID = 0.005
 
 #: the two-thirds power law's floor as a radius of curvature in path sizes, ``α = 1 / (STRAIGHT_RADIUS · size)`` in
 #: :func:`power_law_coordinate` (Viviani & Stucchi 1992): the performer model's ``straight_radius``; at one size every
@@ -496,19 +502,20 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
     if stride > 1:
         tt, P, way, D = tt[::stride], P[::stride], way[::stride], D[::stride]
     fracs = (0.75, 0.8, 0.85, 0.9, 0.95)
+    tail = 0.12 + (QUANTUM_TAIL if 0.0 < quantum <= FINE_GRID * size else 0.0)
     kernels = compiled(_build_stop_kernels)
     if kernels is not None and P.shape[1] == 2:
         still, found = kernels.stop_fit(np.ascontiguousarray(tt, dtype=np.float64),
                                         np.ascontiguousarray(P, dtype=np.float64), D,
                                         np.ascontiguousarray(way, dtype=np.float64), float(seg), float(noise),
-                                        p0, u_way, np.asarray(fracs), QUANTUM_STEP, float(quantum))
+                                        p0, u_way, np.asarray(fracs), QUANTUM_STEP, float(quantum), tail)
         if still or found.shape[0] < 3:
             return None
         t1 = float(np.median(found))
         return _came_near(t1, t_near, arrive, t_latest)
     wins = []
     for frac in fracs:
-        w = _window(tt, P, D, way, frac * seg, noise, p0, float(quantum))
+        w = _window(tt, P, D, way, frac * seg, noise, p0, float(quantum), tail)
         if w == "still":
             return None
         if w is not None:
@@ -519,28 +526,6 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
     if len(ests) < 3:
         return None
     return _came_near(float(np.median(ests)), t_near, arrive, t_latest)
-
-
-def reports(t: np.ndarray, X: np.ndarray, least_rest: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
-    """A rounding device's take as the moments its reported position changed, and its rests.
-
-    Such a device (a mouse's whole pixels) reports a new position when the pen crosses the boundary half way
-    to it: at each change the pen is at the middle of the two positions, while a report that stands says
-    nothing of where in it the pen is, unless it stands for ``least_rest`` seconds or more (a rest, kept).
-    ``t`` (n,), seconds; ``X`` (n, 2), pixels.  Returns the changes at those middles and the rests' samples, in
-    time order (the arrays themselves where nothing changes).
-    """
-    if X.shape[0] < 3:
-        return t, X
-    same = np.concatenate([[False], np.all(X[1:] == X[:-1], axis=1)])
-    ch = np.nonzero(~same)[0]  # (each report's first sample: the first sample, then every change)
-    if ch.shape[0] < 2:
-        return t, X
-    ends = np.append(ch[1:], X.shape[0])  # (each report's samples are ch[i]..ends[i]-1)
-    keep = ~same | np.repeat(t[ends - 1] - t[ch] >= least_rest, ends - ch)  # (every sample of a rest)
-    P = X.astype(np.float64).copy()
-    P[ch[1:]] = 0.5 * (X[ch[1:] - 1] + X[ch[1:]])
-    return t[keep], P[keep]
 
 
 def _came_near(t1: float, t_near: float, arrive: bool, t_latest: float | None = None) -> float | None:
@@ -654,12 +639,13 @@ def settles_back(tt: np.ndarray, P: np.ndarray, p: np.ndarray, k: int, radius: f
 
 
 def _window(tt: np.ndarray, P: np.ndarray, D: np.ndarray, way: np.ndarray, reach: float, noise: float,
-            p_stop: np.ndarray, close_tol: float = 0.0) -> tuple[int, int] | str | None:
+            p_stop: np.ndarray, close_tol: float = 0.0, tail: float = 0.12) -> tuple[int, int] | str | None:
     """The samples ``[k0, k1)`` (arrival order) that :func:`movement_stop` fits over ``reach`` pixels of arc.
 
     From the last sample further than ``reach`` from the stop, to a quarter of the movement (at least
-    0.12 s) past where the pen first comes closest to the point (a hand that rests a little beside it
-    later, or drifts back along a curve, is no longer the movement).  ``"still"`` for a pen seen still
+    ``tail`` seconds, 0.12 where the position changes meanwhile) past where the pen first comes closest to
+    the point (a hand that rests a little beside it later, or drifts back along a curve, is no longer the
+    movement).  ``"still"`` for a pen seen still
     there without noise; None for too few samples, or a pen that moves on more than four shakes (at least
     1.5 px) from the point ``p_stop`` (shape (2,)) meanwhile.  "Closest" is within ``close_tol`` (the
     device's quantum, :func:`movement_stop`'s ``quantum``) of the least way left.
@@ -671,7 +657,9 @@ def _window(tt: np.ndarray, P: np.ndarray, D: np.ndarray, way: np.ndarray, reach
     dk = D[k0:]
     kc = k0 + int(np.argmax(dk <= float(dk.min()) + close_tol))  # (close_tol 0: the first closest sample)
     t_close = float(tt[kc])
-    k1 = int(np.searchsorted(tt, t_close + max(0.12, 0.25 * (t_close - float(tt[k0]))), side="right"))
+    k1 = int(np.searchsorted(tt, t_close + max(tail, 0.25 * (t_close - float(tt[k0]))), side="right"))
+    if tail > 0.12 and np.any(P[kc:k1] != P[kc]):  # (only a pen unseen since: a device that reported a move did see it)
+        k1 = int(np.searchsorted(tt, t_close + max(0.12, 0.25 * (t_close - float(tt[k0]))), side="right"))
     rest = P[kc:k1]
     # a pen that runs on past the point (a take drawn beyond the path's end) does not rest there: no stop
     # of a minimum-jerk movement to fit (the crossing of the point times it, :func:`retime.pen_rest.edge`);

@@ -56,3 +56,32 @@ def test_a_studio_mouse_arrives_at_a_hold_when_it_stops(monkeypatch, seed, befor
     # key 2 is where the pen arrives at the hold: read without the grid it was `before` frames early
     assert abs(err[2]) <= 0.5, (seed, before, err[2])
     assert np.max(np.abs(err)) <= 1.0, err
+
+
+@pytest.mark.parametrize("seed,before", [(0, -4.59), (3, -4.62), (6, -4.62)])
+def test_a_studio_mouse_easing_into_the_final_hold_arrives_when_it_stops(monkeypatch, seed, before) -> None:
+    """ease-final-hold on the studio's grid: the mouse's last report into the hold comes ~0.19 s before the pen
+    stops (it eases on inside its last cell), past the 0.12 s the movement fit looked beyond the closest report."""
+    orig = FS.performer_params
+    monkeypatch.setattr(FS, "performer_params",
+                        lambda name: replace(orig(name), quantum=1.0 / 0.7) if name == "mouse" else orig(name))
+    fs = next(s for s in FS.all_scenes() if s.name == "ease-final-hold")
+    c = FS.make_take(fs, "mouse", seed)
+    assert c.take.key_kind[5] == "arrive"
+    err = (c.retimed("auto") - c.truth) * FS.FPS
+    assert abs(err[5]) <= 1.0, (seed, before, err[5])
+
+
+@pytest.mark.parametrize("name,key", [("Greek/character18/0411_07.txt#0", 10), ("Korean/character29/0671_17.txt#1", 10)])
+def test_a_browser_mouse_on_a_coarse_grid_ends_at_its_last_report(name, key) -> None:
+    """Omniglot strokes on a grid of 1-2 % of the path (a 105-unit canvas, a browser's sparse events): the movement
+    fit does not look past the closest report for a stop there (it put these ends 2.9 and 4.5 frames off)."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    from benchmarks import real_strokes as rs
+
+    c = rs.make_case(rs.clean(next(s for s in rs.load_omniglot() if s.name == name)))
+    assert c.kinds[key] == "end" and grid_step(c.take.xy) > 0.005 * c.motion.size
+    assert abs((c.retimed("auto")[key] - c.truth[key]) * FS.FPS) <= 0.5

@@ -1015,7 +1015,7 @@ def test_a_mouse_whose_last_pixel_before_a_hold_is_one_report_arrives_where_its_
     # on the held reports found no rest beyond its stop, and the arrival fell to the distance from the rest,
     # whose power fit ran over the one report between the shake and the reach: 7.9 frames late, in the silent
     # gap (rest_edge now reads one or two steps where the pen crossed the shake: 3.2 frames early).  Fitted
-    # on the moments the reports changed, the pen half way between two pixels then (stops.reports), the
+    # on the moments the reports changed, the pen half way between two pixels then (pen_rest.reports), the
     # movement shows its stop: within half a frame.
     err, case = _errors(_by_name("ease-final-hold"), "mouse", 18)
     k = list(case.take.key_kind).index("arrive")

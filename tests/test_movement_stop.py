@@ -241,7 +241,7 @@ def test_a_pen_on_the_path_exactly_turns_where_the_path_does_and_does_not_shiver
 
 
 def test_reports_are_the_changes_at_their_middles_and_the_rests():
-    from retime.stops import reports
+    from retime.pen_rest import reports
 
     t = np.arange(14) * 0.02
     X = np.array([[0, 0], [0, 0], [1, 0], [1, 0], [2, 0], [3, 0], [3, 0]] + [[4, 0]] * 7, dtype=float)
