@@ -195,7 +195,7 @@ def sided_passes(T: np.ndarray, dist: np.ndarray, is_turn: np.ndarray, smooth: n
 
 def rest_middles(T: np.ndarray, dist: np.ndarray, raw: np.ndarray, t: np.ndarray, j_lo: np.ndarray,
                  j_hi: np.ndarray, P: np.ndarray, is_turn: np.ndarray, d_turn: np.ndarray) -> None:
-    """Keys read in a visit to their point that holds a rest, timed at the rest's middle (``T``, ``dist`` in place).
+    """Keys read in a visit to their point that holds a rest, timed at its middle (``T``, ``dist`` in place).
 
     A pen held still at a key's point for a while is there the whole time, and a crossing of the key's line (or
     its closest approach, or a turn just beyond it) is the rest's first or last moment.  The *visit* is the run
@@ -206,7 +206,8 @@ def rest_middles(T: np.ndarray, dist: np.ndarray, raw: np.ndarray, t: np.ndarray
     :data:`retime.performance.STILL_GAP` seconds and :data:`REST_OVER_STEPS` times as long as the pen held
     the positions before and after it (a mouse's pause, filled in by :func:`retime.performance.fill_still_gaps`,
     or a still pen that streams; a mouse creeping a pixel at a time holds each about as long as the last).
-    A pass whose visit holds any is timed at the middle of its first and last.
+    A pass whose visit holds any is timed at the visit's middle (its first and last samples: a mouse that
+    rests on one side of the point, then creeps on past it, rested near it but not at it).
     A turn (``is_turn``, shape (k,) bool; ``d_turn``, shape (k, 2), the unit direction into it) only where the
     pen rests at its furthest reach into the turn over the key's window, and then at the middle of every
     visit sample at that reach: a mouse that creeps into the tip of its hook rests on the way, and the tip
@@ -266,7 +267,10 @@ def rest_middles(T: np.ndarray, dist: np.ndarray, raw: np.ndarray, t: np.ndarray
         d_own = np.sqrt(np.sum((Rq - P[q]) ** 2, axis=1))
         if any(np.any(np.sqrt(np.sum((Rq - P[o]) ** 2, axis=1)) < d_own) for o in (q - 1, q + 1) if 0 <= o < k):
             continue
-        T[q], dist[q] = 0.5 * (tt[i0 + r[0]] + tt[i0 + r[-1]]), float(dd[i0 : i1 + 1].min())
+        # (a pass: the visit's middle, the pen's way in and out of the rest within the step of the point included; a
+        # turn: the middle of its tip)
+        j0, j1 = (i0 + r[0], i0 + r[-1]) if is_turn[q] else (i0, i1)
+        T[q], dist[q] = 0.5 * (tt[j0] + tt[j1]), float(dd[i0 : i1 + 1].min())
 
 
 def turn_backs(g: np.ndarray) -> np.ndarray:

@@ -1,4 +1,4 @@
-"""A pen held still at a key's point: the key at the middle of the rest (retime.follow_raw.rest_middles).
+"""A pen held still at a key's point: the key at the middle of its visit there (retime.follow_raw.rest_middles).
 
 People drawing with a mouse stop at a stroke's corners, often for a quarter of a second or more
 (Omniglot's strokes, benchmarks/real_strokes.py).  A corner that the animation's curve rounds is
@@ -55,11 +55,21 @@ def test_a_pass_read_at_the_end_of_a_rest_on_its_point_moves_to_the_rest_s_middl
 def test_a_rest_a_pixel_from_the_point_counts_and_one_further_does_not() -> None:
     t, xy = _mouse_take([(x, 0.0) for x in range(21)], {10: 0.5})
     i = np.nonzero(xy[:, 0] == 10)[0]
-    middle = 0.5 * (t[i[0]] + t[i[-1]])
-    T, dist = _one_key(t, xy, (11.0, 0.0), float(t[i[-1]] + 0.008))  # (the point is the pixel after the rest)
+    # (the point is the pixel after the rest: the visit runs from the rest to the pixel after the point)
+    middle = 0.5 * (t[i[0]] + t[np.nonzero(xy[:, 0] == 12)[0][0]])
+    T, dist = _one_key(t, xy, (11.0, 0.0), float(t[i[-1]] + 0.008))
     assert T == pytest.approx(middle, abs=1e-12) and dist == 0.0
     T0 = float(t[np.nonzero(xy[:, 0] == 12)[0][0]])
     assert _one_key(t, xy, (12.0, 0.0), T0)[0] == T0  # (two pixels on: the pen passed it, after the rest)
+
+
+def test_a_rest_beside_the_point_then_a_slow_way_on_past_it_is_timed_at_the_visit_s_middle() -> None:
+    # a pixel short of the point for 0.11 s, on the point for one report, a pixel past it for 0.08 s (Omniglot's
+    # Early_Aramaic/character10/0260_07 key 3): the pen crept through the point; the rest's own middle was early
+    t, xy = _mouse_take([(x, 0.0) for x in range(21)], {9: 0.11, 10: 0.01, 11: 0.08})
+    first9, last11 = float(t[np.nonzero(xy[:, 0] == 9)[0][0]]), float(t[np.nonzero(xy[:, 0] == 11)[0][-1]])
+    T, _ = _one_key(t, xy, (10.0, 0.0), float(t[np.nonzero(xy[:, 0] == 10)[0][0]]))
+    assert T == pytest.approx(0.5 * (first9 + last11), abs=1e-12)
 
 
 def test_a_slow_pass_and_a_short_pause_are_not_rests() -> None:
@@ -132,7 +142,8 @@ def test_a_rest_nearer_the_next_key_s_point_is_left_to_that_key() -> None:
 
 # --------------------------------------------------------------------------- real strokes
 #: Omniglot strokes (mouse, browser events) whose pen rests at a corner key for 0.5-1.2 s, the key, and its
-#: error in frames before rest_middles (read at the rest's first or last moment)
+#: error in frames before rest_middles (read at the rest's first or last moment); the last two rest a unit short
+#: of the point and creep on past it, read -1.43 and +1.16 frames at the middle of the rest alone
 RESTING = [
     ("Greek/character13/0406_06.txt#0", 4, +8.47),
     ("Tagalog/character09/0901_08.txt#1", 6, +8.78),
@@ -140,6 +151,8 @@ RESTING = [
     ("Balinese/character02/0109_08.txt#0", 18, +11.08),
     ("Balinese/character12/0119_07.txt#0", 2, -8.32),
     ("Korean/character30/0672_04.txt#3", 6, -7.64),
+    ("Early_Aramaic/character10/0260_07.txt#0", 3, +0.25),
+    ("Korean/character33/0675_19.txt#0", 1, +0.54),
 ]
 
 
