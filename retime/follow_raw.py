@@ -237,7 +237,9 @@ def rest_middles(T: np.ndarray, dist: np.ndarray, raw: np.ndarray, t: np.ndarray
     step = np.sqrt(np.sum(np.diff(raw, axis=0) ** 2, axis=1))
     near = VISIT_STEPS * float(step[step > 0].min())
     R, k = raw[s_run], T.shape[0]
-    cand = np.nonzero(np.any(np.sum((P[:, None, :] - R[None, :, :]) ** 2, axis=2) <= near * near, axis=1))[0]
+    by = max(1, 1_000_000 // R.shape[0])  # (keys at a time against every rest: a bounded distance matrix)
+    cand = np.concatenate([np.nonzero(np.any(np.sum((P[c : c + by, None, :] - R[None, :, :]) ** 2, axis=2)
+                                             <= near * near, axis=1))[0] + c for c in range(0, k, by)])
     for q in cand.tolist():
         a, b = int(j_lo[q]), int(j_hi[q]) + 1
         X, tt = raw[a:b], t[a:b]
