@@ -45,9 +45,22 @@ def device_step(screen: np.ndarray, X: np.ndarray | None) -> float:
         return 0.0
     if not grid_step(screen) >= COARSE_GRID:
         return 0.0
+    return least_step(X)
+
+
+def least_step(X: np.ndarray) -> float:
+    """The least non-zero step between consecutive samples ``X`` (shape (n, d)), in their unit; 0 if none moves."""
     d = np.sqrt(np.sum(np.diff(X, axis=0) ** 2, axis=1))
     d = d[d > 0]
     return float(d.min()) if d.size else 0.0
+
+
+def position_runs(X: np.ndarray) -> np.ndarray:
+    """The first sample of each run of consecutive samples ``X`` (shape (n, d), n >= 1) at one position, (r,) int.
+
+    The first is 0; run ``i`` ends where run ``i + 1`` begins (the last at ``n``).
+    """
+    return np.concatenate([[0], np.nonzero(np.any(X[1:] != X[:-1], axis=1))[0] + 1])
 
 
 #: least step, pixels of the take, of a grid whose device is read as one that rounds (:func:`device_step`)
@@ -219,24 +232,18 @@ def rest_middles(T: np.ndarray, dist: np.ndarray, raw: np.ndarray, t: np.ndarray
     n = raw.shape[0]
     if n < 3 or T.shape[0] == 0:
         return
-    moved = np.any(raw[1:] != raw[:-1], axis=1)  # (n - 1,): sample i + 1 is elsewhere than sample i
-    if moved.all():
-        return
-    s_run = np.concatenate([[0], np.nonzero(moved)[0] + 1])  # (each position's first sample, and last below)
-    e_run = np.concatenate([s_run[1:] - 1, [n - 1]])
+    s_run = position_runs(raw)
+    if s_run.shape[0] == n:
+        return  # (no position repeats)
+    e_run = np.append(s_run[1:], n) - 1  # (each run's last sample)
     held = np.diff(np.concatenate([t[s_run], t[-1:]]))  # (from its first report to the next position's)
     nb = np.maximum(np.concatenate([[0.0], held[:-1]]), np.concatenate([held[1:], [0.0]]))
     long = (t[e_run] - t[s_run] >= STILL_GAP) & (held >= REST_OVER_STEPS * nb)
     if not long.any():
         return
-    s_run, e_run = s_run[long], e_run[long]
-    rest = np.zeros(n + 1, dtype=np.int64)  # (cumulative count of rest samples, for any span's test)
-    np.add.at(rest, s_run, 1)
-    np.add.at(rest, e_run + 1, -1)
-    rest = np.cumsum(rest)[:n] > 0
-    step = np.sqrt(np.sum(np.diff(raw, axis=0) ** 2, axis=1))
-    near = VISIT_STEPS * float(step[step > 0].min())
-    R, k = raw[s_run], T.shape[0]
+    rest = np.repeat(long, e_run - s_run + 1)  # (n,): the samples of a rest
+    near = VISIT_STEPS * least_step(raw)
+    R, k = raw[s_run[long]], T.shape[0]
     by = max(1, 1_000_000 // R.shape[0])  # (keys at a time against every rest: a bounded distance matrix)
     cand = np.concatenate([np.nonzero(np.any(np.sum((P[c : c + by, None, :] - R[None, :, :]) ** 2, axis=2)
                                              <= near * near, axis=1))[0] + c for c in range(0, k, by)])

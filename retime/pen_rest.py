@@ -19,7 +19,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from retime.follow_raw import crossings
+from retime.follow_raw import crossings, position_runs
 from retime.interp import interp_columns
 from retime.paths import MotionPath, TimingPath
 from retime.quantiles import median, median_columns
@@ -349,11 +349,12 @@ def reports(t: np.ndarray, X: np.ndarray, least_rest: float = 0.1) -> tuple[np.n
     """
     if X.shape[0] < 3:
         return t, X
-    same = np.concatenate([[False], np.all(X[1:] == X[:-1], axis=1)])
-    ch = np.nonzero(~same)[0]  # (each report's first sample: the first sample, then every change)
+    ch = position_runs(X)  # (each report's first sample: the first sample, then every change)
     if ch.shape[0] < 2:
         return t, X
     ends = np.append(ch[1:], X.shape[0])  # (each report's samples are ch[i]..ends[i]-1)
+    same = np.ones(X.shape[0], dtype=bool)
+    same[ch] = False
     keep = ~same | np.repeat(t[ends - 1] - t[ch] >= least_rest, ends - ch)  # (every sample of a rest)
     P = X.astype(np.float64).copy()
     P[ch[1:]] = 0.5 * (X[ch[1:] - 1] + X[ch[1:]])

@@ -502,20 +502,20 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
     if stride > 1:
         tt, P, way, D = tt[::stride], P[::stride], way[::stride], D[::stride]
     fracs = (0.75, 0.8, 0.85, 0.9, 0.95)
-    tail = 0.12 + (QUANTUM_TAIL if 0.0 < quantum <= FINE_GRID * size else 0.0)
+    unseen = QUANTUM_TAIL if 0.0 < quantum <= FINE_GRID * size else 0.0
     kernels = compiled(_build_stop_kernels)
     if kernels is not None and P.shape[1] == 2:
         still, found = kernels.stop_fit(np.ascontiguousarray(tt, dtype=np.float64),
                                         np.ascontiguousarray(P, dtype=np.float64), D,
                                         np.ascontiguousarray(way, dtype=np.float64), float(seg), float(noise),
-                                        p0, u_way, np.asarray(fracs), QUANTUM_STEP, float(quantum), tail)
+                                        p0, u_way, np.asarray(fracs), QUANTUM_STEP, float(quantum), unseen)
         if still or found.shape[0] < 3:
             return None
         t1 = float(np.median(found))
         return _came_near(t1, t_near, arrive, t_latest)
     wins = []
     for frac in fracs:
-        w = _window(tt, P, D, way, frac * seg, noise, p0, float(quantum), tail)
+        w = _window(tt, P, D, way, frac * seg, noise, p0, float(quantum), unseen)
         if w == "still":
             return None
         if w is not None:
@@ -639,13 +639,13 @@ def settles_back(tt: np.ndarray, P: np.ndarray, p: np.ndarray, k: int, radius: f
 
 
 def _window(tt: np.ndarray, P: np.ndarray, D: np.ndarray, way: np.ndarray, reach: float, noise: float,
-            p_stop: np.ndarray, close_tol: float = 0.0, tail: float = 0.12) -> tuple[int, int] | str | None:
+            p_stop: np.ndarray, close_tol: float = 0.0, unseen: float = 0.0) -> tuple[int, int] | str | None:
     """The samples ``[k0, k1)`` (arrival order) that :func:`movement_stop` fits over ``reach`` pixels of arc.
 
     From the last sample further than ``reach`` from the stop, to a quarter of the movement (at least
-    ``tail`` seconds, 0.12 where the position changes meanwhile) past where the pen first comes closest to
-    the point (a hand that rests a little beside it later, or drifts back along a curve, is no longer the
-    movement).  ``"still"`` for a pen seen still
+    0.12 s, and ``unseen`` seconds more where the position stands meanwhile) past where the pen first comes
+    closest to the point (a hand that rests a little beside it later, or drifts back along a curve, is no
+    longer the movement).  ``"still"`` for a pen seen still
     there without noise; None for too few samples, or a pen that moves on more than four shakes (at least
     1.5 px) from the point ``p_stop`` (shape (2,)) meanwhile.  "Closest" is within ``close_tol`` (the
     device's quantum, :func:`movement_stop`'s ``quantum``) of the least way left.
@@ -657,9 +657,11 @@ def _window(tt: np.ndarray, P: np.ndarray, D: np.ndarray, way: np.ndarray, reach
     dk = D[k0:]
     kc = k0 + int(np.argmax(dk <= float(dk.min()) + close_tol))  # (close_tol 0: the first closest sample)
     t_close = float(tt[kc])
-    k1 = int(np.searchsorted(tt, t_close + max(tail, 0.25 * (t_close - float(tt[k0]))), side="right"))
-    if tail > 0.12 and np.any(P[kc:k1] != P[kc]):  # (only a pen unseen since: a device that reported a move did see it)
-        k1 = int(np.searchsorted(tt, t_close + max(0.12, 0.25 * (t_close - float(tt[k0]))), side="right"))
+    if unseen > 0:  # (only a pen unseen since: a device that reported a move did see it)
+        k_ext = int(np.searchsorted(tt, t_close + max(0.12 + unseen, 0.25 * (t_close - float(tt[k0]))),
+                                    side="right"))
+        unseen = 0.0 if np.any(P[kc:k_ext] != P[kc]) else unseen
+    k1 = int(np.searchsorted(tt, t_close + max(0.12 + unseen, 0.25 * (t_close - float(tt[k0]))), side="right"))
     rest = P[kc:k1]
     # a pen that runs on past the point (a take drawn beyond the path's end) does not rest there: no stop
     # of a minimum-jerk movement to fit (the crossing of the point times it, :func:`retime.pen_rest.edge`);

@@ -231,7 +231,8 @@ def settles_back(tt, P, p, k, radius, bound, within, hold):  # pragma: no cover 
 
 
 @njit_cached
-def stop_fit(tt, P, D, way, seg, noise, p0, u_way, fracs, quantum_step, close_tol, tail):  # pragma: no cover - compiled
+def stop_fit(tt, P, D, way, seg, noise, p0, u_way, fracs, quantum_step, close_tol,
+             unseen):  # pragma: no cover - compiled
     # retime.stops.movement_stop's windows (_window) and fits (_fit_windows) in one pass: the same tests in
     # the same order.  Returns (status, estimates): status 1 for a pen seen still (no stop to fit), else 0.
     n = tt.shape[0]
@@ -256,24 +257,19 @@ def stop_fit(tt, P, D, way, seg, noise, p0, u_way, fracs, quantum_step, close_to
         while D[kc] > dmin + close_tol:
             kc += 1
         t_close = tt[kc]
-        lim_t = t_close + max(tail, 0.25 * (t_close - tt[k0]))
+        lim_t = t_close + max(0.12 + unseen, 0.25 * (t_close - tt[k0]))
+        if unseen > 0.0:  # (only a pen unseen since: a device that reported a move did see it)
+            for j in range(kc, n):
+                if tt[j] > lim_t:
+                    break
+                if P[j, 0] != P[kc, 0] or P[j, 1] != P[kc, 1]:
+                    lim_t = t_close + max(0.12, 0.25 * (t_close - tt[k0]))
+                    break
         k1 = n
         for j in range(n):
             if tt[j] > lim_t:
                 k1 = j
                 break
-        if tail > 0.12:  # (only a pen unseen since: a device that reported a move did see it)
-            seen = False
-            for j in range(kc, k1):
-                if P[j, 0] != P[kc, 0] or P[j, 1] != P[kc, 1]:
-                    seen = True
-            if seen:
-                lim_t = t_close + max(0.12, 0.25 * (t_close - tt[k0]))
-                k1 = n
-                for j in range(n):
-                    if tt[j] > lim_t:
-                        k1 = j
-                        break
         runs = False
         for j in range(kc, k1):
             dx = P[j, 0] - p0[0]
