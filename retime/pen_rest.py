@@ -263,7 +263,7 @@ def movement_stop_at(take: PenOnPath, t_stop: float, marks: list[Timed], arrive:
     ``marks`` are anchors already timed (keys the pen passed, the ends, holds): an arrival comes from where
     one ends (``t1``, ``T1``), a departure goes to where one begins (``t0``, ``T0``).
     """
-    from retime.stops import movement_stop
+    from retime.stops import REPORTS_TAIL, movement_stop
 
     ends = [(a.t1, a.T1) if arrive else (a.t0, a.T0) for a in marks]
     cands = [m for m in ends if (m[0] < t_stop if arrive else m[0] > t_stop)]
@@ -284,7 +284,7 @@ def movement_stop_at(take: PenOnPath, t_stop: float, marks: list[Timed], arrive:
     if e is None and take.quantum > 0:  # (a rounding device's steps: read on the moments its reports changed)
         tr, Xr = take.reports
         e = movement_stop(tr, Xr, au, px, py, float(s_stop), float(s_other), motion.size, T_other, take.noise,
-                          take.quantum)
+                          take.quantum, tail=REPORTS_TAIL)
     if e is None and arrive and s_stop >= float(au[-1]):
         e = stop_at_rest(take, au, px, py, float(s_other), T_other)
     return e

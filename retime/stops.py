@@ -47,6 +47,11 @@ QUANTUM_STEP = 0.05
 #: too little of that)
 QUANTUM_TAIL = 0.1
 FINE_GRID = 0.005
+#: seconds: QUANTUM_TAIL where the stop is fitted again on the moments the reports changed
+#: (:func:`retime.pen_rest.movement_stop_at`, after the fit on every sample showed none): a pen easing into its
+#: last cell may go on unseen for 0.2 s, and the fit on its reports, each one a crossing, still shows the way in
+#: (ease-final-hold mouse-studio seed 39: -5.23 frames, read where the reports end, to -0.39)
+REPORTS_TAIL = 0.15
 
 #: the two-thirds power law's floor as a radius of curvature in path sizes, ``α = 1 / (STRAIGHT_RADIUS · size)`` in
 #: :func:`power_law_coordinate` (Viviani & Stucchi 1992): the performer model's ``straight_radius``; at one size every
@@ -381,7 +386,7 @@ def power_law_coordinate(points: np.ndarray, step: float, size: float,
 
 def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, py: np.ndarray, s_stop: float,
                   s_other: float, size: float, t_other: float, noise: float = 0.0,
-                  quantum: float = 0.0, exact: bool = False) -> float | None:
+                  quantum: float = 0.0, exact: bool = False, tail: float = QUANTUM_TAIL) -> float | None:
     """When the pen's movement along the path between a stop and a key stops there (or starts from there).
 
     A minimum-jerk movement starts and ends with zero velocity and
@@ -423,6 +428,9 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
         pen may sit a pixel nearer or further while it rests.
     exact : bool
         The take is the path itself (:func:`shows_rest`): its turns are no shiver of a resting pen.
+    tail : float
+        Seconds the fit's windows run further where such a device's step is under :data:`FINE_GRID` of the
+        size and it reports nothing more (:data:`QUANTUM_TAIL`; :data:`REPORTS_TAIL` on its reports).
 
     Returns
     -------
@@ -502,7 +510,7 @@ def movement_stop(t: np.ndarray, X: np.ndarray, au: np.ndarray, px: np.ndarray, 
     if stride > 1:
         tt, P, way, D = tt[::stride], P[::stride], way[::stride], D[::stride]
     fracs = (0.75, 0.8, 0.85, 0.9, 0.95)
-    unseen = QUANTUM_TAIL if 0.0 < quantum <= FINE_GRID * size else 0.0
+    unseen = tail if 0.0 < quantum <= FINE_GRID * size else 0.0
     kernels = compiled(_build_stop_kernels)
     if kernels is not None and P.shape[1] == 2:
         still, found = kernels.stop_fit(np.ascontiguousarray(tt, dtype=np.float64),

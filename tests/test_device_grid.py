@@ -72,6 +72,25 @@ def test_a_studio_mouse_easing_into_the_final_hold_arrives_when_it_stops(monkeyp
     assert abs(err[5]) <= 1.0, (seed, before, err[5])
 
 
+def test_a_studio_mouse_unseen_for_0_2_s_in_its_last_cell_still_arrives_when_it_stops() -> None:
+    """ease-final-hold mouse-studio seed 39: the last report into the hold comes 0.21 s before the pen stops, so
+    the fit on every sample shows no rest beyond the stop; its fit again on the moments the reports changed looked
+    the same 0.1 s further (stops.QUANTUM_TAIL), showed none either, and the arrival was read where the reports
+    end: 5.23 frames early.  Looking 0.15 s further there (stops.REPORTS_TAIL) it shows the stop."""
+    from retime.stops import QUANTUM_TAIL, REPORTS_TAIL
+
+    assert REPORTS_TAIL > QUANTUM_TAIL
+    fs = next(s for s in FS.all_scenes() if s.name == "ease-final-hold")
+    c = FS.make_take(fs, "mouse-studio", 39)
+    assert c.take.key_kind[5] == "arrive" and grid_step(c.take.xy[:, :2]) == pytest.approx(1.0 / FS.STUDIO_SCALE)
+    t = c.take.t - c.take.t[0]
+    moved = np.r_[True, np.any(np.diff(c.take.xy[:, :2], axis=0) != 0, axis=1)]
+    last = float(t[moved & (t < c.truth[6] - 0.05)][-1])
+    assert c.truth[5] - last > 0.2  # (the pen unseen in its last cell for 0.2 s and more)
+    err = (c.retimed("auto") - c.truth) * FS.FPS
+    assert abs(err[5]) <= 1.0, err[5]
+
+
 @pytest.mark.parametrize("name,key", [("Greek/character18/0411_07.txt#0", 10), ("Korean/character29/0671_17.txt#1", 10)])
 def test_a_browser_mouse_on_a_coarse_grid_ends_at_its_last_report(name, key) -> None:
     """Omniglot strokes on a grid of 1-2 % of the path (a 105-unit canvas, a browser's sparse events): the movement
