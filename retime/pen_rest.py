@@ -99,19 +99,19 @@ def edge(motion: MotionPath, timing: TimingPath, X: np.ndarray | None, noise: fl
                 k_still = k
         e = None
         if k_still:
-            e = rest_edge(timing.t, X, d, j_rest + k_still, j_move, reach, noise, min_rest=0.03)
+            e = rest_edge(timing.t, X, d, j_rest + k_still, j_move, reach, noise, min_rest=0.03, exact=exact)
         if e is None:
             k_out = int(np.searchsorted(motion.arc, float(motion.arc[i]) + reach, side="right"))  # (the way out)
             way_out = (motion.screen[i : max(k_out, i + 2)], motion.arc[i : max(k_out, i + 2)])
             e = onset_by_speed(timing.t, X, d, j_rest, j_move, reach, noise, slide=0.3, path=way_out, exact=exact)
-        if e is None and not exact:  # (the path itself rests only where its positions repeat: k_still)
-            e = rest_edge(timing.t, X, d, j_rest, j_move, reach, noise)
+        if e is None:
+            e = rest_edge(timing.t, X, d, j_rest, j_move, reach, noise, exact=exact)
         if e is None and k_still == 0:
-            e = rest_edge(timing.t, X, d, j_rest, j_move, reach, noise, min_rest=0.03)
+            e = rest_edge(timing.t, X, d, j_rest, j_move, reach, noise, min_rest=0.03, exact=exact)
     else:
         if strict and arrive and _traces_in(motion, timing, X, noise, i, j_rest, reach, min_rest):
             return None
-        e = rest_edge(timing.t, X, d, j_rest, j_move, reach, noise, min_rest, strict)
+        e = rest_edge(timing.t, X, d, j_rest, j_move, reach, noise, min_rest, strict, exact)
         # a hand that creeps while it rests shows no still stretch; its speed still shows the onset
         if e is None and not strict:  # (strict: an end, where a slow target traced exactly looks like a creeping pen)
             e = onset_by_speed(timing.t, X, d, j_rest, j_move, reach, noise, min(min_rest, 0.1))

@@ -115,21 +115,14 @@ def shivers(X: np.ndarray) -> bool:
     return int(np.sum(np.abs(np.diff(np.sign(dv), axis=0)) > 1)) >= 3
 
 
-def stands_still(t: np.ndarray, X: np.ndarray, least: float = 0.03) -> bool:
-    """Whether the pen's samples ``X`` (shape (n, d), pixels) agree to within their noise for ``least`` seconds.
+def still_from(t: np.ndarray, X: np.ndarray, least: float = 0.03, exact: bool = False) -> int | None:
+    """The first sample of the first run where the pen's samples ``X`` (shape (n, d), pixels) stand still, or None.
 
     Three samples or more in a row, spanning at least ``least`` seconds of ``t`` (shape (n,), either order),
     each within the sampling noise of the one before (:func:`retime.shake.difference_noise` of the second
     differences, at least 1e-9 of the samples' spread): a pen at rest without noise (a device that rounds, a
     driver that smooths, an event-driven device's silence filled in as a held position) stands so; a path
     traced exactly does not, but where it creeps by steps as fine as their noise (:func:`shows_rest`).
-    """
-    return still_from(t, X, least) is not None
-
-
-def still_from(t: np.ndarray, X: np.ndarray, least: float = 0.03, exact: bool = False) -> int | None:
-    """The first sample of the first run of samples that :func:`stands_still` for ``least`` seconds, or None.
-
     ``exact``: the run's positions repeat (to 1e-9 of the samples' spread), not only agree within their noise.
     """
     if X.shape[0] < 3:
@@ -144,8 +137,8 @@ def still_from(t: np.ndarray, X: np.ndarray, least: float = 0.03, exact: bool = 
 
 
 def shows_rest(t: np.ndarray, X: np.ndarray, exact: bool = False) -> bool:
-    """Whether the pen's samples ``X`` (n, d) at times ``t`` (n,) show a rest: they :func:`shivers` or
-    :func:`stands_still`.  A pen that does neither (a path traced exactly, moving all along) never rested.
+    """Whether the pen's samples ``X`` (n, d) at times ``t`` (n,) show a rest: they :func:`shivers` or stand
+    still (:func:`still_from`).  A pen that does neither (a path traced exactly, moving all along) never rested.
 
     ``exact``: the take is the path itself (:func:`on_path`, :attr:`retime.pen_rest.PenOnPath.exact`), whose
     velocity turns only where the path does (a hook out of a start, a bend): those turns are no shiver; and it
@@ -209,6 +202,7 @@ def rest_edge(
     noise: float,
     min_rest: float = 0.12,
     strict: bool = False,
+    exact: bool = False,
 ) -> float | None:
     """When the pen leaves (or reaches) a point where it rests: the onset of its motion, extrapolated.
 
@@ -247,6 +241,9 @@ def rest_edge(
         Also ask that the rest moves less than a pixel and is slow next to
         the movement (an end of the path, where a slowly moving target is
         easily taken for a resting pen).
+    exact : bool
+        The take is the path itself: it rests only where its positions
+        repeat, and its turns are no shiver (:func:`shows_rest`).
 
     A rest seen without noise (seven or more samples from ``j_rest`` on
     that agree to within four sigmas of the sampling noise, far below the
@@ -271,8 +268,8 @@ def rest_edge(
     g = (X[js] - base) @ direction
     lo = max(2.0 * noise, 0.5)  # pixels: sub-pixel motion is a rest for any pointing device
     hi = max(0.05 * reach, 3.0 * lo)
-    shaking = shivers(X[js[: rest_n + 1]])
-    if not shaking and not stands_still(t[js], X[js]):
+    shaking = shivers(X[js[: rest_n + 1]]) and not exact
+    if not shaking and still_from(t[js], X[js], exact=exact) is None:
         return None  # (a pen gliding smoothly all the way, as a path traced exactly that never stops, never rests)
     if float(np.ptp(g[:rest_n])) > (min(lo, 1.0) if strict and not shaking else lo):
         return None  # (the pen is moving from the first sample on; strict: a creeping hand is onset_by_speed's)

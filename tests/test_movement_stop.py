@@ -201,7 +201,10 @@ def test_an_overshoot_that_settles_back_is_told_from_a_take_drawn_on_past_the_po
 
 
 def test_a_rest_shivers_or_stands_still_and_a_slow_glide_does_neither():
-    from retime.stops import shivers, stands_still
+    from retime.stops import shivers, still_from
+
+    def stands_still(t, X):
+        return still_from(t, X) is not None
 
     rng = np.random.default_rng(3)
     t = np.arange(0.0, 0.2, 0.005)
@@ -238,6 +241,25 @@ def test_a_pen_on_the_path_exactly_turns_where_the_path_does_and_does_not_shiver
     assert not on_path(X + rng.normal(0.0, 0.05, X.shape), (pts, arc))
     shaky = pts[0] + rng.normal(0.0, 0.05, (t.shape[0], 2))  # a hand at rest on the path's start
     assert not on_path(shaky, (pts, arc)) and shows_rest(t, shaky)
+
+
+def test_a_rest_edge_asks_the_path_itself_for_repeated_positions_not_a_shiver():
+    # rest_edge's own rest test is shows_rest's: a pen that turns back and forth by 0.05 px while it creeps at
+    # 0.3 px/s, then rises as a cube, rests and leaves at 0.15 s if it is a hand (its turns are a shiver); if the
+    # take is the path itself (exact) they are the path's, nothing repeats, and there is no rest to leave
+    from retime.stops import rest_edge, shivers
+
+    t = np.arange(0.0, 0.4, 0.002)
+    X = np.column_stack([2000.0 * np.clip(t - 0.15, 0.0, None) ** 3 + 0.3 * t,
+                         0.05 * np.sin(2 * np.pi * t / 0.02) * (t < 0.15)])
+    assert shivers(X[:60])
+    e = rest_edge(t, X, np.array([1.0, 0.0]), 0, t.size - 1, 30.0, 0.0)
+    assert e is not None and abs(e - 0.15) <= 0.01, e
+    assert rest_edge(t, X, np.array([1.0, 0.0]), 0, t.size - 1, 30.0, 0.0, exact=True) is None
+    held = X.copy()
+    held[:76] = X[0]  # (the path itself standing still until it rises: a rest, exact or not)
+    e = rest_edge(t, held, np.array([1.0, 0.0]), 0, t.size - 1, 30.0, 0.0, exact=True)
+    assert e is not None and abs(e - 0.15) <= 0.01, e
 
 
 def test_reports_are_the_changes_at_their_middles_and_the_rests():

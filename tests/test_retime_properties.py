@@ -94,7 +94,7 @@ def test_path_unchanged_and_keys_increasing(seed, style, hierarchy, off_centre, 
 @example(seed=1815, style="auto", hierarchy=False, shared=False)
 # a path traced exactly whose take begins as the target moves, slowly (5-22 px/s, easing down and up again
 # within 0.1 s): the start's onset read it as a rest 0.75 px across and put the start 39 ms late, every key with
-# it; a rest shivers or stands still (retime.stops.shivers, stands_still), a path traced exactly does neither
+# it; a rest shivers or stands still (retime.stops.shivers, still_from), a path traced exactly does neither
 @example(seed=1815, style="auto", hierarchy=True, shared=True)
 @example(seed=193841, style="auto", hierarchy=True, shared=True)
 # the same start, read by the fit of the movement out of it (retime.stops.movement_stop), which assumes a rest
