@@ -579,12 +579,21 @@ def _in_order(ends: list[Anchor], holds: list[Anchor], pins: list[Anchor], keys:
             continue
         if not _insert(anchors, h, gap):
             notes.append(f"hold {h.t0:.3f}-{h.t1:.3f} s could not be placed in order; it follows the arc mapping")
-    for a in keys:
-        _insert(anchors, a, gap)
-    dropped = 0
+    placed = [a for a in keys if _insert(anchors, a, gap)]
+    # a correspondence at a key the pen's own reading timed gives way to it, and is no loss (the demo's bounces:
+    # every bottom is a key and a feature, 1-4 ms apart); one that fits nowhere else is dropped
+    at_key = dict((a.t0, a.T0) for a in placed)
+    dropped, on_keys, apart = 0, 0, 0.0
     for a in feats:
-        if not _insert(anchors, a, gap):
+        if _insert(anchors, a, gap):
+            continue
+        if a.t0 in at_key:
+            on_keys, apart = on_keys + 1, max(apart, abs(a.T0 - at_key[a.t0]))
+        else:
             dropped += 1
+    if on_keys:
+        notes.append(f"{on_keys} correspondence(s) fall on keys timed by the pen itself (where it passed, turned or "
+                     f"rested there), {1000.0 * apart:.0f} ms from them at most")
     if dropped:
         notes.append(f"{dropped} correspondence(s) dropped: they fell inside a hold or out of order")
     return anchors

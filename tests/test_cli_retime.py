@@ -46,6 +46,10 @@ def test_demo_writes_what_it_says(tmp_path, capsys):
     # a copy to perform in the studio, so its takes land there and not in the installed package
     copy = tmp_path / "d" / "studio" / "bounce.gltf"
     assert copy.exists() and f"perftime studio {copy}" in out
+    # every bounce's bottom is a key and a feature: the pen's own reading times the key, and the feature at it is
+    # no correspondence lost (the note said "dropped: they fell inside a hold or out of order", of a take with none)
+    assert "dropped" not in out
+    assert "correspondence(s) fall on keys timed by the pen itself" in out
 
 
 def test_retime_prints_every_key_and_writes_report(work, capsys):
