@@ -582,7 +582,7 @@ def _in_order(ends: list[Anchor], holds: list[Anchor], pins: list[Anchor], keys:
     placed = [a for a in keys if _insert(anchors, a, gap)]
     # a correspondence at a key the pen's own reading timed gives way to it, and is no loss (the demo's bounces:
     # every bottom is a key and a feature, 1-4 ms apart); one that fits nowhere else is dropped
-    at_key = dict((a.t0, a.T0) for a in placed)
+    at_key = {a.t0: a.T0 for a in placed}
     dropped, on_keys, apart = 0, 0, 0.0
     for a in feats:
         if _insert(anchors, a, gap):
