@@ -50,7 +50,7 @@ def device_step(screen: np.ndarray, X: np.ndarray | None) -> float:
 
 def least_step(X: np.ndarray) -> float:
     """The least non-zero step between consecutive samples ``X`` (shape (n, d)), in their unit; 0 if none moves."""
-    d = np.sqrt(np.sum(np.diff(X, axis=0) ** 2, axis=1))
+    d = row_norms(np.diff(X, axis=0))
     d = d[d > 0]
     return float(d.min()) if d.size else 0.0
 
@@ -250,7 +250,7 @@ def rest_middles(T: np.ndarray, dist: np.ndarray, raw: np.ndarray, t: np.ndarray
     for q in cand.tolist():
         a, b = int(j_lo[q]), int(j_hi[q]) + 1
         X, tt = raw[a:b], t[a:b]
-        dd = np.sqrt(np.sum((X - P[q]) ** 2, axis=1))
+        dd = row_norms(X - P[q])
         j = min(max(int(np.searchsorted(tt, T[q], side="right")) - 1, 0), b - a - 1)
         if j + 1 < b - a and dd[j + 1] < dd[j]:
             j += 1
@@ -273,8 +273,8 @@ def rest_middles(T: np.ndarray, dist: np.ndarray, raw: np.ndarray, t: np.ndarray
         r = np.nonzero(still)[0]
         # (the rest is this key's: no neighbouring key's point is nearer it, as on keys baked a pixel apart)
         Rq = X[i0 + r]
-        d_own = np.sqrt(np.sum((Rq - P[q]) ** 2, axis=1))
-        if any(np.any(np.sqrt(np.sum((Rq - P[o]) ** 2, axis=1)) < d_own) for o in (q - 1, q + 1) if 0 <= o < k):
+        d_own = row_norms(Rq - P[q])
+        if any(np.any(row_norms(Rq - P[o]) < d_own) for o in (q - 1, q + 1) if 0 <= o < k):
             continue
         # (a pass: the visit's middle, the pen's way in and out of the rest within the step of the point included; a
         # turn: the middle of its tip)

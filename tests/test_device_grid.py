@@ -9,8 +9,6 @@ studio mouse take went without them.
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 import pytest
 
@@ -44,13 +42,10 @@ def test_fractions_a_fine_grid_and_unequal_axes_are_no_rounding_device() -> None
 
 
 @pytest.mark.parametrize("seed,before", [(8, -2.58), (3, -2.30), (5, -1.96)])
-def test_a_studio_mouse_arrives_at_a_hold_when_it_stops(monkeypatch, seed, before) -> None:
+def test_a_studio_mouse_arrives_at_a_hold_when_it_stops(seed, before) -> None:
     """mid-hold, the performer model's mouse on the grid of a studio canvas at scale 0.7 (1.43 px)."""
-    orig = FS.performer_params
-    monkeypatch.setattr(FS, "performer_params",
-                        lambda name: replace(orig(name), quantum=1.0 / 0.7) if name == "mouse" else orig(name))
     fs = next(s for s in FS.all_scenes() if s.name == "mid-hold")
-    c = FS.make_take(fs, "mouse", seed)
+    c = FS.make_take(fs, "mouse-studio", seed)
     assert grid_step(c.take.xy[:, :2]) == pytest.approx(1.0 / 0.7)
     err = (c.retimed("auto") - c.truth) * FS.FPS
     # key 2 is where the pen arrives at the hold: read without the grid it was `before` frames early
@@ -59,14 +54,11 @@ def test_a_studio_mouse_arrives_at_a_hold_when_it_stops(monkeypatch, seed, befor
 
 
 @pytest.mark.parametrize("seed,before", [(0, -4.59), (3, -4.62), (6, -4.62)])
-def test_a_studio_mouse_easing_into_the_final_hold_arrives_when_it_stops(monkeypatch, seed, before) -> None:
+def test_a_studio_mouse_easing_into_the_final_hold_arrives_when_it_stops(seed, before) -> None:
     """ease-final-hold on the studio's grid: the mouse's last report into the hold comes ~0.19 s before the pen
     stops (it eases on inside its last cell), past the 0.12 s the movement fit looked beyond the closest report."""
-    orig = FS.performer_params
-    monkeypatch.setattr(FS, "performer_params",
-                        lambda name: replace(orig(name), quantum=1.0 / 0.7) if name == "mouse" else orig(name))
     fs = next(s for s in FS.all_scenes() if s.name == "ease-final-hold")
-    c = FS.make_take(fs, "mouse", seed)
+    c = FS.make_take(fs, "mouse-studio", seed)
     assert c.take.key_kind[5] == "arrive"
     err = (c.retimed("auto") - c.truth) * FS.FPS
     assert abs(err[5]) <= 1.0, (seed, before, err[5])
