@@ -221,6 +221,7 @@ def follow_anchors(
     knot_times: np.ndarray,
     min_confidence: float = 0.2,
     pen: tuple[np.ndarray, float] | None = None,
+    notes: list[str] | None = None,
 ) -> list[Anchor]:
     """Point anchors at the keys, timed when the pen passed each key's point (:mod:`retime.follow`).
 
@@ -239,6 +240,9 @@ def follow_anchors(
         The take's raw positions on the motion path's screen, shape (n, 2),
         pixels, and their shake, pixels (:func:`pen_frame`), when the caller
         has them.
+    notes : list of str, optional
+        Where to say that the take trembles, and how its turns were read
+        (:func:`tremor_free`).
 
     Returns
     -------
@@ -272,8 +276,16 @@ def follow_anchors(
     # keep the search inside the matched part of the take
     s_t = np.clip(s_t, timing.arc[first], timing.arc[last])
     raw, level = pen if pen is not None else pen_frame(motion, timing, corr)
+    quantum = device_step(timing.screen, raw)
+    # (a device that reports whole steps: its turns are read on the steps, which a smoothing would blur)
+    turns = None
+    if raw is not None and quantum == 0:
+        turns, tremor, sigma = tremor_free(motion, timing, corr, raw)
+        if sigma > 0 and notes is not None:
+            notes.append(f"the take trembles by {tremor:.2f} px at 8-12 Hz: its turns were read on it smoothed over "
+                         f"{1000.0 * sigma:.0f} ms")
     kts = follow_keys(motion, timing, tr(timing.smooth), idx, np.asarray(s_m, dtype=np.float64), s_t,
-                      raw=raw, level=level, quantum=device_step(timing.screen, raw))
+                      raw=raw, turns=turns, level=level, quantum=quantum)
     T0, T1 = float(timing.t[first]), float(timing.t[last])
     out = []
     for t, T, c in zip(t_m[idx].tolist(), kts.T.tolist(), kts.confidence.tolist()):  # (Python floats, as float() gave)
@@ -301,11 +313,65 @@ def pen_frame(motion: MotionPath, timing: TimingPath, corr: Correspondence) -> t
     tr = corr.transform
     X = tr(timing.screen) if isinstance(tr, Similarity) else timing.screen
     level = jitter_level(timing.t, X, max(motion.size, 1e-300))
-    if corr.dense is not None and motion.screen.shape[0] >= 2:  # (a path traced exactly does not shake)
-        s = np.interp(timing.arc, np.maximum.accumulate(np.asarray(corr.dense[1], float)), corr.dense[0])
-        P = interp_columns(s, motion.arc, (motion.screen[:, 0], motion.screen[:, 1]))
-        level = min(level, stray_level(X, P, max(motion.size, 1e-300)))
+    matched = _matched_points(motion, timing, corr)
+    if matched is not None:  # (a path traced exactly does not shake)
+        level = min(level, stray_level(X, matched[1], max(motion.size, 1e-300)))
     return X, level
+
+
+def _matched_points(motion: MotionPath, timing: TimingPath,
+                    corr: Correspondence) -> tuple[np.ndarray, np.ndarray] | None:
+    """The motion arc (n,), pixels, and screen point (n, 2) the dense match pairs each take sample with, or None."""
+    if corr.dense is None or motion.screen.shape[0] < 2:
+        return None
+    s = np.interp(timing.arc, np.maximum.accumulate(np.asarray(corr.dense[1], float)), corr.dense[0])
+    return s, interp_columns(s, motion.arc, (motion.screen[:, 0], motion.screen[:, 1]))
+
+
+def tremor_free(motion: MotionPath, timing: TimingPath, corr: Correspondence,
+                X: np.ndarray) -> tuple[np.ndarray, float, float]:
+    """``X`` (the take's raw positions on the path's screen, (n, 2), pixels) without a trembling hand's tremor.
+
+    The tremor (:func:`retime.shake.tremor_level`) is read on the pen's way
+    across the path: its offset from the points the dense match pairs its
+    samples with, along the path's normal there (the stroke's own shape is
+    not in it).  Where it shows, ``X`` smoothed by the least Gaussian that
+    leaves :data:`retime.shake.TREMOR_LEFT` of it (:func:`retime.shake.tremor_sigma`):
+    a turn read on the raw take is otherwise read on the tremor's wobble
+    about its top (the simulated sloppy hand's 0.5 px: its turns 0.19 frame
+    off on average and up to 1.3, against 0.06 and 0.31 so smoothed).
+    ``X`` itself where none shows, or without a dense match.
+
+    Returns
+    -------
+    X : ndarray, shape (n, 2)
+        The positions so smoothed, or ``X`` itself.
+    tremor : float
+        The tremor's RMS across the path, pixels (0: none seen).
+    sigma : float
+        The smoothing, seconds (0: none).
+    """
+    from retime.quantiles import median
+    from retime.shake import tremor_level, tremor_sigma
+    from retime.smooth import gaussian_rows
+
+    matched = _matched_points(motion, timing, corr)
+    if matched is None or X.shape[0] < 8:
+        return X, 0.0, 0.0
+    s, P = matched
+    au, px, py = motion.distinct_arc()
+    # (the path's direction at each matched point, over a pixel of arc either way)
+    d = interp_columns(s + 1.0, au, (px, py)) - interp_columns(s - 1.0, au, (px, py))
+    norm = np.sqrt(np.einsum("ij,ij->i", d, d))
+    ok = norm > 0
+    e = X - P
+    off = np.where(ok, (e[:, 1] * d[:, 0] - e[:, 0] * d[:, 1]) / np.where(ok, norm, 1.0), 0.0)
+    dt = median(np.diff(timing.t))
+    tremor = tremor_level(timing.t, off, dt)
+    sigma = tremor_sigma(tremor)
+    if sigma <= 0:
+        return X, tremor, 0.0
+    return gaussian_rows(np.ascontiguousarray(X, dtype=np.float64), sigma / dt), tremor, sigma
 
 
 def pairs_on_keys(motion: MotionPath, timing: TimingPath, corr: Correspondence, keys: list[Anchor]) -> None:

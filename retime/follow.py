@@ -483,6 +483,7 @@ def follow_keys(
     s_timing: np.ndarray,
     *,
     raw: np.ndarray | None = None,
+    turns: np.ndarray | None = None,
     turn_angle: float = 50.0,
     level: float | None = None,
     quantum: float = 0.0,
@@ -511,6 +512,10 @@ def follow_keys(
         The take's unsmoothed positions (``timing.screen``) under the same
         normalisation: turns are read on them, since smoothing moves the
         tip of a turn that is sharper on one side than the other.
+    turns : ndarray, shape (n, 2), optional
+        The raw positions turns are read on (default ``raw``): ``raw`` without a
+        trembling hand's tremor (:func:`retime.anchors.tremor_free`).  Passes,
+        flicks and rests are read on ``raw`` itself.
     turn_angle : float
         Degrees: a key where the path's direction turns by more than this
         is a ``turn``, else a ``pass``.
@@ -579,6 +584,7 @@ def follow_keys(
     corner = _corner_of(dense_turn, dense_side)
     if level is None:
         level = jitter_level(timing.t, aligned if raw is None else raw, size)
+    rt = (aligned if raw is None else raw) if turns is None else turns  # (what turns are read on)
     T, dist, kinds, todo = np.empty(k), np.empty(k), [PASS] * k, range(k)
     kernels = compiled(importlib.import_module, "retime.follow_kernels")  # (None without numba)
     if kernels is not None:  # every key in one compiled call, the loop's own arithmetic; a key it leaves is read below
@@ -587,7 +593,7 @@ def follow_keys(
         al = f(aligned)
         T, dist, turn, status = kernels.follow_loop(
             i(key_idx), i(j_lo), i(j_hi), f(t_in), f(t_out), f(motion.screen), f(motion.arc), al,
-            al if raw is None else f(raw), f(T_all), f(arc_t), f(sig), f(sig_ext), f(s_key), f(s_ext), f(s_motion),
+            f(rt), f(T_all), f(arc_t), f(sig), f(sig_ext), f(s_key), f(s_ext), f(s_motion),
             f(s_timing), cos_turn, float(level), float(size), float(turn_near_rel), dense_turn, dense_side, corner,
             float(quantum), float(reach_rel * size))
         kinds, todo = [TURN if t else PASS for t in turn], [int(q) for q in np.nonzero(status)[0]]
@@ -600,7 +606,7 @@ def follow_keys(
             a, b = max(0, a - 1), min(n - 1, b + 1)
         P = motion.screen[key_idx[q]]
         X = aligned[a : b + 1]
-        Xr = X if raw is None else raw[a : b + 1]
+        Xr = rt[a : b + 1]
         tt = T_all[a : b + 1]
         ti, to = t_in[q], t_out[q]
         moving_in, moving_out = bool(np.any(ti)), bool(np.any(to))
@@ -644,7 +650,7 @@ def follow_keys(
             # (nor is a peak at the edge of the samples looked at, where the pen reaches as far just outside; and
             # where the pen stays within the shake of its furthest reach over all of them and just outside, the
             # window, not the pen, would place the turn: the coarse map times it)
-            jg, full, tol = int(np.argmax(g)), aligned if raw is None else raw, 1e-9 * size
+            jg, full, tol = int(np.argmax(g)), rt, 1e-9 * size
             g_l = ((full[a + h0 - 1 : a + h0] - P) @ d)[0] if a + h0 > 0 else -np.inf
             g_r = ((full[a + h1 : a + h1 + 1] - P) @ d)[0] if a + h1 < n else -np.inf
             edge = (jg == 0 and g_l >= g[0] - tol) or (jg == h1 - h0 - 1 and g_r >= g[jg] - tol)

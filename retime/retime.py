@@ -343,7 +343,7 @@ def match_take(
         corr = correspondence or correspond(opts.method, motion, timing, u)
     corr.validate(len(motion.t), len(timing.t))
     pen = pen_frame(anchor_motion, timing, corr)  # once, for the keys and for the holds and ends
-    keys = follow_anchors(anchor_motion, timing, corr, knot_times, pen=pen) if knot_times is not None else None
+    keys = None if knot_times is None else follow_anchors(anchor_motion, timing, corr, knot_times, pen=pen, notes=notes)
     if keys:
         pairs_on_keys(anchor_motion, timing, corr, keys)
     anchors = build_anchors(anchor_motion, timing, corr, o, notes, keys, pen)
