@@ -277,14 +277,18 @@ def follow_anchors(
     s_t = np.clip(s_t, timing.arc[first], timing.arc[last])
     raw, level = pen if pen is not None else pen_frame(motion, timing, corr)
     quantum = device_step(timing.screen, raw)
+    aligned, turns = tr(timing.smooth), None
     # (a device that reports whole steps: its turns are read on the steps, which a smoothing would blur)
-    turns = None
     if raw is not None and quantum == 0:
-        turns, tremor, sigma = tremor_free(motion, timing, corr, raw)
-        if sigma > 0 and notes is not None:
-            notes.append(f"the take trembles by {tremor:.2f} px at 8-12 Hz: its turns were read on it smoothed over "
-                         f"{1000.0 * sigma:.0f} ms")
-    kts = follow_keys(motion, timing, tr(timing.smooth), idx, np.asarray(s_m, dtype=np.float64), s_t,
+        free, tremor, sigma = tremor_free(motion, timing, corr, raw)
+        if sigma > 0:
+            # a trembling hand's turns are read on the take without its tremor, and so are its passes where it
+            # moves slowly enough for the tremor to move its crossings (its flicks and rests on the raw samples)
+            turns, aligned = free, slow_blend(timing.t, aligned, free, tremor)
+            if notes is not None:
+                notes.append(f"the take trembles by {tremor:.2f} px at 8-12 Hz: its turns, and its passes where "
+                             f"it moves slowly, were read on it smoothed over {1000.0 * sigma:.0f} ms")
+    kts = follow_keys(motion, timing, aligned, idx, np.asarray(s_m, dtype=np.float64), s_t,
                       raw=raw, turns=turns, level=level, quantum=quantum)
     T0, T1 = float(timing.t[first]), float(timing.t[last])
     out = []
@@ -372,6 +376,46 @@ def tremor_free(motion: MotionPath, timing: TimingPath, corr: Correspondence,
     if sigma <= 0:
         return X, tremor, 0.0
     return gaussian_rows(np.ascontiguousarray(X, dtype=np.float64), sigma / dt), tremor, sigma
+
+
+#: a pass is read on the take without its tremor where the tremor moves the pen's crossing of its line by more
+#: than this, seconds (fully from twice as much): the smoothing's own bias on a pass, over curves and changes of
+#: speed (every pass of the simulated sloppy hand so read: loops, spirals and letters 0.7-1.4 ms further off)
+SLOW_PASS = 0.002
+
+
+def slow_blend(t: np.ndarray, aligned: np.ndarray, free: np.ndarray, tremor: float) -> np.ndarray:
+    """The take passes are read on: ``free`` where the pen moves slowly for its tremor, else ``aligned``.
+
+    A tremor of ``tremor`` pixels moves the pen's crossing of a key's line by
+    about ``tremor / v`` seconds at speed ``v``: on a hand slowing into a turn
+    over baked keys, far more than the tremor-free take's smoothing moves it.
+    The weight of ``free`` (the take without its tremor, :func:`tremor_free`)
+    rises from 0 where that is :data:`SLOW_PASS` to 1 at twice it, smoothed
+    over 20 ms; ``aligned`` (``timing.smooth`` on the path's screen) elsewhere.
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        Sample times, seconds.
+    aligned, free : ndarray, shape (n, 2)
+        The take lightly smoothed, and without its tremor, pixels.
+    tremor : float
+        RMS of the tremor, pixels.
+
+    Returns
+    -------
+    ndarray, shape (n, 2), pixels
+    """
+    from retime.quantiles import median
+    from retime.smooth import gaussian_rows
+
+    dt = median(np.diff(t))
+    g = np.gradient(free, axis=0)
+    speed = np.sqrt(np.einsum("ij,ij->i", g, g)) / dt
+    w = np.clip(tremor / np.maximum(speed, 1e-300) / SLOW_PASS - 1.0, 0.0, 1.0)
+    w = gaussian_rows(w[:, None], 0.02 / dt)[:, 0]
+    return aligned + w[:, None] * (free - aligned)
 
 
 def pairs_on_keys(motion: MotionPath, timing: TimingPath, corr: Correspondence, keys: list[Anchor]) -> None:

@@ -514,8 +514,8 @@ def follow_keys(
         tip of a turn that is sharper on one side than the other.
     turns : ndarray, shape (n, 2), optional
         The raw positions turns are read on (default ``raw``): ``raw`` without a
-        trembling hand's tremor (:func:`retime.anchors.tremor_free`).  Passes,
-        flicks and rests are read on ``raw`` itself.
+        trembling hand's tremor (:func:`retime.anchors.tremor_free`).  Flicks
+        and rests are read on ``raw`` itself, passes on ``aligned``.
     turn_angle : float
         Degrees: a key where the path's direction turns by more than this
         is a ``turn``, else a ``pass``.

@@ -148,3 +148,26 @@ def test_the_retiming_says_when_it_read_the_turns_through_a_tremor(preset, tremb
     assert len(said) == int(trembles)
     if trembles:  # (the sloppy hand's 0.5 px: about 34 ms of smoothing)
         assert "px at 8-12 Hz" in said[0] and " ms" in said[0]
+
+
+def test_a_pass_is_read_without_the_tremor_only_where_the_pen_is_slow_for_it():
+    # 0.5 px of tremor moves a crossing by 1 ms at 500 px/s (the tremor-free take's own bias on a pass is about
+    # that: the take as it was) and by 10 ms at 50 px/s (the take without its tremor)
+    t = np.arange(0.0, 4.0, 0.005)
+    x = np.where(t < 2.0, 500.0 * t, 1000.0 + 50.0 * (t - 2.0))
+    free = np.column_stack([x, np.zeros_like(x)])
+    aligned = free + np.array([0.0, 1.0])
+    out = anchors.slow_blend(t, aligned, free, 0.5)
+    assert np.array_equal(out[t < 1.8], aligned[t < 1.8])
+    assert np.allclose(out[t > 2.2], free[t > 2.2], atol=1e-9)
+
+
+def test_a_trembling_hands_passes_into_a_turn_over_baked_keys_are_read_without_its_tremor():
+    # a key on every frame, and the sloppy hand slowing into each turn: read on the lightly smoothed take, its
+    # passes were 0.067-0.075 frame off on average, 0.15-0.18 at the 90th percentile (seeds 0-2); 0.043-0.053 and
+    # 0.090-0.110 where the pen is slow for its tremor and they are read without it
+    for seed in range(3):
+        case = make_take(_by_name("baked-1000keys"), "sloppy", seed)
+        err = (case.retimed("auto") - case.truth) * FPS
+        e = np.abs(np.array([x for x, k in zip(err.tolist(), case.take.key_kind) if k == "pass"]))
+        assert e.size > 900 and e.mean() <= 0.06 and np.percentile(e, 90) <= 0.13
