@@ -48,6 +48,16 @@ def test_sloppy_by_url_differs_from_careful_and_keeps_the_other_options():
     assert set(np.round(a["t"], 12)) <= set(np.round(ta.t, 12))
 
 
+def test_a_performer_streams_its_whole_take_unless_a_duration_is_given():
+    # (the default of 2 s cut it: a user recording sim:///path.csv?performer=sloppy got a partial take, which
+    # the retiming then refused as matching the path poorly)
+    with open_device("sim://circle?performer=sloppy&realtime=0&period=2&seed=3") as d:
+        s = drain(d)
+        take = d.performed
+    assert take.duration > 2.5 and s.shape[0] == take.t.shape[0]
+    assert s["t"][-1] == pytest.approx(take.t[-1])
+
+
 def test_duration_cuts_the_take_and_the_default_is_unchanged():
     with open_device("sim://circle?performer=careful&realtime=0&duration=0.5&period=2") as d:
         s = drain(d)

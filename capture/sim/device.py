@@ -30,10 +30,9 @@ by the human performer model (:mod:`capture.performer`): a reaction lag at
 the start, the two-thirds power law, minimum-jerk starts and stops, dwells
 and hooks at cusps and reversals, tempo drift, hesitations, tremor and a
 lateral wobble, at about ``period`` seconds for the whole path, then a rest
-on the last point; the stream ends with the take, or at ``duration`` if that
-comes first (the take outlasts ``period`` by its lag, dwells and rest: give
-``duration=0`` for all of it, e.g. ``sim:path?performer=careful&duration=0``
-in the studio).  ``profile`` and ``jitter`` are the performer's then (its own
+on the last point; the stream ends with the take (which outlasts ``period``
+by its lag, dwells and rest), or at ``duration`` if one is given and comes
+first.  ``profile`` and ``jitter`` are the performer's then (its own
 sample-time jitter); ``noise``, dropouts, pen lifts and ``devclock`` apply as
 usual.  ``mouse`` is a careful hand on a mouse: whole path units (pixels for
 the built-in shapes), a sample only when they change, so a still pen sends
@@ -188,7 +187,8 @@ class SimDevice(Device):
     OPTIONS = (
         Option("rate", "float", 200.0, "samples per second (Hz)", minimum=0.1, maximum=1e6),
         Option("period", "float", 2.0, "seconds per traversal of the path", minimum=1e-3),
-        Option("duration", "float", 2.0, "seconds of stream, 0 = endless", minimum=0.0),
+        Option("duration", "float", 2.0, "seconds of stream, 0 = endless (with performer: the whole take unless given)",
+               minimum=0.0),
         Option("profile", "choice", "constant", "speed along the path", choices=PROFILES),
         Option("seed", "int", 0, "random seed (same seed, same stream)", minimum=0),
         Option("jitter", "float", 0.0, "std of the sample interval, as a fraction of it", minimum=0.0, maximum=10.0),
@@ -267,6 +267,9 @@ class SimDevice(Device):
         self.performed = None
         if o["performer"] != "off":
             from capture.performer import perform, preset
+
+            if "duration" not in options:  # (the take itself, not its first 2 s: it outlasts ``period``)
+                o["duration"] = 0.0
 
             #: the human performer's take (capture.performer.PerformedTake), times from 0
             self.performed = perform(pts, np.array([0, pts.shape[0] - 1]), np.array([0.0, o["period"]]),
