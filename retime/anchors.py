@@ -241,8 +241,8 @@ def follow_anchors(
         pixels, and their shake, pixels (:func:`pen_frame`), when the caller
         has them.
     notes : list of str, optional
-        Where to say that the take trembles, and how its turns were read
-        (:func:`tremor_free`).
+        Where to say that the take trembles, and how its turns and slow
+        passes were read (:func:`tremor_free`, :func:`slow_blend`).
 
     Returns
     -------
