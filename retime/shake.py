@@ -240,10 +240,13 @@ def tremor_level(t: np.ndarray, r: np.ndarray, dt: float | None = None) -> float
     # the band's own signal, and its spread where it is typical: a tremor lasts the take, while a turn's hook is
     # a burst, which the median absolute deviation passes by (the band's mean power would count it); less the
     # trend's part of the band (a periodogram's median is ln 2 of its mean: an exponential's)
-    fu = np.fft.rfftfreq(n_u, dt)
-    spec_u = np.fft.rfft(ru - ru.mean())
+    # (over a power of two of samples, the take padded with its mean: a transform of a length with a large prime
+    # factor took 120 ms over 200,000 samples)
+    n_f = 1 << (n_u - 1).bit_length()
+    fu = np.fft.rfftfreq(n_f, dt)
+    spec_u = np.fft.rfft(ru - ru.mean(), n_f)
     spec_u[(fu < TREMOR_BAND[0]) | (fu > TREMOR_BAND[1])] = 0.0
-    b = np.fft.irfft(spec_u, n_u)
+    b = np.fft.irfft(spec_u, n_f)[:n_u]
     spread = 1.4826 * median(np.abs(b - median(b)))
     excess = spread * spread - float(trend.sum()) * df / math.log(2.0)
     return math.sqrt(excess) if excess > 0 else 0.0
