@@ -355,6 +355,7 @@ def tremor_free(motion: MotionPath, timing: TimingPath, corr: Correspondence,
     sigma : float
         The smoothing, seconds (0: none).
     """
+    from retime.contour import row_norms
     from retime.quantiles import median
     from retime.shake import tremor_level, tremor_sigma
     from retime.smooth import gaussian_rows
@@ -366,7 +367,7 @@ def tremor_free(motion: MotionPath, timing: TimingPath, corr: Correspondence,
     au, px, py = motion.distinct_arc()
     # (the path's direction at each matched point, over a pixel of arc either way)
     d = interp_columns(s + 1.0, au, (px, py)) - interp_columns(s - 1.0, au, (px, py))
-    norm = np.sqrt(np.einsum("ij,ij->i", d, d))
+    norm = row_norms(d)
     ok = norm > 0
     e = X - P
     off = np.where(ok, (e[:, 1] * d[:, 0] - e[:, 0] * d[:, 1]) / np.where(ok, norm, 1.0), 0.0)
@@ -407,12 +408,12 @@ def slow_blend(t: np.ndarray, aligned: np.ndarray, free: np.ndarray, tremor: flo
     -------
     ndarray, shape (n, 2), pixels
     """
+    from retime.contour import row_norms
     from retime.quantiles import median
     from retime.smooth import gaussian_rows
 
     dt = median(np.diff(t))
-    g = np.gradient(free, axis=0)
-    speed = np.sqrt(np.einsum("ij,ij->i", g, g)) / dt
+    speed = row_norms(np.gradient(free, axis=0)) / dt
     w = np.clip(tremor / np.maximum(speed, 1e-300) / SLOW_PASS - 1.0, 0.0, 1.0)
     w = gaussian_rows(w[:, None], 0.02 / dt)[:, 0]
     return aligned + w[:, None] * (free - aligned)

@@ -353,9 +353,8 @@ def reports(t: np.ndarray, X: np.ndarray, least_rest: float = 0.1) -> tuple[np.n
     if ch.shape[0] < 2:
         return t, X
     ends = np.append(ch[1:], X.shape[0])  # (each report's samples are ch[i]..ends[i]-1)
-    same = np.ones(X.shape[0], dtype=bool)
-    same[ch] = False
-    keep = ~same | np.repeat(t[ends - 1] - t[ch] >= least_rest, ends - ch)  # (every sample of a rest)
+    keep = np.repeat(t[ends - 1] - t[ch] >= least_rest, ends - ch)  # (every sample of a rest)
+    keep[ch] = True  # (and each report's first)
     P = X.astype(np.float64).copy()
     P[ch[1:]] = 0.5 * (X[ch[1:] - 1] + X[ch[1:]])
     return t[keep], P[keep]

@@ -662,10 +662,10 @@ def _window(tt: np.ndarray, P: np.ndarray, D: np.ndarray, way: np.ndarray, reach
     dk = D[k0:]
     kc = k0 + int(np.argmax(dk <= float(dk.min()) + close_tol))  # (close_tol 0: the first closest sample)
     t_close = float(tt[kc])
-    past = max(0.12 + unseen, 0.25 * (t_close - float(tt[k0])))
-    k1 = int(np.searchsorted(tt, t_close + past, side="right"))
+    quarter = 0.25 * (t_close - float(tt[k0]))
+    k1 = int(np.searchsorted(tt, t_close + max(0.12 + unseen, quarter), side="right"))
     if unseen > 0 and np.any(P[kc:k1] != P[kc]):  # (only a pen unseen since: a device that reported a move saw it)
-        k1 = int(np.searchsorted(tt, t_close + max(0.12, 0.25 * (t_close - float(tt[k0]))), side="right"))
+        k1 = int(np.searchsorted(tt, t_close + max(0.12, quarter), side="right"))
     rest = P[kc:k1]
     # a pen that runs on past the point (a take drawn beyond the path's end) does not rest there: no stop
     # of a minimum-jerk movement to fit (the crossing of the point times it, :func:`retime.pen_rest.edge`);

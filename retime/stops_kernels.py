@@ -257,13 +257,14 @@ def stop_fit(tt, P, D, way, seg, noise, p0, u_way, fracs, quantum_step, close_to
         while D[kc] > dmin + close_tol:
             kc += 1
         t_close = tt[kc]
-        lim_t = t_close + max(0.12 + unseen, 0.25 * (t_close - tt[k0]))
+        quarter = 0.25 * (t_close - tt[k0])
+        lim_t = t_close + max(0.12 + unseen, quarter)
         if unseen > 0.0:  # (only a pen unseen since: a device that reported a move did see it)
             for j in range(kc, n):
                 if tt[j] > lim_t:
                     break
                 if P[j, 0] != P[kc, 0] or P[j, 1] != P[kc, 1]:
-                    lim_t = t_close + max(0.12, 0.25 * (t_close - tt[k0]))
+                    lim_t = t_close + max(0.12, quarter)
                     break
         k1 = n
         for j in range(n):
